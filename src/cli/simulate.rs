@@ -1,0 +1,326 @@
+//! `atiim simulate`: the forward model on one map (interfaces.md).
+//!
+//! Each input comes from its flag, else `--params`, else the compound's
+//! `[roughness]`, else the spec's default, else it is an error that names it.
+
+use super::CliError;
+use crate::io::tekscan::{self, FrameChoice};
+use crate::io::{compounds, params, IoError};
+use crate::model::contact::ContactPatch;
+use crate::model::film_ode::OdeSettings;
+use crate::model::friction::FilmSolver;
+use crate::model::inputs::{defaults, ModelParams, Operation, Param};
+use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::pipeline::{evaluate, evaluate_fields, Outcome};
+use crate::report::fields::write_fields;
+use clap::{Args, ValueEnum};
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FilmArg {
+    Approx,
+    Ode,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[value(rename_all = "snake_case")]
+pub enum LeadingEdge {
+    FirstRow,
+    LastRow,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Tekscan ASCII export of the contact pressure
+    #[arg(long)]
+    pub map: PathBuf,
+    /// compounds.toml
+    #[arg(long)]
+    pub compounds: PathBuf,
+    /// Tire name in the compounds file
+    #[arg(long)]
+    pub tire: String,
+    /// Carriage speed V (m/s)
+    #[arg(long)]
+    pub speed: f64,
+    /// Signed slip ratio (Eq. 30: traction > 0, braking < 0)
+    #[arg(long, allow_negative_numbers = true)]
+    pub slip: f64,
+    /// Ice temperature (°C)
+    #[arg(long, allow_negative_numbers = true)]
+    pub ice_temp: f64,
+    /// Tread temperature (°C); defaults to the ice temperature
+    #[arg(long, allow_negative_numbers = true)]
+    pub tire_temp: Option<f64>,
+    /// Normal load F_z (N): checked against Σ p·A
+    #[arg(long)]
+    pub load: Option<f64>,
+    /// Rescale the map so that Σ p·A equals --load
+    #[arg(long, requires = "load")]
+    pub scale_to_load: bool,
+    /// Use the frame labelled `Frame K` instead of the mean of all frames
+    #[arg(long)]
+    pub frame: Option<i64>,
+    /// Extra contact threshold (kPa): cells at or below it are not in contact
+    #[arg(long, default_value_t = 0.0)]
+    pub threshold_kpa: f64,
+    /// params.toml with identified inputs per tire
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Quasi-liquid-layer factor f (–)
+    #[arg(long)]
+    pub f: Option<f64>,
+    /// Penetration depth d (m)
+    #[arg(long)]
+    pub d: Option<f64>,
+    /// rms gradient ∇z (–)
+    #[arg(long)]
+    pub gradz: Option<f64>,
+    /// Roughness length l (m)
+    #[arg(long)]
+    pub l: Option<f64>,
+    /// Static friction used as heat-source coefficient μ_s (–)
+    #[arg(long)]
+    pub mu_s: Option<f64>,
+    /// Fraction β of frictional heat entering the tread (–)
+    #[arg(long)]
+    pub beta: Option<f64>,
+    /// Film solver
+    #[arg(long, value_enum, default_value_t = FilmArg::Approx)]
+    pub film: FilmArg,
+    /// Row order of the map along rolling
+    #[arg(long, value_enum, default_value_t = LeadingEdge::FirstRow)]
+    pub leading_edge: LeadingEdge,
+    /// Print the averages as one JSON object
+    #[arg(long)]
+    pub json: bool,
+    /// Write every cell field (CSV) and a picture of each (SVG) into this folder
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Where an input's value came from, for the record.
+fn pick(
+    name: &'static str,
+    flag: Option<f64>,
+    from_params: Option<f64>,
+    from_compound: Option<f64>,
+    default: Option<f64>,
+) -> Result<(f64, &'static str), CliError> {
+    flag.map(|v| (v, "flag"))
+        .or(from_params.map(|v| (v, "params")))
+        .or(from_compound.map(|v| (v, "compound")))
+        .or(default.map(|v| (v, "default")))
+        .ok_or_else(|| {
+            CliError::Input(format!(
+                "input `{name}` is not given: pass --{} or put it in --params or the compound's [roughness]",
+                name.replace('_', "-")
+            ))
+        })
+}
+
+pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
+    let mut warnings: Vec<String> = Vec::new();
+    let export = tekscan::read(&a.map)?;
+    warnings.extend(export.warnings.iter().cloned());
+    let choice = a.frame.map_or(FrameChoice::Mean, FrameChoice::Number);
+    let mut map = export.pressure_map(choice, &a.map)?;
+    if a.leading_edge == LeadingEdge::LastRow {
+        map = map.flipped_rows();
+    }
+    let load_raw = map.load();
+    if let Some(fz) = a.load {
+        if !(fz.is_finite() && fz > 0.0) {
+            return Err(CliError::Input(format!(
+                "--load {fz}: must be finite and > 0"
+            )));
+        }
+        let mismatch = (load_raw - fz).abs() / fz;
+        if mismatch > 0.10 {
+            warnings.push(format!(
+                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}",
+                a.map.display(),
+                100.0 * mismatch,
+                if a.scale_to_load {
+                    "; rescaled to the load"
+                } else {
+                    ""
+                }
+            ));
+        }
+        if a.scale_to_load {
+            map = map.scaled_to_load(fz);
+        }
+    }
+    let compounds = compounds::read(&a.compounds)?;
+    let tire = compounds.tire(&a.tire, &a.compounds)?;
+    let tire_temp_c = a.tire_temp.unwrap_or(a.ice_temp);
+    let (rubber, w) = tire.compound.at(tire_temp_c + ZERO_CELSIUS_K);
+    warnings.extend(w);
+    let from_params =
+        match &a.params {
+            None => None,
+            Some(p) => {
+                let sets = params::read(p)?;
+                Some(sets.get(&a.tire).cloned().ok_or_else(|| {
+                    IoError::in_file(p, format!("has no [tire.{}] table", a.tire))
+                })?)
+            }
+        };
+    let fp = |p: Param| from_params.as_ref().and_then(|s| s.get(&p).copied());
+    let r = &tire.roughness;
+    let (f, f_src) = pick("f", a.f, fp(Param::F), r.f, None)?;
+    let (d, d_src) = pick("d", a.d, fp(Param::D), r.d, None)?;
+    let (gradz, gradz_src) = pick(
+        "gradz",
+        a.gradz,
+        fp(Param::Gradz),
+        r.gradz,
+        Some(defaults::GRADZ),
+    )?;
+    let (l, l_src) = pick("l", a.l, fp(Param::L), r.l, Some(defaults::L_M))?;
+    let (mu_s, mu_s_src) = pick("mu_s", a.mu_s, fp(Param::MuS), None, Some(defaults::MU_S))?;
+    let (beta, beta_src) = pick("beta", a.beta, fp(Param::Beta), None, Some(defaults::BETA))?;
+    let mut params = ModelParams {
+        rubber,
+        ice: IceWater::default(),
+        f,
+        d,
+        gradz,
+        l,
+        mu_s,
+        beta,
+    };
+    // Rubber overrides from the params file (E, c_p, …) apply after the spline.
+    for p in [
+        Param::Nu,
+        Param::YoungsModulus,
+        Param::SpecificHeat,
+        Param::Density,
+        Param::Conductivity,
+    ] {
+        if let Some(v) = fp(p) {
+            p.set(&mut params, v);
+        }
+    }
+    let op = Operation::from_celsius(a.speed, a.slip, a.ice_temp);
+    let solver = match a.film {
+        FilmArg::Approx => FilmSolver::Approx,
+        FilmArg::Ode => FilmSolver::Ode(OdeSettings::default()),
+    };
+    let model_err = |source| CliError::Model {
+        context: format!("simulate {} (tire {})", a.map.display(), a.tire),
+        source,
+    };
+    let patch = ContactPatch::new(&map, a.threshold_kpa * 1e3).map_err(model_err)?;
+    let (out, fields) = if a.out.is_some() {
+        let (o, f) = evaluate_fields(&patch, &op, &params, &solver).map_err(model_err)?;
+        (o, Some(f))
+    } else {
+        (
+            evaluate(&patch, &op, &params, &solver).map_err(model_err)?,
+            None,
+        )
+    };
+    if a.film == FilmArg::Approx {
+        if let Some(m) = out.max_i_m.filter(|m| *m > 0.1) {
+            warnings.push(format!(
+                "wet cells reach I_m = {m:.3} > 0.1, where the closed-form film is more than 2 % \
+                 off Eq. 10 (up to 13 % near I_m = 10): --film ode is the reference"
+            ));
+        }
+    }
+    let sources = json!({
+        "f": f_src, "d": d_src, "gradz": gradz_src, "l": l_src, "mu_s": mu_s_src, "beta": beta_src,
+    });
+    let summary = summary_json(a, &out, &params, sources, &warnings);
+    let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
+    if let (Some(dir), Some(fields)) = (&a.out, &fields) {
+        let title = format!(
+            "tire {}, V = {} m/s, s = {}, ice {} °C",
+            a.tire, a.speed, a.slip, a.ice_temp
+        );
+        let written = write_fields(dir, fields, patch.dx, patch.dy, &title, &text)?;
+        eprintln!("wrote {} files to {}", written.len(), dir.display());
+    }
+    for w in &warnings {
+        eprintln!("atiim: warning: {w}");
+    }
+    if a.json {
+        println!("{text}");
+    } else {
+        print_human(a, &out);
+    }
+    Ok(())
+}
+
+fn summary_json(
+    a: &SimulateArgs,
+    o: &Outcome,
+    p: &ModelParams,
+    sources: serde_json::Value,
+    warnings: &[String],
+) -> serde_json::Value {
+    json!({
+        "mu_visc": o.mu_visc,
+        "mu_dry": o.mu_dry,
+        "mu_total": o.mu_total,
+        "wet_fraction": o.wet_fraction,
+        "contact_area_m2": o.contact_area_m2,
+        "wet_area_m2": o.wet_area_m2,
+        "dT_wet_C": o.dt_wet,
+        "dT_dry_C": o.dt_dry,
+        "dT_mean_C": o.dt_mean,
+        "load_from_map_N": o.load_from_map_n,
+        "n_contact_cells": o.n_contact,
+        "n_wet_cells": o.n_wet,
+        "film_regime_counts": {"1": o.regime_counts[0], "2": o.regime_counts[1], "3": o.regime_counts[2]},
+        "max_melting_index": o.max_i_m,
+        "sliding_speed_mps": o.kinematics.v_s,
+        "tread_speed_mps": o.kinematics.v_t,
+        "film_solver": match a.film { FilmArg::Approx => "approx", FilmArg::Ode => "ode" },
+        "tire": a.tire,
+        "inputs": {
+            "f": p.f, "d": p.d, "gradz": p.gradz, "l": p.l, "mu_s": p.mu_s, "beta": p.beta,
+            "nu": p.rubber.poisson, "E": p.rubber.youngs_modulus, "c_p": p.rubber.specific_heat,
+            "rho_r": p.rubber.density, "k_r": p.rubber.conductivity,
+            "speed_mps": a.speed, "slip": a.slip, "ice_temp_C": a.ice_temp,
+            "tire_temp_C": a.tire_temp.unwrap_or(a.ice_temp),
+        },
+        "input_sources": sources,
+        "warnings": warnings,
+    })
+}
+
+fn print_human(a: &SimulateArgs, o: &Outcome) {
+    let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.4}"));
+    println!(
+        "ATIIM2.0 forward model: tire {}, {}",
+        a.tire,
+        a.map.display()
+    );
+    println!(
+        "  V = {} m/s, s = {}, ice {} °C: v_s = {:.4} m/s, V_t = {:.4} m/s",
+        a.speed, a.slip, a.ice_temp, o.kinematics.v_s, o.kinematics.v_t
+    );
+    println!(
+        "  contact      {} cells, {:.5} m², Σp·A = {:.1} N",
+        o.n_contact, o.contact_area_m2, o.load_from_map_n
+    );
+    println!(
+        "  wet          {} cells, {:.5} m² ({:.1} % of contact)",
+        o.n_wet,
+        o.wet_area_m2,
+        100.0 * o.wet_fraction
+    );
+    println!(
+        "  ΔT (K)       mean {:.4}, wet {}, dry {}",
+        o.dt_mean,
+        opt(o.dt_wet),
+        opt(o.dt_dry)
+    );
+    println!("  μ_visc       {}", opt(o.mu_visc));
+    println!("  μ_dry        {}", opt(o.mu_dry));
+    println!("  μ_total      {:.4}", o.mu_total);
+}

@@ -1,0 +1,455 @@
+//! Tekscan ASCII exports (I-Scan / pressure-mapping software), read and written
+//! (interfaces.md "Pressure maps").
+//!
+//! A header of `KEY value` lines, then frames: a line `Frame N` followed by ROWS
+//! lines of COLS comma-separated values, `B`/`b` for a blank sensel. Values are
+//! pressures in UNITS as exported (NOISE_THRESHOLD, SCALE_FACTOR, EXPONENT are
+//! recorded, not applied again). ROW_SPACING is Δx (along rolling), COL_SPACING Δy.
+//!
+//! Leniencies, chosen as a user of real exports would expect: blank lines anywhere
+//! are skipped; one trailing comma at the end of a data line is accepted; keys are
+//! kept in order and unknown keys are kept, not rejected (exports vary by version).
+
+use super::{read_text, IoError};
+use crate::model::contact::PressureMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The largest sensel count a header may claim.
+pub const MAX_SENSELS: usize = 1_000_000;
+
+/// A pressure unit Tekscan exports use, with its size in Pa.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureUnit {
+    pub name: &'static str,
+    pub pascal: f64,
+}
+
+/// The units the reader knows (case-insensitive on input).
+pub const UNITS: [PressureUnit; 10] = [
+    PressureUnit {
+        name: "Pa",
+        pascal: 1.0,
+    },
+    PressureUnit {
+        name: "kPa",
+        pascal: 1e3,
+    },
+    PressureUnit {
+        name: "MPa",
+        pascal: 1e6,
+    },
+    PressureUnit {
+        name: "psi",
+        pascal: 6894.757293168,
+    },
+    PressureUnit {
+        name: "bar",
+        pascal: 1e5,
+    },
+    PressureUnit {
+        name: "mbar",
+        pascal: 100.0,
+    },
+    PressureUnit {
+        name: "kgf/cm2",
+        pascal: 98066.5,
+    },
+    PressureUnit {
+        name: "N/cm2",
+        pascal: 1e4,
+    },
+    PressureUnit {
+        name: "mmHg",
+        pascal: 133.322387415,
+    },
+    PressureUnit {
+        name: "atm",
+        pascal: 101325.0,
+    },
+];
+
+/// The unit called `name`, if known.
+pub fn pressure_unit(name: &str) -> Option<PressureUnit> {
+    UNITS
+        .iter()
+        .copied()
+        .find(|u| u.name.eq_ignore_ascii_case(name))
+}
+
+/// One frame: values in the export's unit, row-major as in the file, None = blank.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub number: i64,
+    /// Line of its `Frame N` header
+    pub line: usize,
+    pub values: Vec<Option<f64>>,
+}
+
+/// A parsed export.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TekscanExport {
+    /// Every header line as (KEY, value), in file order.
+    pub header: Vec<(String, String)>,
+    pub rows: usize,
+    pub cols: usize,
+    /// Δx, m
+    pub row_spacing: f64,
+    /// Δy, m
+    pub col_spacing: f64,
+    pub unit: PressureUnit,
+    pub mirror_row: bool,
+    pub mirror_col: bool,
+    pub frames: Vec<Frame>,
+    /// Warnings a user should see (mirror flags).
+    pub warnings: Vec<String>,
+}
+
+/// Which frame(s) make the map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrameChoice {
+    /// The mean of all frames, a blank counting as zero (the default).
+    #[default]
+    Mean,
+    /// The frame labelled `Frame N`.
+    Number(i64),
+}
+
+/// Reads and parses an export.
+pub fn read(path: &Path) -> Result<TekscanExport, IoError> {
+    parse(&read_text(path)?, path)
+}
+
+fn parse_spacing(value: &str) -> Result<f64, String> {
+    let mut parts = value.split_whitespace();
+    let (Some(num), unit) = (parts.next(), parts.next()) else {
+        return Err("empty spacing".into());
+    };
+    let x: f64 = num
+        .parse()
+        .map_err(|_| format!("spacing `{num}` is not a number"))?;
+    let metres = match unit.map(|u| u.to_ascii_lowercase()) {
+        Some(u) if u == "mm" => 1e-3,
+        Some(u) if u == "cm" => 1e-2,
+        Some(u) if u == "m" => 1.0,
+        Some(u) if u == "in" || u == "inch" || u == "inches" => 0.0254,
+        Some(u) => return Err(format!("unknown length unit `{u}` (mm, cm, m, in)")),
+        None => return Err(format!("spacing `{value}` has no unit (e.g. `8.4 mm`)")),
+    };
+    let m = x * metres;
+    if !(m.is_finite() && m > 0.0) {
+        return Err(format!("spacing `{value}` must be finite and > 0"));
+    }
+    Ok(m)
+}
+
+fn parse_count(value: &str) -> Result<usize, String> {
+    match value.trim().parse::<usize>() {
+        Ok(n) if n > 0 => Ok(n),
+        _ => Err(format!("`{value}` is not a positive whole number")),
+    }
+}
+
+fn frame_header(line: &str) -> Option<&str> {
+    let t = line.trim();
+    let head = t.get(..5)?;
+    (head.eq_ignore_ascii_case("frame") && (t.len() == 5 || t[5..].starts_with([' ', '\t'])))
+        .then(|| t[5..].trim())
+}
+
+/// Parses an export's text; `file` names it in errors.
+pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
+    let err = |line: usize, msg: String| IoError::at_line(file, line, msg);
+    let mut header: Vec<(String, String)> = Vec::new();
+    let mut key_line = std::collections::HashMap::new();
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l)).peekable();
+    // Header: KEY value lines up to the first `Frame` line.
+    while let Some(&(no, line)) = lines.peek() {
+        if frame_header(line).is_some() {
+            break;
+        }
+        lines.next();
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        let (key, value) = t.split_once(char::is_whitespace).unwrap_or((t, ""));
+        if !key
+            .chars()
+            .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+        {
+            return Err(err(
+                no,
+                format!(
+                    "expected a header line `KEY value` or `Frame N`, found `{}`",
+                    clip(t)
+                ),
+            ));
+        }
+        key_line.insert(key.to_string(), no);
+        header.push((key.to_string(), value.trim().to_string()));
+    }
+    let header_end = lines
+        .peek()
+        .map_or(text.lines().count().max(1), |&(n, _)| n);
+    let get = |key: &str| -> Result<(usize, &str), IoError> {
+        header
+            .iter()
+            .rev()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| (key_line[key], v.as_str()))
+            .ok_or_else(|| err(header_end, format!("header has no `{key}` line")))
+    };
+    let (l, v) = get("ROWS")?;
+    let rows = parse_count(v).map_err(|m| err(l, format!("ROWS: {m}")))?;
+    let (l, v) = get("COLS")?;
+    let cols = parse_count(v).map_err(|m| err(l, format!("COLS: {m}")))?;
+    if rows.saturating_mul(cols) > MAX_SENSELS {
+        return Err(err(
+            l,
+            format!("ROWS × COLS = {rows} × {cols} exceeds {MAX_SENSELS} sensels"),
+        ));
+    }
+    let (l, v) = get("ROW_SPACING")?;
+    let row_spacing = parse_spacing(v).map_err(|m| err(l, format!("ROW_SPACING: {m}")))?;
+    let (l, v) = get("COL_SPACING")?;
+    let col_spacing = parse_spacing(v).map_err(|m| err(l, format!("COL_SPACING: {m}")))?;
+    let (l, v) = get("UNITS")?;
+    let unit = pressure_unit(v).ok_or_else(|| {
+        let known: Vec<_> = UNITS.iter().map(|u| u.name).collect();
+        err(
+            l,
+            format!(
+                "UNITS: unknown pressure unit `{v}` (known: {})",
+                known.join(", ")
+            ),
+        )
+    })?;
+    let mut warnings = Vec::new();
+    let mut mirror = |key: &str| -> Result<bool, IoError> {
+        match get(key) {
+            Err(_) => Ok(false),
+            Ok((l, v)) => match v.trim() {
+                "0" => Ok(false),
+                "1" => {
+                    warnings.push(format!(
+                        "{}:{l}: {key} is 1; orientation comes from the campaign's \
+                         leading_edge, the map is not mirrored again",
+                        file.display()
+                    ));
+                    Ok(true)
+                }
+                other => Err(err(l, format!("{key}: expected 0 or 1, found `{other}`"))),
+            },
+        }
+    };
+    let mirror_row = mirror("MIRROR_ROW")?;
+    let mirror_col = mirror("MIRROR_COL")?;
+
+    // Frames.
+    let mut frames: Vec<Frame> = Vec::new();
+    let mut current: Option<Frame> = None;
+    let mut row_count = 0usize;
+    for (no, line) in lines {
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        if let Some(label) = frame_header(t) {
+            if let Some(f) = current.take() {
+                if row_count != rows {
+                    return Err(err(
+                        no,
+                        format!("frame {} has {row_count} rows, ROWS says {rows}", f.number),
+                    ));
+                }
+                frames.push(f);
+            }
+            let number = label.parse::<i64>().map_err(|_| {
+                err(
+                    no,
+                    format!("`Frame {label}`: the frame number is not a whole number"),
+                )
+            })?;
+            current = Some(Frame {
+                number,
+                line: no,
+                values: Vec::with_capacity(rows * cols),
+            });
+            row_count = 0;
+            continue;
+        }
+        let Some(frame) = current.as_mut() else {
+            unreachable!("the header loop stops only at a Frame line");
+        };
+        if row_count == rows {
+            return Err(err(
+                no,
+                format!("frame {} has more than {rows} rows (ROWS)", frame.number),
+            ));
+        }
+        let mut fields: Vec<&str> = t.split(',').map(str::trim).collect();
+        if fields.len() == cols + 1 && fields.last() == Some(&"") {
+            fields.pop();
+        }
+        if fields.len() != cols {
+            return Err(err(
+                no,
+                format!("row has {} values, COLS says {cols}", fields.len()),
+            ));
+        }
+        for (c, field) in fields.iter().enumerate() {
+            if field.eq_ignore_ascii_case("b") {
+                frame.values.push(None);
+                continue;
+            }
+            let p: f64 = field.parse().map_err(|_| {
+                err(
+                    no,
+                    format!("column {}: `{}` is not a number", c + 1, clip(field)),
+                )
+            })?;
+            if !p.is_finite() {
+                return Err(err(
+                    no,
+                    format!("column {}: `{field}` is not a finite pressure", c + 1),
+                ));
+            }
+            if p < 0.0 {
+                return Err(err(
+                    no,
+                    format!("column {}: negative pressure {field}", c + 1),
+                ));
+            }
+            frame.values.push(Some(p));
+        }
+        row_count += 1;
+    }
+    match current {
+        Some(f) if row_count != rows => {
+            return Err(err(
+                text.lines().count(),
+                format!(
+                    "frame {} has {row_count} rows, ROWS says {rows} (file ends)",
+                    f.number
+                ),
+            ))
+        }
+        Some(f) => frames.push(f),
+        None => {
+            return Err(err(
+                header_end,
+                "the file has no frame (`Frame N` line)".into(),
+            ))
+        }
+    }
+    Ok(TekscanExport {
+        header,
+        rows,
+        cols,
+        row_spacing,
+        col_spacing,
+        unit,
+        mirror_row,
+        mirror_col,
+        frames,
+        warnings,
+    })
+}
+
+fn clip(s: &str) -> String {
+    if s.chars().count() > 40 {
+        format!("{}…", s.chars().take(40).collect::<String>())
+    } else {
+        s.to_string()
+    }
+}
+
+impl TekscanExport {
+    /// The map in SI (Pa, m), in the file's row order: the mean of all frames (a
+    /// blank counts as zero) or the chosen frame.
+    pub fn pressure_map(&self, choice: FrameChoice, file: &Path) -> Result<PressureMap, IoError> {
+        let n = self.rows * self.cols;
+        let chosen: Vec<&Frame> = match choice {
+            FrameChoice::Mean => self.frames.iter().collect(),
+            FrameChoice::Number(k) => {
+                let f: Vec<&Frame> = self.frames.iter().filter(|f| f.number == k).collect();
+                if f.is_empty() {
+                    let have: Vec<String> =
+                        self.frames.iter().map(|f| f.number.to_string()).collect();
+                    return Err(IoError::in_file(
+                        file,
+                        format!("no `Frame {k}` (frames: {})", have.join(", ")),
+                    ));
+                }
+                f
+            }
+        };
+        let mut pressure = vec![0.0; n];
+        for f in &chosen {
+            for (acc, v) in pressure.iter_mut().zip(&f.values) {
+                *acc += v.unwrap_or(0.0);
+            }
+        }
+        let scale = self.unit.pascal / chosen.len() as f64;
+        pressure.iter_mut().for_each(|p| *p *= scale);
+        Ok(PressureMap {
+            rows: self.rows,
+            cols: self.cols,
+            dx: self.row_spacing,
+            dy: self.col_spacing,
+            pressure,
+        })
+    }
+}
+
+/// Writes maps as a Tekscan export in `unit` (one frame per map, all of the same
+/// grid), zero pressures as blanks. `file_name` goes in the FILENAME key. No clock
+/// is written: the same maps give the same bytes.
+pub fn to_export_text(
+    maps: &[PressureMap],
+    unit: PressureUnit,
+    file_name: &str,
+    sensor: &str,
+) -> String {
+    let m0 = &maps[0];
+    let mut s = String::new();
+    let cm = |m: f64| m * 100.0;
+    let _ = writeln!(s, "DATA_TYPE MAP");
+    let _ = writeln!(s, "VERSION atiim {}", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(s, "MAP_VERSION 1");
+    let _ = writeln!(s, "FILENAME {file_name}");
+    let _ = writeln!(s, "SENSOR_TYPE {sensor}");
+    let _ = writeln!(s, "ROWS {}", m0.rows);
+    let _ = writeln!(s, "COLS {}", m0.cols);
+    let _ = writeln!(s, "ROW_SPACING {:.6} cm", cm(m0.dx));
+    let _ = writeln!(s, "COL_SPACING {:.6} cm", cm(m0.dy));
+    let _ = writeln!(s, "SENSEL_AREA {:.6} cm2", cm(m0.dx) * cm(m0.dy));
+    let _ = writeln!(s, "NOISE_THRESHOLD 0");
+    let _ = writeln!(s, "SCALE_FACTOR 1");
+    let _ = writeln!(s, "EXPONENT 1");
+    let _ = writeln!(s, "START_FRAME 1");
+    let _ = writeln!(s, "END_FRAME {}", maps.len());
+    let _ = writeln!(s, "UNITS {}", unit.name);
+    let _ = writeln!(s, "MIRROR_ROW 0");
+    let _ = writeln!(s, "MIRROR_COL 0");
+    let _ = writeln!(s, "ASCII_DATA @@");
+    for (k, m) in maps.iter().enumerate() {
+        let _ = writeln!(s, "\nFrame {}", k + 1);
+        for i in 0..m.rows {
+            for j in 0..m.cols {
+                if j > 0 {
+                    s.push(',');
+                }
+                let p = m.at(i, j) / unit.pascal;
+                if p > 0.0 {
+                    let _ = write!(s, "{p}");
+                } else {
+                    s.push('B');
+                }
+            }
+            s.push('\n');
+        }
+    }
+    s
+}

@@ -1,0 +1,207 @@
+//! The pressure map as a contact patch (model.md §2).
+//!
+//! Assumptions: a cell is in contact when its pressure exceeds the threshold (0 by
+//! default: the sensor's noise threshold was applied at export). Row index grows
+//! along the rolling direction with row 0 at the leading edge (the loader reorients
+//! a map whose campaign says otherwise). Each column's leading edge is its first
+//! contact row i0(j); a cell's extent along rolling is x ∈ [(i−i0)Δx, (i−i0+1)Δx].
+//! Gaps inside a column take time to cross but generate no heat.
+//!
+//! The Jaeger sum of Eq. 1 integrated over cells (model.md §3) depends on the map
+//! only through the weighted pressure sum S_i = Σ_{k=i0..i} p_k w(i−k); it is
+//! computed here, once per map, so that the thermal stage is a single scaling.
+
+use super::{positive, ModelError};
+
+/// A pressure map in SI: `pressure[i * cols + j]` is row i (along rolling, 0 at the
+/// leading edge), column j, in Pa; 0 where there is no contact.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PressureMap {
+    pub rows: usize,
+    pub cols: usize,
+    /// Δx, spacing along the rolling direction (the export's ROW_SPACING), m
+    pub dx: f64,
+    /// Δy, spacing across it (COL_SPACING), m
+    pub dy: f64,
+    pub pressure: Vec<f64>,
+}
+
+impl PressureMap {
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        self.pressure[i * self.cols + j]
+    }
+
+    /// Σ p_ij A_c, N: the normal load the map carries.
+    pub fn load(&self) -> f64 {
+        self.pressure.iter().sum::<f64>() * self.dx * self.dy
+    }
+
+    /// The same map with its rows in reverse order (leading edge at the last row).
+    pub fn flipped_rows(&self) -> PressureMap {
+        let mut pressure = Vec::with_capacity(self.pressure.len());
+        for i in (0..self.rows).rev() {
+            pressure.extend_from_slice(&self.pressure[i * self.cols..(i + 1) * self.cols]);
+        }
+        PressureMap { pressure, ..*self }
+    }
+
+    /// The map scaled so that Σ p A_c equals `load` (the optional `scale_to_load`).
+    pub fn scaled_to_load(&self, load: f64) -> PressureMap {
+        let k = load / self.load();
+        PressureMap {
+            pressure: self.pressure.iter().map(|p| p * k).collect(),
+            ..*self
+        }
+    }
+}
+
+/// One contact cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub row: usize,
+    pub col: usize,
+    /// p_ij, Pa
+    pub pressure: f64,
+    /// i − i0(j): cells between this one and its column's leading edge
+    pub steps: usize,
+    /// S_i = Σ_{k=i0..i} p_k w(i−k), Pa (the map's part of the Jaeger sum)
+    pub jaeger_sum: f64,
+}
+
+/// The contact patch of a map: its contact cells, column by column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactPatch {
+    pub rows: usize,
+    pub cols: usize,
+    pub dx: f64,
+    pub dy: f64,
+    /// Contact cells ordered by column, then by row.
+    pub cells: Vec<Cell>,
+    /// Σ p A_c over contact cells, N
+    pub load: f64,
+}
+
+/// w(m) = √(m + ½) − √(max(m − ½, 0)): the weight of the cell m steps upstream in
+/// the Jaeger sum (model.md §3, with t_c − t_s = (m + ½)τ, t_c − t_e = (m − ½)τ).
+pub fn jaeger_weight(m: usize) -> f64 {
+    let m = m as f64;
+    (m + 0.5).sqrt() - (m - 0.5).max(0.0).sqrt()
+}
+
+impl ContactPatch {
+    /// Builds the patch; cells with p > `threshold` (Pa) are in contact.
+    pub fn new(map: &PressureMap, threshold: f64) -> Result<ContactPatch, ModelError> {
+        positive("row spacing", map.dx)?;
+        positive("column spacing", map.dy)?;
+        if map.pressure.len() != map.rows * map.cols {
+            return Err(ModelError::invalid(
+                "pressure map",
+                map.pressure.len() as f64,
+                format!(
+                    "has {} values for {} × {} cells",
+                    map.pressure.len(),
+                    map.rows,
+                    map.cols
+                ),
+            ));
+        }
+        if let Some(bad) = map.pressure.iter().find(|p| !p.is_finite() || **p < 0.0) {
+            return Err(ModelError::invalid(
+                "pressure",
+                *bad,
+                "must be finite and ≥ 0",
+            ));
+        }
+        let weights: Vec<f64> = (0..map.rows).map(jaeger_weight).collect();
+        let mut cells = Vec::new();
+        let mut column: Vec<f64> = Vec::with_capacity(map.rows);
+        for j in 0..map.cols {
+            let Some(i0) = (0..map.rows).find(|&i| map.at(i, j) > threshold) else {
+                continue;
+            };
+            column.clear();
+            column.extend((i0..map.rows).map(|i| {
+                let p = map.at(i, j);
+                if p > threshold {
+                    p
+                } else {
+                    0.0
+                }
+            }));
+            for (m, &p) in column.iter().enumerate() {
+                if p == 0.0 {
+                    continue;
+                }
+                let jaeger_sum = (0..=m).map(|k| column[k] * weights[m - k]).sum();
+                cells.push(Cell {
+                    row: i0 + m,
+                    col: j,
+                    pressure: p,
+                    steps: m,
+                    jaeger_sum,
+                });
+            }
+        }
+        if cells.is_empty() {
+            return Err(ModelError::invalid(
+                "pressure map",
+                0.0,
+                "has no contact cell (no pressure above the threshold)",
+            ));
+        }
+        let load = cells.iter().map(|c| c.pressure).sum::<f64>() * map.dx * map.dy;
+        Ok(ContactPatch {
+            rows: map.rows,
+            cols: map.cols,
+            dx: map.dx,
+            dy: map.dy,
+            cells,
+            load,
+        })
+    }
+
+    /// A_c = Δx Δy, m²
+    pub fn cell_area(&self) -> f64 {
+        self.dx * self.dy
+    }
+
+    /// A = N_contact A_c, m²
+    pub fn area(&self) -> f64 {
+        self.cells.len() as f64 * self.cell_area()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_telescope_to_sqrt() {
+        // Σ_{m=0..n} w(m) = √(n + ½): the uniform-column identity of model.md §3.
+        for n in 0..60 {
+            let s: f64 = (0..=n).map(jaeger_weight).sum();
+            assert!((s - (n as f64 + 0.5).sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn leading_edge_and_gaps() {
+        // Column 0: rows 1..3 with a gap at row 2; column 1: empty.
+        let map = PressureMap {
+            rows: 4,
+            cols: 2,
+            dx: 0.01,
+            dy: 0.02,
+            pressure: vec![0.0, 0.0, 1e5, 0.0, 0.0, 0.0, 2e5, 0.0],
+        };
+        let patch = ContactPatch::new(&map, 0.0).unwrap();
+        assert_eq!(patch.cells.len(), 2);
+        assert_eq!((patch.cells[0].row, patch.cells[0].steps), (1, 0));
+        assert_eq!((patch.cells[1].row, patch.cells[1].steps), (3, 2));
+        // S at row 3: 1e5·w(2) + 0·w(1) + 2e5·w(0)
+        let s = 1e5 * jaeger_weight(2) + 2e5 * jaeger_weight(0);
+        assert!((patch.cells[1].jaeger_sum - s).abs() < 1e-9);
+        assert!((patch.load - 3e5 * 0.01 * 0.02).abs() < 1e-9);
+        assert_eq!(map.flipped_rows().flipped_rows(), map);
+    }
+}

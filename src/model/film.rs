@@ -1,0 +1,420 @@
+//! The Wiese water film and its viscous friction, closed form (model.md §5).
+//!
+//! References: Wiese, Kessel, Mundl & Wies (2012), Tire Sci. Technol. 40, 124–150;
+//! Mousavi & Sandu (2020) Eqs. 5–22.
+//!
+//! Assumptions (model.md §5): Wiese's sliding-block equation is applied with v = v_s
+//! and x the distance from the column's leading edge; each wet cell is treated with
+//! its own pressure P = p_ij as if that state held from the leading edge (local
+//! similarity); the quasi-liquid layer is a floor the film never drops below.
+//!
+//! Known differences from the paper: Eq. 21 as printed has the wrong sign on its
+//! first term; [`g`] is the corrected antiderivative (see [`g_printed`] and the
+//! test that shows the difference). Eq. 8's "κ_v" is read as κ_x.
+
+use super::materials::IceWater;
+
+/// The per-cell constants of Eqs. 6–9, 11–13, 17–19, 22.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilmConstants {
+    /// κ, relative real contact area (Eq. 12)
+    pub kappa: f64,
+    /// κ_x = √κ (isotropic, Eq. 13)
+    pub kappa_x: f64,
+    /// h_∞, m (Eq. 7)
+    pub h_inf: f64,
+    /// I_m, melting index (Eq. 9)
+    pub i_m: f64,
+    /// x_ref, m (Eq. 8)
+    pub x_ref: f64,
+    /// μ_∞ (Eq. 11)
+    pub mu_inf: f64,
+    /// χ_0 = f h_QLL / h_∞ (Eq. 17)
+    pub chi0: f64,
+}
+
+/// h_QLL = (34 − 21 log10 ΔT_m) nm (Eq. 18, ΔT_m in K), in m.
+pub fn h_qll(dt_melt: f64) -> f64 {
+    (34.0 - 21.0 * dt_melt.log10()) * 1e-9
+}
+
+/// κ = 1 − exp(−3.325 P/(E* ∇z)) (Eq. 12).
+pub fn kappa(pressure: f64, e_star: f64, gradz: f64) -> f64 {
+    -(-3.325 * pressure / (e_star * gradz)).exp_m1()
+}
+
+/// ⟨D⟩ = 2 l /(∇z √π) (Eq. 6, second form), m.
+pub fn mean_contact_diameter(l: f64, gradz: f64) -> f64 {
+    2.0 * l / (gradz * std::f64::consts::PI.sqrt())
+}
+
+/// What the film stage shares across the wet cells of one evaluation: everything in
+/// Eqs. 6–9, 11, 17–18 but the cell's pressure P.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilmContext {
+    /// E* = E/(1 − ν²), Pa (Eq. 12)
+    e_star: f64,
+    /// ∇z (Eq. 12)
+    gradz: f64,
+    /// 3 η² ⟨D⟩² v² / (8 ρ_i L), so that h_∞⁴ = this · κ_x / P (Eq. 7)
+    h4_coef: f64,
+    /// π η L v² / (λ C ΔT_m²), so that I_m = this · κ_x (Eq. 9)
+    i_m_coef: f64,
+    /// (3 ρ_i L ⟨D⟩² / 8)^(1/2), so that x_ref = this /(κ_x P)^(1/2) / I_m (Eq. 8)
+    x_ref_coef: f64,
+    /// η v, for μ_∞ = η v κ /(h_∞ P) (Eq. 11)
+    eta_v: f64,
+    /// f h_QLL, m (Eqs. 17–18)
+    f_h_qll: f64,
+}
+
+impl FilmContext {
+    /// `v` = v_s (m/s), `dt_melt` = T_m − T_ice (K), `e_star` = E/(1 − ν²) (Pa),
+    /// `gradz` = ∇z, `l` (m), `f` the QLL factor.
+    pub fn new(
+        v: f64,
+        dt_melt: f64,
+        e_star: f64,
+        gradz: f64,
+        l: f64,
+        f: f64,
+        ice: &IceWater,
+    ) -> Self {
+        let IceWater {
+            density: rho,
+            conductivity: lambda,
+            specific_heat: c,
+            latent_heat: lat,
+            viscosity: eta,
+            ..
+        } = *ice;
+        let d = mean_contact_diameter(l, gradz);
+        FilmContext {
+            e_star,
+            gradz,
+            h4_coef: 3.0 * eta * eta * d * d * v * v / (8.0 * rho * lat),
+            i_m_coef: std::f64::consts::PI * eta * lat * v * v / (lambda * c * dt_melt * dt_melt),
+            x_ref_coef: (3.0 * rho * lat * d * d / 8.0).sqrt(),
+            eta_v: eta * v,
+            f_h_qll: f * h_qll(dt_melt),
+        }
+    }
+
+    /// The constants of a cell at pressure `p` (Pa).
+    pub fn at(&self, p: f64) -> FilmConstants {
+        // Eq. 12: κ = 1 − exp(−3.325 P/(E* ∇z)); Eq. 13 (isotropic): κ_x = √κ
+        let kappa = kappa(p, self.e_star, self.gradz);
+        let kappa_x = kappa.sqrt();
+        // Eq. 7: h_∞ = (3 η² κ_x ⟨D⟩² v² / (8 ρ_i L P))^(1/4)
+        let h_inf = (self.h4_coef * kappa_x / p).sqrt().sqrt();
+        // Eq. 9: I_m = π η L κ_x v² / (λ C ΔT_m²)
+        let i_m = self.i_m_coef * kappa_x;
+        // Eq. 8: x_ref = (1/I_m) (3 ρ_i L ⟨D⟩² / (8 κ_x P))^(1/2)
+        let x_ref = self.x_ref_coef / (kappa_x * p).sqrt() / i_m;
+        // Eq. 11: μ_∞ = η v κ / (h_∞ P)
+        let mu_inf = self.eta_v * kappa / (h_inf * p);
+        // Eq. 17: χ_0 = f h_QLL / h_∞
+        let chi0 = self.f_h_qll / h_inf;
+        FilmConstants {
+            kappa,
+            kappa_x,
+            h_inf,
+            i_m,
+            x_ref,
+            mu_inf,
+            chi0,
+        }
+    }
+}
+
+/// u₊ = (√(1 + 2 I_m) − 1)/I_m (Eq. 19), in the cancellation-free form 2/(√(1+2I_m)+1).
+pub fn u_plus(i_m: f64) -> f64 {
+    2.0 / ((1.0 + 2.0 * i_m).sqrt() + 1.0)
+}
+
+/// χ₂ = (1 − u₊)^(1/4) (Eq. 22), with 1 − u₊ = 2 I_m /(√(1+2I_m)+1)² (no cancellation).
+pub fn chi2(i_m: f64) -> f64 {
+    let r = (1.0 + 2.0 * i_m).sqrt() + 1.0;
+    (2.0 * i_m / (r * r)).powf(0.25)
+}
+
+/// Corrected Eq. 21 antiderivative of the regime-3 integrand (1 + 3χ⁴)/(1 − χ⁴)³:
+/// G(χ) = χ(5 − χ⁴)/(8(1 − χ⁴)²) + (3/32) ln((1+χ)/(1−χ)) + (3/16) arctan χ, 0 ≤ χ < 1.
+pub fn g(chi: f64) -> f64 {
+    let c4 = chi.powi(4);
+    let one_m = 1.0 - c4;
+    chi * (5.0 - c4) / (8.0 * one_m * one_m)
+        + 3.0 / 32.0 * (2.0 * chi.atanh())
+        + 3.0 / 16.0 * chi.atan()
+}
+
+/// Eq. 21 exactly as printed in the paper: χ(χ⁴ − 5)/(8(χ⁴ − 1)²) + (3/32) ln|(χ+1)/(χ−1)|
+/// + (3/16) arctan χ. Kept only to show, in a test, that it does not differentiate back
+/// to the integrand; the model never uses it.
+pub fn g_printed(chi: f64) -> f64 {
+    let c4 = chi.powi(4);
+    chi * (c4 - 5.0) / (8.0 * (c4 - 1.0).powi(2))
+        + 3.0 / 32.0 * ((chi + 1.0) / (chi - 1.0)).abs().ln()
+        + 3.0 / 16.0 * chi.atan()
+}
+
+/// The regime-3 integrand s/χ ds expressed in χ: (1 + 3χ⁴)/(1 − χ⁴)³.
+pub fn regime3_integrand(chi: f64) -> f64 {
+    let c4 = chi.powi(4);
+    (1.0 + 3.0 * c4) / (1.0 - c4).powi(3)
+}
+
+/// Regime 3, quasi-static: the χ in (0, 1) with ξ = χ/(1 − χ⁴).
+///
+/// Solves φ(χ) = χ + ξχ⁴ − ξ = 0 by Newton from χ = min(ξ, 1), where φ ≥ 0; φ is
+/// increasing and convex on (0, 1), so the iterates fall monotonically to the root.
+pub fn chi_quasi_static(xi: f64) -> f64 {
+    if xi <= 0.0 {
+        return 0.0;
+    }
+    let mut chi = xi.min(1.0);
+    for _ in 0..100 {
+        let c3 = chi * chi * chi;
+        let phi = chi + xi * (c3 * chi - 1.0);
+        let step = phi / (1.0 + 4.0 * xi * c3);
+        chi -= step;
+        if step <= 4.0 * f64::EPSILON * chi {
+            break;
+        }
+    }
+    chi
+}
+
+/// The film regimes of model.md §5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Regime {
+    /// Regime 1: on the quasi-liquid-layer floor, χ = χ_0
+    Floor = 1,
+    /// Regime 2: χ = u₊ ξ
+    Linear = 2,
+    /// Regime 3: quasi-static, ξ = χ/(1 − χ⁴)
+    QuasiStatic = 3,
+}
+
+/// A film profile χ(ξ) and its friction integral J(ξ) = ∫₀^ξ s/χ(s) ds.
+pub trait FilmProfile {
+    fn chi(&self, xi: f64) -> f64;
+    fn j(&self, xi: f64) -> f64;
+}
+
+/// Which of the three cases of model.md §5 a (χ_0, I_m) pair falls in, with its
+/// break points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Case {
+    /// χ_0 < χ₂: floor up to ξ₁ = χ_0/u₊, linear up to ξ₂ = χ₂/u₊, then quasi-static.
+    ThreeRegimes { xi1: f64, xi2: f64 },
+    /// χ₂ ≤ χ_0 < 1: floor up to ξ_q = χ_0/(1 − χ_0⁴), then quasi-static.
+    FloorThenQuasiStatic { xi_q: f64 },
+    /// χ_0 ≥ 1: floor everywhere.
+    FloorOnly,
+}
+
+/// The approximate (closed-form) solution of Eq. 10 with the QLL floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosedForm {
+    pub chi0: f64,
+    pub u_plus: f64,
+    pub chi2: f64,
+    case: Case,
+    /// J at the start of regime 3 (I₁ + I₂, or the floor's part in the middle case)
+    j3_start: f64,
+    /// G(χ_start), χ_start = χ₂ or χ_0
+    g3_start: f64,
+}
+
+impl ClosedForm {
+    pub fn new(i_m: f64, chi0: f64) -> ClosedForm {
+        let u = u_plus(i_m);
+        let c2 = chi2(i_m);
+        let (case, j3_start, g3_start) = if chi0 >= 1.0 {
+            (Case::FloorOnly, 0.0, 0.0)
+        } else if chi0 < c2 {
+            let xi1 = chi0 / u;
+            let xi2 = c2 / u;
+            // I₁ = χ_0/(2u₊²) (Eq. 16), I₂ = (χ₂ − χ_0)/u₊² (Eq. 20)
+            let i1 = chi0 / (2.0 * u * u);
+            let i2 = (c2 - chi0) / (u * u);
+            (Case::ThreeRegimes { xi1, xi2 }, i1 + i2, g(c2))
+        } else {
+            let xi_q = chi0 / (1.0 - chi0.powi(4));
+            (
+                Case::FloorThenQuasiStatic { xi_q },
+                xi_q * xi_q / (2.0 * chi0),
+                g(chi0),
+            )
+        };
+        ClosedForm {
+            chi0,
+            u_plus: u,
+            chi2: c2,
+            case,
+            j3_start,
+            g3_start,
+        }
+    }
+
+    pub fn regime(&self, xi: f64) -> Regime {
+        match self.case {
+            Case::FloorOnly => Regime::Floor,
+            Case::ThreeRegimes { xi1, xi2 } => {
+                if xi <= xi1 {
+                    Regime::Floor
+                } else if xi <= xi2 {
+                    Regime::Linear
+                } else {
+                    Regime::QuasiStatic
+                }
+            }
+            Case::FloorThenQuasiStatic { xi_q } => {
+                if xi <= xi_q {
+                    Regime::Floor
+                } else {
+                    Regime::QuasiStatic
+                }
+            }
+        }
+    }
+
+    /// The break points (ξ₁, ξ₂) or (ξ_q, ξ_q); None on the floor everywhere.
+    pub fn breaks(&self) -> Option<(f64, f64)> {
+        match self.case {
+            Case::FloorOnly => None,
+            Case::ThreeRegimes { xi1, xi2 } => Some((xi1, xi2)),
+            Case::FloorThenQuasiStatic { xi_q } => Some((xi_q, xi_q)),
+        }
+    }
+}
+
+impl FilmProfile for ClosedForm {
+    fn chi(&self, xi: f64) -> f64 {
+        match self.regime(xi) {
+            Regime::Floor => self.chi0,
+            Regime::Linear => self.u_plus * xi,
+            Regime::QuasiStatic => chi_quasi_static(xi),
+        }
+    }
+
+    fn j(&self, xi: f64) -> f64 {
+        match self.regime(xi) {
+            // regime 1: ξ²/(2χ_0)
+            Regime::Floor => xi * xi / (2.0 * self.chi0),
+            // regime 2: I₁ + (ξ − ξ₁)/u₊
+            Regime::Linear => {
+                let Case::ThreeRegimes { xi1, .. } = self.case else {
+                    unreachable!("the linear regime exists only in the three-regime case")
+                };
+                self.chi0 / (2.0 * self.u_plus * self.u_plus) + (xi - xi1) / self.u_plus
+            }
+            // regime 3: J_start + G(χ(ξ)) − G(χ_start)
+            Regime::QuasiStatic => self.j3_start + g(chi_quasi_static(xi)) - self.g3_start,
+        }
+    }
+}
+
+/// The mean of μ(x) = μ_∞/χ(ξ(x)) over a cell's extent [x_a, x_b] along rolling:
+/// μ_∞ · 2 x_ref (J(ξ_b) − J(ξ_a)) /(x_b − x_a) = μ_∞ · 2 (J(ξ_b) − J(ξ_a))/(ξ_b² − ξ_a²)
+/// (model.md §5; Eq. 14 is the case x_a = 0).
+pub fn mean_friction<P: FilmProfile>(c: &FilmConstants, profile: &P, x_a: f64, x_b: f64) -> f64 {
+    let xa = x_a / c.x_ref;
+    let xb = x_b / c.x_ref;
+    let ja = if xa > 0.0 { profile.j(xa.sqrt()) } else { 0.0 };
+    let jb = profile.j(xb.sqrt());
+    c.mu_inf * 2.0 * (jb - ja) / (xb - xa)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn central_diff(fun: fn(f64) -> f64, x: f64) -> f64 {
+        let h = 1e-5 * x.max(1e-3);
+        (fun(x + h) - fun(x - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn corrected_g_differentiates_to_the_integrand_and_printed_eq21_does_not() {
+        // model.md §5: only the corrected G has G' = (1 + 3χ⁴)/(1 − χ⁴)³.
+        // Central differences with h = 1e-5 χ are accurate to ~1e-9 relative here.
+        for k in 1..19 {
+            let chi = k as f64 * 0.05;
+            let want = regime3_integrand(chi);
+            let got = central_diff(g, chi);
+            assert!(
+                (got - want).abs() <= 1e-7 * want,
+                "χ = {chi}: G' = {got}, want {want}"
+            );
+            let printed = central_diff(g_printed, chi);
+            // The printed sign error shifts G' by 2 d/dχ[χ(5−χ⁴)/(8(1−χ⁴)²)] ≥ 1.25.
+            assert!(
+                (printed - want).abs() > 1.0,
+                "χ = {chi}: printed Eq. 21 gives {printed}, the integrand {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn quasi_static_inverse() {
+        for &xi in &[1e-6, 0.01, 0.3, 1.0, 3.0, 50.0, 1e4] {
+            let chi = chi_quasi_static(xi);
+            let back = chi / (1.0 - chi.powi(4));
+            assert!(
+                (back - xi).abs() <= 1e-12 * xi,
+                "ξ = {xi}: χ = {chi} gives {back}"
+            );
+            assert!(chi > 0.0 && chi < 1.0);
+        }
+    }
+
+    #[test]
+    fn closed_form_is_continuous_at_its_break_points() {
+        // χ and J are continuous at ξ₁, ξ₂ and ξ_q (model.md §5): compare the values
+        // a hair either side, 1e-9 relative apart in ξ.
+        for &(i_m, chi0) in &[
+            (0.01, 0.01),
+            (0.1, 0.2),
+            (1.0, 0.3),
+            (0.01, 0.5),
+            (10.0, 0.9),
+        ] {
+            let cf = ClosedForm::new(i_m, chi0);
+            let (b1, b2) = cf.breaks().unwrap();
+            for b in [b1, b2] {
+                let (lo, hi) = (b * (1.0 - 1e-9), b * (1.0 + 1e-9));
+                assert!(
+                    (cf.chi(lo) - cf.chi(hi)).abs() < 1e-7 * cf.chi(b),
+                    "χ jumps at {b}"
+                );
+                assert!(
+                    (cf.j(lo) - cf.j(hi)).abs() < 1e-7 * cf.j(b),
+                    "J jumps at {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn u_plus_and_chi2_stable_forms_match_eq19_and_eq22() {
+        for &i_m in &[1e-3, 0.1, 1.0, 10.0] {
+            let u19 = ((1.0 + 2.0 * i_m).sqrt() - 1.0) / i_m;
+            assert!((u_plus(i_m) - u19).abs() < 1e-12);
+            assert!((chi2(i_m) - (1.0 - u19).powf(0.25)).abs() < 1e-9);
+        }
+        // I_m → 0: u₊ → 1 − I_m/2 (series of Eq. 19), χ₂ → (I_m/2)^(1/4).
+        let i_m = 1e-12;
+        assert!((u_plus(i_m) - (1.0 - i_m / 2.0)).abs() < 1e-15);
+        assert!((chi2(i_m) / (i_m / 2.0).powf(0.25) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn kappa_is_a_fraction_and_hqll_matches_eq18() {
+        assert!((h_qll(1.0) - 34e-9).abs() < 1e-20);
+        assert!((h_qll(10.0) - 13e-9).abs() < 1e-20);
+        let k = kappa(2e5, 4.5e6, 0.35);
+        assert!((k - (1.0 - (-3.325f64 * 2e5 / (4.5e6 * 0.35)).exp())).abs() < 1e-15);
+    }
+}

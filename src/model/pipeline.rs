@@ -1,0 +1,209 @@
+//! The stages chained: map → patch → temperature field → film → friction.
+//!
+//! Each stage is a value that later stages borrow, so a caller that moves only some
+//! inputs recomputes only the stages below the first one that moved (architecture.md):
+//!
+//! | stage | depends on |
+//! |---|---|
+//! | [`ContactPatch`] | the map |
+//! | [`ThermalStage`] | patch, V, s, μ_s, β, rubber k ρ c_r, T_ice |
+//! | [`friction_stage`] | thermal stage, E, ν, ∇z, l, f, d, film solver |
+
+use super::contact::ContactPatch;
+use super::film::{FilmContext, Regime};
+use super::friction::{dry_friction, total_friction, wet_cell, FilmSolver};
+use super::inputs::{Kinematics, ModelParams, Operation};
+use super::thermal::{thermal_field, HeatSource, ThermalField};
+use super::ModelError;
+
+/// The temperature stage of one test: what does not move while only f, d, ∇z, l,
+/// E or ν do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThermalStage {
+    pub kinematics: Kinematics,
+    pub field: ThermalField,
+}
+
+impl ThermalStage {
+    pub fn new(
+        patch: &ContactPatch,
+        op: &Operation,
+        params: &ModelParams,
+    ) -> Result<ThermalStage, ModelError> {
+        params.validate()?;
+        let kinematics = op.kinematics(&params.ice)?;
+        let heat = HeatSource {
+            mu_s: params.mu_s,
+            beta: params.beta,
+            v_s: kinematics.v_s,
+            v_t: kinematics.v_t,
+            effusivity: params.rubber.effusivity(),
+        };
+        Ok(ThermalStage {
+            kinematics,
+            field: thermal_field(patch, &heat, kinematics.dt_melt),
+        })
+    }
+}
+
+/// The averages one evaluation reports (interfaces.md `simulate --json`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Mean viscous friction over wet cells (None without wet cells)
+    pub mu_visc: Option<f64>,
+    /// Dry friction (None without dry cells)
+    pub mu_dry: Option<f64>,
+    pub mu_total: f64,
+    /// A_r = A_wet / A (Eq. 28)
+    pub wet_fraction: f64,
+    pub contact_area_m2: f64,
+    pub wet_area_m2: f64,
+    /// Mean ΔT over wet cells, K
+    pub dt_wet: Option<f64>,
+    /// Mean ΔT over dry cells, K
+    pub dt_dry: Option<f64>,
+    /// Mean ΔT over all contact cells, K
+    pub dt_mean: f64,
+    pub load_from_map_n: f64,
+    pub n_contact: usize,
+    pub n_wet: usize,
+    /// Wet cells by the closed form's regime at their centre: [1, 2, 3]
+    pub regime_counts: [usize; 3],
+    /// Largest melting index over wet cells
+    pub max_i_m: Option<f64>,
+    pub kinematics: Kinematics,
+}
+
+/// Per-cell fields over the whole map grid (row-major, None off the contact patch).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CellFields {
+    pub rows: usize,
+    pub cols: usize,
+    pub pressure: Vec<Option<f64>>,
+    pub dt: Vec<Option<f64>>,
+    pub wet: Vec<Option<bool>>,
+    pub film_height: Vec<Option<f64>>,
+    pub mu_visc: Vec<Option<f64>>,
+    pub regime: Vec<Option<Regime>>,
+}
+
+/// The film and friction stage on top of a thermal stage. With `fields`, the
+/// per-cell values are written there as well.
+pub fn friction_stage(
+    patch: &ContactPatch,
+    thermal: &ThermalStage,
+    params: &ModelParams,
+    solver: &FilmSolver,
+    mut fields: Option<&mut CellFields>,
+) -> Result<Outcome, ModelError> {
+    let kin = thermal.kinematics;
+    let th = &thermal.field;
+    let rubber = &params.rubber;
+    let ctx = FilmContext::new(
+        kin.v_s,
+        kin.dt_melt,
+        rubber.reduced_modulus(),
+        params.gradz,
+        params.l,
+        params.f,
+        &params.ice,
+    );
+    let mut sum_mu = 0.0;
+    let mut regime_counts = [0usize; 3];
+    let mut max_i_m: Option<f64> = None;
+    if let Some(fl) = fields.as_deref_mut() {
+        *fl = CellFields::empty(patch);
+        for (idx, cell) in patch.cells.iter().enumerate() {
+            let at = cell.row * patch.cols + cell.col;
+            fl.pressure[at] = Some(cell.pressure);
+            fl.dt[at] = Some(th.dt[idx]);
+            fl.wet[at] = Some(false);
+        }
+    }
+    for &idx in &th.wet {
+        let cell = &patch.cells[idx];
+        let x_a = cell.steps as f64 * patch.dx;
+        let w = wet_cell(&ctx, cell.pressure, x_a, x_a + patch.dx, solver)?;
+        sum_mu += w.mu;
+        regime_counts[w.regime as usize - 1] += 1;
+        max_i_m = Some(max_i_m.map_or(w.i_m, |m: f64| m.max(w.i_m)));
+        if let Some(fl) = fields.as_deref_mut() {
+            let at = cell.row * patch.cols + cell.col;
+            fl.wet[at] = Some(true);
+            fl.film_height[at] = Some(w.h);
+            fl.mu_visc[at] = Some(w.mu);
+            fl.regime[at] = Some(w.regime);
+        }
+    }
+    let n = patch.cells.len();
+    let n_wet = th.wet.len();
+    let wet_fraction = n_wet as f64 / n as f64;
+    let mu_visc = (n_wet > 0).then(|| sum_mu / n_wet as f64);
+    let mu_dry = match (th.dry_mean_dt_per_vs, th.dry_mean_p) {
+        (Some(s), Some(p)) => Some(dry_friction(
+            params.ice.conductivity,
+            rubber.conductivity,
+            s,
+            params.d,
+            p,
+        )),
+        _ => None,
+    };
+    Ok(Outcome {
+        mu_visc,
+        mu_dry,
+        mu_total: total_friction(wet_fraction, mu_visc, mu_dry),
+        wet_fraction,
+        contact_area_m2: patch.area(),
+        wet_area_m2: n_wet as f64 * patch.cell_area(),
+        dt_wet: th.wet_mean_dt,
+        dt_dry: th.dry_mean_dt,
+        dt_mean: th.mean_dt,
+        load_from_map_n: patch.load,
+        n_contact: n,
+        n_wet,
+        regime_counts,
+        max_i_m,
+        kinematics: kin,
+    })
+}
+
+impl CellFields {
+    fn empty(patch: &ContactPatch) -> CellFields {
+        let n = patch.rows * patch.cols;
+        CellFields {
+            rows: patch.rows,
+            cols: patch.cols,
+            pressure: vec![None; n],
+            dt: vec![None; n],
+            wet: vec![None; n],
+            film_height: vec![None; n],
+            mu_visc: vec![None; n],
+            regime: vec![None; n],
+        }
+    }
+}
+
+/// One whole forward evaluation, map patch to μ_total.
+pub fn evaluate(
+    patch: &ContactPatch,
+    op: &Operation,
+    params: &ModelParams,
+    solver: &FilmSolver,
+) -> Result<Outcome, ModelError> {
+    let thermal = ThermalStage::new(patch, op, params)?;
+    friction_stage(patch, &thermal, params, solver, None)
+}
+
+/// A forward evaluation that also returns every cell field (for maps and pictures).
+pub fn evaluate_fields(
+    patch: &ContactPatch,
+    op: &Operation,
+    params: &ModelParams,
+    solver: &FilmSolver,
+) -> Result<(Outcome, CellFields), ModelError> {
+    let thermal = ThermalStage::new(patch, op, params)?;
+    let mut fields = CellFields::default();
+    let out = friction_stage(patch, &thermal, params, solver, Some(&mut fields))?;
+    Ok((out, fields))
+}

@@ -1,0 +1,4 @@
+//! Results out: per-cell fields as CSV and pictures.
+
+pub mod fields;
+pub mod plot;

@@ -1,0 +1,164 @@
+//! Pictures of cell fields (the paper's Figs. 8–17): SVG heat maps with a colour
+//! scale and units, cropped to the contact patch with one cell of margin; the
+//! leading edge is at the top, rolling runs downward.
+
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+
+/// A field on the map grid (row-major, None off the patch).
+#[derive(Debug, Clone, Copy)]
+pub struct Grid<'a, T> {
+    pub rows: usize,
+    pub cols: usize,
+    /// Δx along rolling (rows), m
+    pub dx: f64,
+    /// Δy across (columns), m
+    pub dy: f64,
+    pub values: &'a [Option<T>],
+}
+
+/// The row and column ranges holding any value, widened by one cell.
+fn extent<T>(g: &Grid<T>) -> (usize, usize, usize, usize) {
+    let mut r = (usize::MAX, 0);
+    let mut c = (usize::MAX, 0);
+    for i in 0..g.rows {
+        for j in 0..g.cols {
+            if g.values[i * g.cols + j].is_some() {
+                r = (r.0.min(i), r.1.max(i));
+                c = (c.0.min(j), c.1.max(j));
+            }
+        }
+    }
+    if r.0 == usize::MAX {
+        return (0, g.rows, 0, g.cols);
+    }
+    (
+        r.0.saturating_sub(1),
+        (r.1 + 2).min(g.rows),
+        c.0.saturating_sub(1),
+        (c.1 + 2).min(g.cols),
+    )
+}
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn draw_cells<T: Copy, DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    g: &Grid<T>,
+    colour: impl Fn(T) -> RGBColor,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (r0, r1, c0, c1) = extent(g);
+    let mm = |n: usize, h: f64| n as f64 * h * 1e3;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(56)
+        .build_cartesian_2d(mm(c0, g.dy)..mm(c1, g.dy), mm(r1, g.dx)..mm(r0, g.dx))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("across the patch, y (mm)")
+        .y_desc("along rolling from the leading edge, x (mm)")
+        .draw()?;
+    let mut rects = Vec::new();
+    for i in r0..r1 {
+        for j in c0..c1 {
+            if let Some(v) = g.values[i * g.cols + j] {
+                rects.push(Rectangle::new(
+                    [
+                        (mm(j, g.dy), mm(i, g.dx)),
+                        (mm(j + 1, g.dy), mm(i + 1, g.dx)),
+                    ],
+                    colour(v).filled(),
+                ));
+            }
+        }
+    }
+    chart.draw_series(rects)?;
+    Ok(())
+}
+
+/// A heat map of a numeric field with a colour bar labelled `unit`.
+pub fn heatmap_svg(title: &str, unit: &str, g: &Grid<f64>) -> DrawResult<String> {
+    let (mut lo, mut hi) = g
+        .values
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    if hi - lo <= 1e-12 * hi.abs().max(1e-300) {
+        let pad = if hi == 0.0 { 1.0 } else { 0.01 * hi.abs() };
+        (lo, hi) = (lo - pad, hi + pad);
+    }
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 620)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (main, bar) = root.split_horizontally(640);
+        draw_cells(&main, title, g, |v| {
+            ViridisRGB::get_color_normalized(v, lo, hi)
+        })?;
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(42)
+            .margin_bottom(52)
+            .margin_right(8)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..1.0, lo..hi)?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(unit)
+            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .draw()?;
+        let steps = 128;
+        cb.draw_series((0..steps).map(|k| {
+            let a = lo + (hi - lo) * k as f64 / steps as f64;
+            let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                ViridisRGB::get_color_normalized(a, lo, hi).filled(),
+            )
+        }))?;
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// Wet (blue) and dry (sand) cells, with a legend and the counts.
+pub fn wet_dry_svg(title: &str, g: &Grid<bool>) -> DrawResult<String> {
+    let wet = RGBColor(33, 102, 172);
+    let dry = RGBColor(224, 196, 140);
+    let n_wet = g.values.iter().flatten().filter(|w| **w).count();
+    let n_dry = g.values.iter().flatten().filter(|w| !**w).count();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 620)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (main, legend) = root.split_horizontally(640);
+        draw_cells(&main, title, g, |w| if w { wet } else { dry })?;
+        let style = ("sans-serif", 15).into_font();
+        for (k, (colour, label)) in [
+            (wet, format!("wet: {n_wet}")),
+            (dry, format!("dry: {n_dry}")),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let y = 80 + 30 * k as i32;
+            legend.draw(&Rectangle::new([(8, y), (26, y + 18)], colour.filled()))?;
+            legend.draw(&Text::new(label, (32, y + 2), style.clone()))?;
+        }
+        legend.draw(&Text::new("cells", (8, 150), style))?;
+        root.present()?;
+    }
+    Ok(svg)
+}
