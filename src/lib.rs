@@ -13,3 +13,4 @@ pub mod cli;
 pub mod io;
 pub mod model;
 pub mod report;
+pub mod synth;

@@ -2,6 +2,7 @@
 //! (0 done, 1 a failure it explains, 2 bad usage — interfaces.md).
 
 pub mod simulate;
+pub mod synth_map;
 
 use crate::io::IoError;
 use crate::model::ModelError;
@@ -34,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// Run the forward model on one pressure map.
     Simulate(simulate::SimulateArgs),
+    /// Write one synthetic contact-pressure map as a Tekscan export.
+    SynthMap(synth_map::SynthMapArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -41,6 +44,7 @@ pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(&args),
+        Command::SynthMap(args) => synth_map::run(&args),
     };
     match result {
         Ok(()) => 0,

@@ -1,0 +1,5 @@
+//! Synthetic data with known truth: contact patches written as Tekscan exports.
+//!
+//! Everything here is labelled synthetic wherever it is written.
+
+pub mod patch;
