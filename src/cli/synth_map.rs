@@ -66,7 +66,13 @@ pub fn run(a: &SynthMapArgs) -> Result<(), CliError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let kpa = pressure_unit("kPa").expect("kPa is a known unit");
-    let text = to_export_text(&[map], kpa, &name, "3150 (SYNTHETIC: atiim synth-map)");
+    let text = to_export_text(
+        &[map],
+        kpa,
+        &name,
+        "3150 (SYNTHETIC: atiim synth-map)",
+        a.threshold_kpa,
+    );
     write_atomic(&a.out, text.as_bytes())?;
     eprintln!("wrote synthetic map {}", a.out.display());
     Ok(())

@@ -404,13 +404,15 @@ impl TekscanExport {
 }
 
 /// Writes maps as a Tekscan export in `unit` (one frame per map, all of the same
-/// grid), zero pressures as blanks. `file_name` goes in the FILENAME key. No clock
+/// grid), zero pressures as blanks. `file_name` goes in the FILENAME key and
+/// `noise_threshold` (in `unit`, recorded only) in NOISE_THRESHOLD. No clock
 /// is written: the same maps give the same bytes.
 pub fn to_export_text(
     maps: &[PressureMap],
     unit: PressureUnit,
     file_name: &str,
     sensor: &str,
+    noise_threshold: f64,
 ) -> String {
     let m0 = &maps[0];
     let mut s = String::new();
@@ -425,7 +427,7 @@ pub fn to_export_text(
     let _ = writeln!(s, "ROW_SPACING {:.6} cm", cm(m0.dx));
     let _ = writeln!(s, "COL_SPACING {:.6} cm", cm(m0.dy));
     let _ = writeln!(s, "SENSEL_AREA {:.6} cm2", cm(m0.dx) * cm(m0.dy));
-    let _ = writeln!(s, "NOISE_THRESHOLD 0");
+    let _ = writeln!(s, "NOISE_THRESHOLD {noise_threshold}");
     let _ = writeln!(s, "SCALE_FACTOR 1");
     let _ = writeln!(s, "EXPONENT 1");
     let _ = writeln!(s, "START_FRAME 1");
