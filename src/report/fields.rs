@@ -44,6 +44,7 @@ pub fn write_fields(
         Ok(())
     };
     let num = |x: f64| format!("{x:e}");
+    let contact: Vec<bool> = fields.pressure.iter().map(Option::is_some).collect();
     let picture = |r: Result<String, Box<dyn std::error::Error>>, name: &str| {
         r.map_err(|e| IoError::in_file(&dir.join(name), format!("cannot draw: {e}")))
     };
@@ -90,6 +91,7 @@ pub fn write_fields(
                     dx,
                     dy,
                     values: &scaled,
+                    contact: &contact,
                 },
             ),
             name,
@@ -109,6 +111,7 @@ pub fn write_fields(
                 dx,
                 dy,
                 values: &fields.wet,
+                contact: &contact,
             },
         ),
         "wet",

@@ -1,6 +1,7 @@
 //! Pictures of cell fields (the paper's Figs. 8–17): SVG heat maps with a colour
 //! scale and units, cropped to the contact patch with one cell of margin; the
-//! leading edge is at the top, rolling runs downward.
+//! leading edge is at the top, rolling runs downward; contact cells where a field
+//! is undefined (the film on a dry cell) are grey.
 
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
@@ -15,6 +16,9 @@ pub struct Grid<'a, T> {
     /// Δy across (columns), m
     pub dy: f64,
     pub values: &'a [Option<T>],
+    /// The contact patch (true where in contact): sets the crop, and contact cells
+    /// without a value are drawn grey (e.g. dry cells on a film map).
+    pub contact: &'a [bool],
 }
 
 /// The row and column ranges holding any value, widened by one cell.
@@ -23,7 +27,7 @@ fn extent<T>(g: &Grid<T>) -> (usize, usize, usize, usize) {
     let mut c = (usize::MAX, 0);
     for i in 0..g.rows {
         for j in 0..g.cols {
-            if g.values[i * g.cols + j].is_some() {
+            if g.contact[i * g.cols + j] {
                 r = (r.0.min(i), r.1.max(i));
                 c = (c.0.min(j), c.1.max(j));
             }
@@ -63,24 +67,34 @@ where
         .configure_mesh()
         .disable_mesh()
         .x_desc("across the patch, y (mm)")
-        .y_desc("along rolling from the leading edge, x (mm)")
+        .y_desc("along rolling, x (mm): leading edge at the top")
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
         .draw()?;
     let mut rects = Vec::new();
     for i in r0..r1 {
         for j in c0..c1 {
-            if let Some(v) = g.values[i * g.cols + j] {
-                rects.push(Rectangle::new(
-                    [
-                        (mm(j, g.dy), mm(i, g.dx)),
-                        (mm(j + 1, g.dy), mm(i + 1, g.dx)),
-                    ],
-                    colour(v).filled(),
-                ));
-            }
+            let fill = match g.values[i * g.cols + j] {
+                Some(v) => colour(v),
+                None if g.contact[i * g.cols + j] => RGBColor(215, 215, 215),
+                None => continue,
+            };
+            rects.push(Rectangle::new(
+                [
+                    (mm(j, g.dy), mm(i, g.dx)),
+                    (mm(j + 1, g.dy), mm(i + 1, g.dx)),
+                ],
+                fill.filled(),
+            ));
         }
     }
     chart.draw_series(rects)?;
     Ok(())
+}
+
+/// Decimals that resolve about a hundredth of the colour range.
+fn tick_digits(range: f64) -> usize {
+    (2.0 - range.log10().floor()).clamp(0.0, 12.0) as usize
 }
 
 /// A heat map of a numeric field with a colour bar labelled `unit`.
@@ -110,14 +124,17 @@ pub fn heatmap_svg(title: &str, unit: &str, g: &Grid<f64>) -> DrawResult<String>
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(42)
             .margin_bottom(52)
-            .margin_right(8)
-            .y_label_area_size(64)
+            .margin_right(4)
+            .y_label_area_size(84)
             .build_cartesian_2d(0.0..1.0, lo..hi)?;
+        let digits = tick_digits(hi - lo);
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_desc(unit)
-            .y_label_formatter(&|v| format!("{v:.3e}"))
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 15))
+            .y_label_formatter(&|v| format!("{v:.digits$}"))
             .draw()?;
         let steps = 128;
         cb.draw_series((0..steps).map(|k| {
@@ -157,7 +174,6 @@ pub fn wet_dry_svg(title: &str, g: &Grid<bool>) -> DrawResult<String> {
             legend.draw(&Rectangle::new([(8, y), (26, y + 18)], colour.filled()))?;
             legend.draw(&Text::new(label, (32, y + 2), style.clone()))?;
         }
-        legend.draw(&Text::new("cells", (8, 150), style))?;
         root.present()?;
     }
     Ok(svg)

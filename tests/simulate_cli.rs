@@ -1,0 +1,208 @@
+//! `atiim simulate` as a user runs it (interfaces.md): the JSON keys, where each
+//! input comes from, the error for a missing one, and `--out`.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atiim-sim-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn simulate(extra: &[&str]) -> Output {
+    simulate_on("B", "-1", extra)
+}
+
+fn simulate_on(tire: &str, ice_temp_c: &str, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .arg("simulate")
+        .arg("--map")
+        .arg(root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv"))
+        .arg("--compounds")
+        .arg(root().join("datasets/materials/compounds.toml"))
+        .args([
+            "--tire",
+            tire,
+            "--speed",
+            "5",
+            "--slip",
+            "0.1",
+            "--ice-temp",
+            ice_temp_c,
+        ])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> Value {
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn json_has_the_interface_keys_and_consistent_values() {
+    let v = json(&simulate(&[
+        "--f", "0.1", "--d", "2e-3", "--json", "--load", "4000",
+    ]));
+    for key in [
+        "mu_visc",
+        "mu_dry",
+        "mu_total",
+        "wet_fraction",
+        "contact_area_m2",
+        "wet_area_m2",
+        "dT_wet_C",
+        "dT_dry_C",
+        "load_from_map_N",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    // Eq. 27 from the printed parts, to the printed precision (JSON keeps f64).
+    let a_r = v["wet_fraction"].as_f64().unwrap();
+    let total = a_r * v["mu_visc"].as_f64().unwrap() + (1.0 - a_r) * v["mu_dry"].as_f64().unwrap();
+    assert!((v["mu_total"].as_f64().unwrap() - total).abs() < 1e-15);
+    // The shipped map is synthetic at 4 kN: Σp·A within 1 % (sensor noise).
+    assert!((v["load_from_map_N"].as_f64().unwrap() - 4000.0).abs() < 40.0);
+    assert_eq!(v["input_sources"]["gradz"], "compound");
+    assert_eq!(v["input_sources"]["mu_s"], "default");
+}
+
+#[test]
+fn a_missing_input_is_an_error_that_names_it() {
+    let out = simulate(&["--d", "2e-3"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("input `f` is not given"), "{err}");
+}
+
+#[test]
+fn flags_override_params_which_override_the_compound() {
+    let dir = scratch("params");
+    let params = dir.join("params.toml");
+    std::fs::write(&params, "[tire.B]\nf = 0.2\nd = 3e-3\ngradz = 0.5\n").unwrap();
+    let p = params.to_str().unwrap();
+    let v = json(&simulate(&["--params", p, "--d", "1e-3", "--json"]));
+    assert_eq!(v["inputs"]["f"], 0.2);
+    assert_eq!(v["inputs"]["d"], 1e-3);
+    assert_eq!(v["inputs"]["gradz"], 0.5);
+    assert_eq!(v["input_sources"]["d"], "flag");
+    assert_eq!(v["input_sources"]["gradz"], "params");
+    assert_eq!(v["input_sources"]["l"], "compound");
+    // μ_dry ∝ 1/d exactly: halving d from 2e-3 to 1e-3 doubles it.
+    let v2 = json(&simulate(&["--params", p, "--d", "2e-3", "--json"]));
+    let ratio = v["mu_dry"].as_f64().unwrap() / v2["mu_dry"].as_f64().unwrap();
+    assert!((ratio - 2.0).abs() < 1e-12);
+    // A params file with an unknown input names the key and its line.
+    std::fs::write(&params, "[tire.B]\nf = 0.2\nfoo = 1.0\n").unwrap();
+    let out = simulate(&["--params", p]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("params.toml:3: tire.B.foo: unknown model input"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_compounds_and_unknown_tire_are_named() {
+    let dir = scratch("compounds");
+    let bad = dir.join("compounds.toml");
+    let text = std::fs::read_to_string(root().join("datasets/materials/compounds.toml")).unwrap();
+    std::fs::write(
+        &bad,
+        text.replacen("conductivity_W_mK = 0.3", "conductivity_W_mk = 0.3", 1),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args([
+            "simulate",
+            "--tire",
+            "B",
+            "--speed",
+            "5",
+            "--slip",
+            "0.1",
+            "--ice-temp",
+            "-1",
+            "--f",
+            "0.1",
+            "--d",
+            "2e-3",
+        ])
+        .arg("--map")
+        .arg(root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv"))
+        .arg("--compounds")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("compounds.toml:19:") && err.contains("conductivity_W_mk"),
+        "{err}"
+    );
+    let out = simulate_on("Z", "-1", &["--f", "0.1", "--d", "2e-3"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown tire `Z` (known: B, C, G)"), "{err}");
+    // Ice at the melting point is outside the model: named, exit 1.
+    let out = simulate_on("B", "0", &["--f", "0.1", "--d", "2e-3"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ice_temp_C"));
+}
+
+#[test]
+fn out_writes_every_field_as_csv_and_picture() {
+    let dir = scratch("out");
+    let out = simulate(&["--f", "0.1", "--d", "2e-3", "--out", dir.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "pressure_kPa",
+        "temperature_rise_K",
+        "film_height_nm",
+        "mu_visc",
+        "wet",
+    ] {
+        let csv = std::fs::read_to_string(dir.join(format!("{f}.csv"))).unwrap();
+        assert_eq!(csv.lines().count(), 44, "{f}.csv has one line per map row");
+        let svg = std::fs::read_to_string(dir.join(format!("{f}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("<rect"), "{f}.svg");
+    }
+    // cells.csv: one line per contact cell; its wet count equals the summary's.
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let cells = std::fs::read_to_string(dir.join("cells.csv")).unwrap();
+    let rows: Vec<&str> = cells.lines().skip(1).collect();
+    assert_eq!(
+        rows.len() as u64,
+        summary["n_contact_cells"].as_u64().unwrap()
+    );
+    let wet = rows
+        .iter()
+        .filter(|r| r.split(',').nth(6) == Some("1"))
+        .count();
+    assert_eq!(wet as u64, summary["n_wet_cells"].as_u64().unwrap());
+    // No temporary file is left behind.
+    assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .contains(".tmp-")));
+}
