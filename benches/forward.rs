@@ -1,1 +1,138 @@
-fn main() {}
+//! The forward model's speed (criterion). The calibration calls it thousands of
+//! times, so the figure that matters is one whole evaluation, map to μ_total, on a
+//! realistic wet map: 44 × 52 sensels, about 370 contact cells, ~70 % of them wet.
+
+use atiim::model::contact::ContactPatch;
+use atiim::model::film_ode::OdeSettings;
+use atiim::model::friction::FilmSolver;
+use atiim::model::inputs::{ModelParams, Operation};
+use atiim::model::materials::{IceWater, Rubber};
+use atiim::model::pipeline::{evaluate, friction_stage, ThermalStage};
+use atiim::synth::patch::{synthetic_map, PatchSpec};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+
+fn params() -> ModelParams {
+    ModelParams {
+        // Table 1, tire B
+        rubber: Rubber {
+            density: 1103.0,
+            conductivity: 0.3,
+            specific_heat: 1871.0,
+            youngs_modulus: 3.3783e6,
+            poisson: 0.5,
+        },
+        ice: IceWater::default(),
+        f: 0.1,
+        d: 2e-3,
+        gradz: 0.35,
+        l: 6.5e-6,
+        mu_s: 0.1,
+        beta: 1.0,
+    }
+}
+
+fn forward(c: &mut Criterion) {
+    let map = synthetic_map(&PatchSpec {
+        noise_rel: 0.03,
+        threshold: 3e3,
+        seed: 7,
+        ..PatchSpec::clean(4000.0, 144.8e3, 0.08)
+    });
+    let p = params();
+    // 5 m/s at 8 % slip on −1 °C ice: the spec's wet example.
+    let wet_op = Operation::from_celsius(5.0, 0.08, -1.0);
+    let rig_op = Operation::from_celsius(0.06, 0.08, -1.0);
+    let patch = ContactPatch::new(&map, 0.0).unwrap();
+    let o = evaluate(&patch, &wet_op, &p, &FilmSolver::Approx).unwrap();
+    eprintln!(
+        "bench map: {} × {}, {} contact cells, {} wet ({:.1} %), regimes {:?}, μ_total {:.4}",
+        map.rows,
+        map.cols,
+        o.n_contact,
+        o.n_wet,
+        100.0 * o.wet_fraction,
+        o.regime_counts,
+        o.mu_total
+    );
+    let mut g = c.benchmark_group("forward");
+    g.bench_function("map_to_mu_total_wet", |b| {
+        b.iter(|| {
+            let patch = ContactPatch::new(black_box(&map), 0.0).unwrap();
+            evaluate(
+                &patch,
+                black_box(&wet_op),
+                black_box(&p),
+                &FilmSolver::Approx,
+            )
+            .unwrap()
+            .mu_total
+        })
+    });
+    g.bench_function("patch_to_mu_total_wet", |b| {
+        b.iter(|| {
+            evaluate(
+                black_box(&patch),
+                black_box(&wet_op),
+                black_box(&p),
+                &FilmSolver::Approx,
+            )
+            .unwrap()
+            .mu_total
+        })
+    });
+    g.bench_function("patch_to_mu_total_dry_rig", |b| {
+        b.iter(|| {
+            evaluate(
+                black_box(&patch),
+                black_box(&rig_op),
+                black_box(&p),
+                &FilmSolver::Approx,
+            )
+            .unwrap()
+            .mu_total
+        })
+    });
+    g.bench_function("contact_patch_only", |b| {
+        b.iter(|| ContactPatch::new(black_box(&map), 0.0).unwrap().cells.len())
+    });
+    let thermal = ThermalStage::new(&patch, &wet_op, &p).unwrap();
+    g.bench_function("thermal_stage_only", |b| {
+        b.iter(|| {
+            ThermalStage::new(black_box(&patch), black_box(&wet_op), black_box(&p))
+                .unwrap()
+                .field
+                .wet
+                .len()
+        })
+    });
+    g.bench_function("film_and_friction_cached_thermal", |b| {
+        b.iter(|| {
+            friction_stage(
+                black_box(&patch),
+                black_box(&thermal),
+                black_box(&p),
+                &FilmSolver::Approx,
+                None,
+            )
+            .unwrap()
+            .mu_total
+        })
+    });
+    g.sample_size(10);
+    g.bench_function("patch_to_mu_total_wet_ode", |b| {
+        b.iter(|| {
+            evaluate(
+                black_box(&patch),
+                &wet_op,
+                &p,
+                &FilmSolver::Ode(OdeSettings::default()),
+            )
+            .unwrap()
+            .mu_total
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, forward);
+criterion_main!(benches);

@@ -135,7 +135,7 @@ pub fn u_plus(i_m: f64) -> f64 {
 /// χ₂ = (1 − u₊)^(1/4) (Eq. 22), with 1 − u₊ = 2 I_m /(√(1+2I_m)+1)² (no cancellation).
 pub fn chi2(i_m: f64) -> f64 {
     let r = (1.0 + 2.0 * i_m).sqrt() + 1.0;
-    (2.0 * i_m / (r * r)).powf(0.25)
+    (2.0 * i_m / (r * r)).sqrt().sqrt()
 }
 
 /// Corrected Eq. 21 antiderivative of the regime-3 integrand (1 + 3χ⁴)/(1 − χ⁴)³:
@@ -164,21 +164,56 @@ pub fn regime3_integrand(chi: f64) -> f64 {
     (1.0 + 3.0 * c4) / (1.0 - c4).powi(3)
 }
 
+/// G(χ_b) − G(χ_a) for 0 ≤ χ_a ≤ χ_b < 1, with one logarithm and one arctangent:
+/// atanh b − atanh a = ½ ln(1 + 2(b − a)/((1 − b)(1 + a))) and
+/// arctan b − arctan a = arctan((b − a)/(1 + ab)) — exact identities for these
+/// arguments, and free of the cancellation of subtracting two large G values.
+pub fn g_difference(a: f64, b: f64) -> f64 {
+    let rational = |c: f64| {
+        let c4 = c * c * c * c;
+        let one_m = 1.0 - c4;
+        c * (5.0 - c4) / (8.0 * one_m * one_m)
+    };
+    let d = b - a;
+    rational(b) - rational(a)
+        + 3.0 / 32.0 * (2.0 * d / ((1.0 - b) * (1.0 + a))).ln_1p()
+        + 3.0 / 16.0 * (d / (1.0 + a * b)).atan()
+}
+
 /// Regime 3, quasi-static: the χ in (0, 1) with ξ = χ/(1 − χ⁴).
 ///
-/// Solves φ(χ) = χ + ξχ⁴ − ξ = 0 by Newton from χ = min(ξ, 1), where φ ≥ 0; φ is
-/// increasing and convex on (0, 1), so the iterates fall monotonically to the root.
+/// Solves φ(χ) = χ + ξχ⁴ − ξ = 0 (φ increasing on (0, 1), one root) by Newton from
+/// a starting value within a few per cent of the root: the series χ = ξ − ξ⁵ + 4ξ⁹
+/// for small ξ, χ = 1 − u/4 − u²/32 (u = 1/ξ) for large ξ, and a line between the
+/// two in between. Three or four steps then reach rounding.
 pub fn chi_quasi_static(xi: f64) -> f64 {
     if xi <= 0.0 {
         return 0.0;
     }
-    let mut chi = xi.min(1.0);
+    let small = |x: f64| {
+        let x4 = x * x * x * x;
+        x * (1.0 - x4 + 4.0 * x4 * x4)
+    };
+    let large = |x: f64| {
+        let u = 1.0 / x;
+        1.0 - u / 4.0 - u * u / 32.0
+    };
+    let mut chi = if xi <= 0.5 {
+        small(xi)
+    } else if xi >= 2.0 {
+        large(xi)
+    } else {
+        let (lo, hi) = (small(0.5), large(2.0));
+        lo + (hi - lo) * (xi - 0.5) / 1.5
+    };
     for _ in 0..100 {
         let c3 = chi * chi * chi;
         let phi = chi + xi * (c3 * chi - 1.0);
         let step = phi / (1.0 + 4.0 * xi * c3);
         chi -= step;
-        if step <= 4.0 * f64::EPSILON * chi {
+        // Newton converges quadratically here: once a step is below 1e-9 χ, the
+        // next would be below ~1e-18 χ, so the iterate is exact to rounding.
+        if step.abs() <= 1e-9 * chi {
             break;
         }
     }
@@ -200,6 +235,10 @@ pub enum Regime {
 pub trait FilmProfile {
     fn chi(&self, xi: f64) -> f64;
     fn j(&self, xi: f64) -> f64;
+    /// J(ξ_b) − J(ξ_a); a profile may compute it without either end's constant.
+    fn j_between(&self, xi_a: f64, xi_b: f64) -> f64 {
+        self.j(xi_b) - self.j(xi_a)
+    }
 }
 
 /// Which of the three cases of model.md §5 a (χ_0, I_m) pair falls in, with its
@@ -223,15 +262,15 @@ pub struct ClosedForm {
     case: Case,
     /// J at the start of regime 3 (I₁ + I₂, or the floor's part in the middle case)
     j3_start: f64,
-    /// G(χ_start), χ_start = χ₂ or χ_0
-    g3_start: f64,
+    /// χ where regime 3 starts: χ₂, or χ_0 in the middle case
+    chi3_start: f64,
 }
 
 impl ClosedForm {
     pub fn new(i_m: f64, chi0: f64) -> ClosedForm {
         let u = u_plus(i_m);
         let c2 = chi2(i_m);
-        let (case, j3_start, g3_start) = if chi0 >= 1.0 {
+        let (case, j3_start, chi3_start) = if chi0 >= 1.0 {
             (Case::FloorOnly, 0.0, 0.0)
         } else if chi0 < c2 {
             let xi1 = chi0 / u;
@@ -239,13 +278,13 @@ impl ClosedForm {
             // I₁ = χ_0/(2u₊²) (Eq. 16), I₂ = (χ₂ − χ_0)/u₊² (Eq. 20)
             let i1 = chi0 / (2.0 * u * u);
             let i2 = (c2 - chi0) / (u * u);
-            (Case::ThreeRegimes { xi1, xi2 }, i1 + i2, g(c2))
+            (Case::ThreeRegimes { xi1, xi2 }, i1 + i2, c2)
         } else {
             let xi_q = chi0 / (1.0 - chi0.powi(4));
             (
                 Case::FloorThenQuasiStatic { xi_q },
                 xi_q * xi_q / (2.0 * chi0),
-                g(chi0),
+                chi0,
             )
         };
         ClosedForm {
@@ -254,7 +293,7 @@ impl ClosedForm {
             chi2: c2,
             case,
             j3_start,
-            g3_start,
+            chi3_start,
         }
     }
 
@@ -311,7 +350,16 @@ impl FilmProfile for ClosedForm {
                 self.chi0 / (2.0 * self.u_plus * self.u_plus) + (xi - xi1) / self.u_plus
             }
             // regime 3: J_start + G(χ(ξ)) − G(χ_start)
-            Regime::QuasiStatic => self.j3_start + g(chi_quasi_static(xi)) - self.g3_start,
+            Regime::QuasiStatic => self.j3_start + g(chi_quasi_static(xi)) - g(self.chi3_start),
+        }
+    }
+
+    /// Both ends in regime 3: G(χ(ξ_b)) − G(χ(ξ_a)), the regime's start cancels.
+    fn j_between(&self, xi_a: f64, xi_b: f64) -> f64 {
+        if self.regime(xi_a) == Regime::QuasiStatic {
+            g_difference(chi_quasi_static(xi_a), chi_quasi_static(xi_b))
+        } else {
+            self.j(xi_b) - self.j(xi_a)
         }
     }
 }
@@ -322,9 +370,7 @@ impl FilmProfile for ClosedForm {
 pub fn mean_friction<P: FilmProfile>(c: &FilmConstants, profile: &P, x_a: f64, x_b: f64) -> f64 {
     let xa = x_a / c.x_ref;
     let xb = x_b / c.x_ref;
-    let ja = if xa > 0.0 { profile.j(xa.sqrt()) } else { 0.0 };
-    let jb = profile.j(xb.sqrt());
-    c.mu_inf * 2.0 * (jb - ja) / (xb - xa)
+    c.mu_inf * 2.0 * profile.j_between(xa.sqrt(), xb.sqrt()) / (xb - xa)
 }
 
 #[cfg(test)]
@@ -358,8 +404,29 @@ mod tests {
     }
 
     #[test]
+    fn g_difference_equals_the_difference_of_g() {
+        // Same function, fewer transcendentals: agree to 1e-13 of the larger G.
+        for &(a, b) in &[
+            (0.0, 0.3),
+            (0.2, 0.21),
+            (0.5, 0.9),
+            (0.9, 0.999),
+            (0.7, 0.7),
+        ] {
+            let want = g(b) - g(a);
+            let got = g_difference(a, b);
+            assert!(
+                (got - want).abs() <= 1e-13 * g(b).abs().max(1.0),
+                "({a}, {b}): {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
     fn quasi_static_inverse() {
-        for &xi in &[1e-6, 0.01, 0.3, 1.0, 3.0, 50.0, 1e4] {
+        for &xi in &[
+            1e-6, 0.01, 0.3, 0.5, 0.51, 0.8, 1.0, 1.99, 2.0, 3.0, 50.0, 1e4,
+        ] {
             let chi = chi_quasi_static(xi);
             let back = chi / (1.0 - chi.powi(4));
             assert!(
@@ -399,7 +466,7 @@ mod tests {
 
     #[test]
     fn u_plus_and_chi2_stable_forms_match_eq19_and_eq22() {
-        for &i_m in &[1e-3, 0.1, 1.0, 10.0] {
+        for &i_m in &[1e-3f64, 0.1, 1.0, 10.0] {
             let u19 = ((1.0 + 2.0 * i_m).sqrt() - 1.0) / i_m;
             assert!((u_plus(i_m) - u19).abs() < 1e-12);
             assert!((chi2(i_m) - (1.0 - u19).powf(0.25)).abs() < 1e-9);

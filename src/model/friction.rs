@@ -29,7 +29,7 @@ pub enum FilmSolver {
 pub struct WetCell {
     /// Mean viscous friction over the cell's extent, –
     pub mu: f64,
-    /// Film height at the cell centre h = h_∞ χ(ξ(x_c)), m
+    /// Film height at the cell centre h = h_∞ χ(ξ(x_c)), m (NaN unless asked for)
     pub h: f64,
     /// The closed form's regime at the cell centre
     pub regime: Regime,
@@ -38,30 +38,36 @@ pub struct WetCell {
 }
 
 /// The film and mean viscous friction of a wet cell spanning [x_a, x_b] from its
-/// column's leading edge, at pressure `p`.
+/// column's leading edge, at pressure `p`. The film height costs one more inversion
+/// of regime 3; without `with_height` it is left NaN (the hot path of a fit).
 pub fn wet_cell(
     ctx: &FilmContext,
     p: f64,
     x_a: f64,
     x_b: f64,
     solver: &FilmSolver,
+    with_height: bool,
 ) -> Result<WetCell, ModelError> {
     let c: FilmConstants = ctx.at(p);
     let x_c = 0.5 * (x_a + x_b);
     let xi_c = (x_c / c.x_ref).sqrt();
     let cf = ClosedForm::new(c.i_m, c.chi0);
     let regime = cf.regime(xi_c);
-    let (mu, chi_c) = match solver {
-        FilmSolver::Approx => (mean_friction(&c, &cf, x_a, x_b), cf.chi(xi_c)),
+    let height = |chi: f64| if with_height { c.h_inf * chi } else { f64::NAN };
+    let (mu, h) = match solver {
+        FilmSolver::Approx => (
+            mean_friction(&c, &cf, x_a, x_b),
+            height(if with_height { cf.chi(xi_c) } else { 0.0 }),
+        ),
         FilmSolver::Ode(settings) => {
             let xi_b = (x_b / c.x_ref).sqrt();
             let sol = OdeSolution::solve(c.i_m, c.chi0, xi_b, settings)?;
-            (mean_friction(&c, &sol, x_a, x_b), sol.chi(xi_c))
+            (mean_friction(&c, &sol, x_a, x_b), height(sol.chi(xi_c)))
         }
     };
     Ok(WetCell {
         mu,
-        h: c.h_inf * chi_c,
+        h,
         regime,
         i_m: c.i_m,
     })

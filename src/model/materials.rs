@@ -178,12 +178,12 @@ mod tests {
 
     #[test]
     fn effusivity_of_table1_tire_b() {
-        // √(0.3 · 1103 · 1871) = 787.63… (Table 1, tire B).
+        // √(0.3 · 1103 · 1871) = √619 113.9 = 786.838… (Table 1, tire B).
         let (r, w) = Compound::new("B", 0.5, &[row(-1.0, 3.3783e6)])
             .unwrap()
             .at(270.0);
         assert!(w.is_none(), "one row means constant properties, no warning");
-        assert!((r.effusivity() - 787.634).abs() < 1e-3);
+        assert!((r.effusivity() - 786.8379).abs() < 1e-3);
         // E* = E/(1 − ν²) = 3.3783e6 / 0.75
         assert!((r.reduced_modulus() - 4.5044e6).abs() < 1.0);
     }

@@ -123,7 +123,14 @@ pub fn friction_stage(
     for &idx in &th.wet {
         let cell = &patch.cells[idx];
         let x_a = cell.steps as f64 * patch.dx;
-        let w = wet_cell(&ctx, cell.pressure, x_a, x_a + patch.dx, solver)?;
+        let w = wet_cell(
+            &ctx,
+            cell.pressure,
+            x_a,
+            x_a + patch.dx,
+            solver,
+            fields.is_some(),
+        )?;
         sum_mu += w.mu;
         regime_counts[w.regime as usize - 1] += 1;
         max_i_m = Some(max_i_m.map_or(w.i_m, |m: f64| m.max(w.i_m)));
