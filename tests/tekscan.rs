@@ -42,7 +42,7 @@ fn written_maps_read_back_identically() {
         ..PatchSpec::clean(5600.0, 193e3, -0.12)
     });
     let text = tekscan::to_export_text(
-        &[m.clone()],
+        std::slice::from_ref(&m),
         pressure_unit("kPa").unwrap(),
         "rt.csv",
         "3150",
@@ -154,7 +154,7 @@ fn malformed() -> Vec<(&'static str, String, usize, &'static str)> {
         ("missing-rows", without(7), 25, "no `ROWS` line"),
         (
             "extra-row",
-            replace_line(37, &lines[27].to_string()),
+            replace_line(37, lines[27]),
             37,
             "more than 10 rows",
         ),

@@ -34,7 +34,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run the forward model on one pressure map.
-    Simulate(simulate::SimulateArgs),
+    Simulate(Box<simulate::SimulateArgs>),
     /// Write one synthetic contact-pressure map as a Tekscan export.
     SynthMap(synth_map::SynthMapArgs),
 }

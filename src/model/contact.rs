@@ -88,6 +88,18 @@ pub fn jaeger_weight(m: usize) -> f64 {
     (m + 0.5).sqrt() - (m - 0.5).max(0.0).sqrt()
 }
 
+/// w(0..n): from a table computed once for the usual map sizes, else fresh.
+fn jaeger_weights(n: usize) -> std::borrow::Cow<'static, [f64]> {
+    const TABLE: usize = 512;
+    static WEIGHTS: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    if n <= TABLE {
+        let w = WEIGHTS.get_or_init(|| (0..TABLE).map(jaeger_weight).collect());
+        std::borrow::Cow::Borrowed(&w[..n])
+    } else {
+        std::borrow::Cow::Owned((0..n).map(jaeger_weight).collect())
+    }
+}
+
 impl ContactPatch {
     /// Builds the patch; cells with p > `threshold` (Pa) are in contact.
     pub fn new(map: &PressureMap, threshold: f64) -> Result<ContactPatch, ModelError> {
@@ -105,34 +117,56 @@ impl ContactPatch {
                 ),
             ));
         }
-        if let Some(bad) = map.pressure.iter().find(|p| !p.is_finite() || **p < 0.0) {
+        // One branch-free pass (it vectorises): any bad value, and the contact count.
+        let (any_bad, n_contact) = map.pressure.iter().fold((false, 0usize), |(bad, n), &p| {
+            (
+                bad | !(0.0..=f64::MAX).contains(&p),
+                n + usize::from(p > threshold),
+            )
+        });
+        if let Some(bad) = any_bad
+            .then(|| map.pressure.iter().find(|p| !(0.0..=f64::MAX).contains(*p)))
+            .flatten()
+        {
             return Err(ModelError::invalid(
                 "pressure",
                 *bad,
                 "must be finite and ≥ 0",
             ));
         }
-        let weights: Vec<f64> = (0..map.rows).map(jaeger_weight).collect();
-        let mut cells = Vec::new();
+        let weights = jaeger_weights(map.rows);
+        let mut cells = Vec::with_capacity(n_contact);
         let mut column: Vec<f64> = Vec::with_capacity(map.rows);
+        let mut sums: Vec<f64> = Vec::with_capacity(map.rows);
         for j in 0..map.cols {
-            let Some(i0) = (0..map.rows).find(|&i| map.at(i, j) > threshold) else {
-                continue;
-            };
             column.clear();
-            column.extend((i0..map.rows).map(|i| {
-                let p = map.at(i, j);
+            column.extend(map.pressure[j..].iter().step_by(map.cols).map(|&p| {
                 if p > threshold {
                     p
                 } else {
                     0.0
                 }
             }));
-            for (m, &p) in column.iter().enumerate() {
+            let Some(i0) = column.iter().position(|&p| p > 0.0) else {
+                continue;
+            };
+            let i_end = column.iter().rposition(|&p| p > 0.0).map_or(i0, |i| i + 1);
+            let col = &column[i0..i_end];
+            // S_m = Σ_{k ≤ m} p_k w(m − k), accumulated as axpy updates over m for each
+            // upstream k (independent adds: the loop vectorises).
+            sums.clear();
+            sums.resize(col.len(), 0.0);
+            for (k, &pk) in col.iter().enumerate() {
+                if pk != 0.0 {
+                    for (s, w) in sums[k..].iter_mut().zip(weights.iter()) {
+                        *s += pk * w;
+                    }
+                }
+            }
+            for (m, (&p, &jaeger_sum)) in col.iter().zip(&sums).enumerate() {
                 if p == 0.0 {
                     continue;
                 }
-                let jaeger_sum = (0..=m).map(|k| column[k] * weights[m - k]).sum();
                 cells.push(Cell {
                     row: i0 + m,
                     col: j,

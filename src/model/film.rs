@@ -148,8 +148,8 @@ pub fn g(chi: f64) -> f64 {
         + 3.0 / 16.0 * chi.atan()
 }
 
-/// Eq. 21 exactly as printed in the paper: χ(χ⁴ − 5)/(8(χ⁴ − 1)²) + (3/32) ln|(χ+1)/(χ−1)|
-/// + (3/16) arctan χ. Kept only to show, in a test, that it does not differentiate back
+/// Eq. 21 exactly as printed in the paper,
+/// χ(χ⁴ − 5)/(8(χ⁴ − 1)²) + (3/32) ln|(χ+1)/(χ−1)| + (3/16) arctan χ. Kept only to show, in a test, that it does not differentiate back
 /// to the integrand; the model never uses it.
 pub fn g_printed(chi: f64) -> f64 {
     let c4 = chi.powi(4);

@@ -48,7 +48,9 @@ pub fn write_fields(
     let picture = |r: Result<String, Box<dyn std::error::Error>>, name: &str| {
         r.map_err(|e| IoError::in_file(&dir.join(name), format!("cannot draw: {e}")))
     };
-    let numeric: [(&str, &str, &str, &[Option<f64>], f64); 4] = [
+    // (file stem, title, colour-bar label, values in SI, factor to the shown unit)
+    type Field<'a> = (&'a str, &'a str, &'a str, &'a [Option<f64>], f64);
+    let numeric: [Field; 4] = [
         (
             "pressure_kPa",
             "Contact pressure",
