@@ -39,9 +39,9 @@ fn forward(c: &mut Criterion) {
         ..PatchSpec::clean(4000.0, 144.8e3, 0.08)
     });
     let p = params();
-    // 5 m/s at 8 % slip on −1 °C ice: the spec's wet example.
-    let wet_op = Operation::from_celsius(5.0, 0.08, -1.0);
-    let rig_op = Operation::from_celsius(0.06, 0.08, -1.0);
+    // 5 m/s at 9 % slip on −1 °C ice: the spec's wet example.
+    let wet_op = Operation::from_celsius(5.0, 0.09, -1.0);
+    let rig_op = Operation::from_celsius(0.06, 0.09, -1.0);
     let patch = ContactPatch::new(&map, 0.0).unwrap();
     let o = evaluate(&patch, &wet_op, &p, &FilmSolver::Approx).unwrap();
     eprintln!(
