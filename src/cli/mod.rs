@@ -1,8 +1,11 @@
 //! The command line: parse, call the library, map errors to exit codes
 //! (0 done, 1 a failure it explains, 2 bad usage — interfaces.md).
 
+pub mod paper_table2;
 pub mod simulate;
+pub mod synth;
 pub mod synth_map;
+pub mod validate;
 
 use crate::io::IoError;
 use crate::model::ModelError;
@@ -33,21 +36,31 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The paper's Table 2 beside the model's values (reports/paper-table2).
+    PaperTable2(paper_table2::PaperTable2Args),
     /// Run the forward model on one pressure map.
     Simulate(Box<simulate::SimulateArgs>),
+    /// Write a synthetic campaign (maps, tests, truth) from a TOML design.
+    Synth(synth::SynthArgs),
     /// Write one synthetic contact-pressure map as a Tekscan export.
     SynthMap(synth_map::SynthMapArgs),
+    /// Check a campaign or compounds file and list every problem.
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Simulate(args) => simulate::run(&args),
-        Command::SynthMap(args) => synth_map::run(&args),
+        Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
+        Command::Simulate(args) => simulate::run(&args).map(|()| true),
+        Command::Synth(args) => synth::run(&args).map(|()| true),
+        Command::SynthMap(args) => synth_map::run(&args).map(|()| true),
+        Command::Validate(args) => validate::run(&args),
     };
     match result {
-        Ok(()) => 0,
+        Ok(true) => 0,
+        Ok(false) => 1,
         Err(e) => {
             eprintln!("atiim: error: {e}");
             1

@@ -3,7 +3,9 @@
 //! Every error names the file and, where there is one, the line or key at fault.
 
 pub mod atomic;
+pub mod campaign;
 pub mod compounds;
+pub mod csv;
 pub mod params;
 pub mod tekscan;
 

@@ -2,4 +2,5 @@
 //!
 //! Everything here is labelled synthetic wherever it is written.
 
+pub mod campaign;
 pub mod patch;

@@ -1,0 +1,86 @@
+//! `atiim validate PATH`: checks a campaign (its folder, `campaign.toml` or
+//! `tests.csv`) or a compounds file and lists every problem with file and line.
+//! Exit 1 if any is an error; warnings alone exit 0.
+
+use super::CliError;
+use crate::io::campaign::{self, Problems};
+use crate::io::compounds;
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// A campaign folder, its campaign.toml or tests.csv, or a compounds file
+    pub path: PathBuf,
+}
+
+/// What PATH names.
+enum Target {
+    Campaign(PathBuf),
+    Compounds(PathBuf),
+}
+
+fn classify(path: &Path) -> Result<Target, CliError> {
+    if path.is_dir() {
+        return Ok(Target::Campaign(path.to_path_buf()));
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let parent = || {
+        path.parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    };
+    if name == "campaign.toml" || name == "tests.csv" {
+        return Ok(Target::Campaign(parent()));
+    }
+    if name.ends_with(".toml") {
+        let text = crate::io::read_text(path)?;
+        if text.lines().any(|l| l.trim_start().starts_with("[tire.")) {
+            return Ok(Target::Compounds(path.to_path_buf()));
+        }
+    }
+    Err(CliError::Input(format!(
+        "{}: not a campaign folder, campaign.toml, tests.csv or compounds file",
+        path.display()
+    )))
+}
+
+/// Checks PATH; prints every problem; Ok(true) when there is no error.
+pub fn check(path: &Path) -> Result<Problems, CliError> {
+    Ok(match classify(path)? {
+        Target::Campaign(dir) => campaign::load(&dir, true).1,
+        Target::Compounds(file) => {
+            let mut p = Problems::default();
+            if let Err(e) = compounds::read(&file) {
+                p.0.push(e.into());
+            }
+            p
+        }
+    })
+}
+
+pub fn run(a: &ValidateArgs) -> Result<bool, CliError> {
+    let problems = check(&a.path)?;
+    for p in &problems.0 {
+        eprintln!("{p}");
+    }
+    let (e, w) = (problems.errors().count(), problems.warnings().count());
+    if e == 0 {
+        println!(
+            "{}: valid ({w} warning{})",
+            a.path.display(),
+            if w == 1 { "" } else { "s" }
+        );
+    } else {
+        println!(
+            "{}: {e} error{}, {w} warning{}",
+            a.path.display(),
+            if e == 1 { "" } else { "s" },
+            if w == 1 { "" } else { "s" }
+        );
+    }
+    Ok(e == 0)
+}

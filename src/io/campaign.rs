@@ -1,0 +1,667 @@
+//! A test campaign: `campaign.toml` and `tests.csv` (interfaces.md), with the maps
+//! its tests name.
+//!
+//! The loader finds every problem, not the first: `tests.csv` is read line by line
+//! and each bad cell is reported with its line; only when the file is clean are its
+//! columns handed to polars as a table.
+
+use super::compounds::{self, Compounds};
+use super::csv::split_line;
+use super::tekscan::{self, FrameChoice};
+use super::{line_of, read_text, IoError};
+use crate::model::contact::PressureMap;
+use crate::model::inputs::Param;
+use polars::prelude::{Column, DataFrame};
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// How bad a problem is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Severity {
+    Warning,
+    Error,
+}
+
+/// One problem found in a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub severity: Severity,
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let tag = match self.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        match self.line {
+            Some(l) => write!(f, "{tag}: {}:{l}: {}", self.file.display(), self.message),
+            None => write!(f, "{tag}: {}: {}", self.file.display(), self.message),
+        }
+    }
+}
+
+impl From<IoError> for Problem {
+    fn from(e: IoError) -> Self {
+        let (file, line, message) = match e {
+            IoError::AtLine {
+                file,
+                line,
+                message,
+            } => (file, Some(line), message),
+            IoError::InFile { file, message } => (file, None, message),
+            IoError::Os {
+                file,
+                action,
+                source,
+            } => (file, None, format!("{action}: {source}")),
+        };
+        Problem {
+            severity: Severity::Error,
+            file,
+            line,
+            message,
+        }
+    }
+}
+
+/// Problems collected while loading.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Problems(pub Vec<Problem>);
+
+impl Problems {
+    pub fn error(&mut self, file: &Path, line: Option<usize>, message: impl Into<String>) {
+        self.push(Severity::Error, file, line, message);
+    }
+    pub fn warn(&mut self, file: &Path, line: Option<usize>, message: impl Into<String>) {
+        self.push(Severity::Warning, file, line, message);
+    }
+    fn push(
+        &mut self,
+        severity: Severity,
+        file: &Path,
+        line: Option<usize>,
+        message: impl Into<String>,
+    ) {
+        self.0.push(Problem {
+            severity,
+            file: file.to_path_buf(),
+            line,
+            message: message.into(),
+        });
+    }
+    pub fn has_errors(&self) -> bool {
+        self.0.iter().any(|p| p.severity == Severity::Error)
+    }
+    pub fn errors(&self) -> impl Iterator<Item = &Problem> {
+        self.0.iter().filter(|p| p.severity == Severity::Error)
+    }
+    pub fn warnings(&self) -> impl Iterator<Item = &Problem> {
+        self.0.iter().filter(|p| p.severity == Severity::Warning)
+    }
+}
+
+/// Row order of a campaign's maps along rolling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LeadingEdge {
+    #[default]
+    FirstRow,
+    LastRow,
+}
+
+impl LeadingEdge {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "first_row" => Some(LeadingEdge::FirstRow),
+            "last_row" => Some(LeadingEdge::LastRow),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            LeadingEdge::FirstRow => "first_row",
+            LeadingEdge::LastRow => "last_row",
+        }
+    }
+    /// The map with row 0 at the leading edge.
+    pub fn orient(self, map: PressureMap) -> PressureMap {
+        match self {
+            LeadingEdge::FirstRow => map,
+            LeadingEdge::LastRow => map.flipped_rows(),
+        }
+    }
+}
+
+/// How a test drives the tire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Mode {
+    FreeRolling,
+    Traction,
+    Braking,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 3] = [Mode::FreeRolling, Mode::Traction, Mode::Braking];
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::FreeRolling => "free_rolling",
+            Mode::Traction => "traction",
+            Mode::Braking => "braking",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Mode> {
+        Mode::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+/// One steady test point, SI (temperatures in °C as in the file).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestPoint {
+    pub id: String,
+    pub tire: String,
+    pub mode: Mode,
+    /// F_z, N
+    pub load: f64,
+    /// Pa
+    pub inflation: f64,
+    pub tire_temp_c: f64,
+    pub ice_temp_c: f64,
+    /// V, m/s
+    pub speed: f64,
+    pub slip: f64,
+    /// Measured longitudinal force, N (signed as measured)
+    pub fx: f64,
+    /// Its σ, N (0.01 F_z where the file leaves it blank)
+    pub fx_sigma: f64,
+    /// The map's path, resolved against the campaign folder
+    pub map: PathBuf,
+    /// Mean thermocouple temperature rise and its σ, K
+    pub dt_meas: Option<(f64, f64)>,
+    /// Line in tests.csv
+    pub line: usize,
+}
+
+/// `campaign.toml`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignMeta {
+    pub name: String,
+    pub description: String,
+    pub synthetic: bool,
+    pub leading_edge: LeadingEdge,
+    /// Resolved path of the compounds file
+    pub compounds: PathBuf,
+    /// `[truth.TIRE]` parameter sets of a synthetic campaign
+    pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MetaToml {
+    name: String,
+    description: String,
+    synthetic: bool,
+    leading_edge: Option<toml::Spanned<String>>,
+    compounds: toml::Spanned<String>,
+    truth: Option<BTreeMap<String, BTreeMap<String, toml::Spanned<f64>>>>,
+    /// How a synthetic campaign was made (recorded, not interpreted)
+    synthesis: Option<toml::Table>,
+}
+
+/// A loaded campaign.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    pub dir: PathBuf,
+    pub meta: CampaignMeta,
+    pub compounds: Compounds,
+    pub tests: Vec<TestPoint>,
+    /// `tests.csv` as a table (polars), SI columns as in the file
+    pub table: DataFrame,
+}
+
+impl Campaign {
+    /// A test's map, oriented with row 0 at the leading edge.
+    pub fn map(&self, t: &TestPoint) -> Result<PressureMap, IoError> {
+        let e = tekscan::read(&t.map)?;
+        Ok(self
+            .meta
+            .leading_edge
+            .orient(e.pressure_map(FrameChoice::Mean, &t.map)?))
+    }
+}
+
+/// The required columns of tests.csv, and the optional ones.
+pub const REQUIRED: [&str; 11] = [
+    "test_id",
+    "tire",
+    "mode",
+    "load_N",
+    "inflation_kPa",
+    "tire_temp_C",
+    "ice_temp_C",
+    "speed_mps",
+    "slip",
+    "fx_N",
+    "map",
+];
+pub const OPTIONAL: [&str; 3] = ["fx_sigma_N", "dT_meas_C", "dT_sigma_C"];
+
+/// Reads `campaign.toml` of `dir`, adding its problems.
+fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {
+    let path = dir.join("campaign.toml");
+    let text = match read_text(&path) {
+        Ok(t) => t,
+        Err(e) => {
+            problems.0.push(e.into());
+            return None;
+        }
+    };
+    let m: MetaToml = match super::parse_toml(&path, &text) {
+        Ok(m) => m,
+        Err(e) => {
+            problems.0.push(e.into());
+            return None;
+        }
+    };
+    let _ = m.synthesis;
+    let line = |span: std::ops::Range<usize>| Some(line_of(&text, span.start));
+    let leading_edge = match &m.leading_edge {
+        None => LeadingEdge::FirstRow,
+        Some(s) => LeadingEdge::parse(s.get_ref()).unwrap_or_else(|| {
+            problems.error(
+                &path,
+                line(s.span()),
+                format!(
+                    "leading_edge = \"{}\": expected \"first_row\" or \"last_row\"",
+                    s.get_ref()
+                ),
+            );
+            LeadingEdge::FirstRow
+        }),
+    };
+    let mut truth = BTreeMap::new();
+    for (tire, set) in m.truth.unwrap_or_default() {
+        let mut out = BTreeMap::new();
+        for (k, v) in set {
+            match Param::from_name(&k) {
+                Some(p) if v.get_ref().is_finite() => {
+                    out.insert(p, *v.get_ref());
+                }
+                Some(_) => problems.error(
+                    &path,
+                    line(v.span()),
+                    format!("truth.{tire}.{k}: not a finite number"),
+                ),
+                None => problems.error(
+                    &path,
+                    line(v.span()),
+                    format!("truth.{tire}.{k}: unknown model input"),
+                ),
+            }
+        }
+        truth.insert(tire, out);
+    }
+    if !m.synthetic && !truth.is_empty() {
+        problems.warn(&path, None, "[truth] in a campaign that is not synthetic");
+    }
+    Some(CampaignMeta {
+        name: m.name,
+        description: m.description,
+        synthetic: m.synthetic,
+        leading_edge,
+        compounds: dir.join(m.compounds.get_ref()),
+        truth,
+    })
+}
+
+/// Loads a campaign folder, collecting every problem (errors and warnings).
+/// `check_maps` reads every map (to find malformed ones and load mismatches).
+pub fn load(dir: &Path, check_maps: bool) -> (Option<Campaign>, Problems) {
+    let mut problems = Problems::default();
+    let meta = read_meta(dir, &mut problems);
+    let compounds = meta
+        .as_ref()
+        .and_then(|m| match compounds::read(&m.compounds) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                problems.0.push(e.into());
+                None
+            }
+        });
+    let tests_path = dir.join("tests.csv");
+    let tests = read_tests(&tests_path, dir, compounds.as_ref(), &mut problems);
+    if let (Some(meta), Some(tests)) = (&meta, &tests) {
+        if check_maps {
+            for t in tests {
+                check_map(t, meta.leading_edge, &tests_path, &mut problems);
+            }
+        }
+        for tire in meta.truth.keys() {
+            if compounds
+                .as_ref()
+                .is_some_and(|c| !c.tires.contains_key(tire))
+            {
+                problems.error(
+                    &dir.join("campaign.toml"),
+                    None,
+                    format!("[truth.{tire}]: unknown tire"),
+                );
+            }
+        }
+    }
+    if problems.has_errors() {
+        return (None, problems);
+    }
+    let (Some(meta), Some(compounds), Some(tests)) = (meta, compounds, tests) else {
+        unreachable!("no errors means every part loaded");
+    };
+    match table_of(&tests) {
+        Ok(table) => (
+            Some(Campaign {
+                dir: dir.to_path_buf(),
+                meta,
+                compounds,
+                tests,
+                table,
+            }),
+            problems,
+        ),
+        Err(e) => {
+            problems.error(&tests_path, None, format!("cannot build the table: {e}"));
+            (None, problems)
+        }
+    }
+}
+
+fn check_map(t: &TestPoint, edge: LeadingEdge, tests_path: &Path, problems: &mut Problems) {
+    match tekscan::read(&t.map) {
+        Err(e) => {
+            problems.0.push(e.into());
+            problems.error(
+                tests_path,
+                Some(t.line),
+                format!("test {}: its map is malformed (above)", t.id),
+            );
+        }
+        Ok(e) => {
+            for w in &e.warnings {
+                problems.warn(&t.map, None, w.clone());
+            }
+            match e.pressure_map(FrameChoice::Mean, &t.map) {
+                Err(err) => problems.0.push(err.into()),
+                Ok(m) => {
+                    let load = edge.orient(m).load();
+                    let off = (load - t.load).abs() / t.load;
+                    if off > 0.10 {
+                        problems.warn(
+                            tests_path,
+                            Some(t.line),
+                            format!(
+                                "test {}: its map carries Σp·A = {load:.0} N, {:.0} % off load_N = {}",
+                                t.id,
+                                100.0 * off,
+                                t.load
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Reads tests.csv row by row; every bad cell becomes a problem with its line.
+/// Returns the good rows (None only when the header itself is unusable), so that
+/// their maps can be checked too.
+fn read_tests(
+    path: &Path,
+    dir: &Path,
+    compounds: Option<&Compounds>,
+    problems: &mut Problems,
+) -> Option<Vec<TestPoint>> {
+    let text = match read_text(path) {
+        Ok(t) => t,
+        Err(e) => {
+            problems.0.push(e.into());
+            return None;
+        }
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((hline, header)) = lines.next() else {
+        problems.error(path, Some(1), "empty file: expected a header line");
+        return None;
+    };
+    let names = match split_line(header) {
+        Ok(n) => n,
+        Err(e) => {
+            problems.error(path, Some(hline), e);
+            return None;
+        }
+    };
+    let mut col: HashMap<&str, usize> = HashMap::new();
+    for (k, n) in names.iter().enumerate() {
+        if col.insert(n.as_str(), k).is_some() {
+            problems.error(path, Some(hline), format!("column `{n}` appears twice"));
+        }
+        if !REQUIRED.contains(&n.as_str()) && !OPTIONAL.contains(&n.as_str()) {
+            problems.warn(
+                path,
+                Some(hline),
+                format!("column `{n}` is not one the workbench reads; ignored"),
+            );
+        }
+    }
+    let missing: Vec<&str> = REQUIRED
+        .iter()
+        .copied()
+        .filter(|c| !col.contains_key(c))
+        .collect();
+    if !missing.is_empty() {
+        problems.error(
+            path,
+            Some(hline),
+            format!("missing column(s): {}", missing.join(", ")),
+        );
+        return None;
+    }
+    let errors_before = problems.errors().count();
+    let mut tests = Vec::new();
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for (line, raw) in lines {
+        let fields = match split_line(raw) {
+            Ok(f) => f,
+            Err(e) => {
+                problems.error(path, Some(line), e);
+                continue;
+            }
+        };
+        if fields.len() != names.len() {
+            problems.error(
+                path,
+                Some(line),
+                format!("{} fields, the header has {}", fields.len(), names.len()),
+            );
+            continue;
+        }
+        let cell = |name: &str| col.get(name).map(|&k| fields[k].as_str());
+        let mut bad = false;
+        let mut num = |name: &str, ok: fn(f64) -> bool, what: &str| -> Option<f64> {
+            let raw = cell(name)?;
+            if raw.is_empty() {
+                return None;
+            }
+            match raw.parse::<f64>() {
+                Ok(v) if v.is_finite() && ok(v) => Some(v),
+                Ok(v) if !v.is_finite() => {
+                    problems.error(
+                        path,
+                        Some(line),
+                        format!("{name} = `{raw}`: not a finite number"),
+                    );
+                    bad = true;
+                    None
+                }
+                Ok(_) => {
+                    problems.error(path, Some(line), format!("{name} = `{raw}`: {what}"));
+                    bad = true;
+                    None
+                }
+                Err(_) => {
+                    problems.error(path, Some(line), format!("{name} = `{raw}`: not a number"));
+                    bad = true;
+                    None
+                }
+            }
+        };
+        let load = num("load_N", |v| v > 0.0, "must be > 0");
+        let inflation = num("inflation_kPa", |v| v > 0.0, "must be > 0");
+        let tire_temp = num("tire_temp_C", |_| true, "");
+        let ice_temp = num(
+            "ice_temp_C",
+            |v| v < 0.0 && v > -41.0,
+            "ice must be below its melting point 0 °C (and above −41 °C, Eq. 18)",
+        );
+        let speed = num("speed_mps", |v| v > 0.0, "must be > 0");
+        let slip = num(
+            "slip",
+            |v| v > -1.0 && v <= 1.0,
+            "must be in (−1, 1] (≤ −1 is a locked or reversed wheel)",
+        );
+        let fx = num("fx_N", |_| true, "");
+        let fx_sigma = num("fx_sigma_N", |v| v > 0.0, "must be > 0");
+        let dt_meas = num("dT_meas_C", |_| true, "");
+        let dt_sigma = num("dT_sigma_C", |v| v > 0.0, "must be > 0");
+        for (name, v) in [
+            ("load_N", load),
+            ("inflation_kPa", inflation),
+            ("tire_temp_C", tire_temp),
+            ("ice_temp_C", ice_temp),
+            ("speed_mps", speed),
+            ("slip", slip),
+            ("fx_N", fx),
+        ] {
+            if v.is_none() && cell(name) == Some("") {
+                problems.error(path, Some(line), format!("{name} is blank"));
+                bad = true;
+            }
+        }
+        if dt_meas.is_some() && dt_sigma.is_none() && !bad {
+            problems.error(path, Some(line), "dT_meas_C is given without dT_sigma_C");
+            bad = true;
+        }
+        let id = cell("test_id").unwrap_or_default().to_string();
+        if id.is_empty() {
+            problems.error(path, Some(line), "test_id is blank");
+            bad = true;
+        } else if let Some(first) = seen.insert(id.clone(), line) {
+            problems.error(
+                path,
+                Some(line),
+                format!("duplicate test_id `{id}` (first at line {first})"),
+            );
+            bad = true;
+        }
+        let tire = cell("tire").unwrap_or_default().to_string();
+        if let Some(c) = compounds {
+            if !c.tires.contains_key(&tire) {
+                let known: Vec<&str> = c.tires.keys().map(String::as_str).collect();
+                problems.error(
+                    path,
+                    Some(line),
+                    format!("unknown tire `{tire}` (compounds: {})", known.join(", ")),
+                );
+                bad = true;
+            }
+        }
+        let mode_raw = cell("mode").unwrap_or_default();
+        let mode = Mode::parse(mode_raw);
+        if mode.is_none() {
+            problems.error(
+                path,
+                Some(line),
+                format!("unknown mode `{mode_raw}` (free_rolling, traction, braking)"),
+            );
+            bad = true;
+        }
+        let map_raw = cell("map").unwrap_or_default();
+        let map = dir.join(map_raw);
+        if map_raw.is_empty() {
+            problems.error(path, Some(line), "map is blank");
+            bad = true;
+        } else if !map.is_file() {
+            problems.error(
+                path,
+                Some(line),
+                format!("map `{map_raw}` does not exist ({})", map.display()),
+            );
+            bad = true;
+        }
+        if bad {
+            continue;
+        }
+        let (
+            Some(load),
+            Some(inflation),
+            Some(tire_temp_c),
+            Some(ice_temp_c),
+            Some(speed),
+            Some(slip),
+            Some(fx),
+            Some(mode),
+        ) = (load, inflation, tire_temp, ice_temp, speed, slip, fx, mode)
+        else {
+            continue;
+        };
+        tests.push(TestPoint {
+            id,
+            tire,
+            mode,
+            load,
+            inflation: inflation * 1e3,
+            tire_temp_c,
+            ice_temp_c,
+            speed,
+            slip,
+            fx,
+            fx_sigma: fx_sigma.unwrap_or(0.01 * load),
+            map,
+            dt_meas: dt_meas.zip(dt_sigma),
+            line,
+        });
+    }
+    if tests.is_empty() && problems.errors().count() == errors_before {
+        problems.error(path, None, "no test rows");
+    }
+    Some(tests)
+}
+
+/// The clean tests as a polars table (the file's columns, in its units).
+pub fn table_of(tests: &[TestPoint]) -> polars::prelude::PolarsResult<DataFrame> {
+    let s = |f: fn(&TestPoint) -> String| tests.iter().map(f).collect::<Vec<String>>();
+    let n = |f: fn(&TestPoint) -> f64| tests.iter().map(f).collect::<Vec<f64>>();
+    let o = |f: fn(&TestPoint) -> Option<f64>| tests.iter().map(f).collect::<Vec<Option<f64>>>();
+    DataFrame::new(
+        tests.len(),
+        vec![
+            Column::new("test_id".into(), s(|t| t.id.clone())),
+            Column::new("tire".into(), s(|t| t.tire.clone())),
+            Column::new("mode".into(), s(|t| t.mode.name().to_string())),
+            Column::new("load_N".into(), n(|t| t.load)),
+            Column::new("inflation_kPa".into(), n(|t| t.inflation / 1e3)),
+            Column::new("tire_temp_C".into(), n(|t| t.tire_temp_c)),
+            Column::new("ice_temp_C".into(), n(|t| t.ice_temp_c)),
+            Column::new("speed_mps".into(), n(|t| t.speed)),
+            Column::new("slip".into(), n(|t| t.slip)),
+            Column::new("fx_N".into(), n(|t| t.fx)),
+            Column::new("fx_sigma_N".into(), n(|t| t.fx_sigma)),
+            Column::new("dT_meas_C".into(), o(|t| t.dt_meas.map(|d| d.0))),
+            Column::new("dT_sigma_C".into(), o(|t| t.dt_meas.map(|d| d.1))),
+        ],
+    )
+}

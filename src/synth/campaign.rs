@@ -1,0 +1,438 @@
+//! `atiim synth`: a synthetic rig campaign with known truth, from a TOML design.
+//!
+//! For every test of the design's conditions (tires × speeds × modes × slips) it
+//! writes a contact-pressure map ([`super::patch`], with sensor noise, threshold and
+//! saturation) as a Tekscan export, evaluates the forward model (closed-form film) on
+//! that map exactly as the workbench will read it back, at the tire's true
+//! parameters, and records |F_x| = μ_total F_z plus seeded Gaussian noise of σ =
+//! `fx_sigma_rel` F_z, and, where the condition has thermocouples, the mean ΔT over
+//! the contact plus noise of σ = `dT_sigma_C`. The truth goes into `campaign.toml`.
+//!
+//! Signs: traction tests record F_x > 0, braking and free-rolling tests F_x < 0 (a
+//! resisting force). Table 3's 0 % slip is the free-rolling test, run at the small
+//! measured slip `free_rolling_slip`. Every random draw comes from a ChaCha stream
+//! seeded by (seed, test index): the same design and seed give the same bytes.
+
+use super::patch::{synthetic_map, PatchSpec, TEKSCAN_3150};
+use crate::io::atomic::write_atomic;
+use crate::io::campaign::{LeadingEdge, Mode};
+use crate::io::compounds;
+use crate::io::csv::quote;
+use crate::io::tekscan::{self, pressure_unit, FrameChoice};
+use crate::io::{parse_toml, read_text, IoError};
+use crate::model::contact::ContactPatch;
+use crate::model::friction::FilmSolver;
+use crate::model::inputs::{defaults, ModelParams, Operation, Param};
+use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::pipeline::evaluate;
+use crate::model::ModelError;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DesignToml {
+    name: String,
+    description: String,
+    /// The campaign folder to write, relative to the design file
+    out: String,
+    /// compounds.toml, relative to the design file
+    compounds: String,
+    seed: u64,
+    leading_edge: Option<String>,
+    free_rolling_slip: Option<f64>,
+    model: Option<ModelToml>,
+    noise: NoiseToml,
+    truth: BTreeMap<String, BTreeMap<String, f64>>,
+    conditions: Vec<ConditionToml>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelToml {
+    mu_s: Option<f64>,
+    beta: Option<f64>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct NoiseToml {
+    fx_sigma_rel: f64,
+    dT_sigma_C: f64,
+    map_noise_rel: f64,
+    map_threshold_kPa: f64,
+    saturation_kPa: f64,
+}
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct ConditionToml {
+    label: String,
+    tires: Vec<String>,
+    load_N: f64,
+    inflation_kPa: f64,
+    tire_temp_C: f64,
+    ice_temp_C: f64,
+    speeds_mps: Vec<f64>,
+    slips: Vec<f64>,
+    modes: Vec<String>,
+    thermocouple: bool,
+}
+
+/// What `synth` wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSummary {
+    pub dir: PathBuf,
+    pub n_tests: usize,
+    /// Test ids whose contact has wet cells at the true parameters
+    pub wet_tests: Vec<String>,
+}
+
+/// Errors of `synth`: a file problem, or a design the model cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error("{file}: test {test}: {source}")]
+    Model {
+        file: String,
+        test: String,
+        source: ModelError,
+    },
+}
+
+/// `target` relative to the folder `base` (both made absolute first).
+fn relative(target: &Path, base: &Path) -> PathBuf {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (t, b) = (abs(target), abs(base));
+    let tc: Vec<_> = t.components().collect();
+    let bc: Vec<_> = b.components().collect();
+    let common = tc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..bc.len() {
+        out.push("..");
+    }
+    for c in &tc[common..] {
+        out.push(c);
+    }
+    out
+}
+
+fn fmt_num(v: f64) -> String {
+    format!("{v}")
+}
+
+/// Generates the campaign a design file describes.
+pub fn synthesize(
+    design_path: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<SynthSummary, SynthError> {
+    let text = read_text(design_path)?;
+    let d: DesignToml = parse_toml(design_path, &text)?;
+    let base = design_path.parent().unwrap_or(Path::new("."));
+    let bad = |msg: String| SynthError::Io(IoError::in_file(design_path, msg));
+    let leading_edge = match d.leading_edge.as_deref() {
+        None => LeadingEdge::FirstRow,
+        Some(s) => LeadingEdge::parse(s)
+            .ok_or_else(|| bad(format!("leading_edge = \"{s}\": first_row or last_row")))?,
+    };
+    let n = &d.noise;
+    for (k, v) in [
+        ("noise.fx_sigma_rel", n.fx_sigma_rel),
+        ("noise.dT_sigma_C", n.dT_sigma_C),
+        ("noise.map_noise_rel", n.map_noise_rel),
+        ("noise.map_threshold_kPa", n.map_threshold_kPa),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(format!("{k} = {v}: must be finite and ≥ 0")));
+        }
+    }
+    if !(n.fx_sigma_rel > 0.0 && n.saturation_kPa > 0.0 && n.saturation_kPa.is_finite()) {
+        return Err(bad(
+            "noise.fx_sigma_rel and noise.saturation_kPa must be > 0".into(),
+        ));
+    }
+    let compounds_path = base.join(&d.compounds);
+    let compounds = compounds::read(&compounds_path)?;
+    let out_dir = base.join(&d.out);
+    let mut truth: BTreeMap<String, BTreeMap<Param, f64>> = BTreeMap::new();
+    for (tire, set) in &d.truth {
+        compounds.tire(tire, &compounds_path)?;
+        let mut s = BTreeMap::new();
+        for (k, v) in set {
+            let p = Param::from_name(k)
+                .ok_or_else(|| bad(format!("truth.{tire}.{k}: unknown model input")))?;
+            s.insert(p, *v);
+        }
+        truth.insert(tire.clone(), s);
+    }
+    let mu_s = d
+        .model
+        .as_ref()
+        .and_then(|m| m.mu_s)
+        .unwrap_or(defaults::MU_S);
+    let beta = d
+        .model
+        .as_ref()
+        .and_then(|m| m.beta)
+        .unwrap_or(defaults::BETA);
+    let free_slip = d.free_rolling_slip.unwrap_or(-0.005);
+
+    // The test list, in a fixed order.
+    struct Planned<'a> {
+        c: &'a ConditionToml,
+        tire: String,
+        speed: f64,
+        mode: Mode,
+        slip: f64,
+    }
+    let mut plan = Vec::new();
+    for c in &d.conditions {
+        for tire in &c.tires {
+            if !truth.contains_key(tire) {
+                return Err(bad(format!(
+                    "condition {}: tire {tire} has no [truth.{tire}]",
+                    c.label
+                )));
+            }
+            for &speed in &c.speeds_mps {
+                for m in &c.modes {
+                    let mode = Mode::parse(m)
+                        .ok_or_else(|| bad(format!("condition {}: unknown mode `{m}`", c.label)))?;
+                    for &s in &c.slips {
+                        let slip = match mode {
+                            Mode::FreeRolling if s == 0.0 => free_slip,
+                            Mode::FreeRolling => continue,
+                            _ if s == 0.0 => continue,
+                            Mode::Traction => s.abs(),
+                            Mode::Braking => -s.abs(),
+                        };
+                        plan.push(Planned {
+                            c,
+                            tire: tire.clone(),
+                            speed,
+                            mode,
+                            slip,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let kpa = pressure_unit("kPa").expect("kPa is known");
+    let mut rows = String::from(
+        "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C\n",
+    );
+    let mut wet_tests = Vec::new();
+    let mut written_maps = Vec::new();
+    let normal = Normal::new(0.0, 1.0).expect("unit normal");
+    for (k, t) in plan.iter().enumerate() {
+        progress(k, plan.len());
+        let c = t.c;
+        let short = match t.mode {
+            Mode::FreeRolling => "fr",
+            Mode::Traction => "tr",
+            Mode::Braking => "br",
+        };
+        let id = format!(
+            "{}-{}-v{}-{}{:03.0}",
+            t.tire,
+            c.label,
+            t.speed,
+            short,
+            (t.slip.abs() * 1000.0).round()
+        );
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(d.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
+        let spec = PatchSpec {
+            load: c.load_N,
+            inflation: c.inflation_kPa * 1e3,
+            slip: t.slip,
+            grid: TEKSCAN_3150,
+            noise_rel: n.map_noise_rel,
+            threshold: n.map_threshold_kPa * 1e3,
+            saturation: n.saturation_kPa * 1e3,
+            seed: rand::RngCore::next_u64(&mut rng),
+        };
+        let map = leading_edge.orient(synthetic_map(&spec));
+        let map_name = format!("maps/{id}.csv");
+        let map_text = tekscan::to_export_text(
+            std::slice::from_ref(&map),
+            kpa,
+            &format!("{id}.csv"),
+            "3150 (SYNTHETIC: atiim synth)",
+            n.map_threshold_kPa,
+        );
+        // The model sees the map exactly as the workbench will read it back.
+        let read_back = leading_edge.orient(
+            tekscan::parse(&map_text, Path::new(&map_name))?
+                .pressure_map(FrameChoice::Mean, Path::new(&map_name))?,
+        );
+        let model_err = |source| SynthError::Model {
+            file: design_path.display().to_string(),
+            test: id.clone(),
+            source,
+        };
+        let patch = ContactPatch::new(&read_back, 0.0).map_err(model_err)?;
+        let tc = compounds.tire(&t.tire, &compounds_path)?;
+        let (rubber, _) = tc.compound.at(c.tire_temp_C + ZERO_CELSIUS_K);
+        let set = &truth[&t.tire];
+        let get = |p: Param| set.get(&p).copied();
+        let mut params = ModelParams {
+            rubber,
+            ice: IceWater::default(),
+            f: get(Param::F).ok_or_else(|| bad(format!("truth.{}: needs f", t.tire)))?,
+            d: get(Param::D).ok_or_else(|| bad(format!("truth.{}: needs d", t.tire)))?,
+            gradz: get(Param::Gradz)
+                .or(tc.roughness.gradz)
+                .unwrap_or(defaults::GRADZ),
+            l: get(Param::L).or(tc.roughness.l).unwrap_or(defaults::L_M),
+            mu_s,
+            beta,
+        };
+        for (&p, &v) in set {
+            p.set(&mut params, v);
+        }
+        let op = Operation::from_celsius(t.speed, t.slip, c.ice_temp_C);
+        let o = evaluate(&patch, &op, &params, &FilmSolver::Approx).map_err(model_err)?;
+        if o.n_wet > 0 {
+            wet_tests.push(id.clone());
+        }
+        let sigma = n.fx_sigma_rel * c.load_N;
+        let magnitude = o.mu_total * c.load_N + sigma * normal.sample(&mut rng);
+        let fx = if t.mode == Mode::Traction {
+            magnitude
+        } else {
+            -magnitude
+        };
+        let (dt_meas, dt_sigma) = if c.thermocouple && n.dT_sigma_C > 0.0 {
+            let v = o.dt_mean + n.dT_sigma_C * normal.sample(&mut rng);
+            (fmt_num(v), fmt_num(n.dT_sigma_C))
+        } else {
+            (String::new(), String::new())
+        };
+        let _ = writeln!(
+            rows,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            quote(&id),
+            quote(&t.tire),
+            t.mode.name(),
+            fmt_num(c.load_N),
+            fmt_num(c.inflation_kPa),
+            fmt_num(c.tire_temp_C),
+            fmt_num(c.ice_temp_C),
+            fmt_num(t.speed),
+            fmt_num(t.slip),
+            fmt_num(fx),
+            fmt_num(sigma),
+            map_name,
+            dt_meas,
+            dt_sigma
+        );
+        write_atomic(&out_dir.join(&map_name), map_text.as_bytes())?;
+        written_maps.push(format!("{id}.csv"));
+    }
+    progress(plan.len(), plan.len());
+    // Maps of an earlier run of this design that this run did not write.
+    if let Ok(entries) = std::fs::read_dir(out_dir.join("maps")) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.ends_with(".csv") && !written_maps.contains(&name) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    write_atomic(&out_dir.join("tests.csv"), rows.as_bytes())?;
+    let wet_note = if wet_tests.is_empty() {
+        format!(
+            "No test has wet contact at the true parameters (all {} tests dry).",
+            plan.len()
+        )
+    } else {
+        format!(
+            "Wet contact at the true parameters in {} of {} tests: {}.",
+            wet_tests.len(),
+            plan.len(),
+            wet_tests.join(", ")
+        )
+    };
+    let mut meta = String::new();
+    let design_rel = relative(design_path, &out_dir);
+    let _ = writeln!(
+        meta,
+        "# SYNTHETIC campaign written by `atiim synth` from {}:",
+        design_rel.display()
+    );
+    let _ = writeln!(
+        meta,
+        "# maps, forces and thermocouple readings are generated, not measured."
+    );
+    let _ = writeln!(meta, "name = {}", toml_str(&d.name));
+    let _ = writeln!(
+        meta,
+        "description = {}",
+        toml_str(&format!("{} {}", d.description.trim(), wet_note))
+    );
+    let _ = writeln!(meta, "synthetic = true");
+    let _ = writeln!(meta, "leading_edge = \"{}\"", leading_edge.name());
+    let rel = relative(&compounds_path, &out_dir);
+    let _ = writeln!(meta, "compounds = {}", toml_str(&rel.to_string_lossy()));
+    let _ = writeln!(meta, "\n[synthesis]");
+    let _ = writeln!(
+        meta,
+        "generator = \"atiim {} synth\"",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(meta, "seed = {}", d.seed);
+    let _ = writeln!(meta, "film = \"approx\"");
+    let _ = writeln!(meta, "mu_s = {}", fmt_num(mu_s));
+    let _ = writeln!(meta, "beta = {}", fmt_num(beta));
+    let _ = writeln!(meta, "free_rolling_slip = {}", fmt_num(free_slip));
+    let _ = writeln!(meta, "fx_sigma_rel = {}", fmt_num(n.fx_sigma_rel));
+    let _ = writeln!(meta, "dT_sigma_C = {}", fmt_num(n.dT_sigma_C));
+    let _ = writeln!(meta, "map_noise_rel = {}", fmt_num(n.map_noise_rel));
+    let _ = writeln!(meta, "map_threshold_kPa = {}", fmt_num(n.map_threshold_kPa));
+    let _ = writeln!(meta, "saturation_kPa = {}", fmt_num(n.saturation_kPa));
+    for (tire, set) in &truth {
+        let _ = writeln!(meta, "\n[truth.{tire}]");
+        for (p, v) in set {
+            let _ = writeln!(meta, "{} = {:e}", p.name(), v);
+        }
+    }
+    write_atomic(&out_dir.join("campaign.toml"), meta.as_bytes())?;
+    // The same table for pandas, polars and R: loaded back (so it is exactly what the
+    // workbench reads) and written as Parquet.
+    let (camp, problems) = crate::io::campaign::load(&out_dir, false);
+    let Some(mut camp) = camp else {
+        let first = problems
+            .errors()
+            .next()
+            .map(ToString::to_string)
+            .unwrap_or_default();
+        return Err(bad(format!(
+            "the campaign written does not load back: {first}"
+        )));
+    };
+    let pq = out_dir.join("tests.parquet");
+    let mut bytes = Vec::new();
+    polars::prelude::ParquetWriter::new(&mut bytes)
+        .finish(&mut camp.table)
+        .map_err(|e| IoError::in_file(&pq, format!("cannot write the table: {e}")))?;
+    write_atomic(&pq, &bytes)?;
+    Ok(SynthSummary {
+        dir: out_dir,
+        n_tests: plan.len(),
+        wet_tests,
+    })
+}
+
+/// A TOML basic string.
+fn toml_str(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}

@@ -1,0 +1,89 @@
+//! The shipped data: the paper's numbers as transcribed, and the two synthetic
+//! campaigns as their designs describe them.
+
+use atiim::io::{campaign, compounds};
+use atiim::model::inputs::Param;
+use atiim::model::materials::ZERO_CELSIUS_K;
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn compounds_hold_table1() {
+    // Mousavi & Sandu (2020) Table 1, at −1 °C: (c_p, E, ρ), k = 0.3 for all.
+    let c = compounds::read(&root().join("datasets/materials/compounds.toml")).unwrap();
+    for (tire, cp, e, rho) in [
+        ("B", 1871.0, 3.3783e6, 1103.0),
+        ("C", 2126.0, 4.1909e6, 1094.0),
+        ("G", 2242.0, 6.1419e6, 1137.0),
+    ] {
+        let t = &c.tires[tire];
+        let (r, _) = t.compound.at(ZERO_CELSIUS_K - 1.0);
+        assert_eq!(
+            (r.specific_heat, r.youngs_modulus, r.density, r.conductivity),
+            (cp, e, rho, 0.3),
+            "tire {tire}"
+        );
+        assert_eq!(
+            (t.roughness.gradz, t.roughness.l),
+            (Some(0.35), Some(6.5e-6))
+        );
+    }
+}
+
+#[test]
+fn table2_is_as_printed() {
+    let text = std::fs::read_to_string(root().join("datasets/paper/table2_braking.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        rows[0],
+        "tire,mu_visc,mu_dry,mu_total,dT_wet_C,wet_area_m2,contact_area_m2"
+    );
+    assert_eq!(rows[1], "B,0.21,0.28,0.28,1.1,0.00388,0.0257");
+    assert_eq!(rows.len(), 4);
+}
+
+#[test]
+fn shipped_campaigns_load_clean_and_match_their_designs() {
+    // rig-table3: Table 3 — 3 tires × 3 conditions × (1 free rolling + 7 slips × 2
+    // modes) = 135 tests, all at 0.06 m/s, none wet at the truth (model.md §8).
+    let (rig, p) = campaign::load(&root().join("datasets/campaigns/rig-table3"), true);
+    assert!(!p.has_errors() && p.warnings().count() == 0, "{:?}", p.0);
+    let rig = rig.unwrap();
+    assert!(rig.meta.synthetic);
+    assert_eq!(rig.tests.len(), 135);
+    assert!(rig
+        .tests
+        .iter()
+        .all(|t| t.speed == 0.06 && t.dt_meas.is_some()));
+    assert!(
+        rig.meta.description.contains("No test has wet contact"),
+        "{}",
+        rig.meta.description
+    );
+    assert_eq!(rig.meta.truth["B"][&Param::D], 1.3e-3);
+    // outdoor: 3 tires × (3 road speeds × 7 + 2 slow speeds × 7) = 105 tests, with
+    // wet contact in some (the description lists them).
+    let (out, p) = campaign::load(&root().join("datasets/campaigns/outdoor"), true);
+    assert!(!p.has_errors(), "{:?}", p.0);
+    let out = out.unwrap();
+    assert_eq!(out.tests.len(), 105);
+    assert!(out
+        .meta
+        .description
+        .contains("Wet contact at the true parameters in"));
+    assert_eq!(
+        out.meta.truth, rig.meta.truth,
+        "the same tires and truth in both"
+    );
+    // The Parquet copy holds the same table polars builds from tests.csv.
+    let pq = std::fs::File::open(root().join("datasets/campaigns/outdoor/tests.parquet")).unwrap();
+    use polars::prelude::SerReader;
+    let df = polars::prelude::ParquetReader::new(pq).finish().unwrap();
+    assert!(
+        df.equals_missing(&out.table),
+        "tests.parquet differs from tests.csv"
+    );
+}
