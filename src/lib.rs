@@ -9,6 +9,7 @@
 //! Data flows one way: files in ([`io`]), the model ([`model`]), results out
 //! ([`report`]); the command line ([`cli`]) only wires them together.
 
+pub mod calibrate;
 pub mod cli;
 pub mod io;
 pub mod model;

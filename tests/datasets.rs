@@ -64,12 +64,13 @@ fn shipped_campaigns_load_clean_and_match_their_designs() {
         rig.meta.description
     );
     assert_eq!(rig.meta.truth["B"][&Param::D], 1.3e-3);
-    // outdoor: 3 tires × (3 road speeds × 7 + 2 slow speeds × 7) = 105 tests, with
+    // outdoor: 3 tires × (3 road speeds × 11 + 2 × 2 speeds × 6 + 3 slow speeds × 9)
+    // = 252 tests, with
     // wet contact in some (the description lists them).
     let (out, p) = campaign::load(&root().join("datasets/campaigns/outdoor"), true);
     assert!(!p.has_errors(), "{:?}", p.0);
     let out = out.unwrap();
-    assert_eq!(out.tests.len(), 105);
+    assert_eq!(out.tests.len(), 252);
     assert!(out
         .meta
         .description

@@ -1,6 +1,7 @@
 //! The command line: parse, call the library, map errors to exit codes
 //! (0 done, 1 a failure it explains, 2 bad usage — interfaces.md).
 
+pub mod fit;
 pub mod paper_table2;
 pub mod simulate;
 pub mod synth;
@@ -36,6 +37,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Calibrate f, d, ∇z, l (or any inputs) per tire and write the report folder.
+    Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
     /// Run the forward model on one pressure map.
@@ -52,6 +55,7 @@ pub enum Command {
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),
         Command::Synth(args) => synth::run(&args).map(|()| true),

@@ -6,6 +6,7 @@ pub mod atomic;
 pub mod campaign;
 pub mod compounds;
 pub mod csv;
+pub mod experiment;
 pub mod params;
 pub mod tekscan;
 

@@ -1,0 +1,595 @@
+//! One experiment: per tire, the multistart fit, its uncertainty, residuals and
+//! profiles — the whole outcome as a value ([`ExperimentFit`]), which the report
+//! layer writes out.
+
+use super::lm::LmStatus;
+use super::multistart::{multistart, run_lm, RunResult, StartPlan};
+use super::problem::{FreeParam, PreparedTest, Residuals, TireProblem};
+use super::uncertainty::{analyse, Uncertainty};
+use super::CalibrationError;
+use crate::io::campaign::{self, Campaign, Mode};
+use crate::io::experiment::{Experiment, FilmChoice, Loss, ParamSpec};
+use crate::io::params;
+use crate::model::film::Regime;
+use crate::model::film_ode::OdeSettings;
+use crate::model::friction::FilmSolver;
+use crate::model::inputs::{defaults, ModelParams, Operation, Param};
+use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::ModelError;
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+
+/// One row of `residuals.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResidualRow {
+    pub test_id: String,
+    pub mode: Mode,
+    pub speed: f64,
+    pub slip: f64,
+    pub ice_temp_c: f64,
+    /// "fx_N" or "dT_C"
+    pub quantity: &'static str,
+    pub measured: f64,
+    pub predicted: f64,
+    pub sigma: f64,
+    /// (predicted − measured)/σ
+    pub residual: f64,
+    pub wet_fraction: f64,
+    /// "dry", or the most common regime of the wet cells ("1", "2", "3")
+    pub film_regime: String,
+}
+
+/// A profile: χ² with one input held at each grid value and the others refitted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub param: Param,
+    /// (value in SI, χ²)
+    pub points: Vec<(f64, f64)>,
+    /// Where χ² − χ²_min crosses 3.84 s² on either side (None: not within the grid)
+    pub ci95: (Option<f64>, Option<f64>),
+}
+
+/// One tire's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TireFit {
+    pub tire: String,
+    pub status: LmStatus,
+    pub free: Vec<FreeParam>,
+    /// The experiment's spec of every free input (start, bounds)
+    pub specs: Vec<ParamSpec>,
+    /// Start values in SI
+    pub starts_si: Vec<f64>,
+    /// Inputs held fixed, with their values
+    pub fixed: Vec<(Param, f64)>,
+    pub runs: Vec<RunResult>,
+    pub best: usize,
+    pub uncertainty: Option<Uncertainty>,
+    pub residuals: Vec<ResidualRow>,
+    pub profiles: Vec<Profile>,
+    pub warnings: Vec<String>,
+}
+
+impl TireFit {
+    pub fn best_run(&self) -> &RunResult {
+        &self.runs[self.best]
+    }
+}
+
+/// The whole experiment's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentFit {
+    pub name: String,
+    pub campaign: String,
+    pub synthetic: bool,
+    /// The campaign's truth, for synthetic campaigns
+    pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
+    pub loss: Loss,
+    pub film: FilmChoice,
+    pub tires: Vec<TireFit>,
+    /// Speed range of the fitted tests, m/s
+    pub speed_range: (f64, f64),
+}
+
+fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationError + '_ {
+    move |source| CalibrationError::Model {
+        context: format!("{file}: {context}"),
+        source,
+    }
+}
+
+/// Loads the experiment's campaign or reports all its problems.
+pub fn load_campaign(exp: &Experiment) -> Result<Campaign, CalibrationError> {
+    let (camp, problems) = campaign::load(&exp.campaign, false);
+    camp.ok_or_else(|| CalibrationError::Campaign {
+        file: exp.campaign.display().to_string(),
+        problems: problems.errors().map(ToString::to_string).collect(),
+    })
+}
+
+/// Fits every tire of the experiment. `progress` hears (tire, stage).
+pub fn fit_experiment(
+    exp: &Experiment,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> Result<ExperimentFit, CalibrationError> {
+    let file = exp.file.display().to_string();
+    let camp = load_campaign(exp)?;
+    let mut tires: Vec<String> = camp.tests.iter().map(|t| t.tire.clone()).collect();
+    tires.sort();
+    tires.dedup();
+    if let Some(want) = &exp.tires {
+        for t in want {
+            if !tires.contains(t) {
+                return Err(CalibrationError::Design {
+                    file: file.clone(),
+                    tire: t.clone(),
+                    message: format!(
+                        "not in campaign {} (tires: {})",
+                        camp.meta.name,
+                        tires.join(", ")
+                    ),
+                });
+            }
+        }
+        tires = want.clone();
+    }
+    let fixed_sets = match &exp.fixed {
+        Some(f) => params::read(f)?,
+        None => BTreeMap::new(),
+    };
+    let solver = match exp.film {
+        FilmChoice::Approx => FilmSolver::Approx,
+        FilmChoice::Ode => FilmSolver::Ode(OdeSettings::default()),
+    };
+    let mut problems = Vec::new();
+    for tire in &tires {
+        problems.push(build_problem(
+            exp,
+            &camp,
+            tire,
+            fixed_sets.get(tire),
+            &solver,
+        )?);
+    }
+    let fits: Vec<TireFit> = problems
+        .into_par_iter()
+        .zip(tires.par_iter())
+        .map(|((problem, specs, fixed), tire)| fit_tire(exp, tire, problem, specs, fixed, progress))
+        .collect();
+    let speeds: Vec<f64> = camp
+        .tests
+        .iter()
+        .filter(|t| tires.contains(&t.tire))
+        .map(|t| t.speed)
+        .collect();
+    Ok(ExperimentFit {
+        name: exp.name.clone(),
+        campaign: camp.meta.name.clone(),
+        synthetic: camp.meta.synthetic,
+        truth: camp.meta.truth.clone(),
+        loss: exp.fit.loss,
+        film: exp.film,
+        tires: fits,
+        speed_range: (
+            speeds.iter().copied().fold(f64::INFINITY, f64::min),
+            speeds.iter().copied().fold(0.0, f64::max),
+        ),
+    })
+}
+
+type Built = (TireProblem, Vec<ParamSpec>, Vec<(Param, f64)>);
+
+/// The tire's problem: tests prepared, inputs split into fixed and free.
+pub fn build_problem(
+    exp: &Experiment,
+    camp: &Campaign,
+    tire: &str,
+    fixed_file: Option<&BTreeMap<Param, f64>>,
+    solver: &FilmSolver,
+) -> Result<Built, CalibrationError> {
+    let file = exp.file.display().to_string();
+    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
+    let mut tests = Vec::new();
+    for t in camp.tests.iter().filter(|t| t.tire == tire) {
+        let map = camp.map(t)?;
+        let patch = crate::model::contact::ContactPatch::new(&map, 0.0)
+            .map_err(err_model(&file, format!("test {}", t.id)))?;
+        let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
+        tests.push(PreparedTest {
+            id: t.id.clone(),
+            mode: t.mode,
+            patch,
+            op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
+            rubber,
+            load: t.load,
+            fx_abs: t.fx.abs(),
+            fx_sigma: t.fx_sigma,
+            dt_meas: t.dt_meas,
+            thermal: None,
+        });
+    }
+    // Every input's value: the fixed file, else the experiment's init, else the
+    // compound's roughness, else the spec's default.
+    let r = &tc.roughness;
+    let default_of = |p: Param| -> Option<f64> {
+        match p {
+            Param::F => r.f,
+            Param::D => r.d,
+            Param::Gradz => r.gradz.or(Some(defaults::GRADZ)),
+            Param::L => r.l.or(Some(defaults::L_M)),
+            Param::MuS => Some(exp.mu_s),
+            Param::Beta => Some(exp.beta),
+            _ => None,
+        }
+    };
+    let mut base = ModelParams {
+        rubber: tests
+            .first()
+            .map(|t| t.rubber)
+            .unwrap_or(tc.compound.at(ZERO_CELSIUS_K).0),
+        ice: IceWater::default(),
+        f: 0.0,
+        d: 0.0,
+        gradz: 0.0,
+        l: 0.0,
+        mu_s: exp.mu_s,
+        beta: exp.beta,
+    };
+    let mut specs = Vec::new();
+    let mut fixed = Vec::new();
+    let mut rubber_overrides = Vec::new();
+    for spec in &exp.parameters {
+        let p = spec.param;
+        let held = fixed_file.and_then(|s| s.get(&p).copied());
+        let value = held.or(spec.init).or_else(|| default_of(p)).or_else(|| {
+            matches!(
+                p,
+                Param::Nu
+                    | Param::YoungsModulus
+                    | Param::SpecificHeat
+                    | Param::Density
+                    | Param::Conductivity
+            )
+            .then(|| p.get(&base))
+        });
+        let Some(value) = value else {
+            return Err(CalibrationError::Design {
+                file,
+                tire: tire.into(),
+                message: format!("parameters.{} has no init and no default", p.name()),
+            });
+        };
+        let mut spec = *spec;
+        spec.init = Some(value);
+        if spec.vary && held.is_none() {
+            if value < spec.min || value > spec.max {
+                return Err(CalibrationError::Design {
+                    file,
+                    tire: tire.into(),
+                    message: format!(
+                        "the start of {} ({value}) is outside its bounds [{}, {}]",
+                        p.name(),
+                        spec.min,
+                        spec.max
+                    ),
+                });
+            }
+            specs.push(spec);
+        } else {
+            fixed.push((p, value));
+        }
+        p.set(&mut base, value);
+        if matches!(
+            p,
+            Param::Nu
+                | Param::YoungsModulus
+                | Param::SpecificHeat
+                | Param::Density
+                | Param::Conductivity
+        ) && !(spec.vary && held.is_none())
+        {
+            rubber_overrides.push((p, value));
+        }
+    }
+    for (p, v) in fixed_file.into_iter().flatten() {
+        if !exp.parameters.iter().any(|s| s.param == *p) {
+            fixed.push((*p, *v));
+            p.set(&mut base, *v);
+        }
+    }
+    let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
+    if n_data < specs.len() {
+        return Err(CalibrationError::Design {
+            file,
+            tire: tire.into(),
+            message: format!(
+                "{n_data} data for {} free inputs: a fit needs at least as many data",
+                specs.len()
+            ),
+        });
+    }
+    if tests.is_empty() {
+        return Err(CalibrationError::Design {
+            file,
+            tire: tire.into(),
+            message: "no test".into(),
+        });
+    }
+    let free: Vec<FreeParam> = specs
+        .iter()
+        .map(|s| FreeParam::new(s.param, s.min, s.max))
+        .collect();
+    let problem = TireProblem::new(tests, base, rubber_overrides, free, *solver)
+        .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
+    Ok((problem, specs, fixed))
+}
+
+fn fit_tire(
+    exp: &Experiment,
+    tire: &str,
+    problem: TireProblem,
+    specs: Vec<ParamSpec>,
+    fixed: Vec<(Param, f64)>,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> TireFit {
+    let free = problem.free.clone();
+    let lower: Vec<f64> = free.iter().map(|f| f.lower).collect();
+    let upper: Vec<f64> = free.iter().map(|f| f.upper).collect();
+    let starts_si: Vec<f64> = specs.iter().map(|s| s.init.unwrap_or(f64::NAN)).collect();
+    let z0: Vec<f64> = free
+        .iter()
+        .zip(&starts_si)
+        .map(|(f, &v)| f.transform.to_internal(v))
+        .collect();
+    progress(tire, &format!("{} starts", exp.fit.multistart));
+    let (runs, best) = multistart(
+        &problem,
+        &z0,
+        &lower,
+        &upper,
+        StartPlan {
+            n: exp.fit.multistart,
+            seed: exp.fit.seed,
+        },
+        exp.fit.loss,
+        exp.fit.max_iterations,
+    );
+    let mut fit = TireFit {
+        tire: tire.to_string(),
+        status: runs[best].status.clone(),
+        free,
+        specs,
+        starts_si,
+        fixed,
+        runs,
+        best,
+        uncertainty: None,
+        residuals: Vec::new(),
+        profiles: Vec::new(),
+        warnings: Vec::new(),
+    };
+    if !fit.best_run().cost.is_finite() {
+        fit.status = LmStatus::Failed(
+            fit.best_run()
+                .status
+                .reason()
+                .unwrap_or("no start gave finite residuals")
+                .to_string(),
+        );
+        return fit;
+    }
+    let z = fit.best_run().z.clone();
+    let mut r = vec![0.0; problem.n_residuals()];
+    let mut j = DMatrix::zeros(problem.n_residuals(), problem.n_params());
+    let evaluated = problem
+        .residuals(&z, &mut r)
+        .and_then(|()| problem.jacobian(&z, &r, &mut j))
+        .and_then(|()| problem.outcomes(&z).map_err(|(_, e)| e));
+    let outcomes = match evaluated {
+        Ok(o) => o,
+        Err(e) => {
+            fit.status = LmStatus::Failed(format!("at the optimum: {e}"));
+            return fit;
+        }
+    };
+    let unc = analyse(&fit.free, &z, &r, &j, exp.fit.scale_covar);
+    fit.residuals = residual_rows(&problem, &outcomes, &r);
+    if exp.fit.profiles {
+        progress(tire, "profiles");
+        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
+    }
+    let converged = fit
+        .runs
+        .iter()
+        .filter(|r| (r.cost - fit.best_run().cost).abs() <= 1e-6 * fit.best_run().cost.max(1e-12))
+        .count();
+    if converged < fit.runs.len() {
+        fit.warnings.push(format!(
+            "{} of {} starts reached the best cost (within 1e-6); the others stopped elsewhere",
+            converged,
+            fit.runs.len()
+        ));
+    }
+    fit.uncertainty = Some(unc);
+    fit
+}
+
+fn residual_rows(
+    problem: &TireProblem,
+    outcomes: &[crate::model::pipeline::Outcome],
+    r: &[f64],
+) -> Vec<ResidualRow> {
+    let mut rows = Vec::new();
+    let mut k = problem.tests.len();
+    for (i, (t, o)) in problem.tests.iter().zip(outcomes).enumerate() {
+        let regime = if o.n_wet == 0 {
+            "dry".to_string()
+        } else {
+            let (idx, _) = o
+                .regime_counts
+                .iter()
+                .enumerate()
+                .max_by_key(|(_, c)| **c)
+                .expect("three regimes");
+            ([Regime::Floor, Regime::Linear, Regime::QuasiStatic][idx] as u8).to_string()
+        };
+        let base = ResidualRow {
+            test_id: t.id.clone(),
+            mode: t.mode,
+            speed: t.op.speed,
+            slip: t.op.slip,
+            ice_temp_c: t.op.ice_temp_k - ZERO_CELSIUS_K,
+            quantity: "fx_N",
+            measured: t.fx_abs,
+            predicted: o.mu_total * t.load,
+            sigma: t.fx_sigma,
+            residual: r[i],
+            wet_fraction: o.wet_fraction,
+            film_regime: regime,
+        };
+        rows.push(base.clone());
+        if let Some((dt, s)) = t.dt_meas {
+            rows.push(ResidualRow {
+                quantity: "dT_C",
+                measured: dt,
+                predicted: o.dt_mean,
+                sigma: s,
+                residual: r[k],
+                ..base
+            });
+            k += 1;
+        }
+    }
+    rows
+}
+
+/// The problem with input `k` held at `value` (internal), the rest free.
+struct Pinned<'a> {
+    inner: &'a TireProblem,
+    k: usize,
+    value: f64,
+}
+
+impl Pinned<'_> {
+    fn full(&self, z: &[f64]) -> Vec<f64> {
+        let mut v = z.to_vec();
+        v.insert(self.k, self.value);
+        v
+    }
+}
+
+impl Residuals for Pinned<'_> {
+    fn n_params(&self) -> usize {
+        self.inner.n_params() - 1
+    }
+    fn n_residuals(&self) -> usize {
+        self.inner.n_residuals()
+    }
+    fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        self.inner.residuals(&self.full(z), out)
+    }
+}
+
+fn profiles(
+    problem: &TireProblem,
+    z: &[f64],
+    unc: &Uncertainty,
+    lower: &[f64],
+    upper: &[f64],
+    max_it: u64,
+) -> Vec<Profile> {
+    let chi2_min = unc.chi2;
+    let s2 = if unc.scale_covar {
+        unc.reduced_chi2
+    } else {
+        1.0
+    };
+    let threshold = 3.841458820694124 * s2;
+    (0..problem.free.len())
+        .map(|k| {
+            let f = problem.free[k];
+            let sz = unc.params[k].stderr.map(|s| match f.transform {
+                super::problem::Transform::Log => s / unc.params[k].value,
+                super::problem::Transform::Linear => s,
+            });
+            let (lo, hi) = match sz {
+                Some(s) if s > 0.0 => (
+                    (z[k] - 4.0 * s).max(lower[k]),
+                    (z[k] + 4.0 * s).min(upper[k]),
+                ),
+                _ => (
+                    if lower[k].is_finite() {
+                        lower[k]
+                    } else {
+                        z[k] - std::f64::consts::LN_10
+                    },
+                    if upper[k].is_finite() {
+                        upper[k]
+                    } else {
+                        z[k] + std::f64::consts::LN_10
+                    },
+                ),
+            };
+            let n = 13;
+            let grid: Vec<f64> = (0..n)
+                .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+                .collect();
+            let rest_lo: Vec<f64> = (0..lower.len())
+                .filter(|&m| m != k)
+                .map(|m| lower[m])
+                .collect();
+            let rest_hi: Vec<f64> = (0..upper.len())
+                .filter(|&m| m != k)
+                .map(|m| upper[m])
+                .collect();
+            let rest_z: Vec<f64> = (0..z.len()).filter(|&m| m != k).map(|m| z[m]).collect();
+            let points: Vec<(f64, f64)> = grid
+                .par_iter()
+                .map(|&v| {
+                    let pinned = Pinned {
+                        inner: problem,
+                        k,
+                        value: v,
+                    };
+                    let chi2 = if rest_z.is_empty() {
+                        let mut r = vec![0.0; problem.n_residuals()];
+                        match pinned.residuals(&[], &mut r) {
+                            Ok(()) => r.iter().map(|x| x * x).sum(),
+                            Err(_) => f64::NAN,
+                        }
+                    } else {
+                        2.0 * run_lm(&pinned, &rest_z, &rest_lo, &rest_hi, Loss::Linear, max_it)
+                            .cost
+                    };
+                    (f.transform.to_param(v), chi2)
+                })
+                .collect();
+            let cross = |range: &mut dyn Iterator<Item = usize>| -> Option<f64> {
+                let mut prev: Option<(f64, f64)> = None;
+                for i in range {
+                    let (v, c) = points[i];
+                    let d = c - chi2_min;
+                    if let Some((pv, pd)) = prev {
+                        if pd <= threshold && d > threshold {
+                            return Some(pv + (v - pv) * (threshold - pd) / (d - pd));
+                        }
+                    }
+                    prev = Some((v, d));
+                }
+                None
+            };
+            let centre = points
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+                .map_or(0, |(i, _)| i);
+            let upper_ci = cross(&mut (centre..n));
+            let lower_ci = cross(&mut (0..=centre).rev());
+            Profile {
+                param: f.param,
+                points,
+                ci95: (lower_ci, upper_ci),
+            }
+        })
+        .collect()
+}

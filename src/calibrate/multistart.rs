@@ -1,0 +1,187 @@
+//! Runs the bounded LM from several starts spread over the bounds, in parallel.
+//!
+//! The first start is the experiment's `init`; the others are a Latin hypercube in
+//! internal coordinates (one stratum per start and parameter, seeded ChaCha), over
+//! the finite bounds, or ±ln 10 around the start for an infinite bound. The best
+//! final cost wins; ties go to the lower start index, so results do not depend on
+//! the thread count.
+
+use super::lm::{BoundedLm, LmSettings, LmState, LmStatus};
+use super::problem::Residuals;
+use crate::io::experiment::Loss;
+use argmin::core::{CostFunction, Error, Executor, Jacobian, Operator, State};
+use nalgebra::{DMatrix, DVector};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// argmin's view of a [`Residuals`]: `Operator` gives r(z), `Jacobian` ∂r/∂z.
+pub struct ArgminResiduals<'a, R: Residuals>(pub &'a R);
+
+impl<R: Residuals> Operator for ArgminResiduals<'_, R> {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(&self, z: &DVector<f64>) -> Result<DVector<f64>, Error> {
+        let mut out = DVector::zeros(self.0.n_residuals());
+        self.0.residuals(z.as_slice(), out.as_mut_slice())?;
+        if out.iter().any(|v| !v.is_finite()) {
+            return Err(Error::msg("non-finite residual"));
+        }
+        Ok(out)
+    }
+}
+
+impl<R: Residuals> Jacobian for ArgminResiduals<'_, R> {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(&self, z: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
+        let mut r = DVector::zeros(self.0.n_residuals());
+        let mut j = DMatrix::zeros(self.0.n_residuals(), self.0.n_params());
+        self.0
+            .residuals_and_jacobian(z.as_slice(), r.as_mut_slice(), &mut j)?;
+        Ok(j)
+    }
+}
+
+impl<R: Residuals> CostFunction for ArgminResiduals<'_, R> {
+    type Param = DVector<f64>;
+    type Output = f64;
+    fn cost(&self, z: &DVector<f64>) -> Result<f64, Error> {
+        Ok(0.5 * self.apply(z)?.norm_squared())
+    }
+}
+
+/// One run's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    pub start: Vec<f64>,
+    pub z: Vec<f64>,
+    pub cost: f64,
+    pub status: LmStatus,
+    pub iterations: u64,
+    /// Residual evaluations (operator calls) and Jacobians
+    pub evaluations: u64,
+    pub jacobians: u64,
+}
+
+/// Runs the LM from `z0` within the bounds.
+pub fn run_lm<R: Residuals>(
+    problem: &R,
+    z0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    loss: Loss,
+    max_iterations: u64,
+) -> RunResult {
+    let solver = BoundedLm::new(
+        DVector::from_column_slice(lower),
+        DVector::from_column_slice(upper),
+        loss,
+        LmSettings::default(),
+    );
+    let start = DVector::from_column_slice(z0);
+    let res = Executor::new(ArgminResiduals(problem), solver)
+        .configure(|s: LmState| {
+            s.param(start.clone())
+                .max_iters(max_iterations)
+                .counting(true)
+        })
+        .run();
+    match res {
+        Err(e) => RunResult {
+            start: z0.to_vec(),
+            z: z0.to_vec(),
+            cost: f64::INFINITY,
+            status: LmStatus::Failed(format!("{e}")),
+            iterations: 0,
+            evaluations: 0,
+            jacobians: 0,
+        },
+        Ok(r) => {
+            let st = r.state();
+            let counts = st.get_func_counts();
+            let status = match &r.solver.status {
+                LmStatus::Running => LmStatus::MaxIterations,
+                s => s.clone(),
+            };
+            let z = st
+                .get_best_param()
+                .or(st.get_param())
+                .map(|p| p.as_slice().to_vec())
+                .unwrap_or_default();
+            RunResult {
+                start: z0.to_vec(),
+                z,
+                cost: st.get_best_cost(),
+                status,
+                iterations: st.get_iter(),
+                evaluations: counts.get("operator_count").copied().unwrap_or(0),
+                jacobians: counts.get("jacobian_count").copied().unwrap_or(0),
+            }
+        }
+    }
+}
+
+/// The starts: `z0` first, then a Latin hypercube of `n − 1` points.
+pub fn starts(z0: &[f64], lower: &[f64], upper: &[f64], n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let p = z0.len();
+    let mut out = vec![z0.to_vec()];
+    let m = n.saturating_sub(1);
+    if m == 0 {
+        return out;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut columns: Vec<Vec<f64>> = Vec::with_capacity(p);
+    for k in 0..p {
+        let (lo, hi) = match (lower[k].is_finite(), upper[k].is_finite()) {
+            (true, true) => (lower[k], upper[k]),
+            (true, false) => (lower[k], lower[k].max(z0[k]) + std::f64::consts::LN_10),
+            (false, true) => (upper[k].min(z0[k]) - std::f64::consts::LN_10, upper[k]),
+            (false, false) => (
+                z0[k] - std::f64::consts::LN_10,
+                z0[k] + std::f64::consts::LN_10,
+            ),
+        };
+        let mut strata: Vec<usize> = (0..m).collect();
+        strata.shuffle(&mut rng);
+        columns.push(
+            strata
+                .into_iter()
+                .map(|s| lo + (hi - lo) * (s as f64 + rng.random::<f64>()) / m as f64)
+                .collect(),
+        );
+    }
+    out.extend((0..m).map(|i| columns.iter().map(|c| c[i]).collect()));
+    out
+}
+
+/// How many starts, from which seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StartPlan {
+    pub n: usize,
+    pub seed: u64,
+}
+
+/// All runs, and the index of the best.
+pub fn multistart<R: Residuals>(
+    problem: &R,
+    z0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    plan: StartPlan,
+    loss: Loss,
+    max_iterations: u64,
+) -> (Vec<RunResult>, usize) {
+    let runs: Vec<RunResult> = starts(z0, lower, upper, plan.n, plan.seed)
+        .par_iter()
+        .map(|s| run_lm(problem, s, lower, upper, loss, max_iterations))
+        .collect();
+    let best = runs
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.cost.is_finite())
+        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
+        .map_or(0, |(i, _)| i);
+    (runs, best)
+}

@@ -1,0 +1,229 @@
+//! How well the data determine each free input, at the optimum (lmfit's reading).
+//!
+//! With J the Jacobian of the weighted residuals in internal coordinates, n data
+//! and p free inputs:
+//!
+//! - χ² = Σ r², reduced χ² s² = χ²/(n − p), AIC = n ln(χ²/n) + 2p, BIC = n ln(χ²/n)
+//!   + p ln n (lmfit's definitions).
+//! - An input is **not identifiable**, and gets no standard error, when it is
+//!   pinned at a bound (within 1e-6 of the internal range), when its column is flat
+//!   (‖J_k‖ < 1e-6: moving ln θ by 1 shifts the fit by under 1e-6 σ), or when it
+//!   loads (|V_jk| > 0.1) on a right singular vector of the column-normalised J
+//!   whose singular value is below 1e-4 of the largest: a nearly flat combination,
+//!   e.g. two inputs that enter only as a product.
+//! - The others get cov = s² (JᵀJ)⁺ over the columns neither at a bound nor flat,
+//!   a pseudo-inverse (SVD of the column-normalised J) with the flat directions
+//!   truncated (s² = 1 when the scaling is off): standard errors, correlations, 95 %
+//!   intervals: θ ± 1.96 σ for linear inputs, [θ e^(−1.96 σ_z), θ e^(1.96 σ_z)] for
+//!   inputs fitted in log space (σ_z the log-space error; stderr = θ σ_z).
+//! - The condition number is that of the column-normalised J over the inputs that
+//!   are neither at a bound nor flat.
+
+use super::problem::{FreeParam, Transform};
+use nalgebra::{DMatrix, DVector};
+
+/// Relative singular-value threshold for a nearly flat combination.
+pub const FLAT_COMBINATION_RTOL: f64 = 1e-4;
+/// Column norm below which an input does not move the fit.
+pub const FLAT_COLUMN_ATOL: f64 = 1e-6;
+/// Loading on a flat direction that marks an input.
+pub const LOADING: f64 = 0.1;
+/// Normal quantile of a two-sided 95 % interval.
+pub const Z95: f64 = 1.959963984540054;
+
+/// Why an input is not identifiable.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NotIdentifiable {
+    AtBound,
+    FlatColumn {
+        norm: f64,
+    },
+    FlatCombination {
+        singular_ratio: f64,
+        with: Vec<usize>,
+    },
+}
+
+/// One free input's uncertainty.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamUncertainty {
+    pub value: f64,
+    pub stderr: Option<f64>,
+    pub ci95: Option<(f64, f64)>,
+    pub at_bound: bool,
+    pub not_identifiable: Option<NotIdentifiable>,
+}
+
+/// The whole uncertainty report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Uncertainty {
+    pub n_data: usize,
+    pub n_free: usize,
+    pub chi2: f64,
+    pub reduced_chi2: f64,
+    pub aic: f64,
+    pub bic: f64,
+    pub scale_covar: bool,
+    pub params: Vec<ParamUncertainty>,
+    /// Correlations among the identifiable inputs (None elsewhere)
+    pub correlation: Vec<Vec<Option<f64>>>,
+    pub condition_number: f64,
+    /// Singular values of the column-normalised J, largest first
+    pub singular_values: Vec<f64>,
+}
+
+/// Computes the report at internal optimum `z` with residuals `r` and Jacobian `j`.
+pub fn analyse(
+    free: &[FreeParam],
+    z: &[f64],
+    r: &[f64],
+    j: &DMatrix<f64>,
+    scale_covar: bool,
+) -> Uncertainty {
+    let (n, p) = (r.len(), free.len());
+    let chi2: f64 = r.iter().map(|v| v * v).sum();
+    let dof = n.saturating_sub(p).max(1) as f64;
+    let reduced = chi2 / dof;
+    let nf = n as f64;
+    let ll = nf * (chi2 / nf).max(1e-300).ln();
+    let at_bound: Vec<bool> = (0..p)
+        .map(|k| {
+            let f = &free[k];
+            let span = if f.lower.is_finite() && f.upper.is_finite() {
+                f.upper - f.lower
+            } else {
+                1.0
+            };
+            (f.lower.is_finite() && z[k] - f.lower <= 1e-6 * span)
+                || (f.upper.is_finite() && f.upper - z[k] <= 1e-6 * span)
+        })
+        .collect();
+    let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
+    let mut why: Vec<Option<NotIdentifiable>> = (0..p)
+        .map(|k| {
+            if at_bound[k] {
+                Some(NotIdentifiable::AtBound)
+            } else if norms[k] < FLAT_COLUMN_ATOL {
+                Some(NotIdentifiable::FlatColumn { norm: norms[k] })
+            } else {
+                None
+            }
+        })
+        .collect();
+    // Nearly flat combinations among the rest, on the column-normalised J.
+    let rest: Vec<usize> = (0..p).filter(|&k| why[k].is_none()).collect();
+    let (mut singular_values, mut condition_number) = (Vec::new(), f64::NAN);
+    if !rest.is_empty() {
+        let jn = DMatrix::from_fn(n, rest.len(), |i, c| j[(i, rest[c])] / norms[rest[c]]);
+        let svd = jn.svd(false, true);
+        let v_t = svd.v_t.expect("asked for V");
+        let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+        order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+        singular_values = order.iter().map(|&i| svd.singular_values[i]).collect();
+        let smax = singular_values.first().copied().unwrap_or(0.0);
+        let smin = singular_values.last().copied().unwrap_or(0.0);
+        condition_number = if smin > 0.0 {
+            smax / smin
+        } else {
+            f64::INFINITY
+        };
+        for &i in &order {
+            let s = svd.singular_values[i];
+            if s < FLAT_COMBINATION_RTOL * smax || rest.len() > n {
+                let members: Vec<usize> = (0..rest.len())
+                    .filter(|&c| v_t[(i, c)].abs() > LOADING)
+                    .map(|c| rest[c])
+                    .collect();
+                for &k in &members {
+                    if why[k].is_none() {
+                        why[k] = Some(NotIdentifiable::FlatCombination {
+                            singular_ratio: if smax > 0.0 { s / smax } else { 0.0 },
+                            with: members.iter().copied().filter(|&m| m != k).collect(),
+                        });
+                    }
+                }
+            }
+        }
+    }
+    // Covariance: the pseudo-inverse over the columns that are neither at a bound nor
+    // flat, in column-normalised form, with the flat directions (singular values below
+    // the threshold) truncated, so a determined combination of a flat pair (its
+    // product, say) still carries its uncertainty into the others.
+    let id: Vec<usize> = (0..p).filter(|&k| why[k].is_none()).collect();
+    let s2 = if scale_covar { reduced } else { 1.0 };
+    let mut cov_rest = DMatrix::zeros(rest.len(), rest.len());
+    if !rest.is_empty() {
+        let jn = DMatrix::from_fn(n, rest.len(), |i, c| j[(i, rest[c])] / norms[rest[c]]);
+        let svd = jn.svd(true, true);
+        let v = svd.v_t.as_ref().expect("asked for V").transpose();
+        let smax = svd.singular_values.max();
+        let inv_sq = DVector::from_iterator(
+            rest.len(),
+            svd.singular_values.iter().map(|&s| {
+                if s >= FLAT_COMBINATION_RTOL * smax && s > 0.0 {
+                    1.0 / (s * s)
+                } else {
+                    0.0
+                }
+            }),
+        );
+        let cn = &v * DMatrix::from_diagonal(&inv_sq) * v.transpose();
+        cov_rest = DMatrix::from_fn(rest.len(), rest.len(), |a, b| {
+            cn[(a, b)] * s2 / (norms[rest[a]] * norms[rest[b]])
+        });
+    }
+    let cov_of = |a: usize, b: usize| -> Option<f64> {
+        let ia = id
+            .contains(&a)
+            .then(|| rest.iter().position(|&m| m == a))??;
+        let ib = id
+            .contains(&b)
+            .then(|| rest.iter().position(|&m| m == b))??;
+        Some(cov_rest[(ia, ib)])
+    };
+    let params: Vec<ParamUncertainty> = (0..p)
+        .map(|k| {
+            let f = &free[k];
+            let value = f.transform.to_param(z[k]);
+            let sz = cov_of(k, k).map(|c| c.max(0.0).sqrt());
+            let (stderr, ci95) = match (sz, f.transform) {
+                (None, _) => (None, None),
+                (Some(s), Transform::Log) => (
+                    Some(value * s),
+                    Some((value * (-Z95 * s).exp(), value * (Z95 * s).exp())),
+                ),
+                (Some(s), Transform::Linear) => (Some(s), Some((value - Z95 * s, value + Z95 * s))),
+            };
+            ParamUncertainty {
+                value,
+                stderr,
+                ci95,
+                at_bound: at_bound[k],
+                not_identifiable: why[k].clone(),
+            }
+        })
+        .collect();
+    let correlation = (0..p)
+        .map(|a| {
+            (0..p)
+                .map(|b| {
+                    let d = (cov_of(a, a)? * cov_of(b, b)?).sqrt();
+                    (d > 0.0).then(|| cov_of(a, b).unwrap_or(0.0) / d)
+                })
+                .collect()
+        })
+        .collect();
+    Uncertainty {
+        n_data: n,
+        n_free: p,
+        chi2,
+        reduced_chi2: reduced,
+        aic: ll + 2.0 * p as f64,
+        bic: ll + p as f64 * nf.ln(),
+        scale_covar,
+        params,
+        correlation,
+        condition_number,
+        singular_values,
+    }
+}

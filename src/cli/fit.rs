@@ -1,0 +1,79 @@
+//! `atiim fit EXPERIMENT.toml [--out DIR]`: calibrates per tire and writes the report
+//! folder. Exit 0 when every tire has a result that is not `failed`, 1 otherwise (the
+//! report is still written for the tires that worked).
+
+use super::CliError;
+use crate::calibrate::fit::fit_experiment;
+use crate::calibrate::CalibrationError;
+use crate::io::experiment;
+use crate::report::fit::write_fit_report;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The experiment file (see experiments/)
+    pub experiment: PathBuf,
+    /// Report folder (default: the experiment's `out`)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl From<CalibrationError> for CliError {
+    fn from(e: CalibrationError) -> Self {
+        match e {
+            CalibrationError::Io(e) => CliError::Io(e),
+            CalibrationError::Model { context, source } => CliError::Model { context, source },
+            other => CliError::Input(other.to_string()),
+        }
+    }
+}
+
+pub fn run(a: &FitArgs) -> Result<bool, CliError> {
+    let exp = experiment::read(&a.experiment)?;
+    let started = std::time::Instant::now();
+    let progress = |tire: &str, stage: &str| eprintln!("fit {}: tire {tire}: {stage}", exp.name);
+    let fit = fit_experiment(&exp, &progress)?;
+    let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
+    let written = write_fit_report(&fit, &out)?;
+    eprintln!(
+        "fit {}: {} tires in {:.2} s; wrote {} files to {}",
+        exp.name,
+        fit.tires.len(),
+        started.elapsed().as_secs_f64(),
+        written.len(),
+        out.display()
+    );
+    let mut ok = true;
+    for t in &fit.tires {
+        let u = t.uncertainty.as_ref();
+        println!(
+            "tire {}: {}{}  χ²_red = {}",
+            t.tire,
+            t.status.name(),
+            t.status
+                .reason()
+                .map(|r| format!(" ({r})"))
+                .unwrap_or_default(),
+            u.map_or("—".into(), |u| format!("{:.3}", u.reduced_chi2))
+        );
+        if let Some(u) = u {
+            for (k, f) in t.free.iter().enumerate() {
+                let p = &u.params[k];
+                println!(
+                    "  {:<6} = {:<12.5e} ± {:<10} {}",
+                    f.param.name(),
+                    p.value,
+                    p.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
+                    if p.not_identifiable.is_some() {
+                        "not identifiable"
+                    } else {
+                        ""
+                    }
+                );
+            }
+        }
+        ok &= t.status.name() != "failed";
+    }
+    Ok(ok)
+}

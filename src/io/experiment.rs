@@ -1,0 +1,334 @@
+//! An experiment file: which campaign, which tires, which inputs are free, and how
+//! to fit them (interfaces.md "An experiment").
+//!
+//! ```toml
+//! name = "outdoor"
+//! campaign = "../datasets/campaigns/outdoor"
+//! tires = ["B", "C", "G"]            # optional: default all in the campaign
+//! out = "../reports/outdoor"         # optional; this is the default
+//! fixed = "params.toml"              # optional: inputs to hold, per tire
+//! [model]
+//! film = "approx"
+//! mu_s = 0.1
+//! beta = 1.0
+//! [parameters.d]                     # any model input; f, d, gradz, l are free by default
+//! init = 1e-3
+//! min = 1e-5
+//! max = 5e-2
+//! vary = true
+//! [fit]
+//! per_tire = true
+//! multistart = 8
+//! seed = 1
+//! loss = "linear"                    # or "soft_l1", "huber"
+//! max_iterations = 200
+//! scale_covar = true                 # covariance scaled by the reduced χ² (lmfit's default)
+//! profiles = true                    # profile-likelihood intervals in the report
+//! ```
+//!
+//! Unknown keys are errors naming the key and line. Paths are relative to the file.
+
+use super::{line_of, parse_toml, read_text, IoError};
+use crate::model::inputs::Param;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExperimentToml {
+    name: String,
+    campaign: String,
+    tires: Option<Vec<String>>,
+    out: Option<String>,
+    fixed: Option<String>,
+    model: Option<ModelToml>,
+    #[serde(default)]
+    parameters: BTreeMap<String, Spanned<ParamToml>>,
+    fit: Option<FitToml>,
+    sensitivity: Option<toml::Table>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelToml {
+    film: Option<Spanned<String>>,
+    mu_s: Option<f64>,
+    beta: Option<f64>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ParamToml {
+    init: Option<f64>,
+    min: Option<f64>,
+    max: Option<f64>,
+    vary: Option<bool>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FitToml {
+    per_tire: Option<bool>,
+    multistart: Option<usize>,
+    seed: Option<u64>,
+    loss: Option<Spanned<String>>,
+    max_iterations: Option<u64>,
+    scale_covar: Option<bool>,
+    profiles: Option<bool>,
+}
+
+/// The film solver an experiment asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FilmChoice {
+    Approx,
+    Ode,
+}
+
+/// The robust loss applied to the weighted residuals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Loss {
+    /// Plain least squares
+    Linear,
+    /// ρ(z) = 2(√(1 + z) − 1)
+    SoftL1,
+    /// ρ(z) = z for z ≤ 1, 2√z − 1 beyond
+    Huber,
+}
+
+impl Loss {
+    pub fn name(self) -> &'static str {
+        match self {
+            Loss::Linear => "linear",
+            Loss::SoftL1 => "soft_l1",
+            Loss::Huber => "huber",
+        }
+    }
+}
+
+/// One input's place in the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamSpec {
+    pub param: Param,
+    /// Start (None: the compound's or spec's value)
+    pub init: Option<f64>,
+    pub min: f64,
+    pub max: f64,
+    pub vary: bool,
+}
+
+/// Fit settings with their defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitSettings {
+    pub per_tire: bool,
+    /// Starts over the bounds, the first at `init` (default 8)
+    pub multistart: usize,
+    pub seed: u64,
+    pub loss: Loss,
+    /// Iteration budget of each start (default 200)
+    pub max_iterations: u64,
+    /// Covariance scaled by the reduced χ² (default true, as lmfit)
+    pub scale_covar: bool,
+    /// Profile-likelihood intervals (default true)
+    pub profiles: bool,
+}
+
+/// A loaded experiment, paths resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    pub file: PathBuf,
+    pub name: String,
+    pub campaign: PathBuf,
+    pub tires: Option<Vec<String>>,
+    pub out: PathBuf,
+    pub fixed: Option<PathBuf>,
+    pub film: FilmChoice,
+    pub mu_s: f64,
+    pub beta: f64,
+    /// Every input named under [parameters], plus f, d, gradz, l free by default
+    pub parameters: Vec<ParamSpec>,
+    pub fit: FitSettings,
+    /// The raw [sensitivity] table, for `atiim sensitivity`
+    pub sensitivity: Option<toml::Table>,
+}
+
+/// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
+pub fn default_spec(p: Param) -> ParamSpec {
+    let (init, min, max, vary) = match p {
+        Param::F => (Some(0.1), 1e-4, 1.0, true),
+        Param::D => (Some(1e-3), 1e-5, 5e-2, true),
+        Param::Gradz => (None, 0.05, 1.5, true),
+        Param::L => (None, 5e-7, 5e-5, true),
+        Param::MuS => (None, 0.0, 1.0, false),
+        Param::Beta => (None, 0.0, 1.0, false),
+        Param::Nu => (None, 0.0, 0.5, false),
+        _ => (None, 0.0, f64::INFINITY, false),
+    };
+    ParamSpec {
+        param: p,
+        init,
+        min,
+        max,
+        vary,
+    }
+}
+
+/// Reads an experiment file.
+pub fn read(path: &Path) -> Result<Experiment, IoError> {
+    let text = read_text(path)?;
+    let e: ExperimentToml = parse_toml(path, &text)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let at = |offset: usize, msg: String| IoError::at_line(path, line_of(&text, offset), msg);
+    let film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
+        None => FilmChoice::Approx,
+        Some(s) => match s.get_ref().as_str() {
+            "approx" => FilmChoice::Approx,
+            "ode" => FilmChoice::Ode,
+            other => {
+                return Err(at(
+                    s.span().start,
+                    format!("model.film = \"{other}\": expected \"approx\" or \"ode\""),
+                ))
+            }
+        },
+    };
+    let mut specs: BTreeMap<Param, ParamSpec> = BTreeMap::new();
+    for p in [Param::F, Param::D, Param::Gradz, Param::L] {
+        specs.insert(p, default_spec(p));
+    }
+    for (name, sp) in &e.parameters {
+        let off = sp.span().start;
+        let p = Param::from_name(name).ok_or_else(|| {
+            let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
+            at(
+                off,
+                format!(
+                    "parameters.{name}: unknown model input (known: {})",
+                    known.join(", ")
+                ),
+            )
+        })?;
+        let t = sp.get_ref();
+        let d = specs.get(&p).copied().unwrap_or_else(|| ParamSpec {
+            vary: true,
+            ..default_spec(p)
+        });
+        let spec = ParamSpec {
+            param: p,
+            init: t.init.or(d.init),
+            min: t.min.unwrap_or(d.min),
+            max: t.max.unwrap_or(d.max),
+            vary: t.vary.unwrap_or(true),
+        };
+        for (k, v) in [
+            ("min", Some(spec.min)),
+            ("max", Some(spec.max)),
+            ("init", spec.init),
+        ] {
+            if let Some(v) = v {
+                if v.is_nan() || (k != "max" && !v.is_finite()) {
+                    return Err(at(
+                        off,
+                        format!("parameters.{name}.{k} = {v}: not a finite number"),
+                    ));
+                }
+            }
+        }
+        if spec.min >= spec.max {
+            return Err(at(
+                off,
+                format!(
+                    "parameters.{name}: min = {} is not below max = {}",
+                    spec.min, spec.max
+                ),
+            ));
+        }
+        if p.is_scale() && spec.vary && spec.min <= 0.0 {
+            return Err(at(
+                off,
+                format!(
+                    "parameters.{name}.min = {}: {name} is fitted in log space and needs min > 0",
+                    spec.min
+                ),
+            ));
+        }
+        if let Some(i) = spec.init {
+            if i < spec.min || i > spec.max {
+                return Err(at(
+                    off,
+                    format!(
+                        "parameters.{name}.init = {i} is outside its bounds [{}, {}]",
+                        spec.min, spec.max
+                    ),
+                ));
+            }
+        }
+        specs.insert(p, spec);
+    }
+    let fit = e.fit.as_ref();
+    let loss = match fit.and_then(|f| f.loss.as_ref()) {
+        None => Loss::Linear,
+        Some(s) => match s.get_ref().as_str() {
+            "linear" => Loss::Linear,
+            "soft_l1" => Loss::SoftL1,
+            "huber" => Loss::Huber,
+            other => {
+                return Err(at(
+                    s.span().start,
+                    format!("fit.loss = \"{other}\": linear, soft_l1 or huber"),
+                ))
+            }
+        },
+    };
+    let settings = FitSettings {
+        per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
+        multistart: fit.and_then(|f| f.multistart).unwrap_or(8).max(1),
+        seed: fit.and_then(|f| f.seed).unwrap_or(1),
+        loss,
+        max_iterations: fit.and_then(|f| f.max_iterations).unwrap_or(200),
+        scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
+        profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
+    };
+    if !settings.per_tire {
+        return Err(IoError::in_file(
+            path,
+            "fit.per_tire = false (one set for all tires) is not supported yet",
+        ));
+    }
+    let mu_s = e
+        .model
+        .as_ref()
+        .and_then(|m| m.mu_s)
+        .unwrap_or(crate::model::inputs::defaults::MU_S);
+    let beta = e
+        .model
+        .as_ref()
+        .and_then(|m| m.beta)
+        .unwrap_or(crate::model::inputs::defaults::BETA);
+    for (k, v) in [("model.mu_s", mu_s), ("model.beta", beta)] {
+        if !v.is_finite() {
+            return Err(IoError::in_file(
+                path,
+                format!("{k} = {v}: not a finite number"),
+            ));
+        }
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(Experiment {
+        file: path.to_path_buf(),
+        name: e.name,
+        campaign: base.join(&e.campaign),
+        tires: e.tires,
+        out: base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
+        fixed: e.fixed.map(|f| base.join(f)),
+        film,
+        mu_s,
+        beta,
+        parameters: specs.into_values().collect(),
+        fit: settings,
+        sensitivity: e.sensitivity,
+    })
+}

@@ -1,0 +1,349 @@
+//! Calibration: the solver on problems with known answers, the analytic Jacobian,
+//! identifiability, and the fits the shipped campaigns must give.
+
+use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaign};
+use atiim::calibrate::lm::LmStatus;
+use atiim::calibrate::multistart::run_lm;
+use atiim::calibrate::problem::{fd_jacobian, FreeParam, Residuals};
+use atiim::calibrate::uncertainty::{analyse, NotIdentifiable};
+use atiim::io::experiment::{self, Loss};
+use atiim::model::friction::FilmSolver;
+use atiim::model::inputs::Param;
+use atiim::model::ModelError;
+use nalgebra::DMatrix;
+use std::path::{Path, PathBuf};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// r_i = a b x_i + c − y_i with y from a = 2, b = 3, c = 0.5: a and b enter only
+/// as their product.
+struct Product {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Residuals for Product {
+    fn n_params(&self) -> usize {
+        3
+    }
+    fn n_residuals(&self) -> usize {
+        self.x.len()
+    }
+    fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        // z = (ln a, ln b, c)
+        let ab = (z[0] + z[1]).exp();
+        for ((o, x), y) in out.iter_mut().zip(&self.x).zip(&self.y) {
+            *o = ab * x + z[2] - y;
+        }
+        Ok(())
+    }
+}
+
+fn product() -> Product {
+    let x: Vec<f64> = (0..20).map(|i| i as f64 / 4.0).collect();
+    // y = 6 x + 0.5 plus a fixed ±0.01 pattern (so χ² > 0)
+    let y = x
+        .iter()
+        .enumerate()
+        .map(|(i, xi)| 6.0 * xi + 0.5 + if i % 2 == 0 { 0.01 } else { -0.01 })
+        .collect();
+    Product { x, y }
+}
+
+#[test]
+fn a_product_only_pair_is_flagged_though_neither_column_is_zero() {
+    let p = product();
+    let free = vec![
+        FreeParam::new(Param::F, 0.01, 100.0),
+        FreeParam::new(Param::D, 0.01, 100.0),
+        FreeParam::new(Param::MuS, -10.0, 10.0),
+    ];
+    let lo: Vec<f64> = free.iter().map(|f| f.lower).collect();
+    let hi: Vec<f64> = free.iter().map(|f| f.upper).collect();
+    let run = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, 200);
+    // Status first, then the solution: a b = 6 and c = 0.5 to the data's ±0.01.
+    assert!(
+        matches!(run.status, LmStatus::Converged(_)),
+        "{:?}",
+        run.status
+    );
+    assert!(((run.z[0] + run.z[1]).exp() - 6.0).abs() < 1e-3);
+    assert!((run.z[2] - 0.5).abs() < 0.02);
+    let mut r = vec![0.0; 20];
+    p.residuals(&run.z, &mut r).unwrap();
+    let mut j = DMatrix::zeros(20, 3);
+    fd_jacobian(&p, &run.z, &r, &mut j, 0..3).unwrap();
+    assert!(
+        j.column(0).norm() > 1.0 && j.column(1).norm() > 1.0,
+        "neither column is zero"
+    );
+    let u = analyse(&free, &run.z, &r, &j, true);
+    for k in 0..2 {
+        assert!(
+            matches!(
+                u.params[k].not_identifiable,
+                Some(NotIdentifiable::FlatCombination { .. })
+            ),
+            "{k}: {:?}",
+            u.params[k]
+        );
+        assert_eq!(
+            u.params[k].stderr, None,
+            "no standard error for a flat direction"
+        );
+    }
+    // c is determined: its standard error matches the closed form of a straight-line
+    // fit, s / √(n (1 − x̄²/mean(x²))) with s² = χ²/(n − 2): the flat pair counts as one
+    // slope. Here it is tested against 1e-2 of that value computed independently.
+    let n = 20.0;
+    let xbar = p.x.iter().sum::<f64>() / n;
+    let x2 = p.x.iter().map(|x| x * x).sum::<f64>() / n;
+    let chi2: f64 = r.iter().map(|v| v * v).sum();
+    let s2 = chi2 / (n - 3.0);
+    let se_c = (s2 / (n * (1.0 - xbar * xbar / x2))).sqrt();
+    let got = u.params[2].stderr.unwrap();
+    assert!(
+        (got - se_c).abs() < 1e-2 * se_c,
+        "stderr of c {got} vs {se_c}"
+    );
+}
+
+#[test]
+fn a_bound_that_binds_is_reported_at_bound() {
+    // min (x − 2)² with x ≤ 1: the solution is the bound, flagged, no stderr.
+    struct Shifted;
+    impl Residuals for Shifted {
+        fn n_params(&self) -> usize {
+            1
+        }
+        fn n_residuals(&self) -> usize {
+            2
+        }
+        fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+            out[0] = z[0] - 2.0;
+            out[1] = 0.5 * (z[0] - 2.0);
+            Ok(())
+        }
+    }
+    let free = vec![FreeParam::new(Param::MuS, -5.0, 1.0)];
+    let run = run_lm(&Shifted, &[-3.0], &[-5.0], &[1.0], Loss::Linear, 100);
+    assert!(
+        matches!(run.status, LmStatus::Converged(_)),
+        "{:?}",
+        run.status
+    );
+    assert!((run.z[0] - 1.0).abs() < 1e-9, "{}", run.z[0]);
+    let mut r = vec![0.0; 2];
+    Shifted.residuals(&run.z, &mut r).unwrap();
+    let j = DMatrix::from_row_slice(2, 1, &[1.0, 0.5]);
+    let u = analyse(&free, &run.z, &r, &j, true);
+    assert_eq!(u.params[0].not_identifiable, Some(NotIdentifiable::AtBound));
+    assert_eq!(u.params[0].stderr, None);
+}
+
+fn outdoor_experiment(profiles: bool) -> experiment::Experiment {
+    let mut e = experiment::read(&root().join("experiments/outdoor.toml")).unwrap();
+    e.fit.profiles = profiles;
+    e
+}
+
+#[test]
+fn analytic_d_column_matches_forward_differences() {
+    // ∂r/∂ln d = −(1 − A_r) μ_dry F_z/σ (Eqs. 26–27), checked against forward
+    // differences (truncation error ~1e-7 relative) to 1e-5.
+    let e = outdoor_experiment(false);
+    let camp = load_campaign(&e).unwrap();
+    let (p, _, _) = build_problem(&e, &camp, "B", None, &FilmSolver::Approx).unwrap();
+    let z: Vec<f64> = p.free.iter().map(|f| 0.5 * (f.lower + f.upper)).collect();
+    let n = p.n_residuals();
+    let mut r = vec![0.0; n];
+    p.residuals(&z, &mut r).unwrap();
+    let (mut ja, mut jf) = (DMatrix::zeros(n, 4), DMatrix::zeros(n, 4));
+    p.jacobian(&z, &r, &mut ja).unwrap();
+    fd_jacobian(&p, &z, &r, &mut jf, 0..4).unwrap();
+    let k = p.free.iter().position(|f| f.param == Param::D).unwrap();
+    let diff = (ja.column(k) - jf.column(k)).norm();
+    assert!(
+        diff <= 1e-5 * jf.column(k).norm(),
+        "{diff} vs {}",
+        jf.column(k).norm()
+    );
+    assert!(jf.column(k).norm() > 0.0);
+}
+
+#[test]
+fn outdoor_recovers_every_true_parameter() {
+    // Starts away from the truth (experiments/outdoor.toml); every input must be
+    // identifiable with a relative standard error under 25 % and within three
+    // standard errors of the campaign's truth.
+    let e = outdoor_experiment(false);
+    let fit = fit_experiment(&e, &|_, _| {}).unwrap();
+    assert_eq!(fit.tires.len(), 3);
+    for tf in &fit.tires {
+        assert!(
+            matches!(tf.status, LmStatus::Converged(_)),
+            "tire {}: {:?}",
+            tf.tire,
+            tf.status
+        );
+        let u = tf.uncertainty.as_ref().unwrap();
+        for (k, f) in tf.free.iter().enumerate() {
+            let p = &u.params[k];
+            let truth = fit.truth[&tf.tire][&f.param];
+            assert!(
+                p.not_identifiable.is_none(),
+                "tire {} {}: {:?}",
+                tf.tire,
+                f.param.name(),
+                p.not_identifiable
+            );
+            let se = p.stderr.unwrap();
+            assert!(
+                se / p.value < 0.25,
+                "tire {} {}: rel. stderr {:.1} %",
+                tf.tire,
+                f.param.name(),
+                100.0 * se / p.value
+            );
+            assert!(
+                (p.value - truth).abs() <= 3.0 * se,
+                "tire {} {}: {} ± {} vs truth {}",
+                tf.tire,
+                f.param.name(),
+                p.value,
+                se,
+                truth
+            );
+        }
+    }
+}
+
+#[test]
+fn rig_without_wet_contact_identifies_d_only() {
+    let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
+    e.fit.profiles = false;
+    let fit = fit_experiment(&e, &|_, _| {}).unwrap();
+    for tf in &fit.tires {
+        // The premise: no test of rig-table3 has wet contact at the fitted inputs.
+        assert!(
+            tf.residuals.iter().all(|r| r.wet_fraction == 0.0),
+            "tire {} has wet contact",
+            tf.tire
+        );
+        let u = tf.uncertainty.as_ref().unwrap();
+        for (k, f) in tf.free.iter().enumerate() {
+            let p = &u.params[k];
+            if f.param == Param::D {
+                let truth = fit.truth[&tf.tire][&Param::D];
+                assert!(
+                    p.not_identifiable.is_none(),
+                    "tire {}: d {:?}",
+                    tf.tire,
+                    p.not_identifiable
+                );
+                assert!(
+                    (p.value - truth).abs() <= 3.0 * p.stderr.unwrap(),
+                    "tire {}: d = {} ± {:?}, truth {truth}",
+                    tf.tire,
+                    p.value,
+                    p.stderr
+                );
+            } else {
+                assert!(
+                    p.not_identifiable.is_some(),
+                    "tire {} {}: reported identifiable",
+                    tf.tire,
+                    f.param.name()
+                );
+                assert_eq!(p.stderr, None);
+            }
+        }
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atiim-fit-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write_experiment(dir: &Path, campaign: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("exp.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"t\"\ncampaign = \"{}\"\ntires = [\"B\"]\nout = \"out\"\n{extra}",
+            campaign.display()
+        ),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn a_fixed_input_does_not_move_and_bad_starts_are_named() {
+    let dir = scratch("fixed");
+    let camp = root().join("datasets/campaigns/outdoor");
+    let p = write_experiment(
+        &dir,
+        &camp,
+        "[parameters.gradz]\ninit = 0.5\nvary = false\n[fit]\nmultistart = 2\nprofiles = false\n",
+    );
+    let e = experiment::read(&p).unwrap();
+    let fit = fit_experiment(&e, &|_, _| {}).unwrap();
+    let tf = &fit.tires[0];
+    assert!(tf.free.iter().all(|f| f.param != Param::Gradz));
+    assert!(tf.fixed.contains(&(Param::Gradz, 0.5)), "{:?}", tf.fixed);
+    // A start outside its bounds names the key and its line.
+    let p = write_experiment(
+        &dir,
+        &camp,
+        "[parameters.f]\ninit = 2.0\nmin = 1e-3\nmax = 1.0\n",
+    );
+    let err = experiment::read(&p).unwrap_err().to_string();
+    assert!(
+        err.contains("exp.toml:5: parameters.f.init = 2 is outside its bounds"),
+        "{err}"
+    );
+    // An unknown key names itself.
+    let p = write_experiment(&dir, &camp, "[fit]\nmultistrat = 3\n");
+    let err = experiment::read(&p).unwrap_err().to_string();
+    assert!(
+        err.contains("exp.toml:6:") && err.contains("multistrat"),
+        "{err}"
+    );
+}
+
+#[test]
+fn fewer_data_than_free_inputs_is_an_error() {
+    // A campaign of one test without thermocouple: one datum, four free inputs.
+    let dir = scratch("few");
+    let src = root().join("datasets/campaigns/outdoor");
+    let camp = dir.join("camp");
+    std::fs::create_dir_all(camp.join("maps")).unwrap();
+    let meta = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let meta = meta.replace(
+        "compounds = \"../../materials/compounds.toml\"",
+        &format!("compounds = \"{}\"", compounds.display()),
+    );
+    std::fs::write(camp.join("campaign.toml"), meta).unwrap();
+    let tests = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let lines: Vec<&str> = tests.lines().collect();
+    let mut row: Vec<String> = lines[1].split(',').map(String::from).collect();
+    row[12].clear();
+    row[13].clear();
+    std::fs::copy(src.join(&row[11]), camp.join(&row[11])).unwrap();
+    std::fs::write(
+        camp.join("tests.csv"),
+        format!("{}\n{}\n", lines[0], row.join(",")),
+    )
+    .unwrap();
+    let p = write_experiment(&dir, &camp, "");
+    let e = experiment::read(&p).unwrap();
+    let err = fit_experiment(&e, &|_, _| {}).unwrap_err().to_string();
+    assert!(err.contains("tire B: 1 data for 4 free inputs"), "{err}");
+}
