@@ -28,6 +28,8 @@ pub struct ResidualRow {
     pub speed: f64,
     pub slip: f64,
     pub ice_temp_c: f64,
+    /// F_z, N
+    pub load: f64,
     /// "fx_N" or "dT_C"
     pub quantity: &'static str,
     pub measured: f64,
@@ -200,6 +202,7 @@ pub fn build_problem(
             mode: t.mode,
             patch,
             op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
+            ice_temp_c: t.ice_temp_c,
             rubber,
             load: t.load,
             fx_abs: t.fx.abs(),
@@ -438,7 +441,8 @@ fn residual_rows(
             mode: t.mode,
             speed: t.op.speed,
             slip: t.op.slip,
-            ice_temp_c: t.op.ice_temp_k - ZERO_CELSIUS_K,
+            ice_temp_c: t.ice_temp_c,
+            load: t.load,
             quantity: "fx_N",
             measured: t.fx_abs,
             predicted: o.mu_total * t.load,

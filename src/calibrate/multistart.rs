@@ -3,8 +3,8 @@
 //! The first start is the experiment's `init`; the others are a Latin hypercube in
 //! internal coordinates (one stratum per start and parameter, seeded ChaCha), over
 //! the finite bounds, or ±ln 10 around the start for an infinite bound. The best
-//! final cost wins; ties go to the lower start index, so results do not depend on
-//! the thread count.
+//! final cost wins; near-ties (1e-9 relative) go to the lower start index, so
+//! results do not depend on the thread count.
 
 use super::lm::{BoundedLm, LmSettings, LmState, LmStatus};
 use super::problem::Residuals;
@@ -177,11 +177,16 @@ pub fn multistart<R: Residuals>(
         .par_iter()
         .map(|s| run_lm(problem, s, lower, upper, loss, max_iterations))
         .collect();
+    // The first start within 1e-9 (relative) of the lowest cost: equal optima go to
+    // the earliest start, so inputs the data do not move keep the experiment's init.
+    let lowest = runs
+        .iter()
+        .map(|r| r.cost)
+        .filter(|c| c.is_finite())
+        .fold(f64::INFINITY, f64::min);
     let best = runs
         .iter()
-        .enumerate()
-        .filter(|(_, r)| r.cost.is_finite())
-        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost).then(a.0.cmp(&b.0)))
-        .map_or(0, |(i, _)| i);
+        .position(|r| r.cost.is_finite() && r.cost <= lowest + 1e-9 * lowest.abs())
+        .unwrap_or(0);
     (runs, best)
 }

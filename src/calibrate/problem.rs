@@ -121,6 +121,8 @@ pub struct PreparedTest {
     pub mode: crate::io::campaign::Mode,
     pub patch: ContactPatch,
     pub op: Operation,
+    /// Ice temperature as the campaign gives it, °C
+    pub ice_temp_c: f64,
     /// Rubber at this test's tread temperature
     pub rubber: Rubber,
     /// F_z, N

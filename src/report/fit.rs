@@ -154,6 +154,7 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
             Column::new("speed_mps".into(), n(|r| r.1.speed)),
             Column::new("slip".into(), n(|r| r.1.slip)),
             Column::new("ice_temp_C".into(), n(|r| r.1.ice_temp_c)),
+            Column::new("load_N".into(), n(|r| r.1.load)),
             Column::new("quantity".into(), s(|r| r.1.quantity.to_string())),
             Column::new("measured".into(), n(|r| r.1.measured)),
             Column::new("predicted".into(), n(|r| r.1.predicted)),
@@ -190,31 +191,42 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
     };
     for tf in &f.tires {
-        // Friction coefficient |F_x|/F_z against slip, per condition (speed, ice).
-        let mut conds: Vec<(String, f64, f64)> = Vec::new();
+        // Friction coefficient |F_x|/F_z against slip, per condition (load, speed, ice).
+        let key_of = |r: &crate::calibrate::fit::ResidualRow| {
+            (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits())
+        };
+        let mut conds: Vec<&crate::calibrate::fit::ResidualRow> = Vec::new();
         for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
-            let key = format!("{} m/s, ice {} °C", r.speed, r.ice_temp_c);
-            if !conds.iter().any(|c| c.0 == key) {
-                conds.push((key, r.speed, r.ice_temp_c));
+            if !conds.iter().any(|c| key_of(c) == key_of(r)) {
+                conds.push(r);
             }
         }
         let mut series = Vec::new();
-        for (ci, (key, v, t)) in conds.iter().enumerate() {
+        for (ci, c) in conds.iter().enumerate() {
+            let key = format!(
+                "{} kN, {} m/s, ice {} °C",
+                c.load / 1e3,
+                c.speed,
+                c.ice_temp_c
+            );
             let mut rows: Vec<_> = tf
                 .residuals
                 .iter()
-                .filter(|r| r.quantity == "fx_N" && r.speed == *v && r.ice_temp_c == *t)
+                .filter(|r| r.quantity == "fx_N" && key_of(r) == key_of(c))
                 .collect();
             rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
             series.push(Series {
                 name: format!("measured, {key}"),
-                points: rows.iter().map(|r| (r.slip, r.measured)).collect(),
+                points: rows.iter().map(|r| (r.slip, r.measured / r.load)).collect(),
                 markers: true,
                 colour: ci,
             });
             series.push(Series {
                 name: format!("model, {key}"),
-                points: rows.iter().map(|r| (r.slip, r.predicted)).collect(),
+                points: rows
+                    .iter()
+                    .map(|r| (r.slip, r.predicted / r.load))
+                    .collect(),
                 markers: false,
                 colour: ci,
             });
@@ -224,11 +236,11 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         let svg = draw(
             xy_svg(
                 &format!(
-                    "Tire {}: measured and predicted |F_x| against slip",
+                    "Tire {}: measured and predicted |F_x|/F_z against slip",
                     tf.tire
                 ),
-                "slip ratio s",
-                "|F_x| (N)",
+                "slip ratio s (braking < 0 < traction)",
+                "|F_x| / F_z (–)",
                 &series,
                 None,
             ),

@@ -190,7 +190,7 @@ pub struct Series {
     pub colour: usize,
 }
 
-const PALETTE: [RGBColor; 8] = [
+const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -199,9 +199,14 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
     RGBColor(140, 86, 75),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(227, 119, 194),
+    RGBColor(0, 0, 0),
+    RGBColor(100, 180, 255),
 ];
 
-/// An x–y chart of several series, with a legend; `hline` draws a dashed level.
+/// An x–y chart of several series, with a legend to its right; `hline` draws a
+/// dashed level.
 pub fn xy_svg(
     title: &str,
     x_label: &str,
@@ -240,11 +245,13 @@ pub fn xy_svg(
     };
     let (x0, x1) = pad(x0, x1);
     let (y0, y1) = pad(y0, y1);
+    let legend_w = if series.len() > 1 { 300 } else { 0 };
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (820, 560)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (760 + legend_w, 540)).into_drawing_area();
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
+        let (main, legend) = root.split_horizontally(760);
+        let mut chart = ChartBuilder::on(&main)
             .caption(title, ("sans-serif", 18))
             .margin(14)
             .x_label_area_size(44)
@@ -275,26 +282,27 @@ pub fn xy_svg(
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect();
             if s.markers {
-                chart
-                    .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+                chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
             } else {
-                chart
-                    .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
-                    });
+                chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        if legend_w > 0 {
+            let font = ("sans-serif", 12).into_font();
+            for (k, s) in series.iter().enumerate() {
+                let c = PALETTE[s.colour % PALETTE.len()];
+                let y = 50 + 20 * k as i32;
+                if s.markers {
+                    legend.draw(&Circle::new((18, y + 6), 4, c.filled()))?;
+                } else {
+                    legend.draw(&PathElement::new(
+                        vec![(8, y + 6), (28, y + 6)],
+                        c.stroke_width(2),
+                    ))?;
+                }
+                legend.draw(&Text::new(s.name.clone(), (36, y), font.clone()))?;
+            }
+        }
         root.present()?;
     }
     Ok(svg)
