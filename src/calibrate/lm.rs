@@ -35,11 +35,12 @@ pub type LmState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f
 /// Tolerances (defaults in brackets).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LmSettings {
-    /// Converged when an accepted step lowers the cost by less than ftol·cost [1e-10]
+    /// Converged when an accepted step lowers the cost by less than ftol·cost [1e-8,
+    /// SciPy's `least_squares` default]
     pub ftol: f64,
-    /// … or moves z by less than xtol (‖z‖ + xtol) [1e-10]
+    /// … or moves z by less than xtol (‖z‖ + xtol) [1e-8]
     pub xtol: f64,
-    /// … or the projected gradient's largest entry is below gtol [1e-10]
+    /// … or the projected gradient's largest entry is below gtol [1e-8]
     pub gtol: f64,
     /// Initial damping relative to max diag(JᵀJ) [1e-3]
     pub lambda0: f64,
@@ -48,9 +49,9 @@ pub struct LmSettings {
 impl Default for LmSettings {
     fn default() -> Self {
         LmSettings {
-            ftol: 1e-10,
-            xtol: 1e-10,
-            gtol: 1e-10,
+            ftol: 1e-8,
+            xtol: 1e-8,
+            gtol: 1e-8,
             lambda0: 1e-3,
         }
     }
