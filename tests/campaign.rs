@@ -309,3 +309,49 @@ fn validate_checks_a_compounds_file() {
     ]);
     assert_eq!(ok.status.code(), Some(0));
 }
+
+#[test]
+fn validate_checks_an_experiment_and_its_campaign() {
+    let ok = atiim(&[
+        "validate",
+        root().join("experiments/outdoor.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let dir = scratch("experiment");
+    let p = dir.join("exp.toml");
+    let camp = root().join("datasets/campaigns/outdoor");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"x\"\ncampaign = \"{}\"\ntires = [\"B\", \"Q\"]\n[parameters.f]\ninit = 5.0\n",
+            camp.display()
+        ),
+    )
+    .unwrap();
+    let out = atiim(&["validate", p.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        err.contains("exp.toml:4: parameters.f.init = 5 is outside its bounds"),
+        "{err}"
+    );
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"x\"\ncampaign = \"{}\"\ntires = [\"B\", \"Q\"]\n",
+            camp.display()
+        ),
+    )
+    .unwrap();
+    let err =
+        String::from_utf8_lossy(&atiim(&["validate", p.to_str().unwrap()]).stderr).to_string();
+    assert!(
+        err.contains("tires: `Q` has no test in campaign outdoor"),
+        "{err}"
+    );
+}

@@ -347,3 +347,26 @@ fn fewer_data_than_free_inputs_is_an_error() {
     let err = fit_experiment(&e, &|_, _| {}).unwrap_err().to_string();
     assert!(err.contains("tire B: 1 data for 4 free inputs"), "{err}");
 }
+
+#[test]
+fn soft_l1_resists_an_outlier_that_pulls_plain_least_squares() {
+    // y = 6 x + 0.5 with ±0.01 noise and one point 5 off: the plain fit of the
+    // intercept moves by about 5/20 = 0.25, soft-L1 (ρ(z) = 2(√(1+z) − 1)) by far less.
+    let mut p = product();
+    p.y[7] += 5.0;
+    let lo = [-5.0, -5.0, -10.0];
+    let hi = [5.0, 5.0, 10.0];
+    let plain = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, 300);
+    let robust = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::SoftL1, 300);
+    assert!(
+        matches!(robust.status, LmStatus::Converged(_)),
+        "{:?}",
+        robust.status
+    );
+    let (e_plain, e_robust) = ((plain.z[2] - 0.5).abs(), (robust.z[2] - 0.5).abs());
+    assert!(e_plain > 0.1, "plain least squares moved by {e_plain}");
+    assert!(
+        e_robust < 0.25 * e_plain,
+        "soft-L1 moved by {e_robust}, plain by {e_plain}"
+    );
+}

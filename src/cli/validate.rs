@@ -1,16 +1,17 @@
 //! `atiim validate PATH`: checks a campaign (its folder, `campaign.toml` or
-//! `tests.csv`) or a compounds file and lists every problem with file and line.
+//! `tests.csv`), a compounds file, or an experiment (and the campaign it names) and
+//! lists every problem with file and line.
 //! Exit 1 if any is an error; warnings alone exit 0.
 
 use super::CliError;
 use crate::io::campaign::{self, Problems};
-use crate::io::compounds;
+use crate::io::{compounds, experiment};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
-    /// A campaign folder, its campaign.toml or tests.csv, or a compounds file
+    /// A campaign folder, its campaign.toml or tests.csv, a compounds file, or an experiment
     pub path: PathBuf,
 }
 
@@ -18,6 +19,7 @@ pub struct ValidateArgs {
 enum Target {
     Campaign(PathBuf),
     Compounds(PathBuf),
+    Experiment(PathBuf),
 }
 
 fn classify(path: &Path) -> Result<Target, CliError> {
@@ -41,9 +43,12 @@ fn classify(path: &Path) -> Result<Target, CliError> {
         if text.lines().any(|l| l.trim_start().starts_with("[tire.")) {
             return Ok(Target::Compounds(path.to_path_buf()));
         }
+        if text.lines().any(|l| l.trim_start().starts_with("campaign")) {
+            return Ok(Target::Experiment(path.to_path_buf()));
+        }
     }
     Err(CliError::Input(format!(
-        "{}: not a campaign folder, campaign.toml, tests.csv or compounds file",
+        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file or experiment",
         path.display()
     )))
 }
@@ -59,6 +64,26 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             }
             p
         }
+        // An experiment: the file itself, then the campaign it names (with its maps).
+        Target::Experiment(file) => match experiment::read(&file) {
+            Err(e) => Problems(vec![e.into()]),
+            Ok(exp) => {
+                let (camp, mut p) = campaign::load(&exp.campaign, true);
+                if let (Some(camp), Some(tires)) = (&camp, &exp.tires) {
+                    for t in tires
+                        .iter()
+                        .filter(|t| !camp.tests.iter().any(|x| &x.tire == *t))
+                    {
+                        p.error(
+                            &file,
+                            None,
+                            format!("tires: `{t}` has no test in campaign {}", camp.meta.name),
+                        );
+                    }
+                }
+                p
+            }
+        },
     })
 }
 
