@@ -3,7 +3,8 @@
 //! The first start is the experiment's `init`; the others are a Latin hypercube in
 //! internal coordinates (one stratum per start and parameter, seeded ChaCha), over
 //! the finite bounds, or ±ln 10 around the start for an infinite bound. The best
-//! final cost wins; near-ties (1e-9 relative) go to the lower start index, so
+//! final cost wins; near-ties (1e-6 relative, the same optimum to the solver's
+//! tolerance) go to the lower start index, so
 //! results do not depend on the thread count.
 
 use super::lm::{BoundedLm, LmSettings, LmState, LmStatus};
@@ -177,7 +178,7 @@ pub fn multistart<R: Residuals>(
         .par_iter()
         .map(|s| run_lm(problem, s, lower, upper, loss, max_iterations))
         .collect();
-    // The first start within 1e-9 (relative) of the lowest cost: equal optima go to
+    // The first start within 1e-6 (relative) of the lowest cost: equal optima go to
     // the earliest start, so inputs the data do not move keep the experiment's init.
     let lowest = runs
         .iter()
@@ -186,7 +187,7 @@ pub fn multistart<R: Residuals>(
         .fold(f64::INFINITY, f64::min);
     let best = runs
         .iter()
-        .position(|r| r.cost.is_finite() && r.cost <= lowest + 1e-9 * lowest.abs())
+        .position(|r| r.cost.is_finite() && r.cost <= lowest + 1e-6 * lowest.abs())
         .unwrap_or(0);
     (runs, best)
 }
