@@ -10,7 +10,8 @@
 //!
 //! with D the running maximum of diag(JᵀJ) (Moré's scaling), solved by clarabel's
 //! interior-point method. The step is taken when the actual cost reduction is at
-//! least 1e-4 of the predicted one, and λ follows Nielsen's update (Madsen, Nielsen
+//! least 1e-4 of the predicted one (ftol and xtol count only when it is at least
+//! 0.25, as in SciPy's `least_squares`), and λ follows Nielsen's update (Madsen, Nielsen
 //! & Tingleff 2004, "Methods for non-linear least squares problems", §3.2).
 //! Robust losses rescale r and J as in Triggs et al. (2000), the way SciPy's
 //! `least_squares` does.
@@ -293,8 +294,28 @@ where
         for k in 0..z.len() {
             damped[(k, k)] += self.lambda * scale[k];
         }
-        let step = match self.qp_step(&damped, &g, &z) {
-            Ok(s) => s,
+        // Inputs no residual depends on (diag(JᵀJ) ~ 0) are held: a QP with no
+        // curvature and no gradient in them would return the box's analytic centre.
+        let dmax = diag.max();
+        let active: Vec<usize> = (0..z.len()).filter(|&k| diag[k] > 1e-14 * dmax).collect();
+        let sub = |m: &DMatrix<f64>| {
+            DMatrix::from_fn(active.len(), active.len(), |a, b| m[(active[a], active[b])])
+        };
+        let subv =
+            |v: &DVector<f64>| DVector::from_iterator(active.len(), active.iter().map(|&k| v[k]));
+        let reduced = BoundedLm {
+            lower: subv(&self.lower),
+            upper: subv(&self.upper),
+            ..self.clone()
+        };
+        let step = match reduced.qp_step(&sub(&damped), &subv(&g), &subv(&z)) {
+            Ok(s) => {
+                let mut full = DVector::zeros(z.len());
+                for (a, &k) in active.iter().enumerate() {
+                    full[k] = s[a];
+                }
+                full
+            }
             Err(reason) => {
                 self.status = LmStatus::Failed(reason);
                 self.scale = Some(scale);
@@ -322,12 +343,12 @@ where
             let moved = step.norm();
             self.lambda *= (1.0_f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
             self.nu = 2.0;
-            if actual <= self.settings.ftol * c {
+            if rho > 0.25 && actual <= self.settings.ftol * c {
                 self.status = LmStatus::Converged(format!(
                     "relative cost reduction {:.3e} < ftol",
                     actual / c
                 ));
-            } else if moved <= self.settings.xtol * (z.norm() + self.settings.xtol) {
+            } else if rho > 0.25 && moved <= self.settings.xtol * (z.norm() + self.settings.xtol) {
                 self.status = LmStatus::Converged(format!("step {moved:.3e} below xtol"));
             }
             let tr = trial_r.expect("a finite cost has residuals");
