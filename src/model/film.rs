@@ -105,16 +105,19 @@ impl FilmContext {
         // Eq. 12: κ = 1 − exp(−3.325 P/(E* ∇z)); Eq. 13 (isotropic): κ_x = √κ
         let kappa = kappa(p, self.e_star, self.gradz);
         let kappa_x = kappa.sqrt();
+        // (1/P and 1/h_∞ are formed once: divisions are the slow part of this stage.)
+        let inv_p = 1.0 / p;
         // Eq. 7: h_∞ = (3 η² κ_x ⟨D⟩² v² / (8 ρ_i L P))^(1/4)
-        let h_inf = (self.h4_coef * kappa_x / p).sqrt().sqrt();
+        let h_inf = (self.h4_coef * kappa_x * inv_p).sqrt().sqrt();
+        let inv_h = 1.0 / h_inf;
         // Eq. 9: I_m = π η L κ_x v² / (λ C ΔT_m²)
         let i_m = self.i_m_coef * kappa_x;
         // Eq. 8: x_ref = (1/I_m) (3 ρ_i L ⟨D⟩² / (8 κ_x P))^(1/2)
-        let x_ref = self.x_ref_coef / (kappa_x * p).sqrt() / i_m;
+        let x_ref = self.x_ref_coef / ((kappa_x * p).sqrt() * i_m);
         // Eq. 11: μ_∞ = η v κ / (h_∞ P)
-        let mu_inf = self.eta_v * kappa / (h_inf * p);
+        let mu_inf = self.eta_v * kappa * inv_h * inv_p;
         // Eq. 17: χ_0 = f h_QLL / h_∞
-        let chi0 = self.f_h_qll / h_inf;
+        let chi0 = self.f_h_qll * inv_h;
         FilmConstants {
             kappa,
             kappa_x,
@@ -182,10 +185,10 @@ pub fn g_difference(a: f64, b: f64) -> f64 {
 
 /// Regime 3, quasi-static: the χ in (0, 1) with ξ = χ/(1 − χ⁴).
 ///
-/// Solves φ(χ) = χ + ξχ⁴ − ξ = 0 (φ increasing on (0, 1), one root) by Newton from
-/// a starting value within a few per cent of the root: the series χ = ξ − ξ⁵ + 4ξ⁹
+/// Solves φ(χ) = χ + ξχ⁴ − ξ = 0 (φ increasing on (0, 1), one root) by Halley's
+/// method from a starting value within a few per cent of the root: the series χ = ξ − ξ⁵ + 4ξ⁹
 /// for small ξ, χ = 1 − u/4 − u²/32 (u = 1/ξ) for large ξ, and a line between the
-/// two in between. Three or four steps then reach rounding.
+/// two in between. Two or three steps then reach rounding.
 pub fn chi_quasi_static(xi: f64) -> f64 {
     if xi <= 0.0 {
         return 0.0;
@@ -207,13 +210,18 @@ pub fn chi_quasi_static(xi: f64) -> f64 {
         lo + (hi - lo) * (xi - 0.5) / 1.5
     };
     for _ in 0..100 {
-        let c3 = chi * chi * chi;
+        // Halley's step δ = 2φφ'/(2φ'² − φφ''), φ' = 1 + 4ξχ³, φ'' = 12ξχ²: cubic
+        // convergence, one division per step like Newton's.
+        let c2 = chi * chi;
+        let c3 = c2 * chi;
         let phi = chi + xi * (c3 * chi - 1.0);
-        let step = phi / (1.0 + 4.0 * xi * c3);
+        let d1 = 1.0 + 4.0 * xi * c3;
+        let d2 = 12.0 * xi * c2;
+        let step = 2.0 * phi * d1 / (2.0 * d1 * d1 - phi * d2);
         chi -= step;
-        // Newton converges quadratically here: once a step is below 1e-9 χ, the
-        // next would be below ~1e-18 χ, so the iterate is exact to rounding.
-        if step.abs() <= 1e-9 * chi {
+        // Once a step is below 1e-6 χ the remaining error is of order its cube,
+        // below 1e-17 χ: the iterate is exact to rounding.
+        if step.abs() <= 1e-6 * chi {
             break;
         }
     }
@@ -258,6 +266,7 @@ enum Case {
 pub struct ClosedForm {
     pub chi0: f64,
     pub u_plus: f64,
+    /// χ₂ in the three-regime case (NaN where the case does not use it)
     pub chi2: f64,
     case: Case,
     /// J at the start of regime 3 (I₁ + I₂, or the floor's part in the middle case)
@@ -268,23 +277,31 @@ pub struct ClosedForm {
 
 impl ClosedForm {
     pub fn new(i_m: f64, chi0: f64) -> ClosedForm {
-        let u = u_plus(i_m);
-        let c2 = chi2(i_m);
-        let (case, j3_start, chi3_start) = if chi0 >= 1.0 {
-            (Case::FloorOnly, 0.0, 0.0)
-        } else if chi0 < c2 {
-            let xi1 = chi0 / u;
-            let xi2 = c2 / u;
+        // u₊ = 2/r and χ₂⁴ = 1 − u₊ = 2 I_m/r² with r = √(1 + 2 I_m) + 1 (Eqs. 19, 22):
+        // the case test χ_0 < χ₂ is made on fourth powers, and χ₂ taken only when used.
+        let r = (1.0 + 2.0 * i_m).sqrt() + 1.0;
+        let u = 2.0 / r;
+        let chi2_4 = 2.0 * i_m / (r * r);
+        let chi0_4 = chi0 * chi0 * chi0 * chi0;
+        let (case, j3_start, chi3_start, c2) = if chi0 >= 1.0 {
+            (Case::FloorOnly, 0.0, 0.0, f64::NAN)
+        } else if chi0_4 < chi2_4 {
+            let c2 = chi2_4.sqrt().sqrt();
+            // 1/u₊ = r/2: no division
+            let inv_u = 0.5 * r;
+            let xi1 = chi0 * inv_u;
+            let xi2 = c2 * inv_u;
             // I₁ = χ_0/(2u₊²) (Eq. 16), I₂ = (χ₂ − χ_0)/u₊² (Eq. 20)
-            let i1 = chi0 / (2.0 * u * u);
-            let i2 = (c2 - chi0) / (u * u);
-            (Case::ThreeRegimes { xi1, xi2 }, i1 + i2, c2)
+            let i1 = 0.5 * chi0 * inv_u * inv_u;
+            let i2 = (c2 - chi0) * inv_u * inv_u;
+            (Case::ThreeRegimes { xi1, xi2 }, i1 + i2, c2, c2)
         } else {
-            let xi_q = chi0 / (1.0 - chi0.powi(4));
+            let xi_q = chi0 / (1.0 - chi0_4);
             (
                 Case::FloorThenQuasiStatic { xi_q },
                 xi_q * xi_q / (2.0 * chi0),
                 chi0,
+                f64::NAN,
             )
         };
         ClosedForm {
