@@ -370,3 +370,24 @@ fn soft_l1_resists_an_outlier_that_pulls_plain_least_squares() {
         "soft-L1 moved by {e_robust}, plain by {e_plain}"
     );
 }
+
+#[test]
+fn fit_json_is_byte_identical_with_one_and_two_threads() {
+    // The same experiment and seed with RAYON_NUM_THREADS=1 and =2: the binary says
+    // how many threads it used (so the setting took effect) and writes the same bytes.
+    let dir = scratch("threads");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.join(format!("t{threads}"));
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(["fit", root().join("experiments/rig-table3.toml").to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(0), "{err}");
+        assert!(err.contains(&format!("{threads} thread")), "{err}");
+        outputs.push((std::fs::read(out.join("fit.json")).unwrap(), std::fs::read(out.join("residuals.csv")).unwrap()));
+    }
+    assert!(outputs[0] == outputs[1], "fit.json or residuals.csv differ between 1 and 2 threads");
+}
