@@ -380,14 +380,151 @@ fn fit_json_is_byte_identical_with_one_and_two_threads() {
     for threads in ["1", "2"] {
         let out = dir.join(format!("t{threads}"));
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
-            .args(["fit", root().join("experiments/rig-table3.toml").to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .args([
+                "fit",
+                root().join("experiments/rig-table3.toml").to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .env("RAYON_NUM_THREADS", threads)
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&run.stderr);
         assert_eq!(run.status.code(), Some(0), "{err}");
         assert!(err.contains(&format!("{threads} thread")), "{err}");
-        outputs.push((std::fs::read(out.join("fit.json")).unwrap(), std::fs::read(out.join("residuals.csv")).unwrap()));
+        outputs.push((
+            std::fs::read(out.join("fit.json")).unwrap(),
+            std::fs::read(out.join("residuals.csv")).unwrap(),
+        ));
     }
-    assert!(outputs[0] == outputs[1], "fit.json or residuals.csv differ between 1 and 2 threads");
+    assert!(
+        outputs[0] == outputs[1],
+        "fit.json or residuals.csv differ between 1 and 2 threads"
+    );
+}
+
+#[test]
+fn a_fit_that_runs_out_of_iterations_says_so_and_still_reports() {
+    let dir = scratch("maxit");
+    let camp = root().join("datasets/campaigns/rig-table3");
+    let p = write_experiment(
+        &dir,
+        &camp,
+        "[fit]\nmultistart = 1\nmax_iterations = 1\nprofiles = false\n",
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["fit", p.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "max_iterations is a result, not a failure"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/fit.json")).unwrap()).unwrap();
+    assert_eq!(json["tires"]["B"]["status"], "max_iterations");
+    assert!(std::fs::read_to_string(dir.join("out/report.md"))
+        .unwrap()
+        .contains("Status: **max_iterations**"));
+}
+
+#[test]
+fn an_ode_that_cannot_finish_fails_one_tire_and_the_others_go_on() {
+    // film = "ode" with a 5-step budget: tire B's wet cells cannot be integrated; tire
+    // C is held at f = 50 (χ0 ≥ 1: the floor everywhere, no step needed) and fits.
+    let dir = scratch("odefail");
+    let camp = root().join("datasets/campaigns/outdoor");
+    std::fs::write(dir.join("hold.toml"), "[tire.C]\nf = 50.0\n").unwrap();
+    let p = dir.join("exp.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"t\"\ncampaign = \"{}\"\ntires = [\"B\", \"C\"]\nout = \"out\"\nfixed = \"hold.toml\"\n[model]\nfilm = \"ode\"\node_max_steps = 5\n[parameters.f]\ninit = 0.1\nmin = 1e-3\nmax = 100.0\n[fit]\nmultistart = 1\nprofiles = false\nmax_iterations = 30\n",
+            camp.display()
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["fit", p.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a failed tire makes the exit code 1"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/fit.json")).unwrap()).unwrap();
+    assert_eq!(json["tires"]["B"]["status"], "failed");
+    let reason = json["tires"]["B"]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("film ODE") && reason.contains("step budget 5"),
+        "{reason}"
+    );
+    assert_ne!(
+        json["tires"]["C"]["status"], "failed",
+        "{}",
+        json["tires"]["C"]
+    );
+    assert!(std::fs::read_to_string(dir.join("out/report.md"))
+        .unwrap()
+        .contains("Status: **failed**"));
+}
+
+#[test]
+fn a_step_qp_that_fails_says_why() {
+    // An empty box (lower > upper) has no feasible step: clarabel's status is the
+    // reason, as an Err value, not a panic.
+    use atiim::calibrate::lm::{BoundedLm, LmSettings};
+    use nalgebra::DVector;
+    let lm = BoundedLm::new(
+        DVector::from_vec(vec![1.0]),
+        DVector::from_vec(vec![-1.0]),
+        Loss::Linear,
+        LmSettings::default(),
+    );
+    let err = lm
+        .qp_step(
+            &DMatrix::from_element(1, 1, 2.0),
+            &DVector::from_vec(vec![1.0]),
+            &DVector::from_vec(vec![0.0]),
+        )
+        .unwrap_err();
+    assert!(err.contains("QP") && err.contains("Infeasible"), "{err}");
+}
+
+#[test]
+fn a_non_finite_jacobian_is_a_failed_status_with_its_reason() {
+    // A Jacobian with a NaN cannot give a step: the run ends `failed` with the reason,
+    // and nothing panics.
+    struct BadJacobian;
+    impl Residuals for BadJacobian {
+        fn n_params(&self) -> usize {
+            1
+        }
+        fn n_residuals(&self) -> usize {
+            2
+        }
+        fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+            out[0] = z[0] - 1.0;
+            out[1] = z[0] + 1.0;
+            Ok(())
+        }
+        fn jacobian(
+            &self,
+            _z: &[f64],
+            _r: &[f64],
+            jac: &mut DMatrix<f64>,
+        ) -> Result<(), ModelError> {
+            jac[(0, 0)] = f64::NAN;
+            jac[(1, 0)] = 1.0;
+            Ok(())
+        }
+    }
+    let run = run_lm(&BadJacobian, &[3.0], &[-10.0], &[10.0], Loss::Linear, 50);
+    match &run.status {
+        LmStatus::Failed(reason) => assert!(reason.contains("non-finite"), "{reason}"),
+        s => panic!("expected failed, got {s:?}"),
+    }
 }

@@ -141,7 +141,10 @@ pub fn fit_experiment(
     };
     let solver = match exp.film {
         FilmChoice::Approx => FilmSolver::Approx,
-        FilmChoice::Ode => FilmSolver::Ode(OdeSettings::default()),
+        FilmChoice::Ode => FilmSolver::Ode(OdeSettings {
+            max_steps: exp.ode_max_steps,
+            ..OdeSettings::default()
+        }),
     };
     let mut problems = Vec::new();
     for tire in &tires {

@@ -142,8 +142,9 @@ impl BoundedLm {
         }
     }
 
-    /// Solves the box QP for the step; Err names clarabel's status.
-    fn qp_step(
+    /// Solves the box QP for the step, min ½δᵀHδ + gᵀδ with lower − z ≤ δ ≤ upper − z;
+    /// Err names clarabel's status.
+    pub fn qp_step(
         &self,
         h: &DMatrix<f64>,
         g: &DVector<f64>,
@@ -183,7 +184,7 @@ impl BoundedLm {
             a_colptr.push(a_row.len());
         }
         let a = CscMatrix::new(m, n, a_colptr, a_row, a_val);
-        let b: Vec<f64> = rows.iter().map(|r| r.2.max(0.0)).collect();
+        let b: Vec<f64> = rows.iter().map(|r| r.2).collect();
         let q: Vec<f64> = g.iter().copied().collect();
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
@@ -268,6 +269,10 @@ where
             Some(j) => j,
             None => problem.jacobian(&z)?,
         };
+        if jac.iter().any(|v| !v.is_finite()) {
+            self.status = LmStatus::Failed("the Jacobian has non-finite entries".into());
+            return Ok((state.param(z).residuals(r).cost(c), None));
+        }
         let (rs, js) = self.weighted(&r, &jac);
         let g = js.transpose() * &rs;
         let h = js.transpose() * &js;

@@ -1,10 +1,16 @@
-//! Crash-safe writes: every output file is written to a temporary file in the same
-//! folder and renamed over the target, so a crash never leaves half a file and never
-//! destroys the last good one.
+//! Crash-safe writes: a crash never leaves half a file and never destroys the last
+//! good one.
+//!
+//! On Linux the content goes to an unnamed file in the target's folder (O_TMPFILE),
+//! is synced, then linked under a temporary name and renamed over the target: until
+//! it is complete the file has no name, so a process killed mid-write leaves nothing
+//! behind. Elsewhere (or on a filesystem without O_TMPFILE) it is written to a named
+//! temporary file and renamed; a crash may then leave that temporary file, which the
+//! next write to the same target removes.
 
 use super::IoError;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
@@ -25,6 +31,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    remove_stale(dir, &name);
+    #[cfg(target_os = "linux")]
+    if let Some(result) = linux::write_unnamed(dir, &tmp, path, bytes) {
+        return result.map_err(os("cannot write"));
+    }
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -37,6 +48,88 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     result.map_err(os("cannot write"))
 }
 
+/// Removes temporary files of earlier, interrupted writes of `name` in `dir`.
+fn remove_stale(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        if let Some(pid) = file.strip_prefix(&prefix) {
+            // Only another process's leftovers, and only if that process is gone.
+            let alive = pid
+                .parse::<u32>()
+                .is_ok_and(|p| p == std::process::id() || process_alive(p));
+            if !alive {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        PathBuf::from(format!("/proc/{pid}")).exists()
+    } else {
+        true
+    }
+}
+
+#[cfg(target_os = "linux")]
+mod linux {
+    use std::ffi::CString;
+    use std::io::Write;
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::OpenOptionsExt;
+    use std::os::unix::io::AsRawFd;
+    use std::path::Path;
+
+    /// None when O_TMPFILE is not available here (the caller falls back).
+    pub fn write_unnamed(
+        dir: &Path,
+        tmp: &Path,
+        path: &Path,
+        bytes: &[u8],
+    ) -> Option<std::io::Result<()>> {
+        let mut f = match std::fs::OpenOptions::new()
+            .write(true)
+            .custom_flags(libc::O_TMPFILE)
+            .mode(0o644)
+            .open(dir)
+        {
+            Ok(f) => f,
+            Err(_) => return None,
+        };
+        Some((|| {
+            f.write_all(bytes)?;
+            f.sync_all()?;
+            let src = CString::new(format!("/proc/self/fd/{}", f.as_raw_fd())).expect("no NUL");
+            let dst = CString::new(tmp.as_os_str().as_bytes()).map_err(|_| {
+                std::io::Error::new(std::io::ErrorKind::InvalidInput, "NUL in path")
+            })?;
+            // SAFETY: both arguments are valid NUL-terminated paths for this call.
+            let rc = unsafe {
+                libc::linkat(
+                    libc::AT_FDCWD,
+                    src.as_ptr(),
+                    libc::AT_FDCWD,
+                    dst.as_ptr(),
+                    libc::AT_SYMLINK_FOLLOW,
+                )
+            };
+            if rc != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            let renamed = std::fs::rename(tmp, path);
+            if renamed.is_err() {
+                let _ = std::fs::remove_file(tmp);
+            }
+            renamed
+        })())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -46,6 +139,8 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("atiim-atomic-{}", std::process::id()));
         let p = dir.join("a.txt");
         write_atomic(&p, b"first").unwrap();
+        // A leftover of a process that no longer exists is cleaned up.
+        std::fs::write(dir.join(".a.txt.tmp-4294967"), b"half").unwrap();
         write_atomic(&p, b"second").unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "second");
         let names: Vec<_> = std::fs::read_dir(&dir)

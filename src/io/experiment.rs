@@ -11,6 +11,7 @@
 //! film = "approx"
 //! mu_s = 0.1
 //! beta = 1.0
+//! ode_max_steps = 200000            # film ODE step budget per wet cell (film = "ode")
 //! [parameters.d]                     # any model input; f, d, gradz, l are free by default
 //! init = 1e-3
 //! min = 1e-5
@@ -55,6 +56,8 @@ struct ModelToml {
     film: Option<Spanned<String>>,
     mu_s: Option<f64>,
     beta: Option<f64>,
+    /// Step budget of the film ODE per wet cell (film = "ode")
+    ode_max_steps: Option<usize>,
 }
 
 #[derive(serde::Deserialize)]
@@ -145,6 +148,8 @@ pub struct Experiment {
     pub film: FilmChoice,
     pub mu_s: f64,
     pub beta: f64,
+    /// Step budget of the film ODE per wet cell (default 200 000)
+    pub ode_max_steps: usize,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
     pub parameters: Vec<ParamSpec>,
     pub fit: FitSettings,
@@ -327,6 +332,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         film,
         mu_s,
         beta,
+        ode_max_steps: e
+            .model
+            .as_ref()
+            .and_then(|m| m.ode_max_steps)
+            .unwrap_or(crate::model::film_ode::OdeSettings::default().max_steps),
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity: e.sensitivity,
