@@ -250,16 +250,8 @@ impl Residuals for TireProblem {
         self.n_residuals
     }
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
-        let p = self.params_at(z);
-        let mut k = self.tests.len();
-        for (i, t) in self.tests.iter().enumerate() {
-            let o = self.outcome(t, &p)?;
-            out[i] = (o.mu_total * t.load - t.fx_abs) / t.fx_sigma;
-            if let Some((dt, s)) = t.dt_meas {
-                out[k] = (o.dt_mean - dt) / s;
-                k += 1;
-            }
-        }
+        let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
+        self.residuals_from(&outcomes, out);
         Ok(())
     }
 
@@ -279,12 +271,7 @@ impl Residuals for TireProblem {
         r: &mut [f64],
         jac: &mut DMatrix<f64>,
     ) -> Result<(), ModelError> {
-        let p = self.params_at(z);
-        let outcomes: Vec<Outcome> = self
-            .tests
-            .iter()
-            .map(|t| self.outcome(t, &p))
-            .collect::<Result<_, _>>()?;
+        let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
         self.residuals_from(&outcomes, r);
         let d_col = self
             .free

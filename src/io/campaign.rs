@@ -206,8 +206,9 @@ struct MetaToml {
     leading_edge: Option<toml::Spanned<String>>,
     compounds: toml::Spanned<String>,
     truth: Option<BTreeMap<String, BTreeMap<String, toml::Spanned<f64>>>>,
-    /// How a synthetic campaign was made (recorded, not interpreted)
-    synthesis: Option<toml::Table>,
+    /// How a synthetic campaign was made (recorded for people, not interpreted)
+    #[serde(rename = "synthesis")]
+    _synthesis: Option<toml::Table>,
 }
 
 /// A loaded campaign.
@@ -265,7 +266,6 @@ fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {
             return None;
         }
     };
-    let _ = m.synthesis;
     let line = |span: std::ops::Range<usize>| Some(line_of(&text, span.start));
     let leading_edge = match &m.leading_edge {
         None => LeadingEdge::FirstRow,
