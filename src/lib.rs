@@ -14,4 +14,5 @@ pub mod cli;
 pub mod io;
 pub mod model;
 pub mod report;
+pub mod sensitivity;
 pub mod synth;

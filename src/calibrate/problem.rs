@@ -168,6 +168,9 @@ impl TireProblem {
             solver,
             n_residuals,
         };
+        for t in &mut tests {
+            t.thermal = None;
+        }
         if thermal_fixed {
             for t in &mut tests {
                 let p = tp.params_for(t, &tp.base);

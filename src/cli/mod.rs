@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod paper_table2;
+pub mod sensitivity;
 pub mod simulate;
 pub mod synth;
 pub mod synth_map;
@@ -41,6 +42,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
+    /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
+    Sensitivity(sensitivity::SensitivityArgs),
     /// Run the forward model on one pressure map.
     Simulate(Box<simulate::SimulateArgs>),
     /// Write a synthetic campaign (maps, tests, truth) from a TOML design.
@@ -57,6 +60,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
+        Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),
         Command::Synth(args) => synth::run(&args).map(|()| true),
         Command::SynthMap(args) => synth_map::run(&args).map(|()| true),

@@ -47,7 +47,96 @@ struct ExperimentToml {
     #[serde(default)]
     parameters: BTreeMap<String, Spanned<ParamToml>>,
     fit: Option<FitToml>,
-    sensitivity: Option<toml::Table>,
+    sensitivity: Option<SensitivityToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensitivityToml {
+    tires: Option<Vec<String>>,
+    tests: Option<Vec<String>>,
+    outputs: Option<Vec<Spanned<String>>>,
+    samples: Option<usize>,
+    seed: Option<u64>,
+    bootstrap: Option<usize>,
+    morris_trajectories: Option<usize>,
+    morris_levels: Option<usize>,
+    curve_points: Option<usize>,
+    out: Option<String>,
+    inputs: BTreeMap<String, Spanned<RangeToml>>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeToml {
+    min: Option<f64>,
+    max: Option<f64>,
+    rel: Option<[f64; 2]>,
+    log: Option<bool>,
+}
+
+/// A model output the sensitivity analysis studies (means over the chosen tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Output {
+    MuTotal,
+    /// Mean over the tests with wet contact; 0 where no test has any
+    MuVisc,
+    /// Mean over the tests with dry cells
+    MuDry,
+    WetFraction,
+}
+
+impl Output {
+    pub const ALL: [Output; 4] = [
+        Output::MuTotal,
+        Output::MuVisc,
+        Output::MuDry,
+        Output::WetFraction,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Output::MuTotal => "mu_total",
+            Output::MuVisc => "mu_visc",
+            Output::MuDry => "mu_dry",
+            Output::WetFraction => "wet_fraction",
+        }
+    }
+}
+
+/// The range an input is sampled over: absolute, or relative to each tire's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Range {
+    Absolute(f64, f64),
+    Relative(f64, f64),
+}
+
+/// One input of a sensitivity study.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensitivityInput {
+    pub param: Param,
+    pub range: Range,
+    /// Sample uniformly in ln θ
+    pub log: bool,
+}
+
+/// The `[sensitivity]` table, with defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensitivitySpec {
+    pub tires: Option<Vec<String>>,
+    pub tests: Option<Vec<String>>,
+    pub outputs: Vec<Output>,
+    pub inputs: Vec<SensitivityInput>,
+    /// Base samples N of the Saltelli design (N (k + 2) runs) [1024]
+    pub samples: usize,
+    pub seed: u64,
+    /// Bootstrap resamples for the intervals [200]
+    pub bootstrap: usize,
+    /// Morris trajectories [20] on `morris_levels` levels [4]
+    pub morris_trajectories: usize,
+    pub morris_levels: usize,
+    /// Points per one-at-a-time curve [21]
+    pub curve_points: usize,
+    pub out: PathBuf,
 }
 
 #[derive(serde::Deserialize)]
@@ -153,8 +242,8 @@ pub struct Experiment {
     /// Every input named under [parameters], plus f, d, gradz, l free by default
     pub parameters: Vec<ParamSpec>,
     pub fit: FitSettings,
-    /// The raw [sensitivity] table, for `atiim sensitivity`
-    pub sensitivity: Option<toml::Table>,
+    /// The [sensitivity] table, for `atiim sensitivity`
+    pub sensitivity: Option<SensitivitySpec>,
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
@@ -322,6 +411,80 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let sensitivity = match e.sensitivity {
+        None => None,
+        Some(t) => {
+            let mut outputs = Vec::new();
+            for o in t.outputs.unwrap_or_default() {
+                let out = Output::ALL.into_iter().find(|x| x.name() == o.get_ref()).ok_or_else(|| {
+                    at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction)", o.get_ref()))
+                })?;
+                outputs.push(out);
+            }
+            if outputs.is_empty() {
+                outputs = Output::ALL.to_vec();
+            }
+            let mut inputs = Vec::new();
+            for (name, r) in &t.inputs {
+                let off = r.span().start;
+                let param = Param::from_name(name).ok_or_else(|| {
+                    at(
+                        off,
+                        format!("sensitivity.inputs.{name}: unknown model input"),
+                    )
+                })?;
+                let v = r.get_ref();
+                let range = match (v.min, v.max, v.rel) {
+                    (Some(a), Some(b), None) => Range::Absolute(a, b),
+                    (None, None, Some([a, b])) => Range::Relative(a, b),
+                    _ => {
+                        return Err(at(
+                            off,
+                            format!(
+                            "sensitivity.inputs.{name}: give either min and max, or rel = [lo, hi]"
+                        ),
+                        ))
+                    }
+                };
+                let (a, b) = match range {
+                    Range::Absolute(a, b) | Range::Relative(a, b) => (a, b),
+                };
+                if !(a.is_finite() && b.is_finite() && a < b) {
+                    return Err(at(off, format!("sensitivity.inputs.{name}: the range [{a}, {b}] must be finite and increasing")));
+                }
+                let log = v.log.unwrap_or(false);
+                if log && a <= 0.0 {
+                    return Err(at(
+                        off,
+                        format!("sensitivity.inputs.{name}: log = true needs a positive range"),
+                    ));
+                }
+                inputs.push(SensitivityInput { param, range, log });
+            }
+            if inputs.is_empty() {
+                return Err(IoError::in_file(
+                    path,
+                    "sensitivity.inputs: name at least one input",
+                ));
+            }
+            Some(SensitivitySpec {
+                tires: t.tires,
+                tests: t.tests,
+                outputs,
+                inputs,
+                samples: t.samples.unwrap_or(1024).max(2),
+                seed: t.seed.unwrap_or(1),
+                bootstrap: t.bootstrap.unwrap_or(200),
+                morris_trajectories: t.morris_trajectories.unwrap_or(20).max(2),
+                morris_levels: t.morris_levels.unwrap_or(4).max(2),
+                curve_points: t.curve_points.unwrap_or(21).max(2),
+                out: base.join(
+                    t.out
+                        .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+                ),
+            })
+        }
+    };
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
@@ -339,6 +502,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             .unwrap_or(crate::model::film_ode::OdeSettings::default().max_steps),
         parameters: specs.into_values().collect(),
         fit: settings,
-        sensitivity: e.sensitivity,
+        sensitivity,
     })
 }

@@ -3,4 +3,5 @@
 pub mod fields;
 pub mod fit;
 pub mod plot;
+pub mod sensitivity;
 pub mod table;

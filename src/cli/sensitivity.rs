@@ -1,0 +1,216 @@
+//! `atiim sensitivity EXPERIMENT.toml [--shard i/n | --merge]`: Sobol, Morris and
+//! local sensitivities of the [sensitivity] table's outputs to its inputs, per tire.
+//!
+//! `--shard i/n` evaluates only slice i (1-based) of the Sobol design's rows and
+//! writes them to `OUT/shards/`; `--merge` reads all slices, checks that every row
+//! is there exactly once, and writes the same results as a single run.
+
+use super::CliError;
+use crate::io::atomic::write_atomic;
+use crate::io::{experiment, read_text, IoError};
+use crate::report::sensitivity::write_sensitivity;
+use crate::sensitivity::{analyse, sobol, sobol_rows, studies};
+use clap::Args;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    /// The experiment file with a [sensitivity] table
+    pub experiment: PathBuf,
+    /// Evaluate slice I of N of the Sobol rows (e.g. 2/8) and write it to OUT/shards
+    #[arg(long, conflicts_with = "merge")]
+    pub shard: Option<String>,
+    /// Combine the slices in OUT/shards into the results
+    #[arg(long)]
+    pub merge: bool,
+    /// Output folder (default: the table's `out`)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), CliError> {
+    let bad = || CliError::Input(format!("--shard {s}: expected I/N with 1 ≤ I ≤ N"));
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if i == 0 || i > n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Rows of slice i (1-based) of n over m rows.
+pub fn slice(i: usize, n: usize, m: usize) -> std::ops::Range<usize> {
+    (i - 1) * m / n..i * m / n
+}
+
+pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
+    let exp = experiment::read(&a.experiment)?;
+    let (studies, spec) = studies(&exp)?;
+    let out = a.out.clone().unwrap_or_else(|| spec.out.clone());
+    let shards = out.join("shards");
+    let mut all_rows = Vec::new();
+    for s in &studies {
+        let k = s.ranges.len();
+        let m = sobol::n_rows(spec.samples, k);
+        let done = AtomicUsize::new(0);
+        let report = |tire: &str, range: &std::ops::Range<usize>| {
+            eprintln!(
+                "sensitivity {}: tire {tire}: rows {}..{} of {m} ({} model runs)",
+                exp.name,
+                range.start,
+                range.end,
+                range.len()
+            );
+        };
+        if let Some(sh) = &a.shard {
+            let (i, n) = parse_shard(sh)?;
+            let range = slice(i, n, m);
+            report(&s.tire, &range);
+            let rows = sobol_rows(s, &spec, range.clone(), &done);
+            let mut text = format!(
+                "row,{}\n",
+                s.outputs
+                    .iter()
+                    .map(|o| o.name())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            );
+            for (r, y) in range.zip(&rows) {
+                let _ = writeln!(
+                    text,
+                    "{r},{}",
+                    y.iter()
+                        .map(|v| format!("{v}"))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                );
+            }
+            write_atomic(
+                &shards.join(format!("{}-{i}-of-{n}.csv", s.tire)),
+                text.as_bytes(),
+            )?;
+            continue;
+        }
+        let rows = if a.merge {
+            read_shards(&shards, &s.tire, m, s.outputs.len())?
+        } else {
+            report(&s.tire, &(0..m));
+            let progress = std::thread::scope(|scope| {
+                let h = scope.spawn(|| sobol_rows(s, &spec, 0..m, &done));
+                let mut last = 0;
+                while !h.is_finished() {
+                    std::thread::sleep(std::time::Duration::from_millis(200));
+                    let d = done.load(Ordering::Relaxed);
+                    if d * 10 / m.max(1) > last {
+                        last = d * 10 / m.max(1);
+                        eprintln!("sensitivity {}: tire {}: {d}/{m}", exp.name, s.tire);
+                    }
+                }
+                h.join().expect("the evaluation thread does not panic")
+            });
+            progress
+        };
+        all_rows.push(rows);
+    }
+    if a.shard.is_some() {
+        eprintln!(
+            "wrote shard {} to {}",
+            a.shard.as_deref().unwrap_or(""),
+            shards.display()
+        );
+        return Ok(());
+    }
+    let results: Vec<_> = studies
+        .iter()
+        .zip(&all_rows)
+        .map(|(s, y)| analyse(s, &spec, y))
+        .collect();
+    let written = write_sensitivity(&out, &spec, &studies, &results)?;
+    eprintln!(
+        "wrote {} files to {} (computed on {} thread(s))",
+        written.len(),
+        out.display(),
+        rayon::current_num_threads()
+    );
+    for (s, r) in studies.iter().zip(&results) {
+        println!("tire {} ({} runs):", s.tire, r.runs);
+        for (oi, o) in s.outputs.iter().enumerate() {
+            let parts: Vec<String> = s
+                .ranges
+                .iter()
+                .enumerate()
+                .map(|(j, rg)| {
+                    format!(
+                        "{} S1 {:.3} ST {:.3}",
+                        rg.0.name(),
+                        r.sobol[oi].first[j],
+                        r.sobol[oi].total[j]
+                    )
+                })
+                .collect();
+            println!("  {:<12} {}", o.name(), parts.join(" | "));
+        }
+    }
+    Ok(())
+}
+
+/// All rows of a tire's shards, checked: each of 0..m exactly once.
+fn read_shards(
+    dir: &std::path::Path,
+    tire: &str,
+    m: usize,
+    n_out: usize,
+) -> Result<Vec<Vec<f64>>, CliError> {
+    let mut rows: Vec<Option<Vec<f64>>> = vec![None; m];
+    let prefix = format!("{tire}-");
+    let entries = std::fs::read_dir(dir).map_err(|source| IoError::Os {
+        file: dir.to_path_buf(),
+        action: "cannot read the shards",
+        source,
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+        })
+        .collect();
+    files.sort();
+    for f in &files {
+        let text = read_text(f)?;
+        for (ln, line) in text.lines().enumerate().skip(1) {
+            let vals: Vec<&str> = line.split(',').collect();
+            let bad = |msg: &str| CliError::Io(IoError::at_line(f, ln + 1, msg.to_string()));
+            let r: usize = vals
+                .first()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| bad("row index is not a whole number"))?;
+            if r >= m || vals.len() != n_out + 1 {
+                return Err(bad("row outside the design or wrong number of outputs"));
+            }
+            if rows[r].is_some() {
+                return Err(bad(&format!("row {r} appears in two shards")));
+            }
+            rows[r] = Some(
+                vals[1..]
+                    .iter()
+                    .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
+                    .collect(),
+            );
+        }
+    }
+    let missing = rows.iter().filter(|r| r.is_none()).count();
+    if missing > 0 {
+        return Err(CliError::Input(format!(
+            "{}: tire {tire}: {missing} of {m} design rows are in no shard",
+            dir.display()
+        )));
+    }
+    Ok(rows.into_iter().map(|r| r.expect("checked")).collect())
+}

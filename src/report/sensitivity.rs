@@ -1,0 +1,262 @@
+//! A sensitivity study's folder: `sobol`, `morris`, `elasticities` and `curves`
+//! tables (CSV + Parquet), bar charts of the indices with their intervals, the
+//! curves, and `summary.md`.
+
+use super::plot::{xy_svg, Series};
+use super::table::write_table;
+use crate::io::atomic::write_atomic;
+use crate::io::experiment::SensitivitySpec;
+use crate::io::IoError;
+use crate::sensitivity::{Study, StudyResult};
+use polars::prelude::{Column, DataFrame};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn df(dir: &Path, name: &str, cols: Vec<Column>) -> Result<DataFrame, IoError> {
+    let h = cols.first().map_or(0, |c| c.len());
+    DataFrame::new(h, cols)
+        .map_err(|e| IoError::in_file(&dir.join(name), format!("cannot build the table: {e}")))
+}
+
+/// Writes the folder; returns the paths written.
+pub fn write_sensitivity(
+    dir: &Path,
+    spec: &SensitivitySpec,
+    studies: &[Study],
+    results: &[StudyResult],
+) -> Result<Vec<PathBuf>, IoError> {
+    let mut out = Vec::new();
+    let (mut t, mut o, mut i) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut s1, mut s1l, mut s1h, mut st, mut stl, mut sth) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut ms, mut msd, mut mmu, mut el) = (vec![], vec![], vec![], vec![]);
+    for (s, r) in studies.iter().zip(results) {
+        for (oi, out_kind) in s.outputs.iter().enumerate() {
+            for (j, range) in s.ranges.iter().enumerate() {
+                t.push(s.tire.clone());
+                o.push(out_kind.name().to_string());
+                i.push(range.0.name().to_string());
+                let so = &r.sobol[oi];
+                s1.push(so.first[j]);
+                s1l.push(so.first_ci[j].0);
+                s1h.push(so.first_ci[j].1);
+                st.push(so.total[j]);
+                stl.push(so.total_ci[j].0);
+                sth.push(so.total_ci[j].1);
+                ms.push(r.morris[oi][j].0);
+                msd.push(r.morris[oi][j].1);
+                mmu.push(r.morris[oi][j].2);
+                el.push(r.elasticities[oi][j]);
+            }
+        }
+    }
+    let key = || {
+        vec![
+            Column::new("tire".into(), t.clone()),
+            Column::new("output".into(), o.clone()),
+            Column::new("input".into(), i.clone()),
+        ]
+    };
+    let mut c = key();
+    c.extend([
+        Column::new("S1".into(), s1.clone()),
+        Column::new("S1_lo95".into(), s1l),
+        Column::new("S1_hi95".into(), s1h),
+        Column::new("ST".into(), st.clone()),
+        Column::new("ST_lo95".into(), stl),
+        Column::new("ST_hi95".into(), sth),
+    ]);
+    out.extend(write_table(&mut df(dir, "sobol.csv", c)?, dir, "sobol")?);
+    let mut c = key();
+    c.extend([
+        Column::new("mu_star".into(), ms),
+        Column::new("sigma".into(), msd),
+        Column::new("mu".into(), mmu),
+    ]);
+    out.extend(write_table(&mut df(dir, "morris.csv", c)?, dir, "morris")?);
+    let mut c = key();
+    c.push(Column::new("elasticity".into(), el.clone()));
+    out.extend(write_table(
+        &mut df(dir, "elasticities.csv", c)?,
+        dir,
+        "elasticities",
+    )?);
+    // Curves: one row per (tire, input, value) with every output.
+    let (mut ct, mut ci, mut cv) = (vec![], vec![], vec![]);
+    let n_out = studies.first().map_or(0, |s| s.outputs.len());
+    let mut cy: Vec<Vec<f64>> = vec![Vec::new(); n_out];
+    for (s, r) in studies.iter().zip(results) {
+        for (j, (xs, ys)) in r.curves.iter().enumerate() {
+            for (x, y) in xs.iter().zip(ys) {
+                ct.push(s.tire.clone());
+                ci.push(s.ranges[j].0.name().to_string());
+                cv.push(*x);
+                for (k, v) in y.iter().enumerate() {
+                    cy[k].push(*v);
+                }
+            }
+        }
+    }
+    let mut c = vec![
+        Column::new("tire".into(), ct),
+        Column::new("input".into(), ci),
+        Column::new("value".into(), cv),
+    ];
+    if let Some(s) = studies.first() {
+        for (k, o) in s.outputs.iter().enumerate() {
+            c.push(Column::new(o.name().into(), cy[k].clone()));
+        }
+    }
+    out.extend(write_table(&mut df(dir, "curves.csv", c)?, dir, "curves")?);
+    // Pictures.
+    let draw = |r: Result<String, Box<dyn std::error::Error>>, p: &Path| {
+        r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
+    };
+    let mut pictures = Vec::new();
+    for (s, r) in studies.iter().zip(results) {
+        for (oi, kind) in s.outputs.iter().enumerate() {
+            let so = &r.sobol[oi];
+            let k = s.ranges.len();
+            // Indices against input number, intervals as vertical segments.
+            let mut series = vec![
+                Series {
+                    name: "S1 (first order)".into(),
+                    points: (0..k).map(|j| (j as f64 - 0.1, so.first[j])).collect(),
+                    markers: true,
+                    colour: 0,
+                },
+                Series {
+                    name: "ST (total)".into(),
+                    points: (0..k).map(|j| (j as f64 + 0.1, so.total[j])).collect(),
+                    markers: true,
+                    colour: 1,
+                },
+            ];
+            for j in 0..k {
+                series.push(Series {
+                    name: format!("95 % S1 {}", s.ranges[j].0.name()),
+                    points: vec![
+                        (j as f64 - 0.1, so.first_ci[j].0),
+                        (j as f64 - 0.1, so.first_ci[j].1),
+                    ],
+                    markers: false,
+                    colour: 0,
+                });
+                series.push(Series {
+                    name: format!("95 % ST {}", s.ranges[j].0.name()),
+                    points: vec![
+                        (j as f64 + 0.1, so.total_ci[j].0),
+                        (j as f64 + 0.1, so.total_ci[j].1),
+                    ],
+                    markers: false,
+                    colour: 1,
+                });
+            }
+            let names: Vec<&str> = s.ranges.iter().map(|r| r.0.name()).collect();
+            let name = format!("sobol_{}_{}.svg", s.tire, kind.name());
+            let p = dir.join(&name);
+            let svg = draw(
+                xy_svg(
+                    &format!(
+                        "Tire {}: Sobol indices of {} (bars: 95 % bootstrap)",
+                        s.tire,
+                        kind.name()
+                    ),
+                    &format!(
+                        "input: {}",
+                        names
+                            .iter()
+                            .enumerate()
+                            .map(|(j, n)| format!("{j} = {n}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                    "index",
+                    &series,
+                    Some(0.0),
+                ),
+                &p,
+            )?;
+            write_atomic(&p, svg.as_bytes())?;
+            pictures.push(name);
+        }
+        for (j, (xs, ys)) in r.curves.iter().enumerate() {
+            let series: Vec<Series> = s
+                .outputs
+                .iter()
+                .enumerate()
+                .map(|(k, o)| Series {
+                    name: o.name().into(),
+                    points: xs.iter().zip(ys).map(|(x, y)| (*x, y[k])).collect(),
+                    markers: false,
+                    colour: k,
+                })
+                .collect();
+            let (param, ..) = s.ranges[j];
+            let name = format!("curve_{}_{}.svg", s.tire, param.name());
+            let p = dir.join(&name);
+            let svg = draw(
+                xy_svg(
+                    &format!(
+                        "Tire {}: outputs against {} (others at base)",
+                        s.tire,
+                        param.name()
+                    ),
+                    &format!("{} ({})", param.name(), param.unit()),
+                    "output",
+                    &series,
+                    None,
+                ),
+                &p,
+            )?;
+            write_atomic(&p, svg.as_bytes())?;
+            pictures.push(name);
+        }
+    }
+    let mut md = String::new();
+    let _ = writeln!(md, "# Sensitivity analysis\n");
+    let _ = writeln!(
+        md,
+        "Saltelli design on an Owen-scrambled Sobol sequence, N = {} base samples, seed {}; {} bootstrap resamples; Morris with {} trajectories on {} levels; elasticities by central differences (h = 1e-3). Outputs are means over the chosen tests (μ_visc over the tests with wet contact, 0 where none has any).\n",
+        spec.samples, spec.seed, spec.bootstrap, spec.morris_trajectories, spec.morris_levels
+    );
+    for (s, r) in studies.iter().zip(results) {
+        let _ = writeln!(md, "## Tire {} ({} model runs)\n", s.tire, r.runs);
+        let _ = writeln!(md, "| output | input | range | S1 [95 %] | ST [95 %] | μ* | σ | elasticity |\n|---|---|---|---|---|---|---|---|");
+        for (oi, kind) in s.outputs.iter().enumerate() {
+            for (j, rg) in s.ranges.iter().enumerate() {
+                let so = &r.sobol[oi];
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | [{:.4e}, {:.4e}] | {:.3} [{:.3}, {:.3}] | {:.3} [{:.3}, {:.3}] | {:.3e} | {:.3e} | {} |",
+                    kind.name(),
+                    rg.0.name(),
+                    rg.1,
+                    rg.2,
+                    so.first[j],
+                    so.first_ci[j].0,
+                    so.first_ci[j].1,
+                    so.total[j],
+                    so.total_ci[j].0,
+                    so.total_ci[j].1,
+                    r.morris[oi][j].0,
+                    r.morris[oi][j].1,
+                    r.elasticities[oi][j].map_or("—".into(), |e| format!("{e:+.3}"))
+                );
+            }
+        }
+        let _ = writeln!(md);
+        for p in pictures
+            .iter()
+            .filter(|p| p.contains(&format!("_{}_", s.tire)))
+        {
+            let _ = writeln!(md, "![{p}]({p})");
+        }
+        let _ = writeln!(md);
+    }
+    let p = dir.join("summary.md");
+    write_atomic(&p, md.as_bytes())?;
+    out.push(p);
+    out.extend(pictures.iter().map(|n| dir.join(n)));
+    Ok(out)
+}
