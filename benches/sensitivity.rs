@@ -9,21 +9,40 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {
-    let mut e = experiment::read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/compound-sensitivity.toml")).unwrap();
+    let mut e = experiment::read(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/compound-sensitivity.toml"),
+    )
+    .unwrap();
     e.tires = Some(vec!["B".into()]);
     let spec = e.sensitivity.as_mut().unwrap();
     spec.tires = Some(vec!["B".into()]);
     spec.tests = Some(vec!["B-road-v5-br100".into()]);
     spec.samples = 4096;
     spec.bootstrap = 100;
-    spec.inputs = [Param::YoungsModulus, Param::SpecificHeat, Param::D, Param::F, Param::Gradz, Param::L]
-        .into_iter()
-        .map(|param| SensitivityInput { param, range: Range::Relative(0.7, 1.3), log: false })
-        .collect();
+    spec.inputs = [
+        Param::YoungsModulus,
+        Param::SpecificHeat,
+        Param::D,
+        Param::F,
+        Param::Gradz,
+        Param::L,
+    ]
+    .into_iter()
+    .map(|param| SensitivityInput {
+        param,
+        range: Range::Relative(0.7, 1.3),
+        log: false,
+    })
+    .collect();
     let (st, spec) = studies(&e).unwrap();
     let s = &st[0];
     let rows = sobol::n_rows(spec.samples, s.ranges.len());
-    eprintln!("sobol bench: {} inputs, N = {}, {rows} model runs, {} threads", s.ranges.len(), spec.samples, rayon::current_num_threads());
+    eprintln!(
+        "sobol bench: {} inputs, N = {}, {rows} model runs, {} threads",
+        s.ranges.len(),
+        spec.samples,
+        rayon::current_num_threads()
+    );
     let mut g = c.benchmark_group("sensitivity");
     g.sample_size(10);
     g.bench_function("sobol_6_inputs_4096_samples_one_map", |b| {

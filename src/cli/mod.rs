@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod paper_table2;
+pub mod report;
 pub mod sensitivity;
 pub mod simulate;
 pub mod synth;
@@ -42,6 +43,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
+    /// Rebuild every report whose inputs changed, and the index (reports/index.html).
+    Report(report::ReportArgs),
     /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
     Sensitivity(sensitivity::SensitivityArgs),
     /// Run the forward model on one pressure map.
@@ -60,6 +63,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
+        Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),
         Command::Synth(args) => synth::run(&args).map(|()| true),

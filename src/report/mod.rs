@@ -3,5 +3,6 @@
 pub mod fields;
 pub mod fit;
 pub mod plot;
+pub mod provenance;
 pub mod sensitivity;
 pub mod table;

@@ -92,6 +92,18 @@ where
     Ok(())
 }
 
+/// A tick label that resolves a hundredth of the axis range: fixed decimals for
+/// ordinary magnitudes, scientific notation where those would need many digits.
+fn axis_tick(v: f64, range: f64) -> String {
+    let digits = tick_digits(range);
+    if digits > 5 || v.abs() >= 1e6 {
+        let sig = ((v.abs().max(range).log10() - range.log10()).ceil() as usize + 2).min(12);
+        format!("{v:.sig$e}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
 /// Decimals that resolve about a hundredth of the colour range.
 fn tick_digits(range: f64) -> usize {
     (2.0 - range.log10().floor()).clamp(0.0, 12.0) as usize
@@ -257,6 +269,9 @@ pub fn xy_svg(
             .x_label_area_size(44)
             .y_label_area_size(70)
             .build_cartesian_2d(x0..x1, y0..y1)?;
+        let (xr, yr) = (x1 - x0, y1 - y0);
+        let xf = move |v: &f64| axis_tick(*v, xr);
+        let yf = move |v: &f64| axis_tick(*v, yr);
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -264,6 +279,8 @@ pub fn xy_svg(
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 14))
             .light_line_style(RGBColor(235, 235, 235))
+            .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
             .draw()?;
         if let Some(h) = hline {
             chart.draw_series(DashedLineSeries::new(
@@ -302,6 +319,109 @@ pub fn xy_svg(
                 }
                 legend.draw(&Text::new(s.name.clone(), (36, y), font.clone()))?;
             }
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// One group of bars (e.g. S1 or ST) over the same categories, with intervals.
+#[derive(Debug, Clone)]
+pub struct BarGroup {
+    pub name: String,
+    pub values: Vec<f64>,
+    /// (lo, hi) whiskers per category
+    pub intervals: Vec<(f64, f64)>,
+}
+
+/// A grouped bar chart with interval whiskers, categories along x.
+pub fn bars_svg(
+    title: &str,
+    categories: &[String],
+    y_label: &str,
+    groups: &[BarGroup],
+) -> DrawResult<String> {
+    let n = categories.len().max(1);
+    let g = groups.len().max(1);
+    let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+    let mut y0: f64 = 0.0;
+    let mut y1: f64 = 0.0;
+    for gr in groups {
+        for (v, (lo, hi)) in gr.values.iter().zip(&gr.intervals) {
+            y0 = y0.min(finite(*v)).min(finite(*lo));
+            y1 = y1.max(finite(*v)).max(finite(*hi));
+        }
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    let pad = 0.05 * (y1 - y0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 480)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let cats: Vec<String> = categories.to_vec();
+        let xf = move |v: &f64| {
+            let k = v.round();
+            if (v - k).abs() < 1e-9 && k >= 0.0 && (k as usize) < cats.len() {
+                cats[k as usize].clone()
+            } else {
+                String::new()
+            }
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 17))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.6..(n as f64 - 0.4), (y0 - pad)..(y1 + pad))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n + 1)
+            .x_label_formatter(&xf)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        let width = 0.8 / g as f64;
+        for (gi, gr) in groups.iter().enumerate() {
+            let c = PALETTE[gi % PALETTE.len()];
+            for (k, v) in gr.values.iter().enumerate() {
+                let left = k as f64 - 0.4 + gi as f64 * width;
+                let mid = left + width / 2.0;
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(left + 0.02, 0.0), (left + width - 0.02, finite(*v))],
+                    c.mix(0.75).filled(),
+                )))?;
+                let (lo, hi) = gr.intervals[k];
+                if lo.is_finite() && hi.is_finite() {
+                    let w = BLACK.stroke_width(1);
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(mid, lo), (mid, hi)],
+                        w,
+                    )))?;
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(mid - width / 5.0, lo), (mid + width / 5.0, lo)],
+                        w,
+                    )))?;
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(mid - width / 5.0, hi), (mid + width / 5.0, hi)],
+                        w,
+                    )))?;
+                }
+            }
+            let y = 30 + 18 * gi as i32;
+            root.draw(&Rectangle::new(
+                [(640, y), (656, y + 12)],
+                c.mix(0.75).filled(),
+            ))?;
+            root.draw(&Text::new(
+                gr.name.clone(),
+                (662, y),
+                ("sans-serif", 12).into_font(),
+            ))?;
         }
         root.present()?;
     }

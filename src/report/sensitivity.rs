@@ -2,7 +2,7 @@
 //! tables (CSV + Parquet), bar charts of the indices with their intervals, the
 //! curves, and `summary.md`.
 
-use super::plot::{xy_svg, Series};
+use super::plot::{bars_svg, xy_svg, BarGroup, Series};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::SensitivitySpec;
@@ -116,64 +116,31 @@ pub fn write_sensitivity(
     for (s, r) in studies.iter().zip(results) {
         for (oi, kind) in s.outputs.iter().enumerate() {
             let so = &r.sobol[oi];
-            let k = s.ranges.len();
-            // Indices against input number, intervals as vertical segments.
-            let mut series = vec![
-                Series {
+            let names: Vec<String> = s.ranges.iter().map(|r| r.0.name().to_string()).collect();
+            let groups = vec![
+                BarGroup {
                     name: "S1 (first order)".into(),
-                    points: (0..k).map(|j| (j as f64 - 0.1, so.first[j])).collect(),
-                    markers: true,
-                    colour: 0,
+                    values: so.first.clone(),
+                    intervals: so.first_ci.clone(),
                 },
-                Series {
+                BarGroup {
                     name: "ST (total)".into(),
-                    points: (0..k).map(|j| (j as f64 + 0.1, so.total[j])).collect(),
-                    markers: true,
-                    colour: 1,
+                    values: so.total.clone(),
+                    intervals: so.total_ci.clone(),
                 },
             ];
-            for j in 0..k {
-                series.push(Series {
-                    name: format!("95 % S1 {}", s.ranges[j].0.name()),
-                    points: vec![
-                        (j as f64 - 0.1, so.first_ci[j].0),
-                        (j as f64 - 0.1, so.first_ci[j].1),
-                    ],
-                    markers: false,
-                    colour: 0,
-                });
-                series.push(Series {
-                    name: format!("95 % ST {}", s.ranges[j].0.name()),
-                    points: vec![
-                        (j as f64 + 0.1, so.total_ci[j].0),
-                        (j as f64 + 0.1, so.total_ci[j].1),
-                    ],
-                    markers: false,
-                    colour: 1,
-                });
-            }
-            let names: Vec<&str> = s.ranges.iter().map(|r| r.0.name()).collect();
             let name = format!("sobol_{}_{}.svg", s.tire, kind.name());
             let p = dir.join(&name);
             let svg = draw(
-                xy_svg(
+                bars_svg(
                     &format!(
-                        "Tire {}: Sobol indices of {} (bars: 95 % bootstrap)",
+                        "Tire {}: Sobol indices of {} (whiskers: 95 % bootstrap)",
                         s.tire,
                         kind.name()
                     ),
-                    &format!(
-                        "input: {}",
-                        names
-                            .iter()
-                            .enumerate()
-                            .map(|(j, n)| format!("{j} = {n}"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
+                    &names,
                     "index",
-                    &series,
-                    Some(0.0),
+                    &groups,
                 ),
                 &p,
             )?;

@@ -10,7 +10,8 @@
 //!
 //! ```text
 //! V      = Var(f(A) ∪ f(B))
-//! S_j    = mean( f(B) (f(A_B^(j)) − f(A)) ) / V          (Saltelli 2010, Eq. b)
+//! S_j    = mean( (f(B) − f̄) (f(A_B^(j)) − f(A)) ) / V    (Saltelli 2010, Eq. b;
+//!          f̄ the mean over A ∪ B, which leaves the expectation unchanged)
 //! S_T,j  = mean( (f(A) − f(A_B^(j)))² ) / (2 V)           (Jansen 1999)
 //! ```
 //!
@@ -65,10 +66,12 @@ fn estimate(y: &[f64], n: usize, k: usize, rows: &[usize]) -> (Vec<f64>, Vec<f64
     if var <= 0.0 {
         return (vec![0.0; k], vec![0.0; k]);
     }
+    // f(B) centred on the sample mean: the same estimator in expectation, with far
+    // less variance when the mean of the output is large against its spread.
     let first = (0..k)
         .map(|j| {
             rows.iter()
-                .map(|&i| fb(i) * (fab(j, i) - fa(i)))
+                .map(|&i| (fb(i) - mean) * (fab(j, i) - fa(i)))
                 .sum::<f64>()
                 / m
                 / var

@@ -107,21 +107,8 @@ pub enum SynthError {
     },
 }
 
-/// `target` relative to the folder `base` (both made absolute first).
 fn relative(target: &Path, base: &Path) -> PathBuf {
-    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let (t, b) = (abs(target), abs(base));
-    let tc: Vec<_> = t.components().collect();
-    let bc: Vec<_> = b.components().collect();
-    let common = tc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
-    let mut out = PathBuf::new();
-    for _ in common..bc.len() {
-        out.push("..");
-    }
-    for c in &tc[common..] {
-        out.push(c);
-    }
-    out
+    crate::io::relative_path(target, base)
 }
 
 fn fmt_num(v: f64) -> String {
