@@ -35,7 +35,6 @@ struct Entry {
     kind: &'static str,
     dir: PathBuf,
     status: String,
-    rebuilt: bool,
 }
 
 fn experiments(root: &Path) -> Result<Vec<Experiment>, CliError> {
@@ -96,7 +95,6 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
                     kind: if pass == "fit" { "fit" } else { "sensitivity" },
                     dir,
                     status: "campaign has errors".into(),
-                    rebuilt: false,
                 });
                 ok = false;
                 continue;
@@ -147,19 +145,12 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
                 kind: if pass == "fit" { "fit" } else { "sensitivity" },
                 dir,
                 status: status.clone(),
-                rebuilt: stale,
             });
         }
     }
     write_index(&a.root.join("reports"), &entries)?;
     for en in &entries {
-        println!(
-            "{:<24} {:<12} {}{}",
-            en.experiment,
-            en.kind,
-            en.status,
-            if en.rebuilt { "" } else { "" }
-        );
+        println!("{:<24} {:<12} {}", en.experiment, en.kind, en.status);
     }
     Ok(ok)
 }
@@ -225,7 +216,7 @@ fn pictures(dir: &Path) -> Vec<String> {
 }
 
 fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
-    let mut md = String::from("# atiim reports\n\nMade by `atiim report`; each report is rebuilt when its inputs (`inputs.json`) change.\n\n");
+    let mut md = String::from("# atiim reports\n\nMade by `atiim report`; each report is rebuilt when its inputs (`inputs-KIND.json`) change.\n\n");
     let _ = writeln!(
         md,
         "| experiment | kind | status | identified inputs | report |\n|---|---|---|---|---|"
