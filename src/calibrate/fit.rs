@@ -9,9 +9,7 @@ use super::uncertainty::{analyse, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::io::experiment::{Experiment, FilmChoice, Loss, ParamSpec};
-use crate::io::params;
 use crate::model::film::Regime;
-use crate::model::film_ode::OdeSettings;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, ModelParams, Operation, Param};
 use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
@@ -135,17 +133,8 @@ pub fn fit_experiment(
         }
         tires = want.clone();
     }
-    let fixed_sets = match &exp.fixed {
-        Some(f) => params::read(f)?,
-        None => BTreeMap::new(),
-    };
-    let solver = match exp.film {
-        FilmChoice::Approx => FilmSolver::Approx,
-        FilmChoice::Ode => FilmSolver::Ode(OdeSettings {
-            max_steps: exp.ode_max_steps,
-            ..OdeSettings::default()
-        }),
-    };
+    let fixed_sets = exp.fixed_sets()?;
+    let solver = exp.film_solver();
     let mut problems = Vec::new();
     for tire in &tires {
         problems.push(build_problem(

@@ -505,3 +505,25 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         sensitivity,
     })
 }
+
+impl Experiment {
+    /// The film solver the experiment asks for, with its ODE step budget.
+    pub fn film_solver(&self) -> crate::model::friction::FilmSolver {
+        use crate::model::friction::FilmSolver;
+        match self.film {
+            FilmChoice::Approx => FilmSolver::Approx,
+            FilmChoice::Ode => FilmSolver::Ode(crate::model::film_ode::OdeSettings {
+                max_steps: self.ode_max_steps,
+                ..crate::model::film_ode::OdeSettings::default()
+            }),
+        }
+    }
+
+    /// The inputs held per tire by the `fixed` file (empty without one).
+    pub fn fixed_sets(&self) -> Result<super::params::ParamSets, IoError> {
+        match &self.fixed {
+            Some(f) => super::params::read(f),
+            None => Ok(BTreeMap::new()),
+        }
+    }
+}

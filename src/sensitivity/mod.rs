@@ -14,13 +14,9 @@ pub mod sobol;
 use crate::calibrate::fit::{build_problem, load_campaign};
 use crate::calibrate::problem::{FreeParam, TireProblem, Transform};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, FilmChoice, Output, Range, SensitivitySpec};
-use crate::io::params;
-use crate::model::film_ode::OdeSettings;
-use crate::model::friction::FilmSolver;
+use crate::io::experiment::{Experiment, Output, Range, SensitivitySpec};
 use crate::model::inputs::Param;
 use rayon::prelude::*;
-use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One tire's study: the model, the inputs' ranges and base values.
@@ -98,17 +94,8 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
     if let Some(t) = spec.tires.clone().or(exp.tires.clone()) {
         tires = t;
     }
-    let fixed = match &exp.fixed {
-        Some(f) => params::read(f)?,
-        None => BTreeMap::new(),
-    };
-    let solver = match exp.film {
-        FilmChoice::Approx => FilmSolver::Approx,
-        FilmChoice::Ode => FilmSolver::Ode(OdeSettings {
-            max_steps: exp.ode_max_steps,
-            ..OdeSettings::default()
-        }),
-    };
+    let fixed = exp.fixed_sets()?;
+    let solver = exp.film_solver();
     let mut out = Vec::new();
     for tire in tires {
         let (p, _, _) = build_problem(exp, &camp, &tire, fixed.get(&tire), &solver)?;
