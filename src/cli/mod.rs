@@ -53,7 +53,7 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Write one synthetic contact-pressure map as a Tekscan export.
     SynthMap(synth_map::SynthMapArgs),
-    /// Check a campaign or compounds file and list every problem.
+    /// Check a campaign, compounds file or experiment and list every problem.
     Validate(validate::ValidateArgs),
 }
 

@@ -56,13 +56,6 @@ fn experiments(root: &Path) -> Result<Vec<Experiment>, CliError> {
         .collect()
 }
 
-fn is_fit(e: &Experiment, text: &str) -> bool {
-    e.sensitivity.is_none()
-        || text
-            .lines()
-            .any(|l| l.trim() == "[fit]" || l.trim_start().starts_with("[parameters"))
-}
-
 pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
     let exps = experiments(&a.root)?;
     let mut entries = Vec::new();
@@ -70,9 +63,8 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
     // Fits first, then sensitivity studies.
     for pass in ["fit", "sensitivity"] {
         for e in &exps {
-            let text = crate::io::read_text(&e.file)?;
             let (dir, wanted) = match pass {
-                "fit" => (e.out.clone(), is_fit(e, &text)),
+                "fit" => (e.out.clone(), e.wants_fit),
                 _ => (
                     e.sensitivity
                         .as_ref()

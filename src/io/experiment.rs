@@ -244,6 +244,9 @@ pub struct Experiment {
     pub fit: FitSettings,
     /// The [sensitivity] table, for `atiim sensitivity`
     pub sensitivity: Option<SensitivitySpec>,
+    /// Whether `atiim report` makes a fit report: the file has [fit] or
+    /// [parameters], or no [sensitivity] table
+    pub wants_fit: bool,
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
@@ -359,6 +362,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         }
         specs.insert(p, spec);
     }
+    let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
     let fit = e.fit.as_ref();
     let loss = match fit.and_then(|f| f.loss.as_ref()) {
         None => Loss::Linear,
@@ -503,6 +507,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity,
+        wants_fit,
     })
 }
 
