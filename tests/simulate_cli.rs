@@ -20,7 +20,15 @@ fn simulate(extra: &[&str]) -> Output {
     simulate_on("B", "-1", extra)
 }
 
+fn simulate_at(speed: &str, extra: &[&str]) -> Output {
+    simulate_full("B", speed, "-1", extra)
+}
+
 fn simulate_on(tire: &str, ice_temp_c: &str, extra: &[&str]) -> Output {
+    simulate_full(tire, "5", ice_temp_c, extra)
+}
+
+fn simulate_full(tire: &str, speed: &str, ice_temp_c: &str, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_atiim"))
         .arg("simulate")
         .arg("--map")
@@ -31,7 +39,7 @@ fn simulate_on(tire: &str, ice_temp_c: &str, extra: &[&str]) -> Output {
             "--tire",
             tire,
             "--speed",
-            "5",
+            speed,
             "--slip",
             "0.1",
             "--ice-temp",
@@ -205,4 +213,26 @@ fn out_writes_every_field_as_csv_and_picture() {
         .file_name()
         .to_string_lossy()
         .contains(".tmp-")));
+}
+
+#[test]
+fn approx_film_warns_beyond_its_melting_index_range() {
+    // At 5 m/s the wet cells stay below I_m = 0.1 (no warning); at 10 m/s I_m ∝ v²
+    // quadruples past it and the approx solver says so, naming --film ode.
+    let quiet = json(&simulate(&["--f", "0.1", "--d", "2e-3", "--json"]));
+    assert!(quiet["max_melting_index"].as_f64().unwrap() < 0.1);
+    assert_eq!(quiet["warnings"].as_array().unwrap().len(), 0);
+    let out = simulate_at("10", &["--f", "0.1", "--d", "2e-3", "--json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("> 0.1") && err.contains("--film ode is the reference"),
+        "{err}"
+    );
+    let v = json(&out);
+    let ratio =
+        v["max_melting_index"].as_f64().unwrap() / quiet["max_melting_index"].as_f64().unwrap();
+    assert!(
+        ratio > 3.0 && ratio < 5.0,
+        "I_m ∝ v_s² (κ_x moves a little with the wet cells): {ratio}"
+    );
 }

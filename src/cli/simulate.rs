@@ -120,6 +120,10 @@ fn pick(
         })
 }
 
+/// Largest melting index at which the closed-form film is trusted (model.md §5: it
+/// stays within 2 % of Eq. 10 up to here).
+pub const APPROX_I_M_LIMIT: f64 = 0.1;
+
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     let mut warnings: Vec<String> = Vec::new();
     let export = tekscan::read(&a.map)?;
@@ -224,10 +228,10 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         )
     };
     if a.film == FilmArg::Approx {
-        if let Some(m) = out.max_i_m.filter(|m| *m > 0.1) {
+        if let Some(m) = out.max_i_m.filter(|m| *m > APPROX_I_M_LIMIT) {
             warnings.push(format!(
-                "wet cells reach I_m = {m:.3} > 0.1, where the closed-form film is more than 2 % \
-                 off Eq. 10 (up to 13 % near I_m = 10): --film ode is the reference"
+                "wet cells reach I_m = {m:.3} > {APPROX_I_M_LIMIT}, beyond the range where the \
+                 closed-form film follows Eq. 10 closely (model.md §5): --film ode is the reference"
             ));
         }
     }
