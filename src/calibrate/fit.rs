@@ -389,6 +389,28 @@ fn fit_tire(
     };
     let unc = analyse(&fit.free, &z, &r, &j, exp.fit.scale_covar);
     fit.residuals = residual_rows(&problem, &outcomes, &r);
+    // model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
+    if exp.film == FilmChoice::Approx {
+        let limit = crate::model::film::APPROX_I_M_LIMIT;
+        let over: Vec<&str> = problem
+            .tests
+            .iter()
+            .zip(&outcomes)
+            .filter(|(_, o)| o.max_i_m.is_some_and(|m| m > limit))
+            .map(|(t, _)| t.id.as_str())
+            .collect();
+        if !over.is_empty() {
+            let worst = outcomes
+                .iter()
+                .filter_map(|o| o.max_i_m)
+                .fold(0.0, f64::max);
+            fit.warnings.push(format!(
+                "{} of {} tests have wet cells beyond I_m = {limit} (largest {worst:.3}), where the closed-form film departs from Eq. 10: film = \"ode\" is the reference",
+                over.len(),
+                problem.tests.len()
+            ));
+        }
+    }
     if exp.fit.profiles {
         progress(tire, "profiles");
         fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);

@@ -7,6 +7,7 @@ use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
 use crate::io::{compounds, params, IoError};
 use crate::model::contact::ContactPatch;
+use crate::model::film::APPROX_I_M_LIMIT;
 use crate::model::film_ode::OdeSettings;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, ModelParams, Operation, Param};
@@ -119,10 +120,6 @@ fn pick(
             ))
         })
 }
-
-/// Largest melting index at which the closed-form film is trusted (model.md §5: it
-/// stays within 2 % of Eq. 10 up to here).
-pub const APPROX_I_M_LIMIT: f64 = 0.1;
 
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     let mut warnings: Vec<String> = Vec::new();

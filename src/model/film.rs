@@ -33,6 +33,10 @@ pub struct FilmConstants {
     pub chi0: f64,
 }
 
+/// Largest melting index at which the closed-form film is trusted: model.md §5 finds
+/// it within 2 % of Eq. 10 up to here (the `ode` solver is the reference beyond).
+pub const APPROX_I_M_LIMIT: f64 = 0.1;
+
 /// h_QLL = (34 − 21 log10 ΔT_m) nm (Eq. 18, ΔT_m in K), in m.
 pub fn h_qll(dt_melt: f64) -> f64 {
     (34.0 - 21.0 * dt_melt.log10()) * 1e-9
