@@ -74,6 +74,15 @@ impl TireFit {
     pub fn best_run(&self) -> &RunResult {
         &self.runs[self.best]
     }
+
+    /// How many starts ended at the best cost (within 1e-6 relative).
+    pub fn starts_at_best(&self) -> usize {
+        let best = self.best_run().cost;
+        self.runs
+            .iter()
+            .filter(|r| (r.cost - best).abs() <= 1e-6 * best.max(1e-12))
+            .count()
+    }
 }
 
 /// The whole experiment's outcome.
@@ -377,8 +386,7 @@ fn fit_tire(
     let mut r = vec![0.0; problem.n_residuals()];
     let mut j = DMatrix::zeros(problem.n_residuals(), problem.n_params());
     let evaluated = problem
-        .residuals(&z, &mut r)
-        .and_then(|()| problem.jacobian(&z, &r, &mut j))
+        .residuals_and_jacobian(&z, &mut r, &mut j)
         .and_then(|()| problem.outcomes(&z).map_err(|(_, e)| e));
     let outcomes = match evaluated {
         Ok(o) => o,
@@ -415,11 +423,7 @@ fn fit_tire(
         progress(tire, "profiles");
         fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
     }
-    let converged = fit
-        .runs
-        .iter()
-        .filter(|r| (r.cost - fit.best_run().cost).abs() <= 1e-6 * fit.best_run().cost.max(1e-12))
-        .count();
+    let converged = fit.starts_at_best();
     if converged < fit.runs.len() {
         fit.warnings.push(format!(
             "{} of {} starts reached the best cost (within 1e-6); the others stopped elsewhere",

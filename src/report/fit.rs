@@ -93,11 +93,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
                 corr.insert(fa.param.name().to_string(), Value::Object(row));
             }
         }
-        let at_best = tf
-            .runs
-            .iter()
-            .filter(|r| (r.cost - best.cost).abs() <= 1e-6 * best.cost.max(1e-12))
-            .count();
+        let at_best = tf.starts_at_best();
         let mut t = json!({
             "status": tf.status.name(),
             "n_data": unc.map(|u| u.n_data),
@@ -376,7 +372,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 "| evaluations (all starts) | {} residual, {} Jacobian |\n| starts at the best cost | {} of {} |\n| iterations of the best start | {} |",
                 tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
                 tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
-                tf.runs.iter().filter(|r| (r.cost - best.cost).abs() <= 1e-6 * best.cost.max(1e-12)).count(),
+                tf.starts_at_best(),
                 tf.runs.len(),
                 best.iterations
             );
