@@ -4,6 +4,14 @@
 use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaign};
 use atiim::calibrate::lm::LmStatus;
 use atiim::calibrate::multistart::run_lm;
+
+/// The solver's defaults with an iteration budget.
+fn its(max_iterations: u64) -> atiim::calibrate::lm::LmSettings {
+    atiim::calibrate::lm::LmSettings {
+        max_iterations,
+        ..Default::default()
+    }
+}
 use atiim::calibrate::problem::{fd_jacobian, FreeParam, Residuals};
 use atiim::calibrate::uncertainty::{analyse, NotIdentifiable};
 use atiim::io::experiment::{self, Loss};
@@ -62,7 +70,7 @@ fn a_product_only_pair_is_flagged_though_neither_column_is_zero() {
     ];
     let lo: Vec<f64> = free.iter().map(|f| f.lower).collect();
     let hi: Vec<f64> = free.iter().map(|f| f.upper).collect();
-    let run = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, 200);
+    let run = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, &its(200));
     // Status first, then the solution: a b = 6 and c = 0.5 to the data's ±0.01.
     assert!(
         matches!(run.status, LmStatus::Converged(_)),
@@ -128,7 +136,7 @@ fn a_bound_that_binds_is_reported_at_bound() {
         }
     }
     let free = vec![FreeParam::new(Param::MuS, -5.0, 1.0)];
-    let run = run_lm(&Shifted, &[-3.0], &[-5.0], &[1.0], Loss::Linear, 100);
+    let run = run_lm(&Shifted, &[-3.0], &[-5.0], &[1.0], Loss::Linear, &its(100));
     assert!(
         matches!(run.status, LmStatus::Converged(_)),
         "{:?}",
@@ -356,8 +364,8 @@ fn soft_l1_resists_an_outlier_that_pulls_plain_least_squares() {
     p.y[7] += 5.0;
     let lo = [-5.0, -5.0, -10.0];
     let hi = [5.0, 5.0, 10.0];
-    let plain = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, 300);
-    let robust = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::SoftL1, 300);
+    let plain = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, &its(300));
+    let robust = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::SoftL1, &its(300));
     assert!(
         matches!(robust.status, LmStatus::Converged(_)),
         "{:?}",
@@ -473,25 +481,27 @@ fn an_ode_that_cannot_finish_fails_one_tire_and_the_others_go_on() {
 }
 
 #[test]
-fn a_step_qp_that_fails_says_why() {
-    // An empty box (lower > upper) has no feasible step: clarabel's status is the
-    // reason, as an Err value, not a panic.
+fn an_empty_box_is_refused_with_its_index() {
+    // lower > upper has no feasible point: the solver refuses it when built, and the
+    // QP names the index, as values, not panics.
     use atiim::calibrate::lm::{BoundedLm, LmSettings};
+    use atiim::calibrate::qp::{BoxQp, ClarabelQp, QpError};
     use nalgebra::DVector;
-    let lm = BoundedLm::new(
-        DVector::from_vec(vec![1.0]),
-        DVector::from_vec(vec![-1.0]),
+    let err = BoundedLm::new(
+        DVector::from_vec(vec![0.0, 1.0]),
+        DVector::from_vec(vec![1.0, -1.0]),
         Loss::Linear,
         LmSettings::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("parameter 1"), "{err}");
+    let qp = ClarabelQp.solve(
+        &DMatrix::from_element(1, 1, 2.0),
+        &DVector::from_vec(vec![1.0]),
+        &DVector::from_vec(vec![1.0]),
+        &DVector::from_vec(vec![-1.0]),
     );
-    let err = lm
-        .qp_step(
-            &DMatrix::from_element(1, 1, 2.0),
-            &DVector::from_vec(vec![1.0]),
-            &DVector::from_vec(vec![0.0]),
-        )
-        .unwrap_err();
-    assert!(err.contains("QP") && err.contains("Infeasible"), "{err}");
+    assert_eq!(qp, Err(QpError::EmptyBox { index: 0 }));
 }
 
 #[test]
@@ -522,7 +532,14 @@ fn a_non_finite_jacobian_is_a_failed_status_with_its_reason() {
             Ok(())
         }
     }
-    let run = run_lm(&BadJacobian, &[3.0], &[-10.0], &[10.0], Loss::Linear, 50);
+    let run = run_lm(
+        &BadJacobian,
+        &[3.0],
+        &[-10.0],
+        &[10.0],
+        Loss::Linear,
+        &its(50),
+    );
     match &run.status {
         LmStatus::Failed(reason) => assert!(reason.contains("non-finite"), "{reason}"),
         s => panic!("expected failed, got {s:?}"),

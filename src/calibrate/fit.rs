@@ -2,7 +2,7 @@
 //! profiles — the whole outcome as a value ([`ExperimentFit`]), which the report
 //! layer writes out.
 
-use super::lm::LmStatus;
+use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
 use super::problem::{FreeParam, PreparedTest, Residuals, TireProblem};
 use super::uncertainty::{analyse, Uncertainty};
@@ -55,6 +55,8 @@ pub struct Profile {
 pub struct TireFit {
     pub tire: String,
     pub status: LmStatus,
+    /// The solver settings the fit ran with
+    pub settings: LmSettings,
     pub free: Vec<FreeParam>,
     /// The experiment's spec of every free input (start, bounds)
     pub specs: Vec<ParamSpec>,
@@ -154,10 +156,17 @@ pub fn fit_experiment(
             &solver,
         )?);
     }
+    let mut settings = Vec::with_capacity(problems.len());
+    for (problem, _, _) in &problems {
+        settings.push(super::settings::lm_settings(exp, &problem.free)?);
+    }
     let fits: Vec<TireFit> = problems
         .into_par_iter()
+        .zip(settings)
         .zip(tires.par_iter())
-        .map(|((problem, specs, fixed), tire)| fit_tire(exp, tire, problem, specs, fixed, progress))
+        .map(|(((problem, specs, fixed), settings), tire)| {
+            fit_tire(exp, tire, problem, specs, fixed, settings, progress)
+        })
         .collect();
     let speeds: Vec<f64> = camp
         .tests
@@ -334,6 +343,7 @@ fn fit_tire(
     problem: TireProblem,
     specs: Vec<ParamSpec>,
     fixed: Vec<(Param, f64)>,
+    settings: LmSettings,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
     let free = problem.free.clone();
@@ -356,11 +366,12 @@ fn fit_tire(
             seed: exp.fit.seed,
         },
         exp.fit.loss,
-        exp.fit.max_iterations,
+        &settings,
     );
     let mut fit = TireFit {
         tire: tire.to_string(),
         status: runs[best].status.clone(),
+        settings: settings.clone(),
         free,
         specs,
         starts_si,
@@ -421,7 +432,7 @@ fn fit_tire(
     }
     if exp.fit.profiles {
         progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
+        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, &settings);
     }
     let converged = fit.starts_at_best();
     if converged < fit.runs.len() {
@@ -518,7 +529,7 @@ fn profiles(
     unc: &Uncertainty,
     lower: &[f64],
     upper: &[f64],
-    max_it: u64,
+    settings: &LmSettings,
 ) -> Vec<Profile> {
     let chi2_min = unc.chi2;
     let s2 = if unc.scale_covar {
@@ -565,6 +576,15 @@ fn profiles(
                 .map(|m| upper[m])
                 .collect();
             let rest_z: Vec<f64> = (0..z.len()).filter(|&m| m != k).map(|m| z[m]).collect();
+            let rest_settings = LmSettings {
+                x_scale: match &settings.x_scale {
+                    XScale::Fixed(s) => {
+                        XScale::Fixed((0..s.len()).filter(|&m| m != k).map(|m| s[m]).collect())
+                    }
+                    XScale::Jacobian => XScale::Jacobian,
+                },
+                ..settings.clone()
+            };
             let points: Vec<(f64, f64)> = grid
                 .par_iter()
                 .map(|&v| {
@@ -580,8 +600,15 @@ fn profiles(
                             Err(_) => f64::NAN,
                         }
                     } else {
-                        2.0 * run_lm(&pinned, &rest_z, &rest_lo, &rest_hi, Loss::Linear, max_it)
-                            .cost
+                        2.0 * run_lm(
+                            &pinned,
+                            &rest_z,
+                            &rest_lo,
+                            &rest_hi,
+                            Loss::Linear,
+                            &rest_settings,
+                        )
+                        .cost
                     };
                     (f.transform.to_param(v), chi2)
                 })

@@ -29,6 +29,8 @@ pub mod fit;
 pub mod lm;
 pub mod multistart;
 pub mod problem;
+pub mod qp;
+pub mod settings;
 pub mod uncertainty;
 
 use crate::io::IoError;

@@ -73,32 +73,32 @@ pub fn run_lm<R: Residuals>(
     lower: &[f64],
     upper: &[f64],
     loss: Loss,
-    max_iterations: u64,
+    settings: &LmSettings,
 ) -> RunResult {
-    let solver = BoundedLm::new(
+    let failed = |reason: String| RunResult {
+        start: z0.to_vec(),
+        z: z0.to_vec(),
+        cost: f64::INFINITY,
+        status: LmStatus::Failed(reason),
+        iterations: 0,
+        evaluations: 0,
+        jacobians: 0,
+    };
+    let solver = match BoundedLm::new(
         DVector::from_column_slice(lower),
         DVector::from_column_slice(upper),
         loss,
-        LmSettings::default(),
-    );
+        settings.clone(),
+    ) {
+        Ok(s) => s,
+        Err(e) => return failed(e.to_string()),
+    };
     let start = DVector::from_column_slice(z0);
     let res = Executor::new(ArgminResiduals(problem), solver)
-        .configure(|s: LmState| {
-            s.param(start.clone())
-                .max_iters(max_iterations)
-                .counting(true)
-        })
+        .configure(|s: LmState| s.param(start.clone()).counting(true))
         .run();
     match res {
-        Err(e) => RunResult {
-            start: z0.to_vec(),
-            z: z0.to_vec(),
-            cost: f64::INFINITY,
-            status: LmStatus::Failed(format!("{e}")),
-            iterations: 0,
-            evaluations: 0,
-            jacobians: 0,
-        },
+        Err(e) => failed(format!("{e}")),
         Ok(r) => {
             let st = r.state();
             let counts = st.get_func_counts();
@@ -172,11 +172,11 @@ pub fn multistart<R: Residuals>(
     upper: &[f64],
     plan: StartPlan,
     loss: Loss,
-    max_iterations: u64,
+    settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
     let runs: Vec<RunResult> = starts(z0, lower, upper, plan.n, plan.seed)
         .par_iter()
-        .map(|s| run_lm(problem, s, lower, upper, loss, max_iterations))
+        .map(|s| run_lm(problem, s, lower, upper, loss, settings))
         .collect();
     // The first start within 1e-6 (relative) of the lowest cost: equal optima go to
     // the earliest start, so inputs the data do not move keep the experiment's init.

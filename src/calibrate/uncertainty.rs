@@ -72,6 +72,61 @@ pub struct Uncertainty {
     pub singular_values: Vec<f64>,
 }
 
+/// s² (JᵀJ)⁺ and the numerical rank of J.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Covariance {
+    pub matrix: DMatrix<f64>,
+    /// Singular values of the column-normalised J kept (above max(n, p)·ε·σ_max)
+    pub rank: usize,
+}
+
+/// The covariance s² (JᵀJ)⁺ of the parameters at an optimum with Jacobian `j`:
+/// the pseudo-inverse through an SVD of J with its columns normalised (so the
+/// result does not depend on the parameters' units), dropping only singular values
+/// below the numerical rank, max(n, p)·ε·σ_max. A zero column gets zero variance.
+pub fn covariance(j: &DMatrix<f64>, s2: f64) -> Covariance {
+    let (n, p) = j.shape();
+    if p == 0 {
+        return Covariance {
+            matrix: DMatrix::zeros(0, 0),
+            rank: 0,
+        };
+    }
+    let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
+    let jn = DMatrix::from_fn(n, p, |i, k| {
+        if norms[k] > 0.0 {
+            j[(i, k)] / norms[k]
+        } else {
+            0.0
+        }
+    });
+    let svd = jn.svd(false, true);
+    let v = svd.v_t.as_ref().expect("asked for V").transpose();
+    let smax = svd.singular_values.max();
+    let tol = n.max(p) as f64 * f64::EPSILON * smax;
+    let mut rank = 0;
+    let inv_sq = DVector::from_iterator(
+        svd.singular_values.len(),
+        svd.singular_values.iter().map(|&s| {
+            if s > tol && s > 0.0 {
+                rank += 1;
+                1.0 / (s * s)
+            } else {
+                0.0
+            }
+        }),
+    );
+    let cn = &v * DMatrix::from_diagonal(&inv_sq) * v.transpose();
+    let matrix = DMatrix::from_fn(p, p, |a, b| {
+        if norms[a] > 0.0 && norms[b] > 0.0 {
+            cn[(a, b)] * s2 / (norms[a] * norms[b])
+        } else {
+            0.0
+        }
+    });
+    Covariance { matrix, rank }
+}
+
 /// Computes the report at internal optimum `z` with residuals `r` and Jacobian `j`.
 pub fn analyse(
     free: &[FreeParam],
@@ -145,33 +200,12 @@ pub fn analyse(
             }
         }
     }
-    // Covariance: the pseudo-inverse over the columns that are neither at a bound nor
-    // flat, in column-normalised form, with the flat directions (singular values below
-    // the threshold) truncated, so a determined combination of a flat pair (its
-    // product, say) still carries its uncertainty into the others.
+    // Covariance over the columns that are neither at a bound nor flat (the
+    // identifiability classification above is a separate decision: an input in a
+    // nearly flat combination keeps its place here, and only reports no error).
     let id: Vec<usize> = (0..p).filter(|&k| why[k].is_none()).collect();
     let s2 = if scale_covar { reduced } else { 1.0 };
-    let mut cov_rest = DMatrix::zeros(rest.len(), rest.len());
-    if !rest.is_empty() {
-        let jn = DMatrix::from_fn(n, rest.len(), |i, c| j[(i, rest[c])] / norms[rest[c]]);
-        let svd = jn.svd(true, true);
-        let v = svd.v_t.as_ref().expect("asked for V").transpose();
-        let smax = svd.singular_values.max();
-        let inv_sq = DVector::from_iterator(
-            rest.len(),
-            svd.singular_values.iter().map(|&s| {
-                if s >= FLAT_COMBINATION_RTOL * smax && s > 0.0 {
-                    1.0 / (s * s)
-                } else {
-                    0.0
-                }
-            }),
-        );
-        let cn = &v * DMatrix::from_diagonal(&inv_sq) * v.transpose();
-        cov_rest = DMatrix::from_fn(rest.len(), rest.len(), |a, b| {
-            cn[(a, b)] * s2 / (norms[rest[a]] * norms[rest[b]])
-        });
-    }
+    let cov_rest = covariance(&DMatrix::from_fn(n, rest.len(), |i, c| j[(i, rest[c])]), s2).matrix;
     let cov_of = |a: usize, b: usize| -> Option<f64> {
         let ia = id
             .contains(&a)

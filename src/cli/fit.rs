@@ -74,6 +74,13 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 );
             }
         }
+        if !t.status.is_success() {
+            eprintln!(
+                "warning: tire {}: the best start did not converge ({}): its values are not an optimum",
+                t.tire,
+                t.status.name()
+            );
+        }
         ok &= t.status.name() != "failed";
     }
     Ok(ok)

@@ -69,6 +69,18 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             Err(e) => Problems(vec![e.into()]),
             Ok(exp) => {
                 let (camp, mut p) = campaign::load(&exp.campaign, true);
+                // The solver keys of [fit], checked as the fit will check them.
+                let free: Vec<_> = exp
+                    .parameters
+                    .iter()
+                    .filter(|s| s.vary)
+                    .map(|s| crate::calibrate::problem::FreeParam::new(s.param, s.min, s.max))
+                    .collect();
+                if let Err(crate::calibrate::CalibrationError::Io(e)) =
+                    crate::calibrate::settings::lm_settings(&exp, &free)
+                {
+                    p.0.push(e.into());
+                }
                 if let (Some(camp), Some(tires)) = (&camp, &exp.tires) {
                     for t in tires
                         .iter()

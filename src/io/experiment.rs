@@ -22,7 +22,12 @@
 //! multistart = 8
 //! seed = 1
 //! loss = "linear"                    # or "soft_l1", "huber"
-//! max_iterations = 200
+//! max_iterations = 200              # trial steps per start
+//! ftol = 1e-8                        # solver tolerances (calibrate::lm, SciPy's defaults)
+//! xtol = 1e-8
+//! gtol = 1e-8
+//! step_bound = 100.0                 # initial damping: first trust radius = step_bound·‖Dx₀‖
+//! x_scale = "jac"                    # or a number, or { f = 1.0, d = 0.5 } in fitted coordinates
 //! scale_covar = true                 # covariance scaled by the reduced χ² (lmfit's default)
 //! profiles = true                    # profile-likelihood intervals in the report
 //! ```
@@ -165,9 +170,44 @@ struct FitToml {
     multistart: Option<usize>,
     seed: Option<u64>,
     loss: Option<Spanned<String>>,
-    max_iterations: Option<u64>,
+    max_iterations: Option<Spanned<i64>>,
+    ftol: Option<Spanned<f64>>,
+    xtol: Option<Spanned<f64>>,
+    gtol: Option<Spanned<f64>>,
+    step_bound: Option<Spanned<f64>>,
+    x_scale: Option<Spanned<XScaleToml>>,
     scale_covar: Option<bool>,
     profiles: Option<bool>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum XScaleToml {
+    Name(String),
+    All(f64),
+    Per(BTreeMap<String, f64>),
+}
+
+/// `x_scale` as written: the Jacobian's column norms, one size for every fitted
+/// coordinate, or one per named input (the others: the Jacobian's).
+#[derive(Debug, Clone, PartialEq)]
+pub enum XScaleKey {
+    Jac,
+    All(f64),
+    Per(BTreeMap<String, f64>),
+}
+
+/// The solver keys of `[fit]` as written, each with its line (None: the solver's
+/// default, `calibrate::lm::LmSettings::default()`). The calibration checks their
+/// domains, so that defaults and checks live beside the solver.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SolverKeys {
+    pub max_iterations: Option<(i64, usize)>,
+    pub ftol: Option<(f64, usize)>,
+    pub xtol: Option<(f64, usize)>,
+    pub gtol: Option<(f64, usize)>,
+    pub step_bound: Option<(f64, usize)>,
+    pub x_scale: Option<(XScaleKey, usize)>,
 }
 
 /// The film solver an experiment asks for.
@@ -210,15 +250,15 @@ pub struct ParamSpec {
 }
 
 /// Fit settings with their defaults.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FitSettings {
     pub per_tire: bool,
     /// Starts over the bounds, the first at `init` (default 8)
     pub multistart: usize,
     pub seed: u64,
     pub loss: Loss,
-    /// Iteration budget of each start (default 200)
-    pub max_iterations: u64,
+    /// The solver's keys (tolerances, iteration budget, damping, scaling)
+    pub solver: SolverKeys,
     /// Covariance scaled by the reduced χ² (default true, as lmfit)
     pub scale_covar: bool,
     /// Profile-likelihood intervals (default true)
@@ -383,7 +423,42 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         multistart: fit.and_then(|f| f.multistart).unwrap_or(8).max(1),
         seed: fit.and_then(|f| f.seed).unwrap_or(1),
         loss,
-        max_iterations: fit.and_then(|f| f.max_iterations).unwrap_or(200),
+        solver: match fit {
+            None => SolverKeys::default(),
+            Some(f) => {
+                let line = |off: usize| line_of(&text, off);
+                let num = |v: &Option<Spanned<f64>>| {
+                    v.as_ref().map(|s| (*s.get_ref(), line(s.span().start)))
+                };
+                SolverKeys {
+                    max_iterations: f
+                        .max_iterations
+                        .as_ref()
+                        .map(|s| (*s.get_ref(), line(s.span().start))),
+                    ftol: num(&f.ftol),
+                    xtol: num(&f.xtol),
+                    gtol: num(&f.gtol),
+                    step_bound: num(&f.step_bound),
+                    x_scale: match &f.x_scale {
+                        None => None,
+                        Some(s) => Some((
+                            match s.get_ref() {
+                                XScaleToml::Name(n) if n == "jac" => XScaleKey::Jac,
+                                XScaleToml::Name(n) => {
+                                    return Err(at(
+                                        s.span().start,
+                                        format!("fit.x_scale = \"{n}\": expected \"jac\", a number or a table of numbers per input"),
+                                    ))
+                                }
+                                XScaleToml::All(v) => XScaleKey::All(*v),
+                                XScaleToml::Per(m) => XScaleKey::Per(m.clone()),
+                            },
+                            line(s.span().start),
+                        )),
+                    },
+                }
+            }
+        },
         scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
         profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
     };

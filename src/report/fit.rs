@@ -116,6 +116,12 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         if let Some(r) = tf.status.reason() {
             t["reason"] = json!(r);
         }
+        t["solver"] = json!(tf
+            .settings
+            .describe()
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), Value::String(v)))
+            .collect::<Map<String, Value>>());
         tires.insert(tf.tire.clone(), t);
     }
     json!({
@@ -350,6 +356,22 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 .reason()
                 .map(|r| format!(" ({r})"))
                 .unwrap_or_default()
+        );
+        if !tf.status.is_success() {
+            let _ = writeln!(
+                md,
+                "> **Warning**: the best start did not converge; its values are where the solver stopped, not an optimum.\n"
+            );
+        }
+        let _ = writeln!(
+            md,
+            "Solver: bounded Levenberg–Marquardt, {}.\n",
+            tf.settings
+                .describe()
+                .into_iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         if let Some(u) = &tf.uncertainty {
             let _ = writeln!(md, "| statistic | value |\n|---|---|");
