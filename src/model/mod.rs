@@ -10,11 +10,13 @@
 //! | [`film_ode`] | the same film by numerical integration of Eq. 10 | Eq. 10 |
 //! | [`friction`] | viscous, dry and total friction | Eqs. 4, 11, 14, 23–27 |
 //! | [`pipeline`] | the stages chained, each reusable by what it depends on | — |
+//! | [`brush`] | the brush observation: rig force from friction per cell (an option) | Eq. 31, §10 |
 //!
 //! [`inputs`] names every scalar model input (the registry that experiments, the
 //! calibration and the sensitivity analysis refer to) and [`materials`] holds rubber,
 //! ice and water properties.
 
+pub mod brush;
 pub mod contact;
 pub mod film;
 pub mod film_ode;
