@@ -56,7 +56,7 @@ pub fn brush_force(
     k_t: f64,
     sigma: f64,
 ) -> Result<f64, ModelError> {
-    if !(finite("k_t", k_t)? > 0.0) {
+    if finite("k_t", k_t)? <= 0.0 {
         return Err(ModelError::invalid("k_t", k_t, "must be > 0 (N/m³)"));
     }
     finite("theoretical slip", sigma)?;
