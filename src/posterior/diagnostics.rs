@@ -1,0 +1,146 @@
+//! Convergence diagnostics of a set of chains (one per walker, burn-in dropped).
+//!
+//! - Integrated autocorrelation time τ of the walker-averaged autocorrelation
+//!   function, τ = 1 + 2 Σ_{t=1}^{M} ρ̂(t), with Sokal's automatic window: the
+//!   smallest M ≥ c τ(M), c = 5 (the estimator emcee uses).
+//! - Effective sample size, ESS = (walkers × steps) / τ.
+//! - Rank-normalised split-R̂ (Vehtari et al. 2021, §4): each chain split in two
+//!   halves, the draws replaced by the normal quantiles of their pooled ranks,
+//!   z = Φ⁻¹((r − 3/8) / (S + 1/4)), then R̂ = √(((n − 1)/n W + B/n) / W) over the
+//!   halves. Their thresholds: ESS ≥ 400 (bulk) and R̂ ≤ 1.01.
+
+/// τ, with the window M it used.
+pub fn autocorrelation_time(chains: &[Vec<f64>]) -> (f64, usize) {
+    let n = chains.iter().map(Vec::len).min().unwrap_or(0);
+    if n < 4 {
+        return (f64::NAN, 0);
+    }
+    // The autocovariance of each chain about its own mean, averaged over chains.
+    let max_lag = n / 2;
+    let mut acf = vec![0.0; max_lag];
+    for c in chains {
+        let c = &c[..n];
+        let mean = c.iter().sum::<f64>() / n as f64;
+        let d: Vec<f64> = c.iter().map(|v| v - mean).collect();
+        for (t, a) in acf.iter_mut().enumerate() {
+            *a += d[..n - t]
+                .iter()
+                .zip(&d[t..])
+                .map(|(x, y)| x * y)
+                .sum::<f64>()
+                / n as f64;
+        }
+    }
+    if acf[0] <= 0.0 {
+        return (1.0, 0);
+    }
+    let c0 = acf[0];
+    let mut tau = 1.0;
+    for (m, a) in acf.iter().enumerate().skip(1) {
+        tau += 2.0 * a / c0;
+        if m as f64 >= 5.0 * tau {
+            return (tau.max(1.0 / n as f64), m);
+        }
+    }
+    (tau.max(1.0 / n as f64), max_lag)
+}
+
+/// ESS over all chains.
+pub fn effective_sample_size(chains: &[Vec<f64>]) -> f64 {
+    let n = chains.iter().map(Vec::len).min().unwrap_or(0);
+    let (tau, _) = autocorrelation_time(chains);
+    (chains.len() * n) as f64 / tau
+}
+
+/// Φ⁻¹(p) for 0 < p < 1 (Acklam's rational approximation, relative error below
+/// 1.2e-9).
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383_577_518_672_69e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let lo = 0.02425;
+    if p < lo {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - lo {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -normal_quantile(1.0 - p)
+    }
+}
+
+/// Rank-normalised split-R̂.
+pub fn split_rhat(chains: &[Vec<f64>]) -> f64 {
+    let n = chains.iter().map(Vec::len).min().unwrap_or(0) / 2;
+    if n < 2 || chains.is_empty() {
+        return f64::NAN;
+    }
+    let halves: Vec<&[f64]> = chains
+        .iter()
+        .flat_map(|c| [&c[..n], &c[n..2 * n]])
+        .collect();
+    // Pooled ranks (average rank for ties), then normal scores.
+    let mut all: Vec<(f64, usize, usize)> = halves
+        .iter()
+        .enumerate()
+        .flat_map(|(h, c)| c.iter().enumerate().map(move |(i, &v)| (v, h, i)))
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let s = all.len() as f64;
+    let mut z = vec![vec![0.0; n]; halves.len()];
+    let mut i = 0;
+    while i < all.len() {
+        let mut j = i;
+        while j + 1 < all.len() && all[j + 1].0 == all[i].0 {
+            j += 1;
+        }
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        let score = normal_quantile((rank - 0.375) / (s + 0.25));
+        for &(_, h, k) in &all[i..=j] {
+            z[h][k] = score;
+        }
+        i = j + 1;
+    }
+    let m = z.len() as f64;
+    let nf = n as f64;
+    let means: Vec<f64> = z.iter().map(|c| c.iter().sum::<f64>() / nf).collect();
+    let grand = means.iter().sum::<f64>() / m;
+    let b = nf / (m - 1.0) * means.iter().map(|v| (v - grand).powi(2)).sum::<f64>();
+    let w = z
+        .iter()
+        .zip(&means)
+        .map(|(c, mu)| c.iter().map(|v| (v - mu).powi(2)).sum::<f64>() / (nf - 1.0))
+        .sum::<f64>()
+        / m;
+    (((nf - 1.0) / nf * w + b / nf) / w).sqrt()
+}
