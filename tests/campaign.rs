@@ -97,8 +97,8 @@ fn synth_is_byte_identical_for_the_same_seed_and_records_truth() {
     );
     assert_eq!(
         fa.len(),
-        3 + 6,
-        "campaign.toml, tests.csv, tests.parquet and 6 maps"
+        4 + 6,
+        "campaign.toml, tests.csv, tests.parquet, synth-manifest.txt and 6 maps"
     );
     let differ: Vec<&String> = fa
         .iter()
@@ -113,8 +113,16 @@ fn synth_is_byte_identical_for_the_same_seed_and_records_truth() {
     // A different seed changes the noise.
     let c = scratch("synth-c");
     atiim(&["synth", small_design(&c, 8).to_str().unwrap()]);
+    let tests_csv = |files: &[(String, Vec<u8>)]| {
+        files
+            .iter()
+            .find(|f| f.0 == "/tests.csv")
+            .expect("tests.csv")
+            .1
+            .clone()
+    };
     assert!(
-        read_dir_bytes(&c.join("camp"))[1] != fa[1],
+        tests_csv(&read_dir_bytes(&c.join("camp"))) != tests_csv(&fa),
         "another seed, other forces"
     );
     // The campaign loads clean, says it is synthetic and holds its truth.

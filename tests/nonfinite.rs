@@ -99,11 +99,11 @@ fn nan_and_inf_flags_are_named() {
     for (args, words) in [
         (
             vec!["--speed", "NaN", "--f", "0.1"],
-            "`speed` = NaN: must be a finite number",
+            "--speed NaN: the speed must be finite and > 0",
         ),
         (
             vec!["--speed", "5", "--f", "inf"],
-            "`f` = inf: must be a finite number",
+            "--f inf: f = inf: not a finite number",
         ),
         (
             vec!["--speed", "5", "--f", "0.1", "--load", "inf"],
@@ -111,7 +111,7 @@ fn nan_and_inf_flags_are_named() {
         ),
         (
             vec!["--speed", "5", "--f", "0.1", "--beta", "NaN"],
-            "`beta` = NaN: must be a finite number",
+            "--beta NaN: beta = NaN: not a finite number",
         ),
     ] {
         let (code, err) = simulate(&args);

@@ -191,7 +191,8 @@ fn shards_evaluate_their_slice_and_merge_to_the_single_run() {
         let text = std::fs::read_to_string(sharded.join(format!("shards/B-{i}-of-3.csv"))).unwrap();
         let rows: Vec<usize> = text
             .lines()
-            .skip(1)
+            .skip(2)
+            .filter(|l| !l.starts_with('#'))
             .map(|l| l.split(',').next().unwrap().parse().unwrap())
             .collect();
         let want: Vec<usize> = ((i - 1) * 128..i * 128).collect();

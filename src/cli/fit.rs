@@ -31,10 +31,11 @@ impl From<CalibrationError> for CliError {
 
 pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let exp = experiment::read(&a.experiment)?;
+    let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
+    refuse_out_holding_inputs(&exp, &out)?;
     let started = std::time::Instant::now();
     let progress = |tire: &str, stage: &str| eprintln!("fit {}: tire {tire}: {stage}", exp.name);
     let fit = fit_experiment(&exp, &progress)?;
-    let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     let written = write_fit_report(&fit, &out)?;
     eprintln!(
         "fit {}: {} tires in {:.2} s on {} thread(s); wrote {} files to {}",
@@ -84,4 +85,25 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
         ok &= t.status.name() != "failed";
     }
     Ok(ok)
+}
+
+/// A report folder is the fit's to overwrite: it may not hold one of the fit's own
+/// inputs (the experiment, its `fixed` parameters, its campaign), which a rewrite of
+/// `params.toml` or another report file could replace.
+fn refuse_out_holding_inputs(
+    exp: &experiment::Experiment,
+    out: &std::path::Path,
+) -> Result<(), CliError> {
+    let inputs = [Some(&exp.file), exp.fixed.as_ref(), Some(&exp.campaign)];
+    for input in inputs.into_iter().flatten() {
+        if crate::io::is_inside(input, out) {
+            return Err(CliError::Input(format!(
+                "{}: out = {} holds this fit's input {}: the report would overwrite or mix with it; choose an `out` folder of its own",
+                exp.file.display(),
+                out.display(),
+                input.display()
+            )));
+        }
+    }
+    Ok(())
 }

@@ -33,21 +33,21 @@ pub struct PaperTable2Args {
     #[arg(long, default_value = "reports/paper-table2")]
     pub out: PathBuf,
     /// Braking slip (negative)
-    #[arg(long, allow_negative_numbers = true, default_value_t = -0.10)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = -0.10)]
     pub slip: f64,
     /// Quasi-liquid-layer factor (the experiment example's start value)
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.1)]
     pub f: f64,
     /// Penetration depth, m (the interfaces.md example)
-    #[arg(long, default_value_t = 1.3e-3)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1.3e-3)]
     pub d: f64,
-    #[arg(long, default_value_t = 0.35)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.35)]
     pub gradz: f64,
-    #[arg(long, default_value_t = 6.5e-6)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 6.5e-6)]
     pub l: f64,
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.1)]
     pub mu_s: f64,
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
     pub beta: f64,
 }
 

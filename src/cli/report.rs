@@ -13,7 +13,9 @@ use super::sensitivity::SensitivityArgs;
 use super::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::{self, Experiment};
-use crate::report::provenance::{campaign_of, provenance, record, recorded};
+use crate::report::provenance::{
+    campaign_of, invalidate, provenance, record, recorded, snapshot, stale_because,
+};
 use clap::Args;
 use serde_json::Value;
 use std::fmt::Write as _;
@@ -34,10 +36,17 @@ struct Entry {
     experiment: String,
     kind: &'static str,
     dir: PathBuf,
+    /// For the index: the same words whether rebuilt now or earlier
     status: String,
+    /// What this run did (printed)
+    done: String,
 }
 
-fn experiments(root: &Path) -> Result<Vec<Experiment>, CliError> {
+/// Every experiment file of `root/experiments`, each read or with the error that
+/// stopped it (a broken experiment does not stop the others).
+type Read = (PathBuf, Result<Experiment, CliError>);
+
+fn experiments(root: &Path) -> Result<Vec<Read>, CliError> {
     let dir = root.join("experiments");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map_err(|source| crate::io::IoError::Os {
@@ -50,101 +59,168 @@ fn experiments(root: &Path) -> Result<Vec<Experiment>, CliError> {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     files.sort();
-    files
-        .iter()
-        .map(|f| experiment::read(f).map_err(CliError::from))
-        .collect()
+    Ok(files
+        .into_iter()
+        .map(|f| {
+            let e = experiment::read(&f).map_err(CliError::from);
+            (f, e)
+        })
+        .collect())
+}
+
+/// The reports each experiment makes: (kind, folder).
+fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
+    let mut v = Vec::new();
+    if e.wants_fit {
+        v.push(("fit", e.out.clone()));
+    }
+    if let Some(s) = &e.sensitivity {
+        v.push(("sensitivity", s.out.clone()));
+    }
+    v
 }
 
 pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
     let exps = experiments(&a.root)?;
     let mut entries = Vec::new();
     let mut ok = true;
-    // Fits first, then sensitivity studies.
-    for pass in ["fit", "sensitivity"] {
-        for e in &exps {
-            let (dir, wanted) = match pass {
-                "fit" => (e.out.clone(), e.wants_fit),
-                _ => (
-                    e.sensitivity
-                        .as_ref()
-                        .map(|s| s.out.clone())
-                        .unwrap_or_default(),
-                    e.sensitivity.is_some(),
-                ),
-            };
-            if !wanted {
-                continue;
-            }
-            let Some(camp) = campaign_of(e) else {
-                eprintln!(
-                    "report {}: {pass}: its campaign has errors (atiim validate {})",
-                    e.name,
-                    e.campaign.display()
-                );
+    let mut good: Vec<&Experiment> = Vec::new();
+    for (file, e) in &exps {
+        match e {
+            Ok(e) => good.push(e),
+            Err(err) => {
+                eprintln!("report {}: {err}", file.display());
                 entries.push(Entry {
-                    experiment: e.name.clone(),
-                    kind: if pass == "fit" { "fit" } else { "sensitivity" },
-                    dir,
-                    status: "campaign has errors".into(),
+                    experiment: file
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    kind: "experiment",
+                    dir: PathBuf::new(),
+                    status: format!("failed: {err}"),
+                    done: "failed".into(),
                 });
                 ok = false;
+            }
+        }
+    }
+    // Two experiments writing one folder would overwrite each other's reports and
+    // each rebuild the other on every run: both are refused.
+    let mut owners: std::collections::BTreeMap<PathBuf, Vec<&str>> = Default::default();
+    for e in &good {
+        for (_, dir) in reports_of(e) {
+            let names = owners.entry(crate::io::comparable_path(&dir)).or_default();
+            if !names.contains(&e.name.as_str()) {
+                names.push(&e.name);
+            }
+        }
+    }
+    let shared = |e: &Experiment, dir: &Path| -> Option<String> {
+        let names = &owners[&crate::io::comparable_path(dir)];
+        (names.len() > 1)
+            .then(|| {
+                format!(
+                    "out {} is shared by experiments {}: give each its own `out`",
+                    dir.display(),
+                    names.join(", ")
+                )
+            })
+            .filter(|_| names.contains(&e.name.as_str()))
+    };
+    // Fits first, then sensitivity studies.
+    for pass in ["fit", "sensitivity"] {
+        for e in &good {
+            let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) else {
                 continue;
             };
-            let now = provenance(e, &camp, pass)?;
-            let stale = a.force || recorded(&dir, pass).as_ref() != Some(&now);
-            let mut status = "up to date".to_string();
-            if stale {
-                eprintln!(
-                    "report {}: {pass}: inputs changed, rebuilding {}",
-                    e.name,
-                    dir.display()
-                );
-                let result = match pass {
-                    "fit" => super::fit::run(&FitArgs {
-                        experiment: e.file.clone(),
-                        out: Some(dir.clone()),
-                    }),
-                    _ => super::sensitivity::run(&SensitivityArgs {
-                        experiment: e.file.clone(),
-                        shard: None,
-                        merge: false,
-                        out: Some(dir.clone()),
-                    })
-                    .map(|()| true),
-                };
-                match result {
-                    Ok(good) => {
-                        record(&dir, pass, &now)?;
-                        status = if good {
-                            "rebuilt".into()
-                        } else {
-                            "rebuilt (a tire failed)".into()
-                        };
-                        ok &= good;
-                    }
-                    Err(err) => {
-                        eprintln!("report {}: {pass}: {err}", e.name);
-                        status = format!("failed: {err}");
-                        ok = false;
-                    }
+            let (status, done) = match build(a, e, kind, &dir, shared(e, &dir)) {
+                Ok((good, rebuilt)) => {
+                    ok &= good;
+                    let note = if good { "" } else { " (a tire failed)" };
+                    let done = if rebuilt { "rebuilt" } else { "up to date" };
+                    (format!("up to date{note}"), format!("{done}{note}"))
                 }
-            } else {
-                eprintln!("report {}: {pass}: up to date", e.name);
-            }
+                Err(err) => {
+                    eprintln!("report {}: {kind}: {err}", e.name);
+                    ok = false;
+                    (format!("failed: {err}"), "failed".to_string())
+                }
+            };
             entries.push(Entry {
                 experiment: e.name.clone(),
-                kind: if pass == "fit" { "fit" } else { "sensitivity" },
+                kind,
                 dir,
-                status: status.clone(),
+                status,
+                done,
             });
         }
     }
-    write_index(&a.root.join("reports"), &entries)?;
+    let reports = a.root.join("reports");
+    if write_index(&reports, &entries)? {
+        eprintln!("report: wrote {}", reports.join("index.html").display());
+    }
     for en in &entries {
-        println!("{:<24} {:<12} {}", en.experiment, en.kind, en.status);
+        println!("{:<24} {:<12} {}", en.experiment, en.kind, en.done);
     }
     Ok(ok)
+}
+
+/// Rebuilds one report when its inputs changed (or a file it wrote is gone);
+/// returns whether every tire had a result, and whether it was rebuilt now.
+fn build(
+    a: &ReportArgs,
+    e: &Experiment,
+    kind: &'static str,
+    dir: &Path,
+    shared: Option<String>,
+) -> Result<(bool, bool), CliError> {
+    if let Some(why) = shared {
+        return Err(CliError::Input(why));
+    }
+    let Some(camp) = campaign_of(e) else {
+        return Err(CliError::Input(format!(
+            "its campaign has errors (atiim validate {})",
+            e.campaign.display()
+        )));
+    };
+    let now = provenance(e, &camp, kind)?;
+    let before = recorded(dir, kind);
+    let why = if a.force {
+        Some("--force".to_string())
+    } else {
+        stale_because(dir, before.as_ref(), &now)
+    };
+    let Some(why) = why else {
+        eprintln!("report {}: {kind}: up to date", e.name);
+        let good = before
+            .as_ref()
+            .is_none_or(|b| b["ok"] != Value::Bool(false));
+        return Ok((good, false));
+    };
+    eprintln!(
+        "report {}: {kind}: {why}; rebuilding {}",
+        e.name,
+        dir.display()
+    );
+    invalidate(dir, kind)?;
+    let files_before = snapshot(dir);
+    let good = match kind {
+        "fit" => super::fit::run(&FitArgs {
+            experiment: e.file.clone(),
+            out: Some(dir.to_path_buf()),
+        })?,
+        _ => {
+            super::sensitivity::run(&SensitivityArgs {
+                experiment: e.file.clone(),
+                shard: None,
+                merge: false,
+                out: Some(dir.to_path_buf()),
+            })?;
+            true
+        }
+    };
+    record(dir, kind, &now, good, &files_before)?;
+    Ok((good, true))
 }
 
 fn rel(from: &Path, to: &Path) -> String {
@@ -207,7 +283,9 @@ fn pictures(dir: &Path) -> Vec<String> {
     v
 }
 
-fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
+/// Writes index.md and index.html unless they already hold these bytes; true when
+/// either was written.
+fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
     let mut md = String::from("# atiim reports\n\nMade by `atiim report`; each report is rebuilt when its inputs (`inputs-KIND.json`) change.\n\n");
     let _ = writeln!(
         md,
@@ -223,7 +301,14 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
             "summary.md"
         };
         let link = rel(reports, &e.dir.join(main));
-        let ident: Vec<String> = if e.kind == "fit" {
+        // A failed report's folder holds nothing of this experiment's to show.
+        let failed = e.status.starts_with("failed");
+        let (main, link) = if e.kind == "experiment" {
+            ("", String::new())
+        } else {
+            (main, link)
+        };
+        let ident: Vec<String> = if e.kind == "fit" && !failed {
             fit_summary(&e.dir)
                 .into_iter()
                 .map(|(t, s, ps)| format!("{t} ({s}): {}", ps.join(", ")))
@@ -251,6 +336,9 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
     }
     html.push_str("</table>\n");
     for e in entries {
+        if e.kind == "experiment" || e.status.starts_with("failed") {
+            continue;
+        }
         let pics = pictures(&e.dir);
         if pics.is_empty() {
             continue;
@@ -275,7 +363,13 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
     html.push_str(
         "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length;});</script>\n</body></html>\n",
     );
-    write_atomic(&reports.join("index.md"), md.as_bytes())?;
-    write_atomic(&reports.join("index.html"), html.as_bytes())?;
-    Ok(())
+    let mut wrote = false;
+    for (name, bytes) in [("index.md", md.as_bytes()), ("index.html", html.as_bytes())] {
+        let p = reports.join(name);
+        if crate::io::read_bytes(&p).ok().as_deref() != Some(bytes) {
+            write_atomic(&p, bytes)?;
+            wrote = true;
+        }
+    }
+    Ok(wrote)
 }

@@ -8,10 +8,10 @@
 use super::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::{experiment, read_text, IoError};
+use crate::report::provenance::{campaign_of, provenance};
 use crate::report::sensitivity::write_sensitivity;
-use crate::sensitivity::{analyse, sobol, sobol_rows, studies};
+use crate::sensitivity::{analyse, shard, sobol, sobol_rows, studies};
 use clap::Args;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -51,6 +51,44 @@ pub fn slice(i: usize, n: usize, m: usize) -> std::ops::Range<usize> {
 pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
     let exp = experiment::read(&a.experiment)?;
     let (studies, spec) = studies(&exp)?;
+    // What every shard of this design must carry (see sensitivity::shard).
+    let inputs = if a.shard.is_some() || a.merge {
+        let camp = campaign_of(&exp).ok_or_else(|| {
+            CliError::Input(format!("{}: its campaign has errors", exp.file.display()))
+        })?;
+        // The inputs' contents, not their paths: shards may run from other folders.
+        let p = provenance(&exp, &camp, "sensitivity")?;
+        let mut hashes: Vec<String> = p["inputs"]
+            .as_object()
+            .into_iter()
+            .flat_map(|m| m.values().map(|v| v.to_string()))
+            .collect();
+        hashes.sort();
+        format!("{} {}", p["program"], hashes.join(" "))
+    } else {
+        String::new()
+    };
+    let header =
+        |s: &crate::sensitivity::Study, m: usize| -> Result<shard::ShardHeader, CliError> {
+            Ok(shard::ShardHeader {
+                tire: s.tire.clone(),
+                design: shard::design_hash(&[
+                    &inputs,
+                    // Without `out`, a path that depends on the working folder
+                    &format!(
+                        "{:?}",
+                        crate::io::experiment::SensitivitySpec {
+                            out: PathBuf::new(),
+                            ..spec.clone()
+                        }
+                    ),
+                    &s.tire,
+                    &format!("{:?}", s.ranges),
+                ]),
+                of: m,
+                outputs: s.outputs.iter().map(|o| o.name().to_string()).collect(),
+            })
+        };
     let out = a.out.clone().unwrap_or_else(|| spec.out.clone());
     let shards = out.join("shards");
     let mut all_rows = Vec::new();
@@ -72,32 +110,14 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
             let range = slice(i, n, m);
             report(&s.tire, &range);
             let rows = sobol_rows(s, &spec, range.clone(), &done);
-            let mut text = format!(
-                "row,{}\n",
-                s.outputs
-                    .iter()
-                    .map(|o| o.name())
-                    .collect::<Vec<_>>()
-                    .join(",")
-            );
-            for (r, y) in range.zip(&rows) {
-                let _ = writeln!(
-                    text,
-                    "{r},{}",
-                    y.iter()
-                        .map(|v| format!("{v}"))
-                        .collect::<Vec<_>>()
-                        .join(",")
-                );
-            }
             write_atomic(
                 &shards.join(format!("{}-{i}-of-{n}.csv", s.tire)),
-                text.as_bytes(),
+                shard::to_text(&header(s, m)?, i, n, range, &rows).as_bytes(),
             )?;
             continue;
         }
         let rows = if a.merge {
-            read_shards(&shards, &s.tire, m, s.outputs.len())?
+            read_shards(&shards, &header(s, m)?)?
         } else {
             report(&s.tire, &(0..m));
             let progress = std::thread::scope(|scope| {
@@ -159,13 +179,13 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// All rows of a tire's shards, checked: each of 0..m exactly once.
+/// All rows of a tire's shards, checked: every file parses exactly and belongs to
+/// this design, and each row of the design is in exactly one of them.
 fn read_shards(
     dir: &std::path::Path,
-    tire: &str,
-    m: usize,
-    n_out: usize,
+    want: &shard::ShardHeader,
 ) -> Result<Vec<Vec<f64>>, CliError> {
+    let (tire, m) = (&want.tire, want.of);
     let mut rows: Vec<Option<Vec<f64>>> = vec![None; m];
     let prefix = format!("{tire}-");
     let entries = std::fs::read_dir(dir).map_err(|source| IoError::Os {
@@ -177,32 +197,23 @@ fn read_shards(
         .flatten()
         .map(|e| e.path())
         .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+            p.file_name().is_some_and(|n| {
+                let n = n.to_string_lossy();
+                n.starts_with(&prefix) && n.ends_with(".csv")
+            })
         })
         .collect();
     files.sort();
     for f in &files {
         let text = read_text(f)?;
-        for (ln, line) in text.lines().enumerate().skip(1) {
-            let vals: Vec<&str> = line.split(',').collect();
-            let bad = |msg: &str| CliError::Io(IoError::at_line(f, ln + 1, msg.to_string()));
-            let r: usize = vals
-                .first()
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| bad("row index is not a whole number"))?;
-            if r >= m || vals.len() != n_out + 1 {
-                return Err(bad("row outside the design or wrong number of outputs"));
-            }
+        for (r, vals) in shard::parse(&text, f, want)? {
             if rows[r].is_some() {
-                return Err(bad(&format!("row {r} appears in two shards")));
+                return Err(CliError::Io(IoError::in_file(
+                    f,
+                    format!("row {r} is also in another shard"),
+                )));
             }
-            rows[r] = Some(
-                vals[1..]
-                    .iter()
-                    .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
-                    .collect(),
-            );
+            rows[r] = Some(vals);
         }
     }
     let missing = rows.iter().filter(|r| r.is_none()).count();

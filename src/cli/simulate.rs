@@ -43,49 +43,49 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub tire: String,
     /// Carriage speed V (m/s)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub speed: f64,
     /// Signed slip ratio (Eq. 30: traction > 0, braking < 0)
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub slip: f64,
     /// Ice temperature (°C)
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub ice_temp: f64,
     /// Tread temperature (°C); defaults to the ice temperature
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub tire_temp: Option<f64>,
     /// Normal load F_z (N): checked against Σ p·A
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub load: Option<f64>,
     /// Rescale the map so that Σ p·A equals --load
     #[arg(long, requires = "load")]
     pub scale_to_load: bool,
     /// Use the frame labelled `Frame K` instead of the mean of all frames
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub frame: Option<i64>,
     /// Extra contact threshold (kPa): cells at or below it are not in contact
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
     pub threshold_kpa: f64,
     /// params.toml with identified inputs per tire
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Quasi-liquid-layer factor f (–)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub f: Option<f64>,
     /// Penetration depth d (m)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub d: Option<f64>,
     /// rms gradient ∇z (–)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub gradz: Option<f64>,
     /// Roughness length l (m)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub l: Option<f64>,
     /// Static friction used as heat-source coefficient μ_s (–)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub mu_s: Option<f64>,
     /// Fraction β of frictional heat entering the tread (–)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub beta: Option<f64>,
     /// Film solver
     #[arg(long, value_enum, default_value_t = FilmArg::Approx)]
@@ -205,6 +205,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             p.set(&mut params, v);
         }
     }
+    check_flags(a)?;
     let op = Operation::from_celsius(a.speed, a.slip, a.ice_temp);
     let solver = match a.film {
         FilmArg::Approx => FilmSolver::Approx,
@@ -232,6 +233,29 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             ));
         }
     }
+    // A number that is not finite never reaches the JSON (where it would be null)
+    // or the pictures: it is an error that names the output and the inputs.
+    let outputs = [
+        ("mu_total", Some(out.mu_total)),
+        ("mu_visc", out.mu_visc),
+        ("mu_dry", out.mu_dry),
+        ("wet_fraction", Some(out.wet_fraction)),
+        ("dT_mean_C", Some(out.dt_mean)),
+        ("dT_wet_C", out.dt_wet),
+        ("dT_dry_C", out.dt_dry),
+    ];
+    if let Some((name, v)) = outputs
+        .iter()
+        .find_map(|&(n, v)| v.filter(|v| !v.is_finite()).map(|v| (n, v)))
+    {
+        return Err(CliError::Input(format!(
+            "simulate {} (tire {}): the model gives {name} = {v} at f = {f:e}, d = {d:e}, gradz = {gradz:e}, l = {l:e}, --speed {}, --slip {}: these inputs are outside the range where its numbers are finite",
+            a.map.display(),
+            a.tire,
+            a.speed,
+            a.slip
+        )));
+    }
     let sources = json!({
         "f": f_src, "d": d_src, "gradz": gradz_src, "l": l_src, "mu_s": mu_s_src, "beta": beta_src,
     });
@@ -252,6 +276,53 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         println!("{text}");
     } else {
         print_human(a, &out);
+    }
+    Ok(())
+}
+
+/// Every numeric flag checked against its domain, the message naming the flag.
+fn check_flags(a: &SimulateArgs) -> Result<(), CliError> {
+    let bad =
+        |flag: &str, v: f64, why: String| Err(CliError::Input(format!("--{flag} {v}: {why}")));
+    if !(a.speed.is_finite() && a.speed > 0.0) {
+        return bad(
+            "speed",
+            a.speed,
+            "the speed must be finite and > 0 (m/s)".into(),
+        );
+    }
+    if !(a.slip.is_finite() && a.slip > -1.0 && a.slip <= 1.0) {
+        return bad("slip", a.slip, "the slip ratio must be in (−1, 1]".into());
+    }
+    for (flag, v) in [("ice-temp", Some(a.ice_temp)), ("tire-temp", a.tire_temp)] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > -ZERO_CELSIUS_K)) {
+            return bad(
+                flag,
+                v,
+                "must be a finite temperature above absolute zero (°C)".into(),
+            );
+        }
+    }
+    if !(a.threshold_kpa.is_finite() && a.threshold_kpa >= 0.0) {
+        return bad(
+            "threshold-kpa",
+            a.threshold_kpa,
+            "must be finite and ≥ 0".into(),
+        );
+    }
+    for (flag, p, v) in [
+        ("f", Param::F, a.f),
+        ("d", Param::D, a.d),
+        ("gradz", Param::Gradz, a.gradz),
+        ("l", Param::L, a.l),
+        ("mu-s", Param::MuS, a.mu_s),
+        ("beta", Param::Beta, a.beta),
+    ] {
+        if let Some(v) = v {
+            if let Err(why) = crate::io::checks::value(p, v) {
+                return bad(flag, v, why);
+            }
+        }
     }
     Ok(())
 }

@@ -10,6 +10,10 @@ use std::path::PathBuf;
 pub struct SynthArgs {
     /// The design file (see datasets/designs/)
     pub design: PathBuf,
+    /// Write into an `out` that holds files synth did not write: replace only the
+    /// files of its earlier run (listed in synth-manifest.txt) and keep the others
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: &SynthArgs) -> Result<(), CliError> {
@@ -22,7 +26,7 @@ pub fn run(a: &SynthArgs) -> Result<(), CliError> {
             let _ = std::io::stderr().flush();
         }
     };
-    let s = synthesize(&a.design, &mut progress).map_err(|e| match e {
+    let s = synthesize(&a.design, a.force, &mut progress).map_err(|e| match e {
         SynthError::Io(e) => CliError::Io(e),
         SynthError::Model { file, test, source } => CliError::Model {
             context: format!("{file}: test {test}"),

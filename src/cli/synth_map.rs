@@ -11,25 +11,25 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 pub struct SynthMapArgs {
     /// Normal load F_z (N)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub load_n: f64,
     /// Inflation pressure (kPa)
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub inflation_kpa: f64,
     /// Signed slip ratio (sets the leading-edge bias)
-    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
     pub slip: f64,
     /// Relative sensor noise σ
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
     pub noise: f64,
     /// Sensor noise threshold (kPa)
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
     pub threshold_kpa: f64,
     /// Saturation pressure (kPa)
-    #[arg(long, default_value_t = 1241.0)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1241.0)]
     pub saturation_kpa: f64,
     /// Random seed of the noise
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1)]
     pub seed: u64,
     /// Output file (Tekscan ASCII export, kPa)
     #[arg(long)]

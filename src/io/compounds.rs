@@ -18,7 +18,7 @@
 //! Unknown keys are errors naming the key and line; rows must have distinct
 //! temperatures (they are sorted here).
 
-use super::{line_of, parse_toml, read_text, IoError};
+use super::{parse_toml, read_text, IoError};
 use crate::model::materials::{Compound, PropertyRow, ZERO_CELSIUS_K};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -104,6 +104,7 @@ pub fn read(path: &Path) -> Result<Compounds, IoError> {
 /// Parses a compounds file's text.
 pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
     let file: File = parse_toml(path, text)?;
+    let lines = super::LineIndex::new(text);
     let at = |v: &Spanned<f64>, key: &str, cond: bool, what: &str| -> Result<f64, IoError> {
         let x = *v.get_ref();
         if x.is_finite() && cond {
@@ -111,7 +112,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
         } else {
             Err(IoError::at_line(
                 path,
-                line_of(text, v.span().start),
+                lines.line(v.span().start),
                 format!("{key} = {x}: {what}"),
             ))
         }
@@ -120,6 +121,10 @@ pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
         |v: &Spanned<f64>, key: &str| at(v, key, *v.get_ref() > 0.0, "must be finite and > 0");
     let mut tires = BTreeMap::new();
     for (name, t) in file.tire {
+        // A tire's name becomes part of file names and TOML keys of reports.
+        crate::io::checks::name(&name).map_err(|why| {
+            IoError::in_file(path, format!("[tire.{}]: {why}", super::toml_key(&name)))
+        })?;
         let key = |k: &str| format!("tire.{name}.{k}");
         let nu = match &t.nu {
             Some(v) => at(
@@ -140,7 +145,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
         for r in &t.props {
             let temp_c = at(&r.temp_C, &key("props.temp_C"), true, "must be finite")?;
             rows.push((
-                line_of(text, r.temp_C.span().start),
+                lines.line(r.temp_C.span().start),
                 PropertyRow {
                     temp_k: temp_c + ZERO_CELSIUS_K,
                     density: pos(&r.density_kg_m3, &key("props.density_kg_m3"))?,

@@ -34,7 +34,7 @@
 //!
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.
 
-use super::{line_of, parse_toml, read_text, IoError};
+use super::{checks, line_of, parse_toml, read_text, IoError};
 use crate::model::inputs::Param;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -316,6 +316,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     let e: ExperimentToml = parse_toml(path, &text)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let at = |offset: usize, msg: String| IoError::at_line(path, line_of(&text, offset), msg);
+    // A count from the file (or its default), checked before anything is sized by it.
+    let count = |c: checks::Count, v: Option<usize>, default: usize| {
+        c.check(v.unwrap_or(default) as u64)
+            .map_err(|why| IoError::in_file(path, why))
+    };
     let film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
         None => FilmChoice::Approx,
         Some(s) => match s.get_ref().as_str() {
@@ -389,6 +394,17 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 ),
             ));
         }
+        // The physical domain: of the bounds where the input is free, of the value
+        // where it is held.
+        let domain = if spec.vary {
+            checks::range(p, spec.min, spec.max).map(|_| ())
+        } else {
+            spec.init
+                .map_or(Ok(()), |v| checks::value(p, v).map(|_| ()))
+        };
+        if let Err(why) = domain {
+            return Err(at(off, format!("parameters.{why}")));
+        }
         if let Some(i) = spec.init {
             if i < spec.min || i > spec.max {
                 return Err(at(
@@ -420,7 +436,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     };
     let settings = FitSettings {
         per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
-        multistart: fit.and_then(|f| f.multistart).unwrap_or(8).max(1),
+        multistart: count(
+            checks::counts::MULTISTART,
+            fit.and_then(|f| f.multistart),
+            8,
+        )?,
         seed: fit.and_then(|f| f.seed).unwrap_or(1),
         loss,
         solver: match fit {
@@ -478,13 +498,8 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         .as_ref()
         .and_then(|m| m.beta)
         .unwrap_or(crate::model::inputs::defaults::BETA);
-    for (k, v) in [("model.mu_s", mu_s), ("model.beta", beta)] {
-        if !v.is_finite() {
-            return Err(IoError::in_file(
-                path,
-                format!("{k} = {v}: not a finite number"),
-            ));
-        }
+    for (p, v) in [(Param::MuS, mu_s), (Param::Beta, beta)] {
+        checks::value(p, v).map_err(|why| IoError::in_file(path, format!("model.{why}")))?;
     }
     let stem = path
         .file_stem()
@@ -531,6 +546,12 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 if !(a.is_finite() && b.is_finite() && a < b) {
                     return Err(at(off, format!("sensitivity.inputs.{name}: the range [{a}, {b}] must be finite and increasing")));
                 }
+                // An absolute range is checked here; a relative one, which depends on
+                // each tire's value, where the study is built.
+                if let Range::Absolute(..) = range {
+                    checks::range(param, a, b)
+                        .map_err(|why| at(off, format!("sensitivity.inputs.{why}")))?;
+                }
                 let log = v.log.unwrap_or(false);
                 if log && a <= 0.0 {
                     return Err(at(
@@ -551,12 +572,16 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 tests: t.tests,
                 outputs,
                 inputs,
-                samples: t.samples.unwrap_or(1024).max(2),
+                samples: count(checks::counts::SAMPLES, t.samples, 1024)?,
                 seed: t.seed.unwrap_or(1),
-                bootstrap: t.bootstrap.unwrap_or(200),
-                morris_trajectories: t.morris_trajectories.unwrap_or(20).max(2),
-                morris_levels: t.morris_levels.unwrap_or(4).max(2),
-                curve_points: t.curve_points.unwrap_or(21).max(2),
+                bootstrap: count(checks::counts::BOOTSTRAP, t.bootstrap, 200)?,
+                morris_trajectories: count(
+                    checks::counts::MORRIS_TRAJECTORIES,
+                    t.morris_trajectories,
+                    20,
+                )?,
+                morris_levels: count(checks::counts::MORRIS_LEVELS, t.morris_levels, 4)?,
+                curve_points: count(checks::counts::CURVE_POINTS, t.curve_points, 21)?,
                 out: base.join(
                     t.out
                         .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),

@@ -4,6 +4,7 @@
 
 pub mod atomic;
 pub mod campaign;
+pub mod checks;
 pub mod compounds;
 pub mod csv;
 pub mod experiment;
@@ -59,13 +60,130 @@ impl IoError {
     }
 }
 
-/// Reads a whole text file, naming it on failure.
+/// The most bytes one input file may hold unless `ATIIM_MAX_INPUT_BYTES` says
+/// otherwise: 256 MiB, far above any campaign table, map or TOML file the workbench
+/// reads, and far below what would exhaust memory.
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// The environment variable that overrides [`DEFAULT_MAX_INPUT_BYTES`] (bytes, a
+/// positive integer).
+pub const MAX_INPUT_BYTES_VAR: &str = "ATIIM_MAX_INPUT_BYTES";
+
+/// The size cap in force: `ATIIM_MAX_INPUT_BYTES` if set, else the default.
+pub fn max_input_bytes() -> Result<u64, IoError> {
+    match std::env::var(MAX_INPUT_BYTES_VAR) {
+        Err(_) => Ok(DEFAULT_MAX_INPUT_BYTES),
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(IoError::in_file(
+                Path::new(MAX_INPUT_BYTES_VAR),
+                format!("= {v:?}: expected a positive whole number of bytes"),
+            )),
+        },
+    }
+}
+
+/// Reads a whole input file, the one way every input is read: only a regular file
+/// (not a FIFO, device, socket or folder, which could block or never end) and at
+/// most [`max_input_bytes`] of it. Every error names the path.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read as _;
+    let os = |action: &'static str| {
+        move |source| IoError::Os {
+            file: path.to_path_buf(),
+            action,
+            source,
+        }
+    };
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    // Opening a FIFO for reading blocks until a writer appears: open without
+    // blocking, then look at what was opened (no race between a check and the open).
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(os("cannot read"))?;
+    let meta = file.metadata().map_err(os("cannot read"))?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file (a device, FIFO or socket)"
+        };
+        return Err(IoError::in_file(
+            path,
+            format!("is {what}; an input must be a regular file"),
+        ));
+    }
+    let cap = max_input_bytes()?;
+    let too_big = || {
+        IoError::in_file(
+            path,
+            format!(
+                "is larger than the input size limit of {cap} bytes (set {MAX_INPUT_BYTES_VAR} to raise it)"
+            ),
+        )
+    };
+    if meta.len() > cap {
+        return Err(too_big());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // The file may grow while it is read: never take more than the cap.
+    file.take(cap + 1)
+        .read_to_end(&mut bytes)
+        .map_err(os("cannot read"))?;
+    if bytes.len() as u64 > cap {
+        return Err(too_big());
+    }
+    Ok(bytes)
+}
+
+/// Reads a whole text file through [`read_bytes`]: UTF-8, a leading byte-order mark
+/// dropped (spreadsheets write one); a byte that is not UTF-8 is reported with its
+/// line. Line ends may be LF or CRLF (`str::lines` accepts both).
 pub fn read_text(path: &Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|source| IoError::Os {
-        file: path.to_path_buf(),
-        action: "cannot read",
-        source,
+    let bytes = read_bytes(path)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        IoError::at_line(
+            path,
+            line,
+            format!(
+                "byte 0x{:02x} is not UTF-8 text (save the file as UTF-8)",
+                bytes[at]
+            ),
+        )
+    })?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
     })
+}
+
+/// The line starts of a text, to find the line of many offsets in one pass over
+/// the text (each lookup a binary search), where [`line_of`] would scan from the
+/// start every time.
+pub struct LineIndex(Vec<usize>);
+
+impl LineIndex {
+    pub fn new(text: &str) -> LineIndex {
+        LineIndex(
+            text.bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
+        )
+    }
+
+    /// 1-based line of a byte offset.
+    pub fn line(&self, offset: usize) -> usize {
+        self.0.partition_point(|&nl| nl < offset) + 1
+    }
 }
 
 /// 1-based line of a byte offset in `text`.
@@ -114,4 +232,33 @@ pub fn relative_path(target: &Path, base: &Path) -> PathBuf {
         out.push(c);
     }
     out
+}
+
+/// `p` as an absolute path to compare with others: symbolic links resolved where it
+/// exists, `.` and `..` resolved lexically where it does not.
+pub fn comparable_path(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| {
+        // The longest existing ancestor resolved, the rest appended as written.
+        let root = Path::new("/");
+        root.join(relative_path(p, root))
+    })
+}
+
+/// A TOML key as written in a table header or before `=`: bare where TOML allows
+/// it (letters, digits, `_`, `-`), else a quoted string (`"Nokian R3"`).
+pub fn toml_key(key: &str) -> String {
+    let bare = !key.is_empty()
+        && key
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if bare {
+        key.to_string()
+    } else {
+        toml::Value::String(key.to_string()).to_string()
+    }
+}
+
+/// Whether `file` lies inside the folder `dir` (or is it).
+pub fn is_inside(file: &Path, dir: &Path) -> bool {
+    comparable_path(file).starts_with(comparable_path(dir))
 }

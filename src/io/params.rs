@@ -3,7 +3,7 @@
 //! l = 6.5e-6`. Written by `atiim fit`; read by `simulate --params` and by an
 //! experiment's `fixed = "FILE"`.
 
-use super::{line_of, parse_toml, read_text, IoError};
+use super::{parse_toml, read_text, IoError};
 use crate::model::inputs::Param;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -23,10 +23,11 @@ pub fn read(path: &Path) -> Result<ParamSets, IoError> {
     let text = read_text(path)?;
     let file: File = parse_toml(path, &text)?;
     let mut out = ParamSets::new();
+    let lines = super::LineIndex::new(&text);
     for (tire, table) in file.tire {
         let mut set = BTreeMap::new();
         for (key, value) in table {
-            let line = line_of(&text, value.span().start);
+            let line = lines.line(value.span().start);
             let param = Param::from_name(&key).ok_or_else(|| {
                 let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
                 IoError::at_line(
@@ -60,7 +61,7 @@ pub fn to_text(sets: &ParamSets, header: &str) -> String {
         s.push_str(&format!("# {line}\n"));
     }
     for (tire, set) in sets {
-        s.push_str(&format!("\n[tire.{tire}]\n"));
+        s.push_str(&format!("\n[tire.{}]\n", super::toml_key(tire)));
         for (p, v) in set {
             s.push_str(&format!("{} = {:e}  # {}\n", p.name(), v, p.unit()));
         }

@@ -9,6 +9,7 @@
 //! shards (`--shard i/n`) and merged (`--merge`), with the same result as one run.
 
 pub mod morris;
+pub mod shard;
 pub mod sobol;
 
 use crate::calibrate::fit::{build_problem, load_campaign};
@@ -135,6 +136,13 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 Range::Absolute(a, b) => (a, b),
                 Range::Relative(a, b) => (a * base, b * base),
             };
+            crate::io::checks::range(inp.param, lo, hi).map_err(|why| {
+                CalibrationError::Design {
+                    file: file.clone(),
+                    tire: tire.clone(),
+                    message: format!("sensitivity.inputs.{why}"),
+                }
+            })?;
             ranges.push((inp.param, lo, hi, inp.log, base));
             let mut f = FreeParam::new(inp.param, lo.max(f64::MIN_POSITIVE), hi);
             if !inp.param.is_scale() || lo <= 0.0 {

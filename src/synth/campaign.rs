@@ -14,7 +14,6 @@
 //! seeded by (seed, test index): the same design and seed give the same bytes.
 
 use super::patch::{synthetic_map, PatchSpec, TEKSCAN_3150};
-use crate::io::atomic::write_atomic;
 use crate::io::campaign::{LeadingEdge, Mode};
 use crate::io::compounds;
 use crate::io::csv::quote;
@@ -116,8 +115,12 @@ fn fmt_num(v: f64) -> String {
 }
 
 /// Generates the campaign a design file describes.
+///
+/// The campaign is written beside `out` and swapped in whole; an `out` holding files
+/// `synth` did not write is refused unless `force` (see [`super::output`]).
 pub fn synthesize(
     design_path: &Path,
+    force: bool,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<SynthSummary, SynthError> {
     let text = read_text(design_path)?;
@@ -217,7 +220,7 @@ pub fn synthesize(
         "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C\n",
     );
     let mut wet_tests = Vec::new();
-    let mut written_maps = Vec::new();
+    let mut stage = super::output::Staging::begin(&out_dir, force)?;
     let normal = Normal::new(0.0, 1.0).expect("unit normal");
     for (k, t) in plan.iter().enumerate() {
         progress(k, plan.len());
@@ -322,20 +325,10 @@ pub fn synthesize(
             dt_meas,
             dt_sigma
         );
-        write_atomic(&out_dir.join(&map_name), map_text.as_bytes())?;
-        written_maps.push(format!("{id}.csv"));
+        stage.write(&map_name, map_text.as_bytes())?;
     }
     progress(plan.len(), plan.len());
-    // Maps of an earlier run of this design that this run did not write.
-    if let Ok(entries) = std::fs::read_dir(out_dir.join("maps")) {
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.ends_with(".csv") && !written_maps.contains(&name) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-    write_atomic(&out_dir.join("tests.csv"), rows.as_bytes())?;
+    stage.write("tests.csv", rows.as_bytes())?;
     let wet_note = if wet_tests.is_empty() {
         format!(
             "No test has wet contact at the true parameters (all {} tests dry).",
@@ -387,15 +380,15 @@ pub fn synthesize(
     let _ = writeln!(meta, "map_threshold_kPa = {}", fmt_num(n.map_threshold_kPa));
     let _ = writeln!(meta, "saturation_kPa = {}", fmt_num(n.saturation_kPa));
     for (tire, set) in &truth {
-        let _ = writeln!(meta, "\n[truth.{tire}]");
+        let _ = writeln!(meta, "\n[truth.{}]", crate::io::toml_key(tire));
         for (p, v) in set {
             let _ = writeln!(meta, "{} = {:e}", p.name(), v);
         }
     }
-    write_atomic(&out_dir.join("campaign.toml"), meta.as_bytes())?;
+    stage.write("campaign.toml", meta.as_bytes())?;
     // The same table for pandas, polars and R: loaded back (so it is exactly what the
     // workbench reads) and written as Parquet.
-    let (camp, problems) = crate::io::campaign::load(&out_dir, false);
+    let (camp, problems) = crate::io::campaign::load(stage.path(), false);
     let Some(mut camp) = camp else {
         let first = problems
             .errors()
@@ -406,12 +399,17 @@ pub fn synthesize(
             "the campaign written does not load back: {first}"
         )));
     };
-    let pq = out_dir.join("tests.parquet");
     let mut bytes = Vec::new();
     polars::prelude::ParquetWriter::new(&mut bytes)
         .finish(&mut camp.table)
-        .map_err(|e| IoError::in_file(&pq, format!("cannot write the table: {e}")))?;
-    write_atomic(&pq, &bytes)?;
+        .map_err(|e| {
+            IoError::in_file(
+                &out_dir.join("tests.parquet"),
+                format!("cannot write the table: {e}"),
+            )
+        })?;
+    stage.write("tests.parquet", &bytes)?;
+    stage.commit()?;
     Ok(SynthSummary {
         dir: out_dir,
         n_tests: plan.len(),

@@ -3,4 +3,5 @@
 //! Everything here is labelled synthetic wherever it is written.
 
 pub mod campaign;
+pub mod output;
 pub mod patch;

@@ -1,0 +1,254 @@
+//! The range-check layer: what a value read from a file or a flag may be, checked
+//! before the workbench computes with it or allocates for it.
+//!
+//! Two kinds of check live here, so that every reader (experiments, campaigns,
+//! parameter files, flags) asks the same question and words the answer the same way:
+//!
+//! - the physical domain of each model input ([`domain`]): d > 0, 0 ≤ ν ≤ 0.5, …,
+//!   applied to single values and to ranges (fit bounds, sensitivity ranges);
+//! - the allowed span of each count or size ([`Count`]): samples, starts, bootstrap
+//!   resamples, Morris trajectories and levels, curve points, checked before anything
+//!   is allocated from them.
+//!
+//! The functions return the reason as text; the caller adds the file, line, key or
+//! flag, since only it knows where the value came from.
+
+use crate::model::inputs::Param;
+
+/// An interval of allowed values; an open end excludes its bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Domain {
+    pub lo: f64,
+    pub lo_open: bool,
+    pub hi: f64,
+    pub hi_open: bool,
+}
+
+impl Domain {
+    const POSITIVE: Domain = Domain {
+        lo: 0.0,
+        lo_open: true,
+        hi: f64::INFINITY,
+        hi_open: true,
+    };
+    const NON_NEGATIVE: Domain = Domain {
+        lo_open: false,
+        ..Domain::POSITIVE
+    };
+    const fn closed(lo: f64, hi: f64) -> Domain {
+        Domain {
+            lo,
+            lo_open: false,
+            hi,
+            hi_open: false,
+        }
+    }
+
+    /// Whether `v` lies in the domain (never for NaN).
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        above && below
+    }
+
+    /// The domain as a reader writes it: "> 0", "≥ 0", "in [0, 0.5]".
+    pub fn describe(&self) -> String {
+        if self.hi == f64::INFINITY {
+            let op = if self.lo_open { ">" } else { "≥" };
+            return format!("{op} {}", self.lo);
+        }
+        format!(
+            "in {}{}, {}{}",
+            if self.lo_open { "(" } else { "[" },
+            self.lo,
+            self.hi,
+            if self.hi_open { ")" } else { "]" }
+        )
+    }
+}
+
+/// The physical domain of a model input (SI).
+///
+/// Lengths, moduli, heat capacities, densities and conductivities are positive;
+/// μ_s, the heat-source friction coefficient, is ≥ 0 (0: no frictional heat);
+/// β is a fraction in [0, 1]; Poisson's ratio of an isotropic solid is in [0, 0.5].
+pub fn domain(p: Param) -> Domain {
+    match p {
+        Param::F
+        | Param::D
+        | Param::Gradz
+        | Param::L
+        | Param::YoungsModulus
+        | Param::SpecificHeat
+        | Param::Density
+        | Param::Conductivity => Domain::POSITIVE,
+        Param::MuS => Domain::NON_NEGATIVE,
+        Param::Beta => Domain::closed(0.0, 1.0),
+        Param::Nu => Domain::closed(0.0, 0.5),
+    }
+}
+
+/// `v` checked against `p`'s physical domain.
+pub fn value(p: Param, v: f64) -> Result<f64, String> {
+    let d = domain(p);
+    if !v.is_finite() {
+        Err(format!("{} = {v}: not a finite number", p.name()))
+    } else if d.contains(v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} = {v} is outside its physical domain ({} {})",
+            p.name(),
+            p.name(),
+            d.describe()
+        ))
+    }
+}
+
+/// A range [lo, hi] of `p` (fit bounds, a sensitivity range) checked: increasing,
+/// not NaN, and both ends inside the physical domain; `hi` may be +∞ where the
+/// domain is unbounded above (an unbounded fit).
+pub fn range(p: Param, lo: f64, hi: f64) -> Result<(f64, f64), String> {
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
+        return Err(format!(
+            "{}: the range [{lo}, {hi}] must be increasing",
+            p.name()
+        ));
+    }
+    let d = domain(p);
+    let hi_ok = d.contains(hi) || (hi == f64::INFINITY && d.hi == f64::INFINITY);
+    if !d.contains(lo) || !hi_ok {
+        return Err(format!(
+            "{}: the range [{lo}, {hi}] leaves its physical domain ({} {})",
+            p.name(),
+            p.name(),
+            d.describe()
+        ));
+    }
+    Ok((lo, hi))
+}
+
+/// A count or size read from a file or flag, with the span it may take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Count {
+    /// The key or flag users write, for messages
+    pub key: &'static str,
+    pub min: u64,
+    pub max: u64,
+}
+
+impl Count {
+    pub const fn new(key: &'static str, min: u64, max: u64) -> Count {
+        Count { key, min, max }
+    }
+
+    /// `v` checked against the span, as a `usize` ready to allocate with.
+    pub fn check(&self, v: u64) -> Result<usize, String> {
+        if v < self.min || v > self.max {
+            return Err(format!(
+                "{} = {v}: must be between {} and {}",
+                self.key, self.min, self.max
+            ));
+        }
+        usize::try_from(v).map_err(|_| format!("{} = {v}: too large for this machine", self.key))
+    }
+}
+
+/// The counts of an experiment and their spans. The upper ends are far above any
+/// useful study (they bound memory and time, not the science): a Sobol design of
+/// 2²⁰ base samples, 10⁴ fit starts, 10⁵ bootstrap resamples, 10⁵ Morris
+/// trajectories on up to 1000 levels, 10⁵ points per curve.
+pub mod counts {
+    use super::Count;
+    pub const SAMPLES: Count = Count::new("sensitivity.samples", 2, 1 << 20);
+    /// At least 2 resamples: one gives no spread, and so NaN intervals
+    pub const BOOTSTRAP: Count = Count::new("sensitivity.bootstrap", 2, 100_000);
+    pub const MORRIS_TRAJECTORIES: Count =
+        Count::new("sensitivity.morris_trajectories", 2, 100_000);
+    pub const MORRIS_LEVELS: Count = Count::new("sensitivity.morris_levels", 2, 1000);
+    pub const CURVE_POINTS: Count = Count::new("sensitivity.curve_points", 2, 100_000);
+    pub const MULTISTART: Count = Count::new("fit.multistart", 1, 10_000);
+}
+
+/// A name that becomes part of a file name or a TOML key (a tire, a test id): any
+/// text but empty, a path separator (`/`, `\\`), a control character, or a leading
+/// `.` (which would make `..` or a hidden file). Spaces are allowed: TOML keys are
+/// quoted where needed ([`crate::io::toml_key`]).
+pub fn name(s: &str) -> Result<(), String> {
+    if s.trim().is_empty() {
+        return Err("the name is empty".into());
+    }
+    if let Some(c) = s
+        .chars()
+        .find(|c| matches!(c, '/' | '\\') || c.is_control())
+    {
+        return Err(format!(
+            "the name `{}` holds {c:?}, which cannot be part of a file name",
+            s.escape_debug()
+        ));
+    }
+    if s.starts_with('.') {
+        return Err(format!(
+            "the name `{s}` starts with `.`, which cannot start a report file name"
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn domains_hold_the_defaults_and_refuse_the_unphysical() {
+        use crate::model::inputs::defaults;
+        // The spec's defaults are physical values, so they must pass.
+        for (p, v) in [
+            (Param::Gradz, defaults::GRADZ),
+            (Param::L, defaults::L_M),
+            (Param::MuS, defaults::MU_S),
+            (Param::Beta, defaults::BETA),
+            (Param::Nu, defaults::NU),
+        ] {
+            assert_eq!(value(p, v), Ok(v), "{}", p.name());
+        }
+        // The cases: d < 0, ν > 0.5, μ_s < 0, and NaN anywhere.
+        assert!(range(Param::D, -1e-3, 1e-3).is_err());
+        assert!(range(Param::Nu, 0.0, 2.0).is_err());
+        assert!(range(Param::MuS, -1.0, 1.0).is_err());
+        assert!(value(Param::F, f64::NAN).is_err());
+        assert!(value(Param::D, 0.0).is_err());
+        assert_eq!(
+            range(Param::YoungsModulus, 1e6, f64::INFINITY),
+            Ok((1e6, f64::INFINITY))
+        );
+        assert!(range(Param::Beta, 0.0, f64::INFINITY).is_err());
+        assert_eq!(domain(Param::Nu).describe(), "in [0, 0.5]");
+        assert_eq!(domain(Param::D).describe(), "> 0");
+    }
+
+    #[test]
+    fn names_refuse_paths_and_accept_spaces() {
+        assert!(name("Nokian R3").is_ok());
+        assert!(name("x/../../../../escaped").is_err());
+        assert!(name("..").is_err());
+        assert!(name("a\\b").is_err());
+        assert!(name("").is_err());
+    }
+
+    #[test]
+    fn counts_refuse_outside_their_span() {
+        assert!(counts::SAMPLES.check(4_611_686_018_427_387_904).is_err());
+        assert!(counts::MULTISTART.check(1_000_000_000_000).is_err());
+        assert!(counts::BOOTSTRAP.check(0).is_err());
+        assert_eq!(counts::SAMPLES.check(1024), Ok(1024));
+    }
+}
