@@ -9,6 +9,7 @@ use super::uncertainty::{analyse, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::io::experiment::{Experiment, FilmChoice, Loss, ParamSpec};
+use crate::model::contact::ContactPatch;
 use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, ModelParams, Operation, Param};
@@ -202,10 +203,21 @@ pub fn build_problem(
     let file = exp.file.display().to_string();
     let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
     let mut tests = Vec::new();
+    // Tests that share a map share one read of it and one contact patch.
+    let mut patches: BTreeMap<&std::path::Path, std::sync::Arc<ContactPatch>> = BTreeMap::new();
     for t in camp.tests.iter().filter(|t| t.tire == tire) {
-        let map = camp.map(t)?;
-        let patch = crate::model::contact::ContactPatch::new(&map, 0.0)
-            .map_err(err_model(&file, format!("test {}", t.id)))?;
+        let patch = match patches.get(t.map.as_path()) {
+            Some(p) => p.clone(),
+            None => {
+                let map = camp.map(t)?;
+                let p = std::sync::Arc::new(
+                    ContactPatch::new(&map, 0.0)
+                        .map_err(err_model(&file, format!("test {}", t.id)))?,
+                );
+                patches.insert(&t.map, p.clone());
+                p
+            }
+        };
         let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
         tests.push(PreparedTest {
             id: t.id.clone(),

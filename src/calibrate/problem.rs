@@ -119,7 +119,8 @@ impl FreeParam {
 pub struct PreparedTest {
     pub id: String,
     pub mode: crate::io::campaign::Mode,
-    pub patch: ContactPatch,
+    /// Shared by every test on the same map
+    pub patch: std::sync::Arc<ContactPatch>,
     pub op: Operation,
     /// Ice temperature as the campaign gives it, °C
     pub ice_temp_c: f64,

@@ -94,16 +94,19 @@ fn refuse_out_holding_inputs(
     exp: &experiment::Experiment,
     out: &std::path::Path,
 ) -> Result<(), CliError> {
-    let inputs = [Some(&exp.file), exp.fixed.as_ref(), Some(&exp.campaign)];
-    for input in inputs.into_iter().flatten() {
-        if crate::io::is_inside(input, out) {
-            return Err(CliError::Input(format!(
-                "{}: out = {} holds this fit's input {}: the report would overwrite or mix with it; choose an `out` folder of its own",
-                exp.file.display(),
-                out.display(),
-                input.display()
-            )));
-        }
+    let held: Vec<String> = [exp.fixed.as_ref(), Some(&exp.campaign), Some(&exp.file)]
+        .into_iter()
+        .flatten()
+        .filter(|input| crate::io::is_inside(input, out))
+        .map(|input| input.display().to_string())
+        .collect();
+    if held.is_empty() {
+        return Ok(());
     }
-    Ok(())
+    Err(CliError::Input(format!(
+        "{}: out = {} holds this fit's input(s) {}: the report would overwrite or mix with them; choose an `out` folder of its own",
+        exp.file.display(),
+        out.display(),
+        held.join(", ")
+    )))
 }

@@ -444,18 +444,45 @@ fn read_tests(
             return None;
         }
     };
+    // One message per kind of header problem, however many columns have it.
     let mut col: HashMap<&str, usize> = HashMap::new();
+    let (mut twice, mut unknown): (Vec<&str>, Vec<&str>) = (Vec::new(), Vec::new());
     for (k, n) in names.iter().enumerate() {
-        if col.insert(n.as_str(), k).is_some() {
-            problems.error(path, Some(hline), format!("column `{n}` appears twice"));
+        if col.insert(n.as_str(), k).is_some() && !twice.contains(&n.as_str()) {
+            twice.push(n);
         }
-        if !REQUIRED.contains(&n.as_str()) && !OPTIONAL.contains(&n.as_str()) {
-            problems.warn(
-                path,
-                Some(hline),
-                format!("column `{n}` is not one the workbench reads; ignored"),
-            );
+        if !REQUIRED.contains(&n.as_str())
+            && !OPTIONAL.contains(&n.as_str())
+            && !unknown.contains(&n.as_str())
+            && unknown.len() <= 10
+        {
+            unknown.push(n);
         }
+    }
+    let listed = |v: &[&str]| {
+        let mut s: Vec<String> = v.iter().take(10).map(|n| format!("`{n}`")).collect();
+        if v.len() > 10 {
+            s.push("…".into());
+        }
+        s.join(", ")
+    };
+    if !twice.is_empty() {
+        problems.error(
+            path,
+            Some(hline),
+            format!("column(s) appearing more than once: {}", listed(&twice)),
+        );
+    }
+    let unusable = !twice.is_empty();
+    if !unknown.is_empty() {
+        problems.warn(
+            path,
+            Some(hline),
+            format!(
+                "column(s) the workbench does not read, ignored: {}",
+                listed(&unknown)
+            ),
+        );
     }
     let missing: Vec<&str> = REQUIRED
         .iter()
@@ -468,6 +495,11 @@ fn read_tests(
             Some(hline),
             format!("missing column(s): {}", missing.join(", ")),
         );
+        return None;
+    }
+    // A header that names a column twice cannot say which cell is which: its rows
+    // are not read (one message for the header, not one per row).
+    if unusable {
         return None;
     }
     let errors_before = problems.errors().count();

@@ -418,6 +418,20 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         }
         specs.insert(p, spec);
     }
+    for (key, list) in [
+        ("tires", e.tires.as_ref()),
+        (
+            "sensitivity.tires",
+            e.sensitivity.as_ref().and_then(|t| t.tires.as_ref()),
+        ),
+    ] {
+        if list.is_some_and(Vec::is_empty) {
+            return Err(IoError::in_file(
+                path,
+                format!("{key} = []: name at least one tire, or leave the key out for all"),
+            ));
+        }
+    }
     let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
     let fit = e.fit.as_ref();
     let loss = match fit.and_then(|f| f.loss.as_ref()) {

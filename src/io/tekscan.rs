@@ -370,6 +370,19 @@ impl TekscanExport {
     /// blank counts as zero) or the chosen frame.
     pub fn pressure_map(&self, choice: FrameChoice, file: &Path) -> Result<PressureMap, IoError> {
         let n = self.rows * self.cols;
+        // Two blocks with one number: which is meant is unknowable, and averaging
+        // them silently would hide a broken export.
+        let mut numbers: Vec<i64> = self.frames.iter().map(|f| f.number).collect();
+        numbers.sort_unstable();
+        if let Some(w) = numbers.windows(2).find(|w| w[0] == w[1]) {
+            return Err(IoError::in_file(
+                file,
+                format!(
+                    "`Frame {}` appears more than once: each frame block needs its own number",
+                    w[0]
+                ),
+            ));
+        }
         let chosen: Vec<&Frame> = match choice {
             FrameChoice::Mean => self.frames.iter().collect(),
             FrameChoice::Number(k) => {

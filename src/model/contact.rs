@@ -100,6 +100,52 @@ fn jaeger_weights(n: usize) -> std::borrow::Cow<'static, [f64]> {
     }
 }
 
+/// Columns at least this long take the FFT path of [`jaeger_sums`]: below it the
+/// direct sum is as fast and every usual map (a few hundred rows) keeps the exact
+/// same bits.
+pub const FFT_MIN_ROWS: usize = 2048;
+
+/// S_m = Σ_{k ≤ m} p_k w(m − k) for every m of a column (model.md §3), into `sums`.
+///
+/// Direct: axpy updates over m for each upstream k (independent adds: the loop
+/// vectorises), O(n²). From [`FFT_MIN_ROWS`] rows: the same causal convolution by
+/// FFT, O(n log n), equal to the direct sum to rounding (every term is ≥ 0, so the
+/// FFT's error, relative to the largest sum, is that of the sum itself).
+pub fn jaeger_sums(col: &[f64], weights: &[f64], sums: &mut Vec<f64>) {
+    let n = col.len();
+    sums.clear();
+    if n < FFT_MIN_ROWS {
+        sums.resize(n, 0.0);
+        for (k, &pk) in col.iter().enumerate() {
+            if pk != 0.0 {
+                for (s, w) in sums[k..].iter_mut().zip(weights.iter()) {
+                    *s += pk * w;
+                }
+            }
+        }
+        return;
+    }
+    use rustfft::num_complex::Complex;
+    let len = (2 * n).next_power_of_two();
+    let fft = rustfft::FftPlanner::<f64>::new().plan_fft_forward(len);
+    let ifft = rustfft::FftPlanner::<f64>::new().plan_fft_inverse(len);
+    let spread = |v: &[f64]| {
+        let mut c: Vec<Complex<f64>> = v.iter().map(|&x| Complex::new(x, 0.0)).collect();
+        c.resize(len, Complex::new(0.0, 0.0));
+        c
+    };
+    let (mut a, mut b) = (spread(col), spread(&weights[..n]));
+    fft.process(&mut a);
+    fft.process(&mut b);
+    for (x, y) in a.iter_mut().zip(&b) {
+        *x *= y;
+    }
+    ifft.process(&mut a);
+    let scale = 1.0 / len as f64;
+    // The sum of non-negative terms is ≥ 0: rounding may not make it negative.
+    sums.extend(a[..n].iter().map(|c| (c.re * scale).max(0.0)));
+}
+
 impl ContactPatch {
     /// Builds the patch; cells with p > `threshold` (Pa) are in contact.
     pub fn new(map: &PressureMap, threshold: f64) -> Result<ContactPatch, ModelError> {
@@ -152,17 +198,7 @@ impl ContactPatch {
             };
             let i_end = column.iter().rposition(|&p| p > 0.0).map_or(i0, |i| i + 1);
             let col = &column[i0..i_end];
-            // S_m = Σ_{k ≤ m} p_k w(m − k), accumulated as axpy updates over m for each
-            // upstream k (independent adds: the loop vectorises).
-            sums.clear();
-            sums.resize(col.len(), 0.0);
-            for (k, &pk) in col.iter().enumerate() {
-                if pk != 0.0 {
-                    for (s, w) in sums[k..].iter_mut().zip(weights.iter()) {
-                        *s += pk * w;
-                    }
-                }
-            }
+            jaeger_sums(col, &weights, &mut sums);
             for (m, (&p, &jaeger_sum)) in col.iter().zip(&sums).enumerate() {
                 if p == 0.0 {
                     continue;
@@ -216,6 +252,41 @@ mod tests {
             let s: f64 = (0..=n).map(jaeger_weight).sum();
             assert!((s - (n as f64 + 0.5).sqrt()).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn fft_sums_equal_the_direct_sums_to_rounding() {
+        // A tall column with gaps and a wide spread of pressures, both paths.
+        let n = FFT_MIN_ROWS + 517;
+        let col: Vec<f64> = (0..n)
+            .map(|i| {
+                if i % 97 == 13 {
+                    0.0
+                } else {
+                    1e3 + 1e5 * ((i as f64) * 0.37).sin().abs()
+                }
+            })
+            .collect();
+        let w: Vec<f64> = (0..n).map(jaeger_weight).collect();
+        let mut fast = Vec::new();
+        jaeger_sums(&col, &w, &mut fast);
+        let mut direct = vec![0.0; n];
+        for (k, &pk) in col.iter().enumerate() {
+            for (s, w) in direct[k..].iter_mut().zip(&w) {
+                *s += pk * w;
+            }
+        }
+        let top = direct.iter().fold(0.0f64, |a, &b| a.max(b));
+        let worst = fast
+            .iter()
+            .zip(&direct)
+            .map(|(a, b)| (a - b).abs() / top)
+            .fold(0.0f64, f64::max);
+        // Rounding of an FFT of 2¹³ points: a few ε·log₂(len) of the largest sum.
+        assert!(
+            worst < 1e-13,
+            "largest difference {worst:e} of the largest sum"
+        );
     }
 
     #[test]

@@ -109,15 +109,21 @@ fn tick_digits(range: f64) -> usize {
     (2.0 - range.log10().floor()).clamp(0.0, 12.0) as usize
 }
 
-/// A heat map of a numeric field with a colour bar labelled `unit`.
+/// A heat map of a numeric field with a colour bar labelled `unit`. Cells whose
+/// value is not finite are drawn grey and counted in the title, and the colour
+/// scale spans the finite values (scaled first where their span would overflow),
+/// so that no number reaches the drawing code it cannot place.
 pub fn heatmap_svg(title: &str, unit: &str, g: &Grid<f64>) -> DrawResult<String> {
-    let (mut lo, mut hi) = g
-        .values
-        .iter()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let finite = g.values.iter().flatten().filter(|v| v.is_finite());
+    let (mut lo, mut hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+        (a.min(v), b.max(v))
+    });
+    let n_bad = g.values.iter().flatten().filter(|v| !v.is_finite()).count();
+    let title = if n_bad > 0 {
+        format!("{title} ({n_bad} cells not finite, grey)")
+    } else {
+        title.to_string()
+    };
     if !lo.is_finite() {
         (lo, hi) = (0.0, 1.0);
     }
@@ -125,28 +131,41 @@ pub fn heatmap_svg(title: &str, unit: &str, g: &Grid<f64>) -> DrawResult<String>
         let pad = if hi == 0.0 { 1.0 } else { 0.01 * hi.abs() };
         (lo, hi) = (lo - pad, hi + pad);
     }
+    // A span beyond f64's range: the scale is drawn in units of `unit_scale`.
+    let unit_scale = if (hi - lo).is_finite() { 1.0 } else { 1e-10 };
+    let (lo, hi) = (lo * unit_scale, hi * unit_scale);
+    let unit = if unit_scale == 1.0 {
+        unit.to_string()
+    } else {
+        format!("{unit} × 1e10")
+    };
+    let colour = |v: f64| {
+        let t = (v * unit_scale - lo) / (hi - lo);
+        if t.is_finite() {
+            ViridisRGB::get_color_normalized(t.clamp(0.0, 1.0), 0.0, 1.0)
+        } else {
+            RGBColor(215, 215, 215)
+        }
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (760, 620)).into_drawing_area();
         root.fill(&WHITE)?;
         let (main, bar) = root.split_horizontally(640);
-        draw_cells(&main, title, g, |v| {
-            ViridisRGB::get_color_normalized(v, lo, hi)
-        })?;
+        draw_cells(&main, &title, g, colour)?;
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(42)
             .margin_bottom(52)
             .margin_right(4)
             .y_label_area_size(84)
             .build_cartesian_2d(0.0..1.0, lo..hi)?;
-        let digits = tick_digits(hi - lo);
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
-            .y_desc(unit)
+            .y_desc(&unit)
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 15))
-            .y_label_formatter(&|v| format!("{v:.digits$}"))
+            .y_label_formatter(&|v| axis_tick(*v, hi - lo))
             .draw()?;
         let steps = 128;
         cb.draw_series((0..steps).map(|k| {
@@ -426,4 +445,35 @@ pub fn bars_svg(
         root.present()?;
     }
     Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heat_maps_of_extreme_and_non_finite_values_draw() {
+        // The panics came from values near f64::MAX and from NaN/∞ fields.
+        let contact = [true; 4];
+        for vals in [
+            [1e305, 1.7e308, 2.0, 3.0],
+            [-1.7e308, 1.7e308, 0.0, 1.0],
+            [f64::NAN, f64::INFINITY, 1.0, 2.0],
+            [f64::NAN; 4],
+        ] {
+            let values: Vec<Option<f64>> = vals.iter().copied().map(Some).collect();
+            let g = Grid {
+                rows: 2,
+                cols: 2,
+                dx: 0.01,
+                dy: 0.01,
+                values: &values,
+                contact: &contact,
+            };
+            let svg = heatmap_svg("t", "kPa", &g).expect("draws");
+            assert!(svg.contains("<svg"), "{vals:?}");
+            let grey = vals.iter().filter(|v| !v.is_finite()).count();
+            assert_eq!(svg.contains("cells not finite"), grey > 0, "{vals:?}");
+        }
+    }
 }
