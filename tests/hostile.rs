@@ -761,6 +761,20 @@ fn names_become_quoted_keys_or_are_refused() {
     .unwrap();
     let r = atiim(&["validate", &spaced.display().to_string()]);
     fails_naming(&r, &["spaced.toml", "escaped", "file name"]);
+    // A design label that would move a synthetic map out of its folder.
+    let d = design(&dir, 9, "camp");
+    let t = std::fs::read_to_string(&d).unwrap();
+    let label = t
+        .lines()
+        .find(|l| l.starts_with("label"))
+        .expect("a condition label")
+        .to_string();
+    std::fs::write(&d, t.replacen(&label, "label = \"../../x\"", 1)).unwrap();
+    fails_naming(
+        &atiim(&["synth", &d.display().to_string()]),
+        &["design-9.toml", "condition ../../x", "file name"],
+    );
+    assert!(!dir.join("camp").exists(), "nothing written");
     // A tire with a space writes a params.toml that reads back.
     let sets = std::collections::BTreeMap::from([(
         "Nokian R3".to_string(),
@@ -826,4 +840,33 @@ fn empty_tire_lists_and_duplicate_frames_are_refused() {
         &atiim(&simulate_args(&ds, &c, &["--frame", "1"])),
         &["dup.csv", "`Frame 1` appears more than once"],
     );
+}
+
+#[test]
+fn tests_on_one_map_share_one_contact_patch() {
+    // 10⁶ tests on one map ran out of memory at ≈22 KB per test, one patch each.
+    let dir = scratch("shared-map");
+    let camp = rig_copy(&dir);
+    let text = std::fs::read_to_string(camp.join("tests.csv")).unwrap();
+    let header = text.lines().next().unwrap();
+    let row = text.lines().find(|l| l.starts_with("B-")).unwrap();
+    let rows: String = (0..50)
+        .map(|i| format!("{}\n", row.replacen("B-", &format!("B{i}-"), 1)))
+        .collect();
+    std::fs::write(camp.join("tests.csv"), format!("{header}\n{rows}")).unwrap();
+    let e = dir.join("exp.toml");
+    std::fs::write(
+        &e,
+        "name = \"m\"\ncampaign = \"campaigns/camp\"\ntires = [\"B\"]\nout = \"out\"\n",
+    )
+    .unwrap();
+    let exp = atiim::io::experiment::read(&e).unwrap();
+    let c = atiim::calibrate::fit::load_campaign(&exp).unwrap();
+    let (p, _, _) =
+        atiim::calibrate::fit::build_problem(&exp, &c, "B", None, &exp.film_solver()).unwrap();
+    assert_eq!(p.tests.len(), 50);
+    assert!(p
+        .tests
+        .iter()
+        .all(|t| std::sync::Arc::ptr_eq(&t.patch, &p.tests[0].patch)));
 }

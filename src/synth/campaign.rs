@@ -238,6 +238,9 @@ pub fn synthesize(
             short,
             (t.slip.abs() * 1000.0).round()
         );
+        // The id names the map file: a label with `/` or `..` may not move it.
+        crate::io::checks::name(&id)
+            .map_err(|why| bad(format!("condition {}: test id: {why}", c.label)))?;
         let mut rng =
             ChaCha8Rng::seed_from_u64(d.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
         let spec = PatchSpec {
