@@ -63,6 +63,19 @@ fn atiim_within(limit: Duration, args: &[&str], env: &[(&str, &str)]) -> Run {
     run
 }
 
+/// Starts the binary with `args` and kills it (SIGKILL) after `delay_ms`.
+fn kill_after(args: &[&str], delay_ms: u64) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(delay_ms));
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
 fn atiim(args: &[&str]) -> Run {
     atiim_within(Duration::from_secs(120), args, &[])
 }
@@ -411,15 +424,7 @@ fn synth_killed_midway_leaves_the_old_campaign_or_the_new_never_a_mix() {
     // The design edited (another seed), then synth killed at several moments.
     let new = design(&dir, 6, "camp");
     for delay_ms in [50u64, 150, 400, 800] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_atiim"))
-            .args(["synth", &new.display().to_string()])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(delay_ms));
-        let _ = child.kill();
-        let _ = child.wait();
+        kill_after(&["synth", &new.display().to_string()], delay_ms);
         // Whatever the moment, the folder is one whole campaign that validates, and
         // its maps are exactly the ones its manifest lists.
         let r = atiim(&["validate", &camp.display().to_string()]);
@@ -869,4 +874,38 @@ fn tests_on_one_map_share_one_contact_patch() {
         .tests
         .iter()
         .all(|t| std::sync::Arc::ptr_eq(&t.patch, &p.tests[0].patch)));
+}
+
+#[test]
+fn report_killed_at_any_moment_is_never_taken_for_current() {
+    let t = project("kill-report");
+    let root_s = t.display().to_string();
+    assert_eq!(atiim(&["report", "--root", &root_s]).code, Some(0));
+    let fit_json = t.join("reports/a/fit.json");
+    let exp = t.join("experiments/a.toml");
+    let original = std::fs::read_to_string(&exp).unwrap();
+    for delay_ms in [30u64, 120, 300, 700, 1500] {
+        let built = std::fs::read(&fit_json).unwrap();
+        // Other inputs, a rebuild killed after `delay_ms`, the inputs reverted.
+        std::fs::write(
+            &exp,
+            original.replace("max_iterations = 5", "max_iterations = 7"),
+        )
+        .unwrap();
+        kill_after(&["report", "--root", &root_s], delay_ms);
+        std::fs::write(&exp, &original).unwrap();
+        let r = atiim(&["report", "--root", &root_s]);
+        assert_eq!(r.code, Some(0), "{}", r.err);
+        // "up to date" only where the folder still holds what those inputs made.
+        if status(&r.out, "a") == "up to date" {
+            assert_eq!(
+                std::fs::read(&fit_json).unwrap(),
+                built,
+                "killed after {delay_ms} ms: called up to date over another run's fit.json"
+            );
+        } else {
+            assert_eq!(status(&r.out, "a"), "rebuilt", "{}", r.out);
+        }
+        assert!(t.join("reports/a/report.md").is_file());
+    }
 }
