@@ -169,15 +169,27 @@ impl Staging {
             return Ok(());
         }
         // Files synth did not write move into the new folder first (each rename is
-        // atomic: a file is always in one of the two folders).
-        for f in &self.foreign {
-            let to = self.dir.join(f);
-            if let Some(p) = to.parent() {
-                std::fs::create_dir_all(p).map_err(os(p, "cannot create"))?;
+        // atomic: a file is always in one of the two folders). Should a move or the
+        // swap fail, the moved files go back before the staging folder is removed.
+        let mut moved: Vec<&String> = Vec::new();
+        let result = (|| {
+            for f in &self.foreign {
+                let to = self.dir.join(f);
+                if let Some(p) = to.parent() {
+                    std::fs::create_dir_all(p).map_err(os(p, "cannot create"))?;
+                }
+                std::fs::rename(self.out.join(f), &to)
+                    .map_err(os(&self.out.join(f), "cannot move"))?;
+                moved.push(f);
             }
-            std::fs::rename(self.out.join(f), &to).map_err(os(&self.out.join(f), "cannot move"))?;
+            exchange(&self.dir, &self.out)
+        })();
+        if let Err(e) = result {
+            for f in moved {
+                let _ = std::fs::rename(self.dir.join(f), self.out.join(f));
+            }
+            return Err(e);
         }
-        exchange(&self.dir, &self.out)?;
         self.committed = true;
         // The staging path now holds the old campaign: only files synth wrote.
         for f in &self.previous {
@@ -247,6 +259,10 @@ fn exchange(a: &Path, b: &Path) -> Result<(), IoError> {
         }
     };
     std::fs::rename(b, &aside).map_err(os(b))?;
-    std::fs::rename(a, b).map_err(os(b))?;
+    if let Err(e) = std::fs::rename(a, b) {
+        // The old campaign back under its name.
+        let _ = std::fs::rename(&aside, b);
+        return Err(os(b)(e));
+    }
     std::fs::rename(&aside, a).map_err(os(a))
 }
