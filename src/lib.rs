@@ -3,7 +3,7 @@
 //! ATIIM2.0 (Mousavi & Sandu 2020, J. Terramechanics) turns a contact-pressure map,
 //! the tread compound and the roughness into the temperature rise of the tread, the
 //! wet and dry regions of the contact patch, the water-film height and the viscous,
-//! dry and total friction. `shared/spec/model.md` fixes one coherent reading of the
+//! dry and total friction. `docs/model.md` fixes one coherent reading of the
 //! paper; every equation in [`model`] carries the paper's number.
 //!
 //! Data flows one way: files in ([`io`]), the model ([`model`]), results out

@@ -1,5 +1,5 @@
 //! Campaigns: `atiim synth` determinism and truth, and `atiim validate` finding
-//! every problem with its line (interfaces.md, issue: datasets).
+//! every problem with its line (docs/formats.md, issue: datasets).
 
 use atiim::io::campaign::{self, Severity};
 use std::path::{Path, PathBuf};

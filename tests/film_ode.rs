@@ -1,5 +1,5 @@
 //! The numerical film solution against Eq. 10 itself and against the closed form
-//! (model.md §5).
+//! (docs/model.md §5).
 
 use atiim::model::film::{ClosedForm, FilmProfile};
 use atiim::model::film_ode::{OdeSettings, OdeSolution};
@@ -95,7 +95,7 @@ fn worst_j_gap(i_m: f64) -> (f64, f64, f64) {
 
 #[test]
 fn closed_form_within_2_percent_for_small_melting_index() {
-    // model.md §5: within 2 % for I_m ≤ 0.1 over χ0 ∈ [0.01, 1.2], ξ ∈ [0.05, 50]
+    // docs/model.md §5: within 2 % for I_m ≤ 0.1 over χ0 ∈ [0.01, 1.2], ξ ∈ [0.05, 50]
     // (worst seen there 1.3 %).
     for &i_m in &[1e-3, 1e-2, 0.05, 0.1] {
         let (gap, chi0, xi) = worst_j_gap(i_m);
@@ -109,7 +109,7 @@ fn closed_form_within_2_percent_for_small_melting_index() {
 
 #[test]
 fn closed_form_departs_at_large_melting_index() {
-    // model.md §5: about 2.3 % at I_m = 0.3 and up to 13 % at I_m = 10. The gap at
+    // docs/model.md §5: about 2.3 % at I_m = 0.3 and up to 13 % at I_m = 10. The gap at
     // I_m = 10 must be far above the 2 % band (so the ODE is not the closed form
     // again) and near the spec's 13 %: accepted 8–18 %.
     let (gap, chi0, xi) = worst_j_gap(10.0);

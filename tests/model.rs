@@ -1,4 +1,4 @@
-//! The forward model's identities and the paper's conclusions (model.md §3–8).
+//! The forward model's identities and the paper's conclusions (docs/model.md §3–8).
 
 use atiim::io::compounds;
 use atiim::model::contact::{ContactPatch, PressureMap};
@@ -39,7 +39,7 @@ fn run(map: &PressureMap, tire: &str, v: f64, s: f64, ice_c: f64) -> Outcome {
 
 #[test]
 fn uniform_column_matches_the_plane_source_closed_form() {
-    // model.md §3: a column of uniform flux q gives ΔT(t) = 2 q √t /(e_r √π) at every
+    // docs/model.md §3: a column of uniform flux q gives ΔT(t) = 2 q √t /(e_r √π) at every
     // cell centre, t = (i − i0 + ½) τ, τ = Δx / V_t. The sum telescopes exactly, so
     // the tolerance is rounding: 1e-12 relative. Rows 0–2 are a gap before the
     // leading edge (i0 = 3) to check that the time counts from i0.
@@ -79,7 +79,7 @@ fn uniform_column_matches_the_plane_source_closed_form() {
 
 #[test]
 fn braking_heats_more_than_traction_at_the_same_slip() {
-    // model.md §3: the tread dwells Δx/(V(1+s)) per cell, longer when braking: at
+    // docs/model.md §3: the tread dwells Δx/(V(1+s)) per cell, longer when braking: at
     // |s| = 0.1 the rise scales as √(V_t) ratio √(1.1/0.9) = 1.1055 exactly.
     let map = synthetic_map(&PatchSpec::clean(4000.0, 144.8e3, 0.1));
     let drive = run(&map, "B", 0.06, 0.1, -10.0);
@@ -93,7 +93,7 @@ fn braking_heats_more_than_traction_at_the_same_slip() {
 
 #[test]
 fn dry_friction_has_a_finite_limit_at_zero_slip() {
-    // model.md §6: ΔT is linear in v_s, so μ_dry(v_s → 0) is finite. At s = 0 it is
+    // docs/model.md §6: ΔT is linear in v_s, so μ_dry(v_s → 0) is finite. At s = 0 it is
     // evaluated from the field per unit sliding speed; at s = ±1e-6 it differs only
     // through V_t = V(1 + s): by ½|s| relative, so 1e-6 is a safe tolerance.
     let map = synthetic_map(&PatchSpec::clean(4000.0, 144.8e3, 0.0));

@@ -1,4 +1,4 @@
-//! Properties that hold for every map and input (proptest), model.md §3–7.
+//! Properties that hold for every map and input (proptest), docs/model.md §3–7.
 
 use atiim::model::contact::{ContactPatch, PressureMap};
 use atiim::model::film::kappa;
@@ -112,7 +112,7 @@ proptest! {
 
     #[test]
     fn temperature_rise_is_linear_in_mu_s_beta_and_v_s(m in maps(), k in 0.1f64..10.0) {
-        // model.md §3: ΔT ∝ β μ_s v_s, each separately (V_t held fixed): scaling one
+        // docs/model.md §3: ΔT ∝ β μ_s v_s, each separately (V_t held fixed): scaling one
         // by k scales every cell's ΔT by k (1e-12 relative).
         let patch = ContactPatch::new(&m, 0.0).unwrap();
         let base = HeatSource { mu_s: 0.1, beta: 0.5, v_s: 0.3, v_t: 3.0, effusivity: 800.0 };

@@ -1,4 +1,4 @@
-//! `atiim simulate` as a user runs it (interfaces.md): the JSON keys, where each
+//! `atiim simulate` as a user runs it (docs/formats.md): the JSON keys, where each
 //! input comes from, the error for a missing one, and `--out`.
 
 use serde_json::Value;

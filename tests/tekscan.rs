@@ -1,4 +1,4 @@
-//! The Tekscan reader and writer (interfaces.md "Pressure maps"): the sample
+//! The Tekscan reader and writer (docs/formats.md "Pressure maps"): the sample
 //! export, a round trip, and every malformed file of the list, through the library
 //! (the line it names) and through the `atiim` binary (exit code 1, file:line).
 

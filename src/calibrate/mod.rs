@@ -4,7 +4,7 @@
 //! for scale-type inputs, θ for fractions), and the weighted residuals
 //!
 //! ```text
-//! r_i(z) = (μ_total,i(z) F_z,i − |F_x,i|) / σ_i          (each force test, model.md §7)
+//! r_i(z) = (μ_total,i(z) F_z,i − |F_x,i|) / σ_i          (each force test, docs/model.md §7)
 //! r_j(z) = (ΔT̄_j(z) − ΔT_meas,j) / σ_T,j               (each thermocouple reading)
 //! ```
 //!

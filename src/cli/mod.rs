@@ -1,5 +1,5 @@
 //! The command line: parse, call the library, map errors to exit codes
-//! (0 done, 1 a failure it explains, 2 bad usage — interfaces.md).
+//! (0 done, 1 a failure it explains, 2 bad usage — docs/formats.md).
 
 pub mod fit;
 pub mod paper_table2;

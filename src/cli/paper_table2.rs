@@ -38,7 +38,7 @@ pub struct PaperTable2Args {
     /// Quasi-liquid-layer factor (the experiment example's start value)
     #[arg(long, default_value_t = 0.1)]
     pub f: f64,
-    /// Penetration depth, m (the interfaces.md example)
+    /// Penetration depth, m (the docs/formats.md example)
     #[arg(long, default_value_t = 1.3e-3)]
     pub d: f64,
     #[arg(long, default_value_t = 0.35)]
@@ -201,15 +201,15 @@ pub fn run(a: &PaperTable2Args) -> Result<(), CliError> {
             md,
             "- Tires {} show **no wet cell**: at {speed} m/s the mean frictional heat flux β μ_s p̄ v_s is \
              at most {q_max:.0} W/m² and the mean rise at most {dt_max:.2} K, below the {:.1} K that \
-             {temp_c} °C ice needs (model.md §8), while the paper reports wet areas of {lo:.0}–{hi:.0} % \
-             of the patch. Its temperature field cannot be the one model.md §3 fixes.",
+             {temp_c} °C ice needs (docs/model.md §8), while the paper reports wet areas of {lo:.0}–{hi:.0} % \
+             of the patch. Its temperature field cannot be the one docs/model.md §3 fixes.",
             wet.join(", "),
             -temp_c
         );
     }
     let _ = writeln!(
         md,
-        "- μ_dry scales as 1/d and as 1/e_r (model.md §8): the order B > C > G follows Table 1's \
+        "- μ_dry scales as 1/d and as 1/e_r (docs/model.md §8): the order B > C > G follows Table 1's \
          effusivities; the level follows the chosen d.\n\
          - Contact areas differ from the paper's by the synthetic outline's discretisation on 8.4 mm sensels."
     );

@@ -1,7 +1,7 @@
-//! `atiim simulate`: the forward model on one map (interfaces.md).
+//! `atiim simulate`: the forward model on one map (docs/formats.md).
 //!
 //! Each input comes from its flag, else `--params`, else the compound's
-//! `[roughness]`, else the spec's default, else it is an error that names it.
+//! `[roughness]`, else the model's default, else it is an error that names it.
 
 use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
@@ -228,7 +228,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         if let Some(m) = out.max_i_m.filter(|m| *m > APPROX_I_M_LIMIT) {
             warnings.push(format!(
                 "wet cells reach I_m = {m:.3} > {APPROX_I_M_LIMIT}, beyond the range where the \
-                 closed-form film follows Eq. 10 closely (model.md §5): --film ode is the reference"
+                 closed-form film follows Eq. 10 closely (docs/model.md §5): --film ode is the reference"
             ));
         }
     }

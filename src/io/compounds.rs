@@ -1,4 +1,4 @@
-//! `compounds.toml` → tread compounds with their temperature tables (interfaces.md).
+//! `compounds.toml` → tread compounds with their temperature tables (docs/formats.md).
 //!
 //! ```toml
 //! [tire.B]

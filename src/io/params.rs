@@ -1,5 +1,5 @@
 //! `params.toml`: identified parameter sets, one table per tire, by the inputs' bare
-//! names in SI (interfaces.md), e.g. `[tire.B] f = 0.12, d = 1.3e-3, gradz = 0.35,
+//! names in SI (docs/formats.md), e.g. `[tire.B] f = 0.12, d = 1.3e-3, gradz = 0.35,
 //! l = 6.5e-6`. Written by `atiim fit`; read by `simulate --params` and by an
 //! experiment's `fixed = "FILE"`.
 

@@ -1,5 +1,5 @@
 //! Tekscan ASCII exports (I-Scan / pressure-mapping software), read and written
-//! (interfaces.md "Pressure maps").
+//! (docs/formats.md "Pressure maps").
 //!
 //! A header of `KEY value` lines, then frames: a line `Frame N` followed by ROWS
 //! lines of COLS comma-separated values, `B`/`b` for a blank sensel. Values are

@@ -1,4 +1,4 @@
-//! The pressure map as a contact patch (model.md §2).
+//! The pressure map as a contact patch (docs/model.md §2).
 //!
 //! Assumptions: a cell is in contact when its pressure exceeds the threshold (0 by
 //! default: the sensor's noise threshold was applied at export). Row index grows
@@ -7,7 +7,7 @@
 //! contact row i0(j); a cell's extent along rolling is x ∈ [(i−i0)Δx, (i−i0+1)Δx].
 //! Gaps inside a column take time to cross but generate no heat.
 //!
-//! The Jaeger sum of Eq. 1 integrated over cells (model.md §3) depends on the map
+//! The Jaeger sum of Eq. 1 integrated over cells (docs/model.md §3) depends on the map
 //! only through the weighted pressure sum S_i = Σ_{k=i0..i} p_k w(i−k); it is
 //! computed here, once per map, so that the thermal stage is a single scaling.
 
@@ -82,7 +82,7 @@ pub struct ContactPatch {
 }
 
 /// w(m) = √(m + ½) − √(max(m − ½, 0)): the weight of the cell m steps upstream in
-/// the Jaeger sum (model.md §3, with t_c − t_s = (m + ½)τ, t_c − t_e = (m − ½)τ).
+/// the Jaeger sum (docs/model.md §3, with t_c − t_s = (m + ½)τ, t_c − t_e = (m − ½)τ).
 pub fn jaeger_weight(m: usize) -> f64 {
     let m = m as f64;
     (m + 0.5).sqrt() - (m - 0.5).max(0.0).sqrt()
@@ -211,7 +211,7 @@ mod tests {
 
     #[test]
     fn weights_telescope_to_sqrt() {
-        // Σ_{m=0..n} w(m) = √(n + ½): the uniform-column identity of model.md §3.
+        // Σ_{m=0..n} w(m) = √(n + ½): the uniform-column identity of docs/model.md §3.
         for n in 0..60 {
             let s: f64 = (0..=n).map(jaeger_weight).sum();
             assert!((s - (n as f64 + 0.5).sqrt()).abs() < 1e-12);

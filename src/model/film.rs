@@ -1,9 +1,9 @@
-//! The Wiese water film and its viscous friction, closed form (model.md §5).
+//! The Wiese water film and its viscous friction, closed form (docs/model.md §5).
 //!
 //! References: Wiese, Kessel, Mundl & Wies (2012), Tire Sci. Technol. 40, 124–150;
 //! Mousavi & Sandu (2020) Eqs. 5–22.
 //!
-//! Assumptions (model.md §5): Wiese's sliding-block equation is applied with v = v_s
+//! Assumptions (docs/model.md §5): Wiese's sliding-block equation is applied with v = v_s
 //! and x the distance from the column's leading edge; each wet cell is treated with
 //! its own pressure P = p_ij as if that state held from the leading edge (local
 //! similarity); the quasi-liquid layer is a floor the film never drops below.
@@ -33,7 +33,7 @@ pub struct FilmConstants {
     pub chi0: f64,
 }
 
-/// Largest melting index at which the closed-form film is trusted: model.md §5 finds
+/// Largest melting index at which the closed-form film is trusted: docs/model.md §5 finds
 /// it within 2 % of Eq. 10 up to here (the `ode` solver is the reference beyond).
 pub const APPROX_I_M_LIMIT: f64 = 0.1;
 
@@ -232,7 +232,7 @@ pub fn chi_quasi_static(xi: f64) -> f64 {
     chi
 }
 
-/// The film regimes of model.md §5.
+/// The film regimes of docs/model.md §5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Regime {
     /// Regime 1: on the quasi-liquid-layer floor, χ = χ_0
@@ -253,7 +253,7 @@ pub trait FilmProfile {
     }
 }
 
-/// Which of the three cases of model.md §5 a (χ_0, I_m) pair falls in, with its
+/// Which of the three cases of docs/model.md §5 a (χ_0, I_m) pair falls in, with its
 /// break points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Case {
@@ -387,7 +387,7 @@ impl FilmProfile for ClosedForm {
 
 /// The mean of μ(x) = μ_∞/χ(ξ(x)) over a cell's extent [x_a, x_b] along rolling:
 /// μ_∞ · 2 x_ref (J(ξ_b) − J(ξ_a)) /(x_b − x_a) = μ_∞ · 2 (J(ξ_b) − J(ξ_a))/(ξ_b² − ξ_a²)
-/// (model.md §5; Eq. 14 is the case x_a = 0).
+/// (docs/model.md §5; Eq. 14 is the case x_a = 0).
 pub fn mean_friction<P: FilmProfile>(c: &FilmConstants, profile: &P, x_a: f64, x_b: f64) -> f64 {
     let xa = x_a / c.x_ref;
     let xb = x_b / c.x_ref;
@@ -405,7 +405,7 @@ mod tests {
 
     #[test]
     fn corrected_g_differentiates_to_the_integrand_and_printed_eq21_does_not() {
-        // model.md §5: only the corrected G has G' = (1 + 3χ⁴)/(1 − χ⁴)³.
+        // docs/model.md §5: only the corrected G has G' = (1 + 3χ⁴)/(1 − χ⁴)³.
         // Central differences with h = 1e-5 χ are accurate to ~1e-9 relative here.
         for k in 1..19 {
             let chi = k as f64 * 0.05;
@@ -460,7 +460,7 @@ mod tests {
 
     #[test]
     fn closed_form_is_continuous_at_its_break_points() {
-        // χ and J are continuous at ξ₁, ξ₂ and ξ_q (model.md §5): compare the values
+        // χ and J are continuous at ξ₁, ξ₂ and ξ_q (docs/model.md §5): compare the values
         // a hair either side, 1e-9 relative apart in ξ.
         for &(i_m, chi0) in &[
             (0.01, 0.01),

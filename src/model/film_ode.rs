@@ -1,5 +1,5 @@
 //! The water film by numerical integration of Eq. 10 with the quasi-liquid-layer
-//! floor (model.md §5): the reference the closed form is checked against, and the
+//! floor (docs/model.md §5): the reference the closed form is checked against, and the
 //! `ode` film solver.
 //!
 //! ```text

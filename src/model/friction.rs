@@ -1,13 +1,13 @@
-//! Viscous, dry and total friction (model.md §5–7).
+//! Viscous, dry and total friction (docs/model.md §5–7).
 //!
 //! References: Mousavi & Sandu (2020) Eqs. 4, 11, 14 (viscous), 23–26 (dry), 27–28
 //! (total); Peng, Xie & Guo (2000) for the heat balance.
 //!
 //! Assumptions: the viscous friction of a wet cell is the mean of μ(x) = μ_∞/χ(ξ(x))
-//! over the cell's extent along rolling (model.md §5); μ_visc and μ_dry are plain
+//! over the cell's extent along rolling (docs/model.md §5); μ_visc and μ_dry are plain
 //! means over wet and dry cells; Eq. 27 weights them by area. Known difference from
 //! the paper: the dry heat balance is evaluated with the temperature field per unit
-//! sliding speed so that μ_dry has its finite limit as v_s → 0 (model.md §6).
+//! sliding speed so that μ_dry has its finite limit as v_s → 0 (docs/model.md §6).
 
 use super::film::{mean_friction, ClosedForm, FilmConstants, FilmContext, FilmProfile, Regime};
 use super::film_ode::{OdeSettings, OdeSolution};
@@ -16,7 +16,7 @@ use super::ModelError;
 /// How Eq. 10 is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum FilmSolver {
-    /// The closed form of model.md §5 (the default; within 2 % of the ODE for
+    /// The closed form of docs/model.md §5 (the default; within 2 % of the ODE for
     /// I_m ≤ 0.1, up to 13 % off near I_m = 10).
     #[default]
     Approx,

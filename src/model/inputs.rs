@@ -1,5 +1,5 @@
 //! The named model inputs: the registry that experiments, the calibration and the
-//! sensitivity analysis all refer to (model.md §1, interfaces.md "Names").
+//! sensitivity analysis all refer to (docs/model.md §1, docs/formats.md "General rules").
 //!
 //! A model input keeps its bare symbol everywhere it is a parameter (`f`, `d`,
 //! `gradz`, `l`, `mu_s`, `beta`, `nu`), in SI units. Rubber properties taken from
@@ -29,7 +29,7 @@ pub struct ModelParams {
     pub beta: f64,
 }
 
-/// The spec's defaults for inputs that have one (model.md §1).
+/// The model's defaults for inputs that have one (docs/model.md §1).
 pub mod defaults {
     pub const GRADZ: f64 = 0.35;
     pub const L_M: f64 = 6.5e-6;
@@ -73,7 +73,7 @@ pub enum Param {
     Conductivity,
 }
 
-/// Which cached stage of the pipeline an input invalidates (architecture.md).
+/// Which cached stage of the pipeline an input invalidates (the table in `src/model/pipeline.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stage {
     /// Temperature field and wet mask: everything downstream is recomputed.
@@ -181,7 +181,7 @@ impl Param {
     }
 }
 
-/// The operating point of one test (model.md §1).
+/// The operating point of one test (docs/model.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Operation {
     /// Carriage speed V, m/s

@@ -1,8 +1,8 @@
-//! Rubber, ice and water properties (model.md §1).
+//! Rubber, ice and water properties (docs/model.md §1).
 //!
 //! References: Mousavi & Sandu (2020) Table 1 (rubber B, C, G at −1 °C) and §4.1
 //! (ice and water at −1 °C). Ice density is not in the paper; 917 kg/m³ is the usual
-//! value near 0 °C (model.md §1). All values SI.
+//! value near 0 °C (docs/model.md §1). All values SI.
 
 use super::spline::{NaturalSpline, Range};
 use super::{positive, ModelError};
@@ -23,7 +23,7 @@ pub struct Rubber {
 }
 
 impl Rubber {
-    /// Tread effusivity e_r = √(k_r ρ_r c_r), W·s^½/(m²·K) (model.md §3).
+    /// Tread effusivity e_r = √(k_r ρ_r c_r), W·s^½/(m²·K) (docs/model.md §3).
     pub fn effusivity(&self) -> f64 {
         (self.conductivity * self.density * self.specific_heat).sqrt()
     }
@@ -46,7 +46,7 @@ impl Rubber {
     }
 }
 
-/// Ice and water (model.md §1; paper §4.1 at −1 °C).
+/// Ice and water (docs/model.md §1; paper §4.1 at −1 °C).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IceWater {
     /// ρ_i, kg/m³
@@ -134,7 +134,7 @@ impl Compound {
     }
 
     /// The rubber at tread temperature `temp_k`, and a warning when the temperature
-    /// lies outside the table (the end values are used then, model.md §1).
+    /// lies outside the table (the end values are used then, docs/model.md §1).
     pub fn at(&self, temp_k: f64) -> (Rubber, Option<String>) {
         let (density, r) = self.density.eval(temp_k);
         let rubber = Rubber {

@@ -1,6 +1,6 @@
 //! The physics of ATIIM2.0, as pure functions of their inputs: no files, no printing.
 //!
-//! The stages follow the paper's pipeline and `shared/spec/model.md`:
+//! The stages follow the paper's pipeline and `docs/model.md`:
 //!
 //! | module | stage | paper |
 //! |---|---|---|

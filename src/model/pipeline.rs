@@ -1,7 +1,7 @@
 //! The stages chained: map → patch → temperature field → film → friction.
 //!
 //! Each stage is a value that later stages borrow, so a caller that moves only some
-//! inputs recomputes only the stages below the first one that moved (architecture.md):
+//! inputs recomputes only the stages below the first one that moved:
 //!
 //! | stage | depends on |
 //! |---|---|
@@ -46,7 +46,7 @@ impl ThermalStage {
     }
 }
 
-/// The averages one evaluation reports (interfaces.md `simulate --json`).
+/// The averages one evaluation reports (docs/formats.md `simulate --json`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     /// Mean viscous friction over wet cells (None without wet cells)

@@ -3,7 +3,7 @@
 //!
 //! One knot gives a constant, two a straight line, three or more a natural cubic
 //! (zero second derivative at both ends). Outside the knots the value is clamped to
-//! the end value and the caller is told, so that it can warn (model.md §1).
+//! the end value and the caller is told, so that it can warn (docs/model.md §1).
 
 /// A natural cubic spline through `(x_i, y_i)`, `x` strictly increasing.
 #[derive(Debug, Clone, PartialEq)]

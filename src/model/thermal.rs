@@ -1,5 +1,5 @@
 //! Temperature rise of the tread (Jaeger, Eqs. 1–2) and the wet/dry split
-//! (Eqs. 27–28), as model.md §3–4 reads them.
+//! (Eqs. 27–28), as docs/model.md §3–4 reads them.
 //!
 //! References: Jaeger (1942); Mousavi & Sandu (2020) Eqs. 1–2, 27–28.
 //!
@@ -18,7 +18,7 @@
 //!
 //! S_i depends on the map alone and is cached in [`ContactPatch`]. Lateral
 //! conduction is left out. Known difference from the paper: it uses Eq. 1 without
-//! saying how the source is integrated; this is the integration model.md fixes.
+//! saying how the source is integrated; this is the integration docs/model.md fixes.
 
 use super::contact::ContactPatch;
 
@@ -57,7 +57,7 @@ pub struct ThermalField {
     pub wet_mean_dt: Option<f64>,
     /// Mean ΔT over dry cells, K (None without dry cells)
     pub dry_mean_dt: Option<f64>,
-    /// Mean ΔT/v_s over dry cells, K·s/m: finite as v_s → 0 (model.md §6)
+    /// Mean ΔT/v_s over dry cells, K·s/m: finite as v_s → 0 (docs/model.md §6)
     pub dry_mean_dt_per_vs: Option<f64>,
     /// Mean pressure over dry cells, Pa
     pub dry_mean_p: Option<f64>,
@@ -71,7 +71,7 @@ impl ThermalField {
     }
 }
 
-/// ΔT per cell (model.md §3) and the wet/dry split at ΔT_m = T_m − T_ice (§4).
+/// ΔT per cell (docs/model.md §3) and the wet/dry split at ΔT_m = T_m − T_ice (§4).
 pub fn thermal_field(patch: &ContactPatch, heat: &HeatSource, dt_melt: f64) -> ThermalField {
     let per_unit = heat.rise_per_unit_slide(patch.dx);
     let k = per_unit * heat.v_s;

@@ -1,6 +1,6 @@
 //! A simulation's cell fields written to a folder: one CSV per field on the map grid
 //! (blank off the contact patch), a long-format `cells.csv`, `summary.json`, and a
-//! picture of each field (interfaces.md `simulate --out`).
+//! picture of each field (docs/formats.md `simulate --out`).
 
 use super::plot::{heatmap_svg, wet_dry_svg, Grid};
 use crate::io::atomic::write_atomic;
