@@ -48,9 +48,18 @@ fn table2_is_as_printed() {
 #[test]
 fn shipped_campaigns_load_clean_and_match_their_designs() {
     // rig-table3: Table 3 — 3 tires × 3 conditions × (1 free rolling + 7 slips × 2
-    // modes) = 135 tests, all at 0.06 m/s, none wet at the truth (model.md §8).
+    // modes) = 135 tests, all at 0.06 m/s, none wet at the truth (docs/model.md §8).
     let (rig, p) = campaign::load(&root().join("datasets/campaigns/rig-table3"), true);
-    assert!(!p.has_errors() && p.warnings().count() == 0, "{:?}", p.0);
+    // Its tests are at −10, −5 and −1 °C while each shipped compound has one property
+    // row: one warning per tire that the tread temperature has no effect, nothing else.
+    assert!(!p.has_errors(), "{:?}", p.0);
+    assert_eq!(p.warnings().count(), 3, "{:?}", p.0);
+    assert!(
+        p.warnings()
+            .all(|w| w.message.contains("has one property row")),
+        "{:?}",
+        p.0
+    );
     let rig = rig.unwrap();
     assert!(rig.meta.synthetic);
     assert_eq!(rig.tests.len(), 135);

@@ -100,6 +100,8 @@ pub struct ExperimentFit {
     pub tires: Vec<TireFit>,
     /// Speed range of the fitted tests, m/s
     pub speed_range: (f64, f64),
+    /// The campaign's warnings (file, line, message), as `validate` prints them
+    pub campaign_warnings: Vec<String>,
 }
 
 fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationError + '_ {
@@ -109,9 +111,10 @@ fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationE
     }
 }
 
-/// Loads the experiment's campaign or reports all its problems.
+/// Loads the experiment's campaign for a fit (every map checked against its load)
+/// or reports all its problems.
 pub fn load_campaign(exp: &Experiment) -> Result<Campaign, CalibrationError> {
-    let (camp, problems) = campaign::load(&exp.campaign, false);
+    let (camp, problems) = campaign::load_for(&exp.campaign, campaign::Purpose::Fit);
     camp.ok_or_else(|| CalibrationError::Campaign {
         file: exp.campaign.display().to_string(),
         problems: problems.errors().map(ToString::to_string).collect(),
@@ -186,6 +189,7 @@ pub fn fit_experiment(
             speeds.iter().copied().fold(f64::INFINITY, f64::min),
             speeds.iter().copied().fold(0.0, f64::max),
         ),
+        campaign_warnings: camp.warnings.clone(),
     })
 }
 
@@ -222,7 +226,7 @@ pub fn build_problem(
         });
     }
     // Every input's value: the fixed file, else the experiment's init, else the
-    // compound's roughness, else the spec's default.
+    // compound's roughness, else the model's default.
     let r = &tc.roughness;
     let default_of = |p: Param| -> Option<f64> {
         match p {
@@ -408,7 +412,7 @@ fn fit_tire(
     };
     let unc = analyse(&fit.free, &z, &r, &j, exp.fit.scale_covar);
     fit.residuals = residual_rows(&problem, &outcomes, &r);
-    // model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
+    // docs/model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmChoice::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
         let over: Vec<&str> = problem

@@ -34,6 +34,9 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let started = std::time::Instant::now();
     let progress = |tire: &str, stage: &str| eprintln!("fit {}: tire {tire}: {stage}", exp.name);
     let fit = fit_experiment(&exp, &progress)?;
+    for w in &fit.campaign_warnings {
+        eprintln!("{w}");
+    }
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     let written = write_fit_report(&fit, &out)?;
     eprintln!(

@@ -1,10 +1,11 @@
-//! A test campaign: `campaign.toml` and `tests.csv` (interfaces.md), with the maps
+//! A test campaign: `campaign.toml` and `tests.csv` (docs/formats.md), with the maps
 //! its tests name.
 //!
 //! The loader finds every problem, not the first: `tests.csv` is read line by line
 //! and each bad cell is reported with its line; only when the file is clean are its
 //! columns handed to polars as a table.
 
+use super::checks::{self, SlipConvention};
 use super::compounds::{self, Compounds};
 use super::csv::split_line;
 use super::tekscan::{self, FrameChoice};
@@ -195,6 +196,12 @@ pub struct CampaignMeta {
     pub compounds: PathBuf,
     /// `[truth.TIRE]` parameter sets of a synthetic campaign
     pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
+    /// How tests.csv records slip (`slip_convention`, default Eq. 30's sign)
+    pub slip_convention: SlipConvention,
+    /// Largest relative |Σp·A − load_N| / load_N before it is a problem (`load_tolerance`)
+    pub load_tolerance: f64,
+    /// A fit accepts maps beyond the tolerance (`allow_load_mismatch`)
+    pub allow_load_mismatch: bool,
 }
 
 #[derive(serde::Deserialize)]
@@ -206,6 +213,9 @@ struct MetaToml {
     leading_edge: Option<toml::Spanned<String>>,
     compounds: toml::Spanned<String>,
     truth: Option<BTreeMap<String, BTreeMap<String, toml::Spanned<f64>>>>,
+    slip_convention: Option<toml::Spanned<String>>,
+    load_tolerance: Option<toml::Spanned<f64>>,
+    allow_load_mismatch: Option<bool>,
     /// How a synthetic campaign was made (recorded for people, not interpreted)
     #[serde(rename = "synthesis")]
     _synthesis: Option<toml::Table>,
@@ -220,6 +230,19 @@ pub struct Campaign {
     pub tests: Vec<TestPoint>,
     /// `tests.csv` as a table (polars), SI columns as in the file
     pub table: DataFrame,
+    /// Every warning found while loading, as printed (file, line, message), for the
+    /// reports of whatever uses the campaign
+    pub warnings: Vec<String>,
+}
+
+/// What a campaign is loaded for: a load mismatch is a warning when it is only
+/// inspected, and an error for a fit unless the campaign allows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Purpose {
+    /// `validate`, `simulate`, provenance: report, refuse nothing extra
+    Inspect,
+    /// `fit` and `sensitivity`: every map is read and checked against its load
+    Fit,
 }
 
 impl Campaign {
@@ -303,6 +326,35 @@ fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {
         }
         truth.insert(tire, out);
     }
+    let slip_convention = match &m.slip_convention {
+        None => SlipConvention::default(),
+        Some(s) => SlipConvention::parse(s.get_ref()).unwrap_or_else(|| {
+            problems.error(
+                &path,
+                line(s.span()),
+                format!(
+                    "slip_convention = \"{}\": expected \"eq30\" (braking < 0 < traction) or \"braking_positive\"",
+                    s.get_ref()
+                ),
+            );
+            SlipConvention::default()
+        }),
+    };
+    let load_tolerance = match &m.load_tolerance {
+        None => checks::DEFAULT_LOAD_TOLERANCE,
+        Some(t) if t.get_ref().is_finite() && *t.get_ref() > 0.0 => *t.get_ref(),
+        Some(t) => {
+            problems.error(
+                &path,
+                line(t.span()),
+                format!(
+                    "load_tolerance = {}: a relative tolerance > 0 (0.1 is 10 %)",
+                    t.get_ref()
+                ),
+            );
+            checks::DEFAULT_LOAD_TOLERANCE
+        }
+    };
     if !m.synthetic && !truth.is_empty() {
         problems.warn(&path, None, "[truth] in a campaign that is not synthetic");
     }
@@ -311,14 +363,27 @@ fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {
         description: m.description,
         synthetic: m.synthetic,
         leading_edge,
-        compounds: dir.join(m.compounds.get_ref()),
+        compounds: super::experiment::tidy(&dir.join(m.compounds.get_ref())),
         truth,
+        slip_convention,
+        load_tolerance,
+        allow_load_mismatch: m.allow_load_mismatch.unwrap_or(false),
     })
 }
 
 /// Loads a campaign folder, collecting every problem (errors and warnings).
 /// `check_maps` reads every map (to find malformed ones and load mismatches).
 pub fn load(dir: &Path, check_maps: bool) -> (Option<Campaign>, Problems) {
+    load_inner(dir, check_maps, Purpose::Inspect)
+}
+
+/// Loads a campaign for `purpose`: for a fit every map is checked and a load
+/// mismatch beyond the campaign's tolerance is an error unless it allows them.
+pub fn load_for(dir: &Path, purpose: Purpose) -> (Option<Campaign>, Problems) {
+    load_inner(dir, purpose == Purpose::Fit, purpose)
+}
+
+fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaign>, Problems) {
     let mut problems = Problems::default();
     let meta = read_meta(dir, &mut problems);
     let compounds = meta
@@ -331,12 +396,23 @@ pub fn load(dir: &Path, check_maps: bool) -> (Option<Campaign>, Problems) {
             }
         });
     let tests_path = dir.join("tests.csv");
-    let tests = read_tests(&tests_path, dir, compounds.as_ref(), &mut problems);
+    let convention = meta.as_ref().map(|m| m.slip_convention).unwrap_or_default();
+    let tests = read_tests(
+        &tests_path,
+        dir,
+        compounds.as_ref(),
+        convention,
+        &mut problems,
+    );
     if let (Some(meta), Some(tests)) = (&meta, &tests) {
         if check_maps {
+            let strict = purpose == Purpose::Fit && !meta.allow_load_mismatch;
             for t in tests {
-                check_map(t, meta.leading_edge, &tests_path, &mut problems);
+                check_map(t, meta, strict, &tests_path, &mut problems);
             }
+        }
+        if let Some(c) = &compounds {
+            check_compound_temperatures(tests, c, &meta.compounds, &tests_path, &mut problems);
         }
         for tire in meta.truth.keys() {
             if compounds
@@ -365,6 +441,7 @@ pub fn load(dir: &Path, check_maps: bool) -> (Option<Campaign>, Problems) {
                 compounds,
                 tests,
                 table,
+                warnings: problems.warnings().map(ToString::to_string).collect(),
             }),
             problems,
         ),
@@ -375,7 +452,65 @@ pub fn load(dir: &Path, check_maps: bool) -> (Option<Campaign>, Problems) {
     }
 }
 
-fn check_map(t: &TestPoint, edge: LeadingEdge, tests_path: &Path, problems: &mut Problems) {
+/// Tests at tread temperatures the compound table cannot tell apart: a one-row table
+/// (constant properties) under tests at other temperatures, or tests outside the
+/// table's range (its end values are used). One warning per tire.
+fn check_compound_temperatures(
+    tests: &[TestPoint],
+    compounds: &Compounds,
+    compounds_file: &Path,
+    tests_path: &Path,
+    problems: &mut Problems,
+) {
+    for (tire, c) in &compounds.tires {
+        let temps: Vec<(f64, usize)> = tests
+            .iter()
+            .filter(|t| &t.tire == tire)
+            .map(|t| (t.tire_temp_c, t.line))
+            .collect();
+        let (lo, hi) = (
+            c.compound.temp_range_k.0 - crate::model::materials::ZERO_CELSIUS_K,
+            c.compound.temp_range_k.1 - crate::model::materials::ZERO_CELSIUS_K,
+        );
+        let off: Vec<&(f64, usize)> = temps
+            .iter()
+            .filter(|(t, _)| *t < lo - 0.05 || *t > hi + 0.05)
+            .collect();
+        let Some(first) = off.first() else { continue };
+        let (tmin, tmax) = off
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| {
+                (a.min(*t), b.max(*t))
+            });
+        let message = if lo == hi {
+            format!(
+                "tire {tire}: {} of {} tests are at tire_temp_C {tmin}…{tmax} (first at line {}), but compound {tire} in {} has one property row (at {lo} °C): its properties are constant, so the tread temperature has no effect",
+                off.len(),
+                temps.len(),
+                first.1,
+                compounds_file.display()
+            )
+        } else {
+            format!(
+                "tire {tire}: {} of {} tests are at tire_temp_C {tmin}…{tmax} (first at line {}), outside compound {tire}'s table [{lo}, {hi}] °C in {}: its end values are used",
+                off.len(),
+                temps.len(),
+                first.1,
+                compounds_file.display()
+            )
+        };
+        problems.warn(tests_path, None, message);
+    }
+}
+
+fn check_map(
+    t: &TestPoint,
+    meta: &CampaignMeta,
+    strict: bool,
+    tests_path: &Path,
+    problems: &mut Problems,
+) {
+    let edge = meta.leading_edge;
     match tekscan::read(&t.map) {
         Err(e) => {
             problems.0.push(e.into());
@@ -394,17 +529,29 @@ fn check_map(t: &TestPoint, edge: LeadingEdge, tests_path: &Path, problems: &mut
                 Ok(m) => {
                     let load = edge.orient(m).load();
                     let off = (load - t.load).abs() / t.load;
-                    if off > 0.10 {
-                        problems.warn(
-                            tests_path,
-                            Some(t.line),
-                            format!(
-                                "test {}: its map carries Σp·A = {load:.0} N, {:.0} % off load_N = {}",
-                                t.id,
-                                100.0 * off,
-                                t.load
-                            ),
+                    if off > meta.load_tolerance {
+                        let guesses = checks::likely_unit_slips(load / t.load, e.unit.name);
+                        let mut message = format!(
+                            "test {}: its map carries Σp·A = {load:.0} N, {:.0} % off load_N = {} (load_tolerance {})",
+                            t.id,
+                            100.0 * off,
+                            t.load,
+                            meta.load_tolerance
                         );
+                        if !guesses.is_empty() {
+                            message.push_str(&format!(
+                                "; likely a unit slip: {}",
+                                guesses.join(" or ")
+                            ));
+                        }
+                        if strict {
+                            message.push_str(
+                                "; a fit needs the map to carry the load: fix the unit, or set allow_load_mismatch = true (or a larger load_tolerance) in campaign.toml",
+                            );
+                            problems.error(tests_path, Some(t.line), message);
+                        } else {
+                            problems.warn(tests_path, Some(t.line), message);
+                        }
                     }
                 }
             }
@@ -419,6 +566,7 @@ fn read_tests(
     path: &Path,
     dir: &Path,
     compounds: Option<&Compounds>,
+    convention: SlipConvention,
     problems: &mut Problems,
 ) -> Option<Vec<TestPoint>> {
     let text = match read_text(path) {
@@ -522,21 +670,85 @@ fn read_tests(
         let load = num("load_N", |v| v > 0.0, "must be > 0");
         let inflation = num("inflation_kPa", |v| v > 0.0, "must be > 0");
         let tire_temp = num("tire_temp_C", |_| true, "");
-        let ice_temp = num(
-            "ice_temp_C",
-            |v| v < 0.0 && v > -41.0,
-            "ice must be below its melting point 0 °C (and above −41 °C, Eq. 18)",
+        let ice_temp = num("ice_temp_C", |_| true, "");
+        let speed = num(
+            "speed_mps",
+            |v| v > 0.0 && v <= checks::MAX_SPEED_MPS,
+            "must be > 0 and at most 100 m/s (360 km/h): the column is in m/s (km/h ÷ 3.6)",
         );
-        let speed = num("speed_mps", |v| v > 0.0, "must be > 0");
-        let slip = num(
-            "slip",
-            |v| v > -1.0 && v <= 1.0,
-            "must be in (−1, 1] (≤ −1 is a locked or reversed wheel)",
-        );
+        // The file's value, then Eq. 30's s by the campaign's convention.
+        let slip_file = num("slip", |_| true, "");
+        let slip = slip_file.map(|v| convention.to_eq30(v));
         let fx = num("fx_N", |_| true, "");
         let fx_sigma = num("fx_sigma_N", |v| v > 0.0, "must be > 0");
         let dt_meas = num("dT_meas_C", |_| true, "");
         let dt_sigma = num("dT_sigma_C", |v| v > 0.0, "must be > 0");
+        let raw_of = |name: &str| cell(name).unwrap_or_default().to_string();
+        let hint = |v: f64| checks::kelvin_hint(v).map_or(String::new(), |h| format!("; {h}"));
+        let (tmin, tmax) = checks::TIRE_TEMP_LIMITS_C;
+        let tire_temp = match tire_temp {
+            Some(v) if !(tmin..=tmax).contains(&v) => {
+                problems.error(
+                    path,
+                    Some(line),
+                    format!(
+                        "tire_temp_C = `{}`: a tread temperature must be in [{tmin}, {tmax}] °C{}",
+                        raw_of("tire_temp_C"),
+                        hint(v)
+                    ),
+                );
+                bad = true;
+                None
+            }
+            Some(v) => {
+                let (a, b) = checks::TIRE_TEMP_USUAL_C;
+                if v < a || v > b {
+                    problems.warn(
+                        path,
+                        Some(line),
+                        format!("tire_temp_C = {v}: unusual for a tread on ice (usually in [{a}, {b}] °C)"),
+                    );
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let ice_temp = match ice_temp {
+            Some(v) if !(v < 0.0 && v > -41.0) => {
+                problems.error(
+                    path,
+                    Some(line),
+                    format!(
+                        "ice_temp_C = `{}`: ice must be below its melting point 0 °C (and above −41 °C, Eq. 18){}",
+                        raw_of("ice_temp_C"),
+                        hint(v)
+                    ),
+                );
+                bad = true;
+                None
+            }
+            other => other,
+        };
+        let slip = match slip {
+            Some(s) if !(s > -1.0 && s <= 1.0) => {
+                problems.error(
+                    path,
+                    Some(line),
+                    format!(
+                        "slip = `{}`: must be in (−1, 1] (≤ −1 is a locked or reversed wheel){}",
+                        raw_of("slip"),
+                        if convention == SlipConvention::BrakingPositive {
+                            " as Eq. 30's s (the file's braking_positive value negated)"
+                        } else {
+                            ""
+                        }
+                    ),
+                );
+                bad = true;
+                None
+            }
+            other => other,
+        };
         for (name, v) in [
             ("load_N", load),
             ("inflation_kPa", inflation),
@@ -601,6 +813,12 @@ fn read_tests(
                 format!("map `{map_raw}` does not exist ({})", map.display()),
             );
             bad = true;
+        }
+        if let (Some(m), Some(s), Some(v), false) = (mode, slip, slip_file, bad) {
+            if let Some(msg) = checks::slip_against_mode(m, s, v, convention) {
+                problems.error(path, Some(line), format!("test {id}: {msg}"));
+                bad = true;
+            }
         }
         if bad {
             continue;

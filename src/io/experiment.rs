@@ -1,5 +1,5 @@
 //! An experiment file: which campaign, which tires, which inputs are free, and how
-//! to fit them (interfaces.md "An experiment").
+//! to fit them (docs/formats.md "An experiment").
 //!
 //! ```toml
 //! name = "outdoor"
@@ -242,7 +242,7 @@ impl Loss {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamSpec {
     pub param: Param,
-    /// Start (None: the compound's or spec's value)
+    /// Start (None: the compound's or the model's default)
     pub init: Option<f64>,
     pub min: f64,
     pub max: f64,
@@ -557,9 +557,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 morris_trajectories: t.morris_trajectories.unwrap_or(20).max(2),
                 morris_levels: t.morris_levels.unwrap_or(4).max(2),
                 curve_points: t.curve_points.unwrap_or(21).max(2),
-                out: base.join(
-                    t.out
-                        .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+                out: tidy(
+                    &base.join(
+                        t.out
+                            .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+                    ),
                 ),
             })
         }
@@ -567,10 +569,10 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
-        campaign: base.join(&e.campaign),
+        campaign: tidy(&base.join(&e.campaign)),
         tires: e.tires,
-        out: base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
-        fixed: e.fixed.map(|f| base.join(f)),
+        out: tidy(&base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}")))),
+        fixed: e.fixed.map(|f| tidy(&base.join(f))),
         film,
         mu_s,
         beta,
@@ -584,6 +586,27 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         sensitivity,
         wants_fit,
     })
+}
+
+/// `dir/../x` as `x`, lexically (so messages print `reports/outdoor`, not
+/// `experiments/../reports/outdoor`); a `..` that follows another `..`, a root or
+/// nothing is kept.
+pub fn tidy(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir if !out.is_empty() => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    if out.is_empty() {
+        return PathBuf::from(".");
+    }
+    out.iter().collect()
 }
 
 impl Experiment {

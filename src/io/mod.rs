@@ -4,6 +4,7 @@
 
 pub mod atomic;
 pub mod campaign;
+pub mod checks;
 pub mod compounds;
 pub mod csv;
 pub mod experiment;

@@ -131,6 +131,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         "loss": f.loss.name(),
         "film": match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
+        "campaign_warnings": f.campaign_warnings,
         "tires": tires,
     })
 }
@@ -336,7 +337,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     let _ = writeln!(
         md,
         "Campaign `{}`{}; loss `{}`; film `{}`. Fitted speeds {}–{} m/s: predictions outside that \
-         range extrapolate (model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
+         range extrapolate (docs/model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
          when fitted at a slow rig).\n",
         f.campaign,
         if f.synthetic { " (**synthetic**: truth shown beside the fit)" } else { "" },
@@ -345,6 +346,17 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.speed_range.0,
         f.speed_range.1
     );
+    if !f.campaign_warnings.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Campaign warnings** ({}; `atiim validate` lists the same):\n",
+            f.campaign_warnings.len()
+        );
+        for w in &f.campaign_warnings {
+            let _ = writeln!(md, "- {w}");
+        }
+        let _ = writeln!(md);
+    }
     for tf in &f.tires {
         let _ = writeln!(md, "## Tire {}\n", tf.tire);
         let best = tf.best_run();

@@ -1,0 +1,174 @@
+//! Plausibility checks of a campaign's values: the mistakes real rig data carry
+//! (a sign convention, a unit) that parse as numbers and would otherwise reach a fit.
+//! Each check is a pure function of the values that returns the message to report,
+//! so that the campaign loader decides the file, line and severity
+//! (docs/formats.md "Checks on the values").
+
+use super::tekscan::UNITS;
+
+/// Largest |s| of a free-rolling test: a free-rolling wheel slips by its rolling
+/// resistance only (a few per mille); 5 % is a driven or braked wheel.
+pub const FREE_ROLLING_MAX_SLIP: f64 = 0.05;
+/// Default relative tolerance between a map's Σp·A and the test's load_N.
+pub const DEFAULT_LOAD_TOLERANCE: f64 = 0.10;
+/// A temperature in °C above this is probably in Kelvin (273.15 K = 0 °C).
+pub const KELVIN_SUSPECT_C: f64 = 100.0;
+/// Tread temperatures accepted, °C (outside: an error).
+pub const TIRE_TEMP_LIMITS_C: (f64, f64) = (-60.0, 100.0);
+/// Tread temperatures usual on ice, °C (outside: a warning).
+pub const TIRE_TEMP_USUAL_C: (f64, f64) = (-50.0, 50.0);
+/// Largest carriage speed accepted, m/s (360 km/h).
+pub const MAX_SPEED_MPS: f64 = 100.0;
+/// How close Σp·A / load_N must be to a unit factor (relative) for it to be named.
+const UNIT_MATCH: f64 = 0.2;
+
+/// How a campaign records slip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SlipConvention {
+    /// Eq. 30: s = (ωR − V)/V, braking < 0 < traction.
+    #[default]
+    Eq30,
+    /// Brake slip (V − ωR)/V, braking > 0: the negative of Eq. 30's s.
+    BrakingPositive,
+}
+
+impl SlipConvention {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "eq30" => Some(SlipConvention::Eq30),
+            "braking_positive" => Some(SlipConvention::BrakingPositive),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            SlipConvention::Eq30 => "eq30",
+            SlipConvention::BrakingPositive => "braking_positive",
+        }
+    }
+    /// Eq. 30's s from the file's value.
+    pub fn to_eq30(self, file_value: f64) -> f64 {
+        match self {
+            SlipConvention::Eq30 => file_value,
+            SlipConvention::BrakingPositive => -file_value,
+        }
+    }
+}
+
+/// What is wrong with slip `s` (Eq. 30's sign, already converted from the file's
+/// `convention`) for a test driven as `mode`, if anything.
+pub fn slip_against_mode(
+    mode: super::campaign::Mode,
+    s: f64,
+    file_value: f64,
+    convention: SlipConvention,
+) -> Option<String> {
+    use super::campaign::Mode;
+    let hint = match convention {
+        SlipConvention::Eq30 => {
+            "if the rig records brake slip (V − ωR)/V (braking positive), set \
+             slip_convention = \"braking_positive\" in campaign.toml"
+        }
+        SlipConvention::BrakingPositive => {
+            "campaign.toml says slip_convention = \"braking_positive\" (braking > 0 in the \
+             file); remove it if the file follows Eq. 30"
+        }
+    };
+    let eq30 = "Eq. 30: s = (ωR − V)/V, braking < 0 < traction";
+    match mode {
+        Mode::FreeRolling if s.abs() > FREE_ROLLING_MAX_SLIP => Some(format!(
+            "slip = {file_value}: a free_rolling test slips by at most {FREE_ROLLING_MAX_SLIP} \
+             (|s|); a larger slip is a traction or braking test"
+        )),
+        Mode::Braking | Mode::Traction if s == 0.0 => Some(format!(
+            "slip = 0 in a {} test: zero slip is free_rolling",
+            mode.name()
+        )),
+        Mode::Braking if s > 0.0 => Some(format!(
+            "slip = {file_value} in a braking test has the traction sign ({eq30}); {hint}"
+        )),
+        Mode::Traction if s < 0.0 => Some(format!(
+            "slip = {file_value} in a traction test has the braking sign ({eq30}); {hint}"
+        )),
+        _ => None,
+    }
+}
+
+/// The unit mix-ups that would explain Σp·A / load_N = `ratio` for a map whose
+/// header says `map_unit`: a load in kN, kgf or lbf, or the map's values in another
+/// pressure unit than its UNITS. Empty when none fits within 20 %.
+pub fn likely_unit_slips(ratio: f64, map_unit: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let near = |factor: f64| (ratio / factor).ln().abs() < (1.0 + UNIT_MATCH).ln();
+    if !(ratio.is_finite() && ratio > 0.0) {
+        return out;
+    }
+    for (name, newtons) in [("kN", 1e3), ("kgf", 9.80665), ("lbf", 4.4482216152605)] {
+        if near(newtons) {
+            out.push(format!("load_N recorded in {name}?"));
+        }
+    }
+    if let Some(labelled) = UNITS.iter().find(|u| u.name.eq_ignore_ascii_case(map_unit)) {
+        // Values really in unit `a` but read as `labelled`: Σp·A is labelled/a too large.
+        for a in UNITS.iter().filter(|u| u.name != labelled.name) {
+            if near(labelled.pascal / a.pascal) {
+                out.push(format!(
+                    "the map's values in {} under UNITS {}?",
+                    a.name, labelled.name
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// A temperature that looks like Kelvin, as a hint for a message.
+pub fn kelvin_hint(value_c: f64) -> Option<String> {
+    (value_c > KELVIN_SUSPECT_C).then(|| {
+        format!(
+            "looks like Kelvin ({value_c} K = {:.2} °C); the column is in °C",
+            value_c - 273.15
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::campaign::Mode;
+
+    #[test]
+    fn a_load_in_kn_and_a_map_in_psi_are_named() {
+        // load_N = 4 for a 4000 N map: Σp·A / load_N = 1000.
+        assert!(likely_unit_slips(1000.0, "kPa")
+            .iter()
+            .any(|s| s.contains("kN")));
+        // psi values read as kPa: Σp·A is 1/6.895 of the load (577 N for 4000 N).
+        let psi = likely_unit_slips(577.0 / 4000.0, "kPa");
+        assert!(
+            psi.iter().any(|s| s.contains("in psi under UNITS kPa")),
+            "{psi:?}"
+        );
+        // kPa values under UNITS kgf/cm2: Σp·A is 98.07 times the load.
+        let kgf = likely_unit_slips(98.0665, "kgf/cm2");
+        assert!(
+            kgf.iter().any(|s| s.contains("in kPa under UNITS kgf/cm2")),
+            "{kgf:?}"
+        );
+        // A 30 % mismatch matches no unit.
+        assert!(likely_unit_slips(1.3, "kPa").is_empty());
+    }
+
+    #[test]
+    fn slip_signs_follow_eq30_and_the_declared_convention() {
+        let c = SlipConvention::Eq30;
+        assert!(slip_against_mode(Mode::Braking, 0.1, 0.1, c).is_some());
+        assert!(slip_against_mode(Mode::Braking, -0.1, -0.1, c).is_none());
+        assert!(slip_against_mode(Mode::Traction, -0.1, -0.1, c).is_some());
+        assert!(slip_against_mode(Mode::FreeRolling, -0.5, -0.5, c).is_some());
+        assert!(slip_against_mode(Mode::FreeRolling, -0.005, -0.005, c).is_none());
+        let b = SlipConvention::BrakingPositive;
+        assert_eq!(b.to_eq30(0.1), -0.1);
+        assert!(slip_against_mode(Mode::Braking, b.to_eq30(0.1), 0.1, b).is_none());
+    }
+}

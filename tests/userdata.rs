@@ -1,0 +1,463 @@
+//! A user's own rig data: the usual mistakes of real rig files, each made in a copy
+//! of the shipped `rig-table3` campaign (tire B's 45 tests) and run through the
+//! release binary as a user runs it (`atiim validate`, `atiim fit`). Each test
+//! asserts the exit code (docs/formats.md: 0 done, 1 a failure it explains) and that
+//! the message names the file and the line or key at fault.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Columns of tests.csv (0-based), as in the shipped file's header.
+const LOAD: usize = 3;
+const TIRE_TEMP: usize = 5;
+const ICE_TEMP: usize = 6;
+const SPEED: usize = 7;
+const SLIP: usize = 8;
+const MAP: usize = 11;
+
+/// A copy of rig-table3 restricted to tire B, in its own folder.
+struct Camp {
+    dir: PathBuf,
+}
+
+impl Camp {
+    fn new(name: &str) -> Camp {
+        let src = root().join("datasets/campaigns/rig-table3");
+        let dir =
+            std::env::temp_dir().join(format!("atiim-userdata-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("maps")).unwrap();
+        let meta = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
+        let compounds = root().join("datasets/materials/compounds.toml");
+        let meta = meta
+            .lines()
+            .map(|l| {
+                if l.starts_with("compounds = ") {
+                    format!("compounds = {:?}", compounds.display().to_string())
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        std::fs::write(dir.join("campaign.toml"), meta + "\n").unwrap();
+        let tests = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+        let mut rows = Vec::new();
+        for (i, l) in tests.lines().enumerate() {
+            let f: Vec<&str> = l.split(',').collect();
+            if i == 0 || f[1] == "B" {
+                if i > 0 {
+                    std::fs::copy(src.join(f[MAP]), dir.join(f[MAP])).unwrap();
+                }
+                rows.push(l.to_string());
+            }
+        }
+        std::fs::write(dir.join("tests.csv"), rows.join("\n") + "\n").unwrap();
+        Camp { dir }
+    }
+
+    fn tests_csv(&self) -> PathBuf {
+        self.dir.join("tests.csv")
+    }
+
+    fn rows(&self) -> Vec<Vec<String>> {
+        std::fs::read_to_string(self.tests_csv())
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    }
+
+    fn write_rows(&self, rows: &[Vec<String>]) {
+        let text: Vec<String> = rows.iter().map(|r| r.join(",")).collect();
+        std::fs::write(self.tests_csv(), text.join("\n") + "\n").unwrap();
+    }
+
+    /// Sets column `col` of file line `line` (1 = header).
+    fn set(&self, line: usize, col: usize, value: &str) {
+        let mut rows = self.rows();
+        rows[line - 1][col] = value.to_string();
+        self.write_rows(&rows);
+    }
+
+    fn cell(&self, line: usize, col: usize) -> String {
+        self.rows()[line - 1][col].clone()
+    }
+
+    fn add_meta(&self, text: &str) {
+        let p = self.dir.join("campaign.toml");
+        let meta = std::fs::read_to_string(&p).unwrap();
+        // Top-level keys go before the first table.
+        let at = meta.find("\n[").map_or(meta.len(), |i| i + 1);
+        let mut out = meta[..at].to_string();
+        out.push_str(text);
+        out.push('\n');
+        out.push_str(&meta[at..]);
+        std::fs::write(p, out).unwrap();
+    }
+
+    /// A one-start fit of d (f, gradz, l held) over this campaign.
+    fn experiment(&self) -> PathBuf {
+        let p = self.dir.join("experiment.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "name = \"userdata\"\ncampaign = {:?}\nout = \"out\"\n\
+                 [parameters.f]\nvary = false\ninit = 0.1\n\
+                 [parameters.gradz]\nvary = false\ninit = 0.35\n\
+                 [parameters.l]\nvary = false\ninit = 6.5e-6\n\
+                 [parameters.d]\ninit = 3e-3\n\
+                 [fit]\nmultistart = 1\nprofiles = false\n",
+                self.dir.display().to_string()
+            ),
+        )
+        .unwrap();
+        p
+    }
+
+    fn out(&self) -> PathBuf {
+        self.dir.join("out")
+    }
+}
+
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn atiim(args: &[&str]) -> Run {
+    let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(args)
+        .output()
+        .unwrap();
+    Run {
+        code: o.status.code(),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+fn validate(c: &Camp) -> Run {
+    atiim(&["validate", c.dir.to_str().unwrap()])
+}
+
+fn fit(c: &Camp) -> Run {
+    atiim(&["fit", c.experiment().to_str().unwrap()])
+}
+
+/// `file:line:` as messages print it.
+fn at(c: &Camp, line: usize) -> String {
+    format!("{}:{line}:", c.tests_csv().display())
+}
+
+fn reduced_chi2(c: &Camp) -> f64 {
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.out().join("fit.json")).unwrap()).unwrap();
+    j["tires"]["B"]["reduced_chi2"].as_f64().unwrap()
+}
+
+#[test]
+fn braking_rows_with_positive_slip_are_refused_with_the_convention_to_declare() {
+    let c = Camp::new("slip-sign");
+    let mut rows = c.rows();
+    // Line 3 is B-c1-v0.06-br020 at slip −0.02: record every braking slip as brake
+    // slip (V − ωR)/V, positive, as many rigs do.
+    assert_eq!(rows[2][2], "braking");
+    for r in rows.iter_mut().skip(1).filter(|r| r[2] == "braking") {
+        r[SLIP] = r[SLIP].trim_start_matches('-').to_string();
+    }
+    c.write_rows(&rows);
+    for run in [validate(&c), fit(&c)] {
+        assert_eq!(run.code, Some(1), "{}", run.stderr);
+        assert!(
+            run.stderr.contains(&at(&c, 3))
+                && run
+                    .stderr
+                    .contains("slip = 0.02 in a braking test has the traction sign")
+                && run
+                    .stderr
+                    .contains("slip_convention = \"braking_positive\""),
+            "{}",
+            run.stderr
+        );
+    }
+}
+
+#[test]
+fn a_campaign_declared_braking_positive_fits_as_its_eq30_twin() {
+    // The same data written in the other convention (every slip negated) and declared
+    // so must give the same fit: the loader negates the file's values.
+    let twin = Camp::new("eq30");
+    assert_eq!(fit(&twin).code, Some(0));
+    let c = Camp::new("braking-positive");
+    let mut rows = c.rows();
+    for r in rows.iter_mut().skip(1) {
+        let s: f64 = r[SLIP].parse().unwrap();
+        r[SLIP] = format!("{}", -s);
+    }
+    c.write_rows(&rows);
+    assert_eq!(validate(&c).code, Some(1), "undeclared: refused");
+    c.add_meta("slip_convention = \"braking_positive\"");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0), "{}", v.stderr);
+    let f = fit(&c);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    // Same residuals to the last digits: the loader's negation is exact.
+    let (a, b) = (reduced_chi2(&twin), reduced_chi2(&c));
+    assert!((a - b).abs() <= 1e-12 * a, "{a} vs {b}");
+    // An unknown convention is named with its key and line.
+    c.add_meta("");
+    let p = c.dir.join("campaign.toml");
+    let meta = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("\"braking_positive\"", "\"brake\"");
+    std::fs::write(&p, meta).unwrap();
+    let v = validate(&c);
+    assert_eq!(v.code, Some(1));
+    assert!(
+        v.stderr.contains("campaign.toml:") && v.stderr.contains("slip_convention = \"brake\""),
+        "{}",
+        v.stderr
+    );
+}
+
+#[test]
+fn free_rolling_with_a_large_slip_is_refused() {
+    let c = Camp::new("free-rolling");
+    assert_eq!(c.cell(2, 2), "free_rolling");
+    c.set(2, SLIP, "-0.5");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(1));
+    assert!(
+        v.stderr.contains(&at(&c, 2)) && v.stderr.contains("slips by at most 0.05"),
+        "{}",
+        v.stderr
+    );
+    // A braking test at zero slip is free rolling mislabelled.
+    let c = Camp::new("zero-slip");
+    c.set(3, SLIP, "0");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(1));
+    assert!(
+        v.stderr.contains(&at(&c, 3)) && v.stderr.contains("zero slip is free_rolling"),
+        "{}",
+        v.stderr
+    );
+}
+
+#[test]
+fn a_load_in_kn_warns_in_validate_and_stops_a_fit_unless_allowed() {
+    let c = Camp::new("kn");
+    let kn = format!("{}", c.cell(3, LOAD).parse::<f64>().unwrap() / 1e3);
+    c.set(3, LOAD, &kn);
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0), "a warning for validate: {}", v.stderr);
+    let warn = format!("warning: {}", at(&c, 3));
+    assert!(
+        v.stderr.contains(&warn) && v.stderr.contains("load_N recorded in kN?"),
+        "{}",
+        v.stderr
+    );
+    let f = fit(&c);
+    assert_eq!(f.code, Some(1), "{}", f.stderr);
+    assert!(
+        f.stderr.contains(&format!("error: {}", at(&c, 3)))
+            && f.stderr.contains("load_N recorded in kN?")
+            && f.stderr.contains("allow_load_mismatch = true"),
+        "{}",
+        f.stderr
+    );
+    assert!(
+        !c.out().join("fit.json").exists(),
+        "no report from a refused fit"
+    );
+    // Allowed: the fit runs, and the warning is in both reports.
+    c.add_meta("allow_load_mismatch = true");
+    let f = fit(&c);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    let md = std::fs::read_to_string(c.out().join("report.md")).unwrap();
+    assert!(
+        md.contains("Campaign warnings") && md.contains("load_N recorded in kN?"),
+        "{md}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.out().join("fit.json")).unwrap()).unwrap();
+    assert!(j["campaign_warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains(&at(&c, 3))));
+}
+
+#[test]
+fn load_tolerance_sets_how_far_the_map_may_be_from_the_load() {
+    // 30 % more load than the map carries: beyond the default 10 %, inside 50 %.
+    let c = Camp::new("tolerance");
+    let more = format!("{}", c.cell(3, LOAD).parse::<f64>().unwrap() * 1.3);
+    c.set(3, LOAD, &more);
+    let f = fit(&c);
+    assert_eq!(f.code, Some(1), "{}", f.stderr);
+    assert!(
+        f.stderr.contains(&at(&c, 3)) && f.stderr.contains("load_tolerance 0.1"),
+        "{}",
+        f.stderr
+    );
+    assert!(
+        !f.stderr.contains("likely a unit slip"),
+        "30 % is no unit: {}",
+        f.stderr
+    );
+    c.add_meta("load_tolerance = 0.5");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0));
+    assert!(!v.stderr.contains("off load_N"), "{}", v.stderr);
+    assert_eq!(fit(&c).code, Some(0));
+    c.add_meta("load_tolerance = -1");
+    let p = c.dir.join("campaign.toml");
+    let meta = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("load_tolerance = 0.5\n", "");
+    std::fs::write(&p, meta).unwrap();
+    let v = validate(&c);
+    assert_eq!(v.code, Some(1));
+    assert!(
+        v.stderr.contains("campaign.toml:") && v.stderr.contains("load_tolerance = -1"),
+        "{}",
+        v.stderr
+    );
+}
+
+/// Rewrites the map of tests.csv line `line`: every value through `value`, and the
+/// UNITS line through `units`.
+fn rewrite_map(c: &Camp, line: usize, value: impl Fn(f64) -> f64, units: &str) -> PathBuf {
+    let map = c.dir.join(c.cell(line, MAP));
+    let text = std::fs::read_to_string(&map).unwrap();
+    let mut in_frames = false;
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("UNITS ") {
+                return format!("UNITS {units}");
+            }
+            if l.starts_with("Frame") {
+                in_frames = true;
+                return l.to_string();
+            }
+            if !in_frames || l.trim().is_empty() {
+                return l.to_string();
+            }
+            l.split(',')
+                .map(|v| match v.trim().parse::<f64>() {
+                    Ok(x) => format!("{}", value(x)),
+                    Err(_) => v.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    std::fs::write(&map, out.join("\n") + "\n").unwrap();
+    map
+}
+
+#[test]
+fn a_map_in_psi_labelled_kpa_and_one_labelled_kgf_are_named() {
+    let c = Camp::new("units");
+    // Line 3: values in psi under UNITS kPa (Σp·A 1/6.9 of the load).
+    rewrite_map(&c, 3, |x| x / 6.894757293168, "kPa");
+    // Line 4: values in kPa under UNITS kgf/cm2 (Σp·A 98 times the load).
+    rewrite_map(&c, 4, |x| x, "kgf/cm2");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0), "{}", v.stderr);
+    for (line, words) in [
+        (3, "the map's values in psi under UNITS kPa?"),
+        (4, "the map's values in kPa under UNITS kgf/cm2?"),
+    ] {
+        assert!(
+            v.stderr
+                .lines()
+                .any(|l| l.contains(&at(&c, line)) && l.contains(words)),
+            "line {line}, `{words}`: {}",
+            v.stderr
+        );
+    }
+    let f = fit(&c);
+    assert_eq!(f.code, Some(1), "{}", f.stderr);
+    assert!(
+        f.stderr.contains(&at(&c, 3)) && f.stderr.contains(&at(&c, 4)),
+        "{}",
+        f.stderr
+    );
+}
+
+#[test]
+fn kelvin_temperatures_and_a_speed_in_kmh_are_refused() {
+    let c = Camp::new("kelvin");
+    c.set(2, TIRE_TEMP, "263.15");
+    c.set(3, ICE_TEMP, "263.15");
+    c.set(4, SPEED, "500");
+    for run in [validate(&c), fit(&c)] {
+        assert_eq!(run.code, Some(1), "{}", run.stderr);
+        for (line, words) in [
+            (2, "tire_temp_C = `263.15`"),
+            (2, "looks like Kelvin (263.15 K = -10.00 °C)"),
+            (3, "ice_temp_C = `263.15`"),
+            (3, "looks like Kelvin"),
+            (4, "speed_mps = `500`: must be > 0 and at most 100 m/s"),
+        ] {
+            assert!(
+                run.stderr
+                    .lines()
+                    .any(|l| l.contains(&at(&c, line)) && l.contains(words)),
+                "line {line}, `{words}`: {}",
+                run.stderr
+            );
+        }
+    }
+}
+
+#[test]
+fn a_one_row_compound_table_under_other_tire_temperatures_is_a_warning_in_the_fit_report() {
+    // rig-table3's tests are at −10, −5 and −1 °C; the shipped compound B has one row.
+    let c = Camp::new("one-row");
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0));
+    let words = "has one property row (at -1 °C): its properties are constant";
+    assert!(
+        v.stderr.contains("warning: ") && v.stderr.contains(words),
+        "{}",
+        v.stderr
+    );
+    let f = fit(&c);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    assert!(f.stderr.contains(words), "fit prints it: {}", f.stderr);
+    let md = std::fs::read_to_string(c.out().join("report.md")).unwrap();
+    assert!(md.contains(words), "{md}");
+    // With a second row the temperature matters and the warning goes.
+    let compounds = c.dir.join("compounds.toml");
+    let text = std::fs::read_to_string(root().join("datasets/materials/compounds.toml")).unwrap();
+    let row = "[[tire.B.props]]\ntemp_C = -12.0\ndensity_kg_m3 = 1103\nconductivity_W_mK = 0.3\nspecific_heat_J_kgK = 1871\nyoungs_modulus_Pa = 4.0e6\n";
+    std::fs::write(&compounds, format!("{text}\n{row}")).unwrap();
+    let p = c.dir.join("campaign.toml");
+    let meta: String = std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("compounds = ") {
+                "compounds = \"compounds.toml\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&p, meta).unwrap();
+    let v = validate(&c);
+    assert_eq!(v.code, Some(0), "{}", v.stderr);
+    assert!(!v.stderr.contains("one property row"), "{}", v.stderr);
+    assert!(!v.stdout.is_empty());
+}
