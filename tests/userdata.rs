@@ -461,3 +461,164 @@ fn a_one_row_compound_table_under_other_tire_temperatures_is_a_warning_in_the_fi
     assert!(!v.stderr.contains("one property row"), "{}", v.stderr);
     assert!(!v.stdout.is_empty());
 }
+
+/// An experiment over `c` with f, d, gradz and l all free (their defaults), and
+/// `extra` top-level lines.
+fn experiment_all_free(c: &Camp, name: &str, extra: &str) -> PathBuf {
+    let p = c.dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"{name}\"\ncampaign = {:?}\nout = \"{name}\"\n{extra}\n\
+             [fit]\nmultistart = 1\nprofiles = false\n",
+            c.dir.display().to_string()
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn fit_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("fit.json")).unwrap()).unwrap()
+}
+
+/// No input is called identifiable with a relative stderr above 100 % or an interval
+/// that reaches a bound or infinity (the rule of docs/formats.md "fit.json").
+fn assert_identifiable_means_bounded(j: &serde_json::Value) {
+    for (tire, t) in j["tires"].as_object().unwrap() {
+        for (name, p) in t["params"].as_object().unwrap() {
+            if p["identifiable"] != serde_json::Value::Bool(true) {
+                continue;
+            }
+            let v = p["value"].as_f64().unwrap();
+            let s = p["stderr"].as_f64().unwrap();
+            let ci = p["ci95"].as_array().unwrap();
+            let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+            let (min, max) = (p["min"].as_f64().unwrap(), p["max"].as_f64().unwrap());
+            assert!(
+                s <= v.abs() && lo > min && hi < max,
+                "tire {tire}: {name} = {v} ± {s}, interval [{lo}, {hi}] in [{min}, {max}] called identifiable"
+            );
+        }
+    }
+}
+
+#[test]
+fn params_toml_holds_only_identified_values_and_fixed_refuses_the_rest() {
+    // At 0.06 m/s no cell is wet: f, gradz and l enter no prediction.
+    let c = Camp::new("params");
+    let e = experiment_all_free(&c, "all", "");
+    let f = atiim(&["fit", e.to_str().unwrap()]);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    let j = fit_json(&c.dir.join("all"));
+    assert_identifiable_means_bounded(&j);
+    for (name, id) in [("d", true), ("f", false), ("gradz", false), ("l", false)] {
+        assert_eq!(
+            j["tires"]["B"]["params"][name]["identifiable"],
+            serde_json::Value::Bool(id),
+            "{name}"
+        );
+    }
+    let text = std::fs::read_to_string(c.dir.join("all/params.toml")).unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let b = table["tire"]["B"].as_table().unwrap();
+    assert!(
+        b.contains_key("d")
+            && !b.contains_key("f")
+            && !b.contains_key("gradz")
+            && !b.contains_key("l"),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("# f = ") && l.contains("not identified: ")),
+        "{text}"
+    );
+    assert_eq!(b["not_identified"].as_array().unwrap().len(), 3, "{text}");
+    // `fixed =` that file: refused with the file, its line and the key to accept it.
+    let held = experiment_all_free(&c, "held", "fixed = \"all/params.toml\"");
+    let f = atiim(&["fit", held.to_str().unwrap()]);
+    assert_eq!(f.code, Some(1), "{}", f.stderr);
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("not_identified"))
+        .unwrap()
+        + 1;
+    assert!(
+        f.stderr.contains(&format!("params.toml:{line}:"))
+            && f.stderr.contains("did not identify f, gradz, l")
+            && f.stderr.contains("fixed_allow_unidentified = true"),
+        "{}",
+        f.stderr
+    );
+    // Accepted when told: d is held, the others are free again (and unidentified).
+    let ok = experiment_all_free(
+        &c,
+        "accepted",
+        "fixed = \"all/params.toml\"\nfixed_allow_unidentified = true",
+    );
+    let f = atiim(&["fit", ok.to_str().unwrap()]);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    let j = fit_json(&c.dir.join("accepted"));
+    assert_eq!(
+        j["tires"]["B"]["params"]["d"]["vary"],
+        serde_json::Value::Bool(false)
+    );
+    // simulate --params with that file names f as given nowhere rather than using a start.
+    let map = c.dir.join(c.cell(2, MAP));
+    let s = atiim(&[
+        "simulate",
+        "--map",
+        map.to_str().unwrap(),
+        "--compounds",
+        root()
+            .join("datasets/materials/compounds.toml")
+            .to_str()
+            .unwrap(),
+        "--tire",
+        "B",
+        "--speed",
+        "0.06",
+        "--slip",
+        "-0.1",
+        "--ice-temp",
+        "-1",
+        "--params",
+        c.dir.join("all/params.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(s.code, Some(1), "{}", s.stderr);
+    assert!(s.stderr.contains("f"), "{}", s.stderr);
+}
+
+#[test]
+fn a_fit_of_loads_in_kn_says_it_does_not_describe_its_data() {
+    // Every load in kN (allowed, so that the fit runs): predicted |F_x| = μ F_z is
+    // 1000 times too small, and no input can make up for it within its bounds.
+    let c = Camp::new("all-kn");
+    let mut rows = c.rows();
+    for r in rows.iter_mut().skip(1) {
+        r[LOAD] = format!("{}", r[LOAD].parse::<f64>().unwrap() / 1e3);
+    }
+    c.write_rows(&rows);
+    c.add_meta("allow_load_mismatch = true");
+    let e = experiment_all_free(&c, "kn", "");
+    let f = atiim(&["fit", e.to_str().unwrap()]);
+    assert_eq!(f.code, Some(0), "{}", f.stderr);
+    assert!(
+        f.stdout
+            .contains("warning: the fit does not describe the data"),
+        "{}",
+        f.stdout
+    );
+    let md = std::fs::read_to_string(c.dir.join("kn/report.md")).unwrap();
+    assert!(
+        md.contains("**Warning: the fit does not describe the data"),
+        "{md}"
+    );
+    let j = fit_json(&c.dir.join("kn"));
+    assert!(!j["tires"]["B"]["quality_warnings"]
+        .as_array()
+        .unwrap()
+        .is_empty());
+    assert_identifiable_means_bounded(&j);
+}

@@ -30,6 +30,7 @@ pub mod lm;
 pub mod multistart;
 pub mod problem;
 pub mod qp;
+pub mod quality;
 pub mod settings;
 pub mod uncertainty;
 

@@ -16,6 +16,10 @@
 //!   truncated (s² = 1 when the scaling is off): standard errors, correlations, 95 %
 //!   intervals: θ ± 1.96 σ for linear inputs, [θ e^(−1.96 σ_z), θ e^(1.96 σ_z)] for
 //!   inputs fitted in log space (σ_z the log-space error; stderr = θ σ_z).
+//! - An input with a standard error is still **not identifiable** when its relative
+//!   standard error exceeds 100 % ([`MAX_REL_STDERR`]) or its 95 % interval reaches
+//!   one of its bounds or is not finite: the data do not bound it, whatever the
+//!   local curvature says. Its stderr and interval are kept for the report.
 //! - The condition number is that of the column-normalised J over the inputs that
 //!   are neither at a bound nor flat.
 
@@ -42,7 +46,18 @@ pub enum NotIdentifiable {
         singular_ratio: f64,
         with: Vec<usize>,
     },
+    /// stderr / |value| above [`MAX_REL_STDERR`]
+    Imprecise {
+        rel_stderr: f64,
+    },
+    /// The 95 % interval reaches the lower or upper bound, or is not finite
+    IntervalAtBound {
+        upper: bool,
+    },
 }
+
+/// Largest relative standard error of an input called identifiable.
+pub const MAX_REL_STDERR: f64 = 1.0;
 
 /// One free input's uncertainty.
 #[derive(Debug, Clone, PartialEq)]
@@ -228,12 +243,28 @@ pub fn analyse(
                 ),
                 (Some(s), Transform::Linear) => (Some(s), Some((value - Z95 * s, value + Z95 * s))),
             };
+            let (lo, hi) = (f.transform.to_param(f.lower), f.transform.to_param(f.upper));
+            let vague = match (stderr, ci95) {
+                _ if why[k].is_some() => None,
+                (Some(s), _) if s.is_nan() || s > MAX_REL_STDERR * value.abs() => {
+                    Some(NotIdentifiable::Imprecise {
+                        rel_stderr: s / value.abs(),
+                    })
+                }
+                (_, Some((a, _))) if !(a.is_finite() && a > lo) => {
+                    Some(NotIdentifiable::IntervalAtBound { upper: false })
+                }
+                (_, Some((_, b))) if !(b.is_finite() && b < hi) => {
+                    Some(NotIdentifiable::IntervalAtBound { upper: true })
+                }
+                _ => None,
+            };
             ParamUncertainty {
                 value,
                 stderr,
                 ci95,
                 at_bound: at_bound[k],
-                not_identifiable: why[k].clone(),
+                not_identifiable: why[k].clone().or(vague),
             }
         })
         .collect();

@@ -61,6 +61,9 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 .unwrap_or_default(),
             u.map_or("—".into(), |u| format!("{:.3}", u.reduced_chi2))
         );
+        for w in crate::calibrate::quality::warnings(t) {
+            println!("  warning: {w}");
+        }
         if let Some(u) = u {
             for (k, f) in t.free.iter().enumerate() {
                 let p = &u.params[k];

@@ -48,6 +48,7 @@ struct ExperimentToml {
     tires: Option<Vec<String>>,
     out: Option<String>,
     fixed: Option<String>,
+    fixed_allow_unidentified: Option<bool>,
     model: Option<ModelToml>,
     #[serde(default)]
     parameters: BTreeMap<String, Spanned<ParamToml>>,
@@ -274,6 +275,9 @@ pub struct Experiment {
     pub tires: Option<Vec<String>>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
+    /// Accept a `fixed` file that marks inputs as not identified (default false:
+    /// refused, so that no one holds a start value believing it fitted)
+    pub fixed_allow_unidentified: bool,
     pub film: FilmChoice,
     pub mu_s: f64,
     pub beta: f64,
@@ -573,6 +577,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         tires: e.tires,
         out: tidy(&base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}")))),
         fixed: e.fixed.map(|f| tidy(&base.join(f))),
+        fixed_allow_unidentified: e.fixed_allow_unidentified.unwrap_or(false),
         film,
         mu_s,
         beta,
@@ -622,11 +627,32 @@ impl Experiment {
         }
     }
 
-    /// The inputs held per tire by the `fixed` file (empty without one).
+    /// The inputs held per tire by the `fixed` file (empty without one). A file that
+    /// marks inputs as not identified is refused, naming the tire, the inputs and the
+    /// line, unless `fixed_allow_unidentified = true`.
     pub fn fixed_sets(&self) -> Result<super::params::ParamSets, IoError> {
-        match &self.fixed {
-            Some(f) => super::params::read(f),
-            None => Ok(BTreeMap::new()),
+        let Some(f) = &self.fixed else {
+            return Ok(BTreeMap::new());
+        };
+        let (sets, marks) = super::params::read_marked(f)?;
+        let wanted = |tire: &String| self.tires.as_ref().is_none_or(|t| t.contains(tire));
+        if let Some((tire, (line, ps))) = marks
+            .iter()
+            .find(|(t, (_, ps))| wanted(t) && !ps.is_empty())
+        {
+            if !self.fixed_allow_unidentified {
+                let names: Vec<&str> = ps.iter().map(|p| p.name()).collect();
+                return Err(IoError::at_line(
+                    f,
+                    *line,
+                    format!(
+                        "tire.{tire}.not_identified: the fit that wrote this file did not identify {};                          the file holds no fitted value for them. {} uses it as `fixed`: set                          fixed_allow_unidentified = true there to accept it (those inputs are then                          taken as the experiment says), or refit",
+                        names.join(", "),
+                        self.file.display()
+                    ),
+                ));
+            }
         }
+        Ok(sets)
     }
 }

@@ -2,6 +2,11 @@
 //! names in SI (docs/formats.md), e.g. `[tire.B] f = 0.12, d = 1.3e-3, gradz = 0.35,
 //! l = 6.5e-6`. Written by `atiim fit`; read by `simulate --params` and by an
 //! experiment's `fixed = "FILE"`.
+//!
+//! Inputs a fit could not identify are not written as values: they appear commented
+//! out with their reason, and the tire's `not_identified = ["f", …]` names them, so
+//! that `fixed =` can refuse the file unless the experiment accepts it
+//! (docs/formats.md "params.toml").
 
 use super::{line_of, parse_toml, read_text, IoError};
 use crate::model::inputs::Param;
@@ -11,22 +16,70 @@ use std::path::Path;
 /// Parameter values per tire.
 pub type ParamSets = BTreeMap<String, BTreeMap<Param, f64>>;
 
+/// Inputs a file marks as not identified, per tire, with the line of the mark.
+pub type Unidentified = BTreeMap<String, (usize, Vec<Param>)>;
+
+/// The key that lists a tire's inputs the fit could not identify.
+pub const NOT_IDENTIFIED: &str = "not_identified";
+
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct File {
-    tire: BTreeMap<String, BTreeMap<String, toml::Spanned<f64>>>,
+    tire: BTreeMap<String, BTreeMap<String, toml::Spanned<toml::Value>>>,
 }
 
 /// Reads a params file; an unknown input name or a non-finite value is an error
 /// naming the key and its line.
 pub fn read(path: &Path) -> Result<ParamSets, IoError> {
+    read_marked(path).map(|(sets, _)| sets)
+}
+
+/// Reads a params file with its `not_identified` marks.
+pub fn read_marked(path: &Path) -> Result<(ParamSets, Unidentified), IoError> {
     let text = read_text(path)?;
     let file: File = parse_toml(path, &text)?;
     let mut out = ParamSets::new();
+    let mut marks = Unidentified::new();
     for (tire, table) in file.tire {
         let mut set = BTreeMap::new();
         for (key, value) in table {
             let line = line_of(&text, value.span().start);
+            let param_of = |name: &str| {
+                Param::from_name(name).ok_or_else(|| {
+                    IoError::at_line(
+                        path,
+                        line,
+                        format!("tire.{tire}.{NOT_IDENTIFIED}: `{name}` is not a model input"),
+                    )
+                })
+            };
+            if key == NOT_IDENTIFIED {
+                let names = value.get_ref().as_array().ok_or_else(|| {
+                    IoError::at_line(
+                        path,
+                        line,
+                        format!("tire.{tire}.{NOT_IDENTIFIED}: expected a list of input names"),
+                    )
+                })?;
+                let mut ps = Vec::new();
+                for n in names {
+                    ps.push(param_of(n.as_str().unwrap_or_default())?);
+                }
+                marks.insert(tire.clone(), (line, ps));
+                continue;
+            }
+            let number = match value.get_ref() {
+                toml::Value::Float(v) => Some(*v),
+                toml::Value::Integer(v) => Some(*v as f64),
+                _ => None,
+            };
+            let Some(v) = number else {
+                return Err(IoError::at_line(
+                    path,
+                    line,
+                    format!("tire.{tire}.{key}: expected a number"),
+                ));
+            };
             let param = Param::from_name(&key).ok_or_else(|| {
                 let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
                 IoError::at_line(
@@ -38,7 +91,6 @@ pub fn read(path: &Path) -> Result<ParamSets, IoError> {
                     ),
                 )
             })?;
-            let v = *value.get_ref();
             if !v.is_finite() {
                 return Err(IoError::at_line(
                     path,
@@ -50,11 +102,20 @@ pub fn read(path: &Path) -> Result<ParamSets, IoError> {
         }
         out.insert(tire, set);
     }
-    Ok(out)
+    Ok((out, marks))
 }
 
 /// The text of a params file for `sets` (values with 17 significant digits).
 pub fn to_text(sets: &ParamSets, header: &str) -> String {
+    to_text_marked(sets, &BTreeMap::new(), header)
+}
+
+/// Inputs left out of a tire's set: (input, the value the fit ended at, why).
+pub type LeftOut = BTreeMap<String, Vec<(Param, f64, String)>>;
+
+/// As [`to_text`], with each tire's inputs that were not identified written as
+/// comments with their reason and listed under `not_identified`.
+pub fn to_text_marked(sets: &ParamSets, left_out: &LeftOut, header: &str) -> String {
     let mut s = String::new();
     for line in header.lines() {
         s.push_str(&format!("# {line}\n"));
@@ -63,6 +124,21 @@ pub fn to_text(sets: &ParamSets, header: &str) -> String {
         s.push_str(&format!("\n[tire.{tire}]\n"));
         for (p, v) in set {
             s.push_str(&format!("{} = {:e}  # {}\n", p.name(), v, p.unit()));
+        }
+        if let Some(out) = left_out.get(tire).filter(|o| !o.is_empty()) {
+            for (p, v, why) in out {
+                s.push_str(&format!(
+                    "# {} = {:e}  # {}; not identified: {why}\n",
+                    p.name(),
+                    v,
+                    p.unit()
+                ));
+            }
+            let names: Vec<String> = out
+                .iter()
+                .map(|(p, _, _)| format!("{:?}", p.name()))
+                .collect();
+            s.push_str(&format!("{NOT_IDENTIFIED} = [{}]\n", names.join(", ")));
         }
     }
     s

@@ -19,6 +19,16 @@ fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
     match n {
         NotIdentifiable::AtBound => "pinned at a bound".into(),
         NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
+        NotIdentifiable::Imprecise { rel_stderr } => format!(
+            "relative stderr {} % exceeds {} %: the data do not bound it",
+            sig(100.0 * rel_stderr),
+            100.0 * crate::calibrate::uncertainty::MAX_REL_STDERR
+        ),
+        NotIdentifiable::IntervalAtBound { upper } => format!(
+            "its 95 % interval reaches the {} bound{}",
+            if *upper { "upper" } else { "lower" },
+            if *upper { " or infinity" } else { "" }
+        ),
         NotIdentifiable::FlatCombination {
             singular_ratio,
             with,
@@ -112,6 +122,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "params": params,
             "correlation": corr,
             "warnings": tf.warnings,
+            "quality_warnings": crate::calibrate::quality::warnings(tf),
         });
         if let Some(r) = tf.status.reason() {
             t["reason"] = json!(r);
@@ -169,23 +180,34 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
     )
 }
 
-/// The identified sets as `params.toml` would hold them.
-pub fn param_sets(f: &ExperimentFit) -> ParamSets {
+/// The sets as `params.toml` holds them: per tire the identified inputs and the
+/// fixed ones (set by the experiment), and apart the free inputs the data did not
+/// identify, with the value the fit ended at and the reason.
+pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     let mut sets = ParamSets::new();
-    for tf in f.tires.iter().filter(|t| t.uncertainty.is_some()) {
+    let mut left_out = params::LeftOut::new();
+    for tf in f.tires.iter() {
+        let Some(u) = tf.uncertainty.as_ref() else {
+            continue;
+        };
         let mut s = BTreeMap::new();
+        let mut out = Vec::new();
         for (k, fp) in tf.free.iter().enumerate() {
-            s.insert(
-                fp.param,
-                tf.uncertainty.as_ref().expect("filtered").params[k].value,
-            );
+            let p = &u.params[k];
+            match &p.not_identifiable {
+                None => {
+                    s.insert(fp.param, p.value);
+                }
+                Some(n) => out.push((fp.param, p.value, reason_text(n, tf))),
+            }
         }
         for (p, v) in &tf.fixed {
             s.insert(*p, *v);
         }
         sets.insert(tf.tire.clone(), s);
+        left_out.insert(tf.tire.clone(), out);
     }
-    sets
+    (sets, left_out)
 }
 
 fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
@@ -324,10 +346,23 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
 }
 
 fn fmt(v: f64) -> String {
-    if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
-        format!("{v:.4}")
+    sig(v)
+}
+
+/// Significant digits shown for every number of a report (never fixed decimals).
+pub const SIGNIFICANT: i32 = 5;
+
+/// `v` with [`SIGNIFICANT`] significant digits: positional for 1e-3 ≤ |v| < 1e5,
+/// scientific otherwise (0.0012993, 75.063, 1.2993e-6).
+pub fn sig(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        format!("{v:.*}", (SIGNIFICANT - 1 - e).max(0) as usize)
     } else {
-        format!("{v:.4e}")
+        format!("{v:.*e}", (SIGNIFICANT - 1) as usize)
     }
 }
 
@@ -385,6 +420,9 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        for w in crate::calibrate::quality::warnings(tf) {
+            let _ = writeln!(md, "> **Warning: {w}.**\n");
+        }
         if let Some(u) = &tf.uncertainty {
             let _ = writeln!(md, "| statistic | value |\n|---|---|");
             let _ = writeln!(md, "| data / free inputs | {} / {} |", u.n_data, u.n_free);
@@ -543,13 +581,16 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
     let p = dir.join("fit.json");
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
-    let sets = param_sets(f);
+    let (sets, left_out) = param_sets(f);
     let p = dir.join("params.toml");
     let header = format!(
-        "Identified inputs of experiment `{}` (atiim fit), SI units; ready for `simulate --params`\nand an experiment's `fixed`. See report.md for which are identifiable.",
+        "Inputs of experiment `{}` (atiim fit), SI units: the identified ones and those the\nexperiment fixed; ready for `simulate --params` and an experiment's `fixed`. Inputs\nthe data did not identify are commented out with the reason and listed in\n`not_identified`; `fixed =` refuses such a file unless the experiment sets\n`fixed_allow_unidentified = true` (then those inputs are taken as the experiment says).",
         f.name
     );
-    write_atomic(&p, params::to_text(&sets, &header).as_bytes())?;
+    write_atomic(
+        &p,
+        params::to_text_marked(&sets, &left_out, &header).as_bytes(),
+    )?;
     out.push(p);
     let mut df = residual_table(f).map_err(|e| {
         IoError::in_file(
