@@ -622,3 +622,63 @@ fn a_fit_of_loads_in_kn_says_it_does_not_describe_its_data() {
         .is_empty());
     assert_identifiable_means_bounded(&j);
 }
+
+#[test]
+fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
+    let c = Camp::new("html");
+    let e = experiment_all_free(&c, "page", "");
+    assert_eq!(atiim(&["fit", e.to_str().unwrap()]).code, Some(0));
+    let dir = c.dir.join("page");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for words in [
+        "Fit statistics",
+        "data points (n_data)",
+        "degrees of freedom",
+        "best start: iterations, nfev, njev",
+        "value ± stderr (rel.) (init)",
+        "(init = 0.0010000)", // d's default start, 1e-3 m, with 5 significant digits
+        "<b>not identifiable</b>: no data depends on it",
+        "Campaign warnings",
+        "<h3>Starts</h3>",
+        "compare_B.svg",
+        "residual_grid_B.svg",
+    ] {
+        assert!(html.contains(words), "`{words}` missing from report.html");
+    }
+    // 45 forces and 45 thermocouple readings: 90 data, 4 free inputs, 86 degrees of
+    // freedom.
+    assert!(
+        html.contains("<td>degrees of freedom</td><td>86</td>"),
+        "{html}"
+    );
+    // One panel per (load, speed, ice temperature) condition of tire B's forces.
+    let mut conds: Vec<(String, String, String)> = c
+        .rows()
+        .into_iter()
+        .skip(1)
+        .map(|r| (r[LOAD].clone(), r[SPEED].clone(), r[ICE_TEMP].clone()))
+        .collect();
+    conds.sort();
+    conds.dedup();
+    let svg = std::fs::read_to_string(dir.join("compare_B.svg")).unwrap();
+    assert_eq!(svg.matches(" m/s, ice ").count(), conds.len(), "{conds:?}");
+    // The raw residual beside the weighted one: raw = predicted − measured, in N or K.
+    let csv = std::fs::read_to_string(dir.join("residuals.csv")).unwrap();
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    for l in csv.lines().skip(1) {
+        let f: Vec<f64> = l
+            .split(',')
+            .map(|v| v.parse().unwrap_or(f64::NAN))
+            .collect();
+        let (m, p, s, r, raw) = (
+            f[col("measured")],
+            f[col("predicted")],
+            f[col("sigma")],
+            f[col("residual")],
+            f[col("raw_residual")],
+        );
+        assert!((raw - (p - m)).abs() <= 1e-9 * m.abs().max(1.0), "{l}");
+        assert!((raw / s - r).abs() <= 1e-9 * r.abs().max(1.0), "{l}");
+    }
+}

@@ -223,6 +223,13 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
             "summary.md"
         };
         let link = rel(reports, &e.dir.join(main));
+        // The HTML index links a fit's report.html (pictures in a browser) where it exists.
+        let html_main = if e.kind == "fit" && e.dir.join("report.html").is_file() {
+            "report.html"
+        } else {
+            main
+        };
+        let html_link = rel(reports, &e.dir.join(html_main));
         let ident: Vec<String> = if e.kind == "fit" {
             fit_summary(&e.dir)
                 .into_iter()
@@ -241,12 +248,12 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<(), CliError> {
         );
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td><a href=\"{}\">{main}</a></td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td><a href=\"{}\">{html_main}</a></td></tr>",
             esc(&e.experiment),
             e.kind,
             esc(&e.status),
             ident.iter().map(|s| esc(s)).collect::<Vec<_>>().join("<br>"),
-            esc(&link)
+            esc(&html_link)
         );
     }
     html.push_str("</table>\n");

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
+pub(crate) fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
     match n {
         NotIdentifiable::AtBound => "pinned at a bound".into(),
         NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
@@ -174,6 +174,8 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
             Column::new("predicted".into(), n(|r| r.1.predicted)),
             Column::new("sigma".into(), n(|r| r.1.sigma)),
             Column::new("residual".into(), n(|r| r.1.residual)),
+            // Raw residual in the quantity's unit (N for forces, K for thermocouples)
+            Column::new("raw_residual".into(), n(|r| r.1.predicted - r.1.measured)),
             Column::new("wet_fraction".into(), n(|r| r.1.wet_fraction)),
             Column::new("film_regime".into(), s(|r| r.1.film_regime.clone())),
         ],
@@ -605,5 +607,6 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
     write_atomic(&p, md.as_bytes())?;
     out.push(p);
     out.extend(pictures.iter().map(|n| dir.join(n)));
+    out.extend(super::html::write_html(f, dir, &pictures)?);
     Ok(out)
 }

@@ -2,6 +2,7 @@
 
 pub mod fields;
 pub mod fit;
+pub mod html;
 pub mod plot;
 pub mod provenance;
 pub mod sensitivity;

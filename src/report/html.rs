@@ -1,0 +1,495 @@
+//! `report.html` of a fit: what a calibrator expects of lmfit's `fit_report` and
+//! SciPy's result, in a page that opens from disk — warnings first, the statistics
+//! (method, n_data / n_free / dof, χ², cost, nfev / njev), the parameter table
+//! (`value ± stderr (pct) (init = …)`, bounds and the active side, identifiability),
+//! fixed inputs, correlations, the per-start table, and pictures: a fit-and-compare
+//! grid with one panel per condition (load × speed × ice temperature: measured
+//! |F_x|/F_z with ±σ error bars and the model over slip), residuals against slip,
+//! speed, ice temperature and load, and the profiles.
+
+use super::fit::{reason_text, sig};
+use crate::calibrate::fit::{ExperimentFit, ResidualRow, TireFit};
+use crate::calibrate::quality;
+use crate::io::atomic::write_atomic;
+use crate::io::IoError;
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// One condition (load N, speed m/s, ice °C) and its force rows, sorted by slip.
+type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
+
+/// The conditions of a tire's force tests.
+fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
+    let mut out: Vec<Condition<'_>> = Vec::new();
+    for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
+        let key = (r.load, r.speed, r.ice_temp_c);
+        match out.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, rows)) => rows.push(r),
+            None => out.push((key, vec![r])),
+        }
+    }
+    for (_, rows) in &mut out {
+        rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
+    }
+    out.sort_by(|a, b| {
+        (a.0 .1, a.0 .0, a.0 .2)
+            .partial_cmp(&(b.0 .1, b.0 .0, b.0 .2))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    out
+}
+
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+    (lo - 0.06 * span, hi + 0.06 * span)
+}
+
+/// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test.
+fn compare_grid_svg(tf: &TireFit) -> DrawResult<String> {
+    let conds = conditions(tf);
+    let n = conds.len().max(1);
+    let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
+    let rows = n.div_ceil(cols);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (cols as u32 * 330, rows as u32 * 270))
+            .into_drawing_area();
+        root.fill(&WHITE)?;
+        for (panel, (key, rs)) in root.split_evenly((rows, cols)).iter().zip(&conds) {
+            let ys = rs.iter().flat_map(|r| {
+                [
+                    (r.measured - r.sigma) / r.load,
+                    (r.measured + r.sigma) / r.load,
+                    r.predicted / r.load,
+                ]
+            });
+            let (ylo, yhi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                (a.min(y), b.max(y))
+            });
+            let (xlo, xhi) = rs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+                    (a.min(r.slip), b.max(r.slip))
+                });
+            let (xlo, xhi) = padded(xlo, xhi);
+            let (ylo, yhi) = padded(ylo.min(0.0), yhi);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    // The condition as the campaign states it (no padding digits).
+                    format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
+                    ("sans-serif", 14),
+                )
+                .margin(8)
+                .x_label_area_size(32)
+                .y_label_area_size(48)
+                .build_cartesian_2d(xlo..xhi, ylo..yhi)?;
+            chart
+                .configure_mesh()
+                .x_desc("slip s")
+                .y_desc("|F_x| / F_z")
+                .label_style(("sans-serif", 11))
+                .draw()?;
+            // ±σ bars, then the measured points on them.
+            chart.draw_series(rs.iter().map(|r| {
+                PathElement::new(
+                    vec![
+                        (r.slip, (r.measured - r.sigma) / r.load),
+                        (r.slip, (r.measured + r.sigma) / r.load),
+                    ],
+                    BLUE.stroke_width(2),
+                )
+            }))?;
+            chart
+                .draw_series(
+                    rs.iter()
+                        .map(|r| Circle::new((r.slip, r.measured / r.load), 3, BLUE.filled())),
+                )?
+                .label("measured ± σ")
+                .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
+            chart
+                .draw_series(LineSeries::new(
+                    rs.iter().map(|r| (r.slip, r.predicted / r.load)),
+                    RED.stroke_width(2),
+                ))?
+                .label("model")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK.mix(0.3))
+                .label_font(("sans-serif", 11))
+                .draw()?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// Weighted residuals against slip, speed, ice temperature and load.
+fn residual_grid_svg(tf: &TireFit) -> DrawResult<String> {
+    type Axis = (&'static str, fn(&ResidualRow) -> f64);
+    let axes: [Axis; 4] = [
+        ("slip s", |r| r.slip),
+        ("speed V (m/s)", |r| r.speed),
+        ("ice temperature (°C)", |r| r.ice_temp_c),
+        ("load F_z (kN)", |r| r.load / 1e3),
+    ];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (2 * 380, 2 * 270)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (rlo, rhi) = tf.residuals.iter().fold((-1.0f64, 1.0f64), |(a, b), r| {
+            (a.min(r.residual), b.max(r.residual))
+        });
+        let (rlo, rhi) = padded(rlo, rhi);
+        for (panel, (name, x)) in root.split_evenly((2, 2)).iter().zip(axes) {
+            let (xlo, xhi) = tf
+                .residuals
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+                    (a.min(x(r)), b.max(x(r)))
+                });
+            let (xlo, xhi) = padded(xlo, xhi);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("residuals against {name}"), ("sans-serif", 14))
+                .margin(8)
+                .x_label_area_size(32)
+                .y_label_area_size(44)
+                .build_cartesian_2d(xlo..xhi, rlo..rhi)?;
+            chart
+                .configure_mesh()
+                .x_desc(name)
+                .y_desc("(pred − meas)/σ")
+                .label_style(("sans-serif", 11))
+                .draw()?;
+            chart.draw_series(LineSeries::new([(xlo, 0.0), (xhi, 0.0)], BLACK.mix(0.4)))?;
+            for (q, colour) in [("fx_N", BLUE), ("dT_C", RED)] {
+                chart.draw_series(
+                    tf.residuals
+                        .iter()
+                        .filter(|r| r.quantity == q)
+                        .map(|r| Circle::new((x(r), r.residual), 3, colour.filled())),
+                )?;
+            }
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+fn table(html: &mut String, head: &[&str], rows: &[Vec<String>]) {
+    html.push_str("<table><tr>");
+    for h in head {
+        let _ = write!(html, "<th>{}</th>", esc(h));
+    }
+    html.push_str("</tr>\n");
+    for r in rows {
+        html.push_str("<tr>");
+        for c in r {
+            let _ = write!(html, "<td>{c}</td>");
+        }
+        html.push_str("</tr>\n");
+    }
+    html.push_str("</table>\n");
+}
+
+fn warnings(html: &mut String, title: &str, ws: &[String]) {
+    if ws.is_empty() {
+        return;
+    }
+    let _ = write!(html, "<div class=\"warn\"><b>{}</b><ul>", esc(title));
+    for w in ws {
+        let _ = write!(html, "<li>{}</li>", esc(w));
+    }
+    html.push_str("</ul></div>\n");
+}
+
+fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut String) {
+    let _ = writeln!(
+        html,
+        "<section><h2>Tire {}</h2><p>Status: <b>{}</b>{}</p>",
+        esc(&tf.tire),
+        tf.status.name(),
+        tf.status
+            .reason()
+            .map(|r| format!(" ({})", esc(r)))
+            .unwrap_or_default()
+    );
+    warnings(
+        html,
+        "The fit does not describe its data",
+        &quality::warnings(tf),
+    );
+    let best = tf.best_run();
+    if let Some(u) = &tf.uncertainty {
+        let dof = u.n_data.saturating_sub(u.n_free);
+        let stats: Vec<Vec<String>> = [
+            (
+                "method",
+                format!(
+                    "bounded Levenberg–Marquardt (steps as box-constrained QPs), {} start(s): the first at init, the others over the bounds; loss {}",
+                    tf.runs.len(),
+                    f.loss.name()
+                ),
+            ),
+            ("data points (n_data)", u.n_data.to_string()),
+            ("free inputs (n_free)", u.n_free.to_string()),
+            ("degrees of freedom", dof.to_string()),
+            ("χ²", sig(u.chi2)),
+            ("reduced χ²", sig(u.reduced_chi2)),
+            ("cost of the best start (½ Σ ρ(r²))", sig(best.cost)),
+            ("AIC / BIC", format!("{} / {}", sig(u.aic), sig(u.bic))),
+            (
+                "condition number (column-normalised J)",
+                sig(u.condition_number),
+            ),
+            (
+                "best start: iterations, nfev, njev",
+                format!(
+                    "{}, {}, {}",
+                    best.iterations, best.evaluations, best.jacobians
+                ),
+            ),
+            (
+                "starts at the best cost",
+                format!("{} of {}", tf.starts_at_best(), tf.runs.len()),
+            ),
+            (
+                "covariance",
+                if u.scale_covar {
+                    "scaled by the reduced χ² (lmfit's default)".into()
+                } else {
+                    "not scaled".into()
+                },
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| vec![esc(k), esc(&v)])
+        .collect();
+        html.push_str("<h3>Fit statistics</h3>\n");
+        table(html, &["statistic", "value"], &stats);
+        let truth = f.truth.get(&tf.tire);
+        let mut rows = Vec::new();
+        for (k, fp) in tf.free.iter().enumerate() {
+            let p = &u.params[k];
+            let spec = &tf.specs[k];
+            let value = match p.stderr {
+                Some(s) => format!(
+                    "{} ± {} ({} %) (init = {})",
+                    sig(p.value),
+                    sig(s),
+                    sig(100.0 * s / p.value.abs()),
+                    sig(tf.starts_si[k])
+                ),
+                None => format!("{} (init = {})", sig(p.value), sig(tf.starts_si[k])),
+            };
+            let side = if !p.at_bound {
+                "—"
+            } else if (p.value - spec.min).abs() <= (spec.max - p.value).abs() {
+                "lower"
+            } else {
+                "upper"
+            };
+            let prof =
+                tf.profiles
+                    .iter()
+                    .find(|q| q.param == fp.param)
+                    .map_or("—".to_string(), |q| {
+                        format!(
+                            "[{}, {}]",
+                            q.ci95.0.map_or("…".into(), sig),
+                            q.ci95.1.map_or("…".into(), sig)
+                        )
+                    });
+            let mut row = vec![
+                format!("{} ({})", esc(fp.param.name()), esc(fp.param.unit())),
+                esc(&value),
+                format!("[{}, {}]", sig(spec.min), sig(spec.max)),
+                side.to_string(),
+                p.ci95
+                    .map_or("—".into(), |(a, b)| format!("[{}, {}]", sig(a), sig(b))),
+                prof,
+                match &p.not_identifiable {
+                    None => "identifiable".into(),
+                    Some(n) => format!("<b>not identifiable</b>: {}", esc(&reason_text(n, tf))),
+                },
+            ];
+            if let Some(t) = truth {
+                row.push(t.get(&fp.param).map_or("—".into(), |v| sig(*v)));
+            }
+            rows.push(row);
+        }
+        let mut head = vec![
+            "input",
+            "value ± stderr (rel.) (init)",
+            "bounds",
+            "at bound",
+            "95 % interval",
+            "profile 95 %",
+            "identifiability",
+        ];
+        if truth.is_some() {
+            head.push("truth");
+        }
+        html.push_str("<h3>Free inputs</h3>\n");
+        table(html, &head, &rows);
+        if !tf.fixed.is_empty() {
+            html.push_str("<h3>Fixed inputs</h3>\n");
+            let rows: Vec<Vec<String>> = tf
+                .fixed
+                .iter()
+                .map(|(p, v)| vec![format!("{} ({})", esc(p.name()), esc(p.unit())), sig(*v)])
+                .collect();
+            table(
+                html,
+                &[
+                    "input",
+                    "value (the experiment's, its fixed file's or the compound's)",
+                ],
+                &rows,
+            );
+        }
+        let id: Vec<usize> = (0..tf.free.len())
+            .filter(|&k| u.params[k].not_identifiable.is_none())
+            .collect();
+        if id.len() > 1 {
+            html.push_str("<h3>Correlations (identifiable inputs)</h3>\n");
+            let mut head = vec![""];
+            head.extend(id.iter().map(|&k| tf.free[k].param.name()));
+            let rows: Vec<Vec<String>> = id
+                .iter()
+                .map(|&a| {
+                    let mut r = vec![esc(tf.free[a].param.name())];
+                    r.extend(id.iter().map(|&b| {
+                        u.correlation[a][b].map_or("—".into(), |c| format!("{c:+.3}"))
+                    }));
+                    r
+                })
+                .collect();
+            table(html, &head, &rows);
+        }
+    }
+    html.push_str("<h3>Starts</h3>\n");
+    let names: Vec<&str> = tf.free.iter().map(|f| f.param.name()).collect();
+    let rows: Vec<Vec<String>> = tf
+        .runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let start: Vec<String> = tf
+                .free
+                .iter()
+                .zip(&r.start)
+                .map(|(f, z)| sig(f.transform.to_param(*z)))
+                .collect();
+            vec![
+                format!("{}{}", i + 1, if i == tf.best { " (best)" } else { "" }),
+                esc(&start.join(", ")),
+                sig(r.cost),
+                esc(r.status.name()),
+                r.iterations.to_string(),
+                r.evaluations.to_string(),
+                r.jacobians.to_string(),
+            ]
+        })
+        .collect();
+    let start_head = format!("start ({})", names.join(", "));
+    table(
+        html,
+        &[
+            "#",
+            &start_head,
+            "final cost",
+            "status",
+            "iterations",
+            "nfev",
+            "njev",
+        ],
+        &rows,
+    );
+    warnings(html, "Fit warnings", &tf.warnings);
+    for p in pictures {
+        let _ = writeln!(
+            html,
+            "<figure><a href=\"{0}\"><img src=\"{0}\" alt=\"{0}\"></a></figure>",
+            esc(p)
+        );
+    }
+    html.push_str("</section>\n");
+}
+
+/// Writes `report.html` and its two grids per tire into `dir`; `profiles` are the
+/// profile pictures already there. Returns the paths written.
+pub fn write_html(
+    f: &ExperimentFit,
+    dir: &Path,
+    profiles: &[String],
+) -> Result<Vec<PathBuf>, IoError> {
+    let mut written = Vec::new();
+    let mut html =
+        String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
+    let _ = write!(
+        html,
+        "<title>Fit report: {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;vertical-align:top;text-align:left}}.warn{{background:#fff3cd;border:1px solid #e0b400;padding:0.5em 1em;margin:1em 0}}img{{max-width:100%;border:1px solid #eee}}figure{{margin:1em 0}}</style></head><body>\n",
+        esc(&f.name)
+    );
+    let _ = writeln!(
+        html,
+        "<h1>Fit report: {}</h1>\n<p>Campaign <code>{}</code>{}; loss <code>{}</code>; film <code>{}</code>. Fitted speeds {}–{} m/s: predictions outside that range extrapolate (docs/model.md §9). The same results as tables: <a href=\"report.md\">report.md</a>, <a href=\"fit.json\">fit.json</a>, <a href=\"residuals.csv\">residuals.csv</a>, <a href=\"params.toml\">params.toml</a>.</p>",
+        esc(&f.name),
+        esc(&f.campaign),
+        if f.synthetic { " (<b>synthetic</b>: truth beside the fit)" } else { "" },
+        f.loss.name(),
+        match f.film {
+            crate::io::experiment::FilmChoice::Approx => "approx",
+            _ => "ode",
+        },
+        sig(f.speed_range.0),
+        sig(f.speed_range.1)
+    );
+    warnings(&mut html, "Campaign warnings", &f.campaign_warnings);
+    let draw = |r: DrawResult<String>, p: &Path| {
+        r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
+    };
+    for tf in &f.tires {
+        let mut pics = Vec::new();
+        if !tf.residuals.is_empty() {
+            for (name, svg) in [
+                (format!("compare_{}.svg", tf.tire), compare_grid_svg(tf)),
+                (
+                    format!("residual_grid_{}.svg", tf.tire),
+                    residual_grid_svg(tf),
+                ),
+            ] {
+                let p = dir.join(&name);
+                write_atomic(&p, draw(svg, &p)?.as_bytes())?;
+                written.push(p);
+                pics.push(name);
+            }
+        }
+        pics.extend(
+            profiles
+                .iter()
+                .filter(|p| p.starts_with(&format!("profile_{}_", tf.tire)))
+                .cloned(),
+        );
+        tire_section(f, tf, &pics, &mut html);
+    }
+    html.push_str(
+        "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n</body></html>\n",
+    );
+    let p = dir.join("report.html");
+    write_atomic(&p, html.as_bytes())?;
+    written.push(p);
+    Ok(written)
+}
