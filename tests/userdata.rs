@@ -682,3 +682,41 @@ fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
         assert!((raw / s - r).abs() <= 1e-9 * r.abs().max(1.0), "{l}");
     }
 }
+
+#[test]
+fn small_cli_items_shard_usage_closed_pipe_and_one_tire() {
+    // `--shard 3/2` is bad usage: the argument parser refuses it (exit 2), naming it.
+    let s = atiim(&[
+        "sensitivity",
+        root()
+            .join("experiments/compound-sensitivity.toml")
+            .to_str()
+            .unwrap(),
+        "--shard",
+        "3/2",
+    ]);
+    assert_eq!(s.code, Some(2), "{}", s.stderr);
+    assert!(
+        s.stderr.contains("--shard") && s.stderr.contains("3/2"),
+        "{}",
+        s.stderr
+    );
+    // A closed pipe ends the program as it ends other tools (SIGPIPE), not by a
+    // panic (exit 101).
+    use std::os::unix::process::ExitStatusExt;
+    let c = Camp::new("pipe");
+    // Both outputs go to a pipe whose reading end is already closed, so the first
+    // write fails.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let status = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["validate", c.dir.to_str().unwrap()])
+        .stdout(writer.try_clone().unwrap())
+        .stderr(writer)
+        .status()
+        .unwrap();
+    assert_eq!(status.signal(), Some(13), "ended by SIGPIPE: {status:?}");
+    // One tire is "1 tire".
+    let f = fit(&c);
+    assert!(f.stderr.contains(": 1 tire in "), "{}", f.stderr);
+}

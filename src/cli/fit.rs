@@ -40,9 +40,10 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     let written = write_fit_report(&fit, &out)?;
     eprintln!(
-        "fit {}: {} tires in {:.2} s on {} thread(s); wrote {} files to {}",
+        "fit {}: {} tire{} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,
         fit.tires.len(),
+        if fit.tires.len() == 1 { "" } else { "s" },
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
         written.len(),

@@ -20,7 +20,7 @@ pub struct SensitivityArgs {
     /// The experiment file with a [sensitivity] table
     pub experiment: PathBuf,
     /// Evaluate slice I of N of the Sobol rows (e.g. 2/8) and write it to OUT/shards
-    #[arg(long, conflicts_with = "merge")]
+    #[arg(long, conflicts_with = "merge", value_parser = shard_arg)]
     pub shard: Option<String>,
     /// Combine the slices in OUT/shards into the results
     #[arg(long)]
@@ -28,6 +28,14 @@ pub struct SensitivityArgs {
     /// Output folder (default: the table's `out`)
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// `--shard` checked by the argument parser, so that `--shard 3/2` is a usage error
+/// (exit 2) naming the flag.
+fn shard_arg(s: &str) -> Result<String, String> {
+    parse_shard(s)
+        .map(|_| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), CliError> {

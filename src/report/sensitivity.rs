@@ -2,7 +2,7 @@
 //! tables (CSV + Parquet), bar charts of the indices with their intervals, the
 //! curves, and `summary.md`.
 
-use super::plot::{bars_svg, xy_svg, BarGroup, Series};
+use super::plot::{bars_svg, BarGroup};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::SensitivitySpec;
@@ -11,6 +11,69 @@ use crate::sensitivity::{Study, StudyResult};
 use polars::prelude::{Column, DataFrame};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// One panel per output, each with its own y-axis (μ values and the wet fraction
+/// differ by orders of magnitude), stacked over the same x-axis. Non-finite points
+/// are left out.
+fn curves_svg(
+    title: &str,
+    x_label: &str,
+    panels: &[(&str, Vec<(f64, f64)>)],
+) -> Result<String, Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+    let n = panels.len().max(1);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (640, 60 + 200 * n as u32)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let root = root.titled(title, ("sans-serif", 16))?;
+        for (k, (area, (name, pts))) in root.split_evenly((n, 1)).iter().zip(panels).enumerate() {
+            let pts: Vec<(f64, f64)> = pts
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
+            let fold = |f: fn(&(f64, f64)) -> f64| {
+                pts.iter()
+                    .map(f)
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    })
+            };
+            let (x0, x1) = fold(|p| p.0);
+            let (y0, y1) = fold(|p| p.1);
+            let pad = |a: f64, b: f64| {
+                if !(a.is_finite() && b.is_finite()) {
+                    (0.0, 1.0)
+                } else if b > a {
+                    (a - 0.05 * (b - a), b + 0.05 * (b - a))
+                } else {
+                    let h = a.abs().max(1e-12) * 0.05;
+                    (a - h, a + h)
+                }
+            };
+            let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(y0, y1));
+            let mut chart = ChartBuilder::on(area)
+                .margin(6)
+                .x_label_area_size(30)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, y0..y1)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(*name)
+                .label_style(("sans-serif", 11))
+                .draw()?;
+            chart.draw_series(LineSeries::new(
+                pts.iter().copied(),
+                Palette99::pick(k).stroke_width(2),
+            ))?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
 
 fn df(dir: &Path, name: &str, cols: Vec<Column>) -> Result<DataFrame, IoError> {
     let h = cols.first().map_or(0, |c| c.len());
@@ -148,31 +211,29 @@ pub fn write_sensitivity(
             pictures.push(name);
         }
         for (j, (xs, ys)) in r.curves.iter().enumerate() {
-            let series: Vec<Series> = s
+            let panels: Vec<(&str, Vec<(f64, f64)>)> = s
                 .outputs
                 .iter()
                 .enumerate()
-                .map(|(k, o)| Series {
-                    name: o.name().into(),
-                    points: xs.iter().zip(ys).map(|(x, y)| (*x, y[k])).collect(),
-                    markers: false,
-                    colour: k,
+                .map(|(k, o)| {
+                    (
+                        o.name(),
+                        xs.iter().zip(ys).map(|(x, y)| (*x, y[k])).collect(),
+                    )
                 })
                 .collect();
             let (param, ..) = s.ranges[j];
             let name = format!("curve_{}_{}.svg", s.tire, param.name());
             let p = dir.join(&name);
             let svg = draw(
-                xy_svg(
+                curves_svg(
                     &format!(
                         "Tire {}: outputs against {} (others at base)",
                         s.tire,
                         param.name()
                     ),
                     &format!("{} ({})", param.name(), param.unit()),
-                    "output",
-                    &series,
-                    None,
+                    &panels,
                 ),
                 &p,
             )?;
