@@ -519,6 +519,12 @@ fn params_toml_holds_only_identified_values_and_fixed_refuses_the_rest() {
             "{name}"
         );
     }
+    // The covariance (SI) of the inputs with a stderr: here d alone, var = stderr².
+    let d = &j["tires"]["B"]["params"]["d"];
+    let var = j["tires"]["B"]["covariance"]["d"]["d"].as_f64().unwrap();
+    let se = d["stderr"].as_f64().unwrap();
+    assert!((var - se * se).abs() <= 1e-12 * se * se, "{var} vs {se}²");
+    assert!(j["tires"]["B"]["covariance"].get("f").is_none());
     let text = std::fs::read_to_string(c.dir.join("all/params.toml")).unwrap();
     let table: toml::Table = toml::from_str(&text).unwrap();
     let b = table["tire"]["B"].as_table().unwrap();
@@ -621,6 +627,10 @@ fn a_fit_of_loads_in_kn_says_it_does_not_describe_its_data() {
         .unwrap()
         .is_empty());
     assert_identifiable_means_bounded(&j);
+    // d goes to its lower bound to raise μ_dry ∝ 1/d as far as it can: the active side.
+    let d = &j["tires"]["B"]["params"]["d"];
+    assert_eq!(d["at_bound"], serde_json::Value::Bool(true));
+    assert_eq!(d["bound_side"], "lower");
 }
 
 #[test]
@@ -716,6 +726,39 @@ fn small_cli_items_shard_usage_closed_pipe_and_one_tire() {
         .status()
         .unwrap();
     assert_eq!(status.signal(), Some(13), "ended by SIGPIPE: {status:?}");
+    // simulate --load in kN: a warning (exit 0) naming the likely unit.
+    let map = c.dir.join(c.cell(3, MAP));
+    let sim = atiim(&[
+        "simulate",
+        "--map",
+        map.to_str().unwrap(),
+        "--compounds",
+        root()
+            .join("datasets/materials/compounds.toml")
+            .to_str()
+            .unwrap(),
+        "--tire",
+        "B",
+        "--speed",
+        "0.06",
+        "--slip",
+        "-0.02",
+        "--ice-temp",
+        "-10",
+        "--f",
+        "0.1",
+        "--d",
+        "1.3e-3",
+        "--load",
+        "5.6",
+    ]);
+    assert_eq!(sim.code, Some(0), "{}", sim.stderr);
+    assert!(
+        sim.stderr
+            .contains("likely a unit slip: --load recorded in kN?"),
+        "{}",
+        sim.stderr
+    );
     // One tire is "1 tire".
     let f = fit(&c);
     assert!(f.stderr.contains(": 1 tire in "), "{}", f.stderr);

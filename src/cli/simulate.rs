@@ -138,11 +138,20 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             )));
         }
         let mismatch = (load_raw - fz).abs() / fz;
-        if mismatch > 0.10 {
+        if mismatch > crate::io::checks::DEFAULT_LOAD_TOLERANCE {
+            let guesses = crate::io::checks::likely_unit_slips(load_raw / fz, export.unit.name)
+                .into_iter()
+                .map(|g| g.replace("load_N", "--load"))
+                .collect::<Vec<_>>();
             warnings.push(format!(
-                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}",
+                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}{}",
                 a.map.display(),
                 100.0 * mismatch,
+                if guesses.is_empty() {
+                    String::new()
+                } else {
+                    format!("; likely a unit slip: {}", guesses.join(" or "))
+                },
                 if a.scale_to_load {
                     "; rescaled to the load"
                 } else {

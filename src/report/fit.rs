@@ -72,6 +72,11 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             if let Some((lo, hi)) = u.and_then(|u| u.ci95) {
                 o["ci95"] = json!([lo, hi]);
             }
+            if let Some(u) = u.filter(|u| u.at_bound) {
+                // The active side: the bound the value sits on.
+                let lower = (u.value - spec.min).abs() <= (spec.max - u.value).abs();
+                o["bound_side"] = json!(if lower { "lower" } else { "upper" });
+            }
             if let Some(n) = u.and_then(|u| u.not_identifiable.as_ref()) {
                 o["not_identifiable_reason"] = json!(reason_text(n, tf));
             }
@@ -103,6 +108,29 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
                 corr.insert(fa.param.name().to_string(), Value::Object(row));
             }
         }
+        // Covariance of the inputs that have a standard error, in their SI units:
+        // cov_ab = ρ_ab σ_a σ_b (first order in the log-space inputs' values).
+        let mut cov = Map::new();
+        if let Some(u) = unc {
+            for (a, fa) in tf.free.iter().enumerate() {
+                let mut row = Map::new();
+                for (b, fb) in tf.free.iter().enumerate() {
+                    let c = if a == b {
+                        u.params[a].stderr.map(|s| s * s)
+                    } else {
+                        u.correlation[a][b]
+                            .zip(u.params[a].stderr.zip(u.params[b].stderr))
+                            .map(|(r, (sa, sb))| r * sa * sb)
+                    };
+                    if let Some(c) = c {
+                        row.insert(fb.param.name().to_string(), json!(c));
+                    }
+                }
+                if !row.is_empty() {
+                    cov.insert(fa.param.name().to_string(), Value::Object(row));
+                }
+            }
+        }
         let at_best = tf.starts_at_best();
         let mut t = json!({
             "status": tf.status.name(),
@@ -121,6 +149,8 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "starts_at_best": at_best,
             "params": params,
             "correlation": corr,
+            "covariance": cov,
+            "cost": best.cost,
             "warnings": tf.warnings,
             "quality_warnings": crate::calibrate::quality::warnings(tf),
         });
