@@ -142,6 +142,30 @@ fn atiim(args: &[&str]) -> Run {
     }
 }
 
+/// `atiim simulate` on the map of tests.csv line `line`, tire B at 0.06 m/s, 10 %
+/// braking slip, −10 °C ice, with `extra` flags.
+fn simulate(c: &Camp, line: usize, extra: &[&str]) -> Run {
+    let map = c.dir.join(c.cell(line, MAP));
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let mut args = vec![
+        "simulate",
+        "--map",
+        map.to_str().unwrap(),
+        "--compounds",
+        compounds.to_str().unwrap(),
+        "--tire",
+        "B",
+        "--speed",
+        "0.06",
+        "--slip",
+        "-0.1",
+        "--ice-temp",
+        "-10",
+    ];
+    args.extend_from_slice(extra);
+    atiim(&args)
+}
+
 fn validate(c: &Camp) -> Run {
     atiim(&["validate", c.dir.to_str().unwrap()])
 }
@@ -571,29 +595,13 @@ fn params_toml_holds_only_identified_values_and_fixed_refuses_the_rest() {
         serde_json::Value::Bool(false)
     );
     // simulate --params with that file names f as given nowhere rather than using a start.
-    let map = c.dir.join(c.cell(2, MAP));
-    let s = atiim(&[
-        "simulate",
-        "--map",
-        map.to_str().unwrap(),
-        "--compounds",
-        root()
-            .join("datasets/materials/compounds.toml")
-            .to_str()
-            .unwrap(),
-        "--tire",
-        "B",
-        "--speed",
-        "0.06",
-        "--slip",
-        "-0.1",
-        "--ice-temp",
-        "-1",
-        "--params",
-        c.dir.join("all/params.toml").to_str().unwrap(),
-    ]);
+    let s = simulate(
+        &c,
+        2,
+        &["--params", c.dir.join("all/params.toml").to_str().unwrap()],
+    );
     assert_eq!(s.code, Some(1), "{}", s.stderr);
-    assert!(s.stderr.contains("f"), "{}", s.stderr);
+    assert!(s.stderr.contains("input `f` is not given"), "{}", s.stderr);
 }
 
 #[test]
@@ -727,31 +735,7 @@ fn small_cli_items_shard_usage_closed_pipe_and_one_tire() {
         .unwrap();
     assert_eq!(status.signal(), Some(13), "ended by SIGPIPE: {status:?}");
     // simulate --load in kN: a warning (exit 0) naming the likely unit.
-    let map = c.dir.join(c.cell(3, MAP));
-    let sim = atiim(&[
-        "simulate",
-        "--map",
-        map.to_str().unwrap(),
-        "--compounds",
-        root()
-            .join("datasets/materials/compounds.toml")
-            .to_str()
-            .unwrap(),
-        "--tire",
-        "B",
-        "--speed",
-        "0.06",
-        "--slip",
-        "-0.02",
-        "--ice-temp",
-        "-10",
-        "--f",
-        "0.1",
-        "--d",
-        "1.3e-3",
-        "--load",
-        "5.6",
-    ]);
+    let sim = simulate(&c, 3, &["--f", "0.1", "--d", "1.3e-3", "--load", "5.6"]);
     assert_eq!(sim.code, Some(0), "{}", sim.stderr);
     assert!(
         sim.stderr
