@@ -651,6 +651,8 @@ fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
     for words in [
         "Fit statistics",
         "data points (n_data)",
+        "tolerances and settings",
+        "ftol = ",
         "degrees of freedom",
         "best start: iterations, nfev, njev",
         "value ± stderr (rel.) (init)",

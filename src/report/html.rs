@@ -242,6 +242,15 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
                     f.loss.name()
                 ),
             ),
+            (
+                "tolerances and settings",
+                tf.settings
+                    .describe()
+                    .into_iter()
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
             ("data points (n_data)", u.n_data.to_string()),
             ("free inputs (n_free)", u.n_free.to_string()),
             ("degrees of freedom", dof.to_string()),
