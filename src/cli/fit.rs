@@ -36,11 +36,15 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let started = std::time::Instant::now();
     let progress = |tire: &str, stage: &str| eprintln!("fit {}: tire {tire}: {stage}", exp.name);
     let fit = fit_experiment(&exp, &progress)?;
+    for w in &fit.campaign_warnings {
+        eprintln!("{w}");
+    }
     let written = write_fit_report(&fit, &out)?;
     eprintln!(
-        "fit {}: {} tires in {:.2} s on {} thread(s); wrote {} files to {}",
+        "fit {}: {} tire{} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,
         fit.tires.len(),
+        if fit.tires.len() == 1 { "" } else { "s" },
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
         written.len(),
@@ -59,6 +63,9 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 .unwrap_or_default(),
             u.map_or("—".into(), |u| format!("{:.3}", u.reduced_chi2))
         );
+        for w in crate::calibrate::quality::warnings(t) {
+            println!("  warning: {w}");
+        }
         if let Some(u) = u {
             for (k, f) in t.free.iter().enumerate() {
                 let p = &u.params[k];

@@ -1,7 +1,7 @@
-//! `atiim simulate`: the forward model on one map (interfaces.md).
+//! `atiim simulate`: the forward model on one map (docs/formats.md).
 //!
 //! Each input comes from its flag, else `--params`, else the compound's
-//! `[roughness]`, else the spec's default, else it is an error that names it.
+//! `[roughness]`, else the model's default, else it is an error that names it.
 
 use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
@@ -138,11 +138,21 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             )));
         }
         let mismatch = (load_raw - fz).abs() / fz;
-        if mismatch > 0.10 {
+        if mismatch > crate::io::checks::plausibility::DEFAULT_LOAD_TOLERANCE {
+            let guesses =
+                crate::io::checks::plausibility::likely_unit_slips(load_raw / fz, export.unit.name)
+                    .into_iter()
+                    .map(|g| g.replace("load_N", "--load"))
+                    .collect::<Vec<_>>();
             warnings.push(format!(
-                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}",
+                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}{}",
                 a.map.display(),
                 100.0 * mismatch,
+                if guesses.is_empty() {
+                    String::new()
+                } else {
+                    format!("; likely a unit slip: {}", guesses.join(" or "))
+                },
                 if a.scale_to_load {
                     "; rescaled to the load"
                 } else {
@@ -229,7 +239,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         if let Some(m) = out.max_i_m.filter(|m| *m > APPROX_I_M_LIMIT) {
             warnings.push(format!(
                 "wet cells reach I_m = {m:.3} > {APPROX_I_M_LIMIT}, beyond the range where the \
-                 closed-form film follows Eq. 10 closely (model.md §5): --film ode is the reference"
+                 closed-form film follows Eq. 10 closely (docs/model.md §5): --film ode is the reference"
             ));
         }
     }

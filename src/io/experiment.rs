@@ -1,5 +1,5 @@
 //! An experiment file: which campaign, which tires, which inputs are free, and how
-//! to fit them (interfaces.md "An experiment").
+//! to fit them (docs/formats.md "An experiment").
 //!
 //! ```toml
 //! name = "outdoor"
@@ -48,6 +48,7 @@ struct ExperimentToml {
     tires: Option<Vec<String>>,
     out: Option<String>,
     fixed: Option<String>,
+    fixed_allow_unidentified: Option<bool>,
     model: Option<ModelToml>,
     #[serde(default)]
     parameters: BTreeMap<String, Spanned<ParamToml>>,
@@ -242,7 +243,7 @@ impl Loss {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParamSpec {
     pub param: Param,
-    /// Start (None: the compound's or spec's value)
+    /// Start (None: the compound's or the model's default)
     pub init: Option<f64>,
     pub min: f64,
     pub max: f64,
@@ -274,6 +275,9 @@ pub struct Experiment {
     pub tires: Option<Vec<String>>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
+    /// Accept a `fixed` file that marks inputs as not identified (default false:
+    /// refused, so that no one holds a start value believing it fitted)
+    pub fixed_allow_unidentified: bool,
     pub film: FilmChoice,
     pub mu_s: f64,
     pub beta: f64,
@@ -596,9 +600,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 )?,
                 morris_levels: count(checks::counts::MORRIS_LEVELS, t.morris_levels, 4)?,
                 curve_points: count(checks::counts::CURVE_POINTS, t.curve_points, 21)?,
-                out: base.join(
-                    t.out
-                        .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+                out: tidy(
+                    &base.join(
+                        t.out
+                            .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+                    ),
                 ),
             })
         }
@@ -606,10 +612,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
-        campaign: base.join(&e.campaign),
+        campaign: tidy(&base.join(&e.campaign)),
         tires: e.tires,
-        out: base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
-        fixed: e.fixed.map(|f| base.join(f)),
+        out: tidy(&base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}")))),
+        fixed: e.fixed.map(|f| tidy(&base.join(f))),
+        fixed_allow_unidentified: e.fixed_allow_unidentified.unwrap_or(false),
         film,
         mu_s,
         beta,
@@ -625,6 +632,27 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     })
 }
 
+/// `dir/../x` as `x`, lexically (so messages print `reports/outdoor`, not
+/// `experiments/../reports/outdoor`); a `..` that follows another `..`, a root or
+/// nothing is kept.
+pub fn tidy(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir if !out.is_empty() => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    if out.is_empty() {
+        return PathBuf::from(".");
+    }
+    out.iter().collect()
+}
+
 impl Experiment {
     /// The film solver the experiment asks for, with its ODE step budget.
     pub fn film_solver(&self) -> crate::model::friction::FilmSolver {
@@ -638,11 +666,32 @@ impl Experiment {
         }
     }
 
-    /// The inputs held per tire by the `fixed` file (empty without one).
+    /// The inputs held per tire by the `fixed` file (empty without one). A file that
+    /// marks inputs as not identified is refused, naming the tire, the inputs and the
+    /// line, unless `fixed_allow_unidentified = true`.
     pub fn fixed_sets(&self) -> Result<super::params::ParamSets, IoError> {
-        match &self.fixed {
-            Some(f) => super::params::read(f),
-            None => Ok(BTreeMap::new()),
+        let Some(f) = &self.fixed else {
+            return Ok(BTreeMap::new());
+        };
+        let (sets, marks) = super::params::read_marked(f)?;
+        let wanted = |tire: &String| self.tires.as_ref().is_none_or(|t| t.contains(tire));
+        if let Some((tire, (line, ps))) = marks
+            .iter()
+            .find(|(t, (_, ps))| wanted(t) && !ps.is_empty())
+        {
+            if !self.fixed_allow_unidentified {
+                let names: Vec<&str> = ps.iter().map(|p| p.name()).collect();
+                return Err(IoError::at_line(
+                    f,
+                    *line,
+                    format!(
+                        "tire.{tire}.not_identified: the fit that wrote this file did not identify {};                          the file holds no fitted value for them. {} uses it as `fixed`: set                          fixed_allow_unidentified = true there to accept it (those inputs are then                          taken as the experiment says), or refit",
+                        names.join(", "),
+                        self.file.display()
+                    ),
+                ));
+            }
         }
+        Ok(sets)
     }
 }

@@ -15,10 +15,20 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
+pub(crate) fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
     match n {
         NotIdentifiable::AtBound => "pinned at a bound".into(),
         NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
+        NotIdentifiable::Imprecise { rel_stderr } => format!(
+            "relative stderr {} % exceeds {} %: the data do not bound it",
+            sig(100.0 * rel_stderr),
+            100.0 * crate::calibrate::uncertainty::MAX_REL_STDERR
+        ),
+        NotIdentifiable::IntervalAtBound { upper } => format!(
+            "its 95 % interval reaches the {} bound{}",
+            if *upper { "upper" } else { "lower" },
+            if *upper { " or infinity" } else { "" }
+        ),
         NotIdentifiable::FlatCombination {
             singular_ratio,
             with,
@@ -62,6 +72,11 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             if let Some((lo, hi)) = u.and_then(|u| u.ci95) {
                 o["ci95"] = json!([lo, hi]);
             }
+            if let Some(u) = u.filter(|u| u.at_bound) {
+                // The active side: the bound the value sits on.
+                let lower = (u.value - spec.min).abs() <= (spec.max - u.value).abs();
+                o["bound_side"] = json!(if lower { "lower" } else { "upper" });
+            }
             if let Some(n) = u.and_then(|u| u.not_identifiable.as_ref()) {
                 o["not_identifiable_reason"] = json!(reason_text(n, tf));
             }
@@ -93,6 +108,29 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
                 corr.insert(fa.param.name().to_string(), Value::Object(row));
             }
         }
+        // Covariance of the inputs that have a standard error, in their SI units:
+        // cov_ab = ρ_ab σ_a σ_b (first order in the log-space inputs' values).
+        let mut cov = Map::new();
+        if let Some(u) = unc {
+            for (a, fa) in tf.free.iter().enumerate() {
+                let mut row = Map::new();
+                for (b, fb) in tf.free.iter().enumerate() {
+                    let c = if a == b {
+                        u.params[a].stderr.map(|s| s * s)
+                    } else {
+                        u.correlation[a][b]
+                            .zip(u.params[a].stderr.zip(u.params[b].stderr))
+                            .map(|(r, (sa, sb))| r * sa * sb)
+                    };
+                    if let Some(c) = c {
+                        row.insert(fb.param.name().to_string(), json!(c));
+                    }
+                }
+                if !row.is_empty() {
+                    cov.insert(fa.param.name().to_string(), Value::Object(row));
+                }
+            }
+        }
         let at_best = tf.starts_at_best();
         let mut t = json!({
             "status": tf.status.name(),
@@ -111,7 +149,10 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "starts_at_best": at_best,
             "params": params,
             "correlation": corr,
+            "covariance": cov,
+            "cost": best.cost,
             "warnings": tf.warnings,
+            "quality_warnings": crate::calibrate::quality::warnings(tf),
         });
         if let Some(r) = tf.status.reason() {
             t["reason"] = json!(r);
@@ -131,6 +172,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         "loss": f.loss.name(),
         "film": match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
+        "campaign_warnings": f.campaign_warnings,
         "tires": tires,
     })
 }
@@ -162,29 +204,42 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
             Column::new("predicted".into(), n(|r| r.1.predicted)),
             Column::new("sigma".into(), n(|r| r.1.sigma)),
             Column::new("residual".into(), n(|r| r.1.residual)),
+            // Raw residual in the quantity's unit (N for forces, K for thermocouples)
+            Column::new("raw_residual".into(), n(|r| r.1.predicted - r.1.measured)),
             Column::new("wet_fraction".into(), n(|r| r.1.wet_fraction)),
             Column::new("film_regime".into(), s(|r| r.1.film_regime.clone())),
         ],
     )
 }
 
-/// The identified sets as `params.toml` would hold them.
-pub fn param_sets(f: &ExperimentFit) -> ParamSets {
+/// The sets as `params.toml` holds them: per tire the identified inputs and the
+/// fixed ones (set by the experiment), and apart the free inputs the data did not
+/// identify, with the value the fit ended at and the reason.
+pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     let mut sets = ParamSets::new();
-    for tf in f.tires.iter().filter(|t| t.uncertainty.is_some()) {
+    let mut left_out = params::LeftOut::new();
+    for tf in f.tires.iter() {
+        let Some(u) = tf.uncertainty.as_ref() else {
+            continue;
+        };
         let mut s = BTreeMap::new();
+        let mut out = Vec::new();
         for (k, fp) in tf.free.iter().enumerate() {
-            s.insert(
-                fp.param,
-                tf.uncertainty.as_ref().expect("filtered").params[k].value,
-            );
+            let p = &u.params[k];
+            match &p.not_identifiable {
+                None => {
+                    s.insert(fp.param, p.value);
+                }
+                Some(n) => out.push((fp.param, p.value, reason_text(n, tf))),
+            }
         }
         for (p, v) in &tf.fixed {
             s.insert(*p, *v);
         }
         sets.insert(tf.tire.clone(), s);
+        left_out.insert(tf.tire.clone(), out);
     }
-    sets
+    (sets, left_out)
 }
 
 fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
@@ -323,10 +378,23 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
 }
 
 fn fmt(v: f64) -> String {
-    if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
-        format!("{v:.4}")
+    sig(v)
+}
+
+/// Significant digits shown for every number of a report (never fixed decimals).
+pub const SIGNIFICANT: i32 = 5;
+
+/// `v` with [`SIGNIFICANT`] significant digits: positional for 1e-3 ≤ |v| < 1e5,
+/// scientific otherwise (0.0012993, 75.063, 1.2993e-6).
+pub fn sig(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        format!("{v:.*}", (SIGNIFICANT - 1 - e).max(0) as usize)
     } else {
-        format!("{v:.4e}")
+        format!("{v:.*e}", (SIGNIFICANT - 1) as usize)
     }
 }
 
@@ -336,7 +404,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     let _ = writeln!(
         md,
         "Campaign `{}`{}; loss `{}`; film `{}`. Fitted speeds {}–{} m/s: predictions outside that \
-         range extrapolate (model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
+         range extrapolate (docs/model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
          when fitted at a slow rig).\n",
         f.campaign,
         if f.synthetic { " (**synthetic**: truth shown beside the fit)" } else { "" },
@@ -345,6 +413,17 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.speed_range.0,
         f.speed_range.1
     );
+    if !f.campaign_warnings.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Campaign warnings** ({}; `atiim validate` lists the same):\n",
+            f.campaign_warnings.len()
+        );
+        for w in &f.campaign_warnings {
+            let _ = writeln!(md, "- {w}");
+        }
+        let _ = writeln!(md);
+    }
     for tf in &f.tires {
         let _ = writeln!(md, "## Tire {}\n", tf.tire);
         let best = tf.best_run();
@@ -373,6 +452,9 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        for w in crate::calibrate::quality::warnings(tf) {
+            let _ = writeln!(md, "> **Warning: {w}.**\n");
+        }
         if let Some(u) = &tf.uncertainty {
             let _ = writeln!(md, "| statistic | value |\n|---|---|");
             let _ = writeln!(md, "| data / free inputs | {} / {} |", u.n_data, u.n_free);
@@ -531,13 +613,16 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
     let p = dir.join("fit.json");
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
-    let sets = param_sets(f);
+    let (sets, left_out) = param_sets(f);
     let p = dir.join("params.toml");
     let header = format!(
-        "Identified inputs of experiment `{}` (atiim fit), SI units; ready for `simulate --params`\nand an experiment's `fixed`. See report.md for which are identifiable.",
+        "Inputs of experiment `{}` (atiim fit), SI units: the identified ones and those the\nexperiment fixed; ready for `simulate --params` and an experiment's `fixed`. Inputs\nthe data did not identify are commented out with the reason and listed in\n`not_identified`; `fixed =` refuses such a file unless the experiment sets\n`fixed_allow_unidentified = true` (then those inputs are taken as the experiment says).",
         f.name
     );
-    write_atomic(&p, params::to_text(&sets, &header).as_bytes())?;
+    write_atomic(
+        &p,
+        params::to_text_marked(&sets, &left_out, &header).as_bytes(),
+    )?;
     out.push(p);
     let mut df = residual_table(f).map_err(|e| {
         IoError::in_file(
@@ -552,5 +637,6 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
     write_atomic(&p, md.as_bytes())?;
     out.push(p);
     out.extend(pictures.iter().map(|n| dir.join(n)));
+    out.extend(super::html::write_html(f, dir, &pictures)?);
     Ok(out)
 }

@@ -11,9 +11,13 @@
 //!   is allocated from them.
 //!
 //! The functions return the reason as text; the caller adds the file, line, key or
-//! flag, since only it knows where the value came from.
+//! flag, since only it knows where the value came from. [`plausibility`] holds the
+//! checks on a campaign's values that catch real rig data's mistakes (a sign
+//! convention, a unit).
 
 use crate::model::inputs::Param;
+
+pub mod plausibility;
 
 /// An interval of allowed values; an open end excludes its bound.
 #[derive(Debug, Clone, Copy, PartialEq)]
