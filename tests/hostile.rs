@@ -655,6 +655,14 @@ fn ranges_outside_a_physical_domain_are_refused_with_their_key_and_line() {
         &atiim(&["sensitivity", &e.display().to_string()]),
         &["sensitivity.inputs.nu", "physical domain"],
     );
+    // A compound's ν is held to the same domain.
+    let c = dir.join("compounds.toml");
+    let text = std::fs::read_to_string(compounds()).unwrap();
+    std::fs::write(&c, text.replacen("nu = 0.5", "nu = 0.7", 1)).unwrap();
+    fails_naming(
+        &atiim(&["validate", &c.display().to_string()]),
+        &["compounds.toml:", "tire.B.nu = 0.7: must be in [0, 0.5]"],
+    );
     let e = experiment(&dir, "[parameters.nu]\nmin = 0.1\nmax = 0.9\n");
     fails_naming(
         &atiim(&["fit", &e.display().to_string()]),

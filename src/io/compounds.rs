@@ -127,12 +127,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
         })?;
         let key = |k: &str| format!("tire.{name}.{k}");
         let nu = match &t.nu {
-            Some(v) => at(
-                v,
-                &key("nu"),
-                (0.0..1.0).contains(v.get_ref()),
-                "must be in [0, 1)",
-            )?,
+            Some(v) => {
+                // Poisson's ratio of the physical-domain layer (an isotropic solid)
+                let nu = crate::io::checks::domain(crate::model::inputs::Param::Nu);
+                at(
+                    v,
+                    &key("nu"),
+                    nu.contains(*v.get_ref()),
+                    &format!("must be {}", nu.describe()),
+                )?
+            }
             None => crate::model::inputs::defaults::NU,
         };
         if t.props.is_empty() {
