@@ -572,6 +572,22 @@ fn two_experiments_sharing_an_out_are_refused_and_a_broken_one_stops_no_other() 
         r.err
     );
     assert!(!t.join("reports/b/fit.json").exists(), "neither was built");
+    // validate says so too, naming the other experiment, before any report is built.
+    let v = atiim(&[
+        "validate",
+        &t.join("experiments/b.toml").display().to_string(),
+    ]);
+    assert_eq!(v.code, Some(1), "{}", v.err);
+    assert!(
+        v.err.contains("also written by experiment") && v.err.contains("c.toml"),
+        "{}",
+        v.err
+    );
+    let v = atiim(&[
+        "validate",
+        &t.join("experiments/a.toml").display().to_string(),
+    ]);
+    assert_eq!(v.code, Some(0), "a has its own out: {}", v.err);
 }
 
 // ---- 5. Shard merge ----

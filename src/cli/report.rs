@@ -69,7 +69,7 @@ fn experiments(root: &Path) -> Result<Vec<Read>, CliError> {
 }
 
 /// The reports each experiment makes: (kind, folder).
-fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
+pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     let mut v = Vec::new();
     if e.wants_fit {
         v.push(("fit", e.out.clone()));
