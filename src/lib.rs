@@ -14,5 +14,6 @@ pub mod cli;
 pub mod io;
 pub mod model;
 pub mod report;
+pub mod resolve;
 pub mod sensitivity;
 pub mod synth;

@@ -4,9 +4,9 @@
 use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaign};
 use atiim::calibrate::lm::LmStatus;
 use atiim::calibrate::multistart::run_lm;
-use atiim::calibrate::problem::{fd_jacobian, FreeParam, Residuals};
+use atiim::calibrate::problem::{fd_jacobian, Residuals};
 use atiim::calibrate::uncertainty::{analyse, NotIdentifiable};
-use atiim::io::experiment::{self, Loss};
+use atiim::io::experiment::{self, Loss, Parameter};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::Param;
 use atiim::model::ModelError;
@@ -56,12 +56,12 @@ fn product() -> Product {
 fn a_product_only_pair_is_flagged_though_neither_column_is_zero() {
     let p = product();
     let free = vec![
-        FreeParam::new(Param::F, 0.01, 100.0),
-        FreeParam::new(Param::D, 0.01, 100.0),
-        FreeParam::new(Param::MuS, -10.0, 10.0),
+        Parameter::free(Param::F, 0.01, 100.0),
+        Parameter::free(Param::D, 0.01, 100.0),
+        Parameter::free(Param::MuS, -10.0, 10.0),
     ];
-    let lo: Vec<f64> = free.iter().map(|f| f.lower).collect();
-    let hi: Vec<f64> = free.iter().map(|f| f.upper).collect();
+    let lo: Vec<f64> = free.iter().map(|f| f.lower()).collect();
+    let hi: Vec<f64> = free.iter().map(|f| f.upper()).collect();
     let run = run_lm(&p, &[0.0, 0.0, 0.0], &lo, &hi, Loss::Linear, 200);
     // Status first, then the solution: a b = 6 and c = 0.5 to the data's ±0.01.
     assert!(
@@ -127,7 +127,7 @@ fn a_bound_that_binds_is_reported_at_bound() {
             Ok(())
         }
     }
-    let free = vec![FreeParam::new(Param::MuS, -5.0, 1.0)];
+    let free = vec![Parameter::free(Param::MuS, -5.0, 1.0)];
     let run = run_lm(&Shifted, &[-3.0], &[-5.0], &[1.0], Loss::Linear, 100);
     assert!(
         matches!(run.status, LmStatus::Converged(_)),
@@ -155,8 +155,14 @@ fn analytic_d_column_matches_forward_differences() {
     // differences (truncation error ~1e-7 relative) to 1e-5.
     let e = outdoor_experiment(false);
     let camp = load_campaign(&e).unwrap();
-    let (p, _, _) = build_problem(&e, &camp, "B", None, &FilmSolver::Approx).unwrap();
-    let z: Vec<f64> = p.free.iter().map(|f| 0.5 * (f.lower + f.upper)).collect();
+    let p = build_problem(&e, &camp, "B", None, &FilmSolver::Approx)
+        .unwrap()
+        .problem;
+    let z: Vec<f64> = p
+        .free
+        .iter()
+        .map(|f| 0.5 * (f.lower() + f.upper()))
+        .collect();
     let n = p.n_residuals();
     let mut r = vec![0.0; n];
     p.residuals(&z, &mut r).unwrap();

@@ -4,16 +4,17 @@
 
 use super::lm::LmStatus;
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
-use super::problem::{FreeParam, PreparedTest, Residuals, TireProblem};
+use super::problem::{ParameterSet, Residuals, TireProblem};
+use super::result::{param_rows, ParamRow};
 use super::uncertainty::{analyse, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
-use crate::io::experiment::{Experiment, FilmChoice, Loss, ParamSpec};
+use crate::io::experiment::{Experiment, Loss, Parameter};
 use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{defaults, ModelParams, Operation, Param};
-use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::inputs::Param;
 use crate::model::ModelError;
+use crate::resolve::{prepare_tire, Layers, PrepareError, PreparedTest};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -55,11 +56,8 @@ pub struct Profile {
 pub struct TireFit {
     pub tire: String,
     pub status: LmStatus,
-    pub free: Vec<FreeParam>,
-    /// The experiment's spec of every free input (start, bounds)
-    pub specs: Vec<ParamSpec>,
-    /// Start values in SI
-    pub starts_si: Vec<f64>,
+    /// The free inputs (`init` is the resolved start, SI)
+    pub free: ParameterSet,
     /// Inputs held fixed, with their values
     pub fixed: Vec<(Param, f64)>,
     pub runs: Vec<RunResult>,
@@ -67,6 +65,8 @@ pub struct TireFit {
     pub uncertainty: Option<Uncertainty>,
     pub residuals: Vec<ResidualRow>,
     pub profiles: Vec<Profile>,
+    /// One row per input, free then fixed: what every report renders
+    pub rows: Vec<ParamRow>,
     pub warnings: Vec<String>,
 }
 
@@ -94,7 +94,7 @@ pub struct ExperimentFit {
     /// The campaign's truth, for synthetic campaigns
     pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
     pub loss: Loss,
-    pub film: FilmChoice,
+    pub film: FilmSolver,
     pub tires: Vec<TireFit>,
     /// Speed range of the fitted tests, m/s
     pub speed_range: (f64, f64),
@@ -143,7 +143,6 @@ pub fn fit_experiment(
         tires = want.clone();
     }
     let fixed_sets = exp.fixed_sets()?;
-    let solver = exp.film_solver();
     let mut problems = Vec::new();
     for tire in &tires {
         problems.push(build_problem(
@@ -151,13 +150,14 @@ pub fn fit_experiment(
             &camp,
             tire,
             fixed_sets.get(tire),
-            &solver,
+            &exp.film,
         )?);
     }
+    let truth = &camp.meta.truth;
     let fits: Vec<TireFit> = problems
         .into_par_iter()
         .zip(tires.par_iter())
-        .map(|((problem, specs, fixed), tire)| fit_tire(exp, tire, problem, specs, fixed, progress))
+        .map(|(built, tire)| fit_tire(exp, tire, built, truth.get(tire), progress))
         .collect();
     let speeds: Vec<f64> = camp
         .tests
@@ -180,9 +180,21 @@ pub fn fit_experiment(
     })
 }
 
-type Built = (TireProblem, Vec<ParamSpec>, Vec<(Param, f64)>);
+/// A tire's problem and the inputs it holds fixed (with their values, for reports).
+pub struct Built {
+    pub problem: TireProblem,
+    pub fixed: Vec<(Param, f64)>,
+}
 
-/// The tire's problem: tests prepared, inputs split into fixed and free.
+/// A tire's tests with their inputs resolved, and its inputs split into free and
+/// fixed: everything a problem is made of, before any model stage is computed.
+pub struct Prepared {
+    pub tests: Vec<PreparedTest>,
+    pub free: ParameterSet,
+    pub fixed: Vec<(Param, f64)>,
+}
+
+/// The tire's problem ([`prepare`] and its temperature stages).
 pub fn build_problem(
     exp: &Experiment,
     camp: &Campaign,
@@ -191,160 +203,112 @@ pub fn build_problem(
     solver: &FilmSolver,
 ) -> Result<Built, CalibrationError> {
     let file = exp.file.display().to_string();
-    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
-    let mut tests = Vec::new();
-    for t in camp.tests.iter().filter(|t| t.tire == tire) {
-        let map = camp.map(t)?;
-        let patch = crate::model::contact::ContactPatch::new(&map, 0.0)
-            .map_err(err_model(&file, format!("test {}", t.id)))?;
-        let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
-        tests.push(PreparedTest {
-            id: t.id.clone(),
-            mode: t.mode,
-            patch,
-            op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
-            ice_temp_c: t.ice_temp_c,
-            rubber,
-            load: t.load,
-            fx_abs: t.fx.abs(),
-            fx_sigma: t.fx_sigma,
-            dt_meas: t.dt_meas,
-            thermal: None,
-        });
-    }
-    // Every input's value: the fixed file, else the experiment's init, else the
-    // compound's roughness, else the spec's default.
-    let r = &tc.roughness;
-    let default_of = |p: Param| -> Option<f64> {
-        match p {
-            Param::F => r.f,
-            Param::D => r.d,
-            Param::Gradz => r.gradz.or(Some(defaults::GRADZ)),
-            Param::L => r.l.or(Some(defaults::L_M)),
-            Param::MuS => Some(exp.mu_s),
-            Param::Beta => Some(exp.beta),
-            _ => None,
-        }
+    let Prepared { tests, free, fixed } = prepare(exp, camp, tire, fixed_file)?;
+    let problem = TireProblem::new(tests, free, *solver)
+        .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
+    Ok(Built { problem, fixed })
+}
+
+/// The tire's tests prepared with their inputs resolved (see [`crate::resolve`]: the
+/// fixed file, the experiment's `init` and `[model]`, the compound, the defaults),
+/// inputs split into fixed and free.
+pub fn prepare(
+    exp: &Experiment,
+    camp: &Campaign,
+    tire: &str,
+    fixed_file: Option<&BTreeMap<Param, f64>>,
+) -> Result<Prepared, CalibrationError> {
+    let file = exp.file.display().to_string();
+    let design = |message: String| CalibrationError::Design {
+        file: file.clone(),
+        tire: tire.into(),
+        message,
     };
-    let mut base = ModelParams {
-        rubber: tests
-            .first()
-            .map(|t| t.rubber)
-            .unwrap_or(tc.compound.at(ZERO_CELSIUS_K).0),
-        ice: IceWater::default(),
-        f: 0.0,
-        d: 0.0,
-        gradz: 0.0,
-        l: 0.0,
-        mu_s: exp.mu_s,
-        beta: exp.beta,
+    let mut experiment: BTreeMap<Param, f64> = exp
+        .parameters
+        .iter()
+        .filter_map(|s| Some((s.param, s.init?)))
+        .collect();
+    experiment.insert(Param::MuS, exp.mu_s);
+    experiment.insert(Param::Beta, exp.beta);
+    let layers = Layers {
+        fixed: fixed_file,
+        experiment,
+        fit_starts: true,
+        ..Layers::default()
     };
-    let mut specs = Vec::new();
+    let tests = prepare_tire(camp, tire, &layers).map_err(|e| match e {
+        PrepareError::Io(e) => CalibrationError::Io(e),
+        PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),
+        PrepareError::Missing { source, .. } => design(source.to_string()),
+    })?;
+    let Some(first) = tests.first().map(|t| t.inputs) else {
+        return Err(design("no test".into()));
+    };
+    let mut free = Vec::new();
     let mut fixed = Vec::new();
-    let mut rubber_overrides = Vec::new();
     for spec in &exp.parameters {
         let p = spec.param;
-        let held = fixed_file.and_then(|s| s.get(&p).copied());
-        let value = held.or(spec.init).or_else(|| default_of(p)).or_else(|| {
-            matches!(
-                p,
-                Param::Nu
-                    | Param::YoungsModulus
-                    | Param::SpecificHeat
-                    | Param::Density
-                    | Param::Conductivity
-            )
-            .then(|| p.get(&base))
-        });
-        let Some(value) = value else {
-            return Err(CalibrationError::Design {
-                file,
-                tire: tire.into(),
-                message: format!("parameters.{} has no init and no default", p.name()),
-            });
-        };
-        let mut spec = *spec;
-        spec.init = Some(value);
-        if spec.vary && held.is_none() {
+        let value = p.get(&first);
+        let held = fixed_file.is_some_and(|s| s.contains_key(&p));
+        if spec.vary && !held {
             if value < spec.min || value > spec.max {
-                return Err(CalibrationError::Design {
-                    file,
-                    tire: tire.into(),
-                    message: format!(
-                        "the start of {} ({value}) is outside its bounds [{}, {}]",
-                        p.name(),
-                        spec.min,
-                        spec.max
-                    ),
-                });
+                return Err(design(format!(
+                    "the start of {} ({value}) is outside its bounds [{}, {}]",
+                    p.name(),
+                    spec.min,
+                    spec.max
+                )));
             }
-            specs.push(spec);
+            free.push(Parameter {
+                init: Some(value),
+                ..*spec
+            });
         } else {
             fixed.push((p, value));
-        }
-        p.set(&mut base, value);
-        if matches!(
-            p,
-            Param::Nu
-                | Param::YoungsModulus
-                | Param::SpecificHeat
-                | Param::Density
-                | Param::Conductivity
-        ) && !(spec.vary && held.is_none())
-        {
-            rubber_overrides.push((p, value));
         }
     }
     for (p, v) in fixed_file.into_iter().flatten() {
         if !exp.parameters.iter().any(|s| s.param == *p) {
             fixed.push((*p, *v));
-            p.set(&mut base, *v);
         }
     }
     let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
-    if n_data < specs.len() {
-        return Err(CalibrationError::Design {
-            file,
-            tire: tire.into(),
-            message: format!(
-                "{n_data} data for {} free inputs: a fit needs at least as many data",
-                specs.len()
-            ),
-        });
+    if n_data < free.len() {
+        return Err(design(format!(
+            "{n_data} data for {} free inputs: a fit needs at least as many data",
+            free.len()
+        )));
     }
-    if tests.is_empty() {
-        return Err(CalibrationError::Design {
-            file,
-            tire: tire.into(),
-            message: "no test".into(),
-        });
-    }
-    let free: Vec<FreeParam> = specs
-        .iter()
-        .map(|s| FreeParam::new(s.param, s.min, s.max))
-        .collect();
-    let problem = TireProblem::new(tests, base, rubber_overrides, free, *solver)
-        .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
-    Ok((problem, specs, fixed))
+    Ok(Prepared {
+        tests,
+        free: ParameterSet(free),
+        fixed,
+    })
 }
 
 fn fit_tire(
     exp: &Experiment,
     tire: &str,
-    problem: TireProblem,
-    specs: Vec<ParamSpec>,
-    fixed: Vec<(Param, f64)>,
+    built: Built,
+    truth: Option<&BTreeMap<Param, f64>>,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
+    let mut fit = fit_tire_values(exp, tire, built, progress);
+    fit.rows = param_rows(&fit, truth);
+    fit
+}
+
+fn fit_tire_values(
+    exp: &Experiment,
+    tire: &str,
+    built: Built,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> TireFit {
+    let Built { problem, fixed } = built;
     let free = problem.free.clone();
-    let lower: Vec<f64> = free.iter().map(|f| f.lower).collect();
-    let upper: Vec<f64> = free.iter().map(|f| f.upper).collect();
-    let starts_si: Vec<f64> = specs.iter().map(|s| s.init.unwrap_or(f64::NAN)).collect();
-    let z0: Vec<f64> = free
-        .iter()
-        .zip(&starts_si)
-        .map(|(f, &v)| f.transform.to_internal(v))
-        .collect();
+    let (lower, upper) = free.bounds();
+    let z0 = free.start();
     progress(tire, &format!("{} starts", exp.fit.multistart));
     let (runs, best) = multistart(
         &problem,
@@ -362,14 +326,13 @@ fn fit_tire(
         tire: tire.to_string(),
         status: runs[best].status.clone(),
         free,
-        specs,
-        starts_si,
         fixed,
         runs,
         best,
         uncertainty: None,
         residuals: Vec::new(),
         profiles: Vec::new(),
+        rows: Vec::new(),
         warnings: Vec::new(),
     };
     if !fit.best_run().cost.is_finite() {
@@ -395,10 +358,10 @@ fn fit_tire(
             return fit;
         }
     };
-    let unc = analyse(&fit.free, &z, &r, &j, exp.fit.scale_covar);
+    let unc = analyse(&fit.free.0, &z, &r, &j, exp.fit.scale_covar);
     fit.residuals = residual_rows(&problem, &outcomes, &r);
     // model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
-    if exp.film == FilmChoice::Approx {
+    if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
         let over: Vec<&str> = problem
             .tests
@@ -531,8 +494,8 @@ fn profiles(
         .map(|k| {
             let f = problem.free[k];
             let sz = unc.params[k].stderr.map(|s| match f.transform {
-                super::problem::Transform::Log => s / unc.params[k].value,
-                super::problem::Transform::Linear => s,
+                crate::model::inputs::Transform::Log => s / unc.params[k].value,
+                crate::model::inputs::Transform::Linear => s,
             });
             let (lo, hi) = match sz {
                 Some(s) if s > 0.0 => (

@@ -29,6 +29,7 @@ pub mod fit;
 pub mod lm;
 pub mod multistart;
 pub mod problem;
+pub mod result;
 pub mod uncertainty;
 
 use crate::io::IoError;

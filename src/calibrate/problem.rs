@@ -7,11 +7,10 @@
 //! the rubber's thermal properties fixed), so an evaluation is the film and friction
 //! stage alone.
 
-use crate::model::contact::ContactPatch;
+use crate::io::experiment::Parameter;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{ModelParams, Operation, Param, Stage};
-use crate::model::materials::Rubber;
-use crate::model::pipeline::{friction_stage, Outcome, ThermalStage};
+use crate::model::inputs::{ModelParams, Param, Stage};
+use crate::model::pipeline::{friction_stage, friction_stage_gradient, Outcome, ThermalStage};
 use crate::model::ModelError;
 use nalgebra::DMatrix;
 use std::borrow::Cow;
@@ -61,90 +60,57 @@ pub fn fd_jacobian<R: Residuals + ?Sized>(
     Ok(())
 }
 
-/// How an input maps to the solver's coordinate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Transform {
-    /// z = ln θ (scale-type inputs)
-    Log,
-    /// z = θ
-    Linear,
-}
+pub use crate::model::inputs::Transform;
+pub use crate::resolve::PreparedTest;
 
-impl Transform {
-    pub fn of(p: Param) -> Transform {
-        if p.is_scale() {
-            Transform::Log
-        } else {
-            Transform::Linear
-        }
-    }
-    pub fn to_internal(self, theta: f64) -> f64 {
-        match self {
-            Transform::Log => theta.ln(),
-            Transform::Linear => theta,
-        }
-    }
-    pub fn to_param(self, z: f64) -> f64 {
-        match self {
-            Transform::Log => z.exp(),
-            Transform::Linear => z,
-        }
-    }
-}
+/// The free inputs of a problem, in the solver's order: the problem owns them and
+/// the solver asks it for the start and the bounds in the fitted coordinates.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ParameterSet(pub Vec<Parameter>);
 
-/// A free input of a fit: which, its transform and internal bounds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FreeParam {
-    pub param: Param,
-    pub transform: Transform,
-    /// Bounds in internal coordinates (may be infinite)
-    pub lower: f64,
-    pub upper: f64,
-}
-
-impl FreeParam {
-    pub fn new(param: Param, min: f64, max: f64) -> FreeParam {
-        let t = Transform::of(param);
-        FreeParam {
-            param,
-            transform: t,
-            lower: t.to_internal(min),
-            upper: t.to_internal(max),
-        }
+impl ParameterSet {
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    pub fn iter(&self) -> std::slice::Iter<'_, Parameter> {
+        self.0.iter()
+    }
+    /// Lower and upper bounds in the fitted coordinates (may be infinite).
+    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (
+            self.0.iter().map(Parameter::lower).collect(),
+            self.0.iter().map(Parameter::upper).collect(),
+        )
+    }
+    /// The start in the fitted coordinates (each `init`, which the fit resolves).
+    pub fn start(&self) -> Vec<f64> {
+        self.0
+            .iter()
+            .map(|p| p.transform.to_internal(p.init.unwrap_or(f64::NAN)))
+            .collect()
+    }
+    /// Index of `param` among the free inputs.
+    pub fn position(&self, param: Param) -> Option<usize> {
+        self.0.iter().position(|p| p.param == param)
     }
 }
 
-/// One prepared test.
-#[derive(Debug, Clone)]
-pub struct PreparedTest {
-    pub id: String,
-    pub mode: crate::io::campaign::Mode,
-    pub patch: ContactPatch,
-    pub op: Operation,
-    /// Ice temperature as the campaign gives it, °C
-    pub ice_temp_c: f64,
-    /// Rubber at this test's tread temperature
-    pub rubber: Rubber,
-    /// F_z, N
-    pub load: f64,
-    /// |F_x| measured, N
-    pub fx_abs: f64,
-    pub fx_sigma: f64,
-    /// Thermocouple (ΔT̄, σ_T), K
-    pub dt_meas: Option<(f64, f64)>,
-    /// The temperature stage, when no free input enters it
-    pub thermal: Option<ThermalStage>,
+impl std::ops::Index<usize> for ParameterSet {
+    type Output = Parameter;
+    fn index(&self, k: usize) -> &Parameter {
+        &self.0[k]
+    }
 }
 
 /// One tire's fit problem.
 #[derive(Debug, Clone)]
 pub struct TireProblem {
+    /// The tests, each with every input resolved (free ones at their start)
     pub tests: Vec<PreparedTest>,
-    /// Fixed inputs (the rubber field is replaced per test)
-    pub base: ModelParams,
-    /// Rubber inputs fixed by the experiment (override the spline)
-    pub rubber_overrides: Vec<(Param, f64)>,
-    pub free: Vec<FreeParam>,
+    pub free: ParameterSet,
     pub solver: FilmSolver,
     n_residuals: usize,
 }
@@ -153,78 +119,46 @@ impl TireProblem {
     /// Builds the problem and caches each test's temperature stage if it is fixed.
     pub fn new(
         mut tests: Vec<PreparedTest>,
-        base: ModelParams,
-        rubber_overrides: Vec<(Param, f64)>,
-        free: Vec<FreeParam>,
+        free: ParameterSet,
         solver: FilmSolver,
     ) -> Result<TireProblem, (String, ModelError)> {
         let thermal_fixed = free.iter().all(|f| f.param.stage() != Stage::Thermal);
         let n_residuals = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
-        let mut tp = TireProblem {
-            tests: Vec::new(),
-            base,
-            rubber_overrides,
+        for t in &mut tests {
+            t.thermal = if thermal_fixed {
+                Some(ThermalStage::new(&t.patch, &t.op, &t.inputs).map_err(|e| (t.id.clone(), e))?)
+            } else {
+                None
+            };
+        }
+        Ok(TireProblem {
+            tests,
             free,
             solver,
             n_residuals,
-        };
-        for t in &mut tests {
-            t.thermal = None;
-        }
-        if thermal_fixed {
-            for t in &mut tests {
-                let p = tp.params_for(t, &tp.base);
-                t.thermal =
-                    Some(ThermalStage::new(&t.patch, &t.op, &p).map_err(|e| (t.id.clone(), e))?);
-            }
-        }
-        tp.tests = tests;
-        Ok(tp)
+        })
     }
 
-    /// The inputs at internal point z (the rubber field is a placeholder).
-    pub fn params_at(&self, z: &[f64]) -> ModelParams {
-        let mut p = self.base;
+    /// A test's inputs at internal point z: its resolved inputs with the free ones
+    /// set from z.
+    pub fn inputs_at(&self, t: &PreparedTest, z: &[f64]) -> ModelParams {
+        let mut q = t.inputs;
         for (f, &zk) in self.free.iter().zip(z) {
-            f.param.set(&mut p, f.transform.to_param(zk));
-        }
-        p
-    }
-
-    /// A test's full inputs: `p` with its rubber, the fixed overrides, then the free
-    /// rubber inputs of `p` (which `params_at` set on the placeholder).
-    fn params_for(&self, t: &PreparedTest, p: &ModelParams) -> ModelParams {
-        let mut q = *p;
-        q.rubber = t.rubber;
-        for &(param, v) in &self.rubber_overrides {
-            param.set(&mut q, v);
-        }
-        for f in &self.free {
-            if matches!(
-                f.param,
-                Param::Nu
-                    | Param::YoungsModulus
-                    | Param::SpecificHeat
-                    | Param::Density
-                    | Param::Conductivity
-            ) {
-                f.param.set(&mut q, f.param.get(p));
-            }
+            f.param.set(&mut q, f.transform.to_param(zk));
         }
         q
     }
 
     /// Every test's outcome at z.
     pub fn outcomes(&self, z: &[f64]) -> Result<Vec<Outcome>, (String, ModelError)> {
-        let p = self.params_at(z);
         self.tests
             .iter()
-            .map(|t| self.outcome(t, &p).map_err(|e| (t.id.clone(), e)))
+            .map(|t| self.outcome(t, z).map_err(|e| (t.id.clone(), e)))
             .collect()
     }
 
-    fn outcome(&self, t: &PreparedTest, p: &ModelParams) -> Result<Outcome, ModelError> {
-        let q = self.params_for(t, p);
+    fn outcome(&self, t: &PreparedTest, z: &[f64]) -> Result<Outcome, ModelError> {
+        let q = self.inputs_at(t, z);
         let thermal = match &t.thermal {
             Some(th) => Cow::Borrowed(th),
             None => Cow::Owned(ThermalStage::new(&t.patch, &t.op, &q)?),
@@ -258,44 +192,107 @@ impl Residuals for TireProblem {
         Ok(())
     }
 
-    /// Analytic for d (z = ln d): μ_dry ∝ 1/d, so ∂μ_total/∂ln d = −(1 − A_r) μ_dry
-    /// (Eqs. 26–27) and thermocouples do not depend on d; forward differences for the
-    /// others.
+    /// From the given r: exact columns need one gradient evaluation at z (which
+    /// gives r again); forward-difference columns start from the r handed in.
     fn jacobian(&self, z: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), ModelError> {
+        if self.free.iter().all(|f| Coordinate::of(f.param).is_none()) {
+            return fd_jacobian(self, z, r, jac, 0..self.free.len());
+        }
         let mut r2 = vec![0.0; r.len()];
         self.residuals_and_jacobian(z, &mut r2, jac)
     }
 
-    /// One evaluation at z gives r and the analytic d column; the others by forward
-    /// differences from that r.
+    /// One evaluation at z gives r and the exact columns (d always; f, ∇z, l, E and
+    /// ν with the closed-form film); the other columns by forward differences from
+    /// that r.
     fn residuals_and_jacobian(
         &self,
         z: &[f64],
         r: &mut [f64],
         jac: &mut DMatrix<f64>,
     ) -> Result<(), ModelError> {
-        let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
+        let mut outcomes = Vec::with_capacity(self.tests.len());
+        let mut grads = Vec::with_capacity(self.tests.len());
+        for t in &self.tests {
+            let q = self.inputs_at(t, z);
+            let thermal = match &t.thermal {
+                Some(th) => Cow::Borrowed(th),
+                None => Cow::Owned(ThermalStage::new(&t.patch, &t.op, &q)?),
+            };
+            let (o, g) = friction_stage_gradient(&t.patch, &thermal, &q, &self.solver)?;
+            outcomes.push(o);
+            grads.push(g);
+        }
         self.residuals_from(&outcomes, r);
-        let d_col = self
+        let have_film = grads.iter().all(Option::is_some);
+        let exact: Vec<Option<(Coordinate, f64)>> = self
             .free
             .iter()
-            .position(|f| f.param == Param::D && f.transform == Transform::Log);
+            .zip(z)
+            .map(|(f, &zk)| {
+                Coordinate::of(f.param)
+                    .filter(|c| have_film || *c == Coordinate::LnD)
+                    .map(|c| (c, Coordinate::factor(f, zk)))
+            })
+            .collect();
         fd_jacobian(
             self,
             z,
             r,
             jac,
-            (0..self.free.len()).filter(|&k| Some(k) != d_col),
+            (0..self.free.len()).filter(|&k| exact[k].is_none()),
         )?;
-        if let Some(k) = d_col {
+        for (k, e) in exact.iter().enumerate() {
+            let Some((coord, factor)) = *e else { continue };
             for i in 0..self.n_residuals {
                 jac[(i, k)] = 0.0;
             }
-            for (i, (t, o)) in self.tests.iter().zip(&outcomes).enumerate() {
-                let dry = (1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0);
-                jac[(i, k)] = -dry * t.load / t.fx_sigma;
+            for (i, ((t, o), g)) in self.tests.iter().zip(&outcomes).zip(&grads).enumerate() {
+                // (a film column is exact only when every test has its gradient)
+                let dmu = match coord {
+                    Coordinate::LnD => -(1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0),
+                    Coordinate::Film(b) => g.as_ref().map_or(f64::NAN, |g| g.film[b]),
+                };
+                jac[(i, k)] = dmu * factor * t.load / t.fx_sigma;
             }
         }
         Ok(())
+    }
+}
+
+/// Which exact derivative of μ_total a free input's column uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Coordinate {
+    /// Index into [`FrictionGradient::film`](crate::model::pipeline::FrictionGradient)
+    Film(usize),
+    LnD,
+}
+
+impl Coordinate {
+    /// The exact derivative an input's column uses; None for inputs of the
+    /// temperature stage (forward differences).
+    fn of(p: Param) -> Option<Coordinate> {
+        match p {
+            Param::F => Some(Coordinate::Film(0)),
+            Param::Gradz => Some(Coordinate::Film(1)),
+            Param::L => Some(Coordinate::Film(2)),
+            Param::YoungsModulus | Param::Nu => Some(Coordinate::Film(3)),
+            Param::D => Some(Coordinate::LnD),
+            _ => None,
+        }
+    }
+
+    /// ∂(this coordinate)/∂z for input `f` at z: ∂ln θ/∂z (1 for z = ln θ, 1/θ for
+    /// z = θ), and for ν, ∂ln E*/∂ν = 2ν/(1 − ν²) (E* = E/(1 − ν²)) times dν/dz.
+    fn factor(f: &Parameter, z: f64) -> f64 {
+        let t = f.transform;
+        if f.param == Param::Nu {
+            let nu = t.to_param(z);
+            return 2.0 * nu / (1.0 - nu * nu) * t.dparam_dz(z);
+        }
+        match t {
+            Transform::Log => 1.0,
+            Transform::Linear => 1.0 / z,
+        }
     }
 }

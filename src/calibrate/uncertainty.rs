@@ -19,7 +19,8 @@
 //! - The condition number is that of the column-normalised J over the inputs that
 //!   are neither at a bound nor flat.
 
-use super::problem::{FreeParam, Transform};
+use crate::io::experiment::Parameter;
+use crate::model::inputs::Transform;
 use nalgebra::{DMatrix, DVector};
 
 /// Relative singular-value threshold for a nearly flat combination.
@@ -74,7 +75,7 @@ pub struct Uncertainty {
 
 /// Computes the report at internal optimum `z` with residuals `r` and Jacobian `j`.
 pub fn analyse(
-    free: &[FreeParam],
+    free: &[Parameter],
     z: &[f64],
     r: &[f64],
     j: &DMatrix<f64>,
@@ -88,14 +89,14 @@ pub fn analyse(
     let ll = nf * (chi2 / nf).max(1e-300).ln();
     let at_bound: Vec<bool> = (0..p)
         .map(|k| {
-            let f = &free[k];
-            let span = if f.lower.is_finite() && f.upper.is_finite() {
-                f.upper - f.lower
+            let (lower, upper) = (free[k].lower(), free[k].upper());
+            let span = if lower.is_finite() && upper.is_finite() {
+                upper - lower
             } else {
                 1.0
             };
-            (f.lower.is_finite() && z[k] - f.lower <= 1e-6 * span)
-                || (f.upper.is_finite() && f.upper - z[k] <= 1e-6 * span)
+            (lower.is_finite() && z[k] - lower <= 1e-6 * span)
+                || (upper.is_finite() && upper - z[k] <= 1e-6 * span)
         })
         .collect();
     let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();

@@ -58,18 +58,17 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 .unwrap_or_default(),
             u.map_or("—".into(), |u| format!("{:.3}", u.reduced_chi2))
         );
-        if let Some(u) = u {
-            for (k, f) in t.free.iter().enumerate() {
-                let p = &u.params[k];
+        if u.is_some() {
+            for r in t.rows.iter().filter(|r| r.vary) {
                 println!(
                     "  {:<6} = {:<12.5e} ± {:<10} {}",
-                    f.param.name(),
-                    p.value,
-                    p.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
-                    if p.not_identifiable.is_some() {
-                        "not identifiable"
-                    } else {
+                    r.name(),
+                    r.value,
+                    r.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
+                    if r.identifiability.is_identifiable() {
                         ""
+                    } else {
+                        "not identifiable"
                     }
                 );
             }

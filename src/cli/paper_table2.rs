@@ -13,10 +13,11 @@ use crate::io::csv::split_line;
 use crate::io::{atomic::write_atomic, compounds, read_text, IoError};
 use crate::model::contact::ContactPatch;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{ModelParams, Operation};
-use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::inputs::Operation;
+use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::evaluate;
 use crate::report::table::write_table;
+use crate::resolve::{Layers, Values, FLAG_INPUTS};
 use crate::synth::patch::{synthetic_map, PatchSpec, CONTACT_PRESSURE_RATIO};
 use clap::Args;
 use polars::prelude::{Column, DataFrame};
@@ -100,16 +101,18 @@ pub fn run(a: &PaperTable2Args) -> Result<(), CliError> {
             source,
         })?;
         let (rubber, _) = tc.compound.at(temp_c + ZERO_CELSIUS_K);
-        let params = ModelParams {
-            rubber,
-            ice: IceWater::default(),
-            f: a.f,
-            d: a.d,
-            gradz: a.gradz,
-            l: a.l,
-            mu_s: a.mu_s,
-            beta: a.beta,
+        let flags: Values = FLAG_INPUTS
+            .into_iter()
+            .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta])
+            .collect();
+        let layers = Layers {
+            flags,
+            ..Layers::default()
         };
+        let params = layers
+            .resolve(tc, rubber)
+            .map_err(|e| CliError::Input(format!("tire {tire}: {e}")))?
+            .params;
         let o = evaluate(
             &patch,
             &Operation::from_celsius(speed, a.slip, temp_c),

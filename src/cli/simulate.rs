@@ -1,27 +1,30 @@
 //! `atiim simulate`: the forward model on one map (interfaces.md).
 //!
-//! Each input comes from its flag, else `--params`, else the compound's
-//! `[roughness]`, else the spec's default, else it is an error that names it.
+//! Each input comes from its flag, else `--params`, else the compound (its
+//! `[roughness]`, its rubber spline), else the default, else it is an error that
+//! names it (one resolution for every command: [`crate::resolve`]).
 
 use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
 use crate::io::{compounds, params, IoError};
 use crate::model::contact::ContactPatch;
 use crate::model::film::APPROX_I_M_LIMIT;
-use crate::model::film_ode::OdeSettings;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{defaults, ModelParams, Operation, Param};
-use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::inputs::{ModelParams, Operation};
+use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::{evaluate, evaluate_fields, Outcome};
 use crate::report::fields::write_fields;
+use crate::resolve::{Layers, Missing, Values, FLAG_INPUTS};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use std::path::PathBuf;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FilmArg {
-    Approx,
-    Ode,
+/// `--film NAME`: one of [`FilmSolver::NAMES`].
+fn film_arg() -> impl TypedValueParser<Value = FilmSolver> {
+    PossibleValuesParser::new(FilmSolver::NAMES).try_map(|s: String| {
+        FilmSolver::parse(&s).ok_or_else(|| format!("unknown film solver `{s}`"))
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -88,8 +91,8 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub beta: Option<f64>,
     /// Film solver
-    #[arg(long, value_enum, default_value_t = FilmArg::Approx)]
-    pub film: FilmArg,
+    #[arg(long, value_parser = film_arg(), default_value = "approx")]
+    pub film: FilmSolver,
     /// Row order of the map along rolling
     #[arg(long, value_enum, default_value_t = LeadingEdge::FirstRow)]
     pub leading_edge: LeadingEdge,
@@ -99,26 +102,6 @@ pub struct SimulateArgs {
     /// Write every cell field (CSV) and a picture of each (SVG) into this folder
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-/// Where an input's value came from, for the record.
-fn pick(
-    name: &'static str,
-    flag: Option<f64>,
-    from_params: Option<f64>,
-    from_compound: Option<f64>,
-    default: Option<f64>,
-) -> Result<(f64, &'static str), CliError> {
-    flag.map(|v| (v, "flag"))
-        .or(from_params.map(|v| (v, "params")))
-        .or(from_compound.map(|v| (v, "compound")))
-        .or(default.map(|v| (v, "default")))
-        .ok_or_else(|| {
-            CliError::Input(format!(
-                "input `{name}` is not given: pass --{} or put it in --params or the compound's [roughness]",
-                name.replace('_', "-")
-            ))
-        })
 }
 
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
@@ -169,47 +152,26 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
                 })?)
             }
         };
-    let fp = |p: Param| from_params.as_ref().and_then(|s| s.get(&p).copied());
-    let r = &tire.roughness;
-    let (f, f_src) = pick("f", a.f, fp(Param::F), r.f, None)?;
-    let (d, d_src) = pick("d", a.d, fp(Param::D), r.d, None)?;
-    let (gradz, gradz_src) = pick(
-        "gradz",
-        a.gradz,
-        fp(Param::Gradz),
-        r.gradz,
-        Some(defaults::GRADZ),
-    )?;
-    let (l, l_src) = pick("l", a.l, fp(Param::L), r.l, Some(defaults::L_M))?;
-    let (mu_s, mu_s_src) = pick("mu_s", a.mu_s, fp(Param::MuS), None, Some(defaults::MU_S))?;
-    let (beta, beta_src) = pick("beta", a.beta, fp(Param::Beta), None, Some(defaults::BETA))?;
-    let mut params = ModelParams {
-        rubber,
-        ice: IceWater::default(),
-        f,
-        d,
-        gradz,
-        l,
-        mu_s,
-        beta,
+    let flags: Values = FLAG_INPUTS
+        .into_iter()
+        .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta])
+        .filter_map(|(p, v)| Some((p, v?)))
+        .collect();
+    let layers = Layers {
+        flags,
+        params: from_params.as_ref(),
+        ..Layers::default()
     };
-    // Rubber overrides from the params file (E, c_p, …) apply after the spline.
-    for p in [
-        Param::Nu,
-        Param::YoungsModulus,
-        Param::SpecificHeat,
-        Param::Density,
-        Param::Conductivity,
-    ] {
-        if let Some(v) = fp(p) {
-            p.set(&mut params, v);
-        }
-    }
+    let resolved = layers.resolve(tire, rubber).map_err(|Missing(p)| {
+        CliError::Input(format!(
+            "input `{name}` is not given: pass --{flag} or put it in --params or the compound's [roughness]",
+            name = p.name(),
+            flag = p.name().replace('_', "-")
+        ))
+    })?;
+    let params = resolved.params;
     let op = Operation::from_celsius(a.speed, a.slip, a.ice_temp);
-    let solver = match a.film {
-        FilmArg::Approx => FilmSolver::Approx,
-        FilmArg::Ode => FilmSolver::Ode(OdeSettings::default()),
-    };
+    let solver = a.film;
     let model_err = |source| CliError::Model {
         context: format!("simulate {} (tire {})", a.map.display(), a.tire),
         source,
@@ -224,7 +186,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             None,
         )
     };
-    if a.film == FilmArg::Approx {
+    if a.film == FilmSolver::Approx {
         if let Some(m) = out.max_i_m.filter(|m| *m > APPROX_I_M_LIMIT) {
             warnings.push(format!(
                 "wet cells reach I_m = {m:.3} > {APPROX_I_M_LIMIT}, beyond the range where the \
@@ -232,9 +194,12 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             ));
         }
     }
-    let sources = json!({
-        "f": f_src, "d": d_src, "gradz": gradz_src, "l": l_src, "mu_s": mu_s_src, "beta": beta_src,
-    });
+    let sources: serde_json::Map<String, serde_json::Value> = resolved
+        .sources
+        .iter()
+        .map(|(p, s)| (p.name().to_string(), json!(s.name())))
+        .collect();
+    let sources = serde_json::Value::Object(sources);
     let summary = summary_json(a, &out, &params, sources, &warnings);
     let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
     if let (Some(dir), Some(fields)) = (&a.out, &fields) {
@@ -280,7 +245,7 @@ fn summary_json(
         "max_melting_index": o.max_i_m,
         "sliding_speed_mps": o.kinematics.v_s,
         "tread_speed_mps": o.kinematics.v_t,
-        "film_solver": match a.film { FilmArg::Approx => "approx", FilmArg::Ode => "ode" },
+        "film_solver": a.film.name(),
         "tire": a.tire,
         "inputs": {
             "f": p.f, "d": p.d, "gradz": p.gradz, "l": p.l, "mu_s": p.mu_s, "beta": p.beta,

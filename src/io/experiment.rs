@@ -30,7 +30,8 @@
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.
 
 use super::{line_of, parse_toml, read_text, IoError};
-use crate::model::inputs::Param;
+use crate::model::friction::FilmSolver;
+use crate::model::inputs::{Param, Transform};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -170,13 +171,6 @@ struct FitToml {
     profiles: Option<bool>,
 }
 
-/// The film solver an experiment asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FilmChoice {
-    Approx,
-    Ode,
-}
-
 /// The robust loss applied to the weighted residuals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Loss {
@@ -198,15 +192,41 @@ impl Loss {
     }
 }
 
-/// One input's place in the fit.
+/// One model input as the fit sees it, in the spirit of lmfit's `Parameter`: its
+/// start, bounds, whether it varies, and the coordinate it is fitted in.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamSpec {
+pub struct Parameter {
     pub param: Param,
-    /// Start (None: the compound's or spec's value)
+    /// Start, SI (None: resolved from the fixed file, compound or default)
     pub init: Option<f64>,
+    /// Bounds, SI
     pub min: f64,
     pub max: f64,
     pub vary: bool,
+    /// ln θ for scale-type inputs, θ for fractions ([`Param::transform`])
+    pub transform: Transform,
+}
+
+impl Parameter {
+    /// A free input within [min, max] (SI), in its natural coordinate, start unset.
+    pub fn free(param: Param, min: f64, max: f64) -> Parameter {
+        Parameter {
+            param,
+            init: None,
+            min,
+            max,
+            vary: true,
+            transform: param.transform(),
+        }
+    }
+    /// Lower bound in the fitted coordinate (may be −∞).
+    pub fn lower(&self) -> f64 {
+        self.transform.to_internal(self.min)
+    }
+    /// Upper bound in the fitted coordinate (may be +∞).
+    pub fn upper(&self) -> f64 {
+        self.transform.to_internal(self.max)
+    }
 }
 
 /// Fit settings with their defaults.
@@ -234,13 +254,13 @@ pub struct Experiment {
     pub tires: Option<Vec<String>>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
-    pub film: FilmChoice,
+    /// The film solver, with the ODE's step budget per wet cell (`ode_max_steps`,
+    /// default 200 000)
+    pub film: FilmSolver,
     pub mu_s: f64,
     pub beta: f64,
-    /// Step budget of the film ODE per wet cell (default 200 000)
-    pub ode_max_steps: usize,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
-    pub parameters: Vec<ParamSpec>,
+    pub parameters: Vec<Parameter>,
     pub fit: FitSettings,
     /// The [sensitivity] table, for `atiim sensitivity`
     pub sensitivity: Option<SensitivitySpec>,
@@ -250,23 +270,26 @@ pub struct Experiment {
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
-pub fn default_spec(p: Param) -> ParamSpec {
-    let (init, min, max, vary) = match p {
-        Param::F => (Some(0.1), 1e-4, 1.0, true),
-        Param::D => (Some(1e-3), 1e-5, 5e-2, true),
-        Param::Gradz => (None, 0.05, 1.5, true),
-        Param::L => (None, 5e-7, 5e-5, true),
-        Param::MuS => (None, 0.0, 1.0, false),
-        Param::Beta => (None, 0.0, 1.0, false),
-        Param::Nu => (None, 0.0, 0.5, false),
-        _ => (None, 0.0, f64::INFINITY, false),
+/// No start: that is resolved (fixed file, compound, then the defaults of
+/// [`crate::model::inputs::defaults`]).
+pub fn default_parameter(p: Param) -> Parameter {
+    let (min, max, vary) = match p {
+        Param::F => (1e-4, 1.0, true),
+        Param::D => (1e-5, 5e-2, true),
+        Param::Gradz => (0.05, 1.5, true),
+        Param::L => (5e-7, 5e-5, true),
+        Param::MuS => (0.0, 1.0, false),
+        Param::Beta => (0.0, 1.0, false),
+        Param::Nu => (0.0, 0.5, false),
+        _ => (0.0, f64::INFINITY, false),
     };
-    ParamSpec {
+    Parameter {
         param: p,
-        init,
+        init: None,
         min,
         max,
         vary,
+        transform: p.transform(),
     }
 }
 
@@ -276,22 +299,26 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     let e: ExperimentToml = parse_toml(path, &text)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let at = |offset: usize, msg: String| IoError::at_line(path, line_of(&text, offset), msg);
-    let film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
-        None => FilmChoice::Approx,
-        Some(s) => match s.get_ref().as_str() {
-            "approx" => FilmChoice::Approx,
-            "ode" => FilmChoice::Ode,
-            other => {
-                return Err(at(
-                    s.span().start,
-                    format!("model.film = \"{other}\": expected \"approx\" or \"ode\""),
-                ))
-            }
-        },
+    let mut film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
+        None => FilmSolver::Approx,
+        Some(s) => FilmSolver::parse(s.get_ref()).ok_or_else(|| {
+            at(
+                s.span().start,
+                format!(
+                    "model.film = \"{}\": expected \"approx\" or \"ode\"",
+                    s.get_ref()
+                ),
+            )
+        })?,
     };
-    let mut specs: BTreeMap<Param, ParamSpec> = BTreeMap::new();
+    if let FilmSolver::Ode(settings) = &mut film {
+        if let Some(n) = e.model.as_ref().and_then(|m| m.ode_max_steps) {
+            settings.max_steps = n;
+        }
+    }
+    let mut specs: BTreeMap<Param, Parameter> = BTreeMap::new();
     for p in [Param::F, Param::D, Param::Gradz, Param::L] {
-        specs.insert(p, default_spec(p));
+        specs.insert(p, default_parameter(p));
     }
     for (name, sp) in &e.parameters {
         let off = sp.span().start;
@@ -306,16 +333,16 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             )
         })?;
         let t = sp.get_ref();
-        let d = specs.get(&p).copied().unwrap_or_else(|| ParamSpec {
+        let d = specs.get(&p).copied().unwrap_or_else(|| Parameter {
             vary: true,
-            ..default_spec(p)
+            ..default_parameter(p)
         });
-        let spec = ParamSpec {
-            param: p,
-            init: t.init.or(d.init),
+        let spec = Parameter {
+            init: t.init,
             min: t.min.unwrap_or(d.min),
             max: t.max.unwrap_or(d.max),
             vary: t.vary.unwrap_or(true),
+            ..d
         };
         for (k, v) in [
             ("min", Some(spec.min)),
@@ -499,11 +526,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         film,
         mu_s,
         beta,
-        ode_max_steps: e
-            .model
-            .as_ref()
-            .and_then(|m| m.ode_max_steps)
-            .unwrap_or(crate::model::film_ode::OdeSettings::default().max_steps),
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity,
@@ -512,18 +534,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
 }
 
 impl Experiment {
-    /// The film solver the experiment asks for, with its ODE step budget.
-    pub fn film_solver(&self) -> crate::model::friction::FilmSolver {
-        use crate::model::friction::FilmSolver;
-        match self.film {
-            FilmChoice::Approx => FilmSolver::Approx,
-            FilmChoice::Ode => FilmSolver::Ode(crate::model::film_ode::OdeSettings {
-                max_steps: self.ode_max_steps,
-                ..crate::model::film_ode::OdeSettings::default()
-            }),
-        }
-    }
-
     /// The inputs held per tire by the `fixed` file (empty without one).
     pub fn fixed_sets(&self) -> Result<super::params::ParamSets, IoError> {
         match &self.fixed {

@@ -385,6 +385,87 @@ impl FilmProfile for ClosedForm {
     }
 }
 
+impl ClosedForm {
+    /// (∂J/∂ln χ_0, ∂J/∂ln I_m) at ξ, by differentiating J(ξ) = ∫₀^ξ s/χ(s) ds under
+    /// the integral: χ is continuous at the break points, so their moving adds
+    /// nothing, and regime 3 (ξ = χ/(1 − χ⁴)) depends on neither. Regime 1 (χ = χ_0)
+    /// gives −min(ξ, ξ_floor)²/(2χ_0); regime 2 (χ = u₊ ξ, with
+    /// ∂u₊/∂I_m /u₊² = −1/(2√(1 + 2I_m)) from Eq. 19) gives
+    /// I_m (min(ξ, ξ₂) − ξ₁)⁺/(2√(1 + 2I_m)).
+    pub fn dj_dln(&self, xi: f64, i_m: f64) -> (f64, f64) {
+        let floor = |end: f64| -end * end / (2.0 * self.chi0);
+        match self.case {
+            Case::FloorOnly => (floor(xi), 0.0),
+            Case::FloorThenQuasiStatic { xi_q } => (floor(xi.min(xi_q)), 0.0),
+            Case::ThreeRegimes { xi1, xi2 } => (
+                floor(xi.min(xi1)),
+                i_m * (xi.min(xi2) - xi1).max(0.0) / (2.0 * (1.0 + 2.0 * i_m).sqrt()),
+            ),
+        }
+    }
+}
+
+/// The mean viscous friction of a cell (as [`mean_friction`] on the closed form) and
+/// its derivatives with respect to the logarithms of the cell's constants:
+/// `[∂μ/∂ln I_m, ∂μ/∂ln χ_0, ∂μ/∂ln x_ref, ∂μ/∂ln μ_∞]`.
+///
+/// With s = x/x_ref, ξ = √s, D = s_b − s_a and M = 2 (J(ξ_b) − J(ξ_a))/D (so μ = μ_∞ M):
+/// ∂J/∂ln x_ref = −(ξ/2) ξ/χ(ξ) and ∂D/∂ln x_ref = −D, hence
+/// ∂μ/∂ln x_ref = μ_∞ (M − (s_b/χ_b − s_a/χ_a)/D); the I_m and χ_0 terms are
+/// 2 μ_∞ ΔJ'/D with [`ClosedForm::dj_dln`].
+pub fn mean_friction_gradient(
+    c: &FilmConstants,
+    cf: &ClosedForm,
+    x_a: f64,
+    x_b: f64,
+) -> (f64, [f64; 4]) {
+    let sa = x_a / c.x_ref;
+    let sb = x_b / c.x_ref;
+    let (xa, xb) = (sa.sqrt(), sb.sqrt());
+    let mu = mean_friction(c, cf, x_a, x_b);
+    let d = sb - sa;
+    let m = mu / c.mu_inf;
+    let (ca_chi0, ca_im) = cf.dj_dln(xa, c.i_m);
+    let (cb_chi0, cb_im) = cf.dj_dln(xb, c.i_m);
+    let s_over_chi = |s: f64, xi: f64| if s == 0.0 { 0.0 } else { s / cf.chi(xi) };
+    let k = 2.0 * c.mu_inf / d;
+    (
+        mu,
+        [
+            k * (cb_im - ca_im),
+            k * (cb_chi0 - ca_chi0),
+            c.mu_inf * (m - (s_over_chi(sb, xb) - s_over_chi(sa, xa)) / d),
+            mu,
+        ],
+    )
+}
+
+impl FilmContext {
+    /// ∂(ln I_m, ln χ_0, ln x_ref, ln μ_∞)/∂(ln f, ln ∇z, ln l, ln E*) of a cell at
+    /// pressure `p` (Eqs. 6–9, 11–13, 17), as rows of the four constants.
+    ///
+    /// With a = 3.325 P/(E* ∇z), κ = 1 − e^(−a) and ε = ∂ln κ/∂ln a = a e^(−a)/κ, and
+    /// ⟨D⟩ ∝ l/∇z: ln I_m = ½ ln κ, ln x_ref = ln⟨D⟩ − ¾ ln κ,
+    /// ln μ_∞ = ⅞ ln κ − ½ ln⟨D⟩, ln χ_0 = ln f − ½ ln⟨D⟩ − ⅛ ln κ (+ constants).
+    pub fn log_jacobian(&self, p: f64) -> [[f64; 4]; 4] {
+        let a = 3.325 * p / (self.e_star * self.gradz);
+        let kappa = kappa(p, self.e_star, self.gradz);
+        let eps = a * (1.0 - kappa) / kappa;
+        // d ln κ and d ln⟨D⟩ along (ln f, ln ∇z, ln l, ln E*)
+        let dk = [0.0, -eps, 0.0, -eps];
+        let dd = [0.0, -1.0, 1.0, 0.0];
+        let df = [1.0, 0.0, 0.0, 0.0];
+        let mut out = [[0.0; 4]; 4];
+        for j in 0..4 {
+            out[0][j] = 0.5 * dk[j];
+            out[1][j] = df[j] - 0.5 * dd[j] - 0.125 * dk[j];
+            out[2][j] = dd[j] - 0.75 * dk[j];
+            out[3][j] = 0.875 * dk[j] - 0.5 * dd[j];
+        }
+        out
+    }
+}
+
 /// The mean of μ(x) = μ_∞/χ(ξ(x)) over a cell's extent [x_a, x_b] along rolling:
 /// μ_∞ · 2 x_ref (J(ξ_b) − J(ξ_a)) /(x_b − x_a) = μ_∞ · 2 (J(ξ_b) − J(ξ_a))/(ξ_b² − ξ_a²)
 /// (model.md §5; Eq. 14 is the case x_a = 0).

@@ -9,7 +9,10 @@
 //! the paper: the dry heat balance is evaluated with the temperature field per unit
 //! sliding speed so that μ_dry has its finite limit as v_s → 0 (model.md §6).
 
-use super::film::{mean_friction, ClosedForm, FilmConstants, FilmContext, FilmProfile, Regime};
+use super::film::{
+    mean_friction, mean_friction_gradient, ClosedForm, FilmConstants, FilmContext, FilmProfile,
+    Regime,
+};
 use super::film_ode::{OdeSettings, OdeSolution};
 use super::ModelError;
 
@@ -22,6 +25,28 @@ pub enum FilmSolver {
     Approx,
     /// Numerical integration of Eq. 10 with the QLL floor (the reference).
     Ode(OdeSettings),
+}
+
+impl FilmSolver {
+    /// The names users write (`model.film`, `--film`), in the order of [`parse`](Self::parse).
+    pub const NAMES: [&'static str; 2] = ["approx", "ode"];
+
+    /// The name users write in experiment files, flags and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FilmSolver::Approx => "approx",
+            FilmSolver::Ode(_) => "ode",
+        }
+    }
+
+    /// The solver of that name, the ODE with its default settings.
+    pub fn parse(name: &str) -> Option<FilmSolver> {
+        match name {
+            "approx" => Some(FilmSolver::Approx),
+            "ode" => Some(FilmSolver::Ode(OdeSettings::default())),
+            _ => None,
+        }
+    }
 }
 
 /// The film and viscous friction of one wet cell.
@@ -71,6 +96,37 @@ pub fn wet_cell(
         regime,
         i_m: c.i_m,
     })
+}
+
+/// Coordinates of the closed-form film stage's exact derivatives: ln f, ln ∇z, ln l,
+/// ln E* (E* = E/(1 − ν²), Eq. 12).
+pub const FILM_COORDINATES: usize = 4;
+
+/// The mean viscous friction of a wet cell by the closed form, with its exact
+/// derivatives with respect to (ln f, ln ∇z, ln l, ln E*): the chain rule through the
+/// cell's constants ([`FilmContext::log_jacobian`]) and the closed form
+/// ([`mean_friction_gradient`]).
+pub fn wet_cell_gradient(
+    ctx: &FilmContext,
+    p: f64,
+    x_a: f64,
+    x_b: f64,
+) -> (WetCell, [f64; FILM_COORDINATES]) {
+    let c = ctx.at(p);
+    let cf = ClosedForm::new(c.i_m, c.chi0);
+    let (mu, by_constant) = mean_friction_gradient(&c, &cf, x_a, x_b);
+    let jac = ctx.log_jacobian(p);
+    let mut grad = [0.0; FILM_COORDINATES];
+    for (g, j) in grad.iter_mut().enumerate() {
+        *j = (0..4).map(|i| by_constant[i] * jac[i][g]).sum();
+    }
+    let cell = WetCell {
+        mu,
+        h: f64::NAN,
+        regime: cf.regime((0.5 * (x_a + x_b) / c.x_ref).sqrt()),
+        i_m: c.i_m,
+    };
+    (cell, grad)
 }
 
 /// Dry friction from the heat balance q_generated = q_tread + q_ice (Eqs. 23–26):

@@ -136,6 +136,28 @@ impl Param {
         !matches!(self, Param::MuS | Param::Beta | Param::Nu)
     }
 
+    /// The coordinate this input is fitted and sampled in.
+    pub fn transform(self) -> Transform {
+        if self.is_scale() {
+            Transform::Log
+        } else {
+            Transform::Linear
+        }
+    }
+
+    /// A property of the tread rubber (taken from the compound's spline unless
+    /// overridden), rather than of the ice, the roughness or the heat source.
+    pub fn is_rubber(self) -> bool {
+        matches!(
+            self,
+            Param::Nu
+                | Param::YoungsModulus
+                | Param::SpecificHeat
+                | Param::Density
+                | Param::Conductivity
+        )
+    }
+
     /// The first stage this input enters.
     pub fn stage(self) -> Stage {
         match self {
@@ -177,6 +199,37 @@ impl Param {
             Param::SpecificHeat => p.rubber.specific_heat = v,
             Param::Density => p.rubber.density = v,
             Param::Conductivity => p.rubber.conductivity = v,
+        }
+    }
+}
+
+/// How an input maps to the coordinate a solver or a sampler moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transform {
+    /// z = ln θ (scale-type inputs)
+    Log,
+    /// z = θ
+    Linear,
+}
+
+impl Transform {
+    pub fn to_internal(self, theta: f64) -> f64 {
+        match self {
+            Transform::Log => theta.ln(),
+            Transform::Linear => theta,
+        }
+    }
+    pub fn to_param(self, z: f64) -> f64 {
+        match self {
+            Transform::Log => z.exp(),
+            Transform::Linear => z,
+        }
+    }
+    /// dθ/dz at z: θ for z = ln θ, 1 for z = θ.
+    pub fn dparam_dz(self, z: f64) -> f64 {
+        match self {
+            Transform::Log => z.exp(),
+            Transform::Linear => 1.0,
         }
     }
 }

@@ -11,7 +11,9 @@
 
 use super::contact::ContactPatch;
 use super::film::{FilmContext, Regime};
-use super::friction::{dry_friction, total_friction, wet_cell, FilmSolver};
+use super::friction::{
+    dry_friction, total_friction, wet_cell, wet_cell_gradient, FilmSolver, FILM_COORDINATES,
+};
 use super::inputs::{Kinematics, ModelParams, Operation};
 use super::thermal::{thermal_field, HeatSource, ThermalField};
 use super::ModelError;
@@ -87,6 +89,16 @@ pub struct CellFields {
     pub regime: Vec<Option<Regime>>,
 }
 
+/// ∂μ_total/∂ln θ of the film and friction stage at a fixed temperature stage (the
+/// wet mask and ΔT do not move with these inputs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrictionGradient {
+    /// Along (ln f, ln ∇z, ln l, ln E*), E* = E/(1 − ν²)
+    pub film: [f64; FILM_COORDINATES],
+    /// Along ln d: μ_dry ∝ 1/d (Eq. 26), so −(1 − A_r) μ_dry (Eq. 27)
+    pub ln_d: f64,
+}
+
 /// The film and friction stage on top of a thermal stage. With `fields`, the
 /// per-cell values are written there as well.
 pub fn friction_stage(
@@ -94,8 +106,46 @@ pub fn friction_stage(
     thermal: &ThermalStage,
     params: &ModelParams,
     solver: &FilmSolver,
-    mut fields: Option<&mut CellFields>,
+    fields: Option<&mut CellFields>,
 ) -> Result<Outcome, ModelError> {
+    stage(patch, thermal, params, solver, fields, None)
+}
+
+/// The film and friction stage with the exact derivatives of μ_total (closed-form
+/// film only: the ODE film has no closed-form derivative, and None is returned).
+///
+/// μ_total = A_r μ_visc + (1 − A_r) μ_dry with A_r = n_wet/n (Eq. 27), so
+/// ∂μ_total/∂θ = (1/n) Σ_wet ∂μ_cell/∂θ + (1 − A_r) ∂μ_dry/∂θ.
+pub fn friction_stage_gradient(
+    patch: &ContactPatch,
+    thermal: &ThermalStage,
+    params: &ModelParams,
+    solver: &FilmSolver,
+) -> Result<(Outcome, Option<FrictionGradient>), ModelError> {
+    if *solver != FilmSolver::Approx {
+        return Ok((stage(patch, thermal, params, solver, None, None)?, None));
+    }
+    let mut film = [0.0; FILM_COORDINATES];
+    let o = stage(patch, thermal, params, solver, None, Some(&mut film))?;
+    let n = o.n_contact as f64;
+    let g = FrictionGradient {
+        film: film.map(|v| v / n),
+        ln_d: -(1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0),
+    };
+    Ok((o, Some(g)))
+}
+
+fn stage(
+    patch: &ContactPatch,
+    thermal: &ThermalStage,
+    params: &ModelParams,
+    solver: &FilmSolver,
+    mut fields: Option<&mut CellFields>,
+    mut grad: Option<&mut [f64; FILM_COORDINATES]>,
+) -> Result<Outcome, ModelError> {
+    // The inputs this stage uses are checked here too: a cached thermal stage was
+    // validated with other values of them.
+    params.validate()?;
     let kin = thermal.kinematics;
     let th = &thermal.field;
     let rubber = &params.rubber;
@@ -123,14 +173,23 @@ pub fn friction_stage(
     for &idx in &th.wet {
         let cell = &patch.cells[idx];
         let x_a = cell.steps as f64 * patch.dx;
-        let w = wet_cell(
-            &ctx,
-            cell.pressure,
-            x_a,
-            x_a + patch.dx,
-            solver,
-            fields.is_some(),
-        )?;
+        let w = match grad.as_deref_mut() {
+            Some(g) => {
+                let (w, dw) = wet_cell_gradient(&ctx, cell.pressure, x_a, x_a + patch.dx);
+                for (a, b) in g.iter_mut().zip(dw) {
+                    *a += b;
+                }
+                w
+            }
+            None => wet_cell(
+                &ctx,
+                cell.pressure,
+                x_a,
+                x_a + patch.dx,
+                solver,
+                fields.is_some(),
+            )?,
+        };
         sum_mu += w.mu;
         regime_counts[w.regime as usize - 1] += 1;
         max_i_m = Some(max_i_m.map_or(w.i_m, |m: f64| m.max(w.i_m)));

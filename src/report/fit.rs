@@ -4,32 +4,58 @@
 
 use super::plot::{xy_svg, Series};
 use super::table::write_table;
-use crate::calibrate::fit::{ExperimentFit, TireFit};
-use crate::calibrate::uncertainty::NotIdentifiable;
+use crate::calibrate::fit::ExperimentFit;
+use crate::calibrate::result::{Identifiability, ParamRow};
 use crate::io::atomic::write_atomic;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
+use crate::model::inputs::Transform;
 use polars::prelude::{Column, DataFrame};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
-    match n {
-        NotIdentifiable::AtBound => "pinned at a bound".into(),
-        NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
-        NotIdentifiable::FlatCombination {
-            singular_ratio,
-            with,
-        } => {
-            let names: Vec<&str> = with.iter().map(|&k| tf.free[k].param.name()).collect();
-            format!(
-                "in a nearly flat combination{} (singular value {singular_ratio:.1e} of the largest)",
-                if names.is_empty() { String::new() } else { format!(" with {}", names.join(", ")) }
-            )
-        }
+/// One input's entry under a tire's `params` in fit.json.
+pub fn row_json(r: &ParamRow) -> Value {
+    if !r.vary {
+        return json!({
+            "value": r.value,
+            "stderr": null,
+            "vary": false,
+            "unit": r.unit(),
+            "identifiability": r.identifiability.name(),
+        });
     }
+    let mut o = json!({
+        "value": r.value,
+        "stderr": r.stderr,
+        "vary": true,
+        "at_bound": r.at_bound.is_some(),
+        "identifiable": r.identifiability.is_identifiable(),
+        "identifiability": r.identifiability.name(),
+        "start": r.start,
+        "min": r.min,
+        "max": r.max,
+        "unit": r.unit(),
+        "log_space": r.transform == Transform::Log,
+    });
+    if let Some(side) = r.at_bound {
+        o["bound"] = json!(side.name());
+    }
+    if let Some((lo, hi)) = r.ci95 {
+        o["ci95"] = json!([lo, hi]);
+    }
+    if let Some(reason) = r.identifiability.reason() {
+        o["not_identifiable_reason"] = json!(reason);
+    }
+    if let Some((lo, hi)) = r.profile_ci95 {
+        o["profile_ci95"] = json!([lo, hi]);
+    }
+    if let Some(t) = r.truth {
+        o["truth"] = json!(t);
+    }
+    o
 }
 
 /// fit.json as a value.
@@ -37,48 +63,12 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
     let mut tires = Map::new();
     for tf in &f.tires {
         let best = tf.best_run();
-        let mut params = Map::new();
         let unc = tf.uncertainty.as_ref();
-        for (k, fp) in tf.free.iter().enumerate() {
-            let spec = &tf.specs[k];
-            let u = unc.map(|u| &u.params[k]);
-            let value = u.map_or(
-                fp.transform
-                    .to_param(best.z.get(k).copied().unwrap_or(f64::NAN)),
-                |u| u.value,
-            );
-            let mut o = json!({
-                "value": value,
-                "stderr": u.and_then(|u| u.stderr),
-                "vary": true,
-                "at_bound": u.is_some_and(|u| u.at_bound),
-                "identifiable": u.is_some_and(|u| u.not_identifiable.is_none()),
-                "start": tf.starts_si[k],
-                "min": spec.min,
-                "max": spec.max,
-                "unit": fp.param.unit(),
-                "log_space": fp.transform == crate::calibrate::problem::Transform::Log,
-            });
-            if let Some((lo, hi)) = u.and_then(|u| u.ci95) {
-                o["ci95"] = json!([lo, hi]);
-            }
-            if let Some(n) = u.and_then(|u| u.not_identifiable.as_ref()) {
-                o["not_identifiable_reason"] = json!(reason_text(n, tf));
-            }
-            if let Some(p) = tf.profiles.iter().find(|p| p.param == fp.param) {
-                o["profile_ci95"] = json!([p.ci95.0, p.ci95.1]);
-            }
-            if let Some(t) = f.truth.get(&tf.tire).and_then(|t| t.get(&fp.param)) {
-                o["truth"] = json!(t);
-            }
-            params.insert(fp.param.name().to_string(), o);
-        }
-        for (p, v) in &tf.fixed {
-            params.insert(
-                p.name().to_string(),
-                json!({"value": v, "stderr": null, "vary": false, "unit": p.unit()}),
-            );
-        }
+        let params: Map<String, Value> = tf
+            .rows
+            .iter()
+            .map(|r| (r.name().to_string(), row_json(r)))
+            .collect();
         let mut corr = Map::new();
         if let Some(u) = unc {
             for (a, fa) in tf.free.iter().enumerate() {
@@ -123,7 +113,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         "campaign": f.campaign,
         "synthetic_campaign": f.synthetic,
         "loss": f.loss.name(),
-        "film": match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
+        "film": f.film.name(),
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
         "tires": tires,
     })
@@ -166,16 +156,7 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
 pub fn param_sets(f: &ExperimentFit) -> ParamSets {
     let mut sets = ParamSets::new();
     for tf in f.tires.iter().filter(|t| t.uncertainty.is_some()) {
-        let mut s = BTreeMap::new();
-        for (k, fp) in tf.free.iter().enumerate() {
-            s.insert(
-                fp.param,
-                tf.uncertainty.as_ref().expect("filtered").params[k].value,
-            );
-        }
-        for (p, v) in &tf.fixed {
-            s.insert(*p, *v);
-        }
+        let s: BTreeMap<_, _> = tf.rows.iter().map(|r| (r.param, r.value)).collect();
         sets.insert(tf.tire.clone(), s);
     }
     sets
@@ -335,7 +316,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.campaign,
         if f.synthetic { " (**synthetic**: truth shown beside the fit)" } else { "" },
         f.loss.name(),
-        match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
+        f.film.name(),
         f.speed_range.0,
         f.speed_range.1
     );
@@ -385,68 +366,60 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                     "not scaled"
                 }
             );
-            let truth = f.truth.get(&tf.tire);
+            let truth = tf.rows.iter().any(|r| r.truth.is_some());
             let _ = writeln!(
                 md,
                 "| input | value | ± stderr | rel. | 95 % interval | profile 95 % | start | bounds | flags |{}\n|---|---|---|---|---|---|---|---|---|{}",
-                if truth.is_some() { " truth | (fit − truth)/σ |" } else { "" },
-                if truth.is_some() { "---|---|" } else { "" }
+                if truth { " truth | (fit − truth)/σ |" } else { "" },
+                if truth { "---|---|" } else { "" }
             );
-            for (k, fp) in tf.free.iter().enumerate() {
-                let p = &u.params[k];
-                let flags = match &p.not_identifiable {
-                    None => "identifiable".to_string(),
-                    Some(n) => format!("**not identifiable**: {}", reason_text(n, tf)),
-                };
-                let prof = tf.profiles.iter().find(|q| q.param == fp.param).map_or(
-                    "—".to_string(),
-                    |q| {
+            for r in &tf.rows {
+                let mut line = if r.vary {
+                    let flags = match &r.identifiability {
+                        Identifiability::NotIdentifiable(why) => {
+                            format!("**not identifiable**: {why}")
+                        }
+                        other => other.name().to_string(),
+                    };
+                    let prof = r.profile_ci95.map_or("—".to_string(), |(lo, hi)| {
                         format!(
                             "[{}, {}]",
-                            q.ci95.0.map_or("…".into(), fmt),
-                            q.ci95.1.map_or("…".into(), fmt)
+                            lo.map_or("…".into(), fmt),
+                            hi.map_or("…".into(), fmt)
                         )
-                    },
-                );
-                let mut line = format!(
-                    "| {} ({}) | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |",
-                    fp.param.name(),
-                    fp.param.unit(),
-                    fmt(p.value),
-                    p.stderr.map_or("—".into(), fmt),
-                    p.stderr.map_or("—".into(), |s| format!(
-                        "{:.1} %",
-                        100.0 * s / p.value.abs()
-                    )),
-                    p.ci95
-                        .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b))),
-                    prof,
-                    fmt(tf.starts_si[k]),
-                    fmt(tf.specs[k].min),
-                    fmt(tf.specs[k].max),
-                    flags
-                );
-                if let Some(t) = truth {
-                    let tv = t.get(&fp.param).copied();
+                    });
+                    format!(
+                        "| {} ({}) | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |",
+                        r.name(),
+                        r.unit(),
+                        fmt(r.value),
+                        r.stderr.map_or("—".into(), fmt),
+                        r.rel_stderr()
+                            .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
+                        r.ci95
+                            .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b))),
+                        prof,
+                        r.start.map_or("—".into(), fmt),
+                        r.min.map_or("—".into(), fmt),
+                        r.max.map_or("—".into(), fmt),
+                        flags
+                    )
+                } else {
+                    format!(
+                        "| {} ({}) | {} | fixed | | | | | | |",
+                        r.name(),
+                        r.unit(),
+                        fmt(r.value)
+                    )
+                };
+                if truth && r.vary {
                     line.push_str(&format!(
                         " {} | {} |",
-                        tv.map_or("—".into(), fmt),
-                        match (tv, p.stderr) {
-                            (Some(tv), Some(s)) if s > 0.0 => format!("{:+.2}", (p.value - tv) / s),
-                            _ => "—".into(),
-                        }
+                        r.truth.map_or("—".into(), fmt),
+                        r.z_vs_truth().map_or("—".into(), |z| format!("{z:+.2}"))
                     ));
                 }
                 let _ = writeln!(md, "{line}");
-            }
-            for (p, v) in &tf.fixed {
-                let _ = writeln!(
-                    md,
-                    "| {} ({}) | {} | fixed | | | | | | |",
-                    p.name(),
-                    p.unit(),
-                    fmt(*v)
-                );
             }
             let id: Vec<usize> = (0..tf.free.len())
                 .filter(|&k| u.params[k].not_identifiable.is_none())

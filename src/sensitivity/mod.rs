@@ -11,11 +11,11 @@
 pub mod morris;
 pub mod sobol;
 
-use crate::calibrate::fit::{build_problem, load_campaign};
-use crate::calibrate::problem::{FreeParam, TireProblem, Transform};
+use crate::calibrate::fit::{load_campaign, prepare};
+use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, Output, Range, SensitivitySpec};
-use crate::model::inputs::Param;
+use crate::io::experiment::{Experiment, Output, Parameter, Range, SensitivitySpec};
+use crate::model::inputs::{Param, Transform};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -95,11 +95,9 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
         tires = t;
     }
     let fixed = exp.fixed_sets()?;
-    let solver = exp.film_solver();
     let mut out = Vec::new();
     for tire in tires {
-        let (p, _, _) = build_problem(exp, &camp, &tire, fixed.get(&tire), &solver)?;
-        let mut tests = p.tests;
+        let mut tests = prepare(exp, &camp, &tire, fixed.get(&tire))?.tests;
         if let Some(ids) = &spec.tests {
             let known: Vec<String> = tests.iter().map(|t| t.id.clone()).collect();
             for id in ids {
@@ -121,12 +119,8 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 message: "sensitivity: no test of this tire selected".into(),
             });
         }
-        // Base values: the fit's fixed values and starts, with this tire's rubber.
-        let mut q = p.base;
-        q.rubber = tests[0].rubber;
-        for &(param, v) in &p.rubber_overrides {
-            param.set(&mut q, v);
-        }
+        // Base values: the fit's fixed values and starts, at the first test's rubber.
+        let q = tests[0].inputs;
         let mut ranges = Vec::new();
         let mut free = Vec::new();
         for inp in &spec.inputs {
@@ -136,18 +130,26 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 Range::Relative(a, b) => (a * base, b * base),
             };
             ranges.push((inp.param, lo, hi, inp.log, base));
-            let mut f = FreeParam::new(inp.param, lo.max(f64::MIN_POSITIVE), hi);
-            if !inp.param.is_scale() || lo <= 0.0 {
-                f.transform = Transform::Linear;
-            }
-            free.push(f);
+            free.push(Parameter {
+                param: inp.param,
+                init: Some(base),
+                min: lo.max(f64::MIN_POSITIVE),
+                max: hi,
+                vary: true,
+                transform: if inp.param.is_scale() && lo > 0.0 {
+                    Transform::Log
+                } else {
+                    Transform::Linear
+                },
+            });
         }
-        let problem = TireProblem::new(tests, p.base, p.rubber_overrides, free, solver).map_err(
-            |(id, e)| CalibrationError::Model {
-                context: format!("{file}: tire {tire}, test {id}"),
-                source: e,
-            },
-        )?;
+        let problem =
+            TireProblem::new(tests, ParameterSet(free), exp.film).map_err(|(id, e)| {
+                CalibrationError::Model {
+                    context: format!("{file}: tire {tire}, test {id}"),
+                    source: e,
+                }
+            })?;
         out.push(Study {
             tire,
             problem,

@@ -22,10 +22,11 @@ use crate::io::tekscan::{self, pressure_unit, FrameChoice};
 use crate::io::{parse_toml, read_text, IoError};
 use crate::model::contact::ContactPatch;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{defaults, ModelParams, Operation, Param};
-use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::inputs::{defaults, Operation, Param};
+use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::evaluate;
 use crate::model::ModelError;
+use crate::resolve::{Layers, Values};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -270,22 +271,22 @@ pub fn synthesize(
         let tc = compounds.tire(&t.tire, &compounds_path)?;
         let (rubber, _) = tc.compound.at(c.tire_temp_C + ZERO_CELSIUS_K);
         let set = &truth[&t.tire];
-        let get = |p: Param| set.get(&p).copied();
-        let mut params = ModelParams {
-            rubber,
-            ice: IceWater::default(),
-            f: get(Param::F).ok_or_else(|| bad(format!("truth.{}: needs f", t.tire)))?,
-            d: get(Param::D).ok_or_else(|| bad(format!("truth.{}: needs d", t.tire)))?,
-            gradz: get(Param::Gradz)
-                .or(tc.roughness.gradz)
-                .unwrap_or(defaults::GRADZ),
-            l: get(Param::L).or(tc.roughness.l).unwrap_or(defaults::L_M),
-            mu_s,
-            beta,
-        };
-        for (&p, &v) in set {
-            p.set(&mut params, v);
+        for p in [Param::F, Param::D] {
+            if !set.contains_key(&p) {
+                return Err(bad(format!("truth.{}: needs {}", t.tire, p.name())));
+            }
         }
+        // The design's [model] and its truth are the experiment layer (truth wins).
+        let mut experiment = Values::from([(Param::MuS, mu_s), (Param::Beta, beta)]);
+        experiment.extend(set.iter().map(|(&p, &v)| (p, v)));
+        let layers = Layers {
+            experiment,
+            ..Layers::default()
+        };
+        let params = layers
+            .resolve(tc, rubber)
+            .map_err(|e| bad(format!("truth.{}: {e}", t.tire)))?
+            .params;
         let op = Operation::from_celsius(t.speed, t.slip, c.ice_temp_C);
         let o = evaluate(&patch, &op, &params, &FilmSolver::Approx).map_err(model_err)?;
         if o.n_wet > 0 {

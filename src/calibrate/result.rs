@@ -1,0 +1,184 @@
+//! One result row per input of a tire's fit: what `fit.json`, `report.md`, the HTML
+//! report and the command line all render, built once from the fit.
+
+use super::fit::TireFit;
+use super::uncertainty::NotIdentifiable;
+use crate::model::inputs::{Param, Transform};
+use std::collections::BTreeMap;
+
+/// Which bound an input ended on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundSide {
+    Lower,
+    Upper,
+}
+
+impl BoundSide {
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundSide::Lower => "lower",
+            BoundSide::Upper => "upper",
+        }
+    }
+}
+
+/// How well the data determine an input.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Identifiability {
+    /// Held fixed: not fitted
+    Fixed,
+    Identifiable,
+    /// With the reason, in words (names the other inputs involved)
+    NotIdentifiable(String),
+    /// No result: the fit failed before its uncertainty
+    Unknown,
+}
+
+impl Identifiability {
+    /// The word `fit.json` writes under `identifiability`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Identifiability::Fixed => "fixed",
+            Identifiability::Identifiable => "identifiable",
+            Identifiability::NotIdentifiable(_) => "not-identifiable",
+            Identifiability::Unknown => "unknown",
+        }
+    }
+    pub fn is_identifiable(&self) -> bool {
+        *self == Identifiability::Identifiable
+    }
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            Identifiability::NotIdentifiable(r) => Some(r),
+            _ => None,
+        }
+    }
+}
+
+/// One input of one tire's fit, all in SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamRow {
+    pub param: Param,
+    /// Fitted (true) or held (false)
+    pub vary: bool,
+    pub value: f64,
+    pub stderr: Option<f64>,
+    /// Linearised 95 % interval
+    pub ci95: Option<(f64, f64)>,
+    /// Profile-likelihood 95 % interval (None: no profile; an end None: not
+    /// reached within the profile's grid)
+    pub profile_ci95: Option<(Option<f64>, Option<f64>)>,
+    pub identifiability: Identifiability,
+    /// The bound the input ended on, if any
+    pub at_bound: Option<BoundSide>,
+    /// Start and bounds of a fitted input
+    pub start: Option<f64>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub transform: Transform,
+    /// The synthetic campaign's true value
+    pub truth: Option<f64>,
+}
+
+impl ParamRow {
+    pub fn name(&self) -> &'static str {
+        self.param.name()
+    }
+    pub fn unit(&self) -> &'static str {
+        self.param.unit()
+    }
+    /// stderr / |value|
+    pub fn rel_stderr(&self) -> Option<f64> {
+        self.stderr.map(|s| s / self.value.abs())
+    }
+    /// (value − truth)/stderr
+    pub fn z_vs_truth(&self) -> Option<f64> {
+        match (self.truth, self.stderr) {
+            (Some(t), Some(s)) if s > 0.0 => Some((self.value - t) / s),
+            _ => None,
+        }
+    }
+}
+
+/// The reason an input is not identifiable, in words.
+pub fn reason_text(n: &NotIdentifiable, names: &[&str]) -> String {
+    match n {
+        NotIdentifiable::AtBound => "pinned at a bound".into(),
+        NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
+        NotIdentifiable::FlatCombination {
+            singular_ratio,
+            with,
+        } => {
+            let with: Vec<&str> = with.iter().map(|&k| names[k]).collect();
+            format!(
+                "in a nearly flat combination{} (singular value {singular_ratio:.1e} of the largest)",
+                if with.is_empty() {
+                    String::new()
+                } else {
+                    format!(" with {}", with.join(", "))
+                }
+            )
+        }
+    }
+}
+
+/// The rows of a tire's fit: free inputs in the fit's order, then the fixed ones.
+pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<ParamRow> {
+    let names: Vec<&str> = tf.free.iter().map(|f| f.param.name()).collect();
+    let best = tf.best_run();
+    let mut rows = Vec::new();
+    for (k, fp) in tf.free.iter().enumerate() {
+        let u = tf.uncertainty.as_ref().map(|u| &u.params[k]);
+        let z = best.z.get(k).copied().unwrap_or(f64::NAN);
+        let at_bound = u.filter(|u| u.at_bound).map(|_| {
+            if (z - fp.lower()).abs() <= (fp.upper() - z).abs() {
+                BoundSide::Lower
+            } else {
+                BoundSide::Upper
+            }
+        });
+        rows.push(ParamRow {
+            param: fp.param,
+            vary: true,
+            value: u.map_or(fp.transform.to_param(z), |u| u.value),
+            stderr: u.and_then(|u| u.stderr),
+            ci95: u.and_then(|u| u.ci95),
+            profile_ci95: tf
+                .profiles
+                .iter()
+                .find(|p| p.param == fp.param)
+                .map(|p| p.ci95),
+            identifiability: match u {
+                None => Identifiability::Unknown,
+                Some(u) => match &u.not_identifiable {
+                    None => Identifiability::Identifiable,
+                    Some(n) => Identifiability::NotIdentifiable(reason_text(n, &names)),
+                },
+            },
+            at_bound,
+            start: fp.init,
+            min: Some(fp.min),
+            max: Some(fp.max),
+            transform: fp.transform,
+            truth: truth.and_then(|t| t.get(&fp.param).copied()),
+        });
+    }
+    for &(p, v) in &tf.fixed {
+        rows.push(ParamRow {
+            param: p,
+            vary: false,
+            value: v,
+            stderr: None,
+            ci95: None,
+            profile_ci95: None,
+            identifiability: Identifiability::Fixed,
+            at_bound: None,
+            start: None,
+            min: None,
+            max: None,
+            transform: p.transform(),
+            truth: truth.and_then(|t| t.get(&p).copied()),
+        });
+    }
+    rows
+}

@@ -1,0 +1,106 @@
+//! The exact Jacobian of the closed-form film and friction stage against central
+//! differences, on the shipped `outdoor` campaign (wet and dry tests).
+
+use atiim::calibrate::fit::{build_problem, load_campaign};
+use atiim::calibrate::problem::{ParameterSet, Residuals, TireProblem};
+use atiim::io::experiment::{self, Parameter};
+use atiim::model::friction::FilmSolver;
+use atiim::model::inputs::Param;
+use nalgebra::DMatrix;
+use std::path::Path;
+
+fn problem(extra: &[Parameter]) -> TireProblem {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/outdoor.toml");
+    let e = experiment::read(&path).unwrap();
+    let camp = load_campaign(&e).unwrap();
+    let p = build_problem(&e, &camp, "B", None, &FilmSolver::Approx)
+        .unwrap()
+        .problem;
+    let mut free = p.free.0.clone();
+    let first = p.tests[0].inputs;
+    for x in extra {
+        free.push(Parameter {
+            init: Some(x.param.get(&first)),
+            ..*x
+        });
+    }
+    TireProblem::new(p.tests, ParameterSet(free), FilmSolver::Approx).unwrap()
+}
+
+/// Central differences of r along z_k, h = 1e-6 (1 + |z_k|): truncation ~h² and
+/// rounding ~1e-16/h, both below 1e-9 of the column here.
+fn central(p: &TireProblem, z: &[f64], k: usize) -> Vec<f64> {
+    let n = p.n_residuals();
+    let h = 1e-6 * (1.0 + z[k].abs());
+    let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
+    zp[k] += h;
+    zm[k] -= h;
+    let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+    p.residuals(&zp, &mut rp).unwrap();
+    p.residuals(&zm, &mut rm).unwrap();
+    (0..n).map(|i| (rp[i] - rm[i]) / (2.0 * h)).collect()
+}
+
+fn check(p: &TireProblem, z: &[f64]) {
+    let (n, m) = (p.n_residuals(), p.n_params());
+    let mut r = vec![0.0; n];
+    let mut j = DMatrix::zeros(n, m);
+    p.residuals_and_jacobian(z, &mut r, &mut j).unwrap();
+    let mut r_alone = vec![0.0; n];
+    p.residuals(z, &mut r_alone).unwrap();
+    assert_eq!(
+        r, r_alone,
+        "residuals from the Jacobian pass equal a plain evaluation"
+    );
+    for k in 0..m {
+        let c = central(p, z, k);
+        let norm = c.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let diff = (0..n)
+            .map(|i| (j[(i, k)] - c[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let name = p.free[k].param.name();
+        assert!(norm > 0.0, "{name}: the column is not empty");
+        // Agreement to 1e-6 of the column: a wrong term in the chain rule (a
+        // missing ⅛ or ¾ power) is off by more than 1e-2.
+        assert!(
+            diff <= 1e-6 * norm,
+            "{name}: exact vs central differ by {diff:e} (column norm {norm:e})"
+        );
+    }
+}
+
+#[test]
+fn exact_jacobian_matches_central_differences() {
+    // f, d, ∇z, l at the centre of their bounds (in ln θ), and at the starts of the
+    // experiment: both have wet cells in all three film regimes on the warm tests.
+    let p = problem(&[]);
+    let (lo, hi) = p.free.bounds();
+    let mid: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
+    check(&p, &mid);
+    check(&p, &p.free.start());
+    let o = p.outcomes(&p.free.start()).unwrap();
+    let regimes = o.iter().fold([0; 3], |mut acc, x| {
+        for (a, b) in acc.iter_mut().zip(x.regime_counts) {
+            *a += b;
+        }
+        acc
+    });
+    assert!(
+        regimes.iter().filter(|&&c| c > 0).count() >= 2,
+        "the check sees more than one film regime: {regimes:?}"
+    );
+}
+
+#[test]
+fn exact_columns_of_freed_rubber_inputs_match_central_differences() {
+    // E (log) and ν (linear) enter through E* = E/(1 − ν²).
+    let p = problem(&[
+        Parameter::free(Param::YoungsModulus, 1e5, 1e9),
+        Parameter::free(Param::Nu, 0.0, 0.499),
+    ]);
+    let mut z = p.free.start();
+    let k = p.free.position(Param::Nu).unwrap();
+    z[k] = 0.45;
+    check(&p, &z);
+}
