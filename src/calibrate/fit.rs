@@ -6,7 +6,7 @@ use super::lm::LmStatus;
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
 use super::problem::{ParameterSet, Residuals, TireProblem};
 use super::result::{param_rows, ParamRow};
-use super::uncertainty::{analyse, Uncertainty};
+use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::io::experiment::{Experiment, Loss, Parameter};
@@ -358,7 +358,14 @@ fn fit_tire_values(
             return fit;
         }
     };
-    let unc = analyse(&fit.free.0, &z, &r, &j, exp.fit.scale_covar);
+    let unc = analyse_with_priors(
+        &fit.free.0,
+        &z,
+        &r,
+        &j,
+        exp.fit.scale_covar,
+        problem.n_data(),
+    );
     fit.residuals = residual_rows(&problem, &outcomes, &r);
     // model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmSolver::Approx {
@@ -483,13 +490,8 @@ fn profiles(
     upper: &[f64],
     max_it: u64,
 ) -> Vec<Profile> {
-    let chi2_min = unc.chi2;
-    let s2 = if unc.scale_covar {
-        unc.reduced_chi2
-    } else {
-        1.0
-    };
-    let threshold = 3.841458820694124 * s2;
+    let chi2_min = unc.objective_chi2();
+    let threshold = 3.841458820694124 * unc.covariance_scale();
     (0..problem.free.len())
         .map(|k| {
             let f = problem.free[k];

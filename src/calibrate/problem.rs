@@ -112,6 +112,9 @@ pub struct TireProblem {
     pub tests: Vec<PreparedTest>,
     pub free: ParameterSet,
     pub solver: FilmSolver,
+    /// Force and thermocouple rows (the first rows of r)
+    n_data: usize,
+    /// Data rows, then one prior row per free input with a prior
     n_residuals: usize,
 }
 
@@ -123,7 +126,8 @@ impl TireProblem {
         solver: FilmSolver,
     ) -> Result<TireProblem, (String, ModelError)> {
         let thermal_fixed = free.iter().all(|f| f.param.stage() != Stage::Thermal);
-        let n_residuals = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
+        let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
+        let n_residuals = n_data + free.iter().filter(|f| f.prior.is_some()).count();
         for t in &mut tests {
             t.thermal = if thermal_fixed {
                 Some(ThermalStage::new(&t.patch, &t.op, &t.inputs).map_err(|e| (t.id.clone(), e))?)
@@ -135,6 +139,7 @@ impl TireProblem {
             tests,
             free,
             solver,
+            n_data,
             n_residuals,
         })
     }
@@ -166,6 +171,36 @@ impl TireProblem {
         friction_stage(&t.patch, &thermal, &q, &self.solver, None)
     }
 
+    /// Rows of r that are data (forces, thermocouples); the rest are prior rows.
+    pub fn n_data(&self) -> usize {
+        self.n_data
+    }
+
+    /// The prior rows at z: (θ_k − mean)/sd (or in ln θ) for each free input with a
+    /// prior, in the free inputs' order, after the data rows of `out`.
+    fn prior_rows(&self, z: &[f64], out: &mut [f64]) {
+        let priors = self.free.iter().zip(z).filter_map(|(f, &zk)| {
+            let pr = f.prior?;
+            Some(pr.residual(f.transform.to_param(zk)))
+        });
+        for (o, v) in out[self.n_data..].iter_mut().zip(priors) {
+            *o = v;
+        }
+    }
+
+    /// The prior rows of ∂r/∂z: ∂row/∂θ · dθ/dz in the input's own column.
+    fn prior_jacobian(&self, z: &[f64], jac: &mut DMatrix<f64>) {
+        let mut row = self.n_data;
+        for (k, (f, &zk)) in self.free.iter().zip(z).enumerate() {
+            let Some(pr) = f.prior else { continue };
+            for c in 0..self.free.len() {
+                jac[(row, c)] = 0.0;
+            }
+            jac[(row, k)] = pr.derivative(f.transform.to_param(zk)) * f.transform.dparam_dz(zk);
+            row += 1;
+        }
+    }
+
     /// Residuals from outcomes (force residuals first, then thermocouples).
     pub fn residuals_from(&self, outcomes: &[Outcome], out: &mut [f64]) {
         let mut k = self.tests.len();
@@ -189,6 +224,7 @@ impl Residuals for TireProblem {
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
         self.residuals_from(&outcomes, out);
+        self.prior_rows(z, out);
         Ok(())
     }
 
@@ -196,7 +232,9 @@ impl Residuals for TireProblem {
     /// gives r again); forward-difference columns start from the r handed in.
     fn jacobian(&self, z: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), ModelError> {
         if self.free.iter().all(|f| Coordinate::of(f.param).is_none()) {
-            return fd_jacobian(self, z, r, jac, 0..self.free.len());
+            fd_jacobian(self, z, r, jac, 0..self.free.len())?;
+            self.prior_jacobian(z, jac);
+            return Ok(());
         }
         let mut r2 = vec![0.0; r.len()];
         self.residuals_and_jacobian(z, &mut r2, jac)
@@ -224,6 +262,7 @@ impl Residuals for TireProblem {
             grads.push(g);
         }
         self.residuals_from(&outcomes, r);
+        self.prior_rows(z, r);
         let have_film = grads.iter().all(Option::is_some);
         let exact: Vec<Option<(Coordinate, f64)>> = self
             .free
@@ -256,6 +295,7 @@ impl Residuals for TireProblem {
                 jac[(i, k)] = dmu * factor * t.load / t.fx_sigma;
             }
         }
+        self.prior_jacobian(z, jac);
         Ok(())
     }
 }

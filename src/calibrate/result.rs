@@ -3,6 +3,7 @@
 
 use super::fit::TireFit;
 use super::uncertainty::NotIdentifiable;
+use crate::io::experiment::Prior;
 use crate::model::inputs::{Param, Transform};
 use std::collections::BTreeMap;
 
@@ -30,6 +31,8 @@ pub enum Identifiability {
     Identifiable,
     /// With the reason, in words (names the other inputs involved)
     NotIdentifiable(String),
+    /// The data do not determine it (the reason, in words) but its prior does
+    PriorDetermined(String),
     /// No result: the fit failed before its uncertainty
     Unknown,
 }
@@ -41,6 +44,7 @@ impl Identifiability {
             Identifiability::Fixed => "fixed",
             Identifiability::Identifiable => "identifiable",
             Identifiability::NotIdentifiable(_) => "not-identifiable",
+            Identifiability::PriorDetermined(_) => "prior-determined",
             Identifiability::Unknown => "unknown",
         }
     }
@@ -49,7 +53,7 @@ impl Identifiability {
     }
     pub fn reason(&self) -> Option<&str> {
         match self {
-            Identifiability::NotIdentifiable(r) => Some(r),
+            Identifiability::NotIdentifiable(r) | Identifiability::PriorDetermined(r) => Some(r),
             _ => None,
         }
     }
@@ -78,6 +82,7 @@ pub struct ParamRow {
     pub transform: Transform,
     /// The synthetic campaign's true value
     pub truth: Option<f64>,
+    pub prior: Option<Prior>,
 }
 
 impl ParamRow {
@@ -152,6 +157,9 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
                 None => Identifiability::Unknown,
                 Some(u) => match &u.not_identifiable {
                     None => Identifiability::Identifiable,
+                    Some(n) if u.prior_determined => {
+                        Identifiability::PriorDetermined(reason_text(n, &names))
+                    }
                     Some(n) => Identifiability::NotIdentifiable(reason_text(n, &names)),
                 },
             },
@@ -161,6 +169,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             max: Some(fp.max),
             transform: fp.transform,
             truth: truth.and_then(|t| t.get(&fp.param).copied()),
+            prior: fp.prior,
         });
     }
     for &(p, v) in &tf.fixed {
@@ -178,6 +187,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             max: None,
             transform: p.transform(),
             truth: truth.and_then(|t| t.get(&p).copied()),
+            prior: None,
         });
     }
     rows

@@ -52,53 +52,77 @@ pub struct ParamUncertainty {
     pub stderr: Option<f64>,
     pub ci95: Option<(f64, f64)>,
     pub at_bound: bool,
+    /// Why the data alone do not determine it (None: they do)
     pub not_identifiable: Option<NotIdentifiable>,
+    /// The data do not determine it but its prior row does: it has a standard
+    /// error (the posterior's) and is never called identifiable
+    pub prior_determined: bool,
+}
+
+/// χ² and the information criteria counting the prior rows as data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WithPrior {
+    pub n_rows: usize,
+    pub chi2: f64,
+    pub reduced_chi2: f64,
+    pub aic: f64,
+    pub bic: f64,
 }
 
 /// The whole uncertainty report.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Uncertainty {
+    /// Data rows (forces and thermocouples), without prior rows
     pub n_data: usize,
     pub n_free: usize,
+    /// χ², reduced χ², AIC, BIC over the data rows
     pub chi2: f64,
     pub reduced_chi2: f64,
     pub aic: f64,
     pub bic: f64,
+    /// The same with the prior rows (None without priors)
+    pub with_prior: Option<WithPrior>,
     pub scale_covar: bool,
     pub params: Vec<ParamUncertainty>,
-    /// Correlations among the identifiable inputs (None elsewhere)
+    /// Correlations among the inputs with a standard error (None elsewhere)
     pub correlation: Vec<Vec<Option<f64>>>,
+    /// Of the data rows' column-normalised J over the inputs neither at a bound nor flat
     pub condition_number: f64,
-    /// Singular values of the column-normalised J, largest first
+    /// Singular values of that matrix, largest first
     pub singular_values: Vec<f64>,
 }
 
-/// Computes the report at internal optimum `z` with residuals `r` and Jacobian `j`.
-pub fn analyse(
-    free: &[Parameter],
-    z: &[f64],
-    r: &[f64],
-    j: &DMatrix<f64>,
-    scale_covar: bool,
-) -> Uncertainty {
-    let (n, p) = (r.len(), free.len());
-    let chi2: f64 = r.iter().map(|v| v * v).sum();
-    let dof = n.saturating_sub(p).max(1) as f64;
-    let reduced = chi2 / dof;
+impl Uncertainty {
+    /// χ² of every row the fit minimised (data and prior rows).
+    pub fn objective_chi2(&self) -> f64 {
+        self.with_prior.as_ref().map_or(self.chi2, |w| w.chi2)
+    }
+    /// s², the factor on (JᵀJ)⁺: the reduced χ² over all rows the fit minimised (prior
+    /// rows count as data, with their degrees of freedom) when scaled, else 1.
+    pub fn covariance_scale(&self) -> f64 {
+        match (self.scale_covar, &self.with_prior) {
+            (false, _) => 1.0,
+            (true, Some(w)) => w.reduced_chi2,
+            (true, None) => self.reduced_chi2,
+        }
+    }
+}
+
+/// χ², reduced χ², AIC and BIC of n rows with p free inputs (lmfit's definitions).
+fn statistics(rows: &[f64], p: usize) -> (f64, f64, f64, f64) {
+    let n = rows.len();
+    let chi2: f64 = rows.iter().map(|v| v * v).sum();
+    let reduced = chi2 / n.saturating_sub(p).max(1) as f64;
     let nf = n as f64;
     let ll = nf * (chi2 / nf).max(1e-300).ln();
-    let at_bound: Vec<bool> = (0..p)
-        .map(|k| {
-            let (lower, upper) = (free[k].lower(), free[k].upper());
-            let span = if lower.is_finite() && upper.is_finite() {
-                upper - lower
-            } else {
-                1.0
-            };
-            (lower.is_finite() && z[k] - lower <= 1e-6 * span)
-                || (upper.is_finite() && upper - z[k] <= 1e-6 * span)
-        })
-        .collect();
+    (chi2, reduced, ll + 2.0 * p as f64, ll + p as f64 * nf.ln())
+}
+
+/// Which inputs the rows of `j` do not determine (at a bound, flat column, nearly
+/// flat combination), with the singular values and condition number of the
+/// column-normalised J over the rest.
+fn classify(j: &DMatrix<f64>, at_bound: &[bool]) -> (Vec<Option<NotIdentifiable>>, Vec<f64>, f64) {
+    let (n, p) = (j.nrows(), j.ncols());
     let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
     let mut why: Vec<Option<NotIdentifiable>> = (0..p)
         .map(|k| {
@@ -146,12 +170,84 @@ pub fn analyse(
             }
         }
     }
+    (why, singular_values, condition_number)
+}
+
+/// Computes the report at internal optimum `z` with residuals `r` and Jacobian `j`
+/// (all rows data).
+pub fn analyse(
+    free: &[Parameter],
+    z: &[f64],
+    r: &[f64],
+    j: &DMatrix<f64>,
+    scale_covar: bool,
+) -> Uncertainty {
+    analyse_with_priors(free, z, r, j, scale_covar, r.len())
+}
+
+/// As [`analyse`], with the rows from `n_data` on prior rows: identifiability is
+/// judged on the data rows, the covariance on all rows (the posterior's), and an
+/// input only its prior determines is `prior_determined`.
+pub fn analyse_with_priors(
+    free: &[Parameter],
+    z: &[f64],
+    r: &[f64],
+    j: &DMatrix<f64>,
+    scale_covar: bool,
+    n_data: usize,
+) -> Uncertainty {
+    let (n, p) = (r.len(), free.len());
+    let (chi2, reduced, aic, bic) = statistics(&r[..n_data], p);
+    let with_prior = (n > n_data).then(|| {
+        let (chi2, reduced_chi2, aic, bic) = statistics(r, p);
+        WithPrior {
+            n_rows: n - n_data,
+            chi2,
+            reduced_chi2,
+            aic,
+            bic,
+        }
+    });
+    let at_bound: Vec<bool> = (0..p)
+        .map(|k| {
+            let (lower, upper) = (free[k].lower(), free[k].upper());
+            let span = if lower.is_finite() && upper.is_finite() {
+                upper - lower
+            } else {
+                1.0
+            };
+            (lower.is_finite() && z[k] - lower <= 1e-6 * span)
+                || (upper.is_finite() && upper - z[k] <= 1e-6 * span)
+        })
+        .collect();
+    let j_data = j.rows(0, n_data).into_owned();
+    let (why_data, singular_values, condition_number) = classify(&j_data, &at_bound);
+    let why = if n > n_data {
+        classify(j, &at_bound).0
+    } else {
+        why_data.clone()
+    };
+    let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
+    // (members of a nearly flat combination stay in: the truncated pseudo-inverse
+    // handles their flat direction)
+    let rest: Vec<usize> = (0..p)
+        .filter(|&k| {
+            !matches!(
+                why[k],
+                Some(NotIdentifiable::AtBound | NotIdentifiable::FlatColumn { .. })
+            )
+        })
+        .collect();
     // Covariance: the pseudo-inverse over the columns that are neither at a bound nor
     // flat, in column-normalised form, with the flat directions (singular values below
     // the threshold) truncated, so a determined combination of a flat pair (its
     // product, say) still carries its uncertainty into the others.
     let id: Vec<usize> = (0..p).filter(|&k| why[k].is_none()).collect();
-    let s2 = if scale_covar { reduced } else { 1.0 };
+    let s2 = match (scale_covar, &with_prior) {
+        (false, _) => 1.0,
+        (true, Some(w)) => w.reduced_chi2,
+        (true, None) => reduced,
+    };
     let mut cov_rest = DMatrix::zeros(rest.len(), rest.len());
     if !rest.is_empty() {
         let jn = DMatrix::from_fn(n, rest.len(), |i, c| j[(i, rest[c])] / norms[rest[c]]);
@@ -200,7 +296,8 @@ pub fn analyse(
                 stderr,
                 ci95,
                 at_bound: at_bound[k],
-                not_identifiable: why[k].clone(),
+                not_identifiable: why_data[k].clone(),
+                prior_determined: why_data[k].is_some() && why[k].is_none(),
             }
         })
         .collect();
@@ -215,12 +312,13 @@ pub fn analyse(
         })
         .collect();
     Uncertainty {
-        n_data: n,
+        n_data,
         n_free: p,
         chi2,
         reduced_chi2: reduced,
-        aic: ll + 2.0 * p as f64,
-        bic: ll + p as f64 * nf.ln(),
+        aic,
+        bic,
+        with_prior,
         scale_covar,
         params,
         correlation,

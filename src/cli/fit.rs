@@ -4,6 +4,7 @@
 
 use super::CliError;
 use crate::calibrate::fit::fit_experiment;
+use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
 use crate::io::experiment;
 use crate::report::fit::write_fit_report;
@@ -65,10 +66,10 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                     r.name(),
                     r.value,
                     r.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
-                    if r.identifiability.is_identifiable() {
-                        ""
-                    } else {
-                        "not identifiable"
+                    match &r.identifiability {
+                        Identifiability::Identifiable => "",
+                        Identifiability::PriorDetermined(_) => "prior-determined",
+                        _ => "not identifiable",
                     }
                 );
             }

@@ -17,6 +17,7 @@
 //! min = 1e-5
 //! max = 5e-2
 //! vary = true
+//! prior = { mean = 0.35, sd = 0.02 }   # optional; or { mean = …, log_sd = … } (lognormal)
 //! [fit]
 //! per_tire = true
 //! multistart = 8
@@ -157,6 +158,48 @@ struct ParamToml {
     min: Option<f64>,
     max: Option<f64>,
     vary: Option<bool>,
+    prior: Option<PriorToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PriorToml {
+    mean: f64,
+    sd: Option<f64>,
+    log_sd: Option<f64>,
+}
+
+/// Prior information on a fitted input (PEST++'s prior-information equations): one
+/// extra weighted residual row, so the fit is the maximum a posteriori estimate
+/// under a Gaussian prior.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Prior {
+    /// Normal in SI: the row (θ − mean)/sd
+    Normal { mean: f64, sd: f64 },
+    /// Lognormal with median `mean`: the row (ln θ − ln mean)/log_sd
+    LogNormal { mean: f64, log_sd: f64 },
+}
+
+impl Prior {
+    /// The weighted residual row at θ.
+    pub fn residual(&self, theta: f64) -> f64 {
+        match *self {
+            Prior::Normal { mean, sd } => (theta - mean) / sd,
+            Prior::LogNormal { mean, log_sd } => (theta.ln() - mean.ln()) / log_sd,
+        }
+    }
+    /// ∂(row)/∂θ at θ.
+    pub fn derivative(&self, theta: f64) -> f64 {
+        match *self {
+            Prior::Normal { sd, .. } => 1.0 / sd,
+            Prior::LogNormal { log_sd, .. } => 1.0 / (theta * log_sd),
+        }
+    }
+    pub fn mean(&self) -> f64 {
+        match *self {
+            Prior::Normal { mean, .. } | Prior::LogNormal { mean, .. } => mean,
+        }
+    }
 }
 
 #[derive(serde::Deserialize)]
@@ -205,6 +248,8 @@ pub struct Parameter {
     pub vary: bool,
     /// ln θ for scale-type inputs, θ for fractions ([`Param::transform`])
     pub transform: Transform,
+    /// Prior information (`prior = { mean, sd }` or `{ mean, log_sd }`)
+    pub prior: Option<Prior>,
 }
 
 impl Parameter {
@@ -217,6 +262,7 @@ impl Parameter {
             max,
             vary: true,
             transform: param.transform(),
+            prior: None,
         }
     }
     /// Lower bound in the fitted coordinate (may be −∞).
@@ -290,6 +336,7 @@ pub fn default_parameter(p: Param) -> Parameter {
         max,
         vary,
         transform: p.transform(),
+        prior: None,
     }
 }
 
@@ -387,7 +434,40 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 ));
             }
         }
-        specs.insert(p, spec);
+        let prior = match &t.prior {
+            None => None,
+            Some(pr) => {
+                let bad = |m: String| at(off, format!("parameters.{name}.prior: {m}"));
+                if !pr.mean.is_finite() {
+                    return Err(bad(format!("mean = {} is not a finite number", pr.mean)));
+                }
+                let prior = match (pr.sd, pr.log_sd) {
+                    (Some(sd), None) => Prior::Normal { mean: pr.mean, sd },
+                    (None, Some(log_sd)) if pr.mean > 0.0 => Prior::LogNormal {
+                        mean: pr.mean,
+                        log_sd,
+                    },
+                    (None, Some(_)) => {
+                        return Err(bad(format!(
+                            "a lognormal prior (log_sd) needs mean > 0, not {}",
+                            pr.mean
+                        )))
+                    }
+                    _ => return Err(bad("give either sd (normal) or log_sd (lognormal)".into())),
+                };
+                let w = pr.sd.or(pr.log_sd).unwrap_or(f64::NAN);
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(bad(format!("the spread {w} must be finite and > 0")));
+                }
+                if !spec.vary {
+                    return Err(bad(
+                        "a prior needs vary = true (it informs a fitted input)".into()
+                    ));
+                }
+                Some(prior)
+            }
+        };
+        specs.insert(p, Parameter { prior, ..spec });
     }
     let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
     let fit = e.fit.as_ref();

@@ -7,6 +7,7 @@ use super::table::write_table;
 use crate::calibrate::fit::ExperimentFit;
 use crate::calibrate::result::{Identifiability, ParamRow};
 use crate::io::atomic::write_atomic;
+use crate::io::experiment::Prior;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
 use crate::model::inputs::Transform;
@@ -55,6 +56,12 @@ pub fn row_json(r: &ParamRow) -> Value {
     if let Some(t) = r.truth {
         o["truth"] = json!(t);
     }
+    if let Some(p) = r.prior {
+        o["prior"] = match p {
+            Prior::Normal { mean, sd } => json!({"mean": mean, "sd": sd}),
+            Prior::LogNormal { mean, log_sd } => json!({"mean": mean, "log_sd": log_sd}),
+        };
+    }
     o
 }
 
@@ -94,6 +101,13 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "bic": unc.map(|u| u.bic),
             "condition_number": unc.map(|u| u.condition_number),
             "covariance_scaled_by_reduced_chi2": unc.map(|u| u.scale_covar),
+            "with_prior_rows": unc.and_then(|u| u.with_prior.as_ref()).map(|w| json!({
+                "n_prior_rows": w.n_rows,
+                "chi2": w.chi2,
+                "reduced_chi2": w.reduced_chi2,
+                "aic": w.aic,
+                "bic": w.bic,
+            })),
             "iterations": best.iterations,
             "evaluations": tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
             "jacobians": tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
@@ -260,14 +274,11 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         write_atomic(&p, svg.as_bytes())?;
         names.push(name);
         for pr in &tf.profiles {
-            let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.chi2);
-            let s2 = tf.uncertainty.as_ref().map_or(1.0, |u| {
-                if u.scale_covar {
-                    u.reduced_chi2
-                } else {
-                    1.0
-                }
-            });
+            let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.objective_chi2());
+            let s2 = tf
+                .uncertainty
+                .as_ref()
+                .map_or(1.0, |u| u.covariance_scale());
             let series = vec![Series {
                 name: "χ² − χ²_min (others refitted)".into(),
                 points: pr.points.iter().map(|&(v, c)| (v, c - chi_min)).collect(),
@@ -343,6 +354,17 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 fmt(u.aic),
                 fmt(u.bic)
             );
+            if let Some(w) = &u.with_prior {
+                let _ = writeln!(
+                    md,
+                    "| prior rows | {} |\n| χ² with prior rows | {} |\n| reduced χ² with prior rows | {} |\n| AIC with prior rows | {} |\n| BIC with prior rows | {} |",
+                    w.n_rows,
+                    fmt(w.chi2),
+                    fmt(w.reduced_chi2),
+                    fmt(w.aic),
+                    fmt(w.bic)
+                );
+            }
             let _ = writeln!(
                 md,
                 "| condition number (column-normalised J) | {} |",
@@ -359,11 +381,16 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
             );
             let _ = writeln!(
                 md,
-                "\nCovariance {} (lmfit's default is scaled).\n",
+                "\nCovariance {} (lmfit's default is scaled).{}\n",
                 if u.scale_covar {
                     "scaled by the reduced χ²"
                 } else {
                     "not scaled"
+                },
+                match (&u.with_prior, u.scale_covar) {
+                    (None, _) => "",
+                    (Some(_), true) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, and its scaling uses the reduced χ² over data and prior rows together (n_data + n_prior − n_free degrees of freedom); identifiability is judged on the data rows alone.",
+                    (Some(_), false) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, unscaled, so an input the data do not move returns its prior sd; identifiability is judged on the data rows alone.",
                 }
             );
             let truth = tf.rows.iter().any(|r| r.truth.is_some());
@@ -379,6 +406,15 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                         Identifiability::NotIdentifiable(why) => {
                             format!("**not identifiable**: {why}")
                         }
+                        Identifiability::PriorDetermined(why) => format!(
+                            "**prior-determined** (the data alone: {why}); prior {}",
+                            r.prior.map_or("—".into(), |p| match p {
+                                Prior::Normal { mean, sd } =>
+                                    format!("{} ± {}", fmt(mean), fmt(sd)),
+                                Prior::LogNormal { mean, log_sd } =>
+                                    format!("median {}, log sd {}", fmt(mean), fmt(log_sd)),
+                            })
+                        ),
                         other => other.name().to_string(),
                     };
                     let prof = r.profile_ci95.map_or("—".to_string(), |(lo, hi)| {

@@ -141,6 +141,7 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 } else {
                     Transform::Linear
                 },
+                prior: None,
             });
         }
         let problem =

@@ -1,0 +1,123 @@
+//! Prior information: extra weighted residual rows (the MAP fit), `prior-determined`
+//! inputs, and the statistics with and without the prior rows.
+
+use atiim::calibrate::fit::fit_experiment;
+use atiim::calibrate::result::Identifiability;
+use atiim::io::experiment;
+use atiim::model::inputs::Param;
+use atiim::report::fit::fit_json;
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn rig_priors_return_themselves_and_leave_d_as_fitted() {
+    let read = |name: &str| {
+        let mut e = experiment::read(&root().join("experiments").join(name)).unwrap();
+        e.fit.profiles = false;
+        e
+    };
+    let plain = fit_experiment(&read("rig-table3.toml"), &|_, _| {}).unwrap();
+    let with = fit_experiment(&read("rig-table3-priors.toml"), &|_, _| {}).unwrap();
+    let json = fit_json(&with);
+    // The experiment's priors: ∇z 0.35 ± 0.03, l 6.5 µm ± 0.5 µm, covariance unscaled.
+    let priors = [(Param::Gradz, 0.35, 0.03), (Param::L, 6.5e-6, 0.5e-6)];
+    for (tp, tw) in plain.tires.iter().zip(&with.tires) {
+        let row = |tf: &atiim::calibrate::fit::TireFit, p: Param| {
+            tf.rows.iter().find(|r| r.param == p).unwrap().clone()
+        };
+        // d: no test has wet contact, so the roughness does not enter the forces and
+        // d is the same fit (to the solver's tolerance, 1e-6 relative).
+        let (dp, dw) = (row(tp, Param::D), row(tw, Param::D));
+        assert!(
+            (dp.value - dw.value).abs() <= 1e-6 * dp.value,
+            "tire {}: d {} vs {}",
+            tw.tire,
+            dp.value,
+            dw.value
+        );
+        assert_eq!(dw.identifiability, Identifiability::Identifiable);
+        // ∇z and l: the data do not move them, so the posterior is the prior: its
+        // mean (the prior row's residual is 0 at the optimum) and, unscaled, its sd
+        // (∂r/∂ln θ = θ/sd, so σ_θ = θ σ_lnθ = sd), within 1 %.
+        for (p, mean, sd) in priors {
+            let r = row(tw, p);
+            assert!(
+                (r.value - mean).abs() <= 1e-2 * mean,
+                "{}: {}",
+                p.name(),
+                r.value
+            );
+            let se = r.stderr.expect("a prior-determined input has a stderr");
+            assert!((se - sd).abs() <= 1e-2 * sd, "{}: stderr {se}", p.name());
+            assert!(
+                matches!(r.identifiability, Identifiability::PriorDetermined(_)),
+                "{}: {:?}",
+                p.name(),
+                r.identifiability
+            );
+            let j = &json["tires"][&tw.tire]["params"][p.name()];
+            assert_eq!(j["identifiable"], false);
+            assert_eq!(j["identifiability"], "prior-determined");
+            assert_eq!(j["prior"]["mean"], mean);
+            assert_eq!(j["prior"]["sd"], sd);
+        }
+        // f has neither data nor a prior.
+        assert!(matches!(
+            row(tw, Param::F).identifiability,
+            Identifiability::NotIdentifiable(_)
+        ));
+        // χ² over the data rows is the plain fit's; the prior rows add their squares
+        // (≈ 0 here) and two rows to the count.
+        let (up, uw) = (
+            tp.uncertainty.as_ref().unwrap(),
+            tw.uncertainty.as_ref().unwrap(),
+        );
+        assert!((up.chi2 - uw.chi2).abs() <= 1e-6 * up.chi2);
+        let w = uw.with_prior.as_ref().unwrap();
+        assert_eq!(w.n_rows, 2);
+        assert!(w.chi2 >= uw.chi2 && w.chi2 - uw.chi2 <= 1e-6 * uw.chi2);
+        // AIC = n ln(χ²/n) + 2p over n data rows, or n + 2 rows with the priors.
+        let (n, k) = (uw.n_data as f64, uw.n_free as f64);
+        assert!((uw.aic - (n * (uw.chi2 / n).ln() + 2.0 * k)).abs() < 1e-9 * n);
+        let n2 = n + 2.0;
+        assert!((w.aic - (n2 * (w.chi2 / n2).ln() + 2.0 * k)).abs() < 1e-9 * n2);
+        assert!(uw.with_prior.is_some() && up.with_prior.is_none());
+    }
+}
+
+#[test]
+fn a_bad_prior_names_its_key_and_line() {
+    let dir = std::env::temp_dir().join(format!("atiim-priors-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (body, want) in [
+        ("prior = { mean = 0.35 }", "give either sd"),
+        (
+            "prior = { mean = 0.35, sd = 0.1, log_sd = 0.1 }",
+            "give either sd",
+        ),
+        (
+            "prior = { mean = 0.35, sd = -1.0 }",
+            "must be finite and > 0",
+        ),
+        ("prior = { mean = -0.35, log_sd = 0.1 }", "needs mean > 0"),
+        (
+            "vary = false\nprior = { mean = 0.35, sd = 0.1 }",
+            "needs vary = true",
+        ),
+    ] {
+        let p = dir.join("exp.toml");
+        std::fs::write(
+            &p,
+            format!("name = \"t\"\ncampaign = \"c\"\n[parameters.gradz]\n{body}\n"),
+        )
+        .unwrap();
+        let err = experiment::read(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("parameters.gradz.prior") && err.contains(want) && err.contains(":3"),
+            "{body}: {err}"
+        );
+    }
+}
