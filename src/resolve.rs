@@ -190,42 +190,49 @@ pub enum PrepareError {
     Missing { tire: String, source: Missing },
 }
 
-/// The campaign's tests of `tire`, prepared, with inputs resolved through `layers`
-/// (the compound's rubber at each test's tread temperature).
+/// The campaigns' tests of `tire`, prepared, with inputs resolved through `layers`
+/// (each campaign's compound for the tire, its rubber at each test's tread
+/// temperature), in the campaigns' order.
 pub fn prepare_tire(
-    camp: &Campaign,
+    camps: &[Campaign],
     tire: &str,
     layers: &Layers,
 ) -> Result<Vec<PreparedTest>, PrepareError> {
-    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
     let mut tests = Vec::new();
-    for t in camp.tests.iter().filter(|t| t.tire == tire) {
-        let map = camp.map(t)?;
-        let patch = ContactPatch::new(&map, 0.0).map_err(|source| PrepareError::Model {
-            test: t.id.clone(),
-            source,
-        })?;
-        let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
-        let inputs = layers
-            .resolve(tc, rubber)
-            .map_err(|source| PrepareError::Missing {
-                tire: tire.to_string(),
+    for camp in camps {
+        let mut of_tire = camp.tests.iter().filter(|t| t.tire == tire).peekable();
+        if of_tire.peek().is_none() {
+            continue;
+        }
+        let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
+        for t in of_tire {
+            let map = camp.map(t)?;
+            let patch = ContactPatch::new(&map, 0.0).map_err(|source| PrepareError::Model {
+                test: t.id.clone(),
                 source,
-            })?
-            .params;
-        tests.push(PreparedTest {
-            id: t.id.clone(),
-            mode: t.mode,
-            patch,
-            op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
-            ice_temp_c: t.ice_temp_c,
-            inputs,
-            load: t.load,
-            fx_abs: t.fx.abs(),
-            fx_sigma: t.fx_sigma,
-            dt_meas: t.dt_meas,
-            thermal: None,
-        });
+            })?;
+            let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
+            let inputs = layers
+                .resolve(tc, rubber)
+                .map_err(|source| PrepareError::Missing {
+                    tire: tire.to_string(),
+                    source,
+                })?
+                .params;
+            tests.push(PreparedTest {
+                id: t.id.clone(),
+                mode: t.mode,
+                patch,
+                op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
+                ice_temp_c: t.ice_temp_c,
+                inputs,
+                load: t.load,
+                fx_abs: t.fx.abs(),
+                fx_sigma: t.fx_sigma,
+                dt_meas: t.dt_meas,
+                thermal: None,
+            });
+        }
     }
     Ok(tests)
 }

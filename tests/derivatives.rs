@@ -1,7 +1,7 @@
 //! The exact Jacobian of the closed-form film and friction stage against central
 //! differences, on the shipped `outdoor` campaign (wet and dry tests).
 
-use atiim::calibrate::fit::{build_problem, load_campaign};
+use atiim::calibrate::fit::{build_problem, load_campaigns};
 use atiim::calibrate::problem::{ParameterSet, Residuals, TireProblem};
 use atiim::io::experiment::{self, Parameter};
 use atiim::model::friction::FilmSolver;
@@ -12,8 +12,8 @@ use std::path::Path;
 fn problem(extra: &[Parameter]) -> TireProblem {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/outdoor.toml");
     let e = experiment::read(&path).unwrap();
-    let camp = load_campaign(&e).unwrap();
-    let p = build_problem(&e, &camp, "B", None, &FilmSolver::Approx)
+    let camps = load_campaigns(&e).unwrap();
+    let p = build_problem(&e, &camps, "B", None, &FilmSolver::Approx)
         .unwrap()
         .problem;
     let mut free = p.free.0.clone();

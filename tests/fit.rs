@@ -1,7 +1,7 @@
 //! Calibration: the solver on problems with known answers, the analytic Jacobian,
 //! identifiability, and the fits the shipped campaigns must give.
 
-use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaign};
+use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaigns};
 use atiim::calibrate::lm::LmStatus;
 use atiim::calibrate::multistart::run_lm;
 use atiim::calibrate::problem::{fd_jacobian, Residuals};
@@ -154,8 +154,8 @@ fn analytic_d_column_matches_forward_differences() {
     // ∂r/∂ln d = −(1 − A_r) μ_dry F_z/σ (Eqs. 26–27), checked against forward
     // differences (truncation error ~1e-7 relative) to 1e-5.
     let e = outdoor_experiment(false);
-    let camp = load_campaign(&e).unwrap();
-    let p = build_problem(&e, &camp, "B", None, &FilmSolver::Approx)
+    let camps = load_campaigns(&e).unwrap();
+    let p = build_problem(&e, &camps, "B", None, &FilmSolver::Approx)
         .unwrap()
         .problem;
     let z: Vec<f64> = p

@@ -107,13 +107,44 @@ fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationE
     }
 }
 
-/// Loads the experiment's campaign or reports all its problems.
-pub fn load_campaign(exp: &Experiment) -> Result<Campaign, CalibrationError> {
-    let (camp, problems) = campaign::load(&exp.campaign, false);
-    camp.ok_or_else(|| CalibrationError::Campaign {
-        file: exp.campaign.display().to_string(),
-        problems: problems.errors().map(ToString::to_string).collect(),
-    })
+/// Loads every campaign of the experiment, or reports all the problems of the first
+/// that has any; a test id in two campaigns is an error naming both.
+pub fn load_campaigns(exp: &Experiment) -> Result<Vec<Campaign>, CalibrationError> {
+    let mut camps = Vec::new();
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for (k, path) in exp.campaigns.iter().enumerate() {
+        let (camp, problems) = campaign::load(path, false);
+        let camp = camp.ok_or_else(|| CalibrationError::Campaign {
+            file: path.display().to_string(),
+            problems: problems.errors().map(ToString::to_string).collect(),
+        })?;
+        for t in &camp.tests {
+            if let Some(&first) = seen.get(&t.id) {
+                return Err(CalibrationError::Campaign {
+                    file: path.display().to_string(),
+                    problems: vec![format!(
+                        "test id `{}` is also in {}: ids must be unique across an experiment's campaigns",
+                        t.id,
+                        exp.campaigns[first].display()
+                    )],
+                });
+            }
+            seen.insert(t.id.clone(), k);
+        }
+        camps.push(camp);
+    }
+    Ok(camps)
+}
+
+/// The tires of the campaigns, sorted, each once.
+pub fn campaign_tires(camps: &[Campaign]) -> Vec<String> {
+    let mut tires: Vec<String> = camps
+        .iter()
+        .flat_map(|c| c.tests.iter().map(|t| t.tire.clone()))
+        .collect();
+    tires.sort();
+    tires.dedup();
+    tires
 }
 
 /// Fits every tire of the experiment. `progress` hears (tire, stage).
@@ -122,10 +153,9 @@ pub fn fit_experiment(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<ExperimentFit, CalibrationError> {
     let file = exp.file.display().to_string();
-    let camp = load_campaign(exp)?;
-    let mut tires: Vec<String> = camp.tests.iter().map(|t| t.tire.clone()).collect();
-    tires.sort();
-    tires.dedup();
+    let camps = load_campaigns(exp)?;
+    let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
+    let mut tires = campaign_tires(&camps);
     if let Some(want) = &exp.tires {
         for t in want {
             if !tires.contains(t) {
@@ -134,7 +164,7 @@ pub fn fit_experiment(
                     tire: t.clone(),
                     message: format!(
                         "not in campaign {} (tires: {})",
-                        camp.meta.name,
+                        names.join(" + "),
                         tires.join(", ")
                     ),
                 });
@@ -147,29 +177,35 @@ pub fn fit_experiment(
     for tire in &tires {
         problems.push(build_problem(
             exp,
-            &camp,
+            &camps,
             tire,
             fixed_sets.get(tire),
             &exp.film,
         )?);
     }
-    let truth = &camp.meta.truth;
+    // The campaigns' truth (synthetic ones), the first campaign's for a tire in two.
+    let mut truth: BTreeMap<String, BTreeMap<Param, f64>> = BTreeMap::new();
+    for c in &camps {
+        for (t, set) in &c.meta.truth {
+            truth.entry(t.clone()).or_insert_with(|| set.clone());
+        }
+    }
     let fits: Vec<TireFit> = problems
         .into_par_iter()
         .zip(tires.par_iter())
         .map(|(built, tire)| fit_tire(exp, tire, built, truth.get(tire), progress))
         .collect();
-    let speeds: Vec<f64> = camp
-        .tests
+    let speeds: Vec<f64> = camps
         .iter()
+        .flat_map(|c| c.tests.iter())
         .filter(|t| tires.contains(&t.tire))
         .map(|t| t.speed)
         .collect();
     Ok(ExperimentFit {
         name: exp.name.clone(),
-        campaign: camp.meta.name.clone(),
-        synthetic: camp.meta.synthetic,
-        truth: camp.meta.truth.clone(),
+        campaign: names.join(" + "),
+        synthetic: camps.iter().any(|c| c.meta.synthetic),
+        truth,
         loss: exp.fit.loss,
         film: exp.film,
         tires: fits,
@@ -197,13 +233,13 @@ pub struct Prepared {
 /// The tire's problem ([`prepare`] and its temperature stages).
 pub fn build_problem(
     exp: &Experiment,
-    camp: &Campaign,
+    camps: &[Campaign],
     tire: &str,
     fixed_file: Option<&BTreeMap<Param, f64>>,
     solver: &FilmSolver,
 ) -> Result<Built, CalibrationError> {
     let file = exp.file.display().to_string();
-    let Prepared { tests, free, fixed } = prepare(exp, camp, tire, fixed_file)?;
+    let Prepared { tests, free, fixed } = prepare(exp, camps, tire, fixed_file)?;
     let problem = TireProblem::new(tests, free, *solver)
         .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
     Ok(Built { problem, fixed })
@@ -214,7 +250,7 @@ pub fn build_problem(
 /// inputs split into fixed and free.
 pub fn prepare(
     exp: &Experiment,
-    camp: &Campaign,
+    camps: &[Campaign],
     tire: &str,
     fixed_file: Option<&BTreeMap<Param, f64>>,
 ) -> Result<Prepared, CalibrationError> {
@@ -237,7 +273,7 @@ pub fn prepare(
         fit_starts: true,
         ..Layers::default()
     };
-    let tests = prepare_tire(camp, tire, &layers).map_err(|e| match e {
+    let tests = prepare_tire(camps, tire, &layers).map_err(|e| match e {
         PrepareError::Io(e) => CalibrationError::Io(e),
         PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),
         PrepareError::Missing { source, .. } => design(source.to_string()),

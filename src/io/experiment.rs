@@ -3,8 +3,8 @@
 //!
 //! ```toml
 //! name = "outdoor"
-//! campaign = "../datasets/campaigns/outdoor"
-//! tires = ["B", "C", "G"]            # optional: default all in the campaign
+//! campaign = "../datasets/campaigns/outdoor"   # or a list: tests pooled per tire
+//! tires = ["B", "C", "G"]            # optional: default all in the campaign(s)
 //! out = "../reports/outdoor"         # optional; this is the default
 //! fixed = "params.toml"              # optional: inputs to hold, per tire
 //! [model]
@@ -41,7 +41,7 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct ExperimentToml {
     name: String,
-    campaign: String,
+    campaign: CampaignToml,
     tires: Option<Vec<String>>,
     out: Option<String>,
     fixed: Option<String>,
@@ -50,6 +50,14 @@ struct ExperimentToml {
     parameters: BTreeMap<String, Spanned<ParamToml>>,
     fit: Option<FitToml>,
     sensitivity: Option<SensitivityToml>,
+}
+
+/// `campaign = "path"` or `campaign = ["path", …]`.
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum CampaignToml {
+    One(String),
+    Many(Vec<String>),
 }
 
 #[derive(serde::Deserialize)]
@@ -296,7 +304,11 @@ pub struct FitSettings {
 pub struct Experiment {
     pub file: PathBuf,
     pub name: String,
+    /// The first campaign (see `campaigns`)
     pub campaign: PathBuf,
+    /// Every campaign, in the file's order: tests are pooled per tire, and test ids
+    /// must be unique across them
+    pub campaigns: Vec<PathBuf>,
     pub tires: Option<Vec<String>>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
@@ -469,6 +481,16 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         };
         specs.insert(p, Parameter { prior, ..spec });
     }
+    let campaigns: Vec<PathBuf> = match &e.campaign {
+        CampaignToml::One(c) => vec![base.join(c)],
+        CampaignToml::Many(cs) => cs.iter().map(|c| base.join(c)).collect(),
+    };
+    if campaigns.is_empty() {
+        return Err(IoError::in_file(
+            path,
+            "campaign = []: name at least one campaign",
+        ));
+    }
     let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
     let fit = e.fit.as_ref();
     let loss = match fit.and_then(|f| f.loss.as_ref()) {
@@ -599,7 +621,8 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
-        campaign: base.join(&e.campaign),
+        campaign: campaigns[0].clone(),
+        campaigns,
         tires: e.tires,
         out: base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
         fixed: e.fixed.map(|f| base.join(f)),

@@ -11,7 +11,7 @@
 pub mod morris;
 pub mod sobol;
 
-use crate::calibrate::fit::{load_campaign, prepare};
+use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
 use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
 use crate::io::experiment::{Experiment, Output, Parameter, Range, SensitivitySpec};
@@ -87,22 +87,23 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
             tire: "-".into(),
             message: "has no [sensitivity] table".into(),
         })?;
-    let camp = load_campaign(exp)?;
-    let mut tires: Vec<String> = camp.tests.iter().map(|t| t.tire.clone()).collect();
-    tires.sort();
-    tires.dedup();
+    let camps = load_campaigns(exp)?;
+    let mut tires = campaign_tires(&camps);
     if let Some(t) = spec.tires.clone().or(exp.tires.clone()) {
         tires = t;
     }
     let fixed = exp.fixed_sets()?;
     let mut out = Vec::new();
     for tire in tires {
-        let mut tests = prepare(exp, &camp, &tire, fixed.get(&tire))?.tests;
+        let mut tests = prepare(exp, &camps, &tire, fixed.get(&tire))?.tests;
         if let Some(ids) = &spec.tests {
             let known: Vec<String> = tests.iter().map(|t| t.id.clone()).collect();
             for id in ids {
-                if !known.contains(id) && !camp.tests.iter().any(|t| &t.id == id && t.tire != tire)
-                {
+                let elsewhere = camps
+                    .iter()
+                    .flat_map(|c| c.tests.iter())
+                    .any(|t| &t.id == id && t.tire != tire);
+                if !known.contains(id) && !elsewhere {
                     return Err(CalibrationError::Design {
                         file,
                         tire,
