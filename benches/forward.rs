@@ -7,7 +7,7 @@ use atiim::model::film_ode::OdeSettings;
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{ModelParams, Operation};
 use atiim::model::materials::{IceWater, Rubber};
-use atiim::model::pipeline::{evaluate, friction_stage, ThermalStage};
+use atiim::model::pipeline::{evaluate, friction_stage, friction_stage_gradient, ThermalStage};
 use atiim::synth::patch::{synthetic_map, PatchSpec};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
@@ -115,6 +115,21 @@ fn forward(c: &mut Criterion) {
                 None,
             )
             .unwrap()
+            .mu_total
+        })
+    });
+    // The calibration's Jacobian pass: the same stage with the exact derivatives
+    // along ln f, ln ∇z, ln l, ln E* (and ln d).
+    g.bench_function("film_and_friction_with_gradient_cached_thermal", |b| {
+        b.iter(|| {
+            friction_stage_gradient(
+                black_box(&patch),
+                black_box(&thermal),
+                black_box(&p),
+                &FilmSolver::Approx,
+            )
+            .unwrap()
+            .0
             .mu_total
         })
     });

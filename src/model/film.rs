@@ -386,6 +386,19 @@ impl FilmProfile for ClosedForm {
 }
 
 impl ClosedForm {
+    /// J(ξ_b) − J(ξ_a) as [`FilmProfile::j_between`], with χ(ξ_a) and χ(ξ_b) (the
+    /// regime-3 inversions done once for both).
+    pub fn j_between_and_chi(&self, xi_a: f64, xi_b: f64) -> (f64, f64, f64) {
+        if self.regime(xi_a) == Regime::QuasiStatic {
+            let (ca, cb) = (chi_quasi_static(xi_a), chi_quasi_static(xi_b));
+            (g_difference(ca, cb), ca, cb)
+        } else {
+            (self.j(xi_b) - self.j(xi_a), self.chi(xi_a), self.chi(xi_b))
+        }
+    }
+}
+
+impl ClosedForm {
     /// (∂J/∂ln χ_0, ∂J/∂ln I_m) at ξ, by differentiating J(ξ) = ∫₀^ξ s/χ(s) ds under
     /// the integral: χ is continuous at the break points, so their moving adds
     /// nothing, and regime 3 (ξ = χ/(1 − χ⁴)) depends on neither. Regime 1 (χ = χ_0)
@@ -422,19 +435,21 @@ pub fn mean_friction_gradient(
     let sa = x_a / c.x_ref;
     let sb = x_b / c.x_ref;
     let (xa, xb) = (sa.sqrt(), sb.sqrt());
-    let mu = mean_friction(c, cf, x_a, x_b);
+    let (dj, chi_a, chi_b) = cf.j_between_and_chi(xa, xb);
+    // (the expression of `mean_friction`, so μ is the same to the last bit)
+    let mu = c.mu_inf * 2.0 * dj / (sb - sa);
     let d = sb - sa;
     let m = mu / c.mu_inf;
     let (ca_chi0, ca_im) = cf.dj_dln(xa, c.i_m);
     let (cb_chi0, cb_im) = cf.dj_dln(xb, c.i_m);
-    let s_over_chi = |s: f64, xi: f64| if s == 0.0 { 0.0 } else { s / cf.chi(xi) };
+    let s_over_chi = |s: f64, chi: f64| if s == 0.0 { 0.0 } else { s / chi };
     let k = 2.0 * c.mu_inf / d;
     (
         mu,
         [
             k * (cb_im - ca_im),
             k * (cb_chi0 - ca_chi0),
-            c.mu_inf * (m - (s_over_chi(sb, xb) - s_over_chi(sa, xa)) / d),
+            c.mu_inf * (m - (s_over_chi(sb, chi_b) - s_over_chi(sa, chi_a)) / d),
             mu,
         ],
     )
@@ -442,14 +457,15 @@ pub fn mean_friction_gradient(
 
 impl FilmContext {
     /// ∂(ln I_m, ln χ_0, ln x_ref, ln μ_∞)/∂(ln f, ln ∇z, ln l, ln E*) of a cell at
-    /// pressure `p` (Eqs. 6–9, 11–13, 17), as rows of the four constants.
+    /// pressure `p` with constants `c` = [`at`](Self::at)(p) (Eqs. 6–9, 11–13, 17), as
+    /// rows of the four constants.
     ///
     /// With a = 3.325 P/(E* ∇z), κ = 1 − e^(−a) and ε = ∂ln κ/∂ln a = a e^(−a)/κ, and
     /// ⟨D⟩ ∝ l/∇z: ln I_m = ½ ln κ, ln x_ref = ln⟨D⟩ − ¾ ln κ,
     /// ln μ_∞ = ⅞ ln κ − ½ ln⟨D⟩, ln χ_0 = ln f − ½ ln⟨D⟩ − ⅛ ln κ (+ constants).
-    pub fn log_jacobian(&self, p: f64) -> [[f64; 4]; 4] {
+    pub fn log_jacobian(&self, c: &FilmConstants, p: f64) -> [[f64; 4]; 4] {
         let a = 3.325 * p / (self.e_star * self.gradz);
-        let kappa = kappa(p, self.e_star, self.gradz);
+        let kappa = c.kappa;
         let eps = a * (1.0 - kappa) / kappa;
         // d ln κ and d ln⟨D⟩ along (ln f, ln ∇z, ln l, ln E*)
         let dk = [0.0, -eps, 0.0, -eps];

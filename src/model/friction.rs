@@ -115,7 +115,7 @@ pub fn wet_cell_gradient(
     let c = ctx.at(p);
     let cf = ClosedForm::new(c.i_m, c.chi0);
     let (mu, by_constant) = mean_friction_gradient(&c, &cf, x_a, x_b);
-    let jac = ctx.log_jacobian(p);
+    let jac = ctx.log_jacobian(&c, p);
     let mut grad = [0.0; FILM_COORDINATES];
     for (g, j) in grad.iter_mut().enumerate() {
         *j = (0..4).map(|i| by_constant[i] * jac[i][g]).sum();
