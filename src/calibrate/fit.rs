@@ -4,12 +4,12 @@
 
 use super::lm::LmStatus;
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
-use super::problem::{ParameterSet, Residuals, TireProblem};
+use super::problem::{JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{param_rows, ParamRow};
-use super::uncertainty::{analyse_with_priors, Uncertainty};
+use super::uncertainty::{analyse, analyse_with_priors, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
-use crate::io::experiment::{Experiment, Loss, Parameter};
+use crate::io::experiment::{Experiment, Loss, Parameter, Scope};
 use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::Param;
@@ -71,6 +71,29 @@ pub struct TireFit {
 }
 
 impl TireFit {
+    /// The fit after its starts: the best run's status, no result yet.
+    pub fn new(
+        tire: &str,
+        free: ParameterSet,
+        fixed: Vec<(Param, f64)>,
+        runs: Vec<RunResult>,
+        best: usize,
+    ) -> TireFit {
+        TireFit {
+            tire: tire.to_string(),
+            status: runs[best].status.clone(),
+            free,
+            fixed,
+            runs,
+            best,
+            uncertainty: None,
+            residuals: Vec::new(),
+            profiles: Vec::new(),
+            rows: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
     pub fn best_run(&self) -> &RunResult {
         &self.runs[self.best]
     }
@@ -96,6 +119,8 @@ pub struct ExperimentFit {
     pub loss: Loss,
     pub film: FilmSolver,
     pub tires: Vec<TireFit>,
+    /// The joint fit, when some inputs are shared across tires
+    pub shared: Option<SharedFit>,
     /// Speed range of the fitted tests, m/s
     pub speed_range: (f64, f64),
 }
@@ -190,11 +215,30 @@ pub fn fit_experiment(
             truth.entry(t.clone()).or_insert_with(|| set.clone());
         }
     }
-    let fits: Vec<TireFit> = problems
-        .into_par_iter()
-        .zip(tires.par_iter())
-        .map(|(built, tire)| fit_tire(exp, tire, built, truth.get(tire), progress))
-        .collect();
+    let joint = problems
+        .iter()
+        .any(|b| b.problem.free.iter().any(|f| f.scope == Scope::Shared));
+    let (fits, shared) = if joint {
+        if problems
+            .iter()
+            .any(|b| b.problem.free.iter().any(|f| f.prior.is_some()))
+        {
+            return Err(CalibrationError::Design {
+                file,
+                tire: tires.join(", "),
+                message: "priors in a fit with shared inputs are not supported yet".into(),
+            });
+        }
+        let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress);
+        (fits, Some(shared))
+    } else {
+        let fits: Vec<TireFit> = problems
+            .into_par_iter()
+            .zip(tires.par_iter())
+            .map(|(built, tire)| fit_tire(exp, tire, built, truth.get(tire), progress))
+            .collect();
+        (fits, None)
+    };
     let speeds: Vec<f64> = camps
         .iter()
         .flat_map(|c| c.tests.iter())
@@ -209,6 +253,7 @@ pub fn fit_experiment(
         loss: exp.fit.loss,
         film: exp.film,
         tires: fits,
+        shared,
         speed_range: (
             speeds.iter().copied().fold(f64::INFINITY, f64::min),
             speeds.iter().copied().fold(0.0, f64::max),
@@ -344,33 +389,9 @@ fn fit_tire_values(
     let Built { problem, fixed } = built;
     let free = problem.free.clone();
     let (lower, upper) = free.bounds();
-    let z0 = free.start();
     progress(tire, &format!("{} starts", exp.fit.multistart));
-    let (runs, best) = multistart(
-        &problem,
-        &z0,
-        &lower,
-        &upper,
-        StartPlan {
-            n: exp.fit.multistart,
-            seed: exp.fit.seed,
-        },
-        exp.fit.loss,
-        exp.fit.max_iterations,
-    );
-    let mut fit = TireFit {
-        tire: tire.to_string(),
-        status: runs[best].status.clone(),
-        free,
-        fixed,
-        runs,
-        best,
-        uncertainty: None,
-        residuals: Vec::new(),
-        profiles: Vec::new(),
-        rows: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let (runs, best) = starts(exp, &problem, &free);
+    let mut fit = TireFit::new(tire, free, fixed, runs, best);
     if !fit.best_run().cost.is_finite() {
         fit.status = LmStatus::Failed(
             fit.best_run()
@@ -402,14 +423,55 @@ fn fit_tire_values(
         exp.fit.scale_covar,
         problem.n_data(),
     );
-    fit.residuals = residual_rows(&problem, &outcomes, &r);
+    tire_outcome(exp, &problem, &mut fit, &outcomes, &r);
+    if exp.fit.profiles {
+        progress(tire, "profiles");
+        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
+    }
+    starts_warning(&mut fit);
+    fit.uncertainty = Some(unc);
+    fit
+}
+
+/// The experiment's multistart on `problem` from the start and within the bounds of
+/// `free`.
+fn starts<R: Residuals>(
+    exp: &Experiment,
+    problem: &R,
+    free: &ParameterSet,
+) -> (Vec<RunResult>, usize) {
+    let (lower, upper) = free.bounds();
+    multistart(
+        problem,
+        &free.start(),
+        &lower,
+        &upper,
+        StartPlan {
+            n: exp.fit.multistart,
+            seed: exp.fit.seed,
+        },
+        exp.fit.loss,
+        exp.fit.max_iterations,
+    )
+}
+
+/// A tire's residual rows and its warning on the closed-form film's range, at the
+/// optimum's outcomes and residuals.
+fn tire_outcome(
+    exp: &Experiment,
+    problem: &TireProblem,
+    fit: &mut TireFit,
+    outcomes: &[crate::model::pipeline::Outcome],
+    r: &[f64],
+) {
+    fit.residuals = residual_rows(problem, outcomes, r);
     // model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
         let over: Vec<&str> = problem
             .tests
             .iter()
-            .zip(&outcomes)
+            .zip(outcomes)
             .filter(|(_, o)| o.max_i_m.is_some_and(|m| m > limit))
             .map(|(t, _)| t.id.as_str())
             .collect();
@@ -425,10 +487,9 @@ fn fit_tire_values(
             ));
         }
     }
-    if exp.fit.profiles {
-        progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
-    }
+}
+
+fn starts_warning(fit: &mut TireFit) {
     let converged = fit.starts_at_best();
     if converged < fit.runs.len() {
         fit.warnings.push(format!(
@@ -437,8 +498,146 @@ fn fit_tire_values(
             fit.runs.len()
         ));
     }
-    fit.uncertainty = Some(unc);
-    fit
+}
+
+/// The joint fit of the shared inputs, over every tire's tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedFit {
+    pub status: LmStatus,
+    /// The joint vector's inputs: the shared ones first, then each tire's own
+    pub free: ParameterSet,
+    /// Names of the joint vector's entries: `f` for a shared input, `B.d` for tire
+    /// B's own
+    pub names: Vec<String>,
+    pub runs: Vec<RunResult>,
+    pub best: usize,
+    /// Over the joint vector and all tires' rows
+    pub uncertainty: Option<Uncertainty>,
+    /// One row per shared input
+    pub rows: Vec<ParamRow>,
+}
+
+/// Fits the tires together: one LM over the joint vector, then each tire's view of
+/// it (its inputs, rows, residuals; a shared input's value and stderr are the
+/// joint fit's, the same in every tire).
+fn fit_joint(
+    exp: &Experiment,
+    tires: &[String],
+    builts: Vec<Built>,
+    truth: &BTreeMap<String, BTreeMap<Param, f64>>,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> (Vec<TireFit>, SharedFit) {
+    let fixed: Vec<Vec<(Param, f64)>> = builts.iter().map(|b| b.fixed.clone()).collect();
+    let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
+    let n_shared = joint
+        .free
+        .iter()
+        .filter(|f| f.scope == Scope::Shared)
+        .count();
+    let names: Vec<String> = (0..joint.free.len())
+        .map(|g| {
+            let name = joint.free[g].param.name();
+            if g < n_shared {
+                return name.to_string();
+            }
+            let k = joint
+                .columns
+                .iter()
+                .position(|c| c.contains(&g))
+                .unwrap_or(0);
+            format!("{}.{name}", tires[k])
+        })
+        .collect();
+    progress(
+        &tires.join("+"),
+        &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
+    );
+    let (runs, best) = starts(exp, &joint, &joint.free);
+    let mut status = runs[best].status.clone();
+    let z = runs[best].z.clone();
+    let mut r = vec![0.0; joint.n_residuals()];
+    let mut j = DMatrix::zeros(joint.n_residuals(), joint.n_params());
+    let evaluated = if runs[best].cost.is_finite() {
+        joint
+            .residuals_and_jacobian(&z, &mut r, &mut j)
+            .map_err(|e| format!("at the optimum: {e}"))
+    } else {
+        Err(status
+            .reason()
+            .unwrap_or("no start gave finite residuals")
+            .to_string())
+    };
+    if let Err(e) = &evaluated {
+        status = LmStatus::Failed(e.clone());
+    }
+    let unc = evaluated
+        .is_ok()
+        .then(|| analyse(&joint.free.0, &z, &r, &j, exp.fit.scale_covar));
+    let mut fits = Vec::new();
+    for (k, problem) in joint.tires.iter().enumerate() {
+        let cols = &joint.columns[k];
+        let local_runs: Vec<RunResult> = runs
+            .iter()
+            .map(|run| RunResult {
+                start: joint.local(k, &run.start),
+                z: joint.local(k, &run.z),
+                ..run.clone()
+            })
+            .collect();
+        let mut fit = TireFit::new(
+            &tires[k],
+            problem.free.clone(),
+            fixed[k].clone(),
+            local_runs,
+            best,
+        );
+        fit.status = status.clone();
+        if let Some(u) = &unc {
+            let zl = joint.local(k, &z);
+            let rows = joint.rows[k]..joint.rows[k] + problem.n_residuals();
+            match problem.outcomes(&zl) {
+                Ok(o) => tire_outcome(exp, problem, &mut fit, &o, &r[rows.clone()]),
+                Err((id, e)) => fit.status = LmStatus::Failed(format!("test {id}: {e}")),
+            }
+            fit.uncertainty = Some(u.restricted(cols, &r[rows]));
+            if exp.fit.profiles {
+                fit.warnings.push(
+                    "profiles are not computed for a joint fit (shared inputs): the intervals are the linearised ones".into(),
+                );
+            }
+        }
+        starts_warning(&mut fit);
+        fit.rows = param_rows(&fit, truth.get(&tires[k]));
+        fits.push(fit);
+    }
+    // A shared input's row: as in every tire; its truth where all tires agree.
+    let rows = (0..n_shared)
+        .filter_map(|g| {
+            let (k, lc) = joint
+                .columns
+                .iter()
+                .enumerate()
+                .find_map(|(k, c)| c.iter().position(|&x| x == g).map(|lc| (k, lc)))?;
+            let mut row = fits[k].rows[lc].clone();
+            let p = row.param;
+            let truths: Vec<Option<f64>> = tires
+                .iter()
+                .map(|t| truth.get(t).and_then(|s| s.get(&p).copied()))
+                .collect();
+            row.truth = truths[0].filter(|t0| truths.iter().all(|t| *t == Some(*t0)));
+            Some(row)
+        })
+        .collect();
+    let shared = SharedFit {
+        status,
+        free: joint.free.clone(),
+        names,
+        runs,
+        best,
+        uncertainty: unc,
+        rows,
+    };
+    (fits, shared)
 }
 
 fn residual_rows(

@@ -336,3 +336,128 @@ impl Coordinate {
         }
     }
 }
+
+/// Several tires fitted together: shared inputs take one value for all of them.
+///
+/// The joint vector is the shared inputs first (in the experiment's order), then each
+/// tire's own inputs in turn; r is each tire's rows in turn, so ∂r/∂z is
+/// block-structured: a tire's rows depend on the shared columns and its own block.
+#[derive(Debug, Clone)]
+pub struct JointProblem {
+    pub tires: Vec<TireProblem>,
+    /// The joint vector's inputs (a shared one once)
+    pub free: ParameterSet,
+    /// Per tire, the joint index of each of its free inputs (in its own order)
+    pub columns: Vec<Vec<usize>>,
+    /// Per tire, its first row in r
+    pub rows: Vec<usize>,
+    n_residuals: usize,
+}
+
+impl JointProblem {
+    /// Joins tire problems; an input marked shared takes one column (with the start
+    /// and bounds of the first tire that frees it).
+    pub fn new(tires: Vec<TireProblem>) -> JointProblem {
+        use crate::io::experiment::Scope;
+        let mut free: Vec<Parameter> = Vec::new();
+        for t in &tires {
+            for f in t.free.iter().filter(|f| f.scope == Scope::Shared) {
+                if !free.iter().any(|s| s.param == f.param) {
+                    free.push(*f);
+                }
+            }
+        }
+        let n_shared = free.len();
+        let mut columns = Vec::new();
+        let mut rows = Vec::new();
+        let mut n_residuals = 0;
+        for t in &tires {
+            let mut cols = Vec::new();
+            for f in t.free.iter() {
+                let shared = free[..n_shared]
+                    .iter()
+                    .position(|s| s.param == f.param && f.scope == Scope::Shared);
+                cols.push(shared.unwrap_or_else(|| {
+                    free.push(*f);
+                    free.len() - 1
+                }));
+            }
+            columns.push(cols);
+            rows.push(n_residuals);
+            n_residuals += t.n_residuals();
+        }
+        JointProblem {
+            tires,
+            free: ParameterSet(free),
+            columns,
+            rows,
+            n_residuals,
+        }
+    }
+
+    /// Tire `k`'s own vector from the joint one.
+    pub fn local(&self, k: usize, z: &[f64]) -> Vec<f64> {
+        self.columns[k].iter().map(|&c| z[c]).collect()
+    }
+
+    fn rows_of(&self, k: usize) -> std::ops::Range<usize> {
+        self.rows[k]..self.rows[k] + self.tires[k].n_residuals()
+    }
+
+    /// Each tire's Jacobian block from `block` (tire index, problem, its own vector,
+    /// its block), scattered into the joint `jac`.
+    fn blocks(
+        &self,
+        z: &[f64],
+        jac: &mut DMatrix<f64>,
+        mut block: impl FnMut(usize, &TireProblem, &[f64], &mut DMatrix<f64>) -> Result<(), ModelError>,
+    ) -> Result<(), ModelError> {
+        for (k, t) in self.tires.iter().enumerate() {
+            let mut local = DMatrix::zeros(t.n_residuals(), t.n_params());
+            block(k, t, &self.local(k, z), &mut local)?;
+            self.scatter(k, &local, jac);
+        }
+        Ok(())
+    }
+
+    fn scatter(&self, k: usize, local: &DMatrix<f64>, jac: &mut DMatrix<f64>) {
+        for (i, row) in self.rows_of(k).enumerate() {
+            for c in 0..jac.ncols() {
+                jac[(row, c)] = 0.0;
+            }
+            for (lc, &c) in self.columns[k].iter().enumerate() {
+                jac[(row, c)] = local[(i, lc)];
+            }
+        }
+    }
+}
+
+impl Residuals for JointProblem {
+    fn n_params(&self) -> usize {
+        self.free.len()
+    }
+    fn n_residuals(&self) -> usize {
+        self.n_residuals
+    }
+    fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        for (k, t) in self.tires.iter().enumerate() {
+            t.residuals(&self.local(k, z), &mut out[self.rows_of(k)])?;
+        }
+        Ok(())
+    }
+    fn jacobian(&self, z: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), ModelError> {
+        self.blocks(z, jac, |k, t, zl, local| {
+            t.jacobian(zl, &r[self.rows_of(k)], local)
+        })
+    }
+    fn residuals_and_jacobian(
+        &self,
+        z: &[f64],
+        r: &mut [f64],
+        jac: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        self.blocks(z, jac, |k, t, zl, local| {
+            t.residuals_and_jacobian(zl, &mut r[self.rows_of(k)], local)
+        })
+    }
+}

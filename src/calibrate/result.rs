@@ -3,7 +3,7 @@
 
 use super::fit::TireFit;
 use super::uncertainty::NotIdentifiable;
-use crate::io::experiment::Prior;
+use crate::io::experiment::{Prior, Scope};
 use crate::model::inputs::{Param, Transform};
 use std::collections::BTreeMap;
 
@@ -83,6 +83,8 @@ pub struct ParamRow {
     /// The synthetic campaign's true value
     pub truth: Option<f64>,
     pub prior: Option<Prior>,
+    /// One value for all tires (a joint fit)
+    pub shared: bool,
 }
 
 impl ParamRow {
@@ -170,6 +172,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             transform: fp.transform,
             truth: truth.and_then(|t| t.get(&fp.param).copied()),
             prior: fp.prior,
+            shared: fp.scope == Scope::Shared,
         });
     }
     for &(p, v) in &tf.fixed {
@@ -188,6 +191,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             transform: p.transform(),
             truth: truth.and_then(|t| t.get(&p).copied()),
             prior: None,
+            shared: false,
         });
     }
     rows

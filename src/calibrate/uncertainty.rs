@@ -108,6 +108,47 @@ impl Uncertainty {
     }
 }
 
+impl Uncertainty {
+    /// One tire's view of a joint fit: its inputs (`cols`, indices into the joint
+    /// vector) and its rows `r`. χ², reduced χ², AIC and BIC are over its rows with
+    /// its inputs counted; values, errors, identifiability, correlations, the
+    /// condition number and the singular values are the joint fit's.
+    pub fn restricted(&self, cols: &[usize], r: &[f64]) -> Uncertainty {
+        let (chi2, reduced_chi2, aic, bic) = statistics(r, cols.len());
+        let params = cols
+            .iter()
+            .map(|&g| {
+                let mut p = self.params[g].clone();
+                if let Some(NotIdentifiable::FlatCombination { with, .. }) = &mut p.not_identifiable
+                {
+                    *with = with
+                        .iter()
+                        .filter_map(|w| cols.iter().position(|c| c == w))
+                        .collect();
+                }
+                p
+            })
+            .collect();
+        Uncertainty {
+            n_data: r.len(),
+            n_free: cols.len(),
+            chi2,
+            reduced_chi2,
+            aic,
+            bic,
+            with_prior: None,
+            scale_covar: self.scale_covar,
+            params,
+            correlation: cols
+                .iter()
+                .map(|&a| cols.iter().map(|&b| self.correlation[a][b]).collect())
+                .collect(),
+            condition_number: self.condition_number,
+            singular_values: self.singular_values.clone(),
+        }
+    }
+}
+
 /// χ², reduced χ², AIC and BIC of n rows with p free inputs (lmfit's definitions).
 fn statistics(rows: &[f64], p: usize) -> (f64, f64, f64, f64) {
     let n = rows.len();

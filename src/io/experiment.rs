@@ -18,8 +18,9 @@
 //! max = 5e-2
 //! vary = true
 //! prior = { mean = 0.35, sd = 0.02 }   # optional; or { mean = …, log_sd = … } (lognormal)
+//! shared = false                     # true: one value for all tires (a joint fit)
 //! [fit]
-//! per_tire = true
+//! per_tire = true                   # false: every fitted input shared
 //! multistart = 8
 //! seed = 1
 //! loss = "linear"                    # or "soft_l1", "huber"
@@ -166,6 +167,7 @@ struct ParamToml {
     min: Option<f64>,
     max: Option<f64>,
     vary: Option<bool>,
+    shared: Option<bool>,
     prior: Option<PriorToml>,
 }
 
@@ -175,6 +177,14 @@ struct PriorToml {
     mean: f64,
     sd: Option<f64>,
     log_sd: Option<f64>,
+}
+
+/// Whether a fitted input has one value per tire or one for all tires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    PerTire,
+    /// One value for every tire of the experiment: a joint fit over all their tests
+    Shared,
 }
 
 /// Prior information on a fitted input (PEST++'s prior-information equations): one
@@ -258,6 +268,8 @@ pub struct Parameter {
     pub transform: Transform,
     /// Prior information (`prior = { mean, sd }` or `{ mean, log_sd }`)
     pub prior: Option<Prior>,
+    /// `shared = true` (or `[fit] per_tire = false`): one value for all tires
+    pub scope: Scope,
 }
 
 impl Parameter {
@@ -271,6 +283,7 @@ impl Parameter {
             vary: true,
             transform: param.transform(),
             prior: None,
+            scope: Scope::PerTire,
         }
     }
     /// Lower bound in the fitted coordinate (may be −∞).
@@ -349,6 +362,7 @@ pub fn default_parameter(p: Param) -> Parameter {
         vary,
         transform: p.transform(),
         prior: None,
+        scope: Scope::PerTire,
     }
 }
 
@@ -479,7 +493,31 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 Some(prior)
             }
         };
-        specs.insert(p, Parameter { prior, ..spec });
+        let scope = if t.shared.unwrap_or(false) {
+            if !spec.vary {
+                return Err(at(
+                    off,
+                    format!("parameters.{name}.shared = true needs vary = true"),
+                ));
+            }
+            if prior.is_some() {
+                return Err(at(
+                    off,
+                    format!("parameters.{name}: a prior on a shared input is not supported yet"),
+                ));
+            }
+            Scope::Shared
+        } else {
+            Scope::PerTire
+        };
+        specs.insert(
+            p,
+            Parameter {
+                prior,
+                scope,
+                ..spec
+            },
+        );
     }
     let campaigns: Vec<PathBuf> = match &e.campaign {
         CampaignToml::One(c) => vec![base.join(c)],
@@ -517,10 +555,19 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
     };
     if !settings.per_tire {
-        return Err(IoError::in_file(
-            path,
-            "fit.per_tire = false (one set for all tires) is not supported yet",
-        ));
+        // One set for all tires: every fitted input shared.
+        for spec in specs.values_mut().filter(|s| s.vary) {
+            if spec.prior.is_some() {
+                return Err(IoError::in_file(
+                    path,
+                    format!(
+                        "fit.per_tire = false shares parameters.{} whose prior is not supported on a shared input yet",
+                        spec.param.name()
+                    ),
+                ));
+            }
+            spec.scope = Scope::Shared;
+        }
     }
     let mu_s = e
         .model

@@ -4,8 +4,9 @@
 
 use super::plot::{xy_svg, Series};
 use super::table::write_table;
-use crate::calibrate::fit::ExperimentFit;
+use crate::calibrate::fit::{ExperimentFit, SharedFit};
 use crate::calibrate::result::{Identifiability, ParamRow};
+use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::Prior;
 use crate::io::params::{self, ParamSets};
@@ -16,6 +17,49 @@ use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// Each row's entry by input name.
+fn rows_json(rows: &[ParamRow]) -> Map<String, Value> {
+    rows.iter()
+        .map(|r| (r.name().to_string(), row_json(r)))
+        .collect()
+}
+
+/// Correlations between the named entries of a fit's vector (those with one).
+fn correlation_json(u: &Uncertainty, names: &[String]) -> Map<String, Value> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(a, na)| {
+            let row: Map<String, Value> = names
+                .iter()
+                .enumerate()
+                .filter(|&(b, _)| b != a)
+                .filter_map(|(b, nb)| Some((nb.clone(), json!(u.correlation[a][b]?))))
+                .collect();
+            (na.clone(), Value::Object(row))
+        })
+        .collect()
+}
+
+/// χ², criteria and scaling of a fit (null without a result).
+fn statistics_json(u: Option<&Uncertainty>) -> Value {
+    json!({
+        "n_data": u.map(|u| u.n_data),
+        "chi2": u.map(|u| u.chi2),
+        "reduced_chi2": u.map(|u| u.reduced_chi2),
+        "aic": u.map(|u| u.aic),
+        "bic": u.map(|u| u.bic),
+        "condition_number": u.map(|u| u.condition_number),
+        "covariance_scaled_by_reduced_chi2": u.map(|u| u.scale_covar),
+    })
+}
+
+fn merge(into: &mut Value, from: Value) {
+    if let (Value::Object(a), Value::Object(b)) = (into, from) {
+        a.extend(b);
+    }
+}
 
 /// One input's entry under a tire's `params` in fit.json.
 pub fn row_json(r: &ParamRow) -> Value {
@@ -56,6 +100,9 @@ pub fn row_json(r: &ParamRow) -> Value {
     if let Some(t) = r.truth {
         o["truth"] = json!(t);
     }
+    if r.shared {
+        o["shared"] = json!(true);
+    }
     if let Some(p) = r.prior {
         o["prior"] = match p {
             Prior::Normal { mean, sd } => json!({"mean": mean, "sd": sd}),
@@ -71,36 +118,13 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
     for tf in &f.tires {
         let best = tf.best_run();
         let unc = tf.uncertainty.as_ref();
-        let params: Map<String, Value> = tf
-            .rows
-            .iter()
-            .map(|r| (r.name().to_string(), row_json(r)))
-            .collect();
-        let mut corr = Map::new();
-        if let Some(u) = unc {
-            for (a, fa) in tf.free.iter().enumerate() {
-                let mut row = Map::new();
-                for (b, fb) in tf.free.iter().enumerate() {
-                    if a != b {
-                        if let Some(c) = u.correlation[a][b] {
-                            row.insert(fb.param.name().to_string(), json!(c));
-                        }
-                    }
-                }
-                corr.insert(fa.param.name().to_string(), Value::Object(row));
-            }
-        }
+        let params = rows_json(&tf.rows);
+        let names: Vec<String> = tf.free.iter().map(|f| f.param.name().to_string()).collect();
+        let corr = unc.map_or(Map::new(), |u| correlation_json(u, &names));
         let at_best = tf.starts_at_best();
         let mut t = json!({
             "status": tf.status.name(),
-            "n_data": unc.map(|u| u.n_data),
             "n_free": tf.free.len(),
-            "chi2": unc.map(|u| u.chi2),
-            "reduced_chi2": unc.map(|u| u.reduced_chi2),
-            "aic": unc.map(|u| u.aic),
-            "bic": unc.map(|u| u.bic),
-            "condition_number": unc.map(|u| u.condition_number),
-            "covariance_scaled_by_reduced_chi2": unc.map(|u| u.scale_covar),
             "with_prior_rows": unc.and_then(|u| u.with_prior.as_ref()).map(|w| json!({
                 "n_prior_rows": w.n_rows,
                 "chi2": w.chi2,
@@ -117,12 +141,13 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "correlation": corr,
             "warnings": tf.warnings,
         });
+        merge(&mut t, statistics_json(unc));
         if let Some(r) = tf.status.reason() {
             t["reason"] = json!(r);
         }
         tires.insert(tf.tire.clone(), t);
     }
-    json!({
+    let mut out = json!({
         "experiment": f.name,
         "campaign": f.campaign,
         "synthetic_campaign": f.synthetic,
@@ -130,7 +155,33 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         "film": f.film.name(),
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
         "tires": tires,
-    })
+    });
+    if let Some(sh) = &f.shared {
+        out["shared"] = shared_json(sh);
+    }
+    out
+}
+
+/// The joint fit: the shared inputs once, and the joint vector's statistics.
+fn shared_json(sh: &SharedFit) -> Value {
+    let u = sh.uncertainty.as_ref();
+    let best = &sh.runs[sh.best];
+    let mut o = json!({
+        "status": sh.status.name(),
+        "joint_vector": sh.names,
+        "n_free": sh.free.len(),
+        "params": rows_json(&sh.rows),
+        "correlation": u.map_or(Map::new(), |u| correlation_json(u, &sh.names)),
+        "iterations": best.iterations,
+        "evaluations": sh.runs.iter().map(|r| r.evaluations).sum::<u64>(),
+        "jacobians": sh.runs.iter().map(|r| r.jacobians).sum::<u64>(),
+        "starts": sh.runs.len(),
+    });
+    merge(&mut o, statistics_json(u));
+    if let Some(r) = sh.status.reason() {
+        o["reason"] = json!(r);
+    }
+    o
 }
 
 fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame> {
@@ -316,6 +367,19 @@ fn fmt(v: f64) -> String {
     }
 }
 
+/// A row's value, ± stderr, relative error and 95 % interval cells.
+fn value_cells(r: &ParamRow) -> String {
+    format!(
+        "{} | {} | {} | {}",
+        fmt(r.value),
+        r.stderr.map_or("—".into(), fmt),
+        r.rel_stderr()
+            .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
+        r.ci95
+            .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b)))
+    )
+}
+
 fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Fit report: {}\n", f.name);
@@ -331,6 +395,49 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.speed_range.0,
         f.speed_range.1
     );
+    if let Some(sh) = &f.shared {
+        let names: Vec<&str> = f.tires.iter().map(|t| t.tire.as_str()).collect();
+        let _ = writeln!(
+            md,
+            "## Shared inputs (one joint fit over tires {})\n\nStatus: **{}**{}. The joint vector is {}; each tire's rows depend on the shared inputs and on its own, so the Jacobian is block-structured and the covariance, correlations and identifiability below are over the whole joint vector. Each tire's section repeats a shared input with the same value and error.\n",
+            names.join(", "),
+            sh.status.name(),
+            sh.status.reason().map(|r| format!(" ({r})")).unwrap_or_default(),
+            sh.names.join(", ")
+        );
+        if let Some(u) = &sh.uncertainty {
+            let _ = writeln!(
+                md,
+                "| statistic | value |\n|---|---|\n| data / free inputs | {} / {} |\n| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |\n| condition number (column-normalised J) | {} |\n",
+                u.n_data,
+                u.n_free,
+                fmt(u.chi2),
+                fmt(u.reduced_chi2),
+                fmt(u.aic),
+                fmt(u.bic),
+                fmt(u.condition_number)
+            );
+            let _ = writeln!(
+                md,
+                "| input | value | ± stderr | rel. | 95 % interval | identifiability | truth |\n|---|---|---|---|---|---|---|"
+            );
+            for r in &sh.rows {
+                let _ = writeln!(
+                    md,
+                    "| {} ({}) | {} | {} | {} |",
+                    r.name(),
+                    r.unit(),
+                    value_cells(r),
+                    match r.identifiability.reason() {
+                        Some(why) => format!("{}: {why}", r.identifiability.name()),
+                        None => r.identifiability.name().to_string(),
+                    },
+                    r.truth.map_or("—".into(), fmt)
+                );
+            }
+            let _ = writeln!(md);
+        }
+    }
     for tf in &f.tires {
         let _ = writeln!(md, "## Tire {}\n", tf.tire);
         let best = tf.best_run();
@@ -417,6 +524,11 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                         ),
                         other => other.name().to_string(),
                     };
+                    let flags = if r.shared {
+                        format!("{flags} · shared")
+                    } else {
+                        flags
+                    };
                     let prof = r.profile_ci95.map_or("—".to_string(), |(lo, hi)| {
                         format!(
                             "[{}, {}]",
@@ -425,15 +537,10 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                         )
                     });
                     format!(
-                        "| {} ({}) | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |",
+                        "| {} ({}) | {} | {} | {} | [{}, {}] | {} |",
                         r.name(),
                         r.unit(),
-                        fmt(r.value),
-                        r.stderr.map_or("—".into(), fmt),
-                        r.rel_stderr()
-                            .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
-                        r.ci95
-                            .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b))),
+                        value_cells(r),
                         prof,
                         r.start.map_or("—".into(), fmt),
                         r.min.map_or("—".into(), fmt),

@@ -14,7 +14,7 @@ pub mod sobol;
 use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
 use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, Output, Parameter, Range, SensitivitySpec};
+use crate::io::experiment::{Experiment, Output, Parameter, Range, Scope, SensitivitySpec};
 use crate::model::inputs::{Param, Transform};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -143,6 +143,7 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                     Transform::Linear
                 },
                 prior: None,
+                scope: Scope::PerTire,
             });
         }
         let problem =
