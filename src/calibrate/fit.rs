@@ -2,7 +2,7 @@
 //! profiles — the whole outcome as a value ([`ExperimentFit`]), which the report
 //! layer writes out.
 
-use super::lm::LmStatus;
+use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
 use super::problem::{JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{param_rows, ParamRow};
@@ -56,6 +56,8 @@ pub struct Profile {
 pub struct TireFit {
     pub tire: String,
     pub status: LmStatus,
+    /// The solver settings the fit ran with
+    pub settings: LmSettings,
     /// The free inputs (`init` is the resolved start, SI)
     pub free: ParameterSet,
     /// Inputs held fixed, with their values
@@ -78,10 +80,12 @@ impl TireFit {
         fixed: Vec<(Param, f64)>,
         runs: Vec<RunResult>,
         best: usize,
+        settings: LmSettings,
     ) -> TireFit {
         TireFit {
             tire: tire.to_string(),
             status: runs[best].status.clone(),
+            settings,
             free,
             fixed,
             runs,
@@ -229,13 +233,20 @@ pub fn fit_experiment(
                 message: "priors in a fit with shared inputs are not supported yet".into(),
             });
         }
-        let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress);
+        let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress)?;
         (fits, Some(shared))
     } else {
+        let mut settings = Vec::with_capacity(problems.len());
+        for b in &problems {
+            settings.push(super::settings::lm_settings(exp, &b.problem.free.0)?);
+        }
         let fits: Vec<TireFit> = problems
             .into_par_iter()
+            .zip(settings)
             .zip(tires.par_iter())
-            .map(|(built, tire)| fit_tire(exp, tire, built, truth.get(tire), progress))
+            .map(|((built, settings), tire)| {
+                fit_tire(exp, tire, built, truth.get(tire), settings, progress)
+            })
             .collect();
         (fits, None)
     };
@@ -373,9 +384,10 @@ fn fit_tire(
     tire: &str,
     built: Built,
     truth: Option<&BTreeMap<Param, f64>>,
+    settings: LmSettings,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
-    let mut fit = fit_tire_values(exp, tire, built, progress);
+    let mut fit = fit_tire_values(exp, tire, built, settings, progress);
     fit.rows = param_rows(&fit, truth);
     fit
 }
@@ -384,14 +396,15 @@ fn fit_tire_values(
     exp: &Experiment,
     tire: &str,
     built: Built,
+    settings: LmSettings,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
     let Built { problem, fixed } = built;
     let free = problem.free.clone();
     let (lower, upper) = free.bounds();
     progress(tire, &format!("{} starts", exp.fit.multistart));
-    let (runs, best) = starts(exp, &problem, &free);
-    let mut fit = TireFit::new(tire, free, fixed, runs, best);
+    let (runs, best) = starts(exp, &problem, &free, &settings);
+    let mut fit = TireFit::new(tire, free, fixed, runs, best, settings.clone());
     if !fit.best_run().cost.is_finite() {
         fit.status = LmStatus::Failed(
             fit.best_run()
@@ -426,7 +439,7 @@ fn fit_tire_values(
     tire_outcome(exp, &problem, &mut fit, &outcomes, &r);
     if exp.fit.profiles {
         progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, exp.fit.max_iterations);
+        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, &settings);
     }
     starts_warning(&mut fit);
     fit.uncertainty = Some(unc);
@@ -439,6 +452,7 @@ fn starts<R: Residuals>(
     exp: &Experiment,
     problem: &R,
     free: &ParameterSet,
+    settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
     let (lower, upper) = free.bounds();
     multistart(
@@ -451,7 +465,7 @@ fn starts<R: Residuals>(
             seed: exp.fit.seed,
         },
         exp.fit.loss,
-        exp.fit.max_iterations,
+        settings,
     )
 }
 
@@ -526,9 +540,10 @@ fn fit_joint(
     builts: Vec<Built>,
     truth: &BTreeMap<String, BTreeMap<Param, f64>>,
     progress: &(dyn Fn(&str, &str) + Sync),
-) -> (Vec<TireFit>, SharedFit) {
+) -> Result<(Vec<TireFit>, SharedFit), CalibrationError> {
     let fixed: Vec<Vec<(Param, f64)>> = builts.iter().map(|b| b.fixed.clone()).collect();
     let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
+    let settings = super::settings::lm_settings(exp, &joint.free.0)?;
     let n_shared = joint
         .free
         .iter()
@@ -552,7 +567,7 @@ fn fit_joint(
         &tires.join("+"),
         &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
     );
-    let (runs, best) = starts(exp, &joint, &joint.free);
+    let (runs, best) = starts(exp, &joint, &joint.free, &settings);
     let mut status = runs[best].status.clone();
     let z = runs[best].z.clone();
     let mut r = vec![0.0; joint.n_residuals()];
@@ -590,6 +605,7 @@ fn fit_joint(
             fixed[k].clone(),
             local_runs,
             best,
+            settings.clone(),
         );
         fit.status = status.clone();
         if let Some(u) = &unc {
@@ -637,7 +653,7 @@ fn fit_joint(
         uncertainty: unc,
         rows,
     };
-    (fits, shared)
+    Ok((fits, shared))
 }
 
 fn residual_rows(
@@ -723,7 +739,7 @@ fn profiles(
     unc: &Uncertainty,
     lower: &[f64],
     upper: &[f64],
-    max_it: u64,
+    settings: &LmSettings,
 ) -> Vec<Profile> {
     let chi2_min = unc.objective_chi2();
     let threshold = 3.841458820694124 * unc.covariance_scale();
@@ -765,6 +781,15 @@ fn profiles(
                 .map(|m| upper[m])
                 .collect();
             let rest_z: Vec<f64> = (0..z.len()).filter(|&m| m != k).map(|m| z[m]).collect();
+            let rest_settings = LmSettings {
+                x_scale: match &settings.x_scale {
+                    XScale::Fixed(s) => {
+                        XScale::Fixed((0..s.len()).filter(|&m| m != k).map(|m| s[m]).collect())
+                    }
+                    XScale::Jacobian => XScale::Jacobian,
+                },
+                ..settings.clone()
+            };
             let points: Vec<(f64, f64)> = grid
                 .par_iter()
                 .map(|&v| {
@@ -780,8 +805,15 @@ fn profiles(
                             Err(_) => f64::NAN,
                         }
                     } else {
-                        2.0 * run_lm(&pinned, &rest_z, &rest_lo, &rest_hi, Loss::Linear, max_it)
-                            .cost
+                        2.0 * run_lm(
+                            &pinned,
+                            &rest_z,
+                            &rest_lo,
+                            &rest_hi,
+                            Loss::Linear,
+                            &rest_settings,
+                        )
+                        .cost
                     };
                     (f.transform.to_param(v), chi2)
                 })

@@ -29,7 +29,9 @@ pub mod fit;
 pub mod lm;
 pub mod multistart;
 pub mod problem;
+pub mod qp;
 pub mod result;
+pub mod settings;
 pub mod uncertainty;
 
 use crate::io::IoError;
