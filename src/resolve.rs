@@ -25,6 +25,7 @@ use crate::model::materials::{IceWater, Rubber, ZERO_CELSIUS_K};
 use crate::model::pipeline::ThermalStage;
 use crate::model::ModelError;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Which layer an input's value came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -161,7 +162,8 @@ fn placeholder(rubber: Rubber) -> ModelParams {
 pub struct PreparedTest {
     pub id: String,
     pub mode: Mode,
-    pub patch: ContactPatch,
+    /// Shared by every test on the same map
+    pub patch: Arc<ContactPatch>,
     pub op: Operation,
     /// Ice temperature as the campaign gives it, °C
     pub ice_temp_c: f64,
@@ -205,12 +207,23 @@ pub fn prepare_tire(
             continue;
         }
         let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
+        // Tests that share a map share one read of it and one contact patch.
+        let mut patches: BTreeMap<&std::path::Path, Arc<ContactPatch>> = BTreeMap::new();
         for t in of_tire {
-            let map = camp.map(t)?;
-            let patch = ContactPatch::new(&map, 0.0).map_err(|source| PrepareError::Model {
-                test: t.id.clone(),
-                source,
-            })?;
+            let patch = match patches.get(t.map.as_path()) {
+                Some(p) => p.clone(),
+                None => {
+                    let map = camp.map(t)?;
+                    let p = Arc::new(ContactPatch::new(&map, 0.0).map_err(|source| {
+                        PrepareError::Model {
+                            test: t.id.clone(),
+                            source,
+                        }
+                    })?);
+                    patches.insert(&t.map, p.clone());
+                    p
+                }
+            };
             let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
             let inputs = layers
                 .resolve(tc, rubber)

@@ -9,6 +9,7 @@
 //! shards (`--shard i/n`) and merged (`--merge`), with the same result as one run.
 
 pub mod morris;
+pub mod shard;
 pub mod sobol;
 
 use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
@@ -130,6 +131,13 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 Range::Absolute(a, b) => (a, b),
                 Range::Relative(a, b) => (a * base, b * base),
             };
+            crate::io::checks::range(inp.param, lo, hi).map_err(|why| {
+                CalibrationError::Design {
+                    file: file.clone(),
+                    tire: tire.clone(),
+                    message: format!("sensitivity.inputs.{why}"),
+                }
+            })?;
             ranges.push((inp.param, lo, hi, inp.log, base));
             free.push(Parameter {
                 param: inp.param,
