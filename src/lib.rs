@@ -15,5 +15,6 @@ pub mod io;
 pub mod model;
 pub mod posterior;
 pub mod report;
+pub mod resolve;
 pub mod sensitivity;
 pub mod synth;

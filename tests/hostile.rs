@@ -890,9 +890,10 @@ fn tests_on_one_map_share_one_contact_patch() {
     )
     .unwrap();
     let exp = atiim::io::experiment::read(&e).unwrap();
-    let c = atiim::calibrate::fit::load_campaign(&exp).unwrap();
-    let (p, _, _) =
-        atiim::calibrate::fit::build_problem(&exp, &c, "B", None, &exp.film_solver()).unwrap();
+    let c = atiim::calibrate::fit::load_campaigns(&exp).unwrap();
+    let p = atiim::calibrate::fit::build_problem(&exp, &c, "B", None, &exp.film)
+        .unwrap()
+        .problem;
     assert_eq!(p.tests.len(), 50);
     assert!(p
         .tests

@@ -4,17 +4,17 @@
 
 use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
-use super::problem::{FreeParam, PreparedTest, Residuals, TireProblem};
-use super::uncertainty::{analyse, Uncertainty};
+use super::problem::{JointProblem, ParameterSet, Residuals, TireProblem};
+use super::result::{param_rows, ParamRow};
+use super::uncertainty::{analyse, analyse_with_priors, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
-use crate::io::experiment::{Experiment, FilmChoice, Loss, ParamSpec};
-use crate::model::contact::ContactPatch;
+use crate::io::experiment::{Experiment, Loss, Parameter, Scope};
 use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{defaults, ModelParams, Operation, Param};
-use crate::model::materials::{IceWater, ZERO_CELSIUS_K};
+use crate::model::inputs::Param;
 use crate::model::ModelError;
+use crate::resolve::{prepare_tire, Layers, PrepareError, PreparedTest};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -58,11 +58,8 @@ pub struct TireFit {
     pub status: LmStatus,
     /// The solver settings the fit ran with
     pub settings: LmSettings,
-    pub free: Vec<FreeParam>,
-    /// The experiment's spec of every free input (start, bounds)
-    pub specs: Vec<ParamSpec>,
-    /// Start values in SI
-    pub starts_si: Vec<f64>,
+    /// The free inputs (`init` is the resolved start, SI)
+    pub free: ParameterSet,
     /// Inputs held fixed, with their values
     pub fixed: Vec<(Param, f64)>,
     pub runs: Vec<RunResult>,
@@ -70,10 +67,37 @@ pub struct TireFit {
     pub uncertainty: Option<Uncertainty>,
     pub residuals: Vec<ResidualRow>,
     pub profiles: Vec<Profile>,
+    /// One row per input, free then fixed: what every report renders
+    pub rows: Vec<ParamRow>,
     pub warnings: Vec<String>,
 }
 
 impl TireFit {
+    /// The fit after its starts: the best run's status, no result yet.
+    pub fn new(
+        tire: &str,
+        free: ParameterSet,
+        fixed: Vec<(Param, f64)>,
+        runs: Vec<RunResult>,
+        best: usize,
+        settings: LmSettings,
+    ) -> TireFit {
+        TireFit {
+            tire: tire.to_string(),
+            status: runs[best].status.clone(),
+            settings,
+            free,
+            fixed,
+            runs,
+            best,
+            uncertainty: None,
+            residuals: Vec::new(),
+            profiles: Vec::new(),
+            rows: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
     pub fn best_run(&self) -> &RunResult {
         &self.runs[self.best]
     }
@@ -97,8 +121,10 @@ pub struct ExperimentFit {
     /// The campaign's truth, for synthetic campaigns
     pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
     pub loss: Loss,
-    pub film: FilmChoice,
+    pub film: FilmSolver,
     pub tires: Vec<TireFit>,
+    /// The joint fit, when some inputs are shared across tires
+    pub shared: Option<SharedFit>,
     /// Speed range of the fitted tests, m/s
     pub speed_range: (f64, f64),
     /// The campaign's warnings (file, line, message), as `validate` prints them
@@ -112,14 +138,45 @@ fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationE
     }
 }
 
-/// Loads the experiment's campaign for a fit (every map checked against its load)
-/// or reports all its problems.
-pub fn load_campaign(exp: &Experiment) -> Result<Campaign, CalibrationError> {
-    let (camp, problems) = campaign::load_for(&exp.campaign, campaign::Purpose::Fit);
-    camp.ok_or_else(|| CalibrationError::Campaign {
-        file: exp.campaign.display().to_string(),
-        problems: problems.errors().map(ToString::to_string).collect(),
-    })
+/// Loads every campaign of the experiment for a fit (every map checked against its
+/// load, the plausibility checks applied), or reports all the problems of the first
+/// that has any; a test id in two campaigns is an error naming both.
+pub fn load_campaigns(exp: &Experiment) -> Result<Vec<Campaign>, CalibrationError> {
+    let mut camps = Vec::new();
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for (k, path) in exp.campaigns.iter().enumerate() {
+        let (camp, problems) = campaign::load_for(path, campaign::Purpose::Fit);
+        let camp = camp.ok_or_else(|| CalibrationError::Campaign {
+            file: path.display().to_string(),
+            problems: problems.errors().map(ToString::to_string).collect(),
+        })?;
+        for t in &camp.tests {
+            if let Some(&first) = seen.get(&t.id) {
+                return Err(CalibrationError::Campaign {
+                    file: path.display().to_string(),
+                    problems: vec![format!(
+                        "test id `{}` is also in {}: ids must be unique across an experiment's campaigns",
+                        t.id,
+                        exp.campaigns[first].display()
+                    )],
+                });
+            }
+            seen.insert(t.id.clone(), k);
+        }
+        camps.push(camp);
+    }
+    Ok(camps)
+}
+
+/// The tires of the campaigns, sorted, each once.
+pub fn campaign_tires(camps: &[Campaign]) -> Vec<String> {
+    let mut tires: Vec<String> = camps
+        .iter()
+        .flat_map(|c| c.tests.iter().map(|t| t.tire.clone()))
+        .collect();
+    tires.sort();
+    tires.dedup();
+    tires
 }
 
 /// Fits every tire of the experiment. `progress` hears (tire, stage).
@@ -128,10 +185,9 @@ pub fn fit_experiment(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<ExperimentFit, CalibrationError> {
     let file = exp.file.display().to_string();
-    let camp = load_campaign(exp)?;
-    let mut tires: Vec<String> = camp.tests.iter().map(|t| t.tire.clone()).collect();
-    tires.sort();
-    tires.dedup();
+    let camps = load_campaigns(exp)?;
+    let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
+    let mut tires = campaign_tires(&camps);
     if let Some(want) = &exp.tires {
         for t in want {
             if !tires.contains(t) {
@@ -140,7 +196,7 @@ pub fn fit_experiment(
                     tire: t.clone(),
                     message: format!(
                         "not in campaign {} (tires: {})",
-                        camp.meta.name,
+                        names.join(" + "),
                         tires.join(", ")
                     ),
                 });
@@ -149,256 +205,213 @@ pub fn fit_experiment(
         tires = want.clone();
     }
     let fixed_sets = exp.fixed_sets()?;
-    let solver = exp.film_solver();
     let mut problems = Vec::new();
     for tire in &tires {
         problems.push(build_problem(
             exp,
-            &camp,
+            &camps,
             tire,
             fixed_sets.get(tire),
-            &solver,
+            &exp.film,
         )?);
     }
-    let mut settings = Vec::with_capacity(problems.len());
-    for (problem, _, _) in &problems {
-        settings.push(super::settings::lm_settings(exp, &problem.free)?);
+    // The campaigns' truth (synthetic ones), the first campaign's for a tire in two.
+    let mut truth: BTreeMap<String, BTreeMap<Param, f64>> = BTreeMap::new();
+    for c in &camps {
+        for (t, set) in &c.meta.truth {
+            truth.entry(t.clone()).or_insert_with(|| set.clone());
+        }
     }
-    let fits: Vec<TireFit> = problems
-        .into_par_iter()
-        .zip(settings)
-        .zip(tires.par_iter())
-        .map(|(((problem, specs, fixed), settings), tire)| {
-            fit_tire(exp, tire, problem, specs, fixed, settings, progress)
-        })
-        .collect();
-    let speeds: Vec<f64> = camp
-        .tests
+    let joint = problems
         .iter()
+        .any(|b| b.problem.free.iter().any(|f| f.scope == Scope::Shared));
+    let (fits, shared) = if joint {
+        if problems
+            .iter()
+            .any(|b| b.problem.free.iter().any(|f| f.prior.is_some()))
+        {
+            return Err(CalibrationError::Design {
+                file,
+                tire: tires.join(", "),
+                message: "priors in a fit with shared inputs are not supported yet".into(),
+            });
+        }
+        let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress)?;
+        (fits, Some(shared))
+    } else {
+        let mut settings = Vec::with_capacity(problems.len());
+        for b in &problems {
+            settings.push(super::settings::lm_settings(exp, &b.problem.free.0)?);
+        }
+        let fits: Vec<TireFit> = problems
+            .into_par_iter()
+            .zip(settings)
+            .zip(tires.par_iter())
+            .map(|((built, settings), tire)| {
+                fit_tire(exp, tire, built, truth.get(tire), settings, progress)
+            })
+            .collect();
+        (fits, None)
+    };
+    let speeds: Vec<f64> = camps
+        .iter()
+        .flat_map(|c| c.tests.iter())
         .filter(|t| tires.contains(&t.tire))
         .map(|t| t.speed)
         .collect();
     Ok(ExperimentFit {
         name: exp.name.clone(),
-        campaign: camp.meta.name.clone(),
-        synthetic: camp.meta.synthetic,
-        truth: camp.meta.truth.clone(),
+        campaign: names.join(" + "),
+        synthetic: camps.iter().any(|c| c.meta.synthetic),
+        truth,
         loss: exp.fit.loss,
         film: exp.film,
         tires: fits,
+        shared,
         speed_range: (
             speeds.iter().copied().fold(f64::INFINITY, f64::min),
             speeds.iter().copied().fold(0.0, f64::max),
         ),
-        campaign_warnings: camp.warnings.clone(),
+        campaign_warnings: camps
+            .iter()
+            .flat_map(|c| c.warnings.iter().cloned())
+            .collect(),
     })
 }
 
-type Built = (TireProblem, Vec<ParamSpec>, Vec<(Param, f64)>);
+/// A tire's problem and the inputs it holds fixed (with their values, for reports).
+pub struct Built {
+    pub problem: TireProblem,
+    pub fixed: Vec<(Param, f64)>,
+}
 
-/// The tire's problem: tests prepared, inputs split into fixed and free.
+/// A tire's tests with their inputs resolved, and its inputs split into free and
+/// fixed: everything a problem is made of, before any model stage is computed.
+pub struct Prepared {
+    pub tests: Vec<PreparedTest>,
+    pub free: ParameterSet,
+    pub fixed: Vec<(Param, f64)>,
+}
+
+/// The tire's problem ([`prepare`] and its temperature stages).
 pub fn build_problem(
     exp: &Experiment,
-    camp: &Campaign,
+    camps: &[Campaign],
     tire: &str,
     fixed_file: Option<&BTreeMap<Param, f64>>,
     solver: &FilmSolver,
 ) -> Result<Built, CalibrationError> {
     let file = exp.file.display().to_string();
-    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
-    let mut tests = Vec::new();
-    // Tests that share a map share one read of it and one contact patch.
-    let mut patches: BTreeMap<&std::path::Path, std::sync::Arc<ContactPatch>> = BTreeMap::new();
-    for t in camp.tests.iter().filter(|t| t.tire == tire) {
-        let patch = match patches.get(t.map.as_path()) {
-            Some(p) => p.clone(),
-            None => {
-                let map = camp.map(t)?;
-                let p = std::sync::Arc::new(
-                    ContactPatch::new(&map, 0.0)
-                        .map_err(err_model(&file, format!("test {}", t.id)))?,
-                );
-                patches.insert(&t.map, p.clone());
-                p
-            }
-        };
-        let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
-        tests.push(PreparedTest {
-            id: t.id.clone(),
-            mode: t.mode,
-            patch,
-            op: Operation::from_celsius(t.speed, t.slip, t.ice_temp_c),
-            ice_temp_c: t.ice_temp_c,
-            rubber,
-            load: t.load,
-            fx_abs: t.fx.abs(),
-            fx_sigma: t.fx_sigma,
-            dt_meas: t.dt_meas,
-            thermal: None,
-        });
-    }
-    // Every input's value: the fixed file, else the experiment's init, else the
-    // compound's roughness, else the model's default.
-    let r = &tc.roughness;
-    let default_of = |p: Param| -> Option<f64> {
-        match p {
-            Param::F => r.f,
-            Param::D => r.d,
-            Param::Gradz => r.gradz.or(Some(defaults::GRADZ)),
-            Param::L => r.l.or(Some(defaults::L_M)),
-            Param::MuS => Some(exp.mu_s),
-            Param::Beta => Some(exp.beta),
-            _ => None,
-        }
+    let Prepared { tests, free, fixed } = prepare(exp, camps, tire, fixed_file)?;
+    let problem = TireProblem::new(tests, free, *solver)
+        .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
+    Ok(Built { problem, fixed })
+}
+
+/// The tire's tests prepared with their inputs resolved (see [`crate::resolve`]: the
+/// fixed file, the experiment's `init` and `[model]`, the compound, the defaults),
+/// inputs split into fixed and free.
+pub fn prepare(
+    exp: &Experiment,
+    camps: &[Campaign],
+    tire: &str,
+    fixed_file: Option<&BTreeMap<Param, f64>>,
+) -> Result<Prepared, CalibrationError> {
+    let file = exp.file.display().to_string();
+    let design = |message: String| CalibrationError::Design {
+        file: file.clone(),
+        tire: tire.into(),
+        message,
     };
-    let mut base = ModelParams {
-        rubber: tests
-            .first()
-            .map(|t| t.rubber)
-            .unwrap_or(tc.compound.at(ZERO_CELSIUS_K).0),
-        ice: IceWater::default(),
-        f: 0.0,
-        d: 0.0,
-        gradz: 0.0,
-        l: 0.0,
-        mu_s: exp.mu_s,
-        beta: exp.beta,
+    let mut experiment: BTreeMap<Param, f64> = exp
+        .parameters
+        .iter()
+        .filter_map(|s| Some((s.param, s.init?)))
+        .collect();
+    experiment.insert(Param::MuS, exp.mu_s);
+    experiment.insert(Param::Beta, exp.beta);
+    let layers = Layers {
+        fixed: fixed_file,
+        experiment,
+        fit_starts: true,
+        ..Layers::default()
     };
-    let mut specs = Vec::new();
+    let tests = prepare_tire(camps, tire, &layers).map_err(|e| match e {
+        PrepareError::Io(e) => CalibrationError::Io(e),
+        PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),
+        PrepareError::Missing { source, .. } => design(source.to_string()),
+    })?;
+    let Some(first) = tests.first().map(|t| t.inputs) else {
+        return Err(design("no test".into()));
+    };
+    let mut free = Vec::new();
     let mut fixed = Vec::new();
-    let mut rubber_overrides = Vec::new();
     for spec in &exp.parameters {
         let p = spec.param;
-        let held = fixed_file.and_then(|s| s.get(&p).copied());
-        let value = held.or(spec.init).or_else(|| default_of(p)).or_else(|| {
-            matches!(
-                p,
-                Param::Nu
-                    | Param::YoungsModulus
-                    | Param::SpecificHeat
-                    | Param::Density
-                    | Param::Conductivity
-            )
-            .then(|| p.get(&base))
-        });
-        let Some(value) = value else {
-            return Err(CalibrationError::Design {
-                file,
-                tire: tire.into(),
-                message: format!("parameters.{} has no init and no default", p.name()),
-            });
-        };
-        let mut spec = *spec;
-        spec.init = Some(value);
-        if spec.vary && held.is_none() {
+        let value = p.get(&first);
+        let held = fixed_file.is_some_and(|s| s.contains_key(&p));
+        if spec.vary && !held {
             if value < spec.min || value > spec.max {
-                return Err(CalibrationError::Design {
-                    file,
-                    tire: tire.into(),
-                    message: format!(
-                        "the start of {} ({value}) is outside its bounds [{}, {}]",
-                        p.name(),
-                        spec.min,
-                        spec.max
-                    ),
-                });
+                return Err(design(format!(
+                    "the start of {} ({value}) is outside its bounds [{}, {}]",
+                    p.name(),
+                    spec.min,
+                    spec.max
+                )));
             }
-            specs.push(spec);
+            free.push(Parameter {
+                init: Some(value),
+                ..*spec
+            });
         } else {
             fixed.push((p, value));
-        }
-        p.set(&mut base, value);
-        if matches!(
-            p,
-            Param::Nu
-                | Param::YoungsModulus
-                | Param::SpecificHeat
-                | Param::Density
-                | Param::Conductivity
-        ) && !(spec.vary && held.is_none())
-        {
-            rubber_overrides.push((p, value));
         }
     }
     for (p, v) in fixed_file.into_iter().flatten() {
         if !exp.parameters.iter().any(|s| s.param == *p) {
             fixed.push((*p, *v));
-            p.set(&mut base, *v);
         }
     }
     let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
-    if n_data < specs.len() {
-        return Err(CalibrationError::Design {
-            file,
-            tire: tire.into(),
-            message: format!(
-                "{n_data} data for {} free inputs: a fit needs at least as many data",
-                specs.len()
-            ),
-        });
+    if n_data < free.len() {
+        return Err(design(format!(
+            "{n_data} data for {} free inputs: a fit needs at least as many data",
+            free.len()
+        )));
     }
-    if tests.is_empty() {
-        return Err(CalibrationError::Design {
-            file,
-            tire: tire.into(),
-            message: "no test".into(),
-        });
-    }
-    let free: Vec<FreeParam> = specs
-        .iter()
-        .map(|s| FreeParam::new(s.param, s.min, s.max))
-        .collect();
-    let problem = TireProblem::new(tests, base, rubber_overrides, free, *solver)
-        .map_err(|(id, e)| err_model(&file, format!("tire {tire}, test {id}"))(e))?;
-    Ok((problem, specs, fixed))
+    Ok(Prepared {
+        tests,
+        free: ParameterSet(free),
+        fixed,
+    })
 }
 
 fn fit_tire(
     exp: &Experiment,
     tire: &str,
-    problem: TireProblem,
-    specs: Vec<ParamSpec>,
-    fixed: Vec<(Param, f64)>,
+    built: Built,
+    truth: Option<&BTreeMap<Param, f64>>,
     settings: LmSettings,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
+    let mut fit = fit_tire_values(exp, tire, built, settings, progress);
+    fit.rows = param_rows(&fit, truth);
+    fit
+}
+
+fn fit_tire_values(
+    exp: &Experiment,
+    tire: &str,
+    built: Built,
+    settings: LmSettings,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> TireFit {
+    let Built { problem, fixed } = built;
     let free = problem.free.clone();
-    let lower: Vec<f64> = free.iter().map(|f| f.lower).collect();
-    let upper: Vec<f64> = free.iter().map(|f| f.upper).collect();
-    let starts_si: Vec<f64> = specs.iter().map(|s| s.init.unwrap_or(f64::NAN)).collect();
-    let z0: Vec<f64> = free
-        .iter()
-        .zip(&starts_si)
-        .map(|(f, &v)| f.transform.to_internal(v))
-        .collect();
+    let (lower, upper) = free.bounds();
     progress(tire, &format!("{} starts", exp.fit.multistart));
-    let (runs, best) = multistart(
-        &problem,
-        &z0,
-        &lower,
-        &upper,
-        StartPlan {
-            n: exp.fit.multistart,
-            seed: exp.fit.seed,
-        },
-        exp.fit.loss,
-        &settings,
-    );
-    let mut fit = TireFit {
-        tire: tire.to_string(),
-        status: runs[best].status.clone(),
-        settings: settings.clone(),
-        free,
-        specs,
-        starts_si,
-        fixed,
-        runs,
-        best,
-        uncertainty: None,
-        residuals: Vec::new(),
-        profiles: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let (runs, best) = starts(exp, &problem, &free, &settings);
+    let mut fit = TireFit::new(tire, free, fixed, runs, best, settings.clone());
     if !fit.best_run().cost.is_finite() {
         fit.status = LmStatus::Failed(
             fit.best_run()
@@ -422,15 +435,64 @@ fn fit_tire(
             return fit;
         }
     };
-    let unc = analyse(&fit.free, &z, &r, &j, exp.fit.scale_covar);
-    fit.residuals = residual_rows(&problem, &outcomes, &r);
+    let unc = analyse_with_priors(
+        &fit.free.0,
+        &z,
+        &r,
+        &j,
+        exp.fit.scale_covar,
+        problem.n_data(),
+    );
+    tire_outcome(exp, &problem, &mut fit, &outcomes, &r);
+    if exp.fit.profiles {
+        progress(tire, "profiles");
+        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, &settings);
+    }
+    starts_warning(&mut fit);
+    fit.uncertainty = Some(unc);
+    fit
+}
+
+/// The experiment's multistart on `problem` from the start and within the bounds of
+/// `free`.
+fn starts<R: Residuals>(
+    exp: &Experiment,
+    problem: &R,
+    free: &ParameterSet,
+    settings: &LmSettings,
+) -> (Vec<RunResult>, usize) {
+    let (lower, upper) = free.bounds();
+    multistart(
+        problem,
+        &free.start(),
+        &lower,
+        &upper,
+        StartPlan {
+            n: exp.fit.multistart,
+            seed: exp.fit.seed,
+        },
+        exp.fit.loss,
+        settings,
+    )
+}
+
+/// A tire's residual rows and its warning on the closed-form film's range, at the
+/// optimum's outcomes and residuals.
+fn tire_outcome(
+    exp: &Experiment,
+    problem: &TireProblem,
+    fit: &mut TireFit,
+    outcomes: &[crate::model::pipeline::Outcome],
+    r: &[f64],
+) {
+    fit.residuals = residual_rows(problem, outcomes, r);
     // docs/model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
-    if exp.film == FilmChoice::Approx {
+    if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
         let over: Vec<&str> = problem
             .tests
             .iter()
-            .zip(&outcomes)
+            .zip(outcomes)
             .filter(|(_, o)| o.max_i_m.is_some_and(|m| m > limit))
             .map(|(t, _)| t.id.as_str())
             .collect();
@@ -446,10 +508,9 @@ fn fit_tire(
             ));
         }
     }
-    if exp.fit.profiles {
-        progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, &settings);
-    }
+}
+
+fn starts_warning(fit: &mut TireFit) {
     let converged = fit.starts_at_best();
     if converged < fit.runs.len() {
         fit.warnings.push(format!(
@@ -458,8 +519,148 @@ fn fit_tire(
             fit.runs.len()
         ));
     }
-    fit.uncertainty = Some(unc);
-    fit
+}
+
+/// The joint fit of the shared inputs, over every tire's tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SharedFit {
+    pub status: LmStatus,
+    /// The joint vector's inputs: the shared ones first, then each tire's own
+    pub free: ParameterSet,
+    /// Names of the joint vector's entries: `f` for a shared input, `B.d` for tire
+    /// B's own
+    pub names: Vec<String>,
+    pub runs: Vec<RunResult>,
+    pub best: usize,
+    /// Over the joint vector and all tires' rows
+    pub uncertainty: Option<Uncertainty>,
+    /// One row per shared input
+    pub rows: Vec<ParamRow>,
+}
+
+/// Fits the tires together: one LM over the joint vector, then each tire's view of
+/// it (its inputs, rows, residuals; a shared input's value and stderr are the
+/// joint fit's, the same in every tire).
+fn fit_joint(
+    exp: &Experiment,
+    tires: &[String],
+    builts: Vec<Built>,
+    truth: &BTreeMap<String, BTreeMap<Param, f64>>,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> Result<(Vec<TireFit>, SharedFit), CalibrationError> {
+    let fixed: Vec<Vec<(Param, f64)>> = builts.iter().map(|b| b.fixed.clone()).collect();
+    let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
+    let settings = super::settings::lm_settings(exp, &joint.free.0)?;
+    let n_shared = joint
+        .free
+        .iter()
+        .filter(|f| f.scope == Scope::Shared)
+        .count();
+    let names: Vec<String> = (0..joint.free.len())
+        .map(|g| {
+            let name = joint.free[g].param.name();
+            if g < n_shared {
+                return name.to_string();
+            }
+            let k = joint
+                .columns
+                .iter()
+                .position(|c| c.contains(&g))
+                .unwrap_or(0);
+            format!("{}.{name}", tires[k])
+        })
+        .collect();
+    progress(
+        &tires.join("+"),
+        &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
+    );
+    let (runs, best) = starts(exp, &joint, &joint.free, &settings);
+    let mut status = runs[best].status.clone();
+    let z = runs[best].z.clone();
+    let mut r = vec![0.0; joint.n_residuals()];
+    let mut j = DMatrix::zeros(joint.n_residuals(), joint.n_params());
+    let evaluated = if runs[best].cost.is_finite() {
+        joint
+            .residuals_and_jacobian(&z, &mut r, &mut j)
+            .map_err(|e| format!("at the optimum: {e}"))
+    } else {
+        Err(status
+            .reason()
+            .unwrap_or("no start gave finite residuals")
+            .to_string())
+    };
+    if let Err(e) = &evaluated {
+        status = LmStatus::Failed(e.clone());
+    }
+    let unc = evaluated
+        .is_ok()
+        .then(|| analyse(&joint.free.0, &z, &r, &j, exp.fit.scale_covar));
+    let mut fits = Vec::new();
+    for (k, problem) in joint.tires.iter().enumerate() {
+        let cols = &joint.columns[k];
+        let local_runs: Vec<RunResult> = runs
+            .iter()
+            .map(|run| RunResult {
+                start: joint.local(k, &run.start),
+                z: joint.local(k, &run.z),
+                ..run.clone()
+            })
+            .collect();
+        let mut fit = TireFit::new(
+            &tires[k],
+            problem.free.clone(),
+            fixed[k].clone(),
+            local_runs,
+            best,
+            settings.clone(),
+        );
+        fit.status = status.clone();
+        if let Some(u) = &unc {
+            let zl = joint.local(k, &z);
+            let rows = joint.rows[k]..joint.rows[k] + problem.n_residuals();
+            match problem.outcomes(&zl) {
+                Ok(o) => tire_outcome(exp, problem, &mut fit, &o, &r[rows.clone()]),
+                Err((id, e)) => fit.status = LmStatus::Failed(format!("test {id}: {e}")),
+            }
+            fit.uncertainty = Some(u.restricted(cols, &r[rows]));
+            if exp.fit.profiles {
+                fit.warnings.push(
+                    "profiles are not computed for a joint fit (shared inputs): the intervals are the linearised ones".into(),
+                );
+            }
+        }
+        starts_warning(&mut fit);
+        fit.rows = param_rows(&fit, truth.get(&tires[k]));
+        fits.push(fit);
+    }
+    // A shared input's row: as in every tire; its truth where all tires agree.
+    let rows = (0..n_shared)
+        .filter_map(|g| {
+            let (k, lc) = joint
+                .columns
+                .iter()
+                .enumerate()
+                .find_map(|(k, c)| c.iter().position(|&x| x == g).map(|lc| (k, lc)))?;
+            let mut row = fits[k].rows[lc].clone();
+            let p = row.param;
+            let truths: Vec<Option<f64>> = tires
+                .iter()
+                .map(|t| truth.get(t).and_then(|s| s.get(&p).copied()))
+                .collect();
+            row.truth = truths[0].filter(|t0| truths.iter().all(|t| *t == Some(*t0)));
+            Some(row)
+        })
+        .collect();
+    let shared = SharedFit {
+        status,
+        free: joint.free.clone(),
+        names,
+        runs,
+        best,
+        uncertainty: unc,
+        rows,
+    };
+    Ok((fits, shared))
 }
 
 fn residual_rows(
@@ -547,19 +748,14 @@ fn profiles(
     upper: &[f64],
     settings: &LmSettings,
 ) -> Vec<Profile> {
-    let chi2_min = unc.chi2;
-    let s2 = if unc.scale_covar {
-        unc.reduced_chi2
-    } else {
-        1.0
-    };
-    let threshold = 3.841458820694124 * s2;
+    let chi2_min = unc.objective_chi2();
+    let threshold = 3.841458820694124 * unc.covariance_scale();
     (0..problem.free.len())
         .map(|k| {
             let f = problem.free[k];
             let sz = unc.params[k].stderr.map(|s| match f.transform {
-                super::problem::Transform::Log => s / unc.params[k].value,
-                super::problem::Transform::Linear => s,
+                crate::model::inputs::Transform::Log => s / unc.params[k].value,
+                crate::model::inputs::Transform::Linear => s,
             });
             let (lo, hi) = match sz {
                 Some(s) if s > 0.0 => (

@@ -3,13 +3,13 @@
 //! with the error naming the file, the line and the key.
 
 use super::lm::{LmSettings, XScale};
-use super::problem::FreeParam;
 use super::CalibrationError;
+use crate::io::experiment::Parameter;
 use crate::io::experiment::{Experiment, XScaleKey};
 use crate::io::IoError;
 
 /// The experiment's LM settings for a fit of `free` (x_scale tables name inputs).
-pub fn lm_settings(exp: &Experiment, free: &[FreeParam]) -> Result<LmSettings, CalibrationError> {
+pub fn lm_settings(exp: &Experiment, free: &[Parameter]) -> Result<LmSettings, CalibrationError> {
     let keys = &exp.fit.solver;
     let d = LmSettings::default();
     let at =

@@ -4,6 +4,7 @@
 
 use super::CliError;
 use crate::calibrate::fit::fit_experiment;
+use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
 use crate::io::experiment;
 use crate::report::fit::write_fit_report;
@@ -66,18 +67,17 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
         for w in crate::calibrate::quality::warnings(t) {
             println!("  warning: {w}");
         }
-        if let Some(u) = u {
-            for (k, f) in t.free.iter().enumerate() {
-                let p = &u.params[k];
+        if u.is_some() {
+            for r in t.rows.iter().filter(|r| r.vary) {
                 println!(
                     "  {:<6} = {:<12.5e} ± {:<10} {}",
-                    f.param.name(),
-                    p.value,
-                    p.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
-                    if p.not_identifiable.is_some() {
-                        "not identifiable"
-                    } else {
-                        ""
+                    r.name(),
+                    r.value,
+                    r.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
+                    match &r.identifiability {
+                        Identifiability::Identifiable => "",
+                        Identifiability::PriorDetermined(_) => "prior-determined",
+                        _ => "not identifiable",
                     }
                 );
             }

@@ -70,12 +70,7 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             Ok(exp) => {
                 let (camp, mut p) = campaign::load(&exp.campaign, true);
                 // The solver keys of [fit], checked as the fit will check them.
-                let free: Vec<_> = exp
-                    .parameters
-                    .iter()
-                    .filter(|s| s.vary)
-                    .map(|s| crate::calibrate::problem::FreeParam::new(s.param, s.min, s.max))
-                    .collect();
+                let free: Vec<_> = exp.parameters.iter().filter(|s| s.vary).copied().collect();
                 if let Err(crate::calibrate::CalibrationError::Io(e)) =
                     crate::calibrate::settings::lm_settings(&exp, &free)
                 {

@@ -3,8 +3,8 @@
 //!
 //! ```toml
 //! name = "outdoor"
-//! campaign = "../datasets/campaigns/outdoor"
-//! tires = ["B", "C", "G"]            # optional: default all in the campaign
+//! campaign = "../datasets/campaigns/outdoor"   # or a list: tests pooled per tire
+//! tires = ["B", "C", "G"]            # optional: default all in the campaign(s)
 //! out = "../reports/outdoor"         # optional; this is the default
 //! fixed = "params.toml"              # optional: inputs to hold, per tire
 //! [model]
@@ -17,8 +17,10 @@
 //! min = 1e-5
 //! max = 5e-2
 //! vary = true
+//! prior = { mean = 0.35, sd = 0.02 }   # optional; or { mean = …, log_sd = … } (lognormal)
+//! shared = false                     # true: one value for all tires (a joint fit)
 //! [fit]
-//! per_tire = true
+//! per_tire = true                   # false: every fitted input shared
 //! multistart = 8
 //! seed = 1
 //! loss = "linear"                    # or "soft_l1", "huber"
@@ -35,7 +37,8 @@
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.
 
 use super::{checks, line_of, parse_toml, read_text, IoError};
-use crate::model::inputs::Param;
+use crate::model::friction::FilmSolver;
+use crate::model::inputs::{Param, Transform};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -44,7 +47,7 @@ use toml::Spanned;
 #[serde(deny_unknown_fields)]
 struct ExperimentToml {
     name: String,
-    campaign: String,
+    campaign: CampaignToml,
     tires: Option<Vec<String>>,
     out: Option<String>,
     fixed: Option<String>,
@@ -54,6 +57,14 @@ struct ExperimentToml {
     parameters: BTreeMap<String, Spanned<ParamToml>>,
     fit: Option<FitToml>,
     sensitivity: Option<SensitivityToml>,
+}
+
+/// `campaign = "path"` or `campaign = ["path", …]`.
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum CampaignToml {
+    One(String),
+    Many(Vec<String>),
 }
 
 #[derive(serde::Deserialize)]
@@ -162,6 +173,57 @@ struct ParamToml {
     min: Option<f64>,
     max: Option<f64>,
     vary: Option<bool>,
+    shared: Option<bool>,
+    prior: Option<PriorToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PriorToml {
+    mean: f64,
+    sd: Option<f64>,
+    log_sd: Option<f64>,
+}
+
+/// Whether a fitted input has one value per tire or one for all tires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    PerTire,
+    /// One value for every tire of the experiment: a joint fit over all their tests
+    Shared,
+}
+
+/// Prior information on a fitted input (PEST++'s prior-information equations): one
+/// extra weighted residual row, so the fit is the maximum a posteriori estimate
+/// under a Gaussian prior.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Prior {
+    /// Normal in SI: the row (θ − mean)/sd
+    Normal { mean: f64, sd: f64 },
+    /// Lognormal with median `mean`: the row (ln θ − ln mean)/log_sd
+    LogNormal { mean: f64, log_sd: f64 },
+}
+
+impl Prior {
+    /// The weighted residual row at θ.
+    pub fn residual(&self, theta: f64) -> f64 {
+        match *self {
+            Prior::Normal { mean, sd } => (theta - mean) / sd,
+            Prior::LogNormal { mean, log_sd } => (theta.ln() - mean.ln()) / log_sd,
+        }
+    }
+    /// ∂(row)/∂θ at θ.
+    pub fn derivative(&self, theta: f64) -> f64 {
+        match *self {
+            Prior::Normal { sd, .. } => 1.0 / sd,
+            Prior::LogNormal { log_sd, .. } => 1.0 / (theta * log_sd),
+        }
+    }
+    pub fn mean(&self) -> f64 {
+        match *self {
+            Prior::Normal { mean, .. } | Prior::LogNormal { mean, .. } => mean,
+        }
+    }
 }
 
 #[derive(serde::Deserialize)]
@@ -211,13 +273,6 @@ pub struct SolverKeys {
     pub x_scale: Option<(XScaleKey, usize)>,
 }
 
-/// The film solver an experiment asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FilmChoice {
-    Approx,
-    Ode,
-}
-
 /// The robust loss applied to the weighted residuals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Loss {
@@ -239,15 +294,47 @@ impl Loss {
     }
 }
 
-/// One input's place in the fit.
+/// One model input as the fit sees it, in the spirit of lmfit's `Parameter`: its
+/// start, bounds, whether it varies, and the coordinate it is fitted in.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamSpec {
+pub struct Parameter {
     pub param: Param,
-    /// Start (None: the compound's or the model's default)
+    /// Start, SI (None: resolved from the fixed file, compound or default)
     pub init: Option<f64>,
+    /// Bounds, SI
     pub min: f64,
     pub max: f64,
     pub vary: bool,
+    /// ln θ for scale-type inputs, θ for fractions ([`Param::transform`])
+    pub transform: Transform,
+    /// Prior information (`prior = { mean, sd }` or `{ mean, log_sd }`)
+    pub prior: Option<Prior>,
+    /// `shared = true` (or `[fit] per_tire = false`): one value for all tires
+    pub scope: Scope,
+}
+
+impl Parameter {
+    /// A free input within [min, max] (SI), in its natural coordinate, start unset.
+    pub fn free(param: Param, min: f64, max: f64) -> Parameter {
+        Parameter {
+            param,
+            init: None,
+            min,
+            max,
+            vary: true,
+            transform: param.transform(),
+            prior: None,
+            scope: Scope::PerTire,
+        }
+    }
+    /// Lower bound in the fitted coordinate (may be −∞).
+    pub fn lower(&self) -> f64 {
+        self.transform.to_internal(self.min)
+    }
+    /// Upper bound in the fitted coordinate (may be +∞).
+    pub fn upper(&self) -> f64 {
+        self.transform.to_internal(self.max)
+    }
 }
 
 /// Fit settings with their defaults.
@@ -271,20 +358,24 @@ pub struct FitSettings {
 pub struct Experiment {
     pub file: PathBuf,
     pub name: String,
+    /// The first campaign (see `campaigns`)
     pub campaign: PathBuf,
+    /// Every campaign, in the file's order: tests are pooled per tire, and test ids
+    /// must be unique across them
+    pub campaigns: Vec<PathBuf>,
     pub tires: Option<Vec<String>>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
     /// Accept a `fixed` file that marks inputs as not identified (default false:
     /// refused, so that no one holds a start value believing it fitted)
     pub fixed_allow_unidentified: bool,
-    pub film: FilmChoice,
+    /// The film solver, with the ODE's step budget per wet cell (`ode_max_steps`,
+    /// default 200 000)
+    pub film: FilmSolver,
     pub mu_s: f64,
     pub beta: f64,
-    /// Step budget of the film ODE per wet cell (default 200 000)
-    pub ode_max_steps: usize,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
-    pub parameters: Vec<ParamSpec>,
+    pub parameters: Vec<Parameter>,
     pub fit: FitSettings,
     /// The [sensitivity] table, for `atiim sensitivity`
     pub sensitivity: Option<SensitivitySpec>,
@@ -294,23 +385,28 @@ pub struct Experiment {
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
-pub fn default_spec(p: Param) -> ParamSpec {
-    let (init, min, max, vary) = match p {
-        Param::F => (Some(0.1), 1e-4, 1.0, true),
-        Param::D => (Some(1e-3), 1e-5, 5e-2, true),
-        Param::Gradz => (None, 0.05, 1.5, true),
-        Param::L => (None, 5e-7, 5e-5, true),
-        Param::MuS => (None, 0.0, 1.0, false),
-        Param::Beta => (None, 0.0, 1.0, false),
-        Param::Nu => (None, 0.0, 0.5, false),
-        _ => (None, 0.0, f64::INFINITY, false),
+/// No start: that is resolved (fixed file, compound, then the defaults of
+/// [`crate::model::inputs::defaults`]).
+pub fn default_parameter(p: Param) -> Parameter {
+    let (min, max, vary) = match p {
+        Param::F => (1e-4, 1.0, true),
+        Param::D => (1e-5, 5e-2, true),
+        Param::Gradz => (0.05, 1.5, true),
+        Param::L => (5e-7, 5e-5, true),
+        Param::MuS => (0.0, 1.0, false),
+        Param::Beta => (0.0, 1.0, false),
+        Param::Nu => (0.0, 0.5, false),
+        _ => (0.0, f64::INFINITY, false),
     };
-    ParamSpec {
+    Parameter {
         param: p,
-        init,
+        init: None,
         min,
         max,
         vary,
+        transform: p.transform(),
+        prior: None,
+        scope: Scope::PerTire,
     }
 }
 
@@ -325,22 +421,26 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         c.check(v.unwrap_or(default) as u64)
             .map_err(|why| IoError::in_file(path, why))
     };
-    let film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
-        None => FilmChoice::Approx,
-        Some(s) => match s.get_ref().as_str() {
-            "approx" => FilmChoice::Approx,
-            "ode" => FilmChoice::Ode,
-            other => {
-                return Err(at(
-                    s.span().start,
-                    format!("model.film = \"{other}\": expected \"approx\" or \"ode\""),
-                ))
-            }
-        },
+    let mut film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
+        None => FilmSolver::Approx,
+        Some(s) => FilmSolver::parse(s.get_ref()).ok_or_else(|| {
+            at(
+                s.span().start,
+                format!(
+                    "model.film = \"{}\": expected \"approx\" or \"ode\"",
+                    s.get_ref()
+                ),
+            )
+        })?,
     };
-    let mut specs: BTreeMap<Param, ParamSpec> = BTreeMap::new();
+    if let FilmSolver::Ode(settings) = &mut film {
+        if let Some(n) = e.model.as_ref().and_then(|m| m.ode_max_steps) {
+            settings.max_steps = n;
+        }
+    }
+    let mut specs: BTreeMap<Param, Parameter> = BTreeMap::new();
     for p in [Param::F, Param::D, Param::Gradz, Param::L] {
-        specs.insert(p, default_spec(p));
+        specs.insert(p, default_parameter(p));
     }
     for (name, sp) in &e.parameters {
         let off = sp.span().start;
@@ -355,16 +455,16 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             )
         })?;
         let t = sp.get_ref();
-        let d = specs.get(&p).copied().unwrap_or_else(|| ParamSpec {
+        let d = specs.get(&p).copied().unwrap_or_else(|| Parameter {
             vary: true,
-            ..default_spec(p)
+            ..default_parameter(p)
         });
-        let spec = ParamSpec {
-            param: p,
-            init: t.init.or(d.init),
+        let spec = Parameter {
+            init: t.init,
             min: t.min.unwrap_or(d.min),
             max: t.max.unwrap_or(d.max),
             vary: t.vary.unwrap_or(true),
+            ..d
         };
         for (k, v) in [
             ("min", Some(spec.min)),
@@ -420,7 +520,74 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                 ));
             }
         }
-        specs.insert(p, spec);
+        let prior = match &t.prior {
+            None => None,
+            Some(pr) => {
+                let bad = |m: String| at(off, format!("parameters.{name}.prior: {m}"));
+                if !pr.mean.is_finite() {
+                    return Err(bad(format!("mean = {} is not a finite number", pr.mean)));
+                }
+                let prior = match (pr.sd, pr.log_sd) {
+                    (Some(sd), None) => Prior::Normal { mean: pr.mean, sd },
+                    (None, Some(log_sd)) if pr.mean > 0.0 => Prior::LogNormal {
+                        mean: pr.mean,
+                        log_sd,
+                    },
+                    (None, Some(_)) => {
+                        return Err(bad(format!(
+                            "a lognormal prior (log_sd) needs mean > 0, not {}",
+                            pr.mean
+                        )))
+                    }
+                    _ => return Err(bad("give either sd (normal) or log_sd (lognormal)".into())),
+                };
+                let w = pr.sd.or(pr.log_sd).unwrap_or(f64::NAN);
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(bad(format!("the spread {w} must be finite and > 0")));
+                }
+                if !spec.vary {
+                    return Err(bad(
+                        "a prior needs vary = true (it informs a fitted input)".into()
+                    ));
+                }
+                Some(prior)
+            }
+        };
+        let scope = if t.shared.unwrap_or(false) {
+            if !spec.vary {
+                return Err(at(
+                    off,
+                    format!("parameters.{name}.shared = true needs vary = true"),
+                ));
+            }
+            if prior.is_some() {
+                return Err(at(
+                    off,
+                    format!("parameters.{name}: a prior on a shared input is not supported yet"),
+                ));
+            }
+            Scope::Shared
+        } else {
+            Scope::PerTire
+        };
+        specs.insert(
+            p,
+            Parameter {
+                prior,
+                scope,
+                ..spec
+            },
+        );
+    }
+    let campaigns: Vec<PathBuf> = match &e.campaign {
+        CampaignToml::One(c) => vec![tidy(&base.join(c))],
+        CampaignToml::Many(cs) => cs.iter().map(|c| tidy(&base.join(c))).collect(),
+    };
+    if campaigns.is_empty() {
+        return Err(IoError::in_file(
+            path,
+            "campaign = []: name at least one campaign",
+        ));
     }
     for (key, list) in [
         ("tires", e.tires.as_ref()),
@@ -501,10 +668,19 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
     };
     if !settings.per_tire {
-        return Err(IoError::in_file(
-            path,
-            "fit.per_tire = false (one set for all tires) is not supported yet",
-        ));
+        // One set for all tires: every fitted input shared.
+        for spec in specs.values_mut().filter(|s| s.vary) {
+            if spec.prior.is_some() {
+                return Err(IoError::in_file(
+                    path,
+                    format!(
+                        "fit.per_tire = false shares parameters.{} whose prior is not supported on a shared input yet",
+                        spec.param.name()
+                    ),
+                ));
+            }
+            spec.scope = Scope::Shared;
+        }
     }
     let mu_s = e
         .model
@@ -612,7 +788,8 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
-        campaign: tidy(&base.join(&e.campaign)),
+        campaign: campaigns[0].clone(),
+        campaigns,
         tires: e.tires,
         out: tidy(&base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}")))),
         fixed: e.fixed.map(|f| tidy(&base.join(f))),
@@ -620,11 +797,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         film,
         mu_s,
         beta,
-        ode_max_steps: e
-            .model
-            .as_ref()
-            .and_then(|m| m.ode_max_steps)
-            .unwrap_or(crate::model::film_ode::OdeSettings::default().max_steps),
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity,
@@ -654,18 +826,6 @@ pub fn tidy(p: &Path) -> PathBuf {
 }
 
 impl Experiment {
-    /// The film solver the experiment asks for, with its ODE step budget.
-    pub fn film_solver(&self) -> crate::model::friction::FilmSolver {
-        use crate::model::friction::FilmSolver;
-        match self.film {
-            FilmChoice::Approx => FilmSolver::Approx,
-            FilmChoice::Ode => FilmSolver::Ode(crate::model::film_ode::OdeSettings {
-                max_steps: self.ode_max_steps,
-                ..crate::model::film_ode::OdeSettings::default()
-            }),
-        }
-    }
-
     /// The inputs held per tire by the `fixed` file (empty without one). A file that
     /// marks inputs as not identified is refused, naming the tire, the inputs and the
     /// line, unless `fixed_allow_unidentified = true`.
@@ -685,7 +845,10 @@ impl Experiment {
                     f,
                     *line,
                     format!(
-                        "tire.{tire}.not_identified: the fit that wrote this file did not identify {};                          the file holds no fitted value for them. {} uses it as `fixed`: set                          fixed_allow_unidentified = true there to accept it (those inputs are then                          taken as the experiment says), or refit",
+                        "tire.{tire}.not_identified: the fit that wrote this file did not identify {}; \
+                         the file holds no fitted value for them. {} uses it as `fixed`: set \
+                         fixed_allow_unidentified = true there to accept it (those inputs are then \
+                         taken as the experiment says), or refit",
                         names.join(", "),
                         self.file.display()
                     ),

@@ -4,42 +4,112 @@
 
 use super::plot::{xy_svg, Series};
 use super::table::write_table;
-use crate::calibrate::fit::{ExperimentFit, TireFit};
-use crate::calibrate::uncertainty::NotIdentifiable;
+use crate::calibrate::fit::{ExperimentFit, SharedFit};
+use crate::calibrate::result::{Identifiability, ParamRow};
+use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::atomic::write_atomic;
+use crate::io::experiment::Prior;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
+use crate::model::inputs::Transform;
 use polars::prelude::{Column, DataFrame};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-pub(crate) fn reason_text(n: &NotIdentifiable, tf: &TireFit) -> String {
-    match n {
-        NotIdentifiable::AtBound => "pinned at a bound".into(),
-        NotIdentifiable::FlatColumn { norm } => format!("no data depends on it (‖J‖ = {norm:.1e})"),
-        NotIdentifiable::Imprecise { rel_stderr } => format!(
-            "relative stderr {} % exceeds {} %: the data do not bound it",
-            sig(100.0 * rel_stderr),
-            100.0 * crate::calibrate::uncertainty::MAX_REL_STDERR
-        ),
-        NotIdentifiable::IntervalAtBound { upper } => format!(
-            "its 95 % interval reaches the {} bound{}",
-            if *upper { "upper" } else { "lower" },
-            if *upper { " or infinity" } else { "" }
-        ),
-        NotIdentifiable::FlatCombination {
-            singular_ratio,
-            with,
-        } => {
-            let names: Vec<&str> = with.iter().map(|&k| tf.free[k].param.name()).collect();
-            format!(
-                "in a nearly flat combination{} (singular value {singular_ratio:.1e} of the largest)",
-                if names.is_empty() { String::new() } else { format!(" with {}", names.join(", ")) }
-            )
-        }
+/// Each row's entry by input name.
+fn rows_json(rows: &[ParamRow]) -> Map<String, Value> {
+    rows.iter()
+        .map(|r| (r.name().to_string(), row_json(r)))
+        .collect()
+}
+
+/// Correlations between the named entries of a fit's vector (those with one).
+fn correlation_json(u: &Uncertainty, names: &[String]) -> Map<String, Value> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(a, na)| {
+            let row: Map<String, Value> = names
+                .iter()
+                .enumerate()
+                .filter(|&(b, _)| b != a)
+                .filter_map(|(b, nb)| Some((nb.clone(), json!(u.correlation[a][b]?))))
+                .collect();
+            (na.clone(), Value::Object(row))
+        })
+        .collect()
+}
+
+/// χ², criteria and scaling of a fit (null without a result).
+fn statistics_json(u: Option<&Uncertainty>) -> Value {
+    json!({
+        "n_data": u.map(|u| u.n_data),
+        "chi2": u.map(|u| u.chi2),
+        "reduced_chi2": u.map(|u| u.reduced_chi2),
+        "aic": u.map(|u| u.aic),
+        "bic": u.map(|u| u.bic),
+        "condition_number": u.map(|u| u.condition_number),
+        "covariance_scaled_by_reduced_chi2": u.map(|u| u.scale_covar),
+    })
+}
+
+fn merge(into: &mut Value, from: Value) {
+    if let (Value::Object(a), Value::Object(b)) = (into, from) {
+        a.extend(b);
     }
+}
+
+/// One input's entry under a tire's `params` in fit.json.
+pub fn row_json(r: &ParamRow) -> Value {
+    if !r.vary {
+        return json!({
+            "value": r.value,
+            "stderr": null,
+            "vary": false,
+            "unit": r.unit(),
+            "identifiability": r.identifiability.name(),
+        });
+    }
+    let mut o = json!({
+        "value": r.value,
+        "stderr": r.stderr,
+        "vary": true,
+        "at_bound": r.at_bound.is_some(),
+        "identifiable": r.identifiability.is_identifiable(),
+        "identifiability": r.identifiability.name(),
+        "start": r.start,
+        "min": r.min,
+        "max": r.max,
+        "unit": r.unit(),
+        "log_space": r.transform == Transform::Log,
+    });
+    if let Some(side) = r.at_bound {
+        o["bound_side"] = json!(side.name());
+    }
+    if let Some((lo, hi)) = r.ci95 {
+        o["ci95"] = json!([lo, hi]);
+    }
+    if let Some(reason) = r.identifiability.reason() {
+        o["not_identifiable_reason"] = json!(reason);
+    }
+    if let Some((lo, hi)) = r.profile_ci95 {
+        o["profile_ci95"] = json!([lo, hi]);
+    }
+    if let Some(t) = r.truth {
+        o["truth"] = json!(t);
+    }
+    if r.shared {
+        o["shared"] = json!(true);
+    }
+    if let Some(p) = r.prior {
+        o["prior"] = match p {
+            Prior::Normal { mean, sd } => json!({"mean": mean, "sd": sd}),
+            Prior::LogNormal { mean, log_sd } => json!({"mean": mean, "log_sd": log_sd}),
+        };
+    }
+    o
 }
 
 /// fit.json as a value.
@@ -47,67 +117,10 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
     let mut tires = Map::new();
     for tf in &f.tires {
         let best = tf.best_run();
-        let mut params = Map::new();
         let unc = tf.uncertainty.as_ref();
-        for (k, fp) in tf.free.iter().enumerate() {
-            let spec = &tf.specs[k];
-            let u = unc.map(|u| &u.params[k]);
-            let value = u.map_or(
-                fp.transform
-                    .to_param(best.z.get(k).copied().unwrap_or(f64::NAN)),
-                |u| u.value,
-            );
-            let mut o = json!({
-                "value": value,
-                "stderr": u.and_then(|u| u.stderr),
-                "vary": true,
-                "at_bound": u.is_some_and(|u| u.at_bound),
-                "identifiable": u.is_some_and(|u| u.not_identifiable.is_none()),
-                "start": tf.starts_si[k],
-                "min": spec.min,
-                "max": spec.max,
-                "unit": fp.param.unit(),
-                "log_space": fp.transform == crate::calibrate::problem::Transform::Log,
-            });
-            if let Some((lo, hi)) = u.and_then(|u| u.ci95) {
-                o["ci95"] = json!([lo, hi]);
-            }
-            if let Some(u) = u.filter(|u| u.at_bound) {
-                // The active side: the bound the value sits on.
-                let lower = (u.value - spec.min).abs() <= (spec.max - u.value).abs();
-                o["bound_side"] = json!(if lower { "lower" } else { "upper" });
-            }
-            if let Some(n) = u.and_then(|u| u.not_identifiable.as_ref()) {
-                o["not_identifiable_reason"] = json!(reason_text(n, tf));
-            }
-            if let Some(p) = tf.profiles.iter().find(|p| p.param == fp.param) {
-                o["profile_ci95"] = json!([p.ci95.0, p.ci95.1]);
-            }
-            if let Some(t) = f.truth.get(&tf.tire).and_then(|t| t.get(&fp.param)) {
-                o["truth"] = json!(t);
-            }
-            params.insert(fp.param.name().to_string(), o);
-        }
-        for (p, v) in &tf.fixed {
-            params.insert(
-                p.name().to_string(),
-                json!({"value": v, "stderr": null, "vary": false, "unit": p.unit()}),
-            );
-        }
-        let mut corr = Map::new();
-        if let Some(u) = unc {
-            for (a, fa) in tf.free.iter().enumerate() {
-                let mut row = Map::new();
-                for (b, fb) in tf.free.iter().enumerate() {
-                    if a != b {
-                        if let Some(c) = u.correlation[a][b] {
-                            row.insert(fb.param.name().to_string(), json!(c));
-                        }
-                    }
-                }
-                corr.insert(fa.param.name().to_string(), Value::Object(row));
-            }
-        }
+        let params = rows_json(&tf.rows);
+        let names: Vec<String> = tf.free.iter().map(|f| f.param.name().to_string()).collect();
+        let corr = unc.map_or(Map::new(), |u| correlation_json(u, &names));
         // Covariance of the inputs that have a standard error, in their SI units:
         // cov_ab = ρ_ab σ_a σ_b (first order in the log-space inputs' values).
         let mut cov = Map::new();
@@ -134,14 +147,14 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         let at_best = tf.starts_at_best();
         let mut t = json!({
             "status": tf.status.name(),
-            "n_data": unc.map(|u| u.n_data),
             "n_free": tf.free.len(),
-            "chi2": unc.map(|u| u.chi2),
-            "reduced_chi2": unc.map(|u| u.reduced_chi2),
-            "aic": unc.map(|u| u.aic),
-            "bic": unc.map(|u| u.bic),
-            "condition_number": unc.map(|u| u.condition_number),
-            "covariance_scaled_by_reduced_chi2": unc.map(|u| u.scale_covar),
+            "with_prior_rows": unc.and_then(|u| u.with_prior.as_ref()).map(|w| json!({
+                "n_prior_rows": w.n_rows,
+                "chi2": w.chi2,
+                "reduced_chi2": w.reduced_chi2,
+                "aic": w.aic,
+                "bic": w.bic,
+            })),
             "iterations": best.iterations,
             "evaluations": tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
             "jacobians": tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
@@ -154,6 +167,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "warnings": tf.warnings,
             "quality_warnings": crate::calibrate::quality::warnings(tf),
         });
+        merge(&mut t, statistics_json(unc));
         if let Some(r) = tf.status.reason() {
             t["reason"] = json!(r);
         }
@@ -165,16 +179,42 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             .collect::<Map<String, Value>>());
         tires.insert(tf.tire.clone(), t);
     }
-    json!({
+    let mut out = json!({
         "experiment": f.name,
         "campaign": f.campaign,
         "synthetic_campaign": f.synthetic,
         "loss": f.loss.name(),
-        "film": match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
+        "film": f.film.name(),
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
         "campaign_warnings": f.campaign_warnings,
         "tires": tires,
-    })
+    });
+    if let Some(sh) = &f.shared {
+        out["shared"] = shared_json(sh);
+    }
+    out
+}
+
+/// The joint fit: the shared inputs once, and the joint vector's statistics.
+fn shared_json(sh: &SharedFit) -> Value {
+    let u = sh.uncertainty.as_ref();
+    let best = &sh.runs[sh.best];
+    let mut o = json!({
+        "status": sh.status.name(),
+        "joint_vector": sh.names,
+        "n_free": sh.free.len(),
+        "params": rows_json(&sh.rows),
+        "correlation": u.map_or(Map::new(), |u| correlation_json(u, &sh.names)),
+        "iterations": best.iterations,
+        "evaluations": sh.runs.iter().map(|r| r.evaluations).sum::<u64>(),
+        "jacobians": sh.runs.iter().map(|r| r.jacobians).sum::<u64>(),
+        "starts": sh.runs.len(),
+    });
+    merge(&mut o, statistics_json(u));
+    if let Some(r) = sh.status.reason() {
+        o["reason"] = json!(r);
+    }
+    o
 }
 
 fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame> {
@@ -218,23 +258,24 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
 pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     let mut sets = ParamSets::new();
     let mut left_out = params::LeftOut::new();
-    for tf in f.tires.iter() {
-        let Some(u) = tf.uncertainty.as_ref() else {
-            continue;
-        };
+    for tf in f.tires.iter().filter(|t| t.uncertainty.is_some()) {
+        // Only what the fit determined (by the data or a prior) and what it held
+        // fixed; the rest are written as comments with their reason.
         let mut s = BTreeMap::new();
         let mut out = Vec::new();
-        for (k, fp) in tf.free.iter().enumerate() {
-            let p = &u.params[k];
-            match &p.not_identifiable {
-                None => {
-                    s.insert(fp.param, p.value);
+        for r in &tf.rows {
+            match (&r.identifiability, r.vary) {
+                (_, false)
+                | (Identifiability::Identifiable, _)
+                | (Identifiability::PriorDetermined(_), _) => {
+                    s.insert(r.param, r.value);
                 }
-                Some(n) => out.push((fp.param, p.value, reason_text(n, tf))),
+                (other, true) => out.push((
+                    r.param,
+                    r.value,
+                    other.reason().unwrap_or(other.name()).to_string(),
+                )),
             }
-        }
-        for (p, v) in &tf.fixed {
-            s.insert(*p, *v);
         }
         sets.insert(tf.tire.clone(), s);
         left_out.insert(tf.tire.clone(), out);
@@ -340,14 +381,11 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         write_atomic(&p, svg.as_bytes())?;
         names.push(name);
         for pr in &tf.profiles {
-            let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.chi2);
-            let s2 = tf.uncertainty.as_ref().map_or(1.0, |u| {
-                if u.scale_covar {
-                    u.reduced_chi2
-                } else {
-                    1.0
-                }
-            });
+            let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.objective_chi2());
+            let s2 = tf
+                .uncertainty
+                .as_ref()
+                .map_or(1.0, |u| u.covariance_scale());
             let series = vec![Series {
                 name: "χ² − χ²_min (others refitted)".into(),
                 points: pr.points.iter().map(|&(v, c)| (v, c - chi_min)).collect(),
@@ -398,6 +436,19 @@ pub fn sig(v: f64) -> String {
     }
 }
 
+/// A row's value, ± stderr, relative error and 95 % interval cells.
+fn value_cells(r: &ParamRow) -> String {
+    format!(
+        "{} | {} | {} | {}",
+        fmt(r.value),
+        r.stderr.map_or("—".into(), fmt),
+        r.rel_stderr()
+            .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
+        r.ci95
+            .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b)))
+    )
+}
+
 fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Fit report: {}\n", f.name);
@@ -409,7 +460,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.campaign,
         if f.synthetic { " (**synthetic**: truth shown beside the fit)" } else { "" },
         f.loss.name(),
-        match f.film { crate::io::experiment::FilmChoice::Approx => "approx", _ => "ode" },
+        f.film.name(),
         f.speed_range.0,
         f.speed_range.1
     );
@@ -423,6 +474,49 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
             let _ = writeln!(md, "- {w}");
         }
         let _ = writeln!(md);
+    }
+    if let Some(sh) = &f.shared {
+        let names: Vec<&str> = f.tires.iter().map(|t| t.tire.as_str()).collect();
+        let _ = writeln!(
+            md,
+            "## Shared inputs (one joint fit over tires {})\n\nStatus: **{}**{}. The joint vector is {}; each tire's rows depend on the shared inputs and on its own, so the Jacobian is block-structured and the covariance, correlations and identifiability below are over the whole joint vector. Each tire's section repeats a shared input with the same value and error.\n",
+            names.join(", "),
+            sh.status.name(),
+            sh.status.reason().map(|r| format!(" ({r})")).unwrap_or_default(),
+            sh.names.join(", ")
+        );
+        if let Some(u) = &sh.uncertainty {
+            let _ = writeln!(
+                md,
+                "| statistic | value |\n|---|---|\n| data / free inputs | {} / {} |\n| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |\n| condition number (column-normalised J) | {} |\n",
+                u.n_data,
+                u.n_free,
+                fmt(u.chi2),
+                fmt(u.reduced_chi2),
+                fmt(u.aic),
+                fmt(u.bic),
+                fmt(u.condition_number)
+            );
+            let _ = writeln!(
+                md,
+                "| input | value | ± stderr | rel. | 95 % interval | identifiability | truth |\n|---|---|---|---|---|---|---|"
+            );
+            for r in &sh.rows {
+                let _ = writeln!(
+                    md,
+                    "| {} ({}) | {} | {} | {} |",
+                    r.name(),
+                    r.unit(),
+                    value_cells(r),
+                    match r.identifiability.reason() {
+                        Some(why) => format!("{}: {why}", r.identifiability.name()),
+                        None => r.identifiability.name().to_string(),
+                    },
+                    r.truth.map_or("—".into(), fmt)
+                );
+            }
+            let _ = writeln!(md);
+        }
     }
     for tf in &f.tires {
         let _ = writeln!(md, "## Tire {}\n", tf.tire);
@@ -466,6 +560,17 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                 fmt(u.aic),
                 fmt(u.bic)
             );
+            if let Some(w) = &u.with_prior {
+                let _ = writeln!(
+                    md,
+                    "| prior rows | {} |\n| χ² with prior rows | {} |\n| reduced χ² with prior rows | {} |\n| AIC with prior rows | {} |\n| BIC with prior rows | {} |",
+                    w.n_rows,
+                    fmt(w.chi2),
+                    fmt(w.reduced_chi2),
+                    fmt(w.aic),
+                    fmt(w.bic)
+                );
+            }
             let _ = writeln!(
                 md,
                 "| condition number (column-normalised J) | {} |",
@@ -482,75 +587,81 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
             );
             let _ = writeln!(
                 md,
-                "\nCovariance {} (lmfit's default is scaled).\n",
+                "\nCovariance {} (lmfit's default is scaled).{}\n",
                 if u.scale_covar {
                     "scaled by the reduced χ²"
                 } else {
                     "not scaled"
+                },
+                match (&u.with_prior, u.scale_covar) {
+                    (None, _) => "",
+                    (Some(_), true) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, and its scaling uses the reduced χ² over data and prior rows together (n_data + n_prior − n_free degrees of freedom); identifiability is judged on the data rows alone.",
+                    (Some(_), false) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, unscaled, so an input the data do not move returns its prior sd; identifiability is judged on the data rows alone.",
                 }
             );
-            let truth = f.truth.get(&tf.tire);
+            let truth = tf.rows.iter().any(|r| r.truth.is_some());
             let _ = writeln!(
                 md,
                 "| input | value | ± stderr | rel. | 95 % interval | profile 95 % | start | bounds | flags |{}\n|---|---|---|---|---|---|---|---|---|{}",
-                if truth.is_some() { " truth | (fit − truth)/σ |" } else { "" },
-                if truth.is_some() { "---|---|" } else { "" }
+                if truth { " truth | (fit − truth)/σ |" } else { "" },
+                if truth { "---|---|" } else { "" }
             );
-            for (k, fp) in tf.free.iter().enumerate() {
-                let p = &u.params[k];
-                let flags = match &p.not_identifiable {
-                    None => "identifiable".to_string(),
-                    Some(n) => format!("**not identifiable**: {}", reason_text(n, tf)),
-                };
-                let prof = tf.profiles.iter().find(|q| q.param == fp.param).map_or(
-                    "—".to_string(),
-                    |q| {
+            for r in &tf.rows {
+                let mut line = if r.vary {
+                    let flags = match &r.identifiability {
+                        Identifiability::NotIdentifiable(why) => {
+                            format!("**not identifiable**: {why}")
+                        }
+                        Identifiability::PriorDetermined(why) => format!(
+                            "**prior-determined** (the data alone: {why}); prior {}",
+                            r.prior.map_or("—".into(), |p| match p {
+                                Prior::Normal { mean, sd } =>
+                                    format!("{} ± {}", fmt(mean), fmt(sd)),
+                                Prior::LogNormal { mean, log_sd } =>
+                                    format!("median {}, log sd {}", fmt(mean), fmt(log_sd)),
+                            })
+                        ),
+                        other => other.name().to_string(),
+                    };
+                    let flags = if r.shared {
+                        format!("{flags} · shared")
+                    } else {
+                        flags
+                    };
+                    let prof = r.profile_ci95.map_or("—".to_string(), |(lo, hi)| {
                         format!(
                             "[{}, {}]",
-                            q.ci95.0.map_or("…".into(), fmt),
-                            q.ci95.1.map_or("…".into(), fmt)
+                            lo.map_or("…".into(), fmt),
+                            hi.map_or("…".into(), fmt)
                         )
-                    },
-                );
-                let mut line = format!(
-                    "| {} ({}) | {} | {} | {} | {} | {} | {} | [{}, {}] | {} |",
-                    fp.param.name(),
-                    fp.param.unit(),
-                    fmt(p.value),
-                    p.stderr.map_or("—".into(), fmt),
-                    p.stderr.map_or("—".into(), |s| format!(
-                        "{:.1} %",
-                        100.0 * s / p.value.abs()
-                    )),
-                    p.ci95
-                        .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b))),
-                    prof,
-                    fmt(tf.starts_si[k]),
-                    fmt(tf.specs[k].min),
-                    fmt(tf.specs[k].max),
-                    flags
-                );
-                if let Some(t) = truth {
-                    let tv = t.get(&fp.param).copied();
+                    });
+                    format!(
+                        "| {} ({}) | {} | {} | {} | [{}, {}] | {} |",
+                        r.name(),
+                        r.unit(),
+                        value_cells(r),
+                        prof,
+                        r.start.map_or("—".into(), fmt),
+                        r.min.map_or("—".into(), fmt),
+                        r.max.map_or("—".into(), fmt),
+                        flags
+                    )
+                } else {
+                    format!(
+                        "| {} ({}) | {} | fixed | | | | | | |",
+                        r.name(),
+                        r.unit(),
+                        fmt(r.value)
+                    )
+                };
+                if truth && r.vary {
                     line.push_str(&format!(
                         " {} | {} |",
-                        tv.map_or("—".into(), fmt),
-                        match (tv, p.stderr) {
-                            (Some(tv), Some(s)) if s > 0.0 => format!("{:+.2}", (p.value - tv) / s),
-                            _ => "—".into(),
-                        }
+                        r.truth.map_or("—".into(), fmt),
+                        r.z_vs_truth().map_or("—".into(), |z| format!("{z:+.2}"))
                     ));
                 }
                 let _ = writeln!(md, "{line}");
-            }
-            for (p, v) in &tf.fixed {
-                let _ = writeln!(
-                    md,
-                    "| {} ({}) | {} | fixed | | | | | | |",
-                    p.name(),
-                    p.unit(),
-                    fmt(*v)
-                );
             }
             let id: Vec<usize> = (0..tf.free.len())
                 .filter(|&k| u.params[k].not_identifiable.is_none())

@@ -7,9 +7,10 @@
 //! |F_x|/F_z with ±σ error bars and the model over slip), residuals against slip,
 //! speed, ice temperature and load, and the profiles.
 
-use super::fit::{reason_text, sig};
+use super::fit::sig;
 use crate::calibrate::fit::{ExperimentFit, ResidualRow, TireFit};
 use crate::calibrate::quality;
+use crate::calibrate::result::Identifiability;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use plotters::prelude::*;
@@ -289,52 +290,51 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
         table(html, &["statistic", "value"], &stats);
         let truth = f.truth.get(&tf.tire);
         let mut rows = Vec::new();
-        for (k, fp) in tf.free.iter().enumerate() {
-            let p = &u.params[k];
-            let spec = &tf.specs[k];
-            let value = match p.stderr {
+        // One row per fitted input, from the fit's result rows (as report.md and fit.json).
+        for r in tf.rows.iter().filter(|r| r.vary) {
+            let init = r.start.map_or("—".to_string(), sig);
+            let value = match r.stderr {
                 Some(s) => format!(
-                    "{} ± {} ({} %) (init = {})",
-                    sig(p.value),
+                    "{} ± {} ({} %) (init = {init})",
+                    sig(r.value),
                     sig(s),
-                    sig(100.0 * s / p.value.abs()),
-                    sig(tf.starts_si[k])
+                    sig(100.0 * s / r.value.abs()),
                 ),
-                None => format!("{} (init = {})", sig(p.value), sig(tf.starts_si[k])),
+                None => format!("{} (init = {init})", sig(r.value)),
             };
-            let side = if !p.at_bound {
-                "—"
-            } else if (p.value - spec.min).abs() <= (spec.max - p.value).abs() {
-                "lower"
-            } else {
-                "upper"
-            };
-            let prof =
-                tf.profiles
-                    .iter()
-                    .find(|q| q.param == fp.param)
-                    .map_or("—".to_string(), |q| {
-                        format!(
-                            "[{}, {}]",
-                            q.ci95.0.map_or("…".into(), sig),
-                            q.ci95.1.map_or("…".into(), sig)
-                        )
-                    });
+            let prof = r.profile_ci95.map_or("—".to_string(), |(a, b)| {
+                format!(
+                    "[{}, {}]",
+                    a.map_or("…".into(), sig),
+                    b.map_or("…".into(), sig)
+                )
+            });
             let mut row = vec![
-                format!("{} ({})", esc(fp.param.name()), esc(fp.param.unit())),
+                format!("{} ({})", esc(r.name()), esc(r.unit())),
                 esc(&value),
-                format!("[{}, {}]", sig(spec.min), sig(spec.max)),
-                side.to_string(),
-                p.ci95
+                format!(
+                    "[{}, {}]",
+                    r.min.map_or("—".into(), sig),
+                    r.max.map_or("—".into(), sig)
+                ),
+                r.at_bound.map_or("—", |b| b.name()).to_string(),
+                r.ci95
                     .map_or("—".into(), |(a, b)| format!("[{}, {}]", sig(a), sig(b))),
                 prof,
-                match &p.not_identifiable {
-                    None => "identifiable".into(),
-                    Some(n) => format!("<b>not identifiable</b>: {}", esc(&reason_text(n, tf))),
+                match &r.identifiability {
+                    Identifiability::Identifiable => "identifiable".into(),
+                    other => format!(
+                        "<b>{}</b>{}",
+                        other.name(),
+                        other
+                            .reason()
+                            .map(|w| format!(": {}", esc(w)))
+                            .unwrap_or_default()
+                    ),
                 },
             ];
-            if let Some(t) = truth {
-                row.push(t.get(&fp.param).map_or("—".into(), |v| sig(*v)));
+            if truth.is_some() {
+                row.push(r.truth.map_or("—".into(), sig));
             }
             rows.push(row);
         }
@@ -459,10 +459,7 @@ pub fn write_html(
         esc(&f.campaign),
         if f.synthetic { " (<b>synthetic</b>: truth beside the fit)" } else { "" },
         f.loss.name(),
-        match f.film {
-            crate::io::experiment::FilmChoice::Approx => "approx",
-            _ => "ode",
-        },
+        f.film.name(),
         sig(f.speed_range.0),
         sig(f.speed_range.1)
     );

@@ -12,11 +12,11 @@ pub mod morris;
 pub mod shard;
 pub mod sobol;
 
-use crate::calibrate::fit::{build_problem, load_campaign};
-use crate::calibrate::problem::{FreeParam, TireProblem, Transform};
+use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
+use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, Output, Range, SensitivitySpec};
-use crate::model::inputs::Param;
+use crate::io::experiment::{Experiment, Output, Parameter, Range, Scope, SensitivitySpec};
+use crate::model::inputs::{Param, Transform};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -88,24 +88,23 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
             tire: "-".into(),
             message: "has no [sensitivity] table".into(),
         })?;
-    let camp = load_campaign(exp)?;
-    let mut tires: Vec<String> = camp.tests.iter().map(|t| t.tire.clone()).collect();
-    tires.sort();
-    tires.dedup();
+    let camps = load_campaigns(exp)?;
+    let mut tires = campaign_tires(&camps);
     if let Some(t) = spec.tires.clone().or(exp.tires.clone()) {
         tires = t;
     }
     let fixed = exp.fixed_sets()?;
-    let solver = exp.film_solver();
     let mut out = Vec::new();
     for tire in tires {
-        let (p, _, _) = build_problem(exp, &camp, &tire, fixed.get(&tire), &solver)?;
-        let mut tests = p.tests;
+        let mut tests = prepare(exp, &camps, &tire, fixed.get(&tire))?.tests;
         if let Some(ids) = &spec.tests {
             let known: Vec<String> = tests.iter().map(|t| t.id.clone()).collect();
             for id in ids {
-                if !known.contains(id) && !camp.tests.iter().any(|t| &t.id == id && t.tire != tire)
-                {
+                let elsewhere = camps
+                    .iter()
+                    .flat_map(|c| c.tests.iter())
+                    .any(|t| &t.id == id && t.tire != tire);
+                if !known.contains(id) && !elsewhere {
                     return Err(CalibrationError::Design {
                         file,
                         tire,
@@ -122,12 +121,8 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 message: "sensitivity: no test of this tire selected".into(),
             });
         }
-        // Base values: the fit's fixed values and starts, with this tire's rubber.
-        let mut q = p.base;
-        q.rubber = tests[0].rubber;
-        for &(param, v) in &p.rubber_overrides {
-            param.set(&mut q, v);
-        }
+        // Base values: the fit's fixed values and starts, at the first test's rubber.
+        let q = tests[0].inputs;
         let mut ranges = Vec::new();
         let mut free = Vec::new();
         for inp in &spec.inputs {
@@ -144,18 +139,28 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 }
             })?;
             ranges.push((inp.param, lo, hi, inp.log, base));
-            let mut f = FreeParam::new(inp.param, lo.max(f64::MIN_POSITIVE), hi);
-            if !inp.param.is_scale() || lo <= 0.0 {
-                f.transform = Transform::Linear;
-            }
-            free.push(f);
+            free.push(Parameter {
+                param: inp.param,
+                init: Some(base),
+                min: lo.max(f64::MIN_POSITIVE),
+                max: hi,
+                vary: true,
+                transform: if inp.param.is_scale() && lo > 0.0 {
+                    Transform::Log
+                } else {
+                    Transform::Linear
+                },
+                prior: None,
+                scope: Scope::PerTire,
+            });
         }
-        let problem = TireProblem::new(tests, p.base, p.rubber_overrides, free, solver).map_err(
-            |(id, e)| CalibrationError::Model {
-                context: format!("{file}: tire {tire}, test {id}"),
-                source: e,
-            },
-        )?;
+        let problem =
+            TireProblem::new(tests, ParameterSet(free), exp.film).map_err(|(id, e)| {
+                CalibrationError::Model {
+                    context: format!("{file}: tire {tire}, test {id}"),
+                    source: e,
+                }
+            })?;
         out.push(Study {
             tire,
             problem,
