@@ -325,7 +325,7 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
                     Identifiability::Identifiable => "identifiable".into(),
                     other => format!(
                         "<b>{}</b>{}",
-                        other.name(),
+                        other.name().replace('-', " "),
                         other
                             .reason()
                             .map(|w| format!(": {}", esc(w)))
