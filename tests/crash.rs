@@ -1,7 +1,8 @@
 //! A real `atiim fit` killed with SIGKILL while it writes its report leaves the
 //! previous report's files intact and no partial file behind: after every kill,
 //! each file in the folder is, byte for byte, either the previous version or the
-//! complete new one, and no other file exists.
+//! complete new one (at most under its hidden temporary name, when the kill came
+//! between linking it and renaming it), and no other file exists.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -95,8 +96,16 @@ fn sigkill_mid_write_leaves_old_or_new_files_only() {
         trials += 1;
         let now = snapshot(&dir);
         for (name, bytes) in &now {
+            // A kill between linking a complete file under its hidden temporary name
+            // and renaming it over the old one leaves that complete file behind (the
+            // next write of the same file removes it): allowed, but only whole.
+            let stray_of = name
+                .strip_prefix('.')
+                .and_then(|n| n.rsplit_once(".tmp-"))
+                .map(|(f, _)| f);
             let known = old.get(name).is_some_and(|b| b == bytes)
-                || new.get(name).is_some_and(|b| b == bytes);
+                || new.get(name).is_some_and(|b| b == bytes)
+                || stray_of.is_some_and(|f| new.get(f).is_some_and(|b| b == bytes));
             assert!(known, "trial {trials}: `{name}` is neither the old nor the new version (a partial or stray file)");
         }
         for name in old.keys() {
@@ -105,7 +114,10 @@ fn sigkill_mid_write_leaves_old_or_new_files_only() {
                 "trial {trials}: `{name}` of the previous report was destroyed"
             );
         }
-        let changed = now.iter().filter(|(n, b)| old[*n] != **b).count();
+        let changed = now
+            .iter()
+            .filter(|(n, b)| old.get(*n).is_some_and(|o| o != *b))
+            .count();
         let differing = old.iter().filter(|(n, b)| new[*n] != **b).count();
         if changed > 0 && changed < differing {
             mixed += 1;
