@@ -14,6 +14,18 @@
 //! problems and budget): 50 of 54 problem-starts at LRE ≥ 4; it misses ENSO from
 //! both starts (≈ 3.2 digits), MGH09 Start 2 (3.99) and BoxBOD Start 1 (stops on a
 //! plateau at RSS 9771.5).
+//!
+//! This solver misses four in each setting, none with a false `converged`:
+//! - ENSO, both starts, both settings: 3.2–3.3 digits at the certified RSS (the
+//!   nine-parameter harmonic model is that ill-conditioned; MINPACK gets the same);
+//! - BoxBOD Start 1, unbounded: `stalled` on the plateau where exp(−b2 x) ≈ 0 and b2
+//!   no longer moves the model (MINPACK stops there too); solved inside the box;
+//! - MGH09 Start 1, unbounded: `max_iterations` at 3× the certified RSS (the far start
+//!   drifts along b2…b4 before it finds the valley); solved inside the box;
+//! - MGH10 Start 1, boxed: `max_iterations` (the steps that reach the box slow the
+//!   long descent in b1); solved unbounded to 9.9 digits;
+//! - Rat43 Start 1, boxed: `stalled` on a plateau where b2…b4 no longer move the
+//!   model (their columns vanish); solved unbounded.
 
 use argmin::core::{Error, Executor, Jacobian, Operator, State};
 use atiim::calibrate::lm::{BoundedLm, LmSettings, LmState, LmStatus};
