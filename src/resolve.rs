@@ -174,6 +174,8 @@ pub struct PreparedTest {
     pub load: f64,
     /// |F_x| measured, N
     pub fx_abs: f64,
+    /// F_x measured with its sign as the campaign gives it (Eq. 30 convention), N
+    pub fx: f64,
     pub fx_sigma: f64,
     /// Thermocouple (ΔT̄, σ_T), K
     pub dt_meas: Option<(f64, f64)>,
@@ -241,6 +243,7 @@ pub fn prepare_tire(
                 inputs,
                 load: t.load,
                 fx_abs: t.fx.abs(),
+                fx: t.fx,
                 fx_sigma: t.fx_sigma,
                 dt_meas: t.dt_meas,
                 thermal: None,

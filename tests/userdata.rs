@@ -700,6 +700,20 @@ fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
         );
         assert!((raw - (p - m)).abs() <= 1e-9 * m.abs().max(1.0), "{l}");
         assert!((raw / s - r).abs() <= 1e-9 * r.abs().max(1.0), "{l}");
+        // The signed measured force beside |F_x|: braking pulls back (Eq. 30), and
+        // a thermocouple row has none.
+        let cells: Vec<&str> = l.split(',').collect();
+        let signed = cells[col("fx_measured_signed_N")];
+        match cells[col("quantity")] {
+            "fx_N" => {
+                let v: f64 = signed.parse().unwrap();
+                assert_eq!(v.abs(), m, "{l}");
+                if cells[col("mode")] == "braking" {
+                    assert!(v < 0.0, "{l}");
+                }
+            }
+            _ => assert_eq!(signed, "", "{l}"),
+        }
     }
 }
 

@@ -31,7 +31,10 @@ pub struct ResidualRow {
     pub load: f64,
     /// "fx_N" or "dT_C"
     pub quantity: &'static str,
+    /// |F_x| (N) or ΔT̄ (K): what the residual compares
     pub measured: f64,
+    /// The measured F_x with its sign (None for a thermocouple row)
+    pub fx_signed: Option<f64>,
     pub predicted: f64,
     pub sigma: f64,
     /// (predicted − measured)/σ
@@ -248,7 +251,9 @@ pub fn fit_experiment(
             .zip(settings)
             .zip(tires.par_iter())
             .map(|((built, settings), tire)| {
-                fit_tire(exp, tire, built, truth.get(tire), settings, progress)
+                let fit = fit_tire(exp, tire, built, truth.get(tire), settings, progress);
+                progress(tire, "done");
+                fit
             })
             .collect();
         (fits, None)
@@ -691,6 +696,7 @@ fn residual_rows(
             load: t.load,
             quantity: "fx_N",
             measured: t.fx_abs,
+            fx_signed: Some(t.fx),
             predicted: o.mu_total * t.load,
             sigma: t.fx_sigma,
             residual: r[i],
@@ -702,6 +708,7 @@ fn residual_rows(
             rows.push(ResidualRow {
                 quantity: "dT_C",
                 measured: dt,
+                fx_signed: None,
                 predicted: o.dt_mean,
                 sigma: s,
                 residual: r[k],

@@ -35,8 +35,17 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     refuse_out_holding_inputs(&exp, &out)?;
     let started = std::time::Instant::now();
-    let progress = |tire: &str, stage: &str| eprintln!("fit {}: tire {tire}: {stage}", exp.name);
-    let fit = fit_experiment(&exp, &progress)?;
+    let n_tires = exp.tires.as_ref().map_or(0, Vec::len) as u64;
+    let bar = super::progress::Progress::new(format!("fit {}", exp.name), n_tires);
+    let progress = |tire: &str, stage: &str| {
+        if stage == "done" {
+            bar.inc();
+        }
+        bar.stage(&format!("tire {tire}: {stage}"));
+    };
+    let fit = fit_experiment(&exp, &progress);
+    bar.finish();
+    let fit = fit?;
     for w in &fit.campaign_warnings {
         eprintln!("{w}");
     }

@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod paper_table2;
+pub mod progress;
 pub mod report;
 pub mod sensitivity;
 pub mod simulate;

@@ -128,20 +128,20 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
             read_shards(&shards, &header(s, m)?)?
         } else {
             report(&s.tire, &(0..m));
-            let progress = std::thread::scope(|scope| {
+            let bar = super::progress::Progress::new(
+                format!("sensitivity {}: tire {}", exp.name, s.tire),
+                m as u64,
+            );
+            let rows = std::thread::scope(|scope| {
                 let h = scope.spawn(|| sobol_rows(s, &spec, 0..m, &done));
-                let mut last = 0;
                 while !h.is_finished() {
                     std::thread::sleep(std::time::Duration::from_millis(200));
-                    let d = done.load(Ordering::Relaxed);
-                    if d * 10 / m.max(1) > last {
-                        last = d * 10 / m.max(1);
-                        eprintln!("sensitivity {}: tire {}: {d}/{m}", exp.name, s.tire);
-                    }
+                    bar.set(done.load(Ordering::Relaxed) as u64);
                 }
                 h.join().expect("the evaluation thread does not panic")
             });
-            progress
+            bar.finish();
+            rows
         };
         all_rows.push(rows);
     }

@@ -241,6 +241,13 @@ fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame>
             Column::new("load_N".into(), n(|r| r.1.load)),
             Column::new("quantity".into(), s(|r| r.1.quantity.to_string())),
             Column::new("measured".into(), n(|r| r.1.measured)),
+            // The force as the rig recorded it, with its sign (empty on ΔT rows)
+            Column::new(
+                "fx_measured_signed_N".into(),
+                rows.iter()
+                    .map(|r| r.1.fx_signed)
+                    .collect::<Vec<Option<f64>>>(),
+            ),
             Column::new("predicted".into(), n(|r| r.1.predicted)),
             Column::new("sigma".into(), n(|r| r.1.sigma)),
             Column::new("residual".into(), n(|r| r.1.residual)),
