@@ -50,6 +50,17 @@ impl Source {
             Source::Default => "default",
         }
     }
+    /// The layer in words, for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Source::Flag => "a command-line flag",
+            Source::Params => "the params file",
+            Source::Fixed => "the experiment's fixed file",
+            Source::Experiment => "the experiment",
+            Source::Compound => "the compound table",
+            Source::Default => "the model's default",
+        }
+    }
 }
 
 /// The inputs `simulate` and `paper-table2` take as flags (`--f`, `--d`, `--gradz`,
@@ -251,6 +262,30 @@ pub fn prepare_tire(
         }
     }
     Ok(tests)
+}
+
+/// Which layer each input of `tire` comes from (the first campaign holding the
+/// tire decides; the layer does not depend on a test's temperature).
+pub fn sources_for_tire(
+    camps: &[Campaign],
+    tire: &str,
+    layers: &Layers,
+) -> Result<BTreeMap<Param, Source>, PrepareError> {
+    let Some(camp) = camps
+        .iter()
+        .find(|c| c.tests.iter().any(|t| t.tire == tire))
+    else {
+        return Ok(BTreeMap::new());
+    };
+    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
+    let (rubber, _) = tc.compound.at(ZERO_CELSIUS_K);
+    let r = layers
+        .resolve(tc, rubber)
+        .map_err(|source| PrepareError::Missing {
+            tire: tire.to_string(),
+            source,
+        })?;
+    Ok(r.sources)
 }
 
 #[cfg(test)]

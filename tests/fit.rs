@@ -310,7 +310,13 @@ fn a_fixed_input_does_not_move_and_bad_starts_are_named() {
     let fit = fit_experiment(&e, &|_, _| {}).unwrap();
     let tf = &fit.tires[0];
     assert!(tf.free.iter().all(|f| f.param != Param::Gradz));
-    assert!(tf.fixed.contains(&(Param::Gradz, 0.5)), "{:?}", tf.fixed);
+    // held at the experiment's init, and said so
+    assert!(
+        tf.fixed
+            .contains(&(Param::Gradz, 0.5, atiim::resolve::Source::Experiment)),
+        "{:?}",
+        tf.fixed
+    );
     // A start outside its bounds names the key and its line.
     let p = write_experiment(
         &dir,

@@ -359,3 +359,53 @@ fn the_solver_settings_are_echoed_in_fit_json() {
         "report.md names the tolerances"
     );
 }
+
+#[test]
+fn fixed_inputs_are_reported_with_where_their_value_came_from() {
+    // ∇z held with no init (the compound's roughness, 0.35), l held at an init
+    // (the experiment's), f from a fixed file: each named with its layer in fit.json,
+    // report.md and report.html.
+    let (dir, exp) = experiment_with("");
+    let text = std::fs::read_to_string(&exp)
+        .unwrap()
+        .replacen(
+            "out = \"out\"\n",
+            "out = \"out\"\nfixed = \"hold.toml\"\n",
+            1,
+        )
+        .replace(
+            "[fit]",
+            "[parameters.gradz]\nvary = false\n[parameters.l]\ninit = 7e-6\nvary = false\n[fit]",
+        );
+    std::fs::write(&exp, text).unwrap();
+    std::fs::write(dir.path().join("hold.toml"), "[tire.B]\nf = 0.2\n").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .arg("fit")
+        .arg(&exp)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/fit.json")).unwrap())
+            .unwrap();
+    let p = &json["tires"]["B"]["params"];
+    assert_eq!(p["gradz"]["source"], "compound");
+    assert_eq!(p["gradz"]["value"], 0.35);
+    assert_eq!(p["l"]["source"], "experiment");
+    assert_eq!(p["l"]["value"], 7e-6);
+    assert_eq!(p["f"]["source"], "fixed");
+    assert_eq!(p["f"]["value"], 0.2);
+    let md = std::fs::read_to_string(dir.path().join("out/report.md")).unwrap();
+    assert!(md.contains("fixed (the compound table)"), "{md}");
+    assert!(md.contains("fixed (the experiment's fixed file)"), "{md}");
+    let html = std::fs::read_to_string(dir.path().join("out/report.html")).unwrap();
+    assert!(
+        html.contains("<th>source</th>") && html.contains("the experiment"),
+        "{html}"
+    );
+}

@@ -14,7 +14,7 @@ use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::Param;
 use crate::model::ModelError;
-use crate::resolve::{prepare_tire, Layers, PrepareError, PreparedTest};
+use crate::resolve::{prepare_tire, Layers, PrepareError, PreparedTest, Source};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -63,8 +63,8 @@ pub struct TireFit {
     pub settings: LmSettings,
     /// The free inputs (`init` is the resolved start, SI)
     pub free: ParameterSet,
-    /// Inputs held fixed, with their values
-    pub fixed: Vec<(Param, f64)>,
+    /// Inputs held fixed, with their values and where each value came from
+    pub fixed: Vec<(Param, f64, Source)>,
     pub runs: Vec<RunResult>,
     pub best: usize,
     pub uncertainty: Option<Uncertainty>,
@@ -80,7 +80,7 @@ impl TireFit {
     pub fn new(
         tire: &str,
         free: ParameterSet,
-        fixed: Vec<(Param, f64)>,
+        fixed: Vec<(Param, f64, Source)>,
         runs: Vec<RunResult>,
         best: usize,
         settings: LmSettings,
@@ -287,7 +287,7 @@ pub fn fit_experiment(
 /// A tire's problem and the inputs it holds fixed (with their values, for reports).
 pub struct Built {
     pub problem: TireProblem,
-    pub fixed: Vec<(Param, f64)>,
+    pub fixed: Vec<(Param, f64, Source)>,
 }
 
 /// A tire's tests with their inputs resolved, and its inputs split into free and
@@ -295,7 +295,7 @@ pub struct Built {
 pub struct Prepared {
     pub tests: Vec<PreparedTest>,
     pub free: ParameterSet,
-    pub fixed: Vec<(Param, f64)>,
+    pub fixed: Vec<(Param, f64, Source)>,
 }
 
 /// The tire's problem ([`prepare`] and its temperature stages).
@@ -349,6 +349,12 @@ pub fn prepare(
     let Some(first) = tests.first().map(|t| t.inputs) else {
         return Err(design("no test".into()));
     };
+    let sources = crate::resolve::sources_for_tire(camps, tire, &layers).map_err(|e| match e {
+        PrepareError::Io(e) => CalibrationError::Io(e),
+        PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),
+        PrepareError::Missing { source, .. } => design(source.to_string()),
+    })?;
+    let source_of = |p: Param| sources.get(&p).copied().unwrap_or(Source::Default);
     let mut free = Vec::new();
     let mut fixed = Vec::new();
     for spec in &exp.parameters {
@@ -369,12 +375,12 @@ pub fn prepare(
                 ..*spec
             });
         } else {
-            fixed.push((p, value));
+            fixed.push((p, value, source_of(p)));
         }
     }
     for (p, v) in fixed_file.into_iter().flatten() {
         if !exp.parameters.iter().any(|s| s.param == *p) {
-            fixed.push((*p, *v));
+            fixed.push((*p, *v, Source::Fixed));
         }
     }
     let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
@@ -553,7 +559,7 @@ fn fit_joint(
     truth: &BTreeMap<String, BTreeMap<Param, f64>>,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<(Vec<TireFit>, SharedFit), CalibrationError> {
-    let fixed: Vec<Vec<(Param, f64)>> = builts.iter().map(|b| b.fixed.clone()).collect();
+    let fixed: Vec<Vec<(Param, f64, Source)>> = builts.iter().map(|b| b.fixed.clone()).collect();
     let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
     let settings = super::settings::lm_settings(exp, &joint.free.0)?;
     let n_shared = joint

@@ -85,6 +85,9 @@ pub struct ParamRow {
     pub prior: Option<Prior>,
     /// One value for all tires (a joint fit)
     pub shared: bool,
+    /// Where a held input's value came from (the fixed file, the experiment, the
+    /// compound, a default); None for a fitted one
+    pub source: Option<crate::resolve::Source>,
 }
 
 impl ParamRow {
@@ -183,9 +186,10 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             truth: truth.and_then(|t| t.get(&fp.param).copied()),
             prior: fp.prior,
             shared: fp.scope == Scope::Shared,
+            source: None,
         });
     }
-    for &(p, v) in &tf.fixed {
+    for &(p, v, source) in &tf.fixed {
         rows.push(ParamRow {
             param: p,
             vary: false,
@@ -202,6 +206,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
             truth: truth.and_then(|t| t.get(&p).copied()),
             prior: None,
             shared: false,
+            source: Some(source),
         });
     }
     rows

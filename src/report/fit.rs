@@ -70,6 +70,7 @@ pub fn row_json(r: &ParamRow) -> Value {
             "vary": false,
             "unit": r.unit(),
             "identifiability": r.identifiability.name(),
+            "source": r.source.map(|s| s.name()),
         });
     }
     let mut o = json!({
@@ -655,10 +656,11 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
                     )
                 } else {
                     format!(
-                        "| {} ({}) | {} | fixed | | | | | | |",
+                        "| {} ({}) | {} | fixed ({}) | | | | | | |",
                         r.name(),
                         r.unit(),
-                        fmt(r.value)
+                        fmt(r.value),
+                        r.source.map_or("the experiment", |s| s.describe())
                     )
                 };
                 if truth && r.vary {

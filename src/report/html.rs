@@ -357,16 +357,15 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
             let rows: Vec<Vec<String>> = tf
                 .fixed
                 .iter()
-                .map(|(p, v)| vec![format!("{} ({})", esc(p.name()), esc(p.unit())), sig(*v)])
+                .map(|(p, v, source)| {
+                    vec![
+                        format!("{} ({})", esc(p.name()), esc(p.unit())),
+                        sig(*v),
+                        source.describe().to_string(),
+                    ]
+                })
                 .collect();
-            table(
-                html,
-                &[
-                    "input",
-                    "value (the experiment's, its fixed file's or the compound's)",
-                ],
-                &rows,
-            );
+            table(html, &["input", "value", "source"], &rows);
         }
         let id: Vec<usize> = (0..tf.free.len())
             .filter(|&k| u.params[k].not_identifiable.is_none())
