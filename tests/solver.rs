@@ -409,3 +409,35 @@ fn fixed_inputs_are_reported_with_where_their_value_came_from() {
         "{html}"
     );
 }
+
+#[test]
+fn the_optimality_of_a_converged_fit_is_small_against_the_gradient_at_its_start() {
+    // SciPy's first-order optimality, max |∂C/∂z| over inputs no bound holds. At the
+    // start (d = 1e-3 m against 1.3e-3 m) ∂χ²/∂ln d is of the order of χ² itself (the
+    // dry residuals scale as 1/d); a converged fit brings it below 1e-4 χ².
+    let (dir, exp) = experiment_with("");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .arg("fit")
+        .arg(&exp)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/fit.json")).unwrap())
+            .unwrap();
+    let t = &json["tires"]["B"];
+    assert_eq!(t["status"], "converged");
+    let opt = t["optimality"].as_f64().unwrap();
+    let chi2 = t["chi2"].as_f64().unwrap();
+    assert!(
+        (0.0..1e-4 * chi2).contains(&opt),
+        "optimality {opt}, χ² {chi2}"
+    );
+    let md = std::fs::read_to_string(dir.path().join("out/report.md")).unwrap();
+    assert!(md.contains("optimality"), "report.md names it");
+}

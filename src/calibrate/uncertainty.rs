@@ -105,6 +105,11 @@ pub struct Uncertainty {
     pub condition_number: f64,
     /// Singular values of that matrix, largest first
     pub singular_values: Vec<f64>,
+    /// First-order optimality, as SciPy's `least_squares` reports it: the largest
+    /// |∂C/∂z_k| of C = ½ Σ r² (all rows the fit minimised) in the fitted coordinates,
+    /// over the inputs not held against a bound by the gradient (0 at an exact
+    /// optimum; its size is in units of χ² per unit of z)
+    pub optimality: f64,
 }
 
 impl Uncertainty {
@@ -160,6 +165,8 @@ impl Uncertainty {
                 .collect(),
             condition_number: self.condition_number,
             singular_values: self.singular_values.clone(),
+            // the joint fit's (a tire's rows alone are not at their own optimum)
+            optimality: self.optimality,
         }
     }
 }
@@ -419,6 +426,18 @@ pub fn analyse_with_priors(
                 .collect()
         })
         .collect();
+    // g = Jᵀr, with the components a bound holds (at the bound, pushed outward) dropped.
+    let optimality = (0..p)
+        .map(|k| {
+            let g: f64 = (0..n).map(|i| j[(i, k)] * r[i]).sum();
+            let held = (z[k] <= free[k].lower() && g > 0.0) || (z[k] >= free[k].upper() && g < 0.0);
+            if held {
+                0.0
+            } else {
+                g.abs()
+            }
+        })
+        .fold(0.0, f64::max);
     Uncertainty {
         n_data,
         n_free: p,
@@ -432,5 +451,6 @@ pub fn analyse_with_priors(
         correlation,
         condition_number,
         singular_values,
+        optimality,
     }
 }

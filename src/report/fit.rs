@@ -165,6 +165,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
             "correlation": corr,
             "covariance": cov,
             "cost": best.cost,
+            "optimality": unc.map(|u| u.optimality),
             "warnings": tf.warnings,
             "quality_warnings": crate::calibrate::quality::warnings(tf),
         });
@@ -581,8 +582,9 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
             }
             let _ = writeln!(
                 md,
-                "| condition number (column-normalised J) | {} |",
-                fmt(u.condition_number)
+                "| condition number (column-normalised J) | {} |\n| optimality (largest \\|∂C/∂z\\| not held by a bound) | {} |",
+                fmt(u.condition_number),
+                fmt(u.optimality)
             );
             let _ = writeln!(
                 md,

@@ -258,6 +258,10 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
             ("χ²", sig(u.chi2)),
             ("reduced χ²", sig(u.reduced_chi2)),
             ("cost of the best start (½ Σ ρ(r²))", sig(best.cost)),
+            (
+                "optimality (largest |∂C/∂z| not held by a bound)",
+                sig(u.optimality),
+            ),
             ("AIC / BIC", format!("{} / {}", sig(u.aic), sig(u.bic))),
             (
                 "condition number (column-normalised J)",
