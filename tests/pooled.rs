@@ -79,3 +79,71 @@ fn a_test_id_in_two_campaigns_is_refused() {
         ),
     }
 }
+
+mod common;
+
+#[test]
+fn report_and_validate_watch_every_campaign_of_an_experiment() {
+    // A project whose experiment pools two campaigns: a change to the *second*
+    // campaign's tests.csv makes `report` rebuild (never "up to date" over stale
+    // data), and an error there is named by `validate`.
+    let t = std::env::temp_dir().join(format!("atiim-pooled-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&t);
+    for c in ["rig-table3", "outdoor"] {
+        common::copy_dir(
+            &root().join("datasets/campaigns").join(c),
+            &t.join("datasets/campaigns").join(c),
+        );
+    }
+    common::copy_dir(
+        &root().join("datasets/materials"),
+        &t.join("datasets/materials"),
+    );
+    std::fs::create_dir_all(t.join("experiments")).unwrap();
+    std::fs::write(
+        t.join("experiments/pooled.toml"),
+        "name = \"pooled\"\ncampaign = [\"../datasets/campaigns/rig-table3\", \"../datasets/campaigns/outdoor\"]\ntires = [\"B\"]\nout = \"../reports/pooled\"\n[fit]\nmultistart = 1\nprofiles = false\n",
+    )
+    .unwrap();
+    let atiim = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr),
+        )
+    };
+    let root_arg = t.display().to_string();
+    let (code, out) = atiim(&["report", "--root", &root_arg]);
+    assert_eq!(code, Some(0), "{out}");
+    let (code, out) = atiim(&["report", "--root", &root_arg]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("up to date"), "{out}");
+    // Edit the second campaign: one force changes by a newton.
+    let csv = t.join("datasets/campaigns/outdoor/tests.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let head: Vec<&str> = lines[0].split(',').collect();
+    let fx = head.iter().position(|h| *h == "fx_N").unwrap();
+    let mut cells: Vec<String> = lines[1].split(',').map(String::from).collect();
+    cells[fx] = format!("{}", cells[fx].parse::<f64>().unwrap() + 1.0);
+    lines[1] = cells.join(",");
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    let (code, out) = atiim(&["report", "--root", &root_arg]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(
+        out.contains("rebuilt") && out.contains("outdoor/tests.csv"),
+        "the rebuild names the changed file: {out}"
+    );
+    // An error in the second campaign is validate's to name.
+    std::fs::write(&csv, lines[..1].join("\n") + "\nnot,a,row\n").unwrap();
+    let (code, out) = atiim(&[
+        "validate",
+        &t.join("experiments/pooled.toml").display().to_string(),
+    ]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("outdoor/tests.csv"), "{out}");
+    let _ = std::fs::remove_dir_all(&t);
+}

@@ -14,7 +14,7 @@ use super::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::{self, Experiment};
 use crate::report::provenance::{
-    campaign_of, invalidate, provenance, record, recorded, snapshot, stale_because,
+    campaigns_of, invalidate, provenance, record, recorded, snapshot, stale_because,
 };
 use clap::Args;
 use serde_json::Value;
@@ -177,13 +177,13 @@ fn build(
     if let Some(why) = shared {
         return Err(CliError::Input(why));
     }
-    let Some(camp) = campaign_of(e) else {
+    let Some(camps) = campaigns_of(e) else {
         return Err(CliError::Input(format!(
-            "its campaign has errors (atiim validate {})",
-            e.campaign.display()
+            "a campaign of it has errors (atiim validate {})",
+            e.file.display()
         )));
     };
-    let now = provenance(e, &camp, kind)?;
+    let now = provenance(e, &camps, kind)?;
     let before = recorded(dir, kind);
     let why = if a.force {
         Some("--force".to_string())

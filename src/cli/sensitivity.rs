@@ -8,7 +8,7 @@
 use super::CliError;
 use crate::io::atomic::write_atomic;
 use crate::io::{experiment, read_text, IoError};
-use crate::report::provenance::{campaign_of, provenance};
+use crate::report::provenance::{campaigns_of, provenance};
 use crate::report::sensitivity::write_sensitivity;
 use crate::sensitivity::{analyse, shard, sobol, sobol_rows, studies};
 use clap::Args;
@@ -61,11 +61,14 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
     let (studies, spec) = studies(&exp)?;
     // What every shard of this design must carry (see sensitivity::shard).
     let inputs = if a.shard.is_some() || a.merge {
-        let camp = campaign_of(&exp).ok_or_else(|| {
-            CliError::Input(format!("{}: its campaign has errors", exp.file.display()))
+        let camps = campaigns_of(&exp).ok_or_else(|| {
+            CliError::Input(format!(
+                "{}: a campaign of it has errors",
+                exp.file.display()
+            ))
         })?;
         // The inputs' contents, not their paths: shards may run from other folders.
-        let p = provenance(&exp, &camp, "sensitivity")?;
+        let p = provenance(&exp, &camps, "sensitivity")?;
         let mut hashes: Vec<String> = p["inputs"]
             .as_object()
             .into_iter()

@@ -64,11 +64,18 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             }
             p
         }
-        // An experiment: the file itself, then the campaign it names (with its maps).
+        // An experiment: the file itself, then the campaigns it names (with their maps).
         Target::Experiment(file) => match experiment::read(&file) {
             Err(e) => Problems(vec![e.into()]),
             Ok(exp) => {
-                let (camp, mut p) = campaign::load(&exp.campaign, true);
+                // every campaign it names, each with its maps
+                let mut p = Problems::default();
+                let mut camps = Vec::new();
+                for c in &exp.campaigns {
+                    let (camp, q) = campaign::load(c, true);
+                    p.0.extend(q.0);
+                    camps.extend(camp);
+                }
                 // The solver keys of [fit], checked as the fit will check them.
                 let free: Vec<_> = exp.parameters.iter().filter(|s| s.vary).copied().collect();
                 if let Err(crate::calibrate::CalibrationError::Io(e)) =
@@ -89,15 +96,16 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                         ),
                     );
                 }
-                if let (Some(camp), Some(tires)) = (&camp, &exp.tires) {
+                if let (true, Some(tires)) = (camps.len() == exp.campaigns.len(), &exp.tires) {
                     for t in tires
                         .iter()
-                        .filter(|t| !camp.tests.iter().any(|x| &x.tire == *t))
+                        .filter(|t| !camps.iter().any(|c| c.tests.iter().any(|x| &x.tire == *t)))
                     {
+                        let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
                         p.error(
                             &file,
                             None,
-                            format!("tires: `{t}` has no test in campaign {}", camp.meta.name),
+                            format!("tires: `{t}` has no test in campaign {}", names.join(" + ")),
                         );
                     }
                 }

@@ -1,4 +1,4 @@
-//! What a report was made from: SHA-256 hashes of its experiment, campaign (its
+//! What a report was made from: SHA-256 hashes of its experiment, campaigns (each
 //! campaign.toml, tests.csv and every map they name), compounds and fixed-parameter
 //! files, one per file, and the program version, kept in the report folder as
 //! `inputs-fit.json` or `inputs-sensitivity.json` (a fit and a study may share a
@@ -26,13 +26,18 @@ fn hash_file(path: &Path) -> Result<String, IoError> {
 
 /// The provenance record of a `kind` ("fit" or "sensitivity") report: `inputs` maps
 /// each input file (as the experiment names it) to its hash.
-pub fn provenance(exp: &Experiment, camp: &Campaign, kind: &str) -> Result<Value, IoError> {
-    let (meta, tests) = (camp.dir.join("campaign.toml"), camp.dir.join("tests.csv"));
-    let mut files: Vec<&Path> = vec![&exp.file, &camp.meta.compounds, &meta, &tests];
-    files.extend(camp.tests.iter().map(|t| t.map.as_path()));
-    files.extend(exp.fixed.as_deref());
+pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Value, IoError> {
+    let mut files: Vec<std::path::PathBuf> = vec![exp.file.clone()];
+    // every campaign of the experiment, each with its compounds and maps
+    for camp in camps {
+        files.push(camp.meta.compounds.clone());
+        files.push(camp.dir.join("campaign.toml"));
+        files.push(camp.dir.join("tests.csv"));
+        files.extend(camp.tests.iter().map(|t| t.map.clone()));
+    }
+    files.extend(exp.fixed.clone());
     let mut inputs = Map::new();
-    for f in files {
+    for f in &files {
         let key = f.display().to_string();
         if !inputs.contains_key(&key) {
             inputs.insert(key, Value::String(hash_file(f)?));
@@ -177,8 +182,11 @@ pub fn record(
     )
 }
 
-/// Loads the experiment's campaign quietly (None when it has errors: the caller
-/// reports them through the run itself).
-pub fn campaign_of(exp: &Experiment) -> Option<Campaign> {
-    campaign::load(&exp.campaign, false).0
+/// Loads every campaign of the experiment quietly (None when one has errors: the
+/// caller reports them through the run itself).
+pub fn campaigns_of(exp: &Experiment) -> Option<Vec<Campaign>> {
+    exp.campaigns
+        .iter()
+        .map(|c| campaign::load(c, false).0)
+        .collect()
 }
