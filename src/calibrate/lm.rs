@@ -314,8 +314,7 @@ pub struct BoundedLm<Q: BoxQp = ClarabelQp> {
     qp: Q,
     /// Trust radius Δ in the scaled norm (None before the first iteration)
     radius: Option<f64>,
-    /// D of the last iteration, and the largest ‖J_k‖ seen
-    scale: Option<DVector<f64>>,
+    /// The largest ‖J_k‖ seen (D under `x_scale = Jacobian`)
     col_max: Option<DVector<f64>>,
     /// J at the current point, kept when a step is rejected
     jac: Option<DMatrix<f64>>,
@@ -388,7 +387,6 @@ impl<Q: BoxQp> BoundedLm<Q> {
             settings,
             qp,
             radius: None,
-            scale: None,
             col_max: None,
             jac: None,
             status: LmStatus::Running,
@@ -617,7 +615,6 @@ where
             ),
             XScale::Fixed(s) => DVector::from_iterator(p, s.iter().map(|v| 1.0 / v)),
         };
-        self.scale = Some(d.clone());
         let zd = z.component_mul(&d).norm();
         let radius = *self.radius.get_or_insert(if zd > 0.0 {
             self.settings.step_bound * zd
@@ -646,8 +643,20 @@ where
             self.status = LmStatus::Converged("the residuals are zero".into());
             return Ok((state.param(z).residuals(r).cost(c), None));
         }
-        let ju_free = DMatrix::from_fn(rs.len(), free.len(), |i, a| js[(i, free[a])] / d[free[a]]);
-        let gn_free = ScaledModel::new(&ju_free, &rs);
+        // The scaled model over the moving parameters (the step's) and over the free
+        // ones (the convergence tests'): one SVD when no bound holds any (the usual case).
+        let m = moving.len();
+        let ju = DMatrix::from_fn(rs.len(), m, |i, a| js[(i, moving[a])] / d[moving[a]]);
+        let model = ScaledModel::new(&ju, &rs);
+        let free_model;
+        let gn_free = if free == moving {
+            &model
+        } else {
+            let ju_free =
+                DMatrix::from_fn(rs.len(), free.len(), |i, a| js[(i, free[a])] / d[free[a]]);
+            free_model = ScaledModel::new(&ju_free, &rs);
+            &free_model
+        };
         let gn_reduction = gn_free.gn_reduction();
         // gtol: the cosine of the angle between r and the range of J's free columns,
         // ‖P r‖ / ‖r‖. It bounds MINPACK's column cosines |J_kᵀr| / (‖J_k‖ ‖r‖) from
@@ -668,9 +677,6 @@ where
         // parameters (MINPACK's rule: λ = 0 when the Gauss–Newton step fits in Δ, else
         // the λ whose step has length Δ), projected onto the box by the QP when it
         // leaves it.
-        let m = moving.len();
-        let ju = DMatrix::from_fn(rs.len(), m, |i, a| js[(i, moving[a])] / d[moving[a]]);
-        let model = ScaledModel::new(&ju, &rs);
         let lambda = model.damping_for(radius);
         let mut u = model.step(lambda);
         let lo = DVector::from_iterator(m, moving.iter().map(|&k| (self.lower[k] - z[k]) * d[k]));
