@@ -10,7 +10,10 @@
 //! | [`Source::Fixed`] | the experiment's `fixed = "FILE"`, the tire's table (held in a fit) |
 //! | [`Source::Experiment`] | the experiment's own values: `[parameters.X] init`, `[model] mu_s`/`beta`, a synthetic design's `[truth]` |
 //! | [`Source::Compound`] | the compound table: its `[roughness]` and, for rubber inputs, its spline at the tread temperature |
-//! | [`Source::Default`] | the defaults of [`defaults`] (∇z, l, μ_s, β); in a fit also the start defaults of f and d |
+//! | [`Source::Default`] | the defaults of [`defaults`] (∇z, l, μ_s, β, k_t, f_rr); in a fit also the start defaults of f and d |
+//!
+//! The model variant (docs/model.md §10) is not a layer: it is the experiment's (or
+//! the design's, or a flag's) [`Layers::variant`], set on every resolved input set.
 //!
 //! An input found nowhere is an error naming it. The module sits between the file
 //! readers ([`crate::io`]) and the calibration: [`prepare_tire`] turns a campaign's
@@ -23,6 +26,7 @@ use crate::model::contact::ContactPatch;
 use crate::model::inputs::{defaults, ModelParams, Operation, Param};
 use crate::model::materials::{IceWater, Rubber, ZERO_CELSIUS_K};
 use crate::model::pipeline::ThermalStage;
+use crate::model::variant::Variant;
 use crate::model::ModelError;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -83,6 +87,8 @@ pub struct Layers<'a> {
     /// Fall back on the fit's start defaults of f and d (a fit needs a start; a
     /// forward evaluation needs a value the user chose)
     pub fit_starts: bool,
+    /// The model variant of the evaluations (default: the paper's reading)
+    pub variant: Variant,
 }
 
 /// Start of f and d in a fit when nothing else gives one.
@@ -126,6 +132,8 @@ impl<'a> Layers<'a> {
             Param::L => Some(defaults::L_M),
             Param::MuS => Some(defaults::MU_S),
             Param::Beta => Some(defaults::BETA),
+            Param::KT => Some(defaults::K_T),
+            Param::FRr => Some(defaults::F_RR),
             Param::F if self.fit_starts => Some(fit_start::F),
             Param::D if self.fit_starts => Some(fit_start::D_M),
             _ => None,
@@ -144,6 +152,7 @@ impl<'a> Layers<'a> {
     /// Every input, resolved for a tire with compound `tc` at tread rubber `rubber`.
     pub fn resolve(&self, tc: &TireCompound, rubber: Rubber) -> Result<Resolved, Missing> {
         let mut params = placeholder(rubber);
+        params.variant = self.variant;
         let mut sources = BTreeMap::new();
         for p in Param::ALL {
             let (v, s) = self.value(p, tc, &rubber)?;
@@ -165,6 +174,9 @@ fn placeholder(rubber: Rubber) -> ModelParams {
         l: 0.0,
         mu_s: 0.0,
         beta: 0.0,
+        k_t: 0.0,
+        f_rr: 0.0,
+        variant: Variant::default(),
     }
 }
 
@@ -313,6 +325,7 @@ mod tests {
             fixed: Some(&fixed),
             experiment: exp,
             fit_starts: false,
+            variant: Variant::default(),
         };
         let got = |l: &Layers| l.value(p, tc, &rubber).unwrap();
         assert_eq!(got(&l), (0.1, Source::Flag));

@@ -6,6 +6,7 @@ use atiim::calibrate::problem::{ParameterSet, Residuals, TireProblem};
 use atiim::io::experiment::{self, Parameter};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::Param;
+use atiim::model::variant::{Observation, Variant, Weighting};
 use nalgebra::DMatrix;
 use std::path::Path;
 
@@ -102,5 +103,51 @@ fn exact_columns_of_freed_rubber_inputs_match_central_differences() {
     let mut z = p.free.start();
     let k = p.free.position(Param::Nu).unwrap();
     z[k] = 0.45;
+    check(&p, &z);
+}
+
+/// `p` with every test's model variant set to `variant` (the same free inputs).
+fn with_variant(p: TireProblem, variant: Variant) -> TireProblem {
+    let mut tests = p.tests;
+    for t in &mut tests {
+        t.inputs.variant = variant;
+    }
+    TireProblem::new(tests, p.free, FilmSolver::Approx).unwrap()
+}
+
+#[test]
+fn exact_columns_under_the_load_weighted_eq27_match_central_differences() {
+    // μ_total = Σ μ_cell p / Σ p: the film columns weight each wet cell's derivative
+    // by its pressure, the d column −μ_dry Σ_dry p / Σ p (docs/model.md §10).
+    let load = Variant {
+        weighting: Weighting::Load,
+        ..Variant::default()
+    };
+    let p = with_variant(problem(&[]), load);
+    let (lo, hi) = p.free.bounds();
+    let mid: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
+    check(&p, &mid);
+    check(&p, &p.free.start());
+}
+
+#[test]
+fn exact_columns_under_the_brush_observation_match_central_differences() {
+    // Brush: only sliding cells move with f, ∇z, l, E and d, only elastic ones with
+    // k_t, and f_rr enters free-rolling tests as −F_z. On the outdoor campaign (wet
+    // and dry tests, slips 2–30 % straddling the sliding onset) with all six free.
+    let brush = Variant {
+        observation: Observation::Brush,
+        ..Variant::default()
+    };
+    let p = with_variant(
+        problem(&[
+            Parameter::free(Param::KT, 1e6, 1e9),
+            Parameter::free(Param::FRr, 0.0, 0.1),
+        ]),
+        brush,
+    );
+    check(&p, &p.free.start());
+    let mut z = p.free.start();
+    z[p.free.position(Param::KT).unwrap()] = (1e7f64).ln();
     check(&p, &z);
 }

@@ -23,6 +23,9 @@ fn table1(tire: &str) -> ModelParams {
         l: 6.5e-6,
         mu_s: 0.1,
         beta: 1.0,
+        k_t: atiim::model::inputs::defaults::K_T,
+        f_rr: atiim::model::inputs::defaults::F_RR,
+        variant: Default::default(),
     }
 }
 

@@ -50,6 +50,9 @@ fn params() -> impl Strategy<Value = ModelParams> {
             l,
             mu_s,
             beta,
+            k_t: atiim::model::inputs::defaults::K_T,
+            f_rr: atiim::model::inputs::defaults::F_RR,
+            variant: Default::default(),
         })
 }
 

@@ -31,7 +31,8 @@ pub struct ResidualRow {
     pub load: f64,
     /// "fx_N" or "dT_C"
     pub quantity: &'static str,
-    /// |F_x| (N) or ΔT̄ (K): what the residual compares
+    /// |F_x| (N; the signed F_x under the brush observation) or ΔT̄ (K): what the
+    /// residual compares
     pub measured: f64,
     /// The measured F_x with its sign (None for a thermocouple row)
     pub fx_signed: Option<f64>,
@@ -125,6 +126,10 @@ pub struct ExperimentFit {
     pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
     pub loss: Loss,
     pub film: FilmSolver,
+    /// The model variant (docs/model.md §10) and β's number (used when the variant
+    /// takes β as a number)
+    pub variant: crate::model::variant::Variant,
+    pub beta: f64,
     pub tires: Vec<TireFit>,
     /// The joint fit, when some inputs are shared across tires
     pub shared: Option<SharedFit>,
@@ -271,6 +276,8 @@ pub fn fit_experiment(
         truth,
         loss: exp.fit.loss,
         film: exp.film,
+        variant: exp.variant,
+        beta: exp.beta,
         tires: fits,
         shared,
         speed_range: (
@@ -339,6 +346,7 @@ pub fn prepare(
         fixed: fixed_file,
         experiment,
         fit_starts: true,
+        variant: exp.variant,
         ..Layers::default()
     };
     let tests = prepare_tire(camps, tire, &layers).map_err(|e| match e {
@@ -381,6 +389,15 @@ pub fn prepare(
     for (p, v) in fixed_file.into_iter().flatten() {
         if !exp.parameters.iter().any(|s| s.param == *p) {
             fixed.push((*p, *v, Source::Fixed));
+        }
+    }
+    // The brush observation's inputs enter every prediction: reported with their
+    // value and layer (a default stated as such) when not named above.
+    if exp.variant.observation == crate::model::variant::Observation::Brush {
+        for p in [Param::KT, Param::FRr] {
+            if !free.iter().any(|f: &Parameter| f.param == p) && !fixed.iter().any(|f| f.0 == p) {
+                fixed.push((p, p.get(&first), source_of(p)));
+            }
         }
     }
     let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
@@ -496,7 +513,8 @@ fn tire_outcome(
     outcomes: &[crate::model::pipeline::Outcome],
     r: &[f64],
 ) {
-    fit.residuals = residual_rows(problem, outcomes, r);
+    let z = fit.best_run().z.clone();
+    fit.residuals = residual_rows(problem, &z, outcomes, r);
     // docs/model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
@@ -676,6 +694,7 @@ fn fit_joint(
 
 fn residual_rows(
     problem: &TireProblem,
+    z: &[f64],
     outcomes: &[crate::model::pipeline::Outcome],
     r: &[f64],
 ) -> Vec<ResidualRow> {
@@ -693,6 +712,7 @@ fn residual_rows(
                 .expect("three regimes");
             ([Regime::Floor, Regime::Linear, Regime::QuasiStatic][idx] as u8).to_string()
         };
+        let (predicted, measured) = problem.force_pair(t, o, z);
         let base = ResidualRow {
             test_id: t.id.clone(),
             mode: t.mode,
@@ -701,9 +721,9 @@ fn residual_rows(
             ice_temp_c: t.ice_temp_c,
             load: t.load,
             quantity: "fx_N",
-            measured: t.fx_abs,
+            measured,
             fx_signed: Some(t.fx),
-            predicted: o.mu_total * t.load,
+            predicted,
             sigma: t.fx_sigma,
             residual: r[i],
             wet_fraction: o.wet_fraction,

@@ -6,11 +6,18 @@
 //! computed once per test at construction when no free input enters it (μ_s, β and
 //! the rubber's thermal properties fixed), so an evaluation is the film and friction
 //! stage alone.
+//!
+//! A force residual compares what the model variant's observation predicts with
+//! what the rig measured (docs/model.md §7, §10): μ_total F_z with |F_x| (direct), or
+//! the brush model's signed F_x with the signed measured F_x (brush).
 
+use crate::io::campaign::Mode;
 use crate::io::experiment::Parameter;
+use crate::model::brush::signed_force;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Param, Stage};
 use crate::model::pipeline::{friction_stage, friction_stage_gradient, Outcome, ThermalStage};
+use crate::model::variant::Observation;
 use crate::model::ModelError;
 use nalgebra::DMatrix;
 use std::borrow::Cow;
@@ -201,11 +208,28 @@ impl TireProblem {
         }
     }
 
-    /// Residuals from outcomes (force residuals first, then thermocouples).
-    pub fn residuals_from(&self, outcomes: &[Outcome], out: &mut [f64]) {
+    /// The force a test's residual compares at z, (predicted, measured), N:
+    /// (μ_total F_z, |F_x|) under the direct observation; under the brush one
+    /// (sign(s) F_brush, less f_rr F_z when free rolling; the signed F_x).
+    pub fn force_pair(&self, t: &PreparedTest, o: &Outcome, z: &[f64]) -> (f64, f64) {
+        match t.inputs.variant.observation {
+            Observation::Direct => (o.mu_total * t.load, t.fx_abs),
+            Observation::Brush => {
+                let f_rr = self.inputs_at(t, z).f_rr;
+                let free = t.mode == Mode::FreeRolling;
+                // (a brush variant always has its force; NaN would fail the fit visibly)
+                let f_brush = o.brush_force.unwrap_or(f64::NAN);
+                (signed_force(t.op.slip, f_brush, free, f_rr, t.load), t.fx)
+            }
+        }
+    }
+
+    /// Residuals from the outcomes at z (force residuals first, then thermocouples).
+    pub fn residuals_from(&self, z: &[f64], outcomes: &[Outcome], out: &mut [f64]) {
         let mut k = self.tests.len();
         for (i, (t, o)) in self.tests.iter().zip(outcomes).enumerate() {
-            out[i] = (o.mu_total * t.load - t.fx_abs) / t.fx_sigma;
+            let (predicted, measured) = self.force_pair(t, o, z);
+            out[i] = (predicted - measured) / t.fx_sigma;
             if let Some((dt, s)) = t.dt_meas {
                 out[k] = (o.dt_mean - dt) / s;
                 k += 1;
@@ -223,7 +247,7 @@ impl Residuals for TireProblem {
     }
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
-        self.residuals_from(&outcomes, out);
+        self.residuals_from(z, &outcomes, out);
         self.prior_rows(z, out);
         Ok(())
     }
@@ -261,16 +285,31 @@ impl Residuals for TireProblem {
             outcomes.push(o);
             grads.push(g);
         }
-        self.residuals_from(&outcomes, r);
+        self.residuals_from(z, &outcomes, r);
         self.prior_rows(z, r);
         let have_film = grads.iter().all(Option::is_some);
+        let variant = self
+            .tests
+            .first()
+            .map(|t| t.inputs.variant)
+            .unwrap_or_default();
+        let brush = variant.observation == Observation::Brush;
+        // Without the film gradient (ODE film) a column is still exact where it needs
+        // no cell's derivative: d under the paper's reading, f_rr always, k_t under
+        // the direct observation (where it enters nothing).
+        let exact_alone = |c: Coordinate| match c {
+            Coordinate::LnD => variant.is_paper(),
+            Coordinate::FRr => true,
+            Coordinate::LnKT => !brush,
+            Coordinate::Film(_) => false,
+        };
         let exact: Vec<Option<(Coordinate, f64)>> = self
             .free
             .iter()
             .zip(z)
             .map(|(f, &zk)| {
                 Coordinate::of(f.param)
-                    .filter(|c| have_film || *c == Coordinate::LnD)
+                    .filter(|c| have_film || exact_alone(*c))
                     .map(|c| (c, Coordinate::factor(f, zk)))
             })
             .collect();
@@ -287,12 +326,39 @@ impl Residuals for TireProblem {
                 jac[(i, k)] = 0.0;
             }
             for (i, ((t, o), g)) in self.tests.iter().zip(&outcomes).zip(&grads).enumerate() {
-                // (a film column is exact only when every test has its gradient)
-                let dmu = match coord {
-                    Coordinate::LnD => -(1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0),
-                    Coordinate::Film(b) => g.as_ref().map_or(f64::NAN, |g| g.film[b]),
+                // (a column that needs the gradient is exact only when every test has it)
+                let dforce = if brush {
+                    // ∂(sign(s) F_brush − [free] f_rr F_z)
+                    let sign = if t.op.slip == 0.0 {
+                        0.0
+                    } else {
+                        t.op.slip.signum()
+                    };
+                    let bg = g.as_ref().and_then(|g| g.brush);
+                    let part = |f: fn(&crate::model::pipeline::BrushGradient) -> f64| {
+                        bg.as_ref().map_or(f64::NAN, f)
+                    };
+                    match coord {
+                        Coordinate::FRr if t.mode == Mode::FreeRolling => -t.load,
+                        Coordinate::FRr => 0.0,
+                        Coordinate::LnKT => sign * part(|b| b.ln_k_t),
+                        Coordinate::LnD => sign * part(|b| b.ln_d),
+                        Coordinate::Film(c) => sign * bg.map_or(f64::NAN, |b| b.film[c]),
+                    }
+                } else {
+                    // ∂(μ_total F_z); k_t and f_rr do not enter
+                    let dmu = match coord {
+                        Coordinate::LnD => g
+                            .as_ref()
+                            .map_or(-(1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0), |g| {
+                                g.ln_d
+                            }),
+                        Coordinate::Film(b) => g.as_ref().map_or(f64::NAN, |g| g.film[b]),
+                        Coordinate::LnKT | Coordinate::FRr => 0.0,
+                    };
+                    dmu * t.load
                 };
-                jac[(i, k)] = dmu * factor * t.load / t.fx_sigma;
+                jac[(i, k)] = dforce * factor / t.fx_sigma;
             }
         }
         self.prior_jacobian(z, jac);
@@ -306,6 +372,10 @@ enum Coordinate {
     /// Index into [`FrictionGradient::film`](crate::model::pipeline::FrictionGradient)
     Film(usize),
     LnD,
+    /// ln k_t (brush observation)
+    LnKT,
+    /// f_rr itself (it enters linearly)
+    FRr,
 }
 
 impl Coordinate {
@@ -318,14 +388,20 @@ impl Coordinate {
             Param::L => Some(Coordinate::Film(2)),
             Param::YoungsModulus | Param::Nu => Some(Coordinate::Film(3)),
             Param::D => Some(Coordinate::LnD),
+            Param::KT => Some(Coordinate::LnKT),
+            Param::FRr => Some(Coordinate::FRr),
             _ => None,
         }
     }
 
     /// ∂(this coordinate)/∂z for input `f` at z: ∂ln θ/∂z (1 for z = ln θ, 1/θ for
     /// z = θ), and for ν, ∂ln E*/∂ν = 2ν/(1 − ν²) (E* = E/(1 − ν²)) times dν/dz.
+    /// For f_rr, whose derivative is taken along θ itself, dθ/dz.
     fn factor(f: &Parameter, z: f64) -> f64 {
         let t = f.transform;
+        if f.param == Param::FRr {
+            return t.dparam_dz(z);
+        }
         if f.param == Param::Nu {
             let nu = t.to_param(z);
             return 2.0 * nu / (1.0 - nu * nu) * t.dparam_dz(z);

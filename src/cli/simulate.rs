@@ -7,12 +7,14 @@
 use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
 use crate::io::{compounds, params, IoError};
+use crate::model::brush::signed_force;
 use crate::model::contact::ContactPatch;
 use crate::model::film::APPROX_I_M_LIMIT;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Operation, Param};
 use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::{evaluate, evaluate_fields, Outcome};
+use crate::model::variant::{HeatPartition, Observation, Variant, Weighting};
 use crate::report::fields::write_fields;
 use crate::resolve::{Layers, Missing, Values, FLAG_INPUTS};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
@@ -90,6 +92,21 @@ pub struct SimulateArgs {
     /// Fraction β of frictional heat entering the tread (–)
     #[arg(long, allow_hyphen_values = true)]
     pub beta: Option<f64>,
+    /// β by effusivity, e_r/(e_r + e_ice), instead of a number (docs/model.md §10)
+    #[arg(long, conflicts_with = "beta")]
+    pub beta_effusivity: bool,
+    /// Observation of the rig force: direct (|F_x| = μ_total F_z) or brush (docs/model.md §10)
+    #[arg(long, value_parser = ["direct", "brush"], default_value = "direct")]
+    pub observation: String,
+    /// Eq. 27 weighting: area (the paper) or load (Σ μ_cell p / Σ p)
+    #[arg(long, value_parser = ["area", "load"], default_value = "area")]
+    pub weighting: String,
+    /// Tread shear stiffness k_t of the brush observation (N/m³; default 3e7, a stated default)
+    #[arg(long, allow_hyphen_values = true)]
+    pub k_t: Option<f64>,
+    /// Rolling-resistance coefficient f_rr of the brush observation (–; default 0.01)
+    #[arg(long, allow_hyphen_values = true)]
+    pub f_rr: Option<f64>,
     /// Film solver
     #[arg(long, value_parser = film_arg(), default_value = "approx")]
     pub film: FilmSolver,
@@ -164,12 +181,14 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         };
     let flags: Values = FLAG_INPUTS
         .into_iter()
-        .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta])
+        .chain([Param::KT, Param::FRr])
+        .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta, a.k_t, a.f_rr])
         .filter_map(|(p, v)| Some((p, v?)))
         .collect();
     let layers = Layers {
         flags,
         params: from_params.as_ref(),
+        variant: variant(a),
         ..Layers::default()
     };
     let resolved = layers.resolve(tire, rubber).map_err(|Missing(p)| {
@@ -254,7 +273,7 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     if a.json {
         println!("{text}");
     } else {
-        print_human(a, &out);
+        print_human(a, &out, &params);
     }
     Ok(())
 }
@@ -296,6 +315,8 @@ fn check_flags(a: &SimulateArgs) -> Result<(), CliError> {
         ("l", Param::L, a.l),
         ("mu-s", Param::MuS, a.mu_s),
         ("beta", Param::Beta, a.beta),
+        ("k-t", Param::KT, a.k_t),
+        ("f-rr", Param::FRr, a.f_rr),
     ] {
         if let Some(v) = v {
             if let Err(why) = crate::io::checks::value(p, v) {
@@ -304,6 +325,19 @@ fn check_flags(a: &SimulateArgs) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// The model variant of the flags (docs/model.md §10).
+fn variant(a: &SimulateArgs) -> Variant {
+    Variant {
+        observation: Observation::parse(&a.observation).unwrap_or_default(),
+        beta: if a.beta_effusivity {
+            HeatPartition::Effusivity
+        } else {
+            HeatPartition::Number
+        },
+        weighting: Weighting::parse(&a.weighting).unwrap_or_default(),
+    }
 }
 
 fn summary_json(
@@ -331,11 +365,16 @@ fn summary_json(
         "sliding_speed_mps": o.kinematics.v_s,
         "tread_speed_mps": o.kinematics.v_t,
         "film_solver": a.film.name(),
+        "model": p.variant.json(p.beta),
+        "beta_used": p.heat_partition(),
+        "brush_force_N": o.brush_force,
+        "fx_brush_N": o.brush_force.map(|f| signed_force(a.slip, f, false, p.f_rr, 0.0)),
         "tire": a.tire,
         "inputs": {
             "f": p.f, "d": p.d, "gradz": p.gradz, "l": p.l, "mu_s": p.mu_s, "beta": p.beta,
             "nu": p.rubber.poisson, "E": p.rubber.youngs_modulus, "c_p": p.rubber.specific_heat,
             "rho_r": p.rubber.density, "k_r": p.rubber.conductivity,
+            "k_t": p.k_t, "f_rr": p.f_rr,
             "speed_mps": a.speed, "slip": a.slip, "ice_temp_C": a.ice_temp,
             "tire_temp_C": a.tire_temp.unwrap_or(a.ice_temp),
         },
@@ -344,7 +383,7 @@ fn summary_json(
     })
 }
 
-fn print_human(a: &SimulateArgs, o: &Outcome) {
+fn print_human(a: &SimulateArgs, o: &Outcome, p: &ModelParams) {
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.4}"));
     println!(
         "ATIIM2.0 forward model: tire {}, {}",
@@ -374,4 +413,11 @@ fn print_human(a: &SimulateArgs, o: &Outcome) {
     println!("  μ_visc       {}", opt(o.mu_visc));
     println!("  μ_dry        {}", opt(o.mu_dry));
     println!("  μ_total      {:.4}", o.mu_total);
+    if let Some(f) = o.brush_force {
+        println!(
+            "  F_x (brush)  {:.2} N (sign(s)·F_brush; a free-rolling test adds −f_rr·F_z)",
+            signed_force(a.slip, f, false, 0.0, 0.0)
+        );
+    }
+    println!("  {}", p.variant.sentence(p.beta));
 }

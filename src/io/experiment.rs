@@ -10,7 +10,9 @@
 //! [model]
 //! film = "approx"
 //! mu_s = 0.1
-//! beta = 1.0
+//! beta = 1.0                         # or "effusivity": β = e_r/(e_r + e_ice)
+//! observation = "direct"             # or "brush" (docs/model.md §10)
+//! weighting = "area"                 # Eq. 27, or "load"
 //! ode_max_steps = 200000            # film ODE step budget per wet cell (film = "ode")
 //! [parameters.d]                     # any model input; f, d, gradz, l are free by default
 //! init = 1e-3
@@ -39,6 +41,7 @@
 use super::{checks, line_of, parse_toml, read_text, IoError};
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{Param, Transform};
+use crate::model::variant::{HeatPartition, Observation, Variant, Weighting};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -57,6 +60,14 @@ struct ExperimentToml {
     parameters: BTreeMap<String, Spanned<ParamToml>>,
     fit: Option<FitToml>,
     sensitivity: Option<SensitivityToml>,
+}
+
+/// `beta = 0.5` or `beta = "effusivity"`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(untagged)]
+pub(crate) enum BetaToml {
+    Number(f64),
+    Name(String),
 }
 
 /// `campaign = "path"` or `campaign = ["path", …]`.
@@ -101,10 +112,22 @@ pub enum Output {
     /// Mean over the tests with dry cells
     MuDry,
     WetFraction,
+    /// Mean over the tests of |F_x|/F_z as the observation predicts it (μ_total
+    /// under the direct observation; the brush model's force, where k_t and f_rr
+    /// enter, under the brush one)
+    Force,
 }
 
 impl Output {
-    pub const ALL: [Output; 4] = [
+    pub const ALL: [Output; 5] = [
+        Output::MuTotal,
+        Output::MuVisc,
+        Output::MuDry,
+        Output::WetFraction,
+        Output::Force,
+    ];
+    /// The outputs of a study that names none.
+    pub const DEFAULT: [Output; 4] = [
         Output::MuTotal,
         Output::MuVisc,
         Output::MuDry,
@@ -116,6 +139,7 @@ impl Output {
             Output::MuVisc => "mu_visc",
             Output::MuDry => "mu_dry",
             Output::WetFraction => "wet_fraction",
+            Output::Force => "fx_over_fz",
         }
     }
 }
@@ -161,7 +185,9 @@ pub struct SensitivitySpec {
 struct ModelToml {
     film: Option<Spanned<String>>,
     mu_s: Option<f64>,
-    beta: Option<f64>,
+    beta: Option<Spanned<BetaToml>>,
+    observation: Option<Spanned<String>>,
+    weighting: Option<Spanned<String>>,
     /// Step budget of the film ODE per wet cell (film = "ode")
     ode_max_steps: Option<usize>,
 }
@@ -373,7 +399,10 @@ pub struct Experiment {
     /// default 200 000)
     pub film: FilmSolver,
     pub mu_s: f64,
+    /// β when `[model] beta` is a number (or the default 1)
     pub beta: f64,
+    /// `[model] observation`, `beta = "effusivity"`, `weighting` (docs/model.md §10)
+    pub variant: Variant,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
     pub parameters: Vec<Parameter>,
     pub fit: FitSettings,
@@ -396,6 +425,8 @@ pub fn default_parameter(p: Param) -> Parameter {
         Param::MuS => (0.0, 1.0, false),
         Param::Beta => (0.0, 1.0, false),
         Param::Nu => (0.0, 0.5, false),
+        Param::KT => (1e5, 1e10, false),
+        Param::FRr => (0.0, 0.1, false),
         _ => (0.0, f64::INFINITY, false),
     };
     Parameter {
@@ -687,11 +718,25 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         .as_ref()
         .and_then(|m| m.mu_s)
         .unwrap_or(crate::model::inputs::defaults::MU_S);
-    let beta = e
-        .model
-        .as_ref()
-        .and_then(|m| m.beta)
-        .unwrap_or(crate::model::inputs::defaults::BETA);
+    let model = e.model.as_ref();
+    let (beta, variant) = model_variant(
+        model.and_then(|m| m.beta.as_ref()),
+        model.and_then(|m| m.observation.as_ref()),
+        model.and_then(|m| m.weighting.as_ref()),
+        &at,
+    )?;
+    let partition = variant.beta;
+    if partition == HeatPartition::Effusivity {
+        // β is then derived from the tread and the ice: it cannot also be fitted.
+        if let Some(sp) = e.parameters.get("beta") {
+            return Err(at(
+                sp.span().start,
+                "parameters.beta: model.beta = \"effusivity\" derives β from the tread and the ice; \
+                 remove [parameters.beta] or give model.beta a number"
+                    .into(),
+            ));
+        }
+    }
     for (p, v) in [(Param::MuS, mu_s), (Param::Beta, beta)] {
         checks::value(p, v).map_err(|why| IoError::in_file(path, format!("model.{why}")))?;
     }
@@ -705,12 +750,12 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             let mut outputs = Vec::new();
             for o in t.outputs.unwrap_or_default() {
                 let out = Output::ALL.into_iter().find(|x| x.name() == o.get_ref()).ok_or_else(|| {
-                    at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction)", o.get_ref()))
+                    at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction, fx_over_fz)", o.get_ref()))
                 })?;
                 outputs.push(out);
             }
             if outputs.is_empty() {
-                outputs = Output::ALL.to_vec();
+                outputs = Output::DEFAULT.to_vec();
             }
             let mut inputs = Vec::new();
             for (name, r) in &t.inputs {
@@ -751,6 +796,12 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                     return Err(at(
                         off,
                         format!("sensitivity.inputs.{name}: log = true needs a positive range"),
+                    ));
+                }
+                if param == Param::Beta && variant.beta == HeatPartition::Effusivity {
+                    return Err(at(
+                        off,
+                        "sensitivity.inputs.beta: model.beta = \"effusivity\" derives β from the tread and the ice".into(),
                     ));
                 }
                 inputs.push(SensitivityInput { param, range, log });
@@ -797,11 +848,65 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         film,
         mu_s,
         beta,
+        variant,
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity,
         wants_fit,
     })
+}
+
+/// `[model] beta`, `observation` and `weighting` as written (an experiment's or a
+/// synthetic design's): β's number (1 unless given) and the variant; a name outside
+/// the choices is an error at its line (`at` turns an offset and a message into it).
+pub(crate) fn model_variant(
+    beta: Option<&Spanned<BetaToml>>,
+    observation: Option<&Spanned<String>>,
+    weighting: Option<&Spanned<String>>,
+    at: &dyn Fn(usize, String) -> IoError,
+) -> Result<(f64, Variant), IoError> {
+    let (number, partition) = match beta {
+        None => (crate::model::inputs::defaults::BETA, HeatPartition::Number),
+        Some(b) => match b.get_ref() {
+            BetaToml::Number(v) => (*v, HeatPartition::Number),
+            BetaToml::Name(n) if n == "effusivity" => (
+                crate::model::inputs::defaults::BETA,
+                HeatPartition::Effusivity,
+            ),
+            BetaToml::Name(n) => {
+                return Err(at(
+                    b.span().start,
+                    format!("model.beta = \"{n}\": expected a number in [0, 1] or \"effusivity\""),
+                ))
+            }
+        },
+    };
+    let named = |key: &str, v: Option<&Spanned<String>>, names: &[&str]| match v {
+        None => Ok(None),
+        Some(s) if names.contains(&s.get_ref().as_str()) => Ok(Some(s.get_ref().clone())),
+        Some(s) => Err(at(
+            s.span().start,
+            format!(
+                "model.{key} = \"{}\": expected {}",
+                s.get_ref(),
+                names
+                    .iter()
+                    .map(|n| format!("\"{n}\""))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
+            ),
+        )),
+    };
+    let variant = Variant {
+        observation: named("observation", observation, &Observation::NAMES)?
+            .and_then(|n| Observation::parse(&n))
+            .unwrap_or_default(),
+        beta: partition,
+        weighting: named("weighting", weighting, &Weighting::NAMES)?
+            .and_then(|n| Weighting::parse(&n))
+            .unwrap_or_default(),
+    };
+    Ok((number, variant))
 }
 
 /// `dir/../x` as `x`, lexically (so messages print `reports/outdoor`, not

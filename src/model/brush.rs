@@ -56,6 +56,19 @@ pub fn brush_force(
     k_t: f64,
     sigma: f64,
 ) -> Result<f64, ModelError> {
+    Ok(brush_force_parts(patch, mu_cell, k_t, sigma, |_| {})?.0)
+}
+
+/// F_brush and the part of it carried by elastic cells, Σ_elastic k_t |σ| ξ ΔA (N,
+/// which is ∂F_brush/∂ln k_t); `sliding(c)` is called for each cell `c` at its
+/// friction limit (μ_cell p < k_t |σ| ξ), whose stress moves with μ_cell instead.
+pub fn brush_force_parts(
+    patch: &ContactPatch,
+    mu_cell: &[f64],
+    k_t: f64,
+    sigma: f64,
+    mut sliding: impl FnMut(usize),
+) -> Result<(f64, f64), ModelError> {
     if finite("k_t", k_t)? <= 0.0 {
         return Err(ModelError::invalid("k_t", k_t, "must be > 0 (N/m³)"));
     }
@@ -68,12 +81,20 @@ pub fn brush_force(
         ));
     }
     let shear = k_t * sigma.abs() * patch.dx;
-    let mut sum = 0.0;
-    for (cell, &mu) in patch.cells.iter().zip(mu_cell) {
+    let (mut sum, mut sum_elastic) = (0.0, 0.0);
+    for (c, (cell, &mu)) in patch.cells.iter().zip(mu_cell).enumerate() {
         let elastic = shear * (cell.steps as f64 + 0.5);
-        sum += elastic.min(mu * cell.pressure);
+        let limit = mu * cell.pressure;
+        if limit < elastic {
+            sum += limit;
+            sliding(c);
+        } else {
+            sum += elastic;
+            sum_elastic += elastic;
+        }
     }
-    Ok(sum * patch.cell_area())
+    let area = patch.cell_area();
+    Ok((sum * area, sum_elastic * area))
 }
 
 /// The signed longitudinal force the rig should measure, N: sign(s)·F_brush, less

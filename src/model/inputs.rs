@@ -4,9 +4,12 @@
 //! A model input keeps its bare symbol everywhere it is a parameter (`f`, `d`,
 //! `gradz`, `l`, `mu_s`, `beta`, `nu`), in SI units. Rubber properties taken from
 //! the compound table may be overridden by name too (`E`, `c_p`, `rho_r`, `k_r`),
-//! which is what a sensitivity study on E and c_p needs.
+//! which is what a sensitivity study on E and c_p needs. The brush observation's
+//! tread shear stiffness `k_t` and rolling-resistance coefficient `f_rr` are inputs
+//! like the others (docs/model.md §10).
 
 use super::materials::{IceWater, Rubber, ZERO_CELSIUS_K};
+use super::variant::{effusivity_partition, HeatPartition, Variant};
 use super::{finite, positive, ModelError};
 
 /// Every scalar input of one forward evaluation except the map and the operation.
@@ -25,8 +28,17 @@ pub struct ModelParams {
     pub l: f64,
     /// μ_s, the static friction used as heat-source coefficient, –
     pub mu_s: f64,
-    /// β, the fraction of frictional heat entering the tread, –
+    /// β, the fraction of frictional heat entering the tread, – (used when
+    /// `variant.beta` is [`HeatPartition::Number`]; see [`ModelParams::heat_partition`])
     pub beta: f64,
+    /// k_t, the tread's shear stiffness per unit area and length, N/m³ (brush
+    /// observation)
+    pub k_t: f64,
+    /// f_rr, the rolling-resistance coefficient of free-rolling tests, – (brush
+    /// observation)
+    pub f_rr: f64,
+    /// The model variant: observation, heat partition, Eq. 27 weighting
+    pub variant: Variant,
 }
 
 /// The model's defaults for inputs that have one (docs/model.md §1).
@@ -36,6 +48,11 @@ pub mod defaults {
     pub const MU_S: f64 = 0.1;
     pub const BETA: f64 = 1.0;
     pub const NU: f64 = 0.5;
+    /// k_t, N/m³: a slip stiffness near 80 kN per unit slip on the bench patch (a
+    /// stated default, not a measured value)
+    pub const K_T: f64 = crate::model::brush::K_T_DEFAULT;
+    /// f_rr (a stated default)
+    pub const F_RR: f64 = crate::model::brush::F_RR_DEFAULT;
 }
 
 impl ModelParams {
@@ -53,7 +70,20 @@ impl ModelParams {
         if !(finite("beta", self.beta)? >= 0.0 && self.beta <= 1.0) {
             return Err(ModelError::invalid("beta", self.beta, "must be in [0, 1]"));
         }
+        positive("k_t", self.k_t)?;
+        if !(finite("f_rr", self.f_rr)? >= 0.0 && self.f_rr <= 1.0) {
+            return Err(ModelError::invalid("f_rr", self.f_rr, "must be in [0, 1]"));
+        }
         Ok(())
+    }
+
+    /// β as the heat source uses it: the input `beta`, or e_r/(e_r + e_ice) under
+    /// `beta = "effusivity"` (docs/model.md §10).
+    pub fn heat_partition(&self) -> f64 {
+        match self.variant.beta {
+            HeatPartition::Number => self.beta,
+            HeatPartition::Effusivity => effusivity_partition(&self.rubber, &self.ice),
+        }
     }
 }
 
@@ -71,6 +101,10 @@ pub enum Param {
     SpecificHeat,
     Density,
     Conductivity,
+    /// Tread shear stiffness of the brush observation
+    KT,
+    /// Rolling-resistance coefficient of the brush observation
+    FRr,
 }
 
 /// Which cached stage of the pipeline an input invalidates (the table in `src/model/pipeline.rs`).
@@ -80,10 +114,12 @@ pub enum Stage {
     Thermal,
     /// Film and viscous friction per wet cell, and the dry friction.
     Friction,
+    /// The observation of the rig's force from the friction (brush: k_t, f_rr).
+    Observation,
 }
 
 impl Param {
-    pub const ALL: [Param; 11] = [
+    pub const ALL: [Param; 13] = [
         Param::F,
         Param::D,
         Param::Gradz,
@@ -95,6 +131,8 @@ impl Param {
         Param::SpecificHeat,
         Param::Density,
         Param::Conductivity,
+        Param::KT,
+        Param::FRr,
     ];
 
     /// The name users write in experiment files, `fit.json` and flags.
@@ -111,6 +149,8 @@ impl Param {
             Param::SpecificHeat => "c_p",
             Param::Density => "rho_r",
             Param::Conductivity => "k_r",
+            Param::KT => "k_t",
+            Param::FRr => "f_rr",
         }
     }
 
@@ -126,6 +166,7 @@ impl Param {
             Param::SpecificHeat => "J/(kg K)",
             Param::Density => "kg/m3",
             Param::Conductivity => "W/(m K)",
+            Param::KT => "N/m3",
             _ => "-",
         }
     }
@@ -133,7 +174,7 @@ impl Param {
     /// Scale-type inputs (positive, spanning decades) are fitted and sampled in log
     /// space; the others (fractions, ratios) linearly.
     pub fn is_scale(self) -> bool {
-        !matches!(self, Param::MuS | Param::Beta | Param::Nu)
+        !matches!(self, Param::MuS | Param::Beta | Param::Nu | Param::FRr)
     }
 
     /// The coordinate this input is fitted and sampled in.
@@ -166,6 +207,7 @@ impl Param {
             | Param::SpecificHeat
             | Param::Density
             | Param::Conductivity => Stage::Thermal,
+            Param::KT | Param::FRr => Stage::Observation,
             _ => Stage::Friction,
         }
     }
@@ -183,6 +225,8 @@ impl Param {
             Param::SpecificHeat => p.rubber.specific_heat,
             Param::Density => p.rubber.density,
             Param::Conductivity => p.rubber.conductivity,
+            Param::KT => p.k_t,
+            Param::FRr => p.f_rr,
         }
     }
 
@@ -199,6 +243,8 @@ impl Param {
             Param::SpecificHeat => p.rubber.specific_heat = v,
             Param::Density => p.rubber.density = v,
             Param::Conductivity => p.rubber.conductivity = v,
+            Param::KT => p.k_t = v,
+            Param::FRr => p.f_rr = v,
         }
     }
 }

@@ -81,6 +81,11 @@ impl Default for IceWater {
 }
 
 impl IceWater {
+    /// Ice effusivity e_ice = √(λ ρ_i C), W·s^½/(m²·K) (docs/model.md §10).
+    pub fn effusivity(&self) -> f64 {
+        (self.conductivity * self.density * self.specific_heat).sqrt()
+    }
+
     pub fn validate(&self) -> Result<(), ModelError> {
         positive("ice_density", self.density)?;
         positive("ice_conductivity", self.conductivity)?;

@@ -11,6 +11,7 @@
 //! | [`friction`] | viscous, dry and total friction | Eqs. 4, 11, 14, 23–27 |
 //! | [`pipeline`] | the stages chained, each reusable by what it depends on | — |
 //! | [`brush`] | the brush observation: rig force from friction per cell (an option) | Eq. 31, §10 |
+//! | [`variant`] | the model variants: observation, heat partition, Eq. 27 weighting | §10 |
 //!
 //! [`inputs`] names every scalar model input (the registry that experiments, the
 //! calibration and the sensitivity analysis refer to) and [`materials`] holds rubber,
@@ -26,6 +27,7 @@ pub mod materials;
 pub mod pipeline;
 pub mod spline;
 pub mod thermal;
+pub mod variant;
 
 /// What can go wrong inside the model: an input outside the model's domain, or a
 /// numerical stage that could not reach its tolerance. Each variant names the input.

@@ -7,8 +7,14 @@
 //! |---|---|
 //! | [`ContactPatch`] | the map |
 //! | [`ThermalStage`] | patch, V, s, μ_s, β, rubber k ρ c_r, T_ice |
-//! | [`friction_stage`] | thermal stage, E, ν, ∇z, l, f, d, film solver |
+//! | [`friction_stage`] | thermal stage, E, ν, ∇z, l, f, d, film solver (and k_t for the brush observation) |
+//!
+//! The model variant (docs/model.md §10) rides on [`ModelParams::variant`]: β by
+//! effusivity enters the thermal stage; the load-weighted Eq. 27 and the brush force
+//! need the friction of every contact cell, which the friction stage then keeps
+//! ([`CellFriction`]) and combines after its loop.
 
+use super::brush::brush_force_parts;
 use super::contact::ContactPatch;
 use super::film::{FilmContext, Regime};
 use super::friction::{
@@ -16,6 +22,7 @@ use super::friction::{
 };
 use super::inputs::{Kinematics, ModelParams, Operation};
 use super::thermal::{thermal_field, HeatSource, ThermalField};
+use super::variant::{Observation, Weighting};
 use super::ModelError;
 
 /// The temperature stage of one test: what does not move while only f, d, ∇z, l,
@@ -36,7 +43,7 @@ impl ThermalStage {
         let kinematics = op.kinematics(&params.ice)?;
         let heat = HeatSource {
             mu_s: params.mu_s,
-            beta: params.beta,
+            beta: params.heat_partition(),
             v_s: kinematics.v_s,
             v_t: kinematics.v_t,
             effusivity: params.rubber.effusivity(),
@@ -74,6 +81,9 @@ pub struct Outcome {
     /// Largest melting index over wet cells
     pub max_i_m: Option<f64>,
     pub kinematics: Kinematics,
+    /// F_brush = Σ min(k_t |σ| ξ, μ_cell p) ΔA, N, under the brush observation
+    /// (docs/model.md §10; None under the direct one)
+    pub brush_force: Option<f64>,
 }
 
 /// Per-cell fields over the whole map grid (row-major, None off the contact patch).
@@ -97,6 +107,29 @@ pub struct FrictionGradient {
     pub film: [f64; FILM_COORDINATES],
     /// Along ln d: μ_dry ∝ 1/d (Eq. 26), so −(1 − A_r) μ_dry (Eq. 27)
     pub ln_d: f64,
+    /// ∂F_brush/∂ln θ, N, under the brush observation
+    pub brush: Option<BrushGradient>,
+}
+
+/// ∂F_brush/∂ln θ at a fixed temperature stage, N: only the cells at their friction
+/// limit move with the friction, only the elastic ones with k_t.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BrushGradient {
+    /// Along (ln f, ln ∇z, ln l, ln E*): Σ_sliding wet p ΔA ∂μ_cell
+    pub film: [f64; FILM_COORDINATES],
+    /// Along ln d: −Σ_sliding dry μ_dry p ΔA
+    pub ln_d: f64,
+    /// Along ln k_t: Σ_elastic k_t |σ| ξ ΔA
+    pub ln_k_t: f64,
+}
+
+/// The friction of every contact cell (`patch.cells` order): the viscous value of a
+/// wet cell, the patch's μ_dry for a dry one (docs/model.md §10), and in a gradient
+/// evaluation each wet cell's ∂μ_cell/∂(ln f, ln ∇z, ln l, ln E*) (zero for dry cells).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CellFriction {
+    pub mu: Vec<f64>,
+    pub grad: Vec<[f64; FILM_COORDINATES]>,
 }
 
 /// The film and friction stage on top of a thermal stage. With `fields`, the
@@ -108,7 +141,34 @@ pub fn friction_stage(
     solver: &FilmSolver,
     fields: Option<&mut CellFields>,
 ) -> Result<Outcome, ModelError> {
-    stage(patch, thermal, params, solver, fields, None)
+    if !params.variant.needs_cells() {
+        return stage(patch, thermal, params, solver, fields, None, None);
+    }
+    let mut cells = CellFriction::sized(patch, false);
+    let mut o = stage(
+        patch,
+        thermal,
+        params,
+        solver,
+        fields,
+        None,
+        Some(&mut cells),
+    )?;
+    combine_cells(patch, thermal, params, &mut cells, &mut o, None)?;
+    Ok(o)
+}
+
+/// The friction stage with the friction of every contact cell (docs/model.md §10).
+pub fn friction_cells(
+    patch: &ContactPatch,
+    thermal: &ThermalStage,
+    params: &ModelParams,
+    solver: &FilmSolver,
+) -> Result<(Outcome, CellFriction), ModelError> {
+    let mut cells = CellFriction::sized(patch, false);
+    let mut o = stage(patch, thermal, params, solver, None, None, Some(&mut cells))?;
+    combine_cells(patch, thermal, params, &mut cells, &mut o, None)?;
+    Ok((o, cells))
 }
 
 /// The film and friction stage with the exact derivatives of μ_total (closed-form
@@ -123,16 +183,116 @@ pub fn friction_stage_gradient(
     solver: &FilmSolver,
 ) -> Result<(Outcome, Option<FrictionGradient>), ModelError> {
     if *solver != FilmSolver::Approx {
-        return Ok((stage(patch, thermal, params, solver, None, None)?, None));
+        return Ok((friction_stage(patch, thermal, params, solver, None)?, None));
     }
     let mut film = [0.0; FILM_COORDINATES];
-    let o = stage(patch, thermal, params, solver, None, Some(&mut film))?;
+    let mut cells = params
+        .variant
+        .needs_cells()
+        .then(|| CellFriction::sized(patch, true));
+    let mut o = stage(
+        patch,
+        thermal,
+        params,
+        solver,
+        None,
+        Some(&mut film),
+        cells.as_mut(),
+    )?;
     let n = o.n_contact as f64;
-    let g = FrictionGradient {
+    let mut g = FrictionGradient {
         film: film.map(|v| v / n),
         ln_d: -(1.0 - o.wet_fraction) * o.mu_dry.unwrap_or(0.0),
+        brush: None,
     };
+    if let Some(c) = cells.as_mut() {
+        combine_cells(patch, thermal, params, c, &mut o, Some(&mut g))?;
+    }
     Ok((o, Some(g)))
+}
+
+impl CellFriction {
+    /// NaN friction (filled by the stage) and, for a gradient, zero derivatives, one
+    /// per contact cell.
+    fn sized(patch: &ContactPatch, with_grad: bool) -> CellFriction {
+        let n = patch.cells.len();
+        CellFriction {
+            mu: vec![f64::NAN; n],
+            grad: if with_grad {
+                vec![[0.0; FILM_COORDINATES]; n]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}
+
+/// After the stage's loop over wet cells: dry cells take μ_dry; the load-weighted
+/// Eq. 27 replaces μ_total (and its gradient); the brush observation adds F_brush
+/// (and its gradient). docs/model.md §10.
+fn combine_cells(
+    patch: &ContactPatch,
+    thermal: &ThermalStage,
+    params: &ModelParams,
+    cells: &mut CellFriction,
+    o: &mut Outcome,
+    grad: Option<&mut FrictionGradient>,
+) -> Result<(), ModelError> {
+    let mut wet = vec![false; patch.cells.len()];
+    for &i in &thermal.field.wet {
+        wet[i] = true;
+    }
+    let mu_dry = o.mu_dry.unwrap_or(0.0);
+    for (m, _) in cells.mu.iter_mut().zip(&wet).filter(|(_, w)| !**w) {
+        *m = mu_dry;
+    }
+    let with_grad = !cells.grad.is_empty();
+    let mut g = grad;
+    if params.variant.weighting == Weighting::Load {
+        // μ_total = Σ μ_cell p / Σ p over contact cells
+        let (mut sum_p, mut sum_mu_p, mut sum_dry_p) = (0.0, 0.0, 0.0);
+        let mut film = [0.0; FILM_COORDINATES];
+        for (c, cell) in patch.cells.iter().enumerate() {
+            let p = cell.pressure;
+            sum_p += p;
+            sum_mu_p += cells.mu[c] * p;
+            if !wet[c] {
+                sum_dry_p += p;
+            } else if with_grad {
+                for (a, b) in film.iter_mut().zip(cells.grad[c]) {
+                    *a += b * p;
+                }
+            }
+        }
+        o.mu_total = sum_mu_p / sum_p;
+        if let Some(g) = g.as_deref_mut() {
+            g.film = film.map(|v| v / sum_p);
+            g.ln_d = -mu_dry * sum_dry_p / sum_p;
+        }
+    }
+    if params.variant.observation == Observation::Brush {
+        // |σ| = |s| / (1 + s) = v_s / V_t (Eq. 30)
+        let kin = thermal.kinematics;
+        let sigma = kin.v_s / kin.v_t;
+        let mut bg = BrushGradient::default();
+        let area = patch.cell_area();
+        let (force, elastic) = brush_force_parts(patch, &cells.mu, params.k_t, sigma, |c| {
+            let p = patch.cells[c].pressure;
+            if !wet[c] {
+                bg.ln_d -= mu_dry * p * area;
+            } else if with_grad {
+                for (a, b) in bg.film.iter_mut().zip(cells.grad[c]) {
+                    *a += b * p * area;
+                }
+            }
+        })?;
+        bg.ln_k_t = elastic;
+        o.brush_force = Some(force);
+        if let Some(g) = g {
+            g.brush = Some(bg);
+        }
+    }
+    Ok(())
 }
 
 fn stage(
@@ -142,6 +302,7 @@ fn stage(
     solver: &FilmSolver,
     mut fields: Option<&mut CellFields>,
     mut grad: Option<&mut [f64; FILM_COORDINATES]>,
+    mut cells: Option<&mut CellFriction>,
 ) -> Result<Outcome, ModelError> {
     // The inputs this stage uses are checked here too: a cached thermal stage was
     // validated with other values of them.
@@ -179,6 +340,9 @@ fn stage(
                 for (a, b) in g.iter_mut().zip(dw) {
                     *a += b;
                 }
+                if let Some(c) = cells.as_deref_mut() {
+                    c.grad[idx] = dw;
+                }
                 w
             }
             None => wet_cell(
@@ -191,6 +355,9 @@ fn stage(
             )?,
         };
         sum_mu += w.mu;
+        if let Some(c) = cells.as_deref_mut() {
+            c.mu[idx] = w.mu;
+        }
         regime_counts[w.regime as usize - 1] += 1;
         max_i_m = Some(max_i_m.map_or(w.i_m, |m: f64| m.max(w.i_m)));
         if let Some(fl) = fields.as_deref_mut() {
@@ -231,6 +398,7 @@ fn stage(
         regime_counts,
         max_i_m,
         kinematics: kin,
+        brush_force: None,
     })
 }
 

@@ -187,6 +187,7 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
         "synthetic_campaign": f.synthetic,
         "loss": f.loss.name(),
         "film": f.film.name(),
+        "model": f.variant.json(f.beta),
         "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
         "campaign_warnings": f.campaign_warnings,
         "tires": tires,
@@ -343,11 +344,12 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         let svg = draw(
             xy_svg(
                 &format!(
-                    "Tire {}: measured and predicted |F_x|/F_z against slip",
-                    tf.tire
+                    "Tire {}: measured and predicted {}/F_z against slip",
+                    tf.tire,
+                    f.variant.force_symbol()
                 ),
                 "slip ratio s (braking < 0 < traction)",
-                "|F_x| / F_z (–)",
+                &format!("{} / F_z (–)", f.variant.force_symbol()),
                 &series,
                 None,
             ),
@@ -473,6 +475,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         f.speed_range.0,
         f.speed_range.1
     );
+    let _ = writeln!(md, "{}\n", f.variant.sentence(f.beta));
     if !f.campaign_warnings.is_empty() {
         let _ = writeln!(
             md,

@@ -56,7 +56,7 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 }
 
 /// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test.
-fn compare_grid_svg(tf: &TireFit) -> DrawResult<String> {
+fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
     let conds = conditions(tf);
     let n = conds.len().max(1);
     let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
@@ -97,7 +97,7 @@ fn compare_grid_svg(tf: &TireFit) -> DrawResult<String> {
             chart
                 .configure_mesh()
                 .x_desc("slip s")
-                .y_desc("|F_x| / F_z")
+                .y_desc(format!("{force} / F_z"))
                 .label_style(("sans-serif", 11))
                 .draw()?;
             // ±σ bars, then the measured points on them.
@@ -466,6 +466,7 @@ pub fn write_html(
         sig(f.speed_range.0),
         sig(f.speed_range.1)
     );
+    let _ = writeln!(html, "<p>{}</p>", esc(&f.variant.sentence(f.beta)));
     warnings(&mut html, "Campaign warnings", &f.campaign_warnings);
     let draw = |r: DrawResult<String>, p: &Path| {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
@@ -474,7 +475,10 @@ pub fn write_html(
         let mut pics = Vec::new();
         if !tf.residuals.is_empty() {
             for (name, svg) in [
-                (format!("compare_{}.svg", tf.tire), compare_grid_svg(tf)),
+                (
+                    format!("compare_{}.svg", tf.tire),
+                    compare_grid_svg(tf, f.variant.force_symbol()),
+                ),
                 (
                     format!("residual_grid_{}.svg", tf.tire),
                     residual_grid_svg(tf),

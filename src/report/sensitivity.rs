@@ -248,6 +248,9 @@ pub fn write_sensitivity(
         "Saltelli design on an Owen-scrambled Sobol sequence, N = {} base samples, seed {}; {} bootstrap resamples; Morris with {} trajectories on {} levels; elasticities by central differences (h = 1e-3). Outputs are means over the chosen tests (μ_visc over the tests with wet contact, 0 where none has any).\n",
         spec.samples, spec.seed, spec.bootstrap, spec.morris_trajectories, spec.morris_levels
     );
+    if let Some(q) = studies.first().and_then(|s| s.problem.tests.first()) {
+        let _ = writeln!(md, "{}\n", q.inputs.variant.sentence(q.inputs.beta));
+    }
     for (s, r) in studies.iter().zip(results) {
         let _ = writeln!(md, "## Tire {} ({} model runs)\n", s.tire, r.runs);
         let _ = writeln!(md, "| output | input | range | S1 [95 %] | ST [95 %] | μ* | σ | elasticity |\n|---|---|---|---|---|---|---|---|");

@@ -72,6 +72,13 @@ impl Study {
                 Output::MuVisc => mean_of(os.iter().filter_map(|x| x.mu_visc).collect()),
                 Output::MuDry => mean_of(os.iter().filter_map(|x| x.mu_dry).collect()),
                 Output::WetFraction => os.iter().map(|x| x.wet_fraction).sum::<f64>() / n,
+                Output::Force => {
+                    let tests = self.problem.tests.iter().zip(&os);
+                    tests
+                        .map(|(t, o)| self.problem.force_pair(t, o, &z).0.abs() / t.load)
+                        .sum::<f64>()
+                        / n
+                }
             })
             .collect()
     }

@@ -4,12 +4,19 @@
 //! writes a contact-pressure map ([`super::patch`], with sensor noise, threshold and
 //! saturation) as a Tekscan export, evaluates the forward model (closed-form film) on
 //! that map exactly as the workbench will read it back, at the tire's true
-//! parameters, and records |F_x| = μ_total F_z plus seeded Gaussian noise of σ =
-//! `fx_sigma_rel` F_z, and, where the condition has thermocouples, the mean ΔT over
-//! the contact plus noise of σ = `dT_sigma_C`. The truth goes into `campaign.toml`.
+//! parameters, and records the force the design's observation predicts plus seeded
+//! Gaussian noise of σ = `fx_sigma_rel` F_z, and, where the condition has
+//! thermocouples, the mean ΔT over the contact plus noise of σ = `dT_sigma_C`. The
+//! truth and the model variant go into `campaign.toml`.
 //!
-//! Signs: traction tests record F_x > 0, braking and free-rolling tests F_x < 0 (a
-//! resisting force). Table 3's 0 % slip is the free-rolling test, run at the small
+//! The observation is the design's `[model] observation` (docs/model.md §7, §10):
+//! `direct` records |F_x| = μ_total F_z (+ noise) with the test's sign; `brush`
+//! records the brush model's signed F_x (sign(s) F_brush, less f_rr F_z when free
+//! rolling) + noise. `[model] beta` (a number or `"effusivity"`) and `weighting`
+//! choose the rest of the variant.
+//!
+//! Signs (direct): traction tests record F_x > 0, braking and free-rolling tests
+//! F_x < 0 (a resisting force). Table 3's 0 % slip is the free-rolling test, run at the small
 //! measured slip `free_rolling_slip`. Every random draw comes from a ChaCha stream
 //! seeded by (seed, test index): the same design and seed give the same bytes.
 
@@ -19,11 +26,13 @@ use crate::io::compounds;
 use crate::io::csv::quote;
 use crate::io::tekscan::{self, pressure_unit, FrameChoice};
 use crate::io::{parse_toml, read_text, IoError};
+use crate::model::brush::signed_force;
 use crate::model::contact::ContactPatch;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, Operation, Param};
 use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::evaluate;
+use crate::model::variant::{HeatPartition, Observation};
 use crate::model::ModelError;
 use crate::resolve::{Layers, Values};
 use rand::SeedableRng;
@@ -55,7 +64,9 @@ struct DesignToml {
 #[serde(deny_unknown_fields)]
 struct ModelToml {
     mu_s: Option<f64>,
-    beta: Option<f64>,
+    beta: Option<toml::Spanned<crate::io::experiment::BetaToml>>,
+    observation: Option<toml::Spanned<String>>,
+    weighting: Option<toml::Spanned<String>>,
 }
 
 #[derive(Debug, serde::Deserialize)]
@@ -168,11 +179,16 @@ pub fn synthesize(
         .as_ref()
         .and_then(|m| m.mu_s)
         .unwrap_or(defaults::MU_S);
-    let beta = d
-        .model
-        .as_ref()
-        .and_then(|m| m.beta)
-        .unwrap_or(defaults::BETA);
+    let at = |offset: usize, msg: String| {
+        IoError::at_line(design_path, crate::io::line_of(&text, offset), msg)
+    };
+    let model = d.model.as_ref();
+    let (beta, variant) = crate::io::experiment::model_variant(
+        model.and_then(|m| m.beta.as_ref()),
+        model.and_then(|m| m.observation.as_ref()),
+        model.and_then(|m| m.weighting.as_ref()),
+        &at,
+    )?;
     let free_slip = d.free_rolling_slip.unwrap_or(-0.005);
 
     // The test list, in a fixed order.
@@ -287,6 +303,7 @@ pub fn synthesize(
         experiment.extend(set.iter().map(|(&p, &v)| (p, v)));
         let layers = Layers {
             experiment,
+            variant,
             ..Layers::default()
         };
         let params = layers
@@ -299,11 +316,21 @@ pub fn synthesize(
             wet_tests.push(id.clone());
         }
         let sigma = n.fx_sigma_rel * c.load_N;
-        let magnitude = o.mu_total * c.load_N + sigma * normal.sample(&mut rng);
-        let fx = if t.mode == Mode::Traction {
-            magnitude
-        } else {
-            -magnitude
+        let noise = sigma * normal.sample(&mut rng);
+        let fx = match variant.observation {
+            Observation::Direct => {
+                let magnitude = o.mu_total * c.load_N + noise;
+                if t.mode == Mode::Traction {
+                    magnitude
+                } else {
+                    -magnitude
+                }
+            }
+            Observation::Brush => {
+                let f_brush = o.brush_force.unwrap_or(f64::NAN);
+                let free = t.mode == Mode::FreeRolling;
+                signed_force(t.slip, f_brush, free, params.f_rr, c.load_N) + noise
+            }
         };
         let (dt_meas, dt_sigma) = if c.thermocouple && n.dT_sigma_C > 0.0 {
             let v = o.dt_mean + n.dT_sigma_C * normal.sample(&mut rng);
@@ -376,7 +403,16 @@ pub fn synthesize(
     let _ = writeln!(meta, "seed = {}", d.seed);
     let _ = writeln!(meta, "film = \"approx\"");
     let _ = writeln!(meta, "mu_s = {}", fmt_num(mu_s));
-    let _ = writeln!(meta, "beta = {}", fmt_num(beta));
+    match variant.beta {
+        HeatPartition::Number => {
+            let _ = writeln!(meta, "beta = {}", fmt_num(beta));
+        }
+        HeatPartition::Effusivity => {
+            let _ = writeln!(meta, "beta = \"effusivity\"");
+        }
+    }
+    let _ = writeln!(meta, "observation = \"{}\"", variant.observation.name());
+    let _ = writeln!(meta, "weighting = \"{}\"", variant.weighting.name());
     let _ = writeln!(meta, "free_rolling_slip = {}", fmt_num(free_slip));
     let _ = writeln!(meta, "fx_sigma_rel = {}", fmt_num(n.fx_sigma_rel));
     let _ = writeln!(meta, "dT_sigma_C = {}", fmt_num(n.dT_sigma_C));

@@ -83,7 +83,9 @@ impl Domain {
 ///
 /// Lengths, moduli, heat capacities, densities and conductivities are positive;
 /// μ_s, the heat-source friction coefficient, is ≥ 0 (0: no frictional heat);
-/// β is a fraction in [0, 1]; Poisson's ratio of an isotropic solid is in [0, 0.5].
+/// β is a fraction in [0, 1]; Poisson's ratio of an isotropic solid is in [0, 0.5];
+/// the tread shear stiffness k_t is positive and the rolling-resistance coefficient
+/// f_rr a fraction of the load in [0, 1].
 pub fn domain(p: Param) -> Domain {
     match p {
         Param::F
@@ -93,10 +95,12 @@ pub fn domain(p: Param) -> Domain {
         | Param::YoungsModulus
         | Param::SpecificHeat
         | Param::Density
-        | Param::Conductivity => Domain::POSITIVE,
+        | Param::Conductivity
+        | Param::KT => Domain::POSITIVE,
         Param::MuS => Domain::NON_NEGATIVE,
         Param::Beta => Domain::closed(0.0, 1.0),
         Param::Nu => Domain::closed(0.0, 0.5),
+        Param::FRr => Domain::closed(0.0, 1.0),
     }
 }
 

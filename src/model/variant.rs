@@ -1,0 +1,147 @@
+//! The model variants beyond the paper's reading (docs/model.md §10): how the rig's
+//! force is observed, how the frictional heat is partitioned, how Eq. 27 weights
+//! friction. The paper's reading (`direct`, a number for β, `area`) is the default.
+//!
+//! References: Mousavi & Sandu (2020) Eqs. 1, 27, 31; Pacejka, *Tire and Vehicle
+//! Dynamics* §3.2 (the brush model); Carslaw & Jaeger for the partition of heat
+//! between two semi-infinite bodies in contact by their effusivities.
+
+use super::materials::{IceWater, Rubber};
+
+/// How a rig test's longitudinal force is predicted (docs/model.md §7, §10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Observation {
+    /// |F_x| = μ_total F_z, compared with the measured |F_x| (the paper's Eq. 31)
+    #[default]
+    Direct,
+    /// The brush model on the measured map ([`super::brush`]), signed F_x compared
+    /// with the measured signed F_x
+    Brush,
+}
+
+/// Where β, the share of the frictional heat that enters the tread, comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HeatPartition {
+    /// The input `beta` (a number, default 1: all heat into the tread)
+    #[default]
+    Number,
+    /// β = e_r / (e_r + e_ice), e = √(k ρ c) of the tread and the ice
+    Effusivity,
+}
+
+/// How Eq. 27 averages the friction of the contact cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// μ_total = A_r μ_visc + (1 − A_r) μ_dry (the paper)
+    #[default]
+    Area,
+    /// μ_total = Σ μ_cell p / Σ p over contact cells
+    Load,
+}
+
+/// The model variant of one evaluation: the three choices together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Variant {
+    pub observation: Observation,
+    pub beta: HeatPartition,
+    pub weighting: Weighting,
+}
+
+impl Observation {
+    pub const NAMES: [&'static str; 2] = ["direct", "brush"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Observation::Direct => "direct",
+            Observation::Brush => "brush",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Observation> {
+        match s {
+            "direct" => Some(Observation::Direct),
+            "brush" => Some(Observation::Brush),
+            _ => None,
+        }
+    }
+}
+
+impl Weighting {
+    pub const NAMES: [&'static str; 2] = ["area", "load"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Weighting::Area => "area",
+            Weighting::Load => "load",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Weighting> {
+        match s {
+            "area" => Some(Weighting::Area),
+            "load" => Some(Weighting::Load),
+            _ => None,
+        }
+    }
+}
+
+impl Variant {
+    /// Whether the friction stage needs the friction of every cell (the brush
+    /// observation or the load-weighted Eq. 27).
+    pub fn needs_cells(&self) -> bool {
+        self.observation == Observation::Brush || self.weighting == Weighting::Load
+    }
+
+    /// Whether this is the paper's reading on every choice.
+    pub fn is_paper(&self) -> bool {
+        *self == Variant::default()
+    }
+}
+
+impl Variant {
+    /// `{"observation": …, "beta": number or "effusivity", "weighting": …}` as
+    /// `fit.json`, `simulate --json` and the sensitivity outputs write it (`beta` the
+    /// number the variant uses when it takes one).
+    pub fn json(&self, beta: f64) -> serde_json::Value {
+        serde_json::json!({
+            "observation": self.observation.name(),
+            "beta": match self.beta {
+                HeatPartition::Number => serde_json::json!(beta),
+                HeatPartition::Effusivity => serde_json::json!("effusivity"),
+            },
+            "weighting": self.weighting.name(),
+        })
+    }
+
+    /// The variant in a sentence for a report: "Model: observation `direct`, β = 1,
+    /// Eq. 27 weighting `area` (the paper's reading; docs/model.md §10)."
+    pub fn sentence(&self, beta: f64) -> String {
+        format!(
+            "Model: observation `{}`, β {}, Eq. 27 weighting `{}` ({}; docs/model.md §10).",
+            self.observation.name(),
+            match self.beta {
+                HeatPartition::Number => format!("= {beta}"),
+                HeatPartition::Effusivity => "by effusivity (e_r/(e_r + e_ice))".to_string(),
+            },
+            self.weighting.name(),
+            if self.is_paper() {
+                "the paper's reading"
+            } else {
+                "a variant beyond the paper's reading"
+            }
+        )
+    }
+
+    /// How a force test's quantity is written in plots and tables: |F_x| under the
+    /// direct observation, the signed F_x under the brush one.
+    pub fn force_symbol(&self) -> &'static str {
+        match self.observation {
+            Observation::Direct => "|F_x|",
+            Observation::Brush => "F_x",
+        }
+    }
+}
+
+/// β = e_r / (e_r + e_ice) with e = √(k ρ c) (docs/model.md §10): the share of heat
+/// generated at the interface of two semi-infinite bodies that enters the first.
+pub fn effusivity_partition(rubber: &Rubber, ice: &IceWater) -> f64 {
+    let e_r = rubber.effusivity();
+    let e_ice = ice.effusivity();
+    e_r / (e_r + e_ice)
+}
