@@ -477,3 +477,67 @@ fn variant_keys_are_read_and_bad_ones_named() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn simulate_names_the_variant_and_gives_the_brush_force() {
+    // Braking at s = −0.02 on −10 °C ice (dry): the brush force is negative, below
+    // μ_total F_z in size (part of the patch still adheres), and the JSON names the
+    // variant and the β the heat source used (e_r/(e_r + e_ice) < 1).
+    let run = |extra: &[&str]| {
+        let map = root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv");
+        let compounds = root().join("datasets/materials/compounds.toml");
+        let mut args = vec![
+            "simulate".to_string(),
+            "--map".into(),
+            map.display().to_string(),
+            "--compounds".into(),
+            compounds.display().to_string(),
+            "--tire".into(),
+            "B".into(),
+            "--speed".into(),
+            "0.06".into(),
+            "--slip".into(),
+            "-0.02".into(),
+            "--ice-temp".into(),
+            "-10".into(),
+            "--f".into(),
+            "0.3".into(),
+            "--d".into(),
+            "1.3e-3".into(),
+            "--json".into(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let v = run(&[
+        "--observation",
+        "brush",
+        "--beta-effusivity",
+        "--k-t",
+        "2e7",
+    ]);
+    assert_eq!(v["model"]["observation"], "brush");
+    assert_eq!(v["model"]["beta"], "effusivity");
+    assert_eq!(v["model"]["weighting"], "area");
+    assert_eq!(v["inputs"]["k_t"], 2e7);
+    assert_eq!(v["input_sources"]["k_t"], "flag");
+    assert_eq!(v["input_sources"]["f_rr"], "default");
+    let beta = v["beta_used"].as_f64().unwrap();
+    assert!(beta > 0.2 && beta < 0.35, "{beta}");
+    let fx = v["fx_brush_N"].as_f64().unwrap();
+    let mu_fz = v["mu_total"].as_f64().unwrap() * v["load_from_map_N"].as_f64().unwrap();
+    assert!(fx < 0.0 && -fx < mu_fz, "{fx} vs {mu_fz}");
+    assert_eq!(v["brush_force_N"].as_f64().unwrap(), -fx);
+    let d = run(&[]);
+    assert_eq!(d["model"]["observation"], "direct");
+    assert!(d["brush_force_N"].is_null());
+}
