@@ -541,3 +541,57 @@ fn simulate_names_the_variant_and_gives_the_brush_force() {
     assert_eq!(d["model"]["observation"], "direct");
     assert!(d["brush_force_N"].is_null());
 }
+
+#[test]
+fn k_t_and_f_rr_are_sensitivity_inputs_through_the_observed_force() {
+    // On the brush campaign under the brush observation, the output fx_over_fz (mean
+    // |F_x|/F_z as observed) moves with k_t and f_rr; μ_total does not (k_t and f_rr
+    // enter only the observation).
+    let dir = scratch("sens");
+    let p = dir.join("s.toml");
+    std::fs::write(
+        &p,
+        format!(
+            r#"name = "s"
+campaign = {:?}
+[model]
+observation = "brush"
+[parameters.f]
+init = 0.3
+vary = false
+[parameters.d]
+init = 1.3e-3
+vary = false
+[sensitivity]
+outputs = ["mu_total", "fx_over_fz"]
+samples = 8
+inputs.k_t = {{ min = 1e7, max = 5e7, log = true }}
+inputs.f_rr = {{ min = 0.0, max = 0.05 }}
+"#,
+            root().join("datasets/campaigns/brush").display()
+        ),
+    )
+    .unwrap();
+    let e = experiment::read(&p).unwrap();
+    let (studies, _) = atiim::sensitivity::studies(&e).unwrap();
+    let s = &studies[0];
+    let at = |k_t: f64, f_rr: f64| {
+        let theta: Vec<f64> = s
+            .ranges
+            .iter()
+            .map(|r| if r.0 == Param::KT { k_t } else { f_rr })
+            .collect();
+        s.eval(&theta)
+    };
+    let (base, stiffer, rolling) = (at(2e7, 0.01), at(4e7, 0.01), at(2e7, 0.04));
+    assert_eq!(base[0], stiffer[0]);
+    assert_eq!(base[0], rolling[0]);
+    assert!(stiffer[1] > base[1] * 1.02, "{stiffer:?} vs {base:?}");
+    // Free-rolling tests (8 of 152, measured slip −0.005) gain 0.03 F_z each.
+    let expected = 0.03 * 8.0 / 152.0;
+    assert!(
+        ((rolling[1] - base[1]) / expected - 1.0).abs() < 1e-9,
+        "{rolling:?} vs {base:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -466,7 +466,19 @@ pub fn write_html(
         sig(f.speed_range.0),
         sig(f.speed_range.1)
     );
-    let _ = writeln!(html, "<p>{}</p>", esc(&f.variant.sentence(f.beta)));
+    // The sentence's `names` as <code> (escaped; backticks come in pairs there).
+    let sentence: String = esc(&f.variant.sentence(f.beta))
+        .split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                format!("<code>{part}</code>")
+            } else {
+                part.to_string()
+            }
+        })
+        .collect();
+    let _ = writeln!(html, "<p>{sentence}</p>");
     warnings(&mut html, "Campaign warnings", &f.campaign_warnings);
     let draw = |r: DrawResult<String>, p: &Path| {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
