@@ -15,6 +15,8 @@ use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{friction_cells, friction_stage, ThermalStage};
 use atiim::model::variant::{HeatPartition, Observation, Variant, Weighting};
 use proptest::prelude::*;
+
+mod common;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -592,6 +594,48 @@ inputs.f_rr = {{ min = 0.0, max = 0.05 }}
     assert!(
         ((rolling[1] - base[1]) / expected - 1.0).abs() < 1e-9,
         "{rolling:?} vs {base:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_brush_observation_refuses_forces_of_the_wrong_sign() {
+    // A campaign that records braking forces as positive magnitudes cannot be
+    // compared with signed brush forces: the fit says so, naming the test.
+    let dir = scratch("sign");
+    common::copy_dir(&root().join("datasets/campaigns/brush"), &dir.join("camp"));
+    let csv = dir.join("camp/tests.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let flipped: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+            if i > 0 && f[2] == "braking" {
+                f[9] = f[9].trim_start_matches('-').to_string();
+            }
+            f.join(",") + "\n"
+        })
+        .collect();
+    std::fs::write(&csv, flipped).unwrap();
+    let meta = dir.join("camp/campaign.toml");
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let m = std::fs::read_to_string(&meta).unwrap().replace(
+        "\"../../materials/compounds.toml\"",
+        &format!("{compounds:?}"),
+    );
+    std::fs::write(&meta, m).unwrap();
+    let exp = dir.join("e.toml");
+    std::fs::write(
+        &exp,
+        "name = \"e\"\ncampaign = \"camp\"\n[model]\nobservation = \"brush\"\n",
+    )
+    .unwrap();
+    let e = experiment::read(&exp).unwrap();
+    let err = fit_experiment(&e, &|_, _| {}).unwrap_err().to_string();
+    assert!(
+        err.contains("B-light-cold-v0.06-br005") && err.contains("opposite sign"),
+        "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -357,6 +357,25 @@ pub fn prepare(
     let Some(first) = tests.first().map(|t| t.inputs) else {
         return Err(design("no test".into()));
     };
+    // The brush observation compares signed forces: a traction test pulling back or
+    // a braking one pushing forward by more than 3σ is a sign convention, not data.
+    if exp.variant.observation == crate::model::variant::Observation::Brush {
+        let against = tests.iter().find(|t| match t.mode {
+            Mode::Traction => t.fx < -3.0 * t.fx_sigma,
+            Mode::Braking => t.fx > 3.0 * t.fx_sigma,
+            Mode::FreeRolling => false,
+        });
+        if let Some(t) = against {
+            return Err(design(format!(
+                "model.observation = \"brush\" compares signed forces, but test {} ({}) has fx_N = {} N, \
+                 the opposite sign: the brush observation needs F_x signed as Eq. 30 (traction > 0 > braking); \
+                 a campaign that records |F_x| needs observation = \"direct\"",
+                t.id,
+                t.mode.name(),
+                t.fx
+            )));
+        }
+    }
     let sources = crate::resolve::sources_for_tire(camps, tire, &layers).map_err(|e| match e {
         PrepareError::Io(e) => CalibrationError::Io(e),
         PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),
