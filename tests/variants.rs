@@ -148,6 +148,24 @@ fn the_wired_brush_observation_matches_pacejkas_closed_form_on_a_parabolic_patch
         }),
         "the slips reach full sliding"
     );
+    // The sliding onset σ_sl = 3 μ F_z / C_κ: just below it part of the patch still
+    // adheres (F < μ F_z by about (1 − ψ)³ = 8e-6), just above it all of it slides.
+    // (μ_dry moves with s through V_t: the slip at a given ψ is found by iteration.)
+    for (psi, full) in [(0.98, false), (1.02, true)] {
+        let mut s = 0.03;
+        for _ in 0..30 {
+            let (_, mu) = forces(&patch, &[s], Mode::Traction);
+            let sigma = psi * 3.0 * mu[0] * patch.load / c_kappa;
+            s = sigma / (1.0 - sigma);
+        }
+        let (f, mu) = forces(&patch, &[s], Mode::Traction);
+        let ratio = f[0] / (mu[0] * patch.load);
+        if full {
+            assert!((ratio - 1.0).abs() < 1e-12, "ψ {psi}: {ratio}");
+        } else {
+            assert!(ratio < 1.0 - 4e-6 && ratio > 1.0 - 2e-5, "ψ {psi}: {ratio}");
+        }
+    }
     // Braking is the mirror image (its μ_dry differs: the tread dwells longer).
     let (fb, mub) = forces(&patch, &[-0.3], Mode::Braking);
     assert!((fb[0] + mub[0] * patch.load).abs() < 1e-9 * patch.load);
