@@ -2,7 +2,7 @@
 //! runs — on one map (test B-road-v5-br100 of `outdoor`, wet contact), including the
 //! index estimation with 100 bootstrap resamples (criterion).
 
-use atiim::io::experiment::{self, Range, SensitivityInput};
+use atiim::io::experiment::{self, Range, SensitivityInput, SobolInterval};
 use atiim::model::inputs::Param;
 use atiim::sensitivity::{sobol, sobol_rows, studies};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -18,6 +18,9 @@ fn bench(c: &mut Criterion) {
     spec.tires = Some(vec!["B".into()]);
     spec.tests = Some(vec!["B-road-v5-br100".into()]);
     spec.samples = 4096;
+    // One design with the bootstrap, as this bench has always measured.
+    spec.interval = SobolInterval::Bootstrap;
+    spec.replicates = 1;
     spec.bootstrap = 100;
     spec.inputs = [
         Param::YoungsModulus,
@@ -36,10 +39,10 @@ fn bench(c: &mut Criterion) {
     .collect();
     let (st, spec) = studies(&e).unwrap();
     let s = &st[0];
-    let rows = sobol::n_rows(spec.samples, s.ranges.len());
+    let rows = sobol::n_rows(spec.samples, s.inputs.len());
     eprintln!(
         "sobol bench: {} inputs, N = {}, {rows} model runs, {} threads",
-        s.ranges.len(),
+        s.inputs.len(),
         spec.samples,
         rayon::current_num_threads()
     );
@@ -49,7 +52,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let y = sobol_rows(s, &spec, 0..rows, &Default::default());
             let col: Vec<f64> = y.iter().map(|r| r[0]).collect();
-            sobol::indices(&col, spec.samples, s.ranges.len(), spec.bootstrap, 1).first[0]
+            sobol::indices(&col, spec.samples, s.inputs.len(), spec.bootstrap, 1).first[0]
         })
     });
     g.finish();

@@ -9,6 +9,20 @@ fn experiment(dir: &Path) -> std::path::PathBuf {
     let text = std::fs::read_to_string(root.join("experiments/compound-sensitivity.toml"))
         .unwrap()
         .replace("../", &format!("{}/", root.display()));
+    // A design of 2 replicates × 512 × (4 + 2) = 6144 rows per tire, whatever the
+    // shipped study's size.
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("replicates ="))
+        .map(|l| {
+            if l.starts_with("samples =") {
+                "samples = 512\nreplicates = 2\n".to_string()
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(text.contains("samples = 512\nreplicates = 2\n"));
     let e = dir.join("e.toml");
     std::fs::write(&e, text).unwrap();
     e

@@ -18,6 +18,27 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
+const ISHIGAMI: (f64, f64) = (7.0, 0.1);
+
+/// The Ishigami function (a = 7, b = 0.1) at a unit-cube point mapped to [−π, π]³.
+fn ishigami(u: &[f64]) -> f64 {
+    let (a, b) = ISHIGAMI;
+    let pi = std::f64::consts::PI;
+    let x: Vec<f64> = u.iter().map(|t| -pi + 2.0 * pi * t).collect();
+    x[0].sin() + a * x[1].sin().powi(2) + b * x[2].powi(4) * x[0].sin()
+}
+
+/// Its analytic first-order and total indices (closed form in the test below).
+fn ishigami_indices() -> ([f64; 3], [f64; 3]) {
+    let (a, b) = ISHIGAMI;
+    let pi = std::f64::consts::PI;
+    let v = a * a / 8.0 + b * pi.powi(4) / 5.0 + b * b * pi.powi(8) / 18.0 + 0.5;
+    let v1 = 0.5 * (1.0 + b * pi.powi(4) / 5.0).powi(2);
+    let v2 = a * a / 8.0;
+    let v13 = b * b * pi.powi(8) * (1.0 / 18.0 - 1.0 / 50.0);
+    ([v1 / v, v2 / v, 0.0], [(v1 + v13) / v, v2 / v, v13 / v])
+}
+
 #[test]
 fn ishigami_indices_match_the_analytic_values() {
     // Ishigami (a = 7, b = 0.1) on [−π, π]³. Analytic (Ishigami & Homma 1990; Sobol'
@@ -25,25 +46,14 @@ fn ishigami_indices_match_the_analytic_values() {
     // V2 = a²/8, V3 = 0, V13 = b²π⁸(1/18 − 1/50); ST1 = (V1 + V13)/V, ST2 = V2/V,
     // ST3 = V13/V. Each estimate must lie in its 95 % bootstrap interval widened by
     // 0.01 (the interval is itself an estimate) and within 0.03 of the truth.
-    let (a, b) = (7.0f64, 0.1f64);
-    let pi = std::f64::consts::PI;
-    let v = a * a / 8.0 + b * pi.powi(4) / 5.0 + b * b * pi.powi(8) / 18.0 + 0.5;
-    let v1 = 0.5 * (1.0 + b * pi.powi(4) / 5.0).powi(2);
-    let v2 = a * a / 8.0;
-    let v13 = b * b * pi.powi(8) * (1.0 / 18.0 - 1.0 / 50.0);
-    let s1 = [v1 / v, v2 / v, 0.0];
-    let st = [(v1 + v13) / v, v2 / v, v13 / v];
+    let (s1, st) = ishigami_indices();
     assert!(
         (s1[0] - 0.3139).abs() < 1e-4 && (st[2] - 0.2437).abs() < 1e-4,
         "the closed form itself"
     );
     let (n, k) = (8192, 3);
     let y: Vec<f64> = (0..sobol::n_rows(n, k))
-        .map(|r| {
-            let u = sobol::saltelli_point(r, n, k, 42);
-            let x: Vec<f64> = u.iter().map(|t| -pi + 2.0 * pi * t).collect();
-            x[0].sin() + a * x[1].sin().powi(2) + b * x[2].powi(4) * x[0].sin()
-        })
+        .map(|r| ishigami(&sobol::saltelli_point(r, n, k, 42)))
         .collect();
     let ind = sobol::indices(&y, n, k, 300, 9);
     for j in 0..k {
@@ -103,7 +113,7 @@ fn dry_friction_has_elasticity_minus_one_in_d() {
     let (st, spec) = studies(&e).unwrap();
     let mut spec = spec;
     spec.samples = 2;
-    spec.bootstrap = 0;
+    spec.replicates = 2;
     let s = &st[0];
     let r = atiim::sensitivity::analyse(
         s,
@@ -111,18 +121,28 @@ fn dry_friction_has_elasticity_minus_one_in_d() {
         &atiim::sensitivity::sobol_rows(
             s,
             &spec,
-            0..sobol::n_rows(2, s.ranges.len()),
+            0..sobol::design_rows(2, s.inputs.len(), 2),
             &Default::default(),
         ),
     );
     let j = s
-        .ranges
+        .inputs
         .iter()
-        .position(|r| r.0 == atiim::model::inputs::Param::D)
+        .position(|i| i.param == atiim::model::inputs::Param::D)
         .unwrap();
     let o = s.outputs.iter().position(|o| o.name() == "mu_dry").unwrap();
-    let el = r.elasticities[o][j].unwrap();
+    let l = r.local[o][j];
+    let el = l.elasticity.unwrap();
     assert!((el + 1.0).abs() < 1e-5, "{el}");
+    // The larger step too: for 1/d, ((1 − h)⁻¹ − (1 + h)⁻¹)/(2h) = −1/(1 − h²),
+    // −1.0004 at h = 0.02; so the output is flagged smooth. Over the range
+    // ×[0.7, 1.3]: Δy/y₀ = 1/1.3 − 1/0.7 and the range elasticity is that / 0.6.
+    let e2 = l.elasticity_large.unwrap();
+    assert!((e2 + 1.0 / (1.0 - 0.02f64.powi(2))).abs() < 1e-5, "{e2}");
+    assert_eq!(l.smooth, Some(true));
+    let want = (1.0 / 1.3 - 1.0 / 0.7) / 0.6;
+    let re = l.range_elasticity.unwrap();
+    assert!((re - want).abs() < 1e-5, "{re} vs {want}");
 }
 
 fn small_experiment(dir: &Path) -> PathBuf {
@@ -143,8 +163,21 @@ fn small_experiment(dir: &Path) -> PathBuf {
             ),
         )
         .replace("tires = [\"B\", \"C\", \"G\"]", "tires = [\"B\"]")
-        .replace("samples = 1024", "samples = 64")
         .replace("out = \"../reports/compound-sensitivity\"", "out = \"out\"");
+    // A small design whatever the shipped study's size.
+    let text: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("samples =") {
+                "samples = 32\nreplicates = 3\n".to_string()
+            } else if l.starts_with("replicates =") {
+                String::new()
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(text.contains("samples = 32") && text.contains("tires = [\"B\"]"));
     let p = dir.join("exp.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -171,7 +204,8 @@ fn shards_evaluate_their_slice_and_merge_to_the_single_run() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // Three shards: 64 (4 + 2) = 384 rows, slices 0..128, 128..256, 256..384.
+    // Three shards: 3 replicates of 32 (4 + 2) rows = 576 rows, slices 0..192,
+    // 192..384, 384..576.
     let sharded = dir.join("sharded");
     for i in 1..=3 {
         let out = atiim(&[
@@ -195,7 +229,7 @@ fn shards_evaluate_their_slice_and_merge_to_the_single_run() {
             .filter(|l| !l.starts_with('#'))
             .map(|l| l.split(',').next().unwrap().parse().unwrap())
             .collect();
-        let want: Vec<usize> = ((i - 1) * 128..i * 128).collect();
+        let want: Vec<usize> = ((i - 1) * 192..i * 192).collect();
         assert_eq!(rows, want, "shard {i} evaluates exactly its slice");
         assert!(
             !sharded.join("sobol.csv").exists(),
@@ -231,7 +265,7 @@ fn shards_evaluate_their_slice_and_merge_to_the_single_run() {
         sharded.to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("128 of 384 design rows are in no shard"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("192 of 576 design rows are in no shard"));
 }
 
 #[test]
@@ -263,4 +297,350 @@ fn sensitivity_results_are_identical_with_one_and_two_threads() {
         files[0] == files[1],
         "sobol.csv differs between 1 and 2 threads"
     );
+}
+
+/// One index over the reruns: estimates, stated 95 % half-widths, intervals.
+type Reruns = (Vec<f64>, Vec<f64>, Vec<(f64, f64)>);
+
+/// Per index (S1 and ST of each input, in that order): the rerun estimates and
+/// the stated 95 % half-widths.
+fn collect(runs: &[sobol::SobolIndices]) -> Vec<Reruns> {
+    let k = runs[0].first.len();
+    let mut out = Vec::new();
+    for j in 0..k {
+        for total in [false, true] {
+            let pick = |r: &sobol::SobolIndices| {
+                if total {
+                    (r.total[j], r.total_ci[j])
+                } else {
+                    (r.first[j], r.first_ci[j])
+                }
+            };
+            let est: Vec<f64> = runs.iter().map(|r| pick(r).0).collect();
+            let ci: Vec<(f64, f64)> = runs.iter().map(|r| pick(r).1).collect();
+            let half: Vec<f64> = ci.iter().map(|(lo, hi)| 0.5 * (hi - lo)).collect();
+            out.push((est, half, ci));
+        }
+    }
+    out
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (
+        m,
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
+}
+
+/// The honesty criterion: the mean stated 95 % half-width h̄ against the spread of
+/// independent reruns (their sd s, so 1.96 s is the half-width an exact 95 %
+/// interval would have): 0.5 ≤ h̄/(1.96 s) ≤ 10 — the interval covers the spread
+/// (h̄ ≥ 0.98 s) without exceeding it tenfold. The lower end leaves room for the
+/// noise of s from a few reruns; the old bootstrap intervals exceeded it 10–300×.
+/// Returns the ratios.
+fn assert_honest(what: &str, runs: &[sobol::SobolIndices]) -> Vec<f64> {
+    let mut ratios = Vec::new();
+    for (i, (est, half, _)) in collect(runs).iter().enumerate() {
+        let (_, s) = mean_sd(est);
+        let h = half.iter().sum::<f64>() / half.len() as f64;
+        if s == 0.0 && h == 0.0 {
+            // An input that does not move the output: every replicate gives exactly
+            // 0, so do the reruns.
+            continue;
+        }
+        let ratio = h / (1.96 * s);
+        assert!(
+            (0.5..=10.0).contains(&ratio),
+            "{what}: index {i}: half-width {h:.3e} vs rerun sd {s:.3e}: ratio {ratio:.2}"
+        );
+        ratios.push(ratio);
+    }
+    assert!(!ratios.is_empty(), "{what}: no index varies");
+    ratios
+}
+
+#[test]
+fn replicate_intervals_cover_the_spread_of_reruns_on_ishigami() {
+    // Ishigami (a = 7, b = 0.1) on [−π, π]³ with the analytic indices above:
+    // S1 = (0.3139, 0.4424, 0), ST = (0.5576, 0.4424, 0.2437). 20 reruns with
+    // different seeds, each R = 8 scrambles of N = 512.
+    let (s1, st) = ishigami_indices();
+    // In the order of `collect`: S1_1, ST_1, S1_2, ST_2, S1_3, ST_3.
+    let truth = [s1[0], st[0], s1[1], st[1], s1[2], st[2]];
+    let (n, k, r) = (512, 3, 8);
+    let runs: Vec<sobol::SobolIndices> = (1..=20u64)
+        .map(|seed| {
+            let y: Vec<f64> = (0..sobol::design_rows(n, k, r))
+                .map(|row| ishigami(&sobol::design_point(row, n, k, seed, false)))
+                .collect();
+            sobol::indices_replicates(&y, n, k, r)
+        })
+        .collect();
+    let ratios = assert_honest("Ishigami", &runs);
+    eprintln!("Ishigami: h̄/(1.96 s) per index {ratios:.2?}");
+    // Analytic recovery: of the 20 × 6 stated intervals, at least 85 % contain the
+    // analytic index (95 % expected; the binomial sd of the fraction is 2 %), and
+    // the mean over the reruns is within 0.01 of it.
+    let mut inside = 0;
+    let mut total = 0;
+    for ((est, _, ci), want) in collect(&runs).iter().zip(truth) {
+        inside += ci
+            .iter()
+            .filter(|(lo, hi)| *lo <= want && want <= *hi)
+            .count();
+        total += ci.len();
+        let (m, _) = mean_sd(est);
+        assert!((m - want).abs() < 0.01, "{m} vs analytic {want}");
+    }
+    let frac = inside as f64 / total as f64;
+    eprintln!("Ishigami: {inside} of {total} intervals contain the analytic index");
+    assert!(
+        frac >= 0.85,
+        "only {inside} of {total} intervals hold the analytic index"
+    );
+}
+
+#[test]
+fn replicate_intervals_cover_the_spread_of_reruns_on_the_model() {
+    // The shipped study's model (tire B, its two tests, E, c_p, d, f over ×[0.7,
+    // 1.3]) with R = 8 scrambles of N = 64, rerun with 8 seeds.
+    let e = experiment::read(&root().join("experiments/compound-sensitivity.toml")).unwrap();
+    let (st, spec) = studies(&e).unwrap();
+    let s = &st[0];
+    assert_eq!(s.tire, "B");
+    let k = s.inputs.len();
+    let mut all: Vec<Vec<sobol::SobolIndices>> = vec![Vec::new(); s.outputs.len()];
+    for seed in 1..=8u64 {
+        let mut spec = spec.clone();
+        spec.seed = seed;
+        spec.samples = 64;
+        spec.replicates = 8;
+        let rows = atiim::sensitivity::sobol_rows(
+            s,
+            &spec,
+            0..sobol::design_rows(64, k, 8),
+            &Default::default(),
+        );
+        for (o, runs) in all.iter_mut().enumerate() {
+            let y: Vec<f64> = rows.iter().map(|r| r[o]).collect();
+            assert!(y.iter().all(|v| v.is_finite()), "a model run failed");
+            runs.push(sobol::indices_replicates(&y, 64, k, 8));
+        }
+    }
+    for (o, runs) in s.outputs.iter().zip(&all) {
+        let ratios = assert_honest(o.name(), runs);
+        eprintln!("model {}: h̄/(1.96 s) per index {ratios:.2?}", o.name());
+    }
+}
+
+/// The rig-table3 campaign (tire B at −10, −5 and −1 °C) in `dir`, with a
+/// compound whose table has rows at −10 and −1 °C (c_p 1500 and 1871 J/(kg K)), and
+/// an experiment studying c_p over `rel = [0.7, 1.3]` on one test at each end.
+fn temperature_table_experiment(dir: &Path) -> PathBuf {
+    let src = root().join("datasets/campaigns/rig-table3");
+    let camp = dir.join("campaign");
+    std::fs::create_dir_all(camp.join("maps")).unwrap();
+    for f in ["tests.csv", "tests.parquet", "synth-manifest.txt"] {
+        std::fs::copy(src.join(f), camp.join(f)).unwrap();
+    }
+    for e in std::fs::read_dir(src.join("maps")).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), camp.join("maps").join(e.file_name())).unwrap();
+    }
+    let toml = std::fs::read_to_string(src.join("campaign.toml"))
+        .unwrap()
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            "compounds = \"../compounds.toml\"",
+        );
+    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
+    // The shipped compounds with a second row for B, at −10 °C.
+    let compounds = std::fs::read_to_string(root().join("datasets/materials/compounds.toml"))
+        .unwrap()
+        .replacen(
+            "[[tire.B.props]]\ntemp_C = -1.0\n",
+            "[[tire.B.props]]\ntemp_C = -10.0\ndensity_kg_m3 = 1103.0\nconductivity_W_mK = 0.3\n\
+             specific_heat_J_kgK = 1500.0\nyoungs_modulus_Pa = 3.3783e6\n\
+             [[tire.B.props]]\ntemp_C = -1.0\n",
+            1,
+        );
+    assert!(compounds.contains("temp_C = -10.0"));
+    std::fs::write(dir.join("compounds.toml"), compounds).unwrap();
+    let p = dir.join("exp.toml");
+    std::fs::write(
+        &p,
+        "name = \"rel\"\ncampaign = \"campaign\"\ntires = [\"B\"]\n\
+         [parameters.f]\ninit = 0.3\n[parameters.d]\ninit = 1.3e-3\n\
+         [sensitivity]\ntests = [\"B-c1-v0.06-br200\", \"B-c3-v0.06-br200\"]\n\
+         samples = 8\nreplicates = 2\nout = \"sens\"\n\
+         [sensitivity.inputs.c_p]\nrel = [0.7, 1.3]\n",
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn a_relative_range_scales_each_tests_own_value() {
+    // The two tests run at −10 and −1 °C, so the compound's table gives each its
+    // own c_p (1500 and 1871 J/(kg K), the table's rows). `rel` must scale each
+    // test's own value: at factor 1.2 on c_p the study's μ_total (dry at 0.06 m/s,
+    // and the dry friction depends on c_p through the temperature rise) is the mean
+    // over the tests of the model with that test's c_p × 1.2 (to 1e-12: the same
+    // arithmetic), and it differs from the mean with the first test's c_p × 1.2 in
+    // both (the old behaviour) — else this test could not tell them apart.
+    use atiim::calibrate::fit::{load_campaigns, prepare};
+    use atiim::calibrate::problem::{ParameterSet, TireProblem};
+    use atiim::model::inputs::Param;
+    use atiim::sensitivity::Setting;
+    let dir = scratch("rel");
+    let e = experiment::read(&temperature_table_experiment(&dir)).unwrap();
+    let (st, _) = studies(&e).unwrap();
+    let s = &st[0];
+    let j = s
+        .inputs
+        .iter()
+        .position(|i| i.param == Param::SpecificHeat)
+        .unwrap();
+    let own: Vec<f64> = s.own.iter().map(|o| o[j]).collect();
+    assert!(
+        (own[0] - 1500.0).abs() < 1e-9 && (own[1] - 1871.0).abs() < 1e-9,
+        "each test's c_p from its row of the table: {own:?}"
+    );
+    let camps = load_campaigns(&e).unwrap();
+    let tests: Vec<_> = prepare(&e, &camps, "B", None)
+        .unwrap()
+        .tests
+        .into_iter()
+        .filter(|t| s.test_ids.contains(&t.id))
+        .collect();
+    assert_eq!(tests.len(), 2);
+    let mean_mu = |e_of: &dyn Fn(f64) -> f64| -> f64 {
+        tests
+            .iter()
+            .map(|t| {
+                let mut t = t.clone();
+                let own = Param::SpecificHeat.get(&t.inputs);
+                Param::SpecificHeat.set(&mut t.inputs, e_of(own));
+                let p = TireProblem::new(vec![t], ParameterSet(vec![]), e.film).unwrap();
+                p.outcomes(&[]).unwrap()[0].mu_total
+            })
+            .sum::<f64>()
+            / tests.len() as f64
+    };
+    let mu = s
+        .outputs
+        .iter()
+        .position(|o| o.name() == "mu_total")
+        .unwrap();
+    let base = s.eval(&s.base())[mu];
+    let want_base = mean_mu(&|own| own);
+    assert!(
+        (base - want_base).abs() < 1e-12 * want_base,
+        "{base} vs {want_base}"
+    );
+    let mut at = s.base();
+    at[j] = Setting::Scale(1.2);
+    let got = s.eval(&at)[mu];
+    let want = mean_mu(&|own| 1.2 * own);
+    assert!((got - want).abs() < 1e-12 * want, "{got} vs {want}");
+    let old = mean_mu(&|_| 1.2 * own[0]);
+    assert!(
+        (old - want).abs() > 1e-3 * want,
+        "the first test's c_p in both gives {old}, each its own {want}"
+    );
+    // The command runs on it and states each test's own values in the summary.
+    run_into(&dir.join("exp.toml"), &dir.join("sens"));
+    let md = std::fs::read_to_string(dir.join("sens/summary.md")).unwrap();
+    assert!(
+        md.contains("×[0.7, 1.3] of each test's 1.5000e3 … 1.8710e3"),
+        "{md}"
+    );
+}
+
+/// `atiim sensitivity EXP --out DIR`, which must succeed.
+fn run_into(exp: &Path, out: &Path) {
+    let r = atiim(&[
+        "sensitivity",
+        exp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
+#[test]
+fn interval_keys_are_checked_at_their_line_and_the_bootstrap_is_labelled() {
+    let dir = scratch("keys");
+    let p = small_experiment(&dir);
+    let text = std::fs::read_to_string(&p).unwrap();
+    let line_of = |t: &str, key: &str| t.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+    for (from, to, key, why) in [
+        (
+            "replicates = 3",
+            "replicates = 1",
+            "replicates =",
+            "must be between 2 and 10000",
+        ),
+        (
+            "samples = 32",
+            "samples = 70000",
+            "samples =",
+            "must be between 2 and 65536",
+        ),
+        (
+            "replicates = 3",
+            "replicates = 3\ninterval = \"jackknife\"",
+            "interval =",
+            "expected \"replicates\" or \"bootstrap\"",
+        ),
+        (
+            "replicates = 3",
+            "interval = \"bootstrap\"\nreplicates = 3",
+            "replicates =",
+            "the bootstrap interval uses one design",
+        ),
+    ] {
+        let t = text.replacen(from, to, 1);
+        std::fs::write(&p, &t).unwrap();
+        let out = atiim(&["sensitivity", p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        let at = format!("exp.toml:{}:", line_of(&t, key));
+        assert_eq!(out.status.code(), Some(1), "{to}: {err}");
+        assert!(err.contains(&at) && err.contains(why), "{to}: {err}");
+    }
+    // The default: Student-t over the replicates, so named in the table and summary.
+    std::fs::write(&p, &text).unwrap();
+    run_into(&p, &dir.join("t"));
+    let csv = std::fs::read_to_string(dir.join("t/sobol.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .skip(1)
+        .all(|l| l.ends_with(",Student-t over 3 independent scrambles")));
+    let md = std::fs::read_to_string(dir.join("t/summary.md")).unwrap();
+    assert!(md.contains("R = 3 independent Owen-scrambled") && md.contains("S1 [95 % t]"));
+    // The bootstrap as an option: one design, labelled in the table, summary and
+    // pictures.
+    std::fs::write(
+        &p,
+        text.replacen("replicates = 3", "interval = \"bootstrap\"", 1),
+    )
+    .unwrap();
+    run_into(&p, &dir.join("b"));
+    let csv = std::fs::read_to_string(dir.join("b/sobol.csv")).unwrap();
+    let label = "percentile bootstrap (200 resamples) over one design";
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(label)), "{csv}");
+    let md = std::fs::read_to_string(dir.join("b/summary.md")).unwrap();
+    assert!(
+        md.contains("S1 [95 % bootstrap]")
+            && md.contains("percentile bootstrap over the design's rows")
+    );
+    let svg = std::fs::read_to_string(dir.join("b/sobol_B_mu_total.svg")).unwrap();
+    assert!(svg.contains(label));
 }

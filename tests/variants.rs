@@ -596,12 +596,14 @@ inputs.f_rr = {{ min = 0.0, max = 0.05 }}
     let (studies, _) = atiim::sensitivity::studies(&e).unwrap();
     let s = &studies[0];
     let at = |k_t: f64, f_rr: f64| {
-        let theta: Vec<f64> = s
-            .ranges
+        let at: Vec<atiim::sensitivity::Setting> = s
+            .inputs
             .iter()
-            .map(|r| if r.0 == Param::KT { k_t } else { f_rr })
+            .map(|i| {
+                atiim::sensitivity::Setting::Value(if i.param == Param::KT { k_t } else { f_rr })
+            })
             .collect();
-        s.eval(&theta)
+        s.eval(&at)
     };
     let (base, stiffer, rolling) = (at(2e7, 0.01), at(4e7, 0.01), at(2e7, 0.04));
     assert_eq!(base[0], stiffer[0]);

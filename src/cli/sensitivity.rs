@@ -94,7 +94,7 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
                         }
                     ),
                     &s.tire,
-                    &format!("{:?}", s.ranges),
+                    &format!("{:?} {:?}", s.inputs, s.own),
                 ]),
                 of: m,
                 outputs: s.outputs.iter().map(|o| o.name().to_string()).collect(),
@@ -104,8 +104,8 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
     let shards = out.join("shards");
     let mut all_rows = Vec::new();
     for s in &studies {
-        let k = s.ranges.len();
-        let m = sobol::n_rows(spec.samples, k);
+        let k = s.inputs.len();
+        let m = sobol::design_rows(spec.samples, k, spec.replicates);
         let done = AtomicUsize::new(0);
         let report = |tire: &str, range: &std::ops::Range<usize>| {
             eprintln!(
@@ -168,19 +168,27 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
         out.display(),
         rayon::current_num_threads()
     );
+    println!(
+        "Sobol indices ± 95 % half-width ({})",
+        crate::report::sensitivity::interval_label(&spec)
+    );
     for (s, r) in studies.iter().zip(&results) {
         println!("tire {} ({} runs):", s.tire, r.runs);
         for (oi, o) in s.outputs.iter().enumerate() {
+            let so = &r.sobol[oi];
+            let half = |ci: (f64, f64)| 0.5 * (ci.1 - ci.0);
             let parts: Vec<String> = s
-                .ranges
+                .inputs
                 .iter()
                 .enumerate()
-                .map(|(j, rg)| {
+                .map(|(j, inp)| {
                     format!(
-                        "{} S1 {:.3} ST {:.3}",
-                        rg.0.name(),
-                        r.sobol[oi].first[j],
-                        r.sobol[oi].total[j]
+                        "{} S1 {:.4}±{:.4} ST {:.4}±{:.4}",
+                        inp.param.name(),
+                        so.first[j],
+                        half(so.first_ci[j]),
+                        so.total[j],
+                        half(so.total_ci[j])
                     )
                 })
                 .collect();

@@ -84,9 +84,11 @@ struct SensitivityToml {
     tires: Option<Vec<String>>,
     tests: Option<Vec<String>>,
     outputs: Option<Vec<Spanned<String>>>,
-    samples: Option<usize>,
+    samples: Option<Spanned<usize>>,
+    replicates: Option<Spanned<usize>>,
+    interval: Option<Spanned<String>>,
     seed: Option<u64>,
-    bootstrap: Option<usize>,
+    bootstrap: Option<Spanned<usize>>,
     morris_trajectories: Option<usize>,
     morris_levels: Option<usize>,
     curve_points: Option<usize>,
@@ -160,6 +162,24 @@ pub struct SensitivityInput {
     pub log: bool,
 }
 
+/// How the Sobol indices' 95 % intervals are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SobolInterval {
+    /// R independent Owen scrambles; Student-t interval across their estimates
+    Replicates,
+    /// Percentile bootstrap over the rows of one scrambled design
+    Bootstrap,
+}
+
+impl SobolInterval {
+    pub fn name(self) -> &'static str {
+        match self {
+            SobolInterval::Replicates => "replicates",
+            SobolInterval::Bootstrap => "bootstrap",
+        }
+    }
+}
+
 /// The `[sensitivity]` table, with defaults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensitivitySpec {
@@ -167,10 +187,15 @@ pub struct SensitivitySpec {
     pub tests: Option<Vec<String>>,
     pub outputs: Vec<Output>,
     pub inputs: Vec<SensitivityInput>,
-    /// Base samples N of the Saltelli design (N (k + 2) runs) [1024]
+    /// Base samples N of each Saltelli design (N (k + 2) runs) [256]
     pub samples: usize,
+    /// Independent scrambled designs R: 8 with `interval = "replicates"` (the
+    /// default), 1 with `"bootstrap"`
+    pub replicates: usize,
+    /// How the 95 % intervals are computed [replicates]
+    pub interval: SobolInterval,
     pub seed: u64,
-    /// Bootstrap resamples for the intervals [200]
+    /// Bootstrap resamples for `interval = "bootstrap"` [200]
     pub bootstrap: usize,
     /// Morris trajectories [20] on `morris_levels` levels [4]
     pub morris_trajectories: usize,
@@ -812,14 +837,51 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                     "sensitivity.inputs: name at least one input",
                 ));
             }
+            // A count at its key's line (or its default, which is in range).
+            let count_at = |c: checks::Count, v: &Option<Spanned<usize>>, default: usize| match v {
+                Some(v) => c
+                    .check(*v.get_ref() as u64)
+                    .map_err(|why| at(v.span().start, why)),
+                None => count(c, None, default),
+            };
+            let interval = match &t.interval {
+                None => SobolInterval::Replicates,
+                Some(s) => [SobolInterval::Replicates, SobolInterval::Bootstrap]
+                    .into_iter()
+                    .find(|i| i.name() == s.get_ref())
+                    .ok_or_else(|| {
+                        at(
+                            s.span().start,
+                            format!(
+                                "sensitivity.interval = \"{}\": expected \"replicates\" or \"bootstrap\"",
+                                s.get_ref()
+                            ),
+                        )
+                    })?,
+            };
+            let replicates = match (interval, &t.replicates) {
+                (SobolInterval::Bootstrap, Some(r)) if *r.get_ref() != 1 => {
+                    return Err(at(
+                        r.span().start,
+                        format!(
+                            "sensitivity.replicates = {}: the bootstrap interval uses one design; remove the key or use interval = \"replicates\"",
+                            r.get_ref()
+                        ),
+                    ))
+                }
+                (SobolInterval::Bootstrap, _) => 1,
+                (SobolInterval::Replicates, r) => count_at(checks::counts::REPLICATES, r, 8)?,
+            };
             Some(SensitivitySpec {
                 tires: t.tires,
                 tests: t.tests,
                 outputs,
                 inputs,
-                samples: count(checks::counts::SAMPLES, t.samples, 1024)?,
+                samples: count_at(checks::counts::SAMPLES, &t.samples, 256)?,
+                replicates,
+                interval,
                 seed: t.seed.unwrap_or(1),
-                bootstrap: count(checks::counts::BOOTSTRAP, t.bootstrap, 200)?,
+                bootstrap: count_at(checks::counts::BOOTSTRAP, &t.bootstrap, 200)?,
                 morris_trajectories: count(
                     checks::counts::MORRIS_TRAJECTORIES,
                     t.morris_trajectories,

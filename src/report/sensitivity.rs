@@ -5,7 +5,7 @@
 use super::plot::{bars_svg, BarGroup};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
-use crate::io::experiment::SensitivitySpec;
+use crate::io::experiment::{SensitivitySpec, SobolInterval};
 use crate::io::IoError;
 use crate::sensitivity::{Study, StudyResult};
 use polars::prelude::{Column, DataFrame};
@@ -81,6 +81,37 @@ fn df(dir: &Path, name: &str, cols: Vec<Column>) -> Result<DataFrame, IoError> {
         .map_err(|e| IoError::in_file(&dir.join(name), format!("cannot build the table: {e}")))
 }
 
+/// The label of a study's Sobol intervals, as every table, picture and summary
+/// states it.
+pub fn interval_label(spec: &SensitivitySpec) -> String {
+    match spec.interval {
+        SobolInterval::Replicates => {
+            format!("Student-t over {} independent scrambles", spec.replicates)
+        }
+        SobolInterval::Bootstrap => format!(
+            "percentile bootstrap ({} resamples) over one design",
+            spec.bootstrap
+        ),
+    }
+}
+
+/// An input's range as a report states it: the factor and the tests' own values for
+/// a relative range, the values for an absolute one.
+fn range_text(s: &Study, j: usize) -> String {
+    let inp = &s.inputs[j];
+    if inp.relative {
+        let (a, b) = s.own_range(j);
+        let own = if a == b {
+            format!("{a:.4e}")
+        } else {
+            format!("{a:.4e} … {b:.4e}")
+        };
+        format!("×[{}, {}] of each test's {own}", inp.lo, inp.hi)
+    } else {
+        format!("[{:.4e}, {:.4e}]", inp.lo, inp.hi)
+    }
+}
+
 /// Writes the folder; returns the paths written.
 pub fn write_sensitivity(
     dir: &Path,
@@ -88,28 +119,45 @@ pub fn write_sensitivity(
     studies: &[Study],
     results: &[StudyResult],
 ) -> Result<Vec<PathBuf>, IoError> {
+    let label = interval_label(spec);
     let mut out = Vec::new();
     let (mut t, mut o, mut i) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut s1, mut s1l, mut s1h, mut st, mut stl, mut sth) =
-        (vec![], vec![], vec![], vec![], vec![], vec![]);
-    let (mut ms, mut msd, mut mmu, mut el) = (vec![], vec![], vec![], vec![]);
+    let (mut s1, mut s1l, mut s1h, mut s1e, mut st, mut stl, mut sth, mut ste) = (
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+    );
+    let (mut ms, mut msd, mut mmu) = (vec![], vec![], vec![]);
+    let (mut el, mut el2, mut sm, mut dy, mut rel) = (vec![], vec![], vec![], vec![], vec![]);
     for (s, r) in studies.iter().zip(results) {
         for (oi, out_kind) in s.outputs.iter().enumerate() {
-            for (j, range) in s.ranges.iter().enumerate() {
+            for (j, inp) in s.inputs.iter().enumerate() {
                 t.push(s.tire.clone());
                 o.push(out_kind.name().to_string());
-                i.push(range.0.name().to_string());
+                i.push(inp.param.name().to_string());
                 let so = &r.sobol[oi];
                 s1.push(so.first[j]);
                 s1l.push(so.first_ci[j].0);
                 s1h.push(so.first_ci[j].1);
+                s1e.push(so.first_se[j]);
                 st.push(so.total[j]);
                 stl.push(so.total_ci[j].0);
                 sth.push(so.total_ci[j].1);
+                ste.push(so.total_se[j]);
                 ms.push(r.morris[oi][j].0);
                 msd.push(r.morris[oi][j].1);
                 mmu.push(r.morris[oi][j].2);
-                el.push(r.elasticities[oi][j]);
+                let l = &r.local[oi][j];
+                el.push(l.elasticity);
+                el2.push(l.elasticity_large);
+                sm.push(l.smooth);
+                dy.push(l.range_change);
+                rel.push(l.range_elasticity);
             }
         }
     }
@@ -125,9 +173,12 @@ pub fn write_sensitivity(
         Column::new("S1".into(), s1.clone()),
         Column::new("S1_lo95".into(), s1l),
         Column::new("S1_hi95".into(), s1h),
+        Column::new("S1_se".into(), s1e),
         Column::new("ST".into(), st.clone()),
         Column::new("ST_lo95".into(), stl),
         Column::new("ST_hi95".into(), sth),
+        Column::new("ST_se".into(), ste),
+        Column::new("interval".into(), vec![label.clone(); t.len()]),
     ]);
     out.extend(write_table(&mut df(dir, "sobol.csv", c)?, dir, "sobol")?);
     let mut c = key();
@@ -138,22 +189,35 @@ pub fn write_sensitivity(
     ]);
     out.extend(write_table(&mut df(dir, "morris.csv", c)?, dir, "morris")?);
     let mut c = key();
-    c.push(Column::new("elasticity".into(), el.clone()));
+    c.extend([
+        Column::new("elasticity".into(), el),
+        Column::new("elasticity_large_step".into(), el2),
+        Column::new("smooth".into(), sm),
+        Column::new("range_change".into(), dy),
+        Column::new("range_elasticity".into(), rel),
+    ]);
     out.extend(write_table(
         &mut df(dir, "elasticities.csv", c)?,
         dir,
         "elasticities",
     )?);
-    // Curves: one row per (tire, input, value) with every output.
-    let (mut ct, mut ci, mut cv) = (vec![], vec![], vec![]);
+    // Curves: one row per (tire, input, coordinate) with every output.
+    let (mut ct, mut ci, mut cv, mut cf) = (vec![], vec![], vec![], vec![]);
     let n_out = studies.first().map_or(0, |s| s.outputs.len());
     let mut cy: Vec<Vec<f64>> = vec![Vec::new(); n_out];
     for (s, r) in studies.iter().zip(results) {
         for (j, (xs, ys)) in r.curves.iter().enumerate() {
+            let inp = &s.inputs[j];
             for (x, y) in xs.iter().zip(ys) {
                 ct.push(s.tire.clone());
-                ci.push(s.ranges[j].0.name().to_string());
-                cv.push(*x);
+                ci.push(inp.param.name().to_string());
+                if inp.relative {
+                    cv.push(x * s.own.first().map_or(f64::NAN, |o| o[j]));
+                    cf.push(Some(*x));
+                } else {
+                    cv.push(*x);
+                    cf.push(None);
+                }
                 for (k, v) in y.iter().enumerate() {
                     cy[k].push(*v);
                 }
@@ -164,6 +228,7 @@ pub fn write_sensitivity(
         Column::new("tire".into(), ct),
         Column::new("input".into(), ci),
         Column::new("value".into(), cv),
+        Column::new("factor".into(), cf),
     ];
     if let Some(s) = studies.first() {
         for (k, o) in s.outputs.iter().enumerate() {
@@ -179,7 +244,11 @@ pub fn write_sensitivity(
     for (s, r) in studies.iter().zip(results) {
         for (oi, kind) in s.outputs.iter().enumerate() {
             let so = &r.sobol[oi];
-            let names: Vec<String> = s.ranges.iter().map(|r| r.0.name().to_string()).collect();
+            let names: Vec<String> = s
+                .inputs
+                .iter()
+                .map(|i| i.param.name().to_string())
+                .collect();
             let groups = vec![
                 BarGroup {
                     name: "S1 (first order)".into(),
@@ -197,7 +266,7 @@ pub fn write_sensitivity(
             let svg = draw(
                 bars_svg(
                     &format!(
-                        "Tire {}: Sobol indices of {} (whiskers: 95 % bootstrap)",
+                        "Tire {}: Sobol indices of {} (whiskers: 95 %, {label})",
                         s.tire,
                         kind.name()
                     ),
@@ -222,9 +291,15 @@ pub fn write_sensitivity(
                     )
                 })
                 .collect();
-            let (param, ..) = s.ranges[j];
+            let inp = &s.inputs[j];
+            let param = inp.param;
             let name = format!("curve_{}_{}.svg", s.tire, param.name());
             let p = dir.join(&name);
+            let x_label = if inp.relative {
+                format!("{} (× each test's own value)", param.name())
+            } else {
+                format!("{} ({})", param.name(), param.unit())
+            };
             let svg = draw(
                 curves_svg(
                     &format!(
@@ -232,7 +307,7 @@ pub fn write_sensitivity(
                         s.tire,
                         param.name()
                     ),
-                    &format!("{} ({})", param.name(), param.unit()),
+                    &x_label,
                     &panels,
                 ),
                 &p,
@@ -243,36 +318,93 @@ pub fn write_sensitivity(
     }
     let mut md = String::new();
     let _ = writeln!(md, "# Sensitivity analysis\n");
+    let design = match spec.interval {
+        SobolInterval::Replicates => format!(
+            "R = {} independent Owen-scrambled Sobol' designs (randomised quasi-Monte Carlo), each a Saltelli design of N = {} base samples, seed {}. Indices are the means over the replicates; 95 % intervals mean ± t(R−1, 0.975) · sd/√R across the replicate estimates (t = {:.3})",
+            spec.replicates,
+            spec.samples,
+            spec.seed,
+            crate::sensitivity::sobol::t_quantile_975(spec.replicates.saturating_sub(1).max(1))
+        ),
+        SobolInterval::Bootstrap => format!(
+            "One Saltelli design on an Owen-scrambled Sobol sequence, N = {} base samples, seed {}. 95 % intervals: percentile bootstrap over the design's rows ({} resamples), which treats the points as independent and so overstates the quasi-Monte-Carlo error",
+            spec.samples, spec.seed, spec.bootstrap
+        ),
+    };
     let _ = writeln!(
         md,
-        "Saltelli design on an Owen-scrambled Sobol sequence, N = {} base samples, seed {}; {} bootstrap resamples; Morris with {} trajectories on {} levels; elasticities by central differences (h = 1e-3). Outputs are means over the chosen tests (μ_visc over the tests with wet contact, 0 where none has any).\n",
-        spec.samples, spec.seed, spec.bootstrap, spec.morris_trajectories, spec.morris_levels
+        "{design}. Morris with {} trajectories on {} levels (μ* the mean |elementary effect|, μ the signed mean, σ their sd, per unit of the input's normalised range). Elasticities ∂ln y/∂ln θ at the base by central differences with two steps, h₁ = {} and h₂ = {}, each test's own value scaled by 1 ± h; *not smooth* where they differ by more than {} + {}·max(|e₁|, |e₂|) (a wet/dry step or kink within ±h₂). Beside them, the end-to-end change Δy = y(top) − y(bottom) over the range with the others at base, and the range elasticity (Δy/y₀)/(Δθ/θ₀). A relative range (`rel`) scales each test's own value. Outputs are means over the chosen tests (μ_visc over the tests with wet contact, 0 where none has any).\n",
+        spec.morris_trajectories,
+        spec.morris_levels,
+        crate::sensitivity::STEP_SMALL,
+        crate::sensitivity::STEP_LARGE,
+        crate::sensitivity::SMOOTH_ABS,
+        crate::sensitivity::SMOOTH_REL,
     );
-    if let Some(q) = studies.first().and_then(|s| s.problem.tests.first()) {
+    if let Some(q) = studies.first().and_then(|s| s.first_test()) {
         let _ = writeln!(md, "{}\n", q.inputs.variant.sentence(q.inputs.beta));
     }
+    let ci_head = match spec.interval {
+        SobolInterval::Replicates => "95 % t",
+        SobolInterval::Bootstrap => "95 % bootstrap",
+    };
+    let num = |v: Option<f64>| v.map_or("—".to_string(), |e| format!("{e:+.3}"));
     for (s, r) in studies.iter().zip(results) {
         let _ = writeln!(md, "## Tire {} ({} model runs)\n", s.tire, r.runs);
-        let _ = writeln!(md, "| output | input | range | S1 [95 %] | ST [95 %] | μ* | σ | elasticity |\n|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "Tests: {}.\n", s.test_ids.join(", "));
+        let _ = writeln!(md, "| output | input | range | S1 [{ci_head}] | ST [{ci_head}] | μ* | μ | σ |\n|---|---|---|---|---|---|---|---|");
         for (oi, kind) in s.outputs.iter().enumerate() {
-            for (j, rg) in s.ranges.iter().enumerate() {
+            for (j, inp) in s.inputs.iter().enumerate() {
                 let so = &r.sobol[oi];
+                let (ms, sd, mu) = r.morris[oi][j];
                 let _ = writeln!(
                     md,
-                    "| {} | {} | [{:.4e}, {:.4e}] | {:.3} [{:.3}, {:.3}] | {:.3} [{:.3}, {:.3}] | {:.3e} | {:.3e} | {} |",
+                    "| {} | {} | {} | {:.4} [{:.4}, {:.4}] | {:.4} [{:.4}, {:.4}] | {:.3e} | {:+.3e} | {:.3e} |",
                     kind.name(),
-                    rg.0.name(),
-                    rg.1,
-                    rg.2,
+                    inp.param.name(),
+                    range_text(s, j),
                     so.first[j],
                     so.first_ci[j].0,
                     so.first_ci[j].1,
                     so.total[j],
                     so.total_ci[j].0,
                     so.total_ci[j].1,
-                    r.morris[oi][j].0,
-                    r.morris[oi][j].1,
-                    r.elasticities[oi][j].map_or("—".into(), |e| format!("{e:+.3}"))
+                    ms,
+                    mu,
+                    sd,
+                );
+            }
+        }
+        let _ = writeln!(md);
+        let _ = writeln!(md, "| output | input | y₀ | elasticity (h₁) | elasticity (h₂) | Δy over range | range elasticity | note |\n|---|---|---|---|---|---|---|---|");
+        for (oi, kind) in s.outputs.iter().enumerate() {
+            for (j, inp) in s.inputs.iter().enumerate() {
+                let l = &r.local[oi][j];
+                let mut notes = Vec::new();
+                if l.smooth == Some(false) {
+                    notes.push("**not smooth**");
+                }
+                let tol = crate::sensitivity::SMOOTH_ABS;
+                if let (Some(e), Some(e2), Some(re)) =
+                    (l.elasticity, l.elasticity_large, l.range_elasticity)
+                {
+                    if e * re < 0.0 && e.abs().max(re.abs()) > tol {
+                        notes.push("local and range effects of opposite sign");
+                    } else if e.abs().max(e2.abs()) <= 0.1 * tol && re.abs() > tol {
+                        notes.push("flat at the base, a change over the range");
+                    }
+                }
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.4e} | {} | {} | {:+.3e} | {} | {} |",
+                    kind.name(),
+                    inp.param.name(),
+                    r.base_outputs[oi],
+                    num(l.elasticity),
+                    num(l.elasticity_large),
+                    l.range_change,
+                    num(l.range_elasticity),
+                    notes.join("; ")
                 );
             }
         }

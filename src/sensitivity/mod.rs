@@ -1,11 +1,16 @@
 //! Sensitivity analysis of the model's outputs to its inputs, per tire.
 //!
-//! Global: Sobol first-order and total indices ([`sobol`]) and Morris elementary
-//! effects ([`morris`]); local: elasticities ∂ln y/∂ln θ at the base inputs (central
-//! differences, h = 1e-3 relative) and one-at-a-time curves over each range. The
-//! model of a study is the forward model on the chosen tests of a tire's campaign
-//! (the temperature stage cached per test unless a thermal input is varied); each
-//! output is the mean over those tests. The Sobol evaluations can be split into
+//! Global: Sobol first-order and total indices ([`sobol`]; R independent
+//! Owen-scrambled designs with Student-t intervals, or one design with a percentile
+//! bootstrap) and Morris elementary effects ([`morris`]); local: elasticities
+//! ∂ln y/∂ln θ at the base inputs (central differences with two steps, to flag
+//! outputs that are not smooth in an input), the end-to-end change over each range
+//! and one-at-a-time curves over it. The model of a study is the forward model on
+//! the chosen tests of a tire's campaign (the temperature stage cached per test
+//! unless a thermal input is varied); each output is the mean over those tests.
+//! Each test keeps its own inputs (a compound's properties at its own tread
+//! temperature): a relative range (`rel`) scales each test's own value, an absolute
+//! one sets every test to the same value. The Sobol evaluations can be split into
 //! shards (`--shard i/n`) and merged (`--merge`), with the same result as one run.
 
 pub mod morris;
@@ -15,48 +20,129 @@ pub mod sobol;
 use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
 use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, Output, Parameter, Range, Scope, SensitivitySpec};
+use crate::io::experiment::{
+    Experiment, Output, Parameter, Range, Scope, SensitivitySpec, SobolInterval,
+};
 use crate::model::inputs::{Param, Transform};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// One tire's study: the model, the inputs' ranges and base values.
+/// One input of a study: the range of its sampled coordinate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StudyInput {
+    pub param: Param,
+    /// The coordinate's range: a factor on each test's own value (`relative`, from
+    /// `rel = [lo, hi]`), or the value itself in SI (`min`, `max`)
+    pub lo: f64,
+    pub hi: f64,
+    /// Sampled uniformly in ln x
+    pub log: bool,
+    pub relative: bool,
+}
+
+/// Where one evaluation puts an input in every test.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setting {
+    /// This factor times each test's own value (1: the base)
+    Scale(f64),
+    /// This value in every test, SI
+    Value(f64),
+}
+
+/// One tire's study: the model on its chosen tests, the inputs' ranges and each
+/// test's own values.
 pub struct Study {
     pub tire: String,
-    pub problem: TireProblem,
-    /// (param, lo, hi, log, base) per input, SI
-    pub ranges: Vec<(Param, f64, f64, bool, f64)>,
+    pub inputs: Vec<StudyInput>,
     pub outputs: Vec<Output>,
+    pub test_ids: Vec<String>,
+    /// own[t][j]: test t's own value of input j (SI), from the fit's fixed values,
+    /// starts and the compound at the test's tread temperature
+    pub own: Vec<Vec<f64>>,
+    /// One single-test problem per test, so that a relative input scales each
+    /// test's own value
+    problems: Vec<TireProblem>,
 }
 
 impl Study {
-    /// The input values at a unit-cube point.
-    pub fn at_unit(&self, u: &[f64]) -> Vec<f64> {
-        self.ranges
+    /// The coordinates of a unit-cube point.
+    pub fn coordinates(&self, u: &[f64]) -> Vec<f64> {
+        self.inputs
             .iter()
             .zip(u)
-            .map(|(&(_, lo, hi, log, _), &x)| {
-                if log {
-                    (lo.ln() + x * (hi.ln() - lo.ln())).exp()
+            .map(|(inp, &x)| {
+                if inp.log {
+                    (inp.lo.ln() + x * (inp.hi.ln() - inp.lo.ln())).exp()
                 } else {
-                    lo + x * (hi - lo)
+                    inp.lo + x * (inp.hi - inp.lo)
                 }
             })
             .collect()
     }
 
-    /// The outputs at input values θ (NaN for a model error).
-    pub fn eval(&self, theta: &[f64]) -> Vec<f64> {
-        let z: Vec<f64> = self
-            .problem
-            .free
+    /// The setting of input j at coordinate x.
+    pub fn setting(&self, j: usize, x: f64) -> Setting {
+        if self.inputs[j].relative {
+            Setting::Scale(x)
+        } else {
+            Setting::Value(x)
+        }
+    }
+
+    /// The settings at a unit-cube point.
+    pub fn at_unit(&self, u: &[f64]) -> Vec<Setting> {
+        self.coordinates(u)
+            .into_iter()
+            .enumerate()
+            .map(|(j, x)| self.setting(j, x))
+            .collect()
+    }
+
+    /// Every input at each test's own value.
+    pub fn base(&self) -> Vec<Setting> {
+        vec![Setting::Scale(1.0); self.inputs.len()]
+    }
+
+    /// The first chosen test, as prepared (its inputs name the model variant).
+    pub fn first_test(&self) -> Option<&crate::resolve::PreparedTest> {
+        self.problems.first().and_then(|p| p.tests.first())
+    }
+
+    /// The tests' own values of input j: (min, max) over the tests.
+    pub fn own_range(&self, j: usize) -> (f64, f64) {
+        self.own
             .iter()
-            .zip(theta)
-            .map(|(f, &t)| f.transform.to_internal(t))
-            .collect();
-        let Ok(os) = self.problem.outcomes(&z) else {
-            return vec![f64::NAN; self.outputs.len()];
-        };
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), o| {
+                (a.min(o[j]), b.max(o[j]))
+            })
+    }
+
+    /// The outputs at the given settings (NaN for a model error).
+    pub fn eval(&self, at: &[Setting]) -> Vec<f64> {
+        let mut os = Vec::with_capacity(self.problems.len());
+        // |F_x|/F_z per test as the observation predicts it
+        let mut fx = Vec::with_capacity(self.problems.len());
+        for (problem, own) in self.problems.iter().zip(&self.own) {
+            let z: Vec<f64> = problem
+                .free
+                .iter()
+                .zip(at.iter().zip(own))
+                .map(|(f, (s, &o))| {
+                    f.transform.to_internal(match *s {
+                        Setting::Scale(m) => m * o,
+                        Setting::Value(v) => v,
+                    })
+                })
+                .collect();
+            match problem.outcomes(&z) {
+                Ok(mut o) if o.len() == 1 => {
+                    let (o, t) = (o.remove(0), &problem.tests[0]);
+                    fx.push(problem.force_pair(t, &o, &z).0.abs() / t.load);
+                    os.push(o);
+                }
+                _ => return vec![f64::NAN; self.outputs.len()],
+            }
+        }
         let n = os.len() as f64;
         let mean_of = |v: Vec<f64>| {
             if v.is_empty() {
@@ -72,13 +158,7 @@ impl Study {
                 Output::MuVisc => mean_of(os.iter().filter_map(|x| x.mu_visc).collect()),
                 Output::MuDry => mean_of(os.iter().filter_map(|x| x.mu_dry).collect()),
                 Output::WetFraction => os.iter().map(|x| x.wet_fraction).sum::<f64>() / n,
-                Output::Force => {
-                    let tests = self.problem.tests.iter().zip(&os);
-                    tests
-                        .map(|(t, o)| self.problem.force_pair(t, o, &z).0.abs() / t.load)
-                        .sum::<f64>()
-                        / n
-                }
+                Output::Force => fx.iter().sum::<f64>() / n,
             })
             .collect()
     }
@@ -128,73 +208,132 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
                 message: "sensitivity: no test of this tire selected".into(),
             });
         }
-        // Base values: the fit's fixed values and starts, at the first test's rubber.
-        let q = tests[0].inputs;
-        let mut ranges = Vec::new();
-        let mut free = Vec::new();
-        for inp in &spec.inputs {
-            let base = inp.param.get(&q);
-            let (lo, hi) = match inp.range {
-                Range::Absolute(a, b) => (a, b),
-                Range::Relative(a, b) => (a * base, b * base),
-            };
-            crate::io::checks::range(inp.param, lo, hi).map_err(|why| {
-                CalibrationError::Design {
-                    file: file.clone(),
-                    tire: tire.clone(),
-                    message: format!("sensitivity.inputs.{why}"),
+        // Each test keeps its own values (the fit's fixed values and starts, the
+        // compound at its tread temperature); a relative range scales them.
+        let own: Vec<Vec<f64>> = tests
+            .iter()
+            .map(|t| spec.inputs.iter().map(|i| i.param.get(&t.inputs)).collect())
+            .collect();
+        let inputs: Vec<StudyInput> = spec
+            .inputs
+            .iter()
+            .map(|inp| {
+                let (lo, hi, relative) = match inp.range {
+                    Range::Absolute(a, b) => (a, b, false),
+                    Range::Relative(a, b) => (a, b, true),
+                };
+                StudyInput {
+                    param: inp.param,
+                    lo,
+                    hi,
+                    log: inp.log,
+                    relative,
                 }
-            })?;
-            ranges.push((inp.param, lo, hi, inp.log, base));
-            free.push(Parameter {
-                param: inp.param,
-                init: Some(base),
-                min: lo.max(f64::MIN_POSITIVE),
-                max: hi,
-                vary: true,
-                transform: if inp.param.is_scale() && lo > 0.0 {
-                    Transform::Log
+            })
+            .collect();
+        let test_ids: Vec<String> = tests.iter().map(|t| t.id.clone()).collect();
+        let mut problems = Vec::with_capacity(tests.len());
+        for (t, own_t) in tests.into_iter().zip(&own) {
+            let mut free = Vec::new();
+            for (inp, &base) in inputs.iter().zip(own_t) {
+                let (lo, hi) = if inp.relative {
+                    (inp.lo * base, inp.hi * base)
                 } else {
-                    Transform::Linear
-                },
-                prior: None,
-                scope: Scope::PerTire,
-            });
+                    (inp.lo, inp.hi)
+                };
+                crate::io::checks::range(inp.param, lo, hi).map_err(|why| {
+                    CalibrationError::Design {
+                        file: file.clone(),
+                        tire: tire.clone(),
+                        message: format!("sensitivity.inputs.{why} (test {})", t.id),
+                    }
+                })?;
+                free.push(Parameter {
+                    param: inp.param,
+                    init: Some(base),
+                    min: lo.max(f64::MIN_POSITIVE),
+                    max: hi,
+                    vary: true,
+                    transform: if inp.param.is_scale() && lo > 0.0 {
+                        Transform::Log
+                    } else {
+                        Transform::Linear
+                    },
+                    prior: None,
+                    scope: Scope::PerTire,
+                });
+            }
+            let id = t.id.clone();
+            problems.push(
+                TireProblem::new(vec![t], ParameterSet(free), exp.film).map_err(|(_, e)| {
+                    CalibrationError::Model {
+                        context: format!("{file}: tire {tire}, test {id}"),
+                        source: e,
+                    }
+                })?,
+            );
         }
-        let problem =
-            TireProblem::new(tests, ParameterSet(free), exp.film).map_err(|(id, e)| {
-                CalibrationError::Model {
-                    context: format!("{file}: tire {tire}, test {id}"),
-                    source: e,
-                }
-            })?;
         out.push(Study {
             tire,
-            problem,
-            ranges,
+            inputs,
             outputs: spec.outputs.clone(),
+            test_ids,
+            own,
+            problems,
         });
     }
     Ok((out, spec))
 }
 
-/// Evaluates Saltelli rows `rows` of a study; `done` counts evaluations.
+/// Evaluates rows `rows` of a study's Sobol designs (replicate after replicate); `done` counts evaluations.
 pub fn sobol_rows(
     study: &Study,
     spec: &SensitivitySpec,
     rows: std::ops::Range<usize>,
     done: &AtomicUsize,
 ) -> Vec<Vec<f64>> {
-    let k = study.ranges.len();
-    let seed = spec.seed as u32;
+    let k = study.inputs.len();
+    let bootstrap = spec.interval == SobolInterval::Bootstrap;
     rows.into_par_iter()
         .map(|r| {
-            let u = sobol::saltelli_point(r, spec.samples, k, seed);
+            let u = sobol::design_point(r, spec.samples, k, spec.seed, bootstrap);
             let y = study.eval(&study.at_unit(&u));
             done.fetch_add(1, Ordering::Relaxed);
             y
         })
         .collect()
+}
+
+/// The relative steps of the two elasticities and the tolerance within which they
+/// must agree for the output to count as smooth in the input: |e₁ − e₂| ≤
+/// SMOOTH_ABS + SMOOTH_REL · max(|e₁|, |e₂|). For a smooth output the two central
+/// differences differ by O(h₂²) — below 1e-3 relative for a power law of exponent
+/// up to 3 — so a larger difference means a step or kink (a cell changing between
+/// wet and dry) within ±h₂ of the base.
+pub const STEP_SMALL: f64 = 1e-3;
+pub const STEP_LARGE: f64 = 2e-2;
+pub const SMOOTH_ABS: f64 = 0.01;
+pub const SMOOTH_REL: f64 = 0.05;
+
+/// Whether elasticities e₁ (step h₁) and e₂ (step h₂) agree within the tolerance.
+pub fn is_smooth(e1: f64, e2: f64) -> bool {
+    (e1 - e2).abs() <= SMOOTH_ABS + SMOOTH_REL * e1.abs().max(e2.abs())
+}
+
+/// Local and end-to-end effect of one input on one output, others at base.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalEffect {
+    /// ∂ln y/∂ln θ by central differences with h = STEP_SMALL and STEP_LARGE
+    /// (None where the output is 0 at the base or the input 0 in every test)
+    pub elasticity: Option<f64>,
+    pub elasticity_large: Option<f64>,
+    /// The two elasticities agree within the tolerance (None without them)
+    pub smooth: Option<bool>,
+    /// y at the top of the range − y at the bottom
+    pub range_change: f64,
+    /// The average elasticity over the range: (Δy/y₀)/(Δθ/θ₀), θ₀ the base value
+    /// (for an absolute range, only where every test has the same value)
+    pub range_elasticity: Option<f64>,
 }
 
 /// Everything computed for one tire.
@@ -205,9 +344,9 @@ pub struct StudyResult {
     pub sobol: Vec<sobol::SobolIndices>,
     /// Per output: (μ*, σ, μ) per input
     pub morris: Vec<Vec<(f64, f64, f64)>>,
-    /// Per output: elasticity per input (None where the output is 0 at the base)
-    pub elasticities: Vec<Vec<Option<f64>>>,
-    /// Per input: (values, outputs at each value)
+    /// Per output: local and end-to-end effect per input
+    pub local: Vec<Vec<LocalEffect>>,
+    /// Per input: (coordinates, outputs at each)
     pub curves: Vec<(Vec<f64>, Vec<Vec<f64>>)>,
     pub base_outputs: Vec<f64>,
     pub runs: usize,
@@ -216,12 +355,19 @@ pub struct StudyResult {
 /// The analysis from the Sobol outputs `y_rows` (all rows, in order) plus Morris,
 /// elasticities and curves computed here.
 pub fn analyse(study: &Study, spec: &SensitivitySpec, y_rows: &[Vec<f64>]) -> StudyResult {
-    let k = study.ranges.len();
+    let k = study.inputs.len();
     let n_out = study.outputs.len();
     let sob: Vec<sobol::SobolIndices> = (0..n_out)
         .map(|o| {
             let y: Vec<f64> = y_rows.iter().map(|r| r[o]).collect();
-            sobol::indices(&y, spec.samples, k, spec.bootstrap, spec.seed ^ 0xB007)
+            match spec.interval {
+                SobolInterval::Replicates => {
+                    sobol::indices_replicates(&y, spec.samples, k, spec.replicates)
+                }
+                SobolInterval::Bootstrap => {
+                    sobol::indices(&y, spec.samples, k, spec.bootstrap, spec.seed ^ 0xB007)
+                }
+            }
         })
         .collect();
     let traj = morris::trajectories(
@@ -238,32 +384,35 @@ pub fn analyse(study: &Study, spec: &SensitivitySpec, y_rows: &[Vec<f64>]) -> St
     let morris = (0..n_out)
         .map(|o| morris::effects(k, &traj, &ym.iter().map(|r| r[o]).collect::<Vec<_>>()))
         .collect();
-    let base: Vec<f64> = study.ranges.iter().map(|r| r.4).collect();
+    let base = study.base();
     let y0 = study.eval(&base);
-    let h = 1e-3;
-    let mut elasticities = vec![vec![None; k]; n_out];
-    for j in 0..k {
-        let (mut up, mut dn) = (base.clone(), base.clone());
-        up[j] *= 1.0 + h;
-        dn[j] *= 1.0 - h;
-        let (yu, yd) = (study.eval(&up), study.eval(&dn));
-        for o in 0..n_out {
-            if y0[o] != 0.0 && base[j] != 0.0 {
-                elasticities[o][j] = Some((yu[o] - yd[o]) / (2.0 * h * y0[o]));
-            }
-        }
-    }
-    let curves = (0..k)
+    // Elasticities: every test's own value scaled by 1 ± h.
+    let elasticities = |h: f64| -> Vec<Vec<f64>> {
+        (0..k)
+            .into_par_iter()
+            .map(|j| {
+                let (mut up, mut dn) = (base.clone(), base.clone());
+                up[j] = Setting::Scale(1.0 + h);
+                dn[j] = Setting::Scale(1.0 - h);
+                let (yu, yd) = (study.eval(&up), study.eval(&dn));
+                (0..n_out)
+                    .map(|o| (yu[o] - yd[o]) / (2.0 * h * y0[o]))
+                    .collect()
+            })
+            .collect()
+    };
+    let (e_small, e_large) = (elasticities(STEP_SMALL), elasticities(STEP_LARGE));
+    let curves: Vec<(Vec<f64>, Vec<Vec<f64>>)> = (0..k)
         .map(|j| {
-            let (_, lo, hi, log, _) = study.ranges[j];
+            let inp = study.inputs[j];
             let m = spec.curve_points;
             let xs: Vec<f64> = (0..m)
                 .map(|i| {
                     let t = i as f64 / (m - 1) as f64;
-                    if log {
-                        (lo.ln() + t * (hi.ln() - lo.ln())).exp()
+                    if inp.log {
+                        (inp.lo.ln() + t * (inp.hi.ln() - inp.lo.ln())).exp()
                     } else {
-                        lo + t * (hi - lo)
+                        inp.lo + t * (inp.hi - inp.lo)
                     }
                 })
                 .collect();
@@ -271,20 +420,85 @@ pub fn analyse(study: &Study, spec: &SensitivitySpec, y_rows: &[Vec<f64>]) -> St
                 .par_iter()
                 .map(|&x| {
                     let mut th = base.clone();
-                    th[j] = x;
+                    th[j] = study.setting(j, x);
                     study.eval(&th)
                 })
                 .collect();
             (xs, ys)
         })
         .collect();
+    let local = (0..n_out)
+        .map(|o| {
+            (0..k)
+                .map(|j| {
+                    let inp = study.inputs[j];
+                    let (own_lo, own_hi) = study.own_range(j);
+                    let defined = y0[o] != 0.0 && (own_lo != 0.0 || own_hi != 0.0);
+                    let (e1, e2) = if defined {
+                        (Some(e_small[j][o]), Some(e_large[j][o]))
+                    } else {
+                        (None, None)
+                    };
+                    let ys = &curves[j].1;
+                    let range_change = ys[ys.len() - 1][o] - ys[0][o];
+                    // Δθ/θ₀: the factor's span, or the span over the tests' common value.
+                    let rel_span = if inp.relative {
+                        Some(inp.hi - inp.lo)
+                    } else if own_lo == own_hi && own_lo != 0.0 {
+                        Some((inp.hi - inp.lo) / own_lo)
+                    } else {
+                        None
+                    };
+                    LocalEffect {
+                        elasticity: e1,
+                        elasticity_large: e2,
+                        smooth: e1.zip(e2).map(|(a, b)| is_smooth(a, b)),
+                        range_change,
+                        range_elasticity: rel_span
+                            .filter(|_| y0[o] != 0.0)
+                            .map(|d| range_change / y0[o] / d),
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let curve_runs: usize = curves.iter().map(|c| c.0.len()).sum();
     StudyResult {
         tire: study.tire.clone(),
         sobol: sob,
         morris,
-        elasticities,
+        local,
         curves,
         base_outputs: y0,
-        runs: y_rows.len() + ym.len() + 2 * k + 1,
+        runs: y_rows.len() + ym.len() + 4 * k + 1 + curve_runs,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn elasticity(f: impl Fn(f64) -> f64, h: f64) -> f64 {
+        (f(1.0 + h) - f(1.0 - h)) / (2.0 * h * f(1.0))
+    }
+
+    #[test]
+    fn smooth_outputs_pass_and_steps_are_flagged() {
+        // y = θ^a: e(h) = a + O(h²) at both steps (a = 3: e(h) = 3 + h² exactly).
+        for a in [-3.0, -1.0, -0.2, 0.5, 2.0, 3.0] {
+            let f = |t: f64| t.powf(a);
+            let (e1, e2) = (elasticity(f, STEP_SMALL), elasticity(f, STEP_LARGE));
+            assert!(is_smooth(e1, e2), "a = {a}: {e1} {e2}");
+        }
+        // A smooth decline with a 1 % step up at θ = 1.01 θ₀ (cells turning wet, as
+        // μ_total against c_p): h₁ sees only the decline (−0.2), h₂ the step
+        // ((−0.2·0.04 + 0.01)/0.04 ≈ +0.05).
+        let f = |t: f64| t.powf(-0.2) + if t > 1.01 { 0.01 } else { 0.0 };
+        let (e1, e2) = (elasticity(f, STEP_SMALL), elasticity(f, STEP_LARGE));
+        assert!(
+            (e1 + 0.2).abs() < 1e-3 && (e2 - 0.05).abs() < 2e-3,
+            "{e1} {e2}"
+        );
+        assert!(!is_smooth(e1, e2));
     }
 }

@@ -172,11 +172,14 @@ impl Count {
 
 /// The counts of an experiment and their spans. The upper ends are far above any
 /// useful study (they bound memory and time, not the science): a Sobol design of
-/// 2²⁰ base samples, 10⁴ fit starts, 10⁵ bootstrap resamples, 10⁵ Morris
+/// 2¹⁶ base samples (the sequence's length) in up to 10⁴ replicates, 10⁴ fit starts, 10⁵ bootstrap resamples, 10⁵ Morris
 /// trajectories on up to 1000 levels, 10⁵ points per curve.
 pub mod counts {
     use super::Count;
-    pub const SAMPLES: Count = Count::new("sensitivity.samples", 2, 1 << 20);
+    /// At most 2¹⁶: the length of the scrambled Sobol sequence (crate `sobol_burley`)
+    pub const SAMPLES: Count = Count::new("sensitivity.samples", 2, 1 << 16);
+    /// At least 2 designs: one gives no spread across replicates
+    pub const REPLICATES: Count = Count::new("sensitivity.replicates", 2, 10_000);
     /// At least 2 resamples: one gives no spread, and so NaN intervals
     pub const BOOTSTRAP: Count = Count::new("sensitivity.bootstrap", 2, 100_000);
     pub const MORRIS_TRAJECTORIES: Count =
