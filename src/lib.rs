@@ -11,6 +11,7 @@
 
 pub mod calibrate;
 pub mod cli;
+pub mod compare;
 pub mod io;
 pub mod model;
 pub mod posterior;

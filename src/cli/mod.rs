@@ -1,6 +1,7 @@
 //! The command line: parse, call the library, map errors to exit codes
 //! (0 done, 1 a failure it explains, 2 bad usage — docs/formats.md).
 
+pub mod compare;
 pub mod fit;
 pub mod paper_table2;
 pub mod progress;
@@ -40,6 +41,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Fit experiments on one campaign and score them per tire (AIC, AICc, BIC, cross-validation).
+    Compare(compare::CompareArgs),
     /// Calibrate f, d, ∇z, l (or any inputs) per tire and write the report folder.
     Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
@@ -62,6 +65,7 @@ pub enum Command {
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Compare(args) => compare::run(&args),
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
         Command::Report(args) => report::run(&args),

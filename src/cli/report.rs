@@ -6,7 +6,8 @@
 //! fits are made first, since a sensitivity study may hold a fit's `params.toml`.
 //! A report is rebuilt when its `inputs-KIND.json` (hashes of the experiment, campaign,
 //! maps, compounds, fixed parameters and the program version) differs from the
-//! current inputs, or with `--force`.
+//! current inputs, or with `--force`. Then each comparison of
+//! `DIR/comparisons/*.toml` (see `atiim compare`), rebuilt the same way.
 
 use super::fit::FitArgs;
 use super::sensitivity::SensitivityArgs;
@@ -155,6 +156,17 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             });
         }
     }
+    // Comparisons (comparisons/*.toml, docs/formats.md), after the fits.
+    for c in super::compare::report_pass(&a.root, a.force) {
+        ok &= c.ok;
+        entries.push(Entry {
+            experiment: c.name,
+            kind: "compare",
+            dir: c.dir,
+            status: c.status,
+            done: c.done,
+        });
+    }
     let reports = a.root.join("reports");
     if write_index(&reports, &entries)? {
         eprintln!("report: wrote {}", reports.join("index.html").display());
@@ -295,15 +307,15 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>atiim reports</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top}img{width:360px;border:1px solid #eee;margin:4px}section{margin-top:2em}</style></head><body>\n<h1>atiim reports</h1>\n<p>Made by <code>atiim report</code>; each report is rebuilt when its inputs change.</p>\n<table><tr><th>experiment</th><th>kind</th><th>status</th><th>identified inputs</th><th>report</th></tr>\n",
     );
     for e in entries {
-        let main = if e.kind == "fit" {
-            "report.md"
-        } else {
-            "summary.md"
+        let main = match e.kind {
+            "fit" => "report.md",
+            "compare" => "compare.md",
+            _ => "summary.md",
         };
         let link = rel(reports, &e.dir.join(main));
         // A failed report's folder holds nothing of this experiment's to show.
         let failed = e.status.starts_with("failed");
-        let (main, link) = if e.kind == "experiment" {
+        let (main, link) = if e.kind == "experiment" || e.dir.as_os_str().is_empty() {
             ("", String::new())
         } else {
             (main, link)
@@ -311,6 +323,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         // The HTML index links a fit's report.html (pictures in a browser) where it exists.
         let html_main = if e.kind == "fit" && e.dir.join("report.html").is_file() {
             "report.html"
+        } else if e.kind == "compare" && e.dir.join("compare.html").is_file() {
+            "compare.html"
         } else {
             main
         };
@@ -324,6 +338,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
                 .into_iter()
                 .map(|(t, s, ps)| format!("{t} ({s}): {}", ps.join(", ")))
                 .collect()
+        } else if e.kind == "compare" && !failed {
+            super::compare::index_summary(&e.dir)
         } else {
             Vec::new()
         };

@@ -16,7 +16,7 @@ use serde_json::{json, Map, Value};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
-fn hash_file(path: &Path) -> Result<String, IoError> {
+pub fn hash_file(path: &Path) -> Result<String, IoError> {
     let bytes = crate::io::read_bytes(path)?;
     let mut h = Sha256::new();
     h.update((bytes.len() as u64).to_le_bytes());

@@ -1,0 +1,277 @@
+//! `atiim compare A.toml B.toml … [--out DIR]`: fits experiments on one campaign
+//! and scores them per tire (χ², reduced χ², AIC, AICc, BIC, leave-one-condition-out
+//! cross-validation); writes compare.json, compare.md, compare.html and a panel grid
+//! per tire. Exit 0 when written, 1 on bad input (the message names the file).
+
+use super::CliError;
+use crate::compare::{compare, n_refits, CompareError, Progress};
+use crate::io::experiment::{self, Experiment};
+use crate::report::compare::write_compare_report;
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Two or more experiment files on one campaign
+    #[arg(required = true)]
+    pub experiments: Vec<PathBuf>,
+    /// Report folder (default: `compare-<name>-vs-<name>…` beside the first
+    /// experiment's `out`)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl From<CompareError> for CliError {
+    fn from(e: CompareError) -> Self {
+        match e {
+            CompareError::Calibration(e) => e.into(),
+            CompareError::Io(e) => CliError::Io(e),
+            CompareError::Refused(m) => CliError::Input(m),
+        }
+    }
+}
+
+/// The default report folder of these experiments.
+pub fn default_out(exps: &[Experiment]) -> PathBuf {
+    let names: Vec<&str> = exps.iter().map(|e| e.name.as_str()).collect();
+    let base = exps
+        .first()
+        .and_then(|e| e.out.parent())
+        .unwrap_or(Path::new("."));
+    base.join(format!("compare-{}", names.join("-vs-")))
+}
+
+pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
+    let exps: Vec<Experiment> = a
+        .experiments
+        .iter()
+        .map(|f| experiment::read(f))
+        .collect::<Result<_, _>>()?;
+    let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
+    for e in &exps {
+        let held: Vec<String> = [Some(&e.file), e.fixed.as_ref()]
+            .into_iter()
+            .flatten()
+            .chain(&e.campaigns)
+            .filter(|input| crate::io::is_inside(input, &out))
+            .map(|input| input.display().to_string())
+            .collect();
+        if !held.is_empty() {
+            return Err(CliError::Input(format!(
+                "{}: the comparison's folder {} holds its input(s) {}: choose a folder of its own",
+                e.file.display(),
+                out.display(),
+                held.join(", ")
+            )));
+        }
+    }
+    let started = std::time::Instant::now();
+    let bar = super::progress::Progress::new("compare", n_refits(&exps));
+    let stage = |m: &str| bar.stage(m);
+    let tick = || bar.inc();
+    let result = compare(
+        &exps,
+        &Progress {
+            stage: &stage,
+            tick: &tick,
+        },
+    );
+    bar.finish();
+    let cmp = result?;
+    for w in &cmp.warnings {
+        eprintln!("warning: {}", w.strip_prefix("warning: ").unwrap_or(w));
+    }
+    let written = write_compare_report(&cmp, &out)?;
+    eprintln!(
+        "compare: {} experiments, {} tire(s) in {:.1} s on {} thread(s); wrote {} files to {}",
+        cmp.experiments.len(),
+        cmp.tires.len(),
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads(),
+        written.len(),
+        out.display()
+    );
+    let label = |k: &str| match k {
+        "reduced_chi2" => "χ²_red",
+        "aic" => "AIC",
+        "aicc" => "AICc",
+        "bic" => "BIC",
+        _ => "CV",
+    };
+    let show = |best: Vec<(&str, Option<usize>)>| {
+        best.iter()
+            .map(|(k, i)| {
+                format!(
+                    "{} {}",
+                    label(k),
+                    i.map_or("—", |i| cmp.experiments[i].name.as_str())
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (k, t) in cmp.tires.iter().enumerate() {
+        println!("tire {t}: first by {}", show(cmp.best_on_tire(k)));
+        for e in &cmp.experiments {
+            let s = &e.scores[k];
+            let c = s.criteria.as_ref();
+            println!(
+                "  {:<24} χ² = {:<12} AICc = {:<12} BIC = {:<12} CV RMS = {}",
+                e.name,
+                c.map_or("—".into(), |c| format!("{:.4}", c.chi2)),
+                c.and_then(|c| c.aicc)
+                    .map_or("—".into(), |v| format!("{v:.4}")),
+                c.map_or("—".into(), |c| format!("{:.4}", c.bic)),
+                s.cv.rms.map_or("—".into(), |v| format!("{v:.4}"))
+            );
+        }
+    }
+    if cmp.experiments.iter().any(|e| e.joint.is_some()) {
+        println!("joint: first by {}", show(cmp.best_joint()));
+    }
+    Ok(true)
+}
+
+/// One comparison `atiim report` made or found current.
+pub(crate) struct Reported {
+    pub name: String,
+    pub dir: PathBuf,
+    /// For the index
+    pub status: String,
+    /// What this run did
+    pub done: String,
+    pub ok: bool,
+}
+
+/// The comparisons of `root/comparisons/*.toml` (none without that folder), each
+/// rebuilt when its inputs changed: the comparison file, and every compared
+/// experiment's file, campaigns, maps, compounds and fixed parameters, recorded in
+/// `inputs-compare.json` of its folder.
+pub(crate) fn report_pass(root: &Path, force: bool) -> Vec<Reported> {
+    let dir = root.join("comparisons");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let stem = f
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let spec = match crate::compare::spec::read(f) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("report {}: {e}", f.display());
+                    return failed(stem, PathBuf::new(), &e.to_string());
+                }
+            };
+            match rebuild(&spec, force) {
+                Ok(rebuilt) => Reported {
+                    name: spec.name,
+                    dir: spec.out,
+                    status: "up to date".into(),
+                    done: if rebuilt { "rebuilt" } else { "up to date" }.into(),
+                    ok: true,
+                },
+                Err(e) => {
+                    eprintln!("report {}: compare: {e}", spec.name);
+                    failed(spec.name, spec.out, &e.to_string())
+                }
+            }
+        })
+        .collect()
+}
+
+fn failed(name: String, dir: PathBuf, why: &str) -> Reported {
+    Reported {
+        name,
+        dir,
+        status: format!("failed: {why}"),
+        done: "failed".into(),
+        ok: false,
+    }
+}
+
+/// Rebuilds one comparison if its inputs changed; true when it was rebuilt.
+fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<bool, CliError> {
+    use crate::report::provenance::{
+        campaigns_of, hash_file, invalidate, provenance, record, recorded, snapshot, stale_because,
+    };
+    let mut inputs = serde_json::Map::new();
+    inputs.insert(
+        spec.file.display().to_string(),
+        serde_json::Value::String(hash_file(&spec.file)?),
+    );
+    for f in &spec.experiments {
+        let e = experiment::read(f)?;
+        let camps = campaigns_of(&e).ok_or_else(|| {
+            CliError::Input(format!(
+                "a campaign of {} has errors (atiim validate {})",
+                f.display(),
+                f.display()
+            ))
+        })?;
+        if let Some(m) = provenance(&e, &camps, "compare")?["inputs"].as_object() {
+            inputs.extend(m.clone());
+        }
+    }
+    let now = serde_json::json!({
+        "kind": "compare",
+        "program": format!("atiim {}", env!("CARGO_PKG_VERSION")),
+        "inputs": inputs,
+    });
+    let dir = &spec.out;
+    let why = if force {
+        Some("--force".to_string())
+    } else {
+        stale_because(dir, recorded(dir, "compare").as_ref(), &now)
+    };
+    let Some(why) = why else {
+        eprintln!("report {}: compare: up to date", spec.name);
+        return Ok(false);
+    };
+    eprintln!(
+        "report {}: compare: {why}; rebuilding {}",
+        spec.name,
+        dir.display()
+    );
+    invalidate(dir, "compare")?;
+    let before = snapshot(dir);
+    run(&CompareArgs {
+        experiments: spec.experiments.clone(),
+        out: Some(dir.clone()),
+    })?;
+    record(dir, "compare", &now, true, &before)?;
+    Ok(true)
+}
+
+/// The index's summary of a comparison: per tire (and joint), what AICc and the
+/// cross-validation rank first.
+pub(crate) fn index_summary(dir: &Path) -> Vec<String> {
+    let Some(v) = std::fs::read_to_string(dir.join("compare.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return Vec::new();
+    };
+    let line = |who: &str, r: &serde_json::Value| {
+        let name = |k: &str| r[k].as_str().unwrap_or("—").to_string();
+        format!("{who}: AICc → {}, CV → {}", name("aicc"), name("cv_rms"))
+    };
+    let mut out: Vec<String> = v["ranked_first"]["tires"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(t, r)| line(&format!("tire {t}"), r))
+        .collect();
+    if v["ranked_first"]["joint"].is_object() {
+        out.push(line("joint", &v["ranked_first"]["joint"]));
+    }
+    out
+}

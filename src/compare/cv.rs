@@ -1,0 +1,351 @@
+//! Leave-one-condition-out cross-validation.
+//!
+//! A condition group is the tests of one speed × load × ice temperature (the values
+//! as the campaign gives them; the fit report's panels group the same way). For each
+//! group the fit is made again without it — the experiment's own starts, bounds,
+//! loss and solver settings, so no value learnt from the held-out group enters its
+//! refit — and predicts the held-out tests: their weighted errors
+//! e = (predicted − measured)/σ over every data row (forces and thermocouples). The
+//! error of the model is
+//!
+//! ```text
+//! cv_rms = sqrt( Σ_groups Σ_held-out rows e² / N )     N: all held-out rows
+//! ```
+//!
+//! so that each data row is predicted exactly once, by a fit that did not see it.
+//! The refits run in parallel (rayon); each is the deterministic multistart of the
+//! fit, so the numbers do not depend on the thread count.
+
+use crate::calibrate::lm::LmSettings;
+use crate::calibrate::multistart::{multistart, StartPlan};
+use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
+use crate::io::experiment::Experiment;
+use crate::resolve::PreparedTest;
+use rayon::prelude::*;
+
+/// One condition: (F_z N, speed m/s, ice temperature °C), exactly as the campaign
+/// states them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Group {
+    pub load: f64,
+    pub speed: f64,
+    pub ice_temp_c: f64,
+}
+
+impl Group {
+    pub fn of(t: &PreparedTest) -> Group {
+        Group {
+            load: t.load,
+            speed: t.op.speed,
+            ice_temp_c: t.ice_temp_c,
+        }
+    }
+
+    /// As the reports caption it: "4 kN, 0.06 m/s, ice −0.2 °C".
+    pub fn label(&self) -> String {
+        format!(
+            "{} kN, {} m/s, ice {} °C",
+            self.load / 1e3,
+            self.speed,
+            self.ice_temp_c
+        )
+    }
+
+    /// Sort key: speed, then load, then ice temperature.
+    fn order(&self, other: &Group) -> std::cmp::Ordering {
+        (self.speed, self.load, self.ice_temp_c)
+            .partial_cmp(&(other.speed, other.load, other.ice_temp_c))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    }
+}
+
+/// The groups of these tests, sorted by speed, load, ice temperature.
+pub fn groups<'a>(tests: impl IntoIterator<Item = &'a PreparedTest>) -> Vec<Group> {
+    let mut out: Vec<Group> = Vec::new();
+    for t in tests {
+        let g = Group::of(t);
+        if !out.contains(&g) {
+            out.push(g);
+        }
+    }
+    out.sort_by(|a, b| a.order(b));
+    out
+}
+
+/// One held-out group's prediction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Held {
+    pub group: Group,
+    /// Held-out data rows
+    pub n_rows: usize,
+    /// Σ e² over them (None when the refit failed)
+    pub sum_sq: Option<f64>,
+    /// Why there is no prediction
+    pub failure: Option<String>,
+    /// The refit's free inputs (SI): `d`, or `B.d` and `f` for a joint fit's own and
+    /// shared inputs
+    pub refit: Vec<(String, f64)>,
+}
+
+/// A cross-validation's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossValidation {
+    pub held: Vec<Held>,
+    /// sqrt(Σ e² / N); None when fewer than two groups or a refit failed
+    pub rms: Option<f64>,
+    /// Why there is no `rms`
+    pub note: Option<String>,
+}
+
+impl CrossValidation {
+    /// The RMS over every held-out row of `held`.
+    pub fn from_held(held: Vec<Held>) -> CrossValidation {
+        let mut note = None;
+        if held.len() < 2 {
+            note = Some(format!(
+                "{} condition group(s): nothing to hold out that leaves data of the same kind",
+                held.len()
+            ));
+        } else if let Some(h) = held.iter().find(|h| h.sum_sq.is_none()) {
+            note = Some(format!(
+                "the refit without {} has no prediction: {}",
+                h.group.label(),
+                h.failure.as_deref().unwrap_or("failed")
+            ));
+        }
+        let n: usize = held.iter().map(|h| h.n_rows).sum();
+        let rms = if note.is_none() && n > 0 {
+            let s: f64 = held.iter().filter_map(|h| h.sum_sq).sum();
+            Some((s / n as f64).sqrt())
+        } else {
+            None
+        };
+        CrossValidation { held, rms, note }
+    }
+
+    /// Rows predicted.
+    pub fn n_rows(&self) -> usize {
+        self.held.iter().map(|h| h.n_rows).sum()
+    }
+}
+
+/// A tire's problem restricted to some of its tests (the free inputs as they are).
+fn subset(p: &TireProblem, keep: impl Fn(&PreparedTest) -> bool) -> Result<TireProblem, String> {
+    let tests: Vec<PreparedTest> = p.tests.iter().filter(|t| keep(t)).cloned().collect();
+    TireProblem::new(tests, p.free.clone(), p.solver).map_err(|(id, e)| format!("test {id}: {e}"))
+}
+
+/// (rows, Σ e²) of a held-out group.
+type HeldError = (usize, f64);
+
+/// Σ e² over the data rows of `p` at z, and their count.
+fn held_error(p: &TireProblem, z: &[f64]) -> Result<HeldError, String> {
+    let mut r = vec![0.0; p.n_residuals()];
+    p.residuals(z, &mut r).map_err(|e| e.to_string())?;
+    let rows = &r[..p.n_data()];
+    let s: f64 = rows.iter().map(|e| e * e).sum();
+    if !s.is_finite() {
+        return Err("non-finite prediction".into());
+    }
+    Ok((rows.len(), s))
+}
+
+/// The experiment's multistart on `p` from the starts and within the bounds of its
+/// free inputs; the best internal vector, or why there is none.
+fn refit<R: Residuals>(
+    exp: &Experiment,
+    p: &R,
+    free: &crate::calibrate::problem::ParameterSet,
+    settings: &LmSettings,
+) -> Result<Vec<f64>, String> {
+    let (lower, upper) = free.bounds();
+    let (runs, best) = multistart(
+        p,
+        &free.start(),
+        &lower,
+        &upper,
+        StartPlan {
+            n: exp.fit.multistart,
+            seed: exp.fit.seed,
+        },
+        exp.fit.loss,
+        settings,
+    );
+    let run = &runs[best];
+    if !run.cost.is_finite() {
+        return Err(run
+            .status
+            .reason()
+            .unwrap_or("no start gave finite residuals")
+            .to_string());
+    }
+    Ok(run.z.clone())
+}
+
+/// The refit's free inputs in SI, named.
+fn named(
+    free: &crate::calibrate::problem::ParameterSet,
+    names: &[String],
+    z: &[f64],
+) -> Vec<(String, f64)> {
+    free.iter()
+        .zip(names)
+        .zip(z)
+        .map(|((f, n), &zk)| (n.clone(), f.transform.to_param(zk)))
+        .collect()
+}
+
+/// One tire fitted on its own: every group held out in turn. `tick` is called
+/// after each refit.
+pub fn tire(
+    exp: &Experiment,
+    problem: &TireProblem,
+    settings: &LmSettings,
+    tick: &(dyn Fn() + Sync),
+) -> CrossValidation {
+    let gs = groups(&problem.tests);
+    if gs.len() < 2 {
+        return CrossValidation::from_held(Vec::new());
+    }
+    let held = gs
+        .par_iter()
+        .map(|g| {
+            let names: Vec<String> = problem
+                .free
+                .iter()
+                .map(|f| f.param.name().to_string())
+                .collect();
+            let one = || -> Result<(HeldError, Vec<(String, f64)>), String> {
+                let train = subset(problem, |t| Group::of(t) != *g)?;
+                if train.n_data() < train.free.len() {
+                    return Err(format!(
+                        "{} data left for {} free inputs",
+                        train.n_data(),
+                        train.free.len()
+                    ));
+                }
+                let z = refit(exp, &train, &train.free, settings)?;
+                let e = held_error(&subset(problem, |t| Group::of(t) == *g)?, &z)?;
+                Ok((e, named(&problem.free, &names, &z)))
+            };
+            let out = one();
+            tick();
+            match out {
+                Ok((e, values)) => Held {
+                    refit: values,
+                    ..held_from(*g, problem, Ok(e))
+                },
+                Err(e) => held_from(*g, problem, Err(e)),
+            }
+        })
+        .collect();
+    CrossValidation::from_held(held)
+}
+
+fn held_from(group: Group, problem: &TireProblem, out: Result<(usize, f64), String>) -> Held {
+    match out {
+        Ok((n_rows, s)) => Held {
+            group,
+            n_rows,
+            sum_sq: Some(s),
+            failure: None,
+            refit: Vec::new(),
+        },
+        Err(e) => Held {
+            group,
+            n_rows: problem
+                .tests
+                .iter()
+                .filter(|t| Group::of(t) == group)
+                .map(|t| 1 + usize::from(t.dt_meas.is_some()))
+                .sum(),
+            sum_sq: None,
+            failure: Some(e),
+            refit: Vec::new(),
+        },
+    }
+}
+
+/// Tires fitted together (shared inputs): each group, over all tires at once, held
+/// out of the joint fit in turn. Returns the joint cross-validation and each tire's
+/// share of it (its own held-out rows).
+pub fn joint(
+    exp: &Experiment,
+    problems: &[TireProblem],
+    names: &[String],
+    settings: &LmSettings,
+    tick: &(dyn Fn() + Sync),
+) -> (CrossValidation, Vec<CrossValidation>) {
+    let gs = groups(problems.iter().flat_map(|p| p.tests.iter()));
+    if gs.len() < 2 {
+        let none = || CrossValidation::from_held(Vec::new());
+        return (none(), problems.iter().map(|_| none()).collect());
+    }
+    // Per group, per tire: its held-out rows (None: the tire has no test there).
+    let per_group: Vec<Vec<Option<Held>>> = gs
+        .par_iter()
+        .map(|g| {
+            let mut values = Vec::new();
+            let mut one = || -> Result<Vec<Option<(usize, f64)>>, String> {
+                let train: Vec<TireProblem> = problems
+                    .iter()
+                    .map(|p| subset(p, |t| Group::of(t) != *g))
+                    .collect::<Result<_, _>>()?;
+                let joint = JointProblem::new(train);
+                let z = refit(exp, &joint, &joint.free, settings)?;
+                values = named(&joint.free, names, &z);
+                problems
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| {
+                        let held = subset(p, |t| Group::of(t) == *g)?;
+                        if held.tests.is_empty() {
+                            return Ok(None);
+                        }
+                        held_error(&held, &joint.local(k, &z)).map(Some)
+                    })
+                    .collect()
+            };
+            let out = one();
+            tick();
+            let values = &values;
+            problems
+                .iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    if !p.tests.iter().any(|t| Group::of(t) == *g) {
+                        return None;
+                    }
+                    Some(match &out {
+                        Ok(v) => Held {
+                            refit: values.clone(),
+                            ..held_from(*g, p, v[k].ok_or_else(|| "no test".to_string()))
+                        },
+                        Err(e) => held_from(*g, p, Err(e.clone())),
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let tires = (0..problems.len())
+        .map(|k| {
+            CrossValidation::from_held(per_group.iter().filter_map(|hs| hs[k].clone()).collect())
+        })
+        .collect();
+    // The joint: one entry per group, its rows and Σ e² summed over the tires.
+    let held = gs
+        .iter()
+        .zip(&per_group)
+        .map(|(g, hs)| {
+            let hs: Vec<&Held> = hs.iter().flatten().collect();
+            Held {
+                group: *g,
+                n_rows: hs.iter().map(|h| h.n_rows).sum(),
+                sum_sq: hs.iter().map(|h| h.sum_sq).sum(),
+                failure: hs.iter().find_map(|h| h.failure.clone()),
+                refit: hs.first().map_or(Vec::new(), |h| h.refit.clone()),
+            }
+        })
+        .collect();
+    (CrossValidation::from_held(held), tires)
+}

@@ -1,0 +1,420 @@
+//! Which of several experiments on one campaign the data support: each experiment
+//! (a model variant, or another choice of free inputs) is fitted as `atiim fit`
+//! fits it, then scored per tire by χ², reduced χ², AIC, AICc, BIC ([`criteria`])
+//! and leave-one-condition-out cross-validation ([`cv`]); with shared inputs the
+//! joint fit is scored as a whole too. The outcome is a value ([`Comparison`]) the
+//! report layer writes out.
+
+pub mod criteria;
+pub mod cv;
+pub mod spec;
+
+use crate::calibrate::fit::{
+    build_problem, campaign_tires, fit_experiment, load_campaigns, ExperimentFit,
+};
+use crate::calibrate::problem::{JointProblem, TireProblem};
+use crate::calibrate::settings::lm_settings;
+use crate::calibrate::CalibrationError;
+use crate::io::experiment::{Experiment, Scope};
+use criteria::{lowest, Criteria, RANKED};
+use cv::CrossValidation;
+use std::path::PathBuf;
+
+/// What stops a comparison.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    #[error(transparent)]
+    Io(#[from] crate::io::IoError),
+    /// The experiments cannot be compared (the message names the files).
+    #[error("{0}")]
+    Refused(String),
+}
+
+/// One experiment's score on one tire (or on the joint fit).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Score {
+    /// None when the fit has no result
+    pub criteria: Option<Criteria>,
+    pub cv: CrossValidation,
+    /// The fit's status name ("converged", …)
+    pub status: String,
+}
+
+impl Score {
+    /// The ranked quantity of that name.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        match name {
+            "cv_rms" => self.cv.rms,
+            _ => self.criteria.as_ref().and_then(|c| c.get(name)),
+        }
+    }
+}
+
+/// One experiment in a comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compared {
+    pub file: PathBuf,
+    pub name: String,
+    /// The model variant and free inputs, in words
+    pub variant: String,
+    pub fit: ExperimentFit,
+    /// Per compared tire, in [`Comparison::tires`] order
+    pub scores: Vec<Score>,
+    /// The experiment as a whole (every tire's data): present when some compared
+    /// experiment shares inputs across tires
+    pub joint: Option<Score>,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    pub campaign: String,
+    pub tires: Vec<String>,
+    pub experiments: Vec<Compared>,
+    pub warnings: Vec<String>,
+}
+
+impl Comparison {
+    /// Per criterion of [`RANKED`], the index of the experiment it ranks first on
+    /// tire `k` (None: no experiment has that value).
+    pub fn best_on_tire(&self, k: usize) -> Vec<(&'static str, Option<usize>)> {
+        self.best_by(|c| Some(&c.scores[k]))
+    }
+
+    /// The same for the joint scores.
+    pub fn best_joint(&self) -> Vec<(&'static str, Option<usize>)> {
+        self.best_by(|c| c.joint.as_ref())
+    }
+
+    fn best_by(
+        &self,
+        score: impl Fn(&Compared) -> Option<&Score>,
+    ) -> Vec<(&'static str, Option<usize>)> {
+        RANKED
+            .iter()
+            .map(|&name| {
+                let vals: Vec<Option<f64>> = self
+                    .experiments
+                    .iter()
+                    .map(|c| score(c).and_then(|s| s.get(name)))
+                    .collect();
+                let n_free: Vec<usize> = self
+                    .experiments
+                    .iter()
+                    .map(|c| {
+                        score(c)
+                            .and_then(|s| s.criteria.map(|c| c.n_free))
+                            .unwrap_or(usize::MAX)
+                    })
+                    .collect();
+                (name, lowest(&vals, &n_free))
+            })
+            .collect()
+    }
+}
+
+/// The model variant of an experiment and its free inputs, in words.
+pub fn variant(exp: &Experiment) -> String {
+    let free: Vec<String> = exp
+        .parameters
+        .iter()
+        .filter(|p| p.vary)
+        .map(|p| {
+            if p.scope == Scope::Shared {
+                format!("{} (shared)", p.param.name())
+            } else {
+                p.param.name().to_string()
+            }
+        })
+        .collect();
+    format!(
+        "film = {}, mu_s = {}, beta = {}; free: {}",
+        exp.film.name(),
+        exp.mu_s,
+        exp.beta,
+        free.join(", ")
+    )
+}
+
+/// Checks that the experiments can be compared: two or more, distinct names, the
+/// same campaigns. Returns the tires every one of them fits.
+fn check(exps: &[Experiment]) -> Result<(Vec<String>, Vec<String>), CompareError> {
+    let Some(first) = exps.first() else {
+        return Err(CompareError::Refused(
+            "compare needs two or more experiments".into(),
+        ));
+    };
+    if exps.len() < 2 {
+        return Err(CompareError::Refused(format!(
+            "{}: compare needs two or more experiments on one campaign; only this one was given",
+            first.file.display()
+        )));
+    }
+    let campaigns = |e: &Experiment| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = e
+            .campaigns
+            .iter()
+            .map(|c| crate::io::comparable_path(c))
+            .collect();
+        v.sort();
+        v
+    };
+    let shown = |e: &Experiment| {
+        e.campaigns
+            .iter()
+            .map(|c| c.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" + ")
+    };
+    for (i, e) in exps.iter().enumerate().skip(1) {
+        if campaigns(e) != campaigns(first) {
+            return Err(CompareError::Refused(format!(
+                "{} fits campaign {}, but {} fits campaign {}: compare scores experiments on one campaign (the same data)",
+                e.file.display(),
+                shown(e),
+                first.file.display(),
+                shown(first)
+            )));
+        }
+        if let Some(other) = exps[..i].iter().find(|o| o.name == e.name) {
+            return Err(CompareError::Refused(format!(
+                "{}: name = \"{}\" is also the name of {}: a comparison keys its results by experiment name",
+                e.file.display(),
+                e.name,
+                other.file.display()
+            )));
+        }
+    }
+    let camps = load_campaigns(first)?;
+    let all = campaign_tires(&camps);
+    let tires_of = |e: &Experiment| e.tires.clone().unwrap_or_else(|| all.clone());
+    let mut warnings = Vec::new();
+    let mut common = tires_of(first);
+    for e in &exps[1..] {
+        let t = tires_of(e);
+        common.retain(|x| t.contains(x));
+    }
+    for e in exps {
+        let left: Vec<String> = tires_of(e)
+            .into_iter()
+            .filter(|t| !common.contains(t))
+            .collect();
+        if !left.is_empty() {
+            warnings.push(format!(
+                "{}: tire(s) {} not in every compared experiment: left out of the comparison",
+                e.file.display(),
+                left.join(", ")
+            ));
+        }
+    }
+    if common.is_empty() {
+        return Err(CompareError::Refused(format!(
+            "{}: no tire is fitted by every compared experiment",
+            exps.iter()
+                .map(|e| e.file.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    Ok((common, warnings))
+}
+
+/// Hears progress: (stage message) and one tick per finished refit.
+pub struct Progress<'a> {
+    pub stage: &'a (dyn Fn(&str) + Sync),
+    pub tick: &'a (dyn Fn() + Sync),
+}
+
+/// How many refits the cross-validation of these experiments makes (for a
+/// progress total): one per condition group per tire, or per group of a joint fit.
+pub fn n_refits(exps: &[Experiment]) -> u64 {
+    let Ok(camps) = exps.first().map_or(Ok(Vec::new()), load_campaigns) else {
+        return 0;
+    };
+    let tests = camps.iter().flat_map(|c| c.tests.iter());
+    let groups = |tire: Option<&str>| {
+        let mut gs: Vec<(u64, u64, u64)> = Vec::new();
+        for t in tests.clone().filter(|t| tire.is_none_or(|x| t.tire == x)) {
+            let g = (t.load.to_bits(), t.speed.to_bits(), t.ice_temp_c.to_bits());
+            if !gs.contains(&g) {
+                gs.push(g);
+            }
+        }
+        gs.len() as u64
+    };
+    let all = campaign_tires(&camps);
+    exps.iter()
+        .map(|e| {
+            if shares(e) {
+                groups(None)
+            } else {
+                let tires = e.tires.clone().unwrap_or_else(|| all.clone());
+                tires.iter().map(|t| groups(Some(t))).sum()
+            }
+        })
+        .sum()
+}
+
+fn shares(e: &Experiment) -> bool {
+    e.parameters
+        .iter()
+        .any(|p| p.vary && p.scope == Scope::Shared)
+}
+
+/// Fits and scores every experiment on the tires they all fit.
+pub fn compare(exps: &[Experiment], progress: &Progress) -> Result<Comparison, CompareError> {
+    let (tires, mut warnings) = check(exps)?;
+    let any_joint = exps.iter().any(shares);
+    let mut out = Vec::new();
+    for e in exps {
+        (progress.stage)(&format!("fit {}", e.name));
+        let fit = fit_experiment(e, &|tire, stage| {
+            (progress.stage)(&format!("fit {}: tire {tire}: {stage}", e.name))
+        })?;
+        warnings.extend(fit.campaign_warnings.iter().cloned());
+        (progress.stage)(&format!("cross-validation of {}", e.name));
+        out.push(score(e, fit, &tires, any_joint, progress)?);
+    }
+    // Criteria compare fits of the same data only.
+    for (k, t) in tires.iter().enumerate() {
+        let n: Vec<(usize, &str)> = out
+            .iter()
+            .filter_map(|c| Some((c.scores[k].criteria?.n_data, c.name.as_str())))
+            .collect();
+        if let Some(&(n0, e0)) = n.first() {
+            if let Some(&(n1, e1)) = n.iter().find(|(m, _)| *m != n0) {
+                return Err(CompareError::Refused(format!(
+                    "tire {t}: experiment {e0} fits {n0} data rows, {e1} fits {n1}: the criteria compare fits of the same data"
+                )));
+            }
+        }
+    }
+    warnings.sort();
+    warnings.dedup();
+    Ok(Comparison {
+        campaign: out[0].fit.campaign.clone(),
+        tires,
+        experiments: out,
+        warnings,
+    })
+}
+
+/// The tire problems of an experiment, as its fit builds them.
+fn problems(exp: &Experiment, tires: &[String]) -> Result<Vec<TireProblem>, CompareError> {
+    let camps = load_campaigns(exp)?;
+    let fixed = exp.fixed_sets()?;
+    tires
+        .iter()
+        .map(|t| Ok(build_problem(exp, &camps, t, fixed.get(t), &exp.film)?.problem))
+        .collect()
+}
+
+fn score(
+    exp: &Experiment,
+    fit: ExperimentFit,
+    tires: &[String],
+    any_joint: bool,
+    progress: &Progress,
+) -> Result<Compared, CompareError> {
+    // Every tire the experiment fits (a joint fit needs them all), then the compared ones.
+    let own: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
+    let problems = problems(exp, &own)?;
+    let criteria_of = |k: usize| {
+        fit.tires[k]
+            .uncertainty
+            .as_ref()
+            .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2))
+    };
+    let status_of = |k: usize| fit.tires[k].status.name().to_string();
+    let (own_cv, joint) = if shares(exp) {
+        let free = JointProblem::new(problems.clone()).free;
+        let settings = lm_settings(exp, &free.0)?;
+        let sh = fit.shared.as_ref();
+        let names = sh.map_or(Vec::new(), |s| s.names.clone());
+        let (joint_cv, per_tire) = cv::joint(exp, &problems, &names, &settings, progress.tick);
+        let joint = Score {
+            criteria: sh
+                .and_then(|s| s.uncertainty.as_ref())
+                .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2)),
+            cv: joint_cv,
+            status: sh.map_or("failed".into(), |s| s.status.name().to_string()),
+        };
+        (per_tire, Some(joint))
+    } else {
+        let mut settings = Vec::new();
+        for p in &problems {
+            settings.push(lm_settings(exp, &p.free.0)?);
+        }
+        use rayon::prelude::*;
+        let cvs: Vec<CrossValidation> = problems
+            .par_iter()
+            .zip(&settings)
+            .map(|(p, s)| cv::tire(exp, p, s, progress.tick))
+            .collect();
+        (cvs, None)
+    };
+    let joint = joint.or_else(|| any_joint.then(|| independent_joint(&fit, &own_cv, &criteria_of)));
+    let scores = tires
+        .iter()
+        .map(|t| {
+            let k = own
+                .iter()
+                .position(|o| o == t)
+                .expect("a compared tire is fitted");
+            Score {
+                criteria: criteria_of(k),
+                cv: own_cv[k].clone(),
+                status: status_of(k),
+            }
+        })
+        .collect();
+    Ok(Compared {
+        file: exp.file.clone(),
+        name: exp.name.clone(),
+        variant: variant(exp),
+        fit,
+        scores,
+        joint,
+    })
+}
+
+/// Tires fitted separately, taken together: n, k and χ² add, and the held-out
+/// rows of all tires pool into one RMS (holding a group out of every tire at once
+/// refits each tire as its own cross-validation did).
+fn independent_joint(
+    fit: &ExperimentFit,
+    cvs: &[CrossValidation],
+    criteria_of: &dyn Fn(usize) -> Option<Criteria>,
+) -> Score {
+    let criteria = (0..fit.tires.len())
+        .map(criteria_of)
+        .try_fold(None::<Criteria>, |acc, c| {
+            let c = c?;
+            Some(Some(acc.map_or(c, |a| a.add(&c))))
+        })
+        .flatten();
+    let held: Vec<cv::Held> = cvs.iter().flat_map(|c| c.held.iter().cloned()).collect();
+    let mut cv = CrossValidation::from_held(held);
+    if let Some(n) = cvs.iter().find_map(|c| c.note.clone()) {
+        cv.rms = None;
+        cv.note = Some(n);
+    }
+    let mut statuses: Vec<&str> = fit.tires.iter().map(|t| t.status.name()).collect();
+    statuses.dedup();
+    let status = if statuses.len() == 1 {
+        format!("{} (each tire)", statuses[0])
+    } else {
+        fit.tires
+            .iter()
+            .map(|t| format!("{}: {}", t.tire, t.status.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    Score {
+        criteria,
+        cv,
+        status,
+    }
+}

@@ -1,0 +1,597 @@
+//! A comparison's report folder: `compare.json`, `compare.md`, `compare.html` and,
+//! per tire, `compare_<tire>.svg` (one panel per condition group: the measured
+//! |F_x|/F_z ± σ/F_z and every experiment's prediction over slip). Every file goes
+//! through a temporary file and a rename.
+
+use super::fit::sig;
+use crate::calibrate::fit::{ResidualRow, TireFit};
+use crate::compare::{Compared, Comparison, Score};
+use crate::io::atomic::write_atomic;
+use crate::io::IoError;
+use plotters::prelude::*;
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// How each criterion is computed, as compare.json and compare.md state it.
+pub const FORMULAS: &str = "Gaussian likelihood with the measurement σ known, constants dropped: -2 ln L = χ² = Σ ((predicted − measured)/σ)² over the n data rows (forces and thermocouples; prior rows excluded); k free inputs; AIC = χ² + 2k; AICc = AIC + 2k(k+1)/(n−k−1) (n > k+1); BIC = χ² + k ln n; reduced χ² = χ²/(n−k); cv_rms = sqrt(Σ e²/N) over every row of every held-out speed × load × ice-temperature group, e the weighted prediction error of the refit without that group. Lower is better for every criterion; values within 1e-9 (relative) of the lowest tie, and a tie goes to fewer free inputs.";
+
+fn num(v: Option<f64>) -> Value {
+    v.filter(|x| x.is_finite())
+        .map_or(Value::Null, |x| json!(x))
+}
+
+fn score_json(s: &Score) -> Value {
+    let c = s.criteria.as_ref();
+    let held: Vec<Value> = s
+        .cv
+        .held
+        .iter()
+        .map(|h| {
+            json!({
+                "group": h.group.label(),
+                "load_N": h.group.load,
+                "speed_mps": h.group.speed,
+                "ice_temp_C": h.group.ice_temp_c,
+                "n_rows": h.n_rows,
+                "sum_sq": num(h.sum_sq),
+                "failure": h.failure,
+                "refit": h.refit.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
+            })
+        })
+        .collect();
+    json!({
+        "status": s.status,
+        "n_data": c.map(|c| c.n_data),
+        "n_free": c.map(|c| c.n_free),
+        "chi2": num(c.map(|c| c.chi2)),
+        "reduced_chi2": num(c.and_then(|c| c.reduced_chi2)),
+        "aic": num(c.map(|c| c.aic)),
+        "aicc": num(c.and_then(|c| c.aicc)),
+        "bic": num(c.map(|c| c.bic)),
+        "cv_rms": num(s.cv.rms),
+        "cv_rows": s.cv.n_rows(),
+        "cv_note": s.cv.note,
+        "cv_held_out": held,
+    })
+}
+
+fn params_json(tf: &TireFit) -> Value {
+    let m: Map<String, Value> = tf
+        .rows
+        .iter()
+        .map(|r| {
+            (
+                r.name().to_string(),
+                json!({
+                    "value": r.value,
+                    "stderr": r.stderr,
+                    "vary": r.vary,
+                    "unit": r.unit(),
+                    "identifiability": r.identifiability.name(),
+                    "truth": r.truth,
+                }),
+            )
+        })
+        .collect();
+    Value::Object(m)
+}
+
+fn firsts(c: &Comparison, best: &[(&str, Option<usize>)]) -> Value {
+    let m: Map<String, Value> = best
+        .iter()
+        .map(|(k, i)| {
+            (
+                k.to_string(),
+                i.map_or(Value::Null, |i| json!(c.experiments[i].name)),
+            )
+        })
+        .collect();
+    Value::Object(m)
+}
+
+fn tire_fit<'a>(e: &'a Compared, tire: &str) -> Option<&'a TireFit> {
+    e.fit.tires.iter().find(|t| t.tire == tire)
+}
+
+/// compare.json as a value.
+pub fn compare_json(c: &Comparison) -> Value {
+    let mut tires = Map::new();
+    let mut ranked = Map::new();
+    for (k, t) in c.tires.iter().enumerate() {
+        let mut per = Map::new();
+        for e in &c.experiments {
+            let mut v = score_json(&e.scores[k]);
+            if let Some(tf) = tire_fit(e, t) {
+                v["params"] = params_json(tf);
+            }
+            per.insert(e.name.clone(), v);
+        }
+        tires.insert(t.clone(), Value::Object(per));
+        ranked.insert(t.clone(), firsts(c, &c.best_on_tire(k)));
+    }
+    let mut out = json!({
+        "campaign": c.campaign,
+        "formulas": FORMULAS,
+        "experiments": c.experiments.iter().map(|e| json!({
+            "name": e.name,
+            "file": e.file.display().to_string(),
+            "variant": e.variant,
+            "loss": e.fit.loss.name(),
+        })).collect::<Vec<_>>(),
+        "tires": tires,
+        "ranked_first": {"tires": ranked},
+        "warnings": c.warnings,
+    });
+    if c.experiments.iter().any(|e| e.joint.is_some()) {
+        let joint: Map<String, Value> = c
+            .experiments
+            .iter()
+            .filter_map(|e| Some((e.name.clone(), score_json(e.joint.as_ref()?))))
+            .collect();
+        out["joint"] = Value::Object(joint);
+        out["ranked_first"]["joint"] = firsts(c, &c.best_joint());
+    }
+    out
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.filter(|x| x.is_finite()).map_or("—".into(), sig)
+}
+
+/// The criteria table (one row per experiment) with the differences to the lowest.
+fn criteria_table(md: &mut String, c: &Comparison, score: &dyn Fn(&Compared) -> Option<&Score>) {
+    let _ = writeln!(
+        md,
+        "| experiment | status | n_data | n_free | χ² | reduced χ² | AIC | ΔAIC | AICc | ΔAICc | BIC | ΔBIC | CV RMS |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let min = |name: &str| {
+        c.experiments
+            .iter()
+            .filter_map(|e| score(e)?.get(name))
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (a0, ac0, b0) = (min("aic"), min("aicc"), min("bic"));
+    for e in &c.experiments {
+        let Some(s) = score(e) else { continue };
+        let cr = s.criteria.as_ref();
+        let d = |v: Option<f64>, m: f64| opt(v.map(|v| v - m));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            e.name,
+            s.status,
+            cr.map_or("—".into(), |c| c.n_data.to_string()),
+            cr.map_or("—".into(), |c| c.n_free.to_string()),
+            opt(cr.map(|c| c.chi2)),
+            opt(cr.and_then(|c| c.reduced_chi2)),
+            opt(cr.map(|c| c.aic)),
+            d(cr.map(|c| c.aic), a0),
+            opt(cr.and_then(|c| c.aicc)),
+            d(cr.and_then(|c| c.aicc), ac0),
+            opt(cr.map(|c| c.bic)),
+            d(cr.map(|c| c.bic), b0),
+            match (s.cv.rms, &s.cv.note) {
+                (Some(v), _) => sig(v),
+                (None, Some(n)) => format!("— ({n})"),
+                (None, None) => "—".into(),
+            }
+        );
+    }
+    let _ = writeln!(md);
+}
+
+fn ranked_line(c: &Comparison, best: &[(&str, Option<usize>)]) -> String {
+    let label = |k: &str| match k {
+        "reduced_chi2" => "reduced χ²",
+        "aic" => "AIC",
+        "aicc" => "AICc",
+        "bic" => "BIC",
+        _ => "CV RMS",
+    };
+    let parts: Vec<String> = best
+        .iter()
+        .map(|(k, i)| {
+            format!(
+                "{} → **{}**",
+                label(k),
+                i.map_or("none".to_string(), |i| c.experiments[i].name.clone())
+            )
+        })
+        .collect();
+    format!("Ranked first (lowest): {}.\n", parts.join(", "))
+}
+
+/// Estimates side by side: every input free in some experiment, with value ± stderr
+/// where it is free and the held value where it is fixed.
+fn estimates_table(md: &mut String, c: &Comparison, tire: &str) {
+    let fits: Vec<Option<&TireFit>> = c.experiments.iter().map(|e| tire_fit(e, tire)).collect();
+    let mut names: Vec<String> = Vec::new();
+    for tf in fits.iter().flatten() {
+        for r in tf.rows.iter().filter(|r| r.vary) {
+            if !names.contains(&r.name().to_string()) {
+                names.push(r.name().to_string());
+            }
+        }
+    }
+    let truth = fits
+        .iter()
+        .flatten()
+        .any(|tf| tf.rows.iter().any(|r| r.truth.is_some()));
+    let _ = write!(md, "| input |");
+    for e in &c.experiments {
+        let _ = write!(md, " {} |", e.name);
+    }
+    if truth {
+        let _ = write!(md, " truth |");
+    }
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "|---|{}",
+        "---|".repeat(c.experiments.len() + usize::from(truth))
+    );
+    for n in &names {
+        let mut unit = "";
+        let mut t = None;
+        let mut cells = Vec::new();
+        for tf in &fits {
+            let row = tf.and_then(|tf| tf.rows.iter().find(|r| r.name() == n));
+            cells.push(match row {
+                None => "—".into(),
+                Some(r) => {
+                    unit = r.unit();
+                    t = t.or(r.truth);
+                    if !r.vary {
+                        format!("{} (fixed)", sig(r.value))
+                    } else {
+                        let se = r.stderr.map_or(String::new(), |s| format!(" ± {}", sig(s)));
+                        let id = if r.identifiability.is_identifiable() {
+                            ""
+                        } else {
+                            " (not identifiable)"
+                        };
+                        format!("{}{se}{id}", sig(r.value))
+                    }
+                }
+            });
+        }
+        let _ = write!(md, "| {n} ({unit}) | {} |", cells.join(" | "));
+        if truth {
+            let _ = write!(md, " {} |", opt(t));
+        }
+        let _ = writeln!(md);
+    }
+    let _ = writeln!(md);
+}
+
+fn compare_md(c: &Comparison, pictures: &[String]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Comparison on campaign `{}`\n", c.campaign);
+    let _ = writeln!(
+        md,
+        "Each experiment is fitted as `atiim fit` fits it, then scored per tire. {FORMULAS}\n"
+    );
+    let _ = writeln!(
+        md,
+        "| experiment | file | variant | loss |\n|---|---|---|---|"
+    );
+    for e in &c.experiments {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            e.name,
+            e.file.display(),
+            e.variant,
+            e.fit.loss.name()
+        );
+    }
+    let _ = writeln!(md);
+    if c.experiments.iter().any(|e| e.fit.loss.name() != "linear") {
+        let _ = writeln!(md, "> **Note**: an experiment with a robust loss minimised another objective than χ²; its criteria are χ²'s at its optimum.\n");
+    }
+    for w in &c.warnings {
+        let w = w.strip_prefix("warning: ").unwrap_or(w);
+        let _ = writeln!(md, "> **Warning**: {w}\n");
+    }
+    if c.experiments.iter().any(|e| e.joint.is_some()) {
+        let _ = writeln!(md, "## All tires together\n\nSome experiment shares inputs across tires: its joint fit counts a shared input once. For experiments fitted per tire, n, k and χ² add over the tires and the held-out rows pool.\n");
+        criteria_table(&mut md, c, &|e| e.joint.as_ref());
+        md.push_str(&ranked_line(c, &c.best_joint()));
+        let _ = writeln!(md);
+    }
+    for (k, t) in c.tires.iter().enumerate() {
+        let _ = writeln!(md, "## Tire {t}\n");
+        criteria_table(&mut md, c, &|e| Some(&e.scores[k]));
+        md.push_str(&ranked_line(c, &c.best_on_tire(k)));
+        let _ = writeln!(md, "\n### Estimates side by side\n");
+        estimates_table(&mut md, c, t);
+        let pic = format!("compare_{t}.svg");
+        if pictures.contains(&pic) {
+            let _ = writeln!(
+                md,
+                "![Tire {t}: measured and every experiment's prediction]({pic})\n"
+            );
+        }
+    }
+    md
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// compare.html: the markdown's tables as HTML (the pictures inline).
+fn compare_html(c: &Comparison, md: &str) -> String {
+    let mut html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Comparison on {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 7px}}img{{max-width:100%;border:1px solid #eee}}blockquote{{background:#fff8e0;margin:0;padding:4px 1em}}</style></head><body>\n",
+        esc(&c.campaign)
+    );
+    // A small markdown subset: headings, tables, images, quotes, paragraphs.
+    let mut in_table = false;
+    for line in md.lines() {
+        let t = line.trim();
+        if t.starts_with('|') {
+            let cells: Vec<&str> = t.trim_matches('|').split('|').map(str::trim).collect();
+            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
+                continue;
+            }
+            let tag = if in_table { "td" } else { "th" };
+            if !in_table {
+                html.push_str("<table>\n");
+                in_table = true;
+            }
+            html.push_str("<tr>");
+            for cell in cells {
+                let _ = write!(html, "<{tag}>{}</{tag}>", inline(cell));
+            }
+            html.push_str("</tr>\n");
+            continue;
+        }
+        if in_table {
+            html.push_str("</table>\n");
+            in_table = false;
+        }
+        if t.is_empty() {
+            continue;
+        }
+        if let Some(h) = t.strip_prefix("### ") {
+            let _ = writeln!(html, "<h3>{}</h3>", inline(h));
+        } else if let Some(h) = t.strip_prefix("## ") {
+            let _ = writeln!(html, "<h2>{}</h2>", inline(h));
+        } else if let Some(h) = t.strip_prefix("# ") {
+            let _ = writeln!(html, "<h1>{}</h1>", inline(h));
+        } else if let Some(q) = t.strip_prefix("> ") {
+            let _ = writeln!(html, "<blockquote>{}</blockquote>", inline(q));
+        } else if let Some(rest) = t.strip_prefix("![") {
+            let (alt, src) = rest.split_once("](").unwrap_or((rest, ""));
+            let src = src.trim_end_matches(')');
+            let _ = writeln!(
+                html,
+                "<p><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\"></a></p>",
+                esc(src),
+                esc(alt)
+            );
+        } else {
+            let _ = writeln!(html, "<p>{}</p>", inline(t));
+        }
+    }
+    if in_table {
+        html.push_str("</table>\n");
+    }
+    html.push_str("</body></html>\n");
+    html
+}
+
+/// Escapes, then renders **bold** and `code`.
+fn inline(s: &str) -> String {
+    let mut out = String::new();
+    for (i, part) in esc(s).split("**").enumerate() {
+        if i % 2 == 1 {
+            let _ = write!(out, "<b>{part}</b>");
+        } else {
+            for (j, p) in part.split('`').enumerate() {
+                if j % 2 == 1 {
+                    let _ = write!(out, "<code>{p}</code>");
+                } else {
+                    out.push_str(p);
+                }
+            }
+        }
+    }
+    out
+}
+
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+/// One condition (load N, speed m/s, ice °C) and its force rows.
+type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
+
+/// A tire's force rows per condition (load, speed, ice), sorted by slip, in the
+/// order speed, load, ice temperature.
+fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
+    let mut out: Vec<Condition<'_>> = Vec::new();
+    for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
+        let key = (r.load, r.speed, r.ice_temp_c);
+        match out.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, rows)) => rows.push(r),
+            None => out.push((key, vec![r])),
+        }
+    }
+    for (_, rows) in &mut out {
+        rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
+    }
+    out.sort_by(|a, b| {
+        (a.0 .1, a.0 .0, a.0 .2)
+            .partial_cmp(&(b.0 .1, b.0 .0, b.0 .2))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    out
+}
+
+type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+/// One panel per condition group of tire `tire`: the measured |F_x|/F_z ± σ/F_z
+/// (blue) and each experiment's prediction at every test (one colour each).
+fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
+    let fits: Vec<(&str, &TireFit)> = c
+        .experiments
+        .iter()
+        .filter_map(|e| {
+            Some((
+                e.name.as_str(),
+                tire_fit(e, tire).filter(|t| !t.residuals.is_empty())?,
+            ))
+        })
+        .collect();
+    let Some(&(_, data)) = fits.first() else {
+        return Ok(None);
+    };
+    let conds = conditions(data);
+    let n = conds.len().max(1);
+    let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
+    let rows = n.div_ceil(cols);
+    let predicted = |tf: &TireFit, id: &str| {
+        tf.residuals
+            .iter()
+            .find(|r| r.quantity == "fx_N" && r.test_id == id)
+            .map(|r| r.predicted / r.load)
+    };
+    let mut svg = String::new();
+    {
+        let legend_h = 22 * (fits.len() as u32 + 1) + 16;
+        let root =
+            SVGBackend::with_string(&mut svg, (cols as u32 * 330, rows as u32 * 270 + legend_h))
+                .into_drawing_area();
+        root.fill(&WHITE)?;
+        let (top, bottom) = root.split_vertically(legend_h);
+        let font = ("sans-serif", 13).into_font();
+        top.draw(&Circle::new((18, 16), 3, BLUE.filled()))?;
+        top.draw(&Text::new(
+            format!("tire {tire}: measured |F_x|/F_z ± σ"),
+            (30, 9),
+            font.clone(),
+        ))?;
+        for (i, (name, _)) in fits.iter().enumerate() {
+            let y = 16 + 22 * (i as i32 + 1);
+            let col = COLOURS[i % COLOURS.len()];
+            top.draw(&PathElement::new(
+                vec![(8, y), (28, y)],
+                col.stroke_width(2),
+            ))?;
+            top.draw(&Text::new(name.to_string(), (34, y - 7), font.clone()))?;
+        }
+        for (panel, (key, rs)) in bottom.split_evenly((rows, cols)).iter().zip(&conds) {
+            let mut ys: Vec<f64> = rs
+                .iter()
+                .flat_map(|r| {
+                    [
+                        (r.measured - r.sigma) / r.load,
+                        (r.measured + r.sigma) / r.load,
+                    ]
+                })
+                .collect();
+            for (_, tf) in &fits {
+                ys.extend(rs.iter().filter_map(|r| predicted(tf, &r.test_id)));
+            }
+            let (ylo, yhi) = ys
+                .iter()
+                .filter(|y| y.is_finite())
+                .fold((0.0f64, f64::NEG_INFINITY), |(a, b), &y| {
+                    (a.min(y), b.max(y))
+                });
+            let (xlo, xhi) = rs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+                    (a.min(r.slip), b.max(r.slip))
+                });
+            let pad = |lo: f64, hi: f64| {
+                let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+                (lo - 0.06 * span, hi + 0.06 * span)
+            };
+            let (xlo, xhi) = pad(xlo, xhi);
+            let (ylo, yhi) = pad(ylo, if yhi.is_finite() { yhi } else { 1.0 });
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
+                    ("sans-serif", 14),
+                )
+                .margin(8)
+                .x_label_area_size(32)
+                .y_label_area_size(48)
+                .build_cartesian_2d(xlo..xhi, ylo..yhi)?;
+            chart
+                .configure_mesh()
+                .x_desc("slip s")
+                .y_desc("|F_x| / F_z")
+                .label_style(("sans-serif", 11))
+                .draw()?;
+            chart.draw_series(rs.iter().map(|r| {
+                PathElement::new(
+                    vec![
+                        (r.slip, (r.measured - r.sigma) / r.load),
+                        (r.slip, (r.measured + r.sigma) / r.load),
+                    ],
+                    BLUE.stroke_width(2),
+                )
+            }))?;
+            chart.draw_series(
+                rs.iter()
+                    .map(|r| Circle::new((r.slip, r.measured / r.load), 3, BLUE.filled())),
+            )?;
+            for (i, (_, tf)) in fits.iter().enumerate() {
+                let col = COLOURS[i % COLOURS.len()];
+                let pts: Vec<(f64, f64)> = rs
+                    .iter()
+                    .filter_map(|r| Some((r.slip, predicted(tf, &r.test_id)?)))
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                chart.draw_series(LineSeries::new(pts, col.stroke_width(2)))?;
+            }
+        }
+        root.present()?;
+    }
+    Ok(Some(svg))
+}
+
+/// Writes compare.json, compare.md, compare.html and the panel grids; returns the
+/// paths written.
+pub fn write_compare_report(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+    let mut out = Vec::new();
+    let mut pictures = Vec::new();
+    for t in &c.tires {
+        let name = format!("compare_{t}.svg");
+        let p = dir.join(&name);
+        let svg = grid_svg(c, t).map_err(|e| IoError::in_file(&p, format!("cannot draw: {e}")))?;
+        if let Some(svg) = svg {
+            write_atomic(&p, svg.as_bytes())?;
+            out.push(p);
+            pictures.push(name);
+        }
+    }
+    let p = dir.join("compare.json");
+    let json = serde_json::to_string_pretty(&compare_json(c)).expect("JSON values serialise");
+    write_atomic(&p, json.as_bytes())?;
+    out.push(p);
+    let md = compare_md(c, &pictures);
+    let p = dir.join("compare.md");
+    write_atomic(&p, md.as_bytes())?;
+    out.push(p);
+    let p = dir.join("compare.html");
+    write_atomic(&p, compare_html(c, &md).as_bytes())?;
+    out.push(p);
+    Ok(out)
+}

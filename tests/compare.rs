@@ -1,0 +1,439 @@
+//! `atiim compare`: the criteria against their closed forms from fit.json's numbers,
+//! the cross-validation's refits against independent fits, the same numbers at 1 and
+//! 2 threads, the comparison a report picks up, and bad input refused naming the
+//! file.
+
+use atiim::compare::{compare, Comparison, Progress};
+use atiim::io::experiment;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atiim-compare-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn atiim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(args)
+        .env("ATIIM_PROGRESS", "plain")
+        .output()
+        .unwrap()
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// A copy of campaign `name` in `dst` with only the tests.csv rows `keep` accepts
+/// (the maps linked, the compounds file named by its absolute path).
+fn campaign_subset(name: &str, dst: &Path, keep: impl Fn(&[&str]) -> bool) -> PathBuf {
+    let src = root().join("datasets/campaigns").join(name);
+    std::fs::create_dir_all(dst).unwrap();
+    let toml = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml: String = toml
+        .lines()
+        .map(|l| {
+            if l.starts_with("compounds") {
+                format!("compounds = \"{}\"", compounds.display())
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(dst.join("campaign.toml"), toml + "\n").unwrap();
+    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let mut lines = csv.lines();
+    let mut out = vec![lines.next().unwrap().to_string()];
+    out.extend(
+        lines
+            .filter(|l| keep(&l.split(',').collect::<Vec<_>>()))
+            .map(str::to_string),
+    );
+    std::fs::write(dst.join("tests.csv"), out.join("\n") + "\n").unwrap();
+    let _ = std::fs::remove_file(dst.join("maps"));
+    std::os::unix::fs::symlink(src.join("maps"), dst.join("maps")).unwrap();
+    dst.to_path_buf()
+}
+
+/// An experiment file on `campaign` fitting tire `tire` with the inputs of `free`
+/// free (the others of f, d, ∇z, l fixed at their start).
+fn experiment_file(
+    dir: &Path,
+    name: &str,
+    campaign: &Path,
+    tire: &str,
+    free: &[&str],
+    multistart: usize,
+) -> PathBuf {
+    let mut t = format!(
+        "name = \"{name}\"\ncampaign = \"{}\"\ntires = [\"{tire}\"]\nout = \"out-{name}\"\n\n[model]\nmu_s = 0.1\nbeta = 1.0\n",
+        campaign.display()
+    );
+    for (p, init, min, max) in [
+        ("f", 0.1, 1e-3, 1.0),
+        ("d", 3e-3, 1e-5, 5e-2),
+        ("gradz", 0.6, 0.05, 1.5),
+        ("l", 2e-5, 5e-7, 5e-5),
+    ] {
+        if free.contains(&p) {
+            t += &format!("[parameters.{p}]\ninit = {init}\nmin = {min}\nmax = {max}\n");
+        } else {
+            t += &format!("[parameters.{p}]\ninit = {init}\nvary = false\n");
+        }
+    }
+    t += &format!("\n[fit]\nmultistart = {multistart}\nseed = 1\nprofiles = false\n");
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+fn rel_close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * a.abs().max(b.abs()).max(1e-300)
+}
+
+#[test]
+fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
+    let dir = scratch("criteria");
+    let camp = root().join("datasets/campaigns/rig-table3");
+    let four = experiment_file(&dir, "four", &camp, "B", &["f", "d", "gradz", "l"], 4);
+    let d_only = experiment_file(&dir, "d-only", &camp, "B", &["d"], 4);
+    let out = dir.join("cmp");
+    let run = atiim(&[
+        "compare",
+        four.to_str().unwrap(),
+        d_only.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let c = json(&out.join("compare.json"));
+    for f in ["compare.md", "compare.html", "compare_B.svg"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    for (name, exp) in [("four", &four), ("d-only", &d_only)] {
+        let fit_dir = dir.join(format!("fit-{name}"));
+        let r = atiim(&[
+            "fit",
+            exp.to_str().unwrap(),
+            "--out",
+            fit_dir.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let fj = json(&fit_dir.join("fit.json"));
+        let t = &fj["tires"]["B"];
+        let s = &c["tires"]["B"][name];
+        let chi2 = t["chi2"].as_f64().unwrap();
+        let n = t["n_data"].as_u64().unwrap() as f64;
+        let k = t["params"]
+            .as_object()
+            .unwrap()
+            .values()
+            .filter(|p| p["vary"] == true)
+            .count() as f64;
+        assert_eq!(t["n_free"].as_u64().unwrap() as f64, k);
+        // The same fit (deterministic multistart): the same χ².
+        assert!(
+            rel_close(s["chi2"].as_f64().unwrap(), chi2, 1e-12),
+            "{name}"
+        );
+        assert_eq!(s["n_data"].as_f64().unwrap(), n);
+        assert_eq!(s["n_free"].as_f64().unwrap(), k);
+        // Closed forms (Gaussian, σ known): AIC = χ² + 2k, AICc = AIC + 2k(k+1)/(n−k−1),
+        // BIC = χ² + k ln n, reduced χ² = χ²/(n − k); rounding only.
+        let aic = chi2 + 2.0 * k;
+        assert!(rel_close(s["aic"].as_f64().unwrap(), aic, 1e-12), "{name}");
+        let aicc = aic + 2.0 * k * (k + 1.0) / (n - k - 1.0);
+        assert!(
+            rel_close(s["aicc"].as_f64().unwrap(), aicc, 1e-12),
+            "{name}"
+        );
+        let bic = chi2 + k * n.ln();
+        assert!(rel_close(s["bic"].as_f64().unwrap(), bic, 1e-12), "{name}");
+        let red = chi2 / (n - k);
+        assert!(
+            rel_close(s["reduced_chi2"].as_f64().unwrap(), red, 1e-12),
+            "{name}"
+        );
+        // Cross-validation: every data row held out once; RMS² = Σ sum_sq / rows.
+        assert_eq!(s["cv_rows"].as_f64().unwrap(), n, "{name}");
+        let held = s["cv_held_out"].as_array().unwrap();
+        assert_eq!(
+            held.len(),
+            2,
+            "rig-table3 has two condition groups per tire"
+        );
+        let ss: f64 = held.iter().map(|h| h["sum_sq"].as_f64().unwrap()).sum();
+        let rms = s["cv_rms"].as_f64().unwrap();
+        assert!(rel_close(rms * rms, ss / n, 1e-12), "{name}");
+        // A prediction of unseen data is no better than the fit to all of it here.
+        assert!(
+            rms * rms >= chi2 / n * (1.0 - 1e-9),
+            "{name}: {rms} vs {chi2}/{n}"
+        );
+    }
+    // No test of rig-table3 has wet contact: f, ∇z and l do not enter, both fits
+    // reach the same χ², and the criteria differ by their penalties alone:
+    // ΔAIC = 2·3, ΔBIC = 3 ln n.
+    let (a, b) = (&c["tires"]["B"]["four"], &c["tires"]["B"]["d-only"]);
+    let d = |k: &str| a[k].as_f64().unwrap() - b[k].as_f64().unwrap();
+    assert!(
+        d("chi2").abs() < 1e-6 * b["chi2"].as_f64().unwrap(),
+        "{}",
+        d("chi2")
+    );
+    assert!((d("aic") - 6.0).abs() < 1e-5, "{}", d("aic"));
+    assert!((d("bic") - 3.0 * 90f64.ln()).abs() < 1e-5, "{}", d("bic"));
+    for crit in ["aic", "aicc", "bic", "reduced_chi2"] {
+        assert_eq!(c["ranked_first"]["tires"]["B"][crit], "d-only", "{crit}");
+    }
+    // The refits predict alike (within the 1e-9 tie): the tie goes to fewer inputs.
+    assert!(rel_close(
+        a["cv_rms"].as_f64().unwrap(),
+        b["cv_rms"].as_f64().unwrap(),
+        1e-9
+    ));
+    assert_eq!(c["ranked_first"]["tires"]["B"]["cv_rms"], "d-only");
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(md.contains("AICc → **d-only**"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
+    let dir = scratch("refit");
+    let full = root().join("datasets/campaigns/rig-table3");
+    let d_only = experiment_file(&dir, "d-only", &full, "B", &["d"], 4);
+    let four = experiment_file(&dir, "four", &full, "B", &["f", "d", "gradz", "l"], 2);
+    let out = dir.join("cmp");
+    let run = atiim(&[
+        "compare",
+        d_only.to_str().unwrap(),
+        four.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let c = json(&out.join("compare.json"));
+    let held = c["tires"]["B"]["d-only"]["cv_held_out"]
+        .as_array()
+        .unwrap()
+        .clone();
+    for h in &held {
+        let (load, ice) = (
+            h["load_N"].as_f64().unwrap(),
+            h["ice_temp_C"].as_f64().unwrap(),
+        );
+        // The campaign without that group's tests, fitted by `atiim fit`.
+        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{load}")), |cells| {
+            !(cells[3].parse::<f64>().unwrap() == load && cells[6].parse::<f64>().unwrap() == ice)
+        });
+        let exp = experiment_file(&dir, &format!("train-{load}"), &camp, "B", &["d"], 4);
+        let fit_dir = dir.join(format!("fit-{load}"));
+        let r = atiim(&[
+            "fit",
+            exp.to_str().unwrap(),
+            "--out",
+            fit_dir.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let d = json(&fit_dir.join("fit.json"))["tires"]["B"]["params"]["d"]["value"]
+            .as_f64()
+            .unwrap();
+        let refit = h["refit"]["d"].as_f64().unwrap();
+        // The same problem from the same starts: the same optimum (rounding only).
+        assert!(rel_close(refit, d, 1e-9), "{}: {refit} vs {d}", h["group"]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn compare_in_pool(threads: usize, files: &[PathBuf]) -> Comparison {
+    let exps: Vec<_> = files.iter().map(|f| experiment::read(f).unwrap()).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        compare(
+            &exps,
+            &Progress {
+                stage: &|_| {},
+                tick: &|| {},
+            },
+        )
+        .unwrap()
+    })
+}
+
+#[test]
+fn cross_validation_and_ranking_are_the_same_at_one_and_two_threads() {
+    let dir = scratch("threads");
+    // Tire B of the outdoor campaign at 0.06–2 m/s: four condition groups, wet
+    // contact in some, so the refits iterate.
+    let camp = campaign_subset("outdoor", &dir.join("camp"), |cells| {
+        cells[1] == "B" && cells[7].parse::<f64>().unwrap() <= 2.0
+    });
+    let files = [
+        experiment_file(&dir, "four", &camp, "B", &["f", "d", "gradz", "l"], 2),
+        experiment_file(&dir, "three", &camp, "B", &["f", "d", "gradz"], 2),
+    ];
+    let one = compare_in_pool(1, &files);
+    let two = compare_in_pool(2, &files);
+    assert_eq!(one.tires, vec!["B".to_string()]);
+    for (a, b) in one.experiments.iter().zip(&two.experiments) {
+        let (sa, sb) = (&a.scores[0], &b.scores[0]);
+        assert_eq!(sa.cv.held.len(), 4, "{}", a.name);
+        let rms = sa.cv.rms.expect("every refit predicts");
+        assert!(rms.is_finite() && rms > 0.0);
+        // Bitwise: the multistart and the order of the sums do not depend on threads.
+        assert_eq!(sa.cv.rms, sb.cv.rms, "{}", a.name);
+        assert_eq!(sa.cv.held, sb.cv.held, "{}", a.name);
+        assert_eq!(sa.criteria, sb.criteria, "{}", a.name);
+    }
+    assert_eq!(one.best_on_tire(0), two.best_on_tire(0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn experiments_on_other_campaigns_or_one_experiment_alone_are_refused_naming_the_file() {
+    let dir = scratch("bad");
+    let rig = experiment_file(
+        &dir,
+        "rig",
+        &root().join("datasets/campaigns/rig-table3"),
+        "B",
+        &["d"],
+        1,
+    );
+    let outdoor = experiment_file(
+        &dir,
+        "outdoor",
+        &root().join("datasets/campaigns/outdoor"),
+        "B",
+        &["d"],
+        1,
+    );
+    let out = dir.join("cmp");
+    let r = atiim(&[
+        "compare",
+        rig.to_str().unwrap(),
+        outdoor.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(rig.to_str().unwrap()) && err.contains(outdoor.to_str().unwrap()),
+        "{err}"
+    );
+    assert!(err.contains("one campaign"), "{err}");
+    assert!(!out.join("compare.json").exists());
+    // One experiment only.
+    let r = atiim(&[
+        "compare",
+        rig.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(rig.to_str().unwrap()) && err.contains("two or more"),
+        "{err}"
+    );
+    // Two experiments with one name: the second file named, and the first.
+    let again = dir.join("again.toml");
+    std::fs::copy(&rig, &again).unwrap();
+    let r = atiim(&["compare", rig.to_str().unwrap(), again.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(again.to_str().unwrap()) && err.contains(rig.to_str().unwrap()),
+        "{err}"
+    );
+    // No experiment at all is a usage error (clap).
+    assert_eq!(atiim(&["compare"]).status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_rebuilds_a_comparison_when_a_compared_experiment_changes_and_links_it() {
+    let dir = scratch("report");
+    let exps = dir.join("experiments");
+    std::fs::create_dir_all(&exps).unwrap();
+    let camp = root().join("datasets/campaigns/rig-table3");
+    let four = experiment_file(&exps, "four", &camp, "B", &["f", "d", "gradz", "l"], 2);
+    experiment_file(&exps, "d-only", &camp, "B", &["d"], 2);
+    std::fs::create_dir_all(dir.join("comparisons")).unwrap();
+    std::fs::write(
+        dir.join("comparisons/pair.toml"),
+        "experiments = [\"../experiments/four.toml\", \"../experiments/d-only.toml\"]\n",
+    )
+    .unwrap();
+    let report = || atiim(&["report", "--root", dir.to_str().unwrap()]);
+    let line = |out: &std::process::Output| {
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .find(|l| l.starts_with("pair "))
+            .map(str::to_string)
+            .unwrap_or_default()
+    };
+    let r = report();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        line(&r).contains("compare") && line(&r).contains("rebuilt"),
+        "{}",
+        line(&r)
+    );
+    let folder = dir.join("reports/pair");
+    assert!(folder.join("compare.json").is_file());
+    assert!(folder.join("inputs-compare.json").is_file());
+    let md = std::fs::read_to_string(dir.join("reports/index.md")).unwrap();
+    assert!(md.contains("(pair/compare.md)"), "{md}");
+    assert!(md.contains("tire B: AICc → d-only"), "{md}");
+    let html = std::fs::read_to_string(dir.join("reports/index.html")).unwrap();
+    assert!(html.contains("href=\"pair/compare.html\""), "{html}");
+    // Nothing changed: up to date.
+    let r = report();
+    assert!(line(&r).contains("up to date"), "{}", line(&r));
+    // A compared experiment changes: rebuilt, naming the file.
+    let mut text = std::fs::read_to_string(&four).unwrap();
+    text.push_str("# edited\n");
+    std::fs::write(&four, text).unwrap();
+    let r = report();
+    assert!(line(&r).contains("rebuilt"), "{}", line(&r));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("four.toml"));
+    // A comparison file with one experiment is an error naming it; the others go on.
+    std::fs::write(
+        dir.join("comparisons/bad.toml"),
+        "experiments = [\"../experiments/four.toml\"]\n",
+    )
+    .unwrap();
+    let r = report();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("bad.toml:1"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(line(&r).contains("up to date"), "{}", line(&r));
+    let _ = std::fs::remove_dir_all(&dir);
+}
