@@ -28,6 +28,16 @@ fn atiim(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs `atiim ARGS… FILES… --out OUT`, which must succeed, and reads OUT/NAME.json.
+fn run_ok(args: &[&str], files: &[&Path], out: &Path, name: &str) -> Value {
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(files.iter().map(|f| f.to_str().unwrap()));
+    all.extend(["--out", out.to_str().unwrap()]);
+    let r = atiim(&all);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    json(&out.join(format!("{name}.json")))
+}
+
 fn json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -108,32 +118,13 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
     let four = experiment_file(&dir, "four", &camp, "B", &["f", "d", "gradz", "l"], 4);
     let d_only = experiment_file(&dir, "d-only", &camp, "B", &["d"], 4);
     let out = dir.join("cmp");
-    let run = atiim(&[
-        "compare",
-        four.to_str().unwrap(),
-        d_only.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let c = json(&out.join("compare.json"));
+    let c = run_ok(&["compare"], &[&four, &d_only], &out, "compare");
     for f in ["compare.md", "compare.html", "compare_B.svg"] {
         assert!(out.join(f).is_file(), "{f}");
     }
     for (name, exp) in [("four", &four), ("d-only", &d_only)] {
         let fit_dir = dir.join(format!("fit-{name}"));
-        let r = atiim(&[
-            "fit",
-            exp.to_str().unwrap(),
-            "--out",
-            fit_dir.to_str().unwrap(),
-        ]);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        let fj = json(&fit_dir.join("fit.json"));
+        let fj = run_ok(&["fit"], &[exp], &fit_dir, "fit");
         let t = &fj["tires"]["B"];
         let s = &c["tires"]["B"][name];
         let chi2 = t["chi2"].as_f64().unwrap();
@@ -219,19 +210,7 @@ fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
     let d_only = experiment_file(&dir, "d-only", &full, "B", &["d"], 4);
     let four = experiment_file(&dir, "four", &full, "B", &["f", "d", "gradz", "l"], 2);
     let out = dir.join("cmp");
-    let run = atiim(&[
-        "compare",
-        d_only.to_str().unwrap(),
-        four.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let c = json(&out.join("compare.json"));
+    let c = run_ok(&["compare"], &[&d_only, &four], &out, "compare");
     let held = c["tires"]["B"]["d-only"]["cv_held_out"]
         .as_array()
         .unwrap()
@@ -247,14 +226,7 @@ fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
         });
         let exp = experiment_file(&dir, &format!("train-{load}"), &camp, "B", &["d"], 4);
         let fit_dir = dir.join(format!("fit-{load}"));
-        let r = atiim(&[
-            "fit",
-            exp.to_str().unwrap(),
-            "--out",
-            fit_dir.to_str().unwrap(),
-        ]);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        let d = json(&fit_dir.join("fit.json"))["tires"]["B"]["params"]["d"]["value"]
+        let d = run_ok(&["fit"], &[&exp], &fit_dir, "fit")["tires"]["B"]["params"]["d"]["value"]
             .as_f64()
             .unwrap();
         let refit = h["refit"]["d"].as_f64().unwrap();
@@ -435,5 +407,65 @@ fn report_rebuilds_a_comparison_when_a_compared_experiment_changes_and_links_it(
         String::from_utf8_lossy(&r.stderr)
     );
     assert!(line(&r).contains("up to date"), "{}", line(&r));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The shipped brush experiments, on campaign `campaign` (their own, `brush`, or
+/// the twin generated with the direct observation, `brush-direct`).
+fn brush_pair(dir: &Path, campaign: &str) -> [PathBuf; 2] {
+    ["brush-direct", "brush-brush"].map(|name| {
+        let text =
+            std::fs::read_to_string(root().join(format!("experiments/{name}.toml"))).unwrap();
+        let camp = root().join("datasets/campaigns").join(campaign);
+        let text = text.replace(
+            "campaign = \"../datasets/campaigns/brush\"",
+            &format!("campaign = \"{}\"", camp.display()),
+        );
+        assert!(
+            text.contains(&camp.display().to_string()),
+            "{name}: campaign key"
+        );
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        p
+    })
+}
+
+fn first_by(c: &Comparison, crit: &str) -> String {
+    let (_, i) = c
+        .best_on_tire(0)
+        .into_iter()
+        .find(|(k, _)| *k == crit)
+        .unwrap();
+    c.experiments[i.expect("ranked")].name.clone()
+}
+
+#[test]
+fn the_observation_that_generated_the_campaign_ranks_first_by_aicc_and_cross_validation() {
+    let dir = scratch("brush");
+    for (campaign, winner) in [("brush", "brush-brush"), ("brush-direct", "brush-direct")] {
+        let sub = dir.join(campaign);
+        std::fs::create_dir_all(&sub).unwrap();
+        let files = brush_pair(&sub, campaign);
+        let c = compare_in_pool(2, &files);
+        assert_eq!(c.tires, vec!["B".to_string()]);
+        // The same numbers and ranking on one thread.
+        let one = compare_in_pool(1, &files);
+        for (a, b) in c.experiments.iter().zip(&one.experiments) {
+            assert_eq!(a.scores, b.scores, "{campaign}: {}", a.name);
+        }
+        assert_eq!(c.best_on_tire(0), one.best_on_tire(0));
+        for crit in ["aicc", "cv_rms", "bic"] {
+            assert_eq!(first_by(&c, crit), winner, "{campaign}: {crit}");
+        }
+        // The generating observation's fit is at the noise level (χ²/dof within
+        // 3 standard deviations of 1 for ~150 dof: ±0.35) and predicts held-out
+        // conditions as well; the other is not.
+        let w = c.experiments.iter().find(|e| e.name == winner).unwrap();
+        let red = w.scores[0].criteria.unwrap().reduced_chi2.unwrap();
+        assert!((red - 1.0).abs() < 0.35, "{campaign}: χ²_red {red}");
+        let cv = w.scores[0].cv.rms.unwrap();
+        assert!(cv < 1.5, "{campaign}: cv {cv}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -129,11 +129,17 @@ pub fn variant(exp: &Experiment) -> String {
             }
         })
         .collect();
+    let v = exp.variant;
     format!(
-        "film = {}, mu_s = {}, beta = {}; free: {}",
+        "observation = {}, beta = {}, weighting = {}, film = {}, mu_s = {}; free: {}",
+        v.observation.name(),
+        match v.beta {
+            crate::model::variant::HeatPartition::Number => exp.beta.to_string(),
+            crate::model::variant::HeatPartition::Effusivity => "effusivity".into(),
+        },
+        v.weighting.name(),
         exp.film.name(),
         exp.mu_s,
-        exp.beta,
         free.join(", ")
     )
 }

@@ -1,13 +1,17 @@
 //! A comparison's report folder: `compare.json`, `compare.md`, `compare.html` and,
 //! per tire, `compare_<tire>.svg` (one panel per condition group: the measured
-//! |F_x|/F_z ± σ/F_z and every experiment's prediction over slip). Every file goes
+//! force over F_z ± σ/F_z and every experiment's prediction over slip, all signed
+//! when some experiment observes the signed force, all |F_x| otherwise). Every file goes
 //! through a temporary file and a rename.
 
 use super::fit::sig;
+use super::html::{conditions, esc};
+use super::plot::PALETTE;
 use crate::calibrate::fit::{ResidualRow, TireFit};
 use crate::compare::{Compared, Comparison, Score};
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
+use crate::model::variant::Observation;
 use plotters::prelude::*;
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
@@ -318,13 +322,6 @@ fn compare_md(c: &Comparison, pictures: &[String]) -> String {
     md
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 /// compare.html: the markdown's tables as HTML (the pictures inline).
 fn compare_html(c: &Comparison, md: &str) -> String {
     let mut html = format!(
@@ -406,56 +403,15 @@ fn inline(s: &str) -> String {
     out
 }
 
-const COLOURS: [RGBColor; 8] = [
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(23, 190, 207),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-];
-
-/// One condition (load N, speed m/s, ice °C) and its force rows.
-type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
-
-/// A tire's force rows per condition (load, speed, ice), sorted by slip, in the
-/// order speed, load, ice temperature.
-fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
-    let mut out: Vec<Condition<'_>> = Vec::new();
-    for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
-        let key = (r.load, r.speed, r.ice_temp_c);
-        match out.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, rows)) => rows.push(r),
-            None => out.push((key, vec![r])),
-        }
-    }
-    for (_, rows) in &mut out {
-        rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
-    }
-    out.sort_by(|a, b| {
-        (a.0 .1, a.0 .0, a.0 .2)
-            .partial_cmp(&(b.0 .1, b.0 .0, b.0 .2))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    out
-}
-
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// One panel per condition group of tire `tire`: the measured |F_x|/F_z ± σ/F_z
 /// (blue) and each experiment's prediction at every test (one colour each).
 fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
-    let fits: Vec<(&str, &TireFit)> = c
+    let fits: Vec<(&Compared, &TireFit)> = c
         .experiments
         .iter()
-        .filter_map(|e| {
-            Some((
-                e.name.as_str(),
-                tire_fit(e, tire).filter(|t| !t.residuals.is_empty())?,
-            ))
-        })
+        .filter_map(|e| Some((e, tire_fit(e, tire).filter(|t| !t.residuals.is_empty())?)))
         .collect();
     let Some(&(_, data)) = fits.first() else {
         return Ok(None);
@@ -464,12 +420,41 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
     let n = conds.len().max(1);
     let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
     let rows = n.div_ceil(cols);
-    let predicted = |tf: &TireFit, id: &str| {
-        tf.residuals
-            .iter()
-            .find(|r| r.quantity == "fx_N" && r.test_id == id)
-            .map(|r| r.predicted / r.load)
+    // One axis for every curve: the signed F_x/F_z when some experiment observes the
+    // signed force (brush), |F_x|/F_z otherwise. A prediction of |F_x| takes the
+    // measured force's sign there, which keeps its residual.
+    let signed = c
+        .experiments
+        .iter()
+        .any(|e| e.fit.variant.observation == Observation::Brush);
+    let sign_of = |r: &ResidualRow| {
+        if r.fx_signed.is_some_and(|f| f < 0.0) {
+            -1.0
+        } else {
+            1.0
+        }
     };
+    let measured = |r: &ResidualRow| {
+        if signed {
+            r.fx_signed.unwrap_or(r.measured)
+        } else {
+            r.measured
+        }
+    };
+    let predicted = |e: &Compared, tf: &TireFit, id: &str| {
+        let r = tf
+            .residuals
+            .iter()
+            .find(|r| r.quantity == "fx_N" && r.test_id == id)?;
+        let own_signed = e.fit.variant.observation == Observation::Brush;
+        let p = if signed && !own_signed {
+            sign_of(r) * r.predicted
+        } else {
+            r.predicted
+        };
+        Some(p / r.load)
+    };
+    let y_label = if signed { "F_x / F_z" } else { "|F_x| / F_z" };
     let mut svg = String::new();
     {
         let legend_h = 22 * (fits.len() as u32 + 1) + 16;
@@ -481,31 +466,35 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
         let font = ("sans-serif", 13).into_font();
         top.draw(&Circle::new((18, 16), 3, BLUE.filled()))?;
         top.draw(&Text::new(
-            format!("tire {tire}: measured |F_x|/F_z ± σ"),
+            format!("tire {tire}: measured {y_label} ± σ/F_z"),
             (30, 9),
             font.clone(),
         ))?;
-        for (i, (name, _)) in fits.iter().enumerate() {
+        for (i, (e, _)) in fits.iter().enumerate() {
             let y = 16 + 22 * (i as i32 + 1);
-            let col = COLOURS[i % COLOURS.len()];
+            let col = PALETTE[(1 + i) % PALETTE.len()];
             top.draw(&PathElement::new(
                 vec![(8, y), (28, y)],
                 col.stroke_width(2),
             ))?;
-            top.draw(&Text::new(name.to_string(), (34, y - 7), font.clone()))?;
+            top.draw(&Text::new(
+                format!("{} ({})", e.name, e.fit.variant.observation.name()),
+                (34, y - 7),
+                font.clone(),
+            ))?;
         }
         for (panel, (key, rs)) in bottom.split_evenly((rows, cols)).iter().zip(&conds) {
             let mut ys: Vec<f64> = rs
                 .iter()
                 .flat_map(|r| {
                     [
-                        (r.measured - r.sigma) / r.load,
-                        (r.measured + r.sigma) / r.load,
+                        (measured(r) - r.sigma) / r.load,
+                        (measured(r) + r.sigma) / r.load,
                     ]
                 })
                 .collect();
-            for (_, tf) in &fits {
-                ys.extend(rs.iter().filter_map(|r| predicted(tf, &r.test_id)));
+            for (e, tf) in &fits {
+                ys.extend(rs.iter().filter_map(|r| predicted(e, tf, &r.test_id)));
             }
             let (ylo, yhi) = ys
                 .iter()
@@ -536,27 +525,27 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
             chart
                 .configure_mesh()
                 .x_desc("slip s")
-                .y_desc("|F_x| / F_z")
+                .y_desc(y_label)
                 .label_style(("sans-serif", 11))
                 .draw()?;
             chart.draw_series(rs.iter().map(|r| {
                 PathElement::new(
                     vec![
-                        (r.slip, (r.measured - r.sigma) / r.load),
-                        (r.slip, (r.measured + r.sigma) / r.load),
+                        (r.slip, (measured(r) - r.sigma) / r.load),
+                        (r.slip, (measured(r) + r.sigma) / r.load),
                     ],
                     BLUE.stroke_width(2),
                 )
             }))?;
             chart.draw_series(
                 rs.iter()
-                    .map(|r| Circle::new((r.slip, r.measured / r.load), 3, BLUE.filled())),
+                    .map(|r| Circle::new((r.slip, measured(r) / r.load), 3, BLUE.filled())),
             )?;
-            for (i, (_, tf)) in fits.iter().enumerate() {
-                let col = COLOURS[i % COLOURS.len()];
+            for (i, (e, tf)) in fits.iter().enumerate() {
+                let col = PALETTE[(1 + i) % PALETTE.len()];
                 let pts: Vec<(f64, f64)> = rs
                     .iter()
-                    .filter_map(|r| Some((r.slip, predicted(tf, &r.test_id)?)))
+                    .filter_map(|r| Some((r.slip, predicted(e, tf, &r.test_id)?)))
                     .filter(|p| p.1.is_finite())
                     .collect();
                 chart.draw_series(LineSeries::new(pts, col.stroke_width(2)))?;

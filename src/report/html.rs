@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -27,10 +27,10 @@ fn esc(s: &str) -> String {
 }
 
 /// One condition (load N, speed m/s, ice °C) and its force rows, sorted by slip.
-type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
+pub(crate) type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
 
 /// The conditions of a tire's force tests.
-fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
+pub(crate) fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
     let mut out: Vec<Condition<'_>> = Vec::new();
     for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
         let key = (r.load, r.speed, r.ice_temp_c);

@@ -221,7 +221,7 @@ pub struct Series {
     pub colour: usize,
 }
 
-const PALETTE: [RGBColor; 12] = [
+pub(crate) const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
