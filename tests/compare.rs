@@ -469,3 +469,74 @@ fn the_observation_that_generated_the_campaign_ranks_first_by_aicc_and_cross_val
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn shared_inputs_are_scored_as_one_joint_fit_beside_the_per_tire_fits() {
+    let dir = scratch("joint");
+    // Tires B and C of the shared-f campaign at 0.06–1 m/s: three groups each.
+    let camp = campaign_subset("shared-f", &dir.join("camp"), |cells| {
+        (cells[1] == "B" || cells[1] == "C") && cells[7].parse::<f64>().unwrap() <= 1.0
+    });
+    let base = std::fs::read_to_string(root().join("experiments/shared-f.toml"))
+        .unwrap()
+        .replace(
+            "campaign = \"../datasets/campaigns/shared-f\"",
+            &format!("campaign = \"{}\"", camp.display()),
+        )
+        .replace("tires = [\"B\", \"C\", \"G\"]", "tires = [\"B\", \"C\"]")
+        .replace("multistart = 8", "multistart = 2")
+        .replace("profiles = true", "profiles = false");
+    let joint = dir.join("joint.toml");
+    std::fs::write(
+        &joint,
+        base.replace("name = \"shared-f\"", "name = \"joint\""),
+    )
+    .unwrap();
+    let sep = dir.join("sep.toml");
+    std::fs::write(
+        &sep,
+        base.replace("name = \"shared-f\"", "name = \"sep\"")
+            .replace("shared = true\n", ""),
+    )
+    .unwrap();
+    let files = [joint, sep];
+    let c = compare_in_pool(2, &files);
+    let one = compare_in_pool(1, &files);
+    for (a, b) in c.experiments.iter().zip(&one.experiments) {
+        assert_eq!(a.joint, b.joint, "{}: 1 vs 2 threads", a.name);
+        assert_eq!(a.scores, b.scores, "{}: 1 vs 2 threads", a.name);
+    }
+    let j = atiim::report::compare::compare_json(&c);
+    let (jj, js) = (&j["joint"]["joint"], &j["joint"]["sep"]);
+    // One f for both tires: 1 + 2·3 free inputs, against 2·4 fitted per tire.
+    assert_eq!(jj["n_free"], 7);
+    assert_eq!(js["n_free"], 8);
+    assert_eq!(jj["n_data"], 108);
+    assert_eq!(js["n_data"], 108);
+    for (name, e) in [("joint", jj), ("sep", js)] {
+        // The joint χ² is the sum of the tires' rows; the held-out rows pool.
+        let f = |v: &Value| v.as_f64().unwrap();
+        let tires = ["B", "C"].map(|t| &j["tires"][t][name]);
+        let chi2: f64 = tires.iter().map(|t| f(&t["chi2"])).sum();
+        assert!(rel_close(f(&e["chi2"]), chi2, 1e-9), "{name}");
+        assert_eq!(e["cv_rows"], 108, "{name}");
+        let pooled: f64 = tires
+            .iter()
+            .map(|t| f(&t["cv_rms"]).powi(2) * f(&t["cv_rows"]))
+            .sum::<f64>()
+            / 108.0;
+        assert!(rel_close(f(&e["cv_rms"]).powi(2), pooled, 1e-12), "{name}");
+        let k = f(&e["n_free"]);
+        assert!(rel_close(f(&e["aic"]), f(&e["chi2"]) + 2.0 * k, 1e-12));
+        assert!(rel_close(
+            f(&e["bic"]),
+            f(&e["chi2"]) + k * 108f64.ln(),
+            1e-12
+        ));
+    }
+    // A joint refit's vector names the shared input once and each tire's own.
+    let refit = jj["cv_held_out"][0]["refit"].as_object().unwrap();
+    assert!(refit.contains_key("f") && refit.contains_key("B.d") && refit.contains_key("C.l"));
+    assert!(j["ranked_first"]["joint"]["aicc"].is_string());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -60,7 +60,27 @@ pub fn read(path: &Path) -> Result<ComparisonSpec, IoError> {
     Ok(ComparisonSpec {
         file: path.to_path_buf(),
         name,
-        experiments: s.experiments.iter().map(|e| base.join(e)).collect(),
-        out,
+        experiments: s.experiments.iter().map(|e| clean(&base.join(e))).collect(),
+        out: clean(&out),
     })
+}
+
+/// `p` without `.` and with each `name/..` pair dropped (as written, no file
+/// system lookup): `./comparisons/../experiments/a.toml` → `experiments/a.toml`.
+fn clean(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    if out.is_empty() {
+        return PathBuf::from(".");
+    }
+    out.iter().collect()
 }
