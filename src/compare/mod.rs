@@ -240,9 +240,9 @@ pub fn n_refits(exps: &[Experiment]) -> u64 {
         return 0;
     };
     let tests = camps.iter().flat_map(|c| c.tests.iter());
-    let groups = |tire: Option<&str>| {
+    let groups = |tires: &[String]| {
         let mut gs: Vec<(u64, u64, u64)> = Vec::new();
-        for t in tests.clone().filter(|t| tire.is_none_or(|x| t.tire == x)) {
+        for t in tests.clone().filter(|t| tires.contains(&t.tire)) {
             let g = (t.load.to_bits(), t.speed.to_bits(), t.ice_temp_c.to_bits());
             if !gs.contains(&g) {
                 gs.push(g);
@@ -253,11 +253,11 @@ pub fn n_refits(exps: &[Experiment]) -> u64 {
     let all = campaign_tires(&camps);
     exps.iter()
         .map(|e| {
+            let tires = e.tires.clone().unwrap_or_else(|| all.clone());
             if shares(e) {
-                groups(None)
+                groups(&tires)
             } else {
-                let tires = e.tires.clone().unwrap_or_else(|| all.clone());
-                tires.iter().map(|t| groups(Some(t))).sum()
+                tires.iter().map(|t| groups(std::slice::from_ref(t))).sum()
             }
         })
         .sum()
