@@ -13,6 +13,7 @@ pub mod calibrate;
 pub mod cli;
 pub mod io;
 pub mod model;
+pub mod plan;
 pub mod posterior;
 pub mod report;
 pub mod resolve;

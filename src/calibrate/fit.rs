@@ -320,6 +320,29 @@ pub fn build_problem(
     Ok(Built { problem, fixed })
 }
 
+/// The layers a fit resolves a tire's inputs through: the fixed file, the
+/// experiment's `init` and `[model]`, then the compound and the defaults (with the
+/// fit's start defaults of f and d).
+pub fn fit_layers<'a>(
+    exp: &Experiment,
+    fixed_file: Option<&'a BTreeMap<Param, f64>>,
+) -> Layers<'a> {
+    let mut experiment: BTreeMap<Param, f64> = exp
+        .parameters
+        .iter()
+        .filter_map(|s| Some((s.param, s.init?)))
+        .collect();
+    experiment.insert(Param::MuS, exp.mu_s);
+    experiment.insert(Param::Beta, exp.beta);
+    Layers {
+        fixed: fixed_file,
+        experiment,
+        fit_starts: true,
+        variant: exp.variant,
+        ..Layers::default()
+    }
+}
+
 /// The tire's tests prepared with their inputs resolved (see [`crate::resolve`]: the
 /// fixed file, the experiment's `init` and `[model]`, the compound, the defaults),
 /// inputs split into fixed and free.
@@ -335,20 +358,7 @@ pub fn prepare(
         tire: tire.into(),
         message,
     };
-    let mut experiment: BTreeMap<Param, f64> = exp
-        .parameters
-        .iter()
-        .filter_map(|s| Some((s.param, s.init?)))
-        .collect();
-    experiment.insert(Param::MuS, exp.mu_s);
-    experiment.insert(Param::Beta, exp.beta);
-    let layers = Layers {
-        fixed: fixed_file,
-        experiment,
-        fit_starts: true,
-        variant: exp.variant,
-        ..Layers::default()
-    };
+    let layers = fit_layers(exp, fixed_file);
     let tests = prepare_tire(camps, tire, &layers).map_err(|e| match e {
         PrepareError::Io(e) => CalibrationError::Io(e),
         PrepareError::Model { test, source } => err_model(&file, format!("test {test}"))(source),

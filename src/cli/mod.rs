@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod paper_table2;
+pub mod plan;
 pub mod progress;
 pub mod report;
 pub mod sensitivity;
@@ -44,6 +45,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
+    /// Which rig tests to run next: greedy D-optimal design on the fit's information.
+    Plan(plan::PlanArgs),
     /// Rebuild every report whose inputs changed, and the index (reports/index.html).
     Report(report::ReportArgs),
     /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
@@ -64,6 +67,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
+        Command::Plan(args) => plan::run(&args).map(|()| true),
         Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),

@@ -4,6 +4,8 @@
 //! Each experiment in `DIR/experiments/*.toml` makes a fit report (unless it only
 //! has a [sensitivity] table) and, with a [sensitivity] table, a sensitivity report;
 //! fits are made first, since a sensitivity study may hold a fit's `params.toml`.
+//! With a [plan] table it also makes a test plan (`atiim plan`; its inputs include
+//! the candidates file), after the fits and studies.
 //! A report is rebuilt when its `inputs-KIND.json` (hashes of the experiment, campaign,
 //! maps, compounds, fixed parameters and the program version) differs from the
 //! current inputs, or with `--force`.
@@ -77,6 +79,9 @@ pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     if let Some(s) = &e.sensitivity {
         v.push(("sensitivity", s.out.clone()));
     }
+    if let Some(p) = &e.plan {
+        v.push(("plan", p.out.clone()));
+    }
     v
 }
 
@@ -128,7 +133,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             .filter(|_| names.contains(&e.name.as_str()))
     };
     // Fits first, then sensitivity studies.
-    for pass in ["fit", "sensitivity"] {
+    for pass in ["fit", "sensitivity", "plan"] {
         for e in &good {
             let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) else {
                 continue;
@@ -209,6 +214,17 @@ fn build(
             experiment: e.file.clone(),
             out: Some(dir.to_path_buf()),
         })?,
+        "plan" => {
+            super::plan::run(&super::plan::PlanArgs {
+                experiment: e.file.clone(),
+                candidates: None,
+                n: None,
+                target: None,
+                out: Some(dir.to_path_buf()),
+                truth_from: None,
+            })?;
+            true
+        }
         _ => {
             super::sensitivity::run(&SensitivityArgs {
                 experiment: e.file.clone(),
@@ -295,10 +311,10 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>atiim reports</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top}img{width:360px;border:1px solid #eee;margin:4px}section{margin-top:2em}</style></head><body>\n<h1>atiim reports</h1>\n<p>Made by <code>atiim report</code>; each report is rebuilt when its inputs change.</p>\n<table><tr><th>experiment</th><th>kind</th><th>status</th><th>identified inputs</th><th>report</th></tr>\n",
     );
     for e in entries {
-        let main = if e.kind == "fit" {
-            "report.md"
-        } else {
-            "summary.md"
+        let main = match e.kind {
+            "fit" => "report.md",
+            "plan" => "plan.md",
+            _ => "summary.md",
         };
         let link = rel(reports, &e.dir.join(main));
         // A failed report's folder holds nothing of this experiment's to show.
@@ -311,6 +327,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         // The HTML index links a fit's report.html (pictures in a browser) where it exists.
         let html_main = if e.kind == "fit" && e.dir.join("report.html").is_file() {
             "report.html"
+        } else if e.kind == "plan" && e.dir.join("plan.html").is_file() {
+            "plan.html"
         } else {
             main
         };

@@ -60,6 +60,44 @@ struct ExperimentToml {
     parameters: BTreeMap<String, Spanned<ParamToml>>,
     fit: Option<FitToml>,
     sensitivity: Option<SensitivityToml>,
+    plan: Option<PlanToml>,
+}
+
+/// `[plan]`: the test plan `atiim plan` and `atiim report` make (docs/formats.md).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanToml {
+    candidates: String,
+    n: Option<Spanned<i64>>,
+    target: Option<Spanned<String>>,
+    truth_from: Option<String>,
+    seed: Option<u64>,
+    out: Option<String>,
+}
+
+/// The `[plan]` table, paths resolved, with defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSpec {
+    pub candidates: PathBuf,
+    /// Tests to choose over all tires [10]
+    pub n: usize,
+    /// Minimise this input's variance instead of D-optimality
+    pub target: Option<Param>,
+    pub truth_from: Option<PathBuf>,
+    /// Seed of the plan's synth design [1]
+    pub seed: u64,
+    /// Report folder [../reports/STEM-plan]
+    pub out: PathBuf,
+}
+
+/// The default report folder `../reports/STEM-SUFFIX` of an experiment file.
+pub fn default_out(file: &Path, suffix: &str) -> PathBuf {
+    let base = file.parent().unwrap_or(Path::new("."));
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    tidy(&base.join(format!("../reports/{stem}-{suffix}")))
 }
 
 /// `beta = 0.5` or `beta = "effusivity"`.
@@ -433,6 +471,8 @@ pub struct Experiment {
     pub fit: FitSettings,
     /// The [sensitivity] table, for `atiim sensitivity`
     pub sensitivity: Option<SensitivitySpec>,
+    /// The [plan] table, for `atiim plan` and `atiim report`
+    pub plan: Option<PlanSpec>,
     /// Whether `atiim report` makes a fit report: the file has [fit] or
     /// [parameters], or no [sensitivity] table
     pub wants_fit: bool,
@@ -898,6 +938,40 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             })
         }
     };
+    let plan = match e.plan {
+        None => None,
+        Some(t) => {
+            let n = match &t.n {
+                None => 10,
+                Some(v) if *v.get_ref() >= 1 && *v.get_ref() <= 10_000 => *v.get_ref() as usize,
+                Some(v) => {
+                    return Err(at(
+                        v.span().start,
+                        format!("plan.n = {}: between 1 and 10000 tests", v.get_ref()),
+                    ))
+                }
+            };
+            let target = match &t.target {
+                None => None,
+                Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
+                    at(
+                        s.span().start,
+                        format!("plan.target = \"{}\": unknown model input", s.get_ref()),
+                    )
+                })?),
+            };
+            Some(PlanSpec {
+                candidates: tidy(&base.join(&t.candidates)),
+                n,
+                target,
+                truth_from: t.truth_from.map(|f| tidy(&base.join(f))),
+                seed: t.seed.unwrap_or(1),
+                out: t
+                    .out
+                    .map_or_else(|| default_out(path, "plan"), |o| tidy(&base.join(o))),
+            })
+        }
+    };
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
@@ -914,6 +988,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         parameters: specs.into_values().collect(),
         fit: settings,
         sensitivity,
+        plan,
         wants_fit,
     })
 }

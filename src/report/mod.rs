@@ -3,6 +3,7 @@
 pub mod fields;
 pub mod fit;
 pub mod html;
+pub mod plan;
 pub mod plot;
 pub mod provenance;
 pub mod sensitivity;

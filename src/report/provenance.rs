@@ -36,6 +36,11 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Va
         files.extend(camp.tests.iter().map(|t| t.map.clone()));
     }
     files.extend(exp.fixed.clone());
+    // a plan also depends on its candidates (and the truth it is given)
+    if let (Some(p), "plan") = (&exp.plan, kind) {
+        files.push(p.candidates.clone());
+        files.extend(p.truth_from.clone());
+    }
     let mut inputs = Map::new();
     for f in &files {
         let key = f.display().to_string();

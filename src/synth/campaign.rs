@@ -69,31 +69,78 @@ struct ModelToml {
     weighting: Option<toml::Spanned<String>>,
 }
 
-#[derive(Debug, serde::Deserialize)]
+/// A design's `[noise]` table ([`super::design`] writes it).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
-struct NoiseToml {
-    fx_sigma_rel: f64,
-    dT_sigma_C: f64,
-    map_noise_rel: f64,
-    map_threshold_kPa: f64,
-    saturation_kPa: f64,
+pub struct NoiseToml {
+    pub fx_sigma_rel: f64,
+    pub dT_sigma_C: f64,
+    pub map_noise_rel: f64,
+    pub map_threshold_kPa: f64,
+    pub saturation_kPa: f64,
 }
 
-#[derive(Debug, serde::Deserialize)]
+/// One `[[conditions]]` block of a design: a grid of tests (tires × speeds × modes ×
+/// slips). `atiim plan` reads its candidates with the same struct.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
-struct ConditionToml {
-    label: String,
-    tires: Vec<String>,
-    load_N: f64,
-    inflation_kPa: f64,
-    tire_temp_C: f64,
-    ice_temp_C: f64,
-    speeds_mps: Vec<f64>,
-    slips: Vec<f64>,
-    modes: Vec<String>,
-    thermocouple: bool,
+pub struct ConditionToml {
+    pub label: String,
+    pub tires: Vec<String>,
+    pub load_N: f64,
+    pub inflation_kPa: f64,
+    pub tire_temp_C: f64,
+    pub ice_temp_C: f64,
+    pub speeds_mps: Vec<f64>,
+    pub slips: Vec<f64>,
+    pub modes: Vec<String>,
+    pub thermocouple: bool,
+}
+
+/// One test of a condition block: (tire, speed m/s, mode, signed slip).
+pub type GridTest = (String, f64, Mode, f64);
+
+impl ConditionToml {
+    /// The block's tests in a fixed order (tires, speeds, modes, slips): free rolling
+    /// only at slip 0, run at `free_slip`; braking and traction at the nonzero slips,
+    /// braking negative (Eq. 30). An unknown mode is an error naming it.
+    pub fn tests(&self, free_slip: f64) -> Result<Vec<GridTest>, String> {
+        let mut out = Vec::new();
+        for tire in &self.tires {
+            for &speed in &self.speeds_mps {
+                for m in &self.modes {
+                    let mode = Mode::parse(m)
+                        .ok_or_else(|| format!("condition {}: unknown mode `{m}`", self.label))?;
+                    for &s in &self.slips {
+                        let slip = match mode {
+                            Mode::FreeRolling if s == 0.0 => free_slip,
+                            Mode::FreeRolling => continue,
+                            _ if s == 0.0 => continue,
+                            Mode::Traction => s.abs(),
+                            Mode::Braking => -s.abs(),
+                        };
+                        out.push((tire.clone(), speed, mode, slip));
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The id `synth` gives a test: `TIRE-LABEL-vSPEED-{fr,tr,br}SLIP‰`.
+pub fn test_id(tire: &str, label: &str, speed: f64, mode: Mode, slip: f64) -> String {
+    let short = match mode {
+        Mode::FreeRolling => "fr",
+        Mode::Traction => "tr",
+        Mode::Braking => "br",
+    };
+    format!(
+        "{tire}-{label}-v{speed}-{short}{:03.0}",
+        (slip.abs() * 1000.0).round()
+    )
 }
 
 /// What `synth` wrote.
@@ -201,35 +248,20 @@ pub fn synthesize(
     }
     let mut plan = Vec::new();
     for c in &d.conditions {
-        for tire in &c.tires {
-            if !truth.contains_key(tire) {
-                return Err(bad(format!(
-                    "condition {}: tire {tire} has no [truth.{tire}]",
-                    c.label
-                )));
-            }
-            for &speed in &c.speeds_mps {
-                for m in &c.modes {
-                    let mode = Mode::parse(m)
-                        .ok_or_else(|| bad(format!("condition {}: unknown mode `{m}`", c.label)))?;
-                    for &s in &c.slips {
-                        let slip = match mode {
-                            Mode::FreeRolling if s == 0.0 => free_slip,
-                            Mode::FreeRolling => continue,
-                            _ if s == 0.0 => continue,
-                            Mode::Traction => s.abs(),
-                            Mode::Braking => -s.abs(),
-                        };
-                        plan.push(Planned {
-                            c,
-                            tire: tire.clone(),
-                            speed,
-                            mode,
-                            slip,
-                        });
-                    }
-                }
-            }
+        if let Some(tire) = c.tires.iter().find(|t| !truth.contains_key(*t)) {
+            return Err(bad(format!(
+                "condition {}: tire {tire} has no [truth.{tire}]",
+                c.label
+            )));
+        }
+        for (tire, speed, mode, slip) in c.tests(free_slip).map_err(bad)? {
+            plan.push(Planned {
+                c,
+                tire,
+                speed,
+                mode,
+                slip,
+            });
         }
     }
     let kpa = pressure_unit("kPa").expect("kPa is known");
@@ -242,19 +274,7 @@ pub fn synthesize(
     for (k, t) in plan.iter().enumerate() {
         progress(k, plan.len());
         let c = t.c;
-        let short = match t.mode {
-            Mode::FreeRolling => "fr",
-            Mode::Traction => "tr",
-            Mode::Braking => "br",
-        };
-        let id = format!(
-            "{}-{}-v{}-{}{:03.0}",
-            t.tire,
-            c.label,
-            t.speed,
-            short,
-            (t.slip.abs() * 1000.0).round()
-        );
+        let id = test_id(&t.tire, &c.label, t.speed, t.mode, t.slip);
         // The id names the map file: a label with `/` or `..` may not move it.
         crate::io::checks::name(&id)
             .map_err(|why| bad(format!("condition {}: test id: {why}", c.label)))?;

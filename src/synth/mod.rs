@@ -3,5 +3,6 @@
 //! Everything here is labelled synthetic wherever it is written.
 
 pub mod campaign;
+pub mod design;
 pub mod output;
 pub mod patch;

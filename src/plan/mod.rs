@@ -1,0 +1,792 @@
+//! `atiim plan`: which rig tests to run next, and how many, so that the inputs the
+//! data leave open become identifiable.
+//!
+//! The experiment is fitted as `atiim fit` fits it; at the estimate ẑ (fitted
+//! coordinates: ln θ for scale-type inputs) the information of the data taken is
+//! F = JᵀJ of the fit problem's weighted residuals (forces and thermocouples, each
+//! over its σ, plus the prior rows), through [`crate::calibrate::problem`], so model
+//! variants and shared inputs enter as in the fit. Each candidate test of the
+//! candidates file ([`candidates`]) is made a test of the same problem — on the
+//! campaign's measured map of the tire nearest in load and slip (within the
+//! campaign's `load_tolerance` in load and inflation), or on the synthetic patch
+//! model ([`crate::synth::patch`]) where none is that near — with the campaign's
+//! noise (σ_F/F_z and σ_T of the tire's tests), and its Jacobian row(s) at ẑ are its
+//! information. [`optimal::greedy`] then chooses N tests (over all tires) by
+//! D-optimality, or by the variance of one input (`--target`). Where F is singular
+//! (an input no data depends on), a ridge is added: a prior of standard deviation
+//! equal to each input's bound range in the fitted coordinate (10 where a bound is
+//! infinite), far weaker than any data.
+//!
+//! Predicted standard errors are √diag((F + R)⁻¹) with the noise as the campaign
+//! states it (not scaled by the fit's reduced χ²), SI: θ σ_z for inputs fitted in
+//! log space. The loss is taken as linear (a robust loss's weights at the optimum
+//! are not applied).
+
+pub mod candidates;
+pub mod optimal;
+
+use crate::calibrate::fit::{
+    build_problem, fit_experiment, fit_layers, load_campaigns, ExperimentFit,
+};
+use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
+use crate::calibrate::CalibrationError;
+use crate::io::campaign::Campaign;
+use crate::io::experiment::{Experiment, Scope};
+use crate::io::params::ParamSets;
+use crate::io::IoError;
+use crate::model::contact::ContactPatch;
+use crate::model::inputs::{Operation, Param, Transform};
+use crate::model::materials::ZERO_CELSIUS_K;
+use crate::model::ModelError;
+use crate::resolve::{PreparedTest, Source};
+use crate::synth::campaign::{ConditionToml, NoiseToml};
+use crate::synth::design::Design;
+use crate::synth::patch::{synthetic_map, PatchSpec};
+use candidates::Candidate;
+use nalgebra::DMatrix;
+use optimal::Criterion;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// What stops a plan.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    #[error("{context}: {source}")]
+    Model { context: String, source: ModelError },
+    #[error("{0}")]
+    Input(String),
+}
+
+/// Settings of one plan (the `[plan]` table or the command line).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSettings {
+    /// Tests to choose, over all tires [10]
+    pub n: usize,
+    /// Minimise this input's variance instead of D-optimality
+    pub target: Option<Param>,
+    /// A params.toml whose sets go into plan-design.toml's `[truth]` (default: the
+    /// estimate)
+    pub truth_from: Option<PathBuf>,
+    /// Seed of plan-design.toml [1]
+    pub seed: u64,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        PlanSettings {
+            n: 10,
+            target: None,
+            truth_from: None,
+            seed: 1,
+        }
+    }
+}
+
+/// One entry of the fitted vector: a tire's input, or a shared one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coordinate {
+    /// `f` (shared, or the only tire) or `B.f`
+    pub name: String,
+    /// None for a shared input
+    pub tire: Option<String>,
+    pub param: Param,
+    /// At the estimate, SI
+    pub value: f64,
+    pub transform: Transform,
+    /// The fit's own standard error (scaled as the fit scales it), if it gave one
+    pub fit_stderr: Option<f64>,
+}
+
+/// Where a candidate's contact patch comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MapSource {
+    /// A measured map of the campaign (its test id and the map's path as tests.csv
+    /// names it)
+    Measured { test: String, map: String },
+    /// The synthetic patch model at the candidate's load, inflation and slip
+    Synthetic,
+}
+
+impl MapSource {
+    /// As the `map` column says it.
+    pub fn describe(&self) -> String {
+        match self {
+            MapSource::Measured { test, map } => format!("measured {map} (test {test})"),
+            MapSource::Synthetic => "synthetic patch model".into(),
+        }
+    }
+}
+
+/// One chosen test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chosen {
+    pub candidate: Candidate,
+    pub map: MapSource,
+    /// The criterion's gain (log det, or variance in the fitted coordinate)
+    pub gain: f64,
+    /// Predicted stderr of every coordinate after this test and all before it, SI
+    pub stderr: Vec<f64>,
+}
+
+/// The noise a tire's candidates get.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Noise {
+    /// σ_F / F_z (median over the tire's tests)
+    pub fx_sigma_rel: f64,
+    /// σ_T, K (median over the tire's thermocouple readings; None: no readings)
+    pub dt_sigma: Option<f64>,
+}
+
+/// The whole plan, as a value the report layer writes out.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub experiment: String,
+    pub experiment_file: PathBuf,
+    pub campaign: String,
+    pub candidates_file: PathBuf,
+    pub settings: PlanSettings,
+    pub coordinates: Vec<Coordinate>,
+    /// Ridge standard deviations per coordinate (fitted coordinate), when applied
+    pub ridge_sd: Option<Vec<f64>>,
+    /// Predicted stderr before any added test, SI
+    pub base_stderr: Vec<f64>,
+    pub chosen: Vec<Chosen>,
+    /// Candidates within the limits, and those outside (with the limit)
+    pub n_candidates: usize,
+    pub excluded: Vec<(String, String)>,
+    /// How many candidates had a measured map
+    pub n_measured_maps: usize,
+    /// Fewer than N chosen: no remaining candidate adds information
+    pub exhausted: bool,
+    pub noise: BTreeMap<String, Noise>,
+    /// Which data the fit had (rows), per tire
+    pub n_data: BTreeMap<String, usize>,
+    /// plan-design.toml, with `compounds` still absolute (the writer makes it
+    /// relative to where it writes)
+    pub design: Design,
+    /// The compounds file of the design (absolute or as the campaign names it)
+    pub compounds: PathBuf,
+    /// What `[truth]` holds, in words
+    pub truth_source: String,
+    /// The fit the plan starts from
+    pub fit: ExperimentFit,
+}
+
+impl Plan {
+    /// Relative standard error: stderr / |value|.
+    pub fn relative(&self, k: usize, stderr: f64) -> f64 {
+        stderr / self.coordinates[k].value.abs()
+    }
+    /// The coordinates the chosen tests inform: those of the tires with a chosen
+    /// test, and the shared ones (the others keep the fit's information).
+    pub fn shown(&self) -> Vec<usize> {
+        (0..self.coordinates.len())
+            .filter(|&k| {
+                self.coordinates[k]
+                    .tire
+                    .as_deref()
+                    .is_none_or(|t| self.chosen.iter().any(|c| c.candidate.tire == t))
+            })
+            .collect()
+    }
+    /// The coordinates of `tire` (its own and the shared ones), by index.
+    pub fn of_tire(&self, tire: &str) -> Vec<usize> {
+        (0..self.coordinates.len())
+            .filter(|&k| {
+                self.coordinates[k]
+                    .tire
+                    .as_deref()
+                    .is_none_or(|t| t == tire)
+            })
+            .collect()
+    }
+}
+
+fn model_err(context: String) -> impl Fn(ModelError) -> PlanError {
+    move |source| PlanError::Model {
+        context: context.clone(),
+        source,
+    }
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// SI stderr of coordinate `c` from its fitted-coordinate variance.
+fn stderr_si(c: &Coordinate, var_z: f64) -> f64 {
+    let s = var_z.max(0.0).sqrt();
+    match c.transform {
+        Transform::Log => c.value * s,
+        Transform::Linear => s,
+    }
+}
+
+/// Plans the next tests of experiment `exp` from the candidates file `candidates`.
+/// `progress` hears the fit's stages.
+pub fn plan(
+    exp: &Experiment,
+    candidates_path: &Path,
+    settings: &PlanSettings,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> Result<Plan, PlanError> {
+    let cands = candidates::read(candidates_path)?;
+    let file = exp.file.display().to_string();
+    let camps = load_campaigns(exp)?;
+    let fit = fit_experiment(exp, progress)?;
+    if let Some(t) = fit.tires.iter().find(|t| !t.status.is_success()) {
+        return Err(PlanError::Input(format!(
+            "{file}: tire {}: the fit did not converge ({}): a plan needs an estimate",
+            t.tire,
+            t.status.name()
+        )));
+    }
+    let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
+    let fixed_sets = exp.fixed_sets()?;
+    let mut problems = Vec::new();
+    for tire in &tires {
+        problems.push(build_problem(exp, &camps, tire, fixed_sets.get(tire), &exp.film)?.problem);
+    }
+    let joint = JointProblem::new(problems);
+    let z: Vec<f64> = match &fit.shared {
+        Some(s) => s.runs[s.best].z.clone(),
+        None => fit
+            .tires
+            .iter()
+            .flat_map(|t| t.best_run().z.clone())
+            .collect(),
+    };
+    let p = joint.n_params();
+    let coordinates = coordinates_of(&fit, &joint, &z, &tires);
+    // Information of the data taken (and the prior rows) at the estimate.
+    let mut r = vec![0.0; joint.n_residuals()];
+    let mut j = DMatrix::zeros(joint.n_residuals(), p);
+    joint
+        .residuals_and_jacobian(&z, &mut r, &mut j)
+        .map_err(model_err(format!("{file}: at the estimate")))?;
+    let base = j.transpose() * &j;
+    // Every candidate's rows, in the joint columns.
+    let mut noise = BTreeMap::new();
+    let mut rows: Vec<DMatrix<f64>> = Vec::with_capacity(cands.tests.len());
+    let mut maps = Vec::with_capacity(cands.tests.len());
+    let mut order = Vec::new();
+    for (k, tire) in tires.iter().enumerate() {
+        let mine: Vec<&Candidate> = cands.tests.iter().filter(|c| &c.tire == tire).collect();
+        let n = tire_noise(&camps, &joint.tires[k], tire);
+        noise.insert(tire.clone(), n);
+        if mine.is_empty() {
+            continue;
+        }
+        let (local, srcs) = candidate_rows(
+            exp,
+            &camps,
+            &joint.tires[k],
+            tire,
+            &mine,
+            n,
+            &fixed_sets,
+            &joint.local(k, &z),
+            candidates_path,
+        )?;
+        for (c, (lj, src)) in mine.into_iter().zip(local.into_iter().zip(srcs)) {
+            let mut g = DMatrix::zeros(lj.nrows(), p);
+            for (lc, &gc) in joint.columns[k].iter().enumerate() {
+                for i in 0..lj.nrows() {
+                    g[(i, gc)] = lj[(i, lc)];
+                }
+            }
+            rows.push(g);
+            maps.push(src);
+            order.push(c.clone());
+        }
+    }
+    if let Some(c) = cands.tests.iter().find(|c| !tires.contains(&c.tire)) {
+        return Err(PlanError::Input(format!(
+            "{}:{}: conditions {:?}: tire {} is not fitted by {file} (tires: {})",
+            candidates_path.display(),
+            c.line,
+            c.label,
+            c.tire,
+            tires.join(", ")
+        )));
+    }
+    if order.is_empty() {
+        return Err(PlanError::Input(format!(
+            "{}: every candidate is outside [limits]: nothing to plan",
+            candidates_path.display()
+        )));
+    }
+    // The ridge: a prior as wide as the bounds, in the fitted coordinate.
+    let sd: Vec<f64> = joint
+        .free
+        .iter()
+        .map(|f| {
+            let w = f.upper() - f.lower();
+            if w.is_finite() && w > 0.0 {
+                w
+            } else {
+                10.0
+            }
+        })
+        .collect();
+    let ridge: Vec<f64> = sd.iter().map(|s| 1.0 / (s * s)).collect();
+    let criterion = match settings.target {
+        None => Criterion::DOptimal,
+        Some(t) => {
+            let ks: Vec<(usize, f64)> = coordinates
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.param == t)
+                .map(|(k, c)| {
+                    let w = match c.transform {
+                        Transform::Log => 1.0,
+                        Transform::Linear => 1.0 / (c.value * c.value).max(f64::MIN_POSITIVE),
+                    };
+                    (k, w)
+                })
+                .collect();
+            if ks.is_empty() {
+                let free: Vec<&str> = joint.free.iter().map(|f| f.param.name()).collect();
+                return Err(PlanError::Input(format!(
+                    "--target {}: not a free input of {file} (free: {})",
+                    t.name(),
+                    free.join(", ")
+                )));
+            }
+            Criterion::Target(ks)
+        }
+    };
+    let sel = optimal::greedy(&base, &ridge, &rows, settings.n, &criterion).ok_or_else(|| {
+        PlanError::Input(format!(
+            "{file}: the information at the estimate cannot be inverted even with the ridge"
+        ))
+    })?;
+    let se = |cov: &DMatrix<f64>| -> Vec<f64> {
+        (0..p)
+            .map(|k| stderr_si(&coordinates[k], cov[(k, k)]))
+            .collect()
+    };
+    let chosen: Vec<Chosen> = sel
+        .order
+        .iter()
+        .zip(&sel.gains)
+        .zip(&sel.covariances)
+        .map(|((&i, &gain), cov)| Chosen {
+            candidate: order[i].clone(),
+            map: maps[i].clone(),
+            gain,
+            stderr: se(cov),
+        })
+        .collect();
+    let (design, compounds, truth_source) =
+        design_of(exp, &camps, &fit, &chosen, &noise, &cands, settings)?;
+    let n_data = tires
+        .iter()
+        .zip(&joint.tires)
+        .map(|(t, pr)| (t.clone(), pr.n_data()))
+        .collect();
+    Ok(Plan {
+        experiment: exp.name.clone(),
+        experiment_file: exp.file.clone(),
+        campaign: fit.campaign.clone(),
+        candidates_file: candidates_path.to_path_buf(),
+        settings: settings.clone(),
+        base_stderr: se(&sel.base_covariance),
+        coordinates,
+        ridge_sd: sel.ridged.then_some(sd),
+        chosen,
+        n_candidates: order.len(),
+        excluded: cands
+            .excluded
+            .iter()
+            .map(|(c, why)| (c.id.clone(), why.clone()))
+            .collect(),
+        n_measured_maps: maps
+            .iter()
+            .filter(|m| matches!(m, MapSource::Measured { .. }))
+            .count(),
+        exhausted: sel.exhausted,
+        noise,
+        n_data,
+        design,
+        compounds,
+        truth_source,
+        fit,
+    })
+}
+
+/// The fitted vector's entries with their values at the estimate.
+fn coordinates_of(
+    fit: &ExperimentFit,
+    joint: &JointProblem,
+    z: &[f64],
+    tires: &[String],
+) -> Vec<Coordinate> {
+    let one_tire = tires.len() == 1;
+    (0..joint.n_params())
+        .map(|g| {
+            let f = joint.free[g];
+            let shared = f.scope == Scope::Shared;
+            let k = joint
+                .columns
+                .iter()
+                .position(|c| c.contains(&g))
+                .unwrap_or(0);
+            let lc = joint.columns[k].iter().position(|&c| c == g).unwrap_or(0);
+            let fit_stderr = match (&fit.shared, shared) {
+                (Some(s), true) => s
+                    .uncertainty
+                    .as_ref()
+                    .and_then(|u| u.params.get(g))
+                    .and_then(|u| u.stderr),
+                _ => fit.tires[k]
+                    .uncertainty
+                    .as_ref()
+                    .and_then(|u| u.params.get(lc))
+                    .and_then(|u| u.stderr),
+            };
+            Coordinate {
+                name: if shared || one_tire {
+                    f.param.name().to_string()
+                } else {
+                    format!("{}.{}", tires[k], f.param.name())
+                },
+                tire: (!shared).then(|| tires[k].clone()),
+                param: f.param,
+                value: f.transform.to_param(z[g]),
+                transform: f.transform,
+                fit_stderr,
+            }
+        })
+        .collect()
+}
+
+/// The campaign's noise for a tire: σ_F/F_z and σ_T as its tests state them
+/// (medians; a blank fx_sigma_N is 0.01 F_z, as the campaign format says).
+fn tire_noise(camps: &[Campaign], problem: &TireProblem, tire: &str) -> Noise {
+    let rel: Vec<f64> = problem.tests.iter().map(|t| t.fx_sigma / t.load).collect();
+    let mut dt: Vec<f64> = problem
+        .tests
+        .iter()
+        .filter_map(|t| t.dt_meas.map(|d| d.1))
+        .collect();
+    if dt.is_empty() {
+        // the other tires' readings, when this tire has none
+        dt = camps
+            .iter()
+            .flat_map(|c| c.tests.iter())
+            .filter(|t| t.tire != tire)
+            .filter_map(|t| t.dt_meas.map(|d| d.1))
+            .collect();
+    }
+    Noise {
+        fx_sigma_rel: median(rel).unwrap_or(0.01),
+        dt_sigma: median(dt),
+    }
+}
+
+/// Each candidate of one tire as a test of the fit problem at the estimate: its
+/// weighted-residual rows of ∂r/∂z (force, then thermocouple), and its map's source.
+#[allow(clippy::too_many_arguments)]
+fn candidate_rows(
+    exp: &Experiment,
+    camps: &[Campaign],
+    problem: &TireProblem,
+    tire: &str,
+    cands: &[&Candidate],
+    noise: Noise,
+    fixed_sets: &ParamSets,
+    z: &[f64],
+    cands_file: &Path,
+) -> Result<(Vec<DMatrix<f64>>, Vec<MapSource>), PlanError> {
+    let file = exp.file.display().to_string();
+    // The tire's measured tests beside their prepared patches (same order as the fit's).
+    let measured: Vec<(
+        &crate::io::campaign::TestPoint,
+        &PreparedTest,
+        f64,
+        &Campaign,
+    )> = camps
+        .iter()
+        .flat_map(|c| {
+            c.tests
+                .iter()
+                .filter(|t| t.tire == tire)
+                .map(move |t| (t, c))
+        })
+        .filter_map(|(t, c)| {
+            let pt = problem.tests.iter().find(|p| p.id == t.id)?;
+            Some((t, pt, c.meta.load_tolerance, c))
+        })
+        .collect();
+    let template = problem
+        .tests
+        .first()
+        .ok_or_else(|| PlanError::Input(format!("{file}: tire {tire} has no test")))?;
+    let camp = camps
+        .iter()
+        .find(|c| c.tests.iter().any(|t| t.tire == tire))
+        .ok_or_else(|| PlanError::Input(format!("{file}: tire {tire} is in no campaign")))?;
+    let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
+    let layers = fit_layers(exp, fixed_sets.get(tire));
+    let mut synthetic: BTreeMap<(u64, u64, u64), Arc<ContactPatch>> = BTreeMap::new();
+    let mut tests = Vec::with_capacity(cands.len());
+    let mut sources = Vec::with_capacity(cands.len());
+    for c in cands {
+        let ctx = format!("{file}: candidate {}", c.id);
+        let near = measured
+            .iter()
+            .filter(|(t, _, tol, _)| {
+                (t.load - c.load_n).abs() <= tol * c.load_n
+                    && (t.inflation - c.inflation_kpa * 1e3).abs() <= tol * c.inflation_kpa * 1e3
+            })
+            .min_by(|a, b| {
+                let d = |t: &crate::io::campaign::TestPoint| {
+                    (t.load - c.load_n).abs() / c.load_n + (t.slip - c.slip).abs()
+                };
+                d(a.0).total_cmp(&d(b.0))
+            });
+        let (patch, source) = match near {
+            Some((t, pt, _, cm)) => (
+                pt.patch.clone(),
+                MapSource::Measured {
+                    test: t.id.clone(),
+                    map: crate::io::relative_path(&t.map, &cm.dir)
+                        .to_string_lossy()
+                        .replace('\\', "/"),
+                },
+            ),
+            None => {
+                let key = (
+                    c.load_n.to_bits(),
+                    c.inflation_kpa.to_bits(),
+                    c.slip.to_bits(),
+                );
+                let patch = match synthetic.get(&key) {
+                    Some(p) => p.clone(),
+                    None => {
+                        let map = synthetic_map(&PatchSpec::clean(
+                            c.load_n,
+                            c.inflation_kpa * 1e3,
+                            c.slip,
+                        ));
+                        let p =
+                            Arc::new(ContactPatch::new(&map, 0.0).map_err(model_err(ctx.clone()))?);
+                        synthetic.insert(key, p.clone());
+                        p
+                    }
+                };
+                (patch, MapSource::Synthetic)
+            }
+        };
+        let (rubber, _) = tc.compound.at(c.tire_temp_c + ZERO_CELSIUS_K);
+        let inputs = layers
+            .resolve(tc, rubber)
+            .map_err(|e| PlanError::Input(format!("{ctx}: {e}")))?
+            .params;
+        let dt_meas = if c.thermocouple {
+            let s = noise.dt_sigma.ok_or_else(|| {
+                PlanError::Input(format!(
+                    "{}:{}: conditions {:?} asks for thermocouples, but no test of the campaign states a dT_sigma_C to plan with",
+                    cands_file.display(),
+                    c.line,
+                    c.label
+                ))
+            })?;
+            Some((0.0, s))
+        } else {
+            None
+        };
+        // A prepared test like the tire's own (every field kept), with this
+        // candidate's conditions; the measurements are zero (only ∂r/∂z is used).
+        let mut t = template.clone();
+        t.id = c.id.clone();
+        t.mode = c.mode;
+        t.patch = patch;
+        t.op = Operation::from_celsius(c.speed_mps, c.slip, c.ice_temp_c);
+        t.ice_temp_c = c.ice_temp_c;
+        t.inputs = inputs;
+        t.load = c.load_n;
+        t.fx_abs = 0.0;
+        t.fx = 0.0;
+        t.fx_sigma = noise.fx_sigma_rel * c.load_n;
+        t.dt_meas = dt_meas;
+        t.thermal = None;
+        tests.push(t);
+        sources.push(source);
+    }
+    let n = tests.len();
+    let with_dt: Vec<bool> = tests.iter().map(|t| t.dt_meas.is_some()).collect();
+    let cp = TireProblem::new(tests, problem.free.clone(), problem.solver)
+        .map_err(|(id, e)| model_err(format!("{file}: candidate {id}"))(e))?;
+    let mut r = vec![0.0; cp.n_residuals()];
+    let mut j = DMatrix::zeros(cp.n_residuals(), cp.n_params());
+    cp.residuals_and_jacobian(z, &mut r, &mut j)
+        .map_err(model_err(format!("{file}: the candidates of tire {tire}")))?;
+    let mut out = Vec::with_capacity(n);
+    let mut dt_row = n;
+    for (i, has_dt) in with_dt.iter().enumerate() {
+        let mut idx = vec![i];
+        if *has_dt {
+            idx.push(dt_row);
+            dt_row += 1;
+        }
+        out.push(DMatrix::from_fn(idx.len(), cp.n_params(), |a, b| {
+            j[(idx[a], b)]
+        }));
+    }
+    if let Some((i, _)) = out
+        .iter()
+        .enumerate()
+        .find(|(_, m)| !m.iter().all(|v| v.is_finite()))
+    {
+        return Err(PlanError::Input(format!(
+            "{file}: candidate {}: its derivatives at the estimate are not finite",
+            cands[i].id
+        )));
+    }
+    Ok((out, sources))
+}
+
+/// plan-design.toml: one `[[conditions]]` block per chosen test, in rank order.
+fn design_of(
+    exp: &Experiment,
+    camps: &[Campaign],
+    fit: &ExperimentFit,
+    chosen: &[Chosen],
+    noise: &BTreeMap<String, Noise>,
+    cands: &candidates::Candidates,
+    settings: &PlanSettings,
+) -> Result<(Design, PathBuf, String), PlanError> {
+    let mut tires: Vec<String> = chosen.iter().map(|c| c.candidate.tire.clone()).collect();
+    tires.sort();
+    tires.dedup();
+    // The estimate (every free input) and what the experiment holds per tire.
+    let mut truth: ParamSets = BTreeMap::new();
+    for tf in fit.tires.iter().filter(|t| tires.contains(&t.tire)) {
+        let mut set = BTreeMap::new();
+        for (f, &zk) in tf.free.iter().zip(&tf.best_run().z) {
+            set.insert(f.param, f.transform.to_param(zk));
+        }
+        for (p, v, src) in &tf.fixed {
+            if matches!(src, Source::Fixed | Source::Experiment) {
+                set.insert(*p, *v);
+            }
+        }
+        truth.insert(tf.tire.clone(), set);
+    }
+    let truth_source = match &settings.truth_from {
+        None => format!("the estimate of the fit of {}", exp.name),
+        Some(path) => {
+            let sets = crate::io::params::read(path)?;
+            for tire in &tires {
+                let given = sets.get(tire).ok_or_else(|| {
+                    IoError::in_file(
+                        path,
+                        format!("no [tire.{tire}]: the plan has tests of tire {tire}"),
+                    )
+                })?;
+                truth
+                    .entry(tire.clone())
+                    .or_default()
+                    .extend(given.iter().map(|(p, v)| (*p, *v)));
+            }
+            format!(
+                "{} (--truth-from; inputs it does not give: the estimate)",
+                path.display()
+            )
+        }
+    };
+    let conditions: Vec<ConditionToml> = chosen
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let c = &c.candidate;
+            ConditionToml {
+                label: format!("p{:02}", k + 1),
+                tires: vec![c.tire.clone()],
+                load_N: c.load_n,
+                inflation_kPa: c.inflation_kpa,
+                tire_temp_C: c.tire_temp_c,
+                ice_temp_C: c.ice_temp_c,
+                speeds_mps: vec![c.speed_mps],
+                slips: vec![c.slip_written],
+                modes: vec![c.mode.name().to_string()],
+                thermocouple: c.thermocouple,
+            }
+        })
+        .collect();
+    let first = &camps[0];
+    // How the campaign's maps were made, where it records it; else the defaults of
+    // the shipped designs (3 % sensel noise, 3 kPa threshold, 1241 kPa saturation).
+    let synthesis = crate::io::read_text(&first.dir.join("campaign.toml"))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("synthesis").and_then(|s| s.as_table()).cloned())
+        .unwrap_or_default();
+    let get = |k: &str, d: f64| {
+        synthesis
+            .get(k)
+            .and_then(toml::Value::as_float)
+            .unwrap_or(d)
+    };
+    let pick = |f: &dyn Fn(&Noise) -> Option<f64>| {
+        median(
+            tires
+                .iter()
+                .filter_map(|t| noise.get(t).and_then(f))
+                .collect(),
+        )
+    };
+    let noise_toml = NoiseToml {
+        fx_sigma_rel: pick(&|n| Some(n.fx_sigma_rel)).unwrap_or(0.01),
+        dT_sigma_C: pick(&|n| n.dt_sigma).unwrap_or(0.0),
+        map_noise_rel: get("map_noise_rel", 0.03),
+        map_threshold_kPa: get("map_threshold_kPa", 3.0),
+        saturation_kPa: get("saturation_kPa", 1241.0),
+    };
+    let criterion = match settings.target {
+        None => "D-optimal".to_string(),
+        Some(t) => format!("least variance of {}", t.name()),
+    };
+    let design = Design {
+        header: vec![
+            "SYNTHETIC dry run of the tests `atiim plan` chose; regenerate with `atiim plan`.".into(),
+            format!("Run: atiim synth plan-design.toml  (writes plan-campaign/ beside this file)"),
+        ],
+        name: format!("{}-plan", exp.name),
+        description: format!(
+            "SYNTHETIC. The {} tests `atiim plan` chose ({criterion}) for experiment {} from {}, made at {}.",
+            chosen.len(),
+            exp.name,
+            cands.file.display(),
+            truth_source
+        ),
+        out: "plan-campaign".into(),
+        compounds: String::new(),
+        seed: settings.seed,
+        leading_edge: first.meta.leading_edge,
+        free_rolling_slip: cands.free_rolling_slip,
+        mu_s: exp.mu_s,
+        beta: exp.beta,
+        variant: exp.variant,
+        noise: noise_toml,
+        truth,
+        conditions,
+    };
+    Ok((design, first.meta.compounds.clone(), truth_source))
+}

@@ -1,0 +1,383 @@
+//! The plan report: plan.csv/.parquet (one row per chosen test in rank order),
+//! plan.md, plan.html, the picture of predicted relative stderr against the number
+//! of added tests, and plan-design.toml for `atiim synth`. Every file is written
+//! to a temporary name and renamed.
+
+use super::fit::sig;
+use super::plot::{xy_svg, Series};
+use super::table::write_table;
+use crate::io::atomic::write_atomic;
+use crate::io::IoError;
+use crate::model::inputs::Param;
+use crate::plan::Plan;
+use polars::prelude::{Column, DataFrame};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The picture's file name.
+pub const PICTURE: &str = "plan_stderr.svg";
+/// The design's file name (its `out` is `plan-campaign/` beside it).
+pub const DESIGN: &str = "plan-design.toml";
+/// The relative standard error the plan's picture marks (dashed).
+pub const MARK_REL: f64 = 0.3;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{} %", sig(100.0 * v))
+    } else {
+        "—".into()
+    }
+}
+
+/// The inputs with a column `stderr_<param>`, in the fitted vector's order.
+fn params_of(plan: &Plan) -> Vec<Param> {
+    let mut v: Vec<Param> = Vec::new();
+    for c in &plan.coordinates {
+        if !v.contains(&c.param) {
+            v.push(c.param);
+        }
+    }
+    v
+}
+
+/// The coordinate of `param` for `tire` (its own, or the shared one).
+fn coordinate(plan: &Plan, tire: &str, param: Param) -> Option<usize> {
+    plan.of_tire(tire)
+        .into_iter()
+        .find(|&k| plan.coordinates[k].param == param)
+}
+
+fn table(plan: &Plan) -> polars::prelude::PolarsResult<DataFrame> {
+    let rows = &plan.chosen;
+    let s = |g: &dyn Fn(&crate::plan::Chosen) -> String| rows.iter().map(g).collect::<Vec<_>>();
+    let n = |g: &dyn Fn(&crate::plan::Chosen) -> f64| rows.iter().map(g).collect::<Vec<_>>();
+    let mut cols = vec![
+        Column::new("rank".into(), (1..=rows.len() as u32).collect::<Vec<u32>>()),
+        Column::new("tire".into(), s(&|r| r.candidate.tire.clone())),
+        Column::new("test_id".into(), s(&|r| r.candidate.id.clone())),
+        Column::new("label".into(), s(&|r| r.candidate.label.clone())),
+        Column::new("mode".into(), s(&|r| r.candidate.mode.name().to_string())),
+        Column::new("load_N".into(), n(&|r| r.candidate.load_n)),
+        Column::new("inflation_kPa".into(), n(&|r| r.candidate.inflation_kpa)),
+        Column::new("tire_temp_C".into(), n(&|r| r.candidate.tire_temp_c)),
+        Column::new("ice_temp_C".into(), n(&|r| r.candidate.ice_temp_c)),
+        Column::new("speed_mps".into(), n(&|r| r.candidate.speed_mps)),
+        Column::new("slip".into(), n(&|r| r.candidate.slip)),
+        Column::new(
+            "thermocouple".into(),
+            rows.iter()
+                .map(|r| r.candidate.thermocouple)
+                .collect::<Vec<bool>>(),
+        ),
+        Column::new("map".into(), s(&|r| r.map.describe())),
+        Column::new("gain".into(), n(&|r| r.gain)),
+    ];
+    for p in params_of(plan) {
+        let v: Vec<Option<f64>> = rows
+            .iter()
+            .map(|r| coordinate(plan, &r.candidate.tire, p).map(|k| r.stderr[k]))
+            .collect();
+        cols.push(Column::new(format!("stderr_{}", p.name()).into(), v));
+    }
+    DataFrame::new(rows.len(), cols)
+}
+
+/// Relative stderr of every coordinate after 0, 1, …, N added tests.
+fn curves(plan: &Plan) -> Vec<Vec<f64>> {
+    (0..plan.coordinates.len())
+        .map(|k| {
+            std::iter::once(plan.base_stderr[k])
+                .chain(plan.chosen.iter().map(|c| c.stderr[k]))
+                .map(|s| plan.relative(k, s))
+                .collect()
+        })
+        .collect()
+}
+
+fn picture(plan: &Plan) -> Result<String, String> {
+    let shown = plan.shown();
+    let series: Vec<Series> = curves(plan)
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| shown.contains(k))
+        .map(|(k, c)| Series {
+            name: plan.coordinates[k].name.clone(),
+            points: c
+                .iter()
+                .enumerate()
+                .map(|(n, r)| (n as f64, r.log10()))
+                .collect(),
+            markers: false,
+            colour: k,
+        })
+        .collect();
+    xy_svg(
+        &format!(
+            "{}: predicted relative stderr (dashed: {} %)",
+            plan.experiment,
+            100.0 * MARK_REL
+        ),
+        "tests added (in rank order)",
+        "log10 (stderr / |value|)",
+        &series,
+        Some(MARK_REL.log10()),
+    )
+    .map_err(|e| e.to_string())
+}
+
+fn criterion(plan: &Plan) -> String {
+    match plan.settings.target {
+        None => "D-optimal (greatest log det of the information at each step)".into(),
+        Some(t) => format!(
+            "target `{}` (least relative variance of {} at each step)",
+            t.name(),
+            t.name()
+        ),
+    }
+}
+
+fn ridge_note(plan: &Plan) -> String {
+    match &plan.ridge_sd {
+        None => "The information of the data taken is not singular: no ridge.".into(),
+        Some(sd) => {
+            let parts: Vec<String> = plan
+                .coordinates
+                .iter()
+                .zip(sd)
+                .map(|(c, s)| format!("{} {}", c.name, sig(*s)))
+                .collect();
+            format!(
+                "The information of the data taken is singular (inputs no test depends on): a ridge is added throughout, a prior of standard deviation equal to each input's bound range in the fitted coordinate ({}). Where no test informs an input, its predicted stderr is this ridge's.",
+                parts.join(", ")
+            )
+        }
+    }
+}
+
+fn markdown(plan: &Plan, design_rel: &str) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Test plan: {}\n", plan.experiment);
+    let _ = writeln!(
+        md,
+        "Made by `atiim plan` from experiment `{}` (campaign `{}`) and candidates `{}`: {} of {} candidate tests chosen, {}.\n",
+        plan.experiment_file.display(),
+        plan.campaign,
+        plan.candidates_file.display(),
+        plan.chosen.len(),
+        plan.n_candidates,
+        criterion(plan)
+    );
+    let _ = writeln!(
+        md,
+        "Each candidate is a test of the fit problem at the fit's estimate; its rows of the weighted-residual Jacobian (force, and thermocouple where the block has one) are its information. Predicted standard errors are √diag((JᵀJ + R)⁻¹) over the data taken, the prior rows and the tests added, with the noise the campaign states (not scaled by the fit's reduced χ²). {}\n",
+        ridge_note(plan)
+    );
+    let noise: Vec<String> = plan
+        .noise
+        .iter()
+        .map(|(t, n)| {
+            format!(
+                "tire {t}: σ_F = {} F_z{}",
+                sig(n.fx_sigma_rel),
+                n.dt_sigma
+                    .map(|s| format!(", σ_T = {} K", sig(s)))
+                    .unwrap_or_default()
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "Noise (medians of the campaign's tests): {}.\n",
+        noise.join("; ")
+    );
+    let _ = writeln!(
+        md,
+        "Maps: {} of {} candidates on a measured map of the campaign (nearest in load and slip, within its load_tolerance in load and inflation), the others on the synthetic patch model.\n",
+        plan.n_measured_maps, plan.n_candidates
+    );
+    if !plan.excluded.is_empty() {
+        let shown: Vec<String> = plan
+            .excluded
+            .iter()
+            .take(5)
+            .map(|(id, why)| format!("{id} ({why})"))
+            .collect();
+        let _ = writeln!(
+            md,
+            "{} candidates are outside `[limits]` and were not considered: {}{}.\n",
+            plan.excluded.len(),
+            shown.join("; "),
+            if plan.excluded.len() > 5 { "; …" } else { "" }
+        );
+    }
+    if plan.exhausted {
+        let _ = writeln!(
+            md,
+            "**Only {} tests chosen**: no other candidate adds information.\n",
+            plan.chosen.len()
+        );
+    }
+    let _ = writeln!(md, "## The estimate and its predicted standard errors\n");
+    let _ = writeln!(
+        md,
+        "| input | estimate | fit's stderr | predicted now | predicted after {} tests | relative now | relative after |\n|---|---|---|---|---|---|---|",
+        plan.chosen.len()
+    );
+    for (k, c) in plan.coordinates.iter().enumerate() {
+        let after = plan
+            .chosen
+            .last()
+            .map_or(plan.base_stderr[k], |ch| ch.stderr[k]);
+        let _ = writeln!(
+            md,
+            "| {} ({}) | {} | {} | {} | {} | {} | {} |",
+            c.name,
+            c.param.unit(),
+            sig(c.value),
+            c.fit_stderr.map_or("— (not identifiable)".into(), sig),
+            sig(plan.base_stderr[k]),
+            sig(after),
+            pct(plan.relative(k, plan.base_stderr[k])),
+            pct(plan.relative(k, after))
+        );
+    }
+    let _ = writeln!(md, "\n## Chosen tests, in rank order\n");
+    let shown = plan.shown();
+    let names: Vec<String> = shown
+        .iter()
+        .map(|&k| format!("rel. {}", plan.coordinates[k].name))
+        .collect();
+    let _ = writeln!(
+        md,
+        "Each row's relative stderrs are predicted after adding it and every test above it.\n\n| rank | test | tire | mode | load_N | inflation_kPa | tire_temp_C | ice_temp_C | speed_mps | slip | TC | map | gain | {} |\n|{}",
+        names.join(" | "),
+        "---|".repeat(13 + names.len())
+    );
+    for (i, ch) in plan.chosen.iter().enumerate() {
+        let c = &ch.candidate;
+        let rels: Vec<String> = shown
+            .iter()
+            .map(|&k| pct(plan.relative(k, ch.stderr[k])))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            i + 1,
+            c.id,
+            c.tire,
+            c.mode.name(),
+            sig(c.load_n),
+            sig(c.inflation_kpa),
+            sig(c.tire_temp_c),
+            sig(c.ice_temp_c),
+            sig(c.speed_mps),
+            sig(c.slip),
+            if c.thermocouple { "yes" } else { "no" },
+            ch.map.describe(),
+            sig(ch.gain),
+            rels.join(" | ")
+        );
+    }
+    let _ = writeln!(md, "\n![{PICTURE}]({PICTURE})\n");
+    let _ = writeln!(
+        md,
+        "## A dry run before rig time\n\n`{design_rel}` is a synth design of these tests at {}: `atiim synth {design_rel}` writes them as the synthetic campaign `plan-campaign/` beside it, and an experiment naming both campaigns (`campaign = [\"…/{}\", \"…/plan-campaign\"]`) fits them together.",
+        plan.truth_source,
+        plan.campaign
+    );
+    md
+}
+
+fn html(plan: &Plan, md_tables: &str) -> String {
+    let mut h = String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
+    let _ = write!(
+        h,
+        "<title>Test plan: {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}img{{max-width:100%;border:1px solid #eee}}</style></head><body>\n",
+        esc(&plan.experiment)
+    );
+    // The markdown's paragraphs and tables, as HTML.
+    let mut in_table = false;
+    for line in md_tables.lines() {
+        if line.starts_with('|') {
+            let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
+                continue;
+            }
+            let tag = if in_table { "td" } else { "th" };
+            if !in_table {
+                h.push_str("<table>\n");
+                in_table = true;
+            }
+            h.push_str("<tr>");
+            for c in cells {
+                let _ = write!(h, "<{tag}>{}</{tag}>", esc(c));
+            }
+            h.push_str("</tr>\n");
+            continue;
+        }
+        if in_table {
+            h.push_str("</table>\n");
+            in_table = false;
+        }
+        if let Some(t) = line.strip_prefix("## ") {
+            let _ = writeln!(h, "<h2>{}</h2>", esc(t));
+        } else if let Some(t) = line.strip_prefix("# ") {
+            let _ = writeln!(h, "<h1>{}</h1>", esc(t));
+        } else if line.starts_with("![") {
+            let _ = writeln!(
+                h,
+                "<figure><a href=\"{PICTURE}\"><img src=\"{PICTURE}\" alt=\"{PICTURE}\"></a></figure>"
+            );
+        } else if !line.trim().is_empty() {
+            let _ = writeln!(h, "<p>{}</p>", esc(line));
+        }
+    }
+    if in_table {
+        h.push_str("</table>\n");
+    }
+    h.push_str("<p>The same as tables: <a href=\"plan.md\">plan.md</a>, <a href=\"plan.csv\">plan.csv</a>, <a href=\"plan.parquet\">plan.parquet</a>; the design: <a href=\"plan-design.toml\">plan-design.toml</a>.</p>\n</body></html>\n");
+    h
+}
+
+/// Writes the plan report into `dir`; returns the paths written.
+pub fn write_plan_report(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+    std::fs::create_dir_all(dir).map_err(|source| IoError::Os {
+        file: dir.to_path_buf(),
+        action: "cannot create",
+        source,
+    })?;
+    let mut written = Vec::new();
+    let mut df = table(plan).map_err(|e| {
+        IoError::in_file(
+            &dir.join("plan.csv"),
+            format!("cannot build the table: {e}"),
+        )
+    })?;
+    written.extend(write_table(&mut df, dir, "plan")?);
+    let mut design = plan.design.clone();
+    design.compounds = crate::io::relative_path(&plan.compounds, dir)
+        .to_string_lossy()
+        .replace('\\', "/");
+    let p = dir.join(DESIGN);
+    write_atomic(&p, design.to_toml().as_bytes())?;
+    written.push(p);
+    let p = dir.join(PICTURE);
+    let svg = picture(plan).map_err(|e| IoError::in_file(&p, format!("cannot draw: {e}")))?;
+    write_atomic(&p, svg.as_bytes())?;
+    written.push(p);
+    let md = markdown(plan, DESIGN);
+    let p = dir.join("plan.md");
+    write_atomic(&p, md.as_bytes())?;
+    written.push(p);
+    let p = dir.join("plan.html");
+    write_atomic(&p, html(plan, &md).as_bytes())?;
+    written.push(p);
+    Ok(written)
+}
