@@ -1,0 +1,315 @@
+//! `atiim plan` in closed loop on rig-table3 (the Done-when), and its inputs.
+//!
+//! rig-table3 has no wet test, so f, ∇z and l are not identifiable. The advisor's
+//! top 10 tests for tire B, planned at the fit's estimate with the campaign's noise,
+//! synthesized at the campaign's truth and fitted together with rig-table3 (one
+//! experiment naming both campaigns) must make them identifiable with relative
+//! stderr ≤ 30 %; the first 10 candidates of the same file (slow, cold, dry) must
+//! not, so the test can tell a plan from any 10 tests.
+
+use atiim::calibrate::fit::{fit_experiment, ExperimentFit};
+use atiim::calibrate::result::Identifiability;
+use atiim::io::experiment;
+use atiim::model::inputs::Param;
+use atiim::plan::{plan, Plan, PlanSettings};
+use atiim::report::plan::{write_plan_report, DESIGN};
+use atiim::synth::campaign::synthesize;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A folder of its own under the system's temp folder, removed on drop.
+struct Temp(PathBuf);
+impl Temp {
+    fn new(name: &str) -> Temp {
+        let d = std::env::temp_dir().join(format!("atiim-plan-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Temp(d)
+    }
+}
+impl Drop for Temp {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn quiet(_: &str, _: &str) {}
+
+/// rig-table3 for tire B alone, without profiles (they do not enter a plan).
+fn rig_b() -> experiment::Experiment {
+    let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
+    e.tires = Some(vec!["B".into()]);
+    e.fit.profiles = false;
+    e
+}
+
+const OPEN: [Param; 3] = [Param::F, Param::Gradz, Param::L];
+
+/// Tire B's row of `param` in a fit: (identifiable, relative stderr).
+fn row(fit: &ExperimentFit, param: Param) -> (bool, f64) {
+    let r = fit.tires[0].rows.iter().find(|r| r.param == param).unwrap();
+    (
+        r.identifiability == Identifiability::Identifiable,
+        r.stderr.map_or(f64::INFINITY, |s| s / r.value.abs()),
+    )
+}
+
+/// Synthesizes `dir/plan-design.toml` and fits it together with rig-table3.
+fn refit(dir: &Path) -> ExperimentFit {
+    let s = synthesize(&dir.join(DESIGN), false, &mut |_, _| {}).unwrap();
+    assert_eq!(s.n_tests, 10);
+    let rig = root().join("experiments/rig-table3.toml");
+    let text = std::fs::read_to_string(&rig).unwrap();
+    // (the [plan] table is not part of the refit)
+    let text = text.split("\n[plan]").next().unwrap();
+    // The same experiment, naming both campaigns, for tire B.
+    let both = format!(
+        "campaign = [{:?}, {:?}]",
+        root()
+            .join("datasets/campaigns/rig-table3")
+            .display()
+            .to_string(),
+        dir.join("plan-campaign").display().to_string()
+    );
+    let text: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("campaign = ") {
+                format!("{both}\ntires = [\"B\"]")
+            } else if l.starts_with("out = ") {
+                format!("out = {:?}", dir.join("refit").display().to_string())
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let p = dir.join("refit.toml");
+    std::fs::write(&p, text).unwrap();
+    let mut e = experiment::read(&p).unwrap();
+    e.fit.profiles = false;
+    assert_eq!(e.campaigns.len(), 2);
+    fit_experiment(&e, &quiet).unwrap()
+}
+
+fn truth_file(dir: &Path) -> PathBuf {
+    let (camp, _) = atiim::io::campaign::load(&root().join("datasets/campaigns/rig-table3"), false);
+    let truth = camp.unwrap().meta.truth;
+    let sets = [("B".to_string(), truth["B"].clone())]
+        .into_iter()
+        .collect();
+    let p = dir.join("truth.toml");
+    std::fs::write(
+        &p,
+        atiim::io::params::to_text(&sets, "the campaign's truth"),
+    )
+    .unwrap();
+    p
+}
+
+fn the_plan(dir: &Path) -> Plan {
+    let settings = PlanSettings {
+        n: 10,
+        truth_from: Some(truth_file(dir)),
+        ..PlanSettings::default()
+    };
+    let cands = root().join("datasets/candidates/rig-table3.toml");
+    plan(&rig_b(), &cands, &settings, &quiet).unwrap()
+}
+
+#[test]
+fn the_top_ten_tests_make_f_gradz_and_l_identifiable_within_30_percent() {
+    let t = Temp::new("loop");
+    let p = the_plan(&t.0);
+    // Before: only d is identifiable.
+    for param in OPEN {
+        assert!(
+            !row(&p.fit, param).0,
+            "{} identifiable on rig-table3 alone",
+            param.name()
+        );
+    }
+    assert!(row(&p.fit, Param::D).0);
+    // Planned with the campaign's noise (σ_F = 0.005 F_z, σ_T = 0.02 K: the design's).
+    let n = p.noise["B"];
+    assert!((n.fx_sigma_rel - 0.005).abs() < 1e-12 && n.dt_sigma == Some(0.02));
+    // at the fit's estimate: its f is the start 0.1 (no data depends on it)
+    let f = p.coordinates.iter().find(|c| c.param == Param::F).unwrap();
+    assert!((f.value - 0.1).abs() < 1e-9);
+    // The predicted stderr of d with nothing added is the fit's without its χ²
+    // scaling (the ridge changes it by < 1e-9 relative).
+    let u = p.fit.tires[0].uncertainty.as_ref().unwrap();
+    let kd = p
+        .coordinates
+        .iter()
+        .position(|c| c.param == Param::D)
+        .unwrap();
+    let fit_d = p.coordinates[kd].fit_stderr.unwrap() / u.reduced_chi2.sqrt();
+    assert!(
+        (p.base_stderr[kd] / fit_d - 1.0).abs() < 1e-6,
+        "{} vs {fit_d}",
+        p.base_stderr[kd]
+    );
+    // The limits hold: the 18 blocks' 11 tests at 10 m/s are set aside.
+    assert_eq!(p.excluded.len(), 18 * 11);
+    assert!(p.chosen.iter().all(|c| c.candidate.speed_mps <= 5.0));
+    assert_eq!(p.chosen.len(), 10);
+    // An added test never raises a predicted stderr.
+    for w in p.chosen.windows(2) {
+        for k in 0..p.coordinates.len() {
+            assert!(w[1].stderr[k] <= w[0].stderr[k] * (1.0 + 1e-12));
+        }
+    }
+    write_plan_report(&p, &t.0).unwrap();
+    for f in [
+        "plan.csv",
+        "plan.parquet",
+        "plan.md",
+        "plan.html",
+        "plan_stderr.svg",
+    ] {
+        assert!(t.0.join(f).is_file(), "{f}");
+    }
+    let csv = std::fs::read_to_string(t.0.join("plan.csv")).unwrap();
+    assert!(csv.starts_with("rank,tire,test_id,label,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,thermocouple,map,gain,stderr_f,stderr_d,stderr_gradz,stderr_l\n"));
+    assert_eq!(csv.lines().count(), 11);
+    // The design keeps the campaign's truth; the refit identifies all four inputs.
+    let fit = refit(&t.0);
+    for param in OPEN.into_iter().chain([Param::D]) {
+        let (ident, rel) = row(&fit, param);
+        eprintln!(
+            "refit {}: relative stderr {:.1} %",
+            param.name(),
+            100.0 * rel
+        );
+        assert!(
+            ident && rel <= 0.30,
+            "{}: identifiable {ident}, rel {rel}",
+            param.name()
+        );
+    }
+    // The first 10 candidates of the file instead (0.06 m/s on −10 °C ice): dry, so
+    // f, ∇z and l stay open.
+    let cands =
+        atiim::plan::candidates::read(&root().join("datasets/candidates/rig-table3.toml")).unwrap();
+    let mut design = p.design.clone();
+    design.compounds = atiim::io::relative_path(&p.compounds, &t.0)
+        .display()
+        .to_string();
+    for (c, d) in cands.tests.iter().zip(design.conditions.iter_mut()) {
+        assert!(c.speed_mps == 0.06 && c.ice_temp_c == -10.0);
+        d.load_N = c.load_n;
+        d.inflation_kPa = c.inflation_kpa;
+        d.ice_temp_C = c.ice_temp_c;
+        d.speeds_mps = vec![c.speed_mps];
+        d.slips = vec![c.slip_written];
+        d.modes = vec![c.mode.name().to_string()];
+    }
+    std::fs::write(t.0.join(DESIGN), design.to_toml()).unwrap();
+    let _ = std::fs::remove_dir_all(t.0.join("plan-campaign"));
+    let naive = refit(&t.0);
+    for param in OPEN {
+        assert!(
+            !row(&naive, param).0,
+            "{} identifiable from 10 dry tests",
+            param.name()
+        );
+    }
+}
+
+#[test]
+fn a_target_plan_lowers_its_input_at_least_as_much_as_the_d_optimal_one() {
+    // Step one of --target gradz picks the candidate with the least predicted
+    // variance of ln ∇z, so after one test its stderr is ≤ the D-optimal pick's.
+    let cands = root().join("datasets/candidates/rig-table3.toml");
+    let one = |target| {
+        let s = PlanSettings {
+            n: 1,
+            target,
+            ..PlanSettings::default()
+        };
+        plan(&rig_b(), &cands, &s, &quiet).unwrap()
+    };
+    let d = one(None);
+    let g = one(Some(Param::Gradz));
+    let k = d
+        .coordinates
+        .iter()
+        .position(|c| c.param == Param::Gradz)
+        .unwrap();
+    assert!(g.chosen[0].stderr[k] <= d.chosen[0].stderr[k] * (1.0 + 1e-12));
+    let bad = PlanSettings {
+        target: Some(Param::MuS),
+        ..PlanSettings::default()
+    };
+    let e = plan(&rig_b(), &cands, &bad, &quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--target mu_s: not a free input"), "{e}");
+}
+
+#[test]
+fn the_command_names_bad_candidates_by_line_and_exits_1() {
+    let t = Temp::new("cli");
+    let c = t.0.join("c.toml");
+    std::fs::write(
+        &c,
+        "[[conditions]]\nlabel = \"x\"\ntires = [\"B\"]\nload_N = 4000.0\ninflation_kPa = 144.8\ntire_temp_C = -1.0\nice_temp_C = 2.0\nspeeds_mps = [1.0]\nslips = [0.1]\nmodes = [\"braking\"]\nthermocouple = true\n",
+    )
+    .unwrap();
+    let out_dir = t.0.join("out");
+    // exit code and stderr of `atiim plan rig-table3 --candidates c.toml --out DIR`
+    let run = || {
+        let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .arg("plan")
+            .arg(root().join("experiments/rig-table3.toml"))
+            .arg("--candidates")
+            .arg(&c)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run();
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("c.toml:1") && err.contains("ice_temp_C = 2: ice is at or below 0 °C"),
+        "{err}"
+    );
+    assert!(!out_dir.exists());
+    // A candidate for a tire the experiment does not fit.
+    std::fs::write(
+        &c,
+        std::fs::read_to_string(&c)
+            .unwrap()
+            .replace("2.0\nspeeds", "-1.0\nspeeds")
+            .replace("[\"B\"]", "[\"Z\"]"),
+    )
+    .unwrap();
+    let (code, err) = run();
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("c.toml:1") && err.contains("tire Z is not fitted"),
+        "{err}"
+    );
+    // [plan] keys are checked where the experiment is read.
+    let e = t.0.join("e.toml");
+    let text = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
+        .unwrap()
+        .replace(
+            "../datasets",
+            &root().join("datasets").display().to_string(),
+        )
+        .replace("n = 10", "n = 0");
+    std::fs::write(&e, text).unwrap();
+    let err = experiment::read(&e).unwrap_err().to_string();
+    assert!(err.contains("plan.n = 0: between 1 and 10000"), "{err}");
+}
