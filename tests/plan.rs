@@ -7,6 +7,7 @@
 //! stderr ≤ 30 %; the first 10 candidates of the same file (slow, cold, dry) must
 //! not, so the test can tell a plan from any 10 tests.
 
+mod common;
 use atiim::calibrate::fit::{fit_experiment, ExperimentFit};
 use atiim::calibrate::result::Identifiability;
 use atiim::io::experiment;
@@ -312,4 +313,75 @@ fn the_command_names_bad_candidates_by_line_and_exits_1() {
     std::fs::write(&e, text).unwrap();
     let err = experiment::read(&e).unwrap_err().to_string();
     assert!(err.contains("plan.n = 0: between 1 and 10000"), "{err}");
+}
+
+#[test]
+fn report_makes_the_plan_of_a_plan_table_and_rebuilds_it_when_the_candidates_change() {
+    let t = Temp::new("report");
+    common::copy_dir(
+        &root().join("datasets/materials"),
+        &t.0.join("datasets/materials"),
+    );
+    common::copy_dir(
+        &root().join("datasets/campaigns/rig-table3"),
+        &t.0.join("datasets/campaigns/rig"),
+    );
+    std::fs::create_dir_all(t.0.join("experiments")).unwrap();
+    std::fs::write(
+        t.0.join("experiments/rig.toml"),
+        "name = \"rig\"\ncampaign = \"../datasets/campaigns/rig\"\ntires = [\"B\"]\n[fit]\nmultistart = 1\nprofiles = false\n[plan]\ncandidates = \"../candidates.toml\"\nn = 3\n",
+    )
+    .unwrap();
+    let cands = t.0.join("candidates.toml");
+    std::fs::write(
+        &cands,
+        "[[conditions]]\nlabel = \"w\"\ntires = [\"B\"]\nload_N = 4000.0\ninflation_kPa = 144.8\ntire_temp_C = -1.0\nice_temp_C = -0.5\nspeeds_mps = [0.5, 2.0]\nslips = [0.0, 0.1, 0.3]\nmodes = [\"free_rolling\", \"braking\"]\nthermocouple = true\n",
+    )
+    .unwrap();
+    let report = || {
+        let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(["report", "--root"])
+            .arg(&t.0)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let line = |out: &str, kind: &str| {
+        out.lines()
+            .find(|l| l.split_whitespace().nth(1) == Some(kind))
+            .map(|l| l.split_whitespace().skip(2).collect::<Vec<_>>().join(" "))
+            .unwrap()
+    };
+    let first = report();
+    assert_eq!(
+        (line(&first, "fit"), line(&first, "plan")),
+        ("rebuilt".into(), "rebuilt".into())
+    );
+    let dir = t.0.join("reports/rig-plan");
+    let csv = std::fs::read_to_string(dir.join("plan.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let index = std::fs::read_to_string(t.0.join("reports/index.md")).unwrap();
+    assert!(
+        index.contains("| rig | plan |") && index.contains("rig-plan/plan.md"),
+        "{index}"
+    );
+    let again = report();
+    assert_eq!(line(&again, "plan"), "up to date");
+    // A changed candidates file rebuilds the plan, not the fit.
+    std::fs::write(
+        &cands,
+        std::fs::read_to_string(&cands).unwrap() + "# one more line\n",
+    )
+    .unwrap();
+    let third = report();
+    assert_eq!(
+        (line(&third, "fit"), line(&third, "plan")),
+        ("up to date".into(), "rebuilt".into())
+    );
 }

@@ -173,6 +173,8 @@ pub struct Plan {
     pub compounds: PathBuf,
     /// What `[truth]` holds, in words
     pub truth_source: String,
+    /// The model variant the plan evaluates, in a sentence
+    pub variant: String,
     /// The fit the plan starts from
     pub fit: ExperimentFit,
 }
@@ -247,7 +249,10 @@ pub fn plan(
     let cands = candidates::read(candidates_path)?;
     let file = exp.file.display().to_string();
     let camps = load_campaigns(exp)?;
-    let fit = fit_experiment(exp, progress)?;
+    // The fit as `atiim fit` makes it, without profiles (they do not enter a plan).
+    let mut quick = exp.clone();
+    quick.fit.profiles = false;
+    let fit = fit_experiment(&quick, progress)?;
     if let Some(t) = fit.tires.iter().find(|t| !t.status.is_success()) {
         return Err(PlanError::Input(format!(
             "{file}: tire {}: the fit did not converge ({}): a plan needs an estimate",
@@ -425,6 +430,7 @@ pub fn plan(
         design,
         compounds,
         truth_source,
+        variant: exp.variant.sentence(exp.beta),
         fit,
     })
 }

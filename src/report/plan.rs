@@ -176,7 +176,8 @@ fn markdown(plan: &Plan, design_rel: &str) -> String {
     );
     let _ = writeln!(
         md,
-        "Each candidate is a test of the fit problem at the fit's estimate; its rows of the weighted-residual Jacobian (force, and thermocouple where the block has one) are its information. Predicted standard errors are √diag((JᵀJ + R)⁻¹) over the data taken, the prior rows and the tests added, with the noise the campaign states (not scaled by the fit's reduced χ²). {}\n",
+        "{} Each candidate is a test of the fit problem at the fit's estimate; its rows of the weighted-residual Jacobian (force, and thermocouple where the block has one) are its information. Predicted standard errors are √diag((JᵀJ + R)⁻¹) over the data taken, the prior rows and the tests added, with the noise the campaign states (not scaled by the fit's reduced χ²). {}\n",
+        plan.variant,
         ridge_note(plan)
     );
     let noise: Vec<String> = plan
