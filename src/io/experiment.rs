@@ -34,6 +34,9 @@
 //! x_scale = "jac"                    # or a number, or { f = 1.0, d = 0.5 } in fitted coordinates
 //! scale_covar = true                 # covariance scaled by the reduced χ² (lmfit's default)
 //! profiles = true                    # profile-likelihood intervals in the report
+//! [plan]                             # optional: the next tests (`atiim plan`)
+//! candidates = "../datasets/candidates/rig-table3.toml"
+//! n = 10                             # tests over all tires
 //! ```
 //!
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.

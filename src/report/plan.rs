@@ -221,7 +221,7 @@ fn markdown(plan: &Plan, design_rel: &str) -> String {
     if plan.exhausted {
         let _ = writeln!(
             md,
-            "**Only {} tests chosen**: no other candidate adds information.\n",
+            "**Only {} tests chosen**: no remaining candidate adds information (or none remains).\n",
             plan.chosen.len()
         );
     }
@@ -296,6 +296,19 @@ fn markdown(plan: &Plan, design_rel: &str) -> String {
     md
 }
 
+/// Escaped text with markdown's `**bold**` as <b>.
+fn inline(s: &str) -> String {
+    let mut out = String::new();
+    for (k, part) in esc(s).split("**").enumerate() {
+        if k % 2 == 1 {
+            let _ = write!(out, "<b>{part}</b>");
+        } else {
+            out.push_str(part);
+        }
+    }
+    out
+}
+
 fn html(plan: &Plan, md_tables: &str) -> String {
     let mut h = String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
     let _ = write!(
@@ -337,7 +350,7 @@ fn html(plan: &Plan, md_tables: &str) -> String {
                 "<figure><a href=\"{PICTURE}\"><img src=\"{PICTURE}\" alt=\"{PICTURE}\"></a></figure>"
             );
         } else if !line.trim().is_empty() {
-            let _ = writeln!(h, "<p>{}</p>", esc(line));
+            let _ = writeln!(h, "<p>{}</p>", inline(line));
         }
     }
     if in_table {
