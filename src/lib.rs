@@ -14,6 +14,7 @@ pub mod cli;
 pub mod compare;
 pub mod io;
 pub mod model;
+pub mod plan;
 pub mod posterior;
 pub mod report;
 pub mod resolve;

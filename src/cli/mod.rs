@@ -4,6 +4,7 @@
 pub mod compare;
 pub mod fit;
 pub mod paper_table2;
+pub mod plan;
 pub mod progress;
 pub mod report;
 pub mod sensitivity;
@@ -47,6 +48,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
+    /// Which rig tests to run next: greedy D-optimal design on the fit's information.
+    Plan(plan::PlanArgs),
     /// Rebuild every report whose inputs changed, and the index (reports/index.html).
     Report(report::ReportArgs),
     /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
@@ -68,6 +71,7 @@ pub fn main() -> i32 {
         Command::Compare(args) => compare::run(&args),
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
+        Command::Plan(args) => plan::run(&args).map(|()| true),
         Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),

@@ -4,6 +4,8 @@
 //! Each experiment in `DIR/experiments/*.toml` makes a fit report (unless it only
 //! has a [sensitivity] table) and, with a [sensitivity] table, a sensitivity report;
 //! fits are made first, since a sensitivity study may hold a fit's `params.toml`.
+//! With a [plan] table it also makes a test plan (`atiim plan`; its inputs include
+//! the candidates file), after the fits and studies.
 //! A report is rebuilt when its `inputs-KIND.json` (hashes of the experiment, campaign,
 //! maps, compounds, fixed parameters and the program version) differs from the
 //! current inputs, or with `--force`. Then each comparison of
@@ -78,6 +80,9 @@ pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     if let Some(s) = &e.sensitivity {
         v.push(("sensitivity", s.out.clone()));
     }
+    if let Some(p) = &e.plan {
+        v.push(("plan", p.out.clone()));
+    }
     v
 }
 
@@ -129,7 +134,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             .filter(|_| names.contains(&e.name.as_str()))
     };
     // Fits first, then sensitivity studies.
-    for pass in ["fit", "sensitivity"] {
+    for pass in ["fit", "sensitivity", "plan"] {
         for e in &good {
             let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) else {
                 continue;
@@ -221,6 +226,17 @@ fn build(
             experiment: e.file.clone(),
             out: Some(dir.to_path_buf()),
         })?,
+        "plan" => {
+            super::plan::run(&super::plan::PlanArgs {
+                experiment: e.file.clone(),
+                candidates: None,
+                n: None,
+                target: None,
+                out: Some(dir.to_path_buf()),
+                truth_from: None,
+            })?;
+            true
+        }
         _ => {
             super::sensitivity::run(&SensitivityArgs {
                 experiment: e.file.clone(),
@@ -310,6 +326,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         let main = match e.kind {
             "fit" => "report.md",
             "compare" => "compare.md",
+            "plan" => "plan.md",
             _ => "summary.md",
         };
         let link = rel(reports, &e.dir.join(main));
@@ -325,6 +342,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "report.html"
         } else if e.kind == "compare" && e.dir.join("compare.html").is_file() {
             "compare.html"
+        } else if e.kind == "plan" && e.dir.join("plan.html").is_file() {
+            "plan.html"
         } else {
             main
         };
