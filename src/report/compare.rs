@@ -380,6 +380,7 @@ fn compare_html(c: &Comparison, md: &str) -> String {
     if in_table {
         html.push_str("</table>\n");
     }
+    html.push_str(super::html::RENDER_CHECK);
     html.push_str("</body></html>\n");
     html
 }

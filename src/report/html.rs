@@ -19,6 +19,11 @@ use std::path::{Path, PathBuf};
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// The last lines of every HTML report: after the page has loaded, its own script
+/// counts the pictures, those with no rendered size and the tables into
+/// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium.
+pub(crate) const RENDER_CHECK: &str = "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
+
 pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -510,9 +515,8 @@ pub fn write_html(
         );
         tire_section(f, tf, &pics, &mut html);
     }
-    html.push_str(
-        "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n</body></html>\n",
-    );
+    html.push_str(RENDER_CHECK);
+    html.push_str("</body></html>\n");
     let p = dir.join("report.html");
     write_atomic(&p, html.as_bytes())?;
     written.push(p);

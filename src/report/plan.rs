@@ -21,12 +21,7 @@ pub const DESIGN: &str = "plan-design.toml";
 /// The relative standard error the plan's picture marks (dashed).
 pub const MARK_REL: f64 = 0.3;
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use super::html::esc;
 
 fn pct(v: f64) -> String {
     if v.is_finite() {
@@ -356,7 +351,9 @@ fn html(plan: &Plan, md_tables: &str) -> String {
     if in_table {
         h.push_str("</table>\n");
     }
-    h.push_str("<p>The same as tables: <a href=\"plan.md\">plan.md</a>, <a href=\"plan.csv\">plan.csv</a>, <a href=\"plan.parquet\">plan.parquet</a>; the design: <a href=\"plan-design.toml\">plan-design.toml</a>.</p>\n</body></html>\n");
+    h.push_str("<p>The same as tables: <a href=\"plan.md\">plan.md</a>, <a href=\"plan.csv\">plan.csv</a>, <a href=\"plan.parquet\">plan.parquet</a>; the design: <a href=\"plan-design.toml\">plan-design.toml</a>.</p>\n");
+    h.push_str(super::html::RENDER_CHECK);
+    h.push_str("</body></html>\n");
     h
 }
 
