@@ -5,6 +5,7 @@ pub mod compare;
 pub mod fit;
 pub mod paper_table2;
 pub mod plan;
+pub mod posterior;
 pub mod progress;
 pub mod report;
 pub mod sensitivity;
@@ -50,6 +51,8 @@ pub enum Command {
     PaperTable2(paper_table2::PaperTable2Args),
     /// Which rig tests to run next: greedy D-optimal design on the fit's information.
     Plan(plan::PlanArgs),
+    /// Sample each tire's posterior from the fit's optimum (an experiment's [posterior]).
+    Posterior(posterior::PosteriorArgs),
     /// Rebuild every report whose inputs changed, and the index (reports/index.html).
     Report(report::ReportArgs),
     /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
@@ -72,6 +75,7 @@ pub fn main() -> i32 {
         Command::Fit(args) => fit::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
         Command::Plan(args) => plan::run(&args).map(|()| true),
+        Command::Posterior(args) => posterior::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),

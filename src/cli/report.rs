@@ -6,6 +6,8 @@
 //! fits are made first, since a sensitivity study may hold a fit's `params.toml`.
 //! With a [plan] table it also makes a test plan (`atiim plan`; its inputs include
 //! the candidates file), after the fits and studies.
+//! With a [posterior] table, a posterior report (`atiim posterior`), after the
+//! fits and studies.
 //! A report is rebuilt when its `inputs-KIND.json` (hashes of the experiment, campaign,
 //! maps, compounds, fixed parameters and the program version) differs from the
 //! current inputs, or with `--force`. Then each comparison of
@@ -83,6 +85,9 @@ pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     if let Some(p) = &e.plan {
         v.push(("plan", p.out.clone()));
     }
+    if let Some(p) = &e.posterior {
+        v.push(("posterior", p.out.clone()));
+    }
     v
 }
 
@@ -133,8 +138,8 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             })
             .filter(|_| names.contains(&e.name.as_str()))
     };
-    // Fits first, then sensitivity studies.
-    for pass in ["fit", "sensitivity", "plan"] {
+    // Fits first, then sensitivity studies, posteriors and plans.
+    for pass in ["fit", "sensitivity", "posterior", "plan"] {
         for e in &good {
             let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) else {
                 continue;
@@ -237,6 +242,12 @@ fn build(
             })?;
             true
         }
+        "posterior" => super::posterior::run(&super::posterior::PosteriorArgs {
+            experiment: e.file.clone(),
+            out: Some(dir.to_path_buf()),
+            until_ess: None,
+            seed: None,
+        })?,
         _ => {
             super::sensitivity::run(&SensitivityArgs {
                 experiment: e.file.clone(),
@@ -299,6 +310,45 @@ fn fit_summary(dir: &Path) -> Vec<(String, String, Vec<String>)> {
     out
 }
 
+/// Per sampled set its status and each input's median and 95 % credible interval.
+fn posterior_summary(dir: &Path) -> Vec<String> {
+    let Some(v) = std::fs::read_to_string(dir.join("posterior.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    else {
+        return Vec::new();
+    };
+    let line = |name: &str, t: &Value, status: &Value| {
+        let ps: Vec<String> = t["params"]
+            .as_object()
+            .into_iter()
+            .flatten()
+            .map(|(n, p)| {
+                let f = |k: &str| p[k].as_f64().map_or("?".into(), crate::report::fit::sig);
+                format!("{n} = {} [{}, {}]", f("median"), f("q025"), f("q975"))
+            })
+            .collect();
+        format!(
+            "{name} ({}): {}",
+            status.as_str().unwrap_or("?"),
+            ps.join(", ")
+        )
+    };
+    let mut out = Vec::new();
+    if v["shared"].is_object() {
+        out.push(line("shared", &v["shared"], &v["shared"]["status"]));
+    }
+    for (tire, t) in v["tires"].as_object().into_iter().flatten() {
+        let status = if t["status"].is_null() {
+            &v["shared"]["status"]
+        } else {
+            &t["status"]
+        };
+        out.push(line(tire, t, status));
+    }
+    out
+}
+
 fn pictures(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .into_iter()
@@ -327,6 +377,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "fit" => "report.md",
             "compare" => "compare.md",
             "plan" => "plan.md",
+            "posterior" => "posterior.md",
             _ => "summary.md",
         };
         let link = rel(reports, &e.dir.join(main));
@@ -344,6 +395,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "compare.html"
         } else if e.kind == "plan" && e.dir.join("plan.html").is_file() {
             "plan.html"
+        } else if e.kind == "posterior" && e.dir.join("posterior.html").is_file() {
+            "posterior.html"
         } else {
             main
         };
@@ -359,6 +412,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
                 .collect()
         } else if e.kind == "compare" && !failed {
             super::compare::index_summary(&e.dir)
+        } else if e.kind == "posterior" && !failed {
+            posterior_summary(&e.dir)
         } else {
             Vec::new()
         };

@@ -37,6 +37,8 @@
 //! [plan]                             # optional: the next tests (`atiim plan`)
 //! candidates = "../datasets/candidates/rig-table3.toml"
 //! n = 10                             # tests over all tires
+//! [posterior]                        # optional: `atiim posterior` (posterior::settings)
+//! walkers = 40                       # steps, burn_in, thin, seed, until_ess, max_steps, out
 //! ```
 //!
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.
@@ -64,6 +66,7 @@ struct ExperimentToml {
     fit: Option<FitToml>,
     sensitivity: Option<SensitivityToml>,
     plan: Option<PlanToml>,
+    posterior: Option<PosteriorToml>,
 }
 
 /// `[plan]`: the test plan `atiim plan` and `atiim report` make (docs/formats.md).
@@ -135,6 +138,35 @@ struct SensitivityToml {
     curve_points: Option<usize>,
     out: Option<String>,
     inputs: BTreeMap<String, Spanned<RangeToml>>,
+}
+
+/// `[posterior]`: the sampler's keys (checked, with their defaults, by
+/// `posterior::settings`).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PosteriorToml {
+    walkers: Option<Spanned<i64>>,
+    steps: Option<Spanned<i64>>,
+    burn_in: Option<Spanned<i64>>,
+    thin: Option<Spanned<i64>>,
+    seed: Option<Spanned<i64>>,
+    until_ess: Option<Spanned<i64>>,
+    max_steps: Option<Spanned<i64>>,
+    out: Option<String>,
+}
+
+/// The `[posterior]` keys as written, each with its line (None: the default), and
+/// the report folder (`out`, default `../reports/STEM-posterior`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PosteriorKeys {
+    pub walkers: Option<(i64, usize)>,
+    pub steps: Option<(i64, usize)>,
+    pub burn_in: Option<(i64, usize)>,
+    pub thin: Option<(i64, usize)>,
+    pub seed: Option<(i64, usize)>,
+    pub until_ess: Option<(i64, usize)>,
+    pub max_steps: Option<(i64, usize)>,
+    pub out: PathBuf,
 }
 
 #[derive(serde::Deserialize)]
@@ -479,6 +511,8 @@ pub struct Experiment {
     /// Whether `atiim report` makes a fit report: the file has [fit] or
     /// [parameters], or no [sensitivity] table
     pub wants_fit: bool,
+    /// The [posterior] table, for `atiim posterior` (and `atiim report`)
+    pub posterior: Option<PosteriorKeys>,
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
@@ -975,6 +1009,22 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             })
         }
     };
+    let posterior = e.posterior.map(|t| {
+        let line =
+            |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), line_of(&text, s.span().start)));
+        PosteriorKeys {
+            walkers: line(t.walkers),
+            steps: line(t.steps),
+            burn_in: line(t.burn_in),
+            thin: line(t.thin),
+            seed: line(t.seed),
+            until_ess: line(t.until_ess),
+            max_steps: line(t.max_steps),
+            out: t
+                .out
+                .map_or_else(|| default_out(path, "posterior"), |o| tidy(&base.join(o))),
+        }
+    });
     Ok(Experiment {
         file: path.to_path_buf(),
         name: e.name,
@@ -993,6 +1043,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         sensitivity,
         plan,
         wants_fit,
+        posterior,
     })
 }
 

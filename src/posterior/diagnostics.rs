@@ -7,7 +7,10 @@
 //! - Rank-normalised split-R̂ (Vehtari et al. 2021, §4): each chain split in two
 //!   halves, the draws replaced by the normal quantiles of their pooled ranks,
 //!   z = Φ⁻¹((r − 3/8) / (S + 1/4)), then R̂ = √(((n − 1)/n W + B/n) / W) over the
-//!   halves. Their thresholds: ESS ≥ 400 (bulk) and R̂ ≤ 1.01.
+//!   halves. Their thresholds: ESS ≥ 400 (bulk) and R̂ ≤ 1.01. With several
+//!   independent ensembles, [`split_rhat_ensembles`] pools each ensemble's walkers
+//!   into one chain (its halves in time), the setting those thresholds are made
+//!   for (a few long chains), where one walker's chain alone is too short.
 
 /// τ, with the window M it used.
 pub fn autocorrelation_time(chains: &[Vec<f64>]) -> (f64, usize) {
@@ -15,29 +18,37 @@ pub fn autocorrelation_time(chains: &[Vec<f64>]) -> (f64, usize) {
     if n < 4 {
         return (f64::NAN, 0);
     }
-    // The autocovariance of each chain about its own mean, averaged over chains.
+    // The autocovariance of each chain about its own mean, averaged over chains,
+    // lag by lag up to the window (O(n M), not O(n²)).
     let max_lag = n / 2;
-    let mut acf = vec![0.0; max_lag];
-    for c in chains {
-        let c = &c[..n];
-        let mean = c.iter().sum::<f64>() / n as f64;
-        let d: Vec<f64> = c.iter().map(|v| v - mean).collect();
-        for (t, a) in acf.iter_mut().enumerate() {
-            *a += d[..n - t]
-                .iter()
-                .zip(&d[t..])
-                .map(|(x, y)| x * y)
-                .sum::<f64>()
-                / n as f64;
-        }
-    }
-    if acf[0] <= 0.0 {
+    let centred: Vec<Vec<f64>> = chains
+        .iter()
+        .map(|c| {
+            let c = &c[..n];
+            let mean = c.iter().sum::<f64>() / n as f64;
+            c.iter().map(|v| v - mean).collect()
+        })
+        .collect();
+    let acf = |t: usize| -> f64 {
+        centred
+            .iter()
+            .map(|d| {
+                d[..n - t]
+                    .iter()
+                    .zip(&d[t..])
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>()
+                    / n as f64
+            })
+            .sum()
+    };
+    let c0 = acf(0);
+    if c0 <= 0.0 {
         return (1.0, 0);
     }
-    let c0 = acf[0];
     let mut tau = 1.0;
-    for (m, a) in acf.iter().enumerate().skip(1) {
-        tau += 2.0 * a / c0;
+    for m in 1..max_lag {
+        tau += 2.0 * acf(m) / c0;
         if m as f64 >= 5.0 * tau {
             return (tau.max(1.0 / n as f64), m);
         }
@@ -105,15 +116,54 @@ pub fn split_rhat(chains: &[Vec<f64>]) -> f64 {
     if n < 2 || chains.is_empty() {
         return f64::NAN;
     }
-    let halves: Vec<&[f64]> = chains
+    let halves: Vec<Vec<f64>> = chains
         .iter()
-        .flat_map(|c| [&c[..n], &c[n..2 * n]])
+        .flat_map(|c| [c[..n].to_vec(), c[n..2 * n].to_vec()])
         .collect();
+    rank_normalised_rhat(&halves)
+}
+
+/// Rank-normalised split-R̂ over independent ensembles: walkers `e·m..(e + 1)·m`
+/// (m = walkers / ensembles) form ensemble e, whose first halves (in time) pooled
+/// are one sequence and second halves another — R̂ between 2 × ensembles
+/// sequences, as Vehtari et al. compute it between split chains.
+pub fn split_rhat_ensembles(chains: &[Vec<f64>], ensembles: usize) -> f64 {
+    let e = ensembles.max(1);
+    let n = chains.iter().map(Vec::len).min().unwrap_or(0) / 2;
+    if n < 2 || chains.len() < e || chains.len() % e != 0 {
+        return f64::NAN;
+    }
+    let m = chains.len() / e;
+    let halves: Vec<Vec<f64>> = (0..e)
+        .flat_map(|g| {
+            let walkers = &chains[g * m..(g + 1) * m];
+            [
+                walkers
+                    .iter()
+                    .flat_map(|c| c[..n].iter().copied())
+                    .collect(),
+                walkers
+                    .iter()
+                    .flat_map(|c| c[n..2 * n].iter().copied())
+                    .collect(),
+            ]
+        })
+        .collect();
+    rank_normalised_rhat(&halves)
+}
+
+/// R̂ of equal-length sequences after replacing the draws by the normal scores of
+/// their pooled ranks.
+fn rank_normalised_rhat(halves: &[Vec<f64>]) -> f64 {
+    let n = halves.iter().map(Vec::len).min().unwrap_or(0);
+    if n < 2 || halves.len() < 2 {
+        return f64::NAN;
+    }
     // Pooled ranks (average rank for ties), then normal scores.
     let mut all: Vec<(f64, usize, usize)> = halves
         .iter()
         .enumerate()
-        .flat_map(|(h, c)| c.iter().enumerate().map(move |(i, &v)| (v, h, i)))
+        .flat_map(|(h, c)| c[..n].iter().enumerate().map(move |(i, &v)| (v, h, i)))
         .collect();
     all.sort_by(|a, b| a.0.total_cmp(&b.0));
     let s = all.len() as f64;

@@ -251,3 +251,70 @@ fn diagnostics_on_known_chains() {
     assert!((normal_quantile(0.5)).abs() < 1e-12);
     assert!((normal_quantile(0.001) + 3.090232306167814).abs() < 1e-8);
 }
+
+#[test]
+fn independent_ensembles_do_not_see_each_other_and_runs_continue() {
+    // With 2 ensembles, moving the second ensemble's starts leaves the first's
+    // chains bit for bit (its walkers draw partners from their own ensemble only).
+    let g = gaussian();
+    let settings = EnsembleSettings {
+        walkers: 16,
+        steps: 100,
+        ensembles: 2,
+        ..EnsembleSettings::default()
+    };
+    let s = starts(3, 16, &g.mu, &[1.0, 10.0, 0.01], 4);
+    let mut moved = s.clone();
+    for x in &mut moved[8..] {
+        x[0] += 0.5;
+    }
+    let (a, b) = (
+        sample(&g, &s, &settings).unwrap(),
+        sample(&g, &moved, &settings).unwrap(),
+    );
+    for t in 0..100 {
+        for w in 0..8 {
+            assert_eq!(a.at(t, w), b.at(t, w), "step {t} walker {w}");
+        }
+    }
+    assert_ne!(a.at(99, 8), b.at(99, 8));
+    // 60 steps then 40 more are the 100 steps of one run.
+    let mut e = Ensemble::new(&g, &s, &settings, 1).unwrap();
+    e.advance(&g, 60, &|_| {});
+    e.advance(&g, 40, &|_| {});
+    assert_eq!(e.chains, a);
+    // Thinning keeps every 4th step's state.
+    let mut t = Ensemble::new(&g, &s, &settings, 4).unwrap();
+    t.advance(&g, 100, &|_| {});
+    assert_eq!(t.chains.steps, 25);
+    assert_eq!(t.chains.at(24, 3), a.at(99, 3));
+    assert_eq!(t.chains.at(0, 3), a.at(3, 3));
+}
+
+#[test]
+fn ensemble_rhat_is_one_for_agreeing_ensembles_and_large_for_disagreeing() {
+    // 4 ensembles of 8 iid N(0,1) chains of 500: R̂ within 0.01 of 1; the same with
+    // the last ensemble shifted by 0.5 sd: R̂ > 1.02 (the between-ensemble variance
+    // of the halves' means, ≈ 0.054, over a within variance ≈ 1.06: R̂ ≈ 1.025).
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut gauss = || {
+        let (u, v): (f64, f64) = (rng.random(), rng.random());
+        (-2.0 * (1.0 - u).ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    };
+    let iid: Vec<Vec<f64>> = (0..32)
+        .map(|_| (0..500).map(|_| gauss()).collect())
+        .collect();
+    let r = super::diagnostics::split_rhat_ensembles(&iid, 4);
+    assert!((r - 1.0).abs() < 0.01, "R̂ {r}");
+    let shifted: Vec<Vec<f64>> = iid
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            c.iter()
+                .map(|v| v + if i >= 24 { 0.5 } else { 0.0 })
+                .collect()
+        })
+        .collect();
+    let r = super::diagnostics::split_rhat_ensembles(&shifted, 4);
+    assert!(r > 1.02, "R̂ {r}");
+}

@@ -6,6 +6,7 @@ pub mod fit;
 pub mod html;
 pub mod plan;
 pub mod plot;
+pub mod posterior;
 pub mod provenance;
 pub mod sensitivity;
 pub mod table;

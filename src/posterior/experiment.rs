@@ -1,0 +1,155 @@
+//! An experiment's posterior: the fit as `atiim fit` runs it, then per tire (or,
+//! with shared inputs, once over the joint vector as the fit has it) the ensemble
+//! from a ball around the fit's optimum — the outcome as a value
+//! ([`ExperimentPosterior`]), which the report layer writes out.
+
+use super::run::{sample_problem, Sampled};
+use super::settings::PosteriorSettings;
+use super::PosteriorError;
+use crate::calibrate::fit::{build_problem, fit_experiment, load_campaigns, ExperimentFit};
+use crate::calibrate::problem::{JointProblem, ParameterSet};
+use crate::calibrate::uncertainty::Uncertainty;
+use crate::io::experiment::Experiment;
+use crate::model::inputs::Transform;
+
+/// One sampled set: a tire's own inputs, or the joint vector of a shared fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupPosterior {
+    /// The tire, or `shared` for the joint vector
+    pub name: String,
+    /// The tires whose data it samples
+    pub tires: Vec<String>,
+    /// Entry names: `f`, or in the joint vector `f` (shared) and `B.d` (tire B's own)
+    pub names: Vec<String>,
+    pub free: ParameterSet,
+    pub sampled: Sampled,
+}
+
+/// The whole experiment's posterior, with the fit it started from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentPosterior {
+    pub fit: ExperimentFit,
+    pub settings: PosteriorSettings,
+    pub groups: Vec<GroupPosterior>,
+}
+
+/// The fit's standard errors in the fitted coordinates.
+fn stderr_z(free: &ParameterSet, u: Option<&Uncertainty>) -> Vec<Option<f64>> {
+    free.iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let p = u?.params.get(k)?;
+            let s = p.stderr?;
+            Some(match f.transform {
+                Transform::Log => s / p.value,
+                Transform::Linear => s,
+            })
+        })
+        .collect()
+}
+
+/// A seed per sampled set (the run's seed for the first).
+fn group_seed(seed: u64, g: usize) -> u64 {
+    seed.wrapping_add((g as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// Fits the experiment, then samples each tire's posterior (or the joint one).
+/// `progress` hears (set, stage) messages (the fit's, then `sampling` and
+/// `sampled` per set); `steps` hears each step run.
+pub fn posterior_experiment(
+    exp: &Experiment,
+    settings: &PosteriorSettings,
+    progress: &(dyn Fn(&str, &str) + Sync),
+    steps: &(dyn Fn(&str, usize) + Sync),
+) -> Result<ExperimentPosterior, PosteriorError> {
+    let file = exp.file.display().to_string();
+    let fit = fit_experiment(exp, progress)?;
+    let camps = load_campaigns(exp)?;
+    let fixed = exp
+        .fixed_sets()
+        .map_err(crate::calibrate::CalibrationError::from)?;
+    let mut problems = Vec::new();
+    for tf in &fit.tires {
+        if !tf.best_run().cost.is_finite() || tf.status.name() == "failed" {
+            return Err(PosteriorError::Fit {
+                file: file.clone(),
+                tire: tf.tire.clone(),
+                reason: tf.status.reason().unwrap_or("failed").to_string(),
+            });
+        }
+        problems
+            .push(build_problem(exp, &camps, &tf.tire, fixed.get(&tf.tire), &exp.film)?.problem);
+    }
+    let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
+    let mut groups = Vec::new();
+    match &fit.shared {
+        Some(sh) => {
+            let joint = JointProblem::new(problems);
+            let name = "shared".to_string();
+            progress(&name, "sampling the joint vector");
+            let z = &sh.runs[sh.best].z;
+            let sampled = sample_problem(
+                &joint,
+                &joint.free,
+                exp.fit.loss,
+                z,
+                &stderr_z(&joint.free, sh.uncertainty.as_ref()),
+                settings,
+                group_seed(settings.seed, 0),
+                &|s, msg| {
+                    if msg.is_empty() {
+                        steps(&name, s)
+                    } else {
+                        progress(&name, msg)
+                    }
+                },
+            )?;
+            progress(&name, "sampled");
+            groups.push(GroupPosterior {
+                name: name.clone(),
+                tires: tires.clone(),
+                names: sh.names.clone(),
+                free: joint.free.clone(),
+                sampled,
+            });
+        }
+        None => {
+            for (g, (tf, problem)) in fit.tires.iter().zip(&problems).enumerate() {
+                progress(&tf.tire, "sampling");
+                let sampled = sample_problem(
+                    problem,
+                    &problem.free,
+                    exp.fit.loss,
+                    &tf.best_run().z,
+                    &stderr_z(&problem.free, tf.uncertainty.as_ref()),
+                    settings,
+                    group_seed(settings.seed, g),
+                    &|s, msg| {
+                        if msg.is_empty() {
+                            steps(&tf.tire, s)
+                        } else {
+                            progress(&tf.tire, msg)
+                        }
+                    },
+                )?;
+                groups.push(GroupPosterior {
+                    name: tf.tire.clone(),
+                    tires: vec![tf.tire.clone()],
+                    names: problem
+                        .free
+                        .iter()
+                        .map(|f| f.param.name().to_string())
+                        .collect(),
+                    free: problem.free.clone(),
+                    sampled,
+                });
+                progress(&tf.tire, "sampled");
+            }
+        }
+    }
+    Ok(ExperimentPosterior {
+        fit,
+        settings: settings.clone(),
+        groups,
+    })
+}

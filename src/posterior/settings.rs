@@ -1,0 +1,158 @@
+//! The `[posterior]` keys as written over their defaults, checked with the error
+//! naming the file, the line and the key (as `calibrate::settings` does for `[fit]`).
+
+use crate::io::experiment::Experiment;
+use crate::io::IoError;
+use std::path::PathBuf;
+
+/// The posterior run's settings, with their defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PosteriorSettings {
+    /// Walkers in all, forming [`ENSEMBLES`] independent ensembles [4 × max(8,
+    /// 2 × parameters + 2), rounded up to even per ensemble]; a multiple of 8 with
+    /// at least 2 × the parameters per ensemble
+    pub walkers: Option<usize>,
+    /// Steps per walker, counting the burn-in [3000]
+    pub steps: usize,
+    /// Steps dropped from the start of every chain [1000]
+    pub burn_in: usize,
+    /// One draw kept every `thin` steps [1]
+    pub thin: usize,
+    /// Seed of the start ball and of the moves [1]
+    pub seed: u64,
+    /// Extend the run in blocks until every parameter has this ESS (and R̂ ≤ 1.01)
+    /// [none: one run of `steps`]
+    pub until_ess: Option<usize>,
+    /// The most steps an extended run may reach [50 000]
+    pub max_steps: usize,
+    /// Report folder [`../reports/STEM-posterior` beside the experiment]
+    pub out: PathBuf,
+    /// Lines of the keys as written (0: not written), for errors found later
+    pub walkers_line: usize,
+}
+
+/// Independent ensembles of a run: R̂ compares them (Vehtari et al.'s thresholds
+/// are made for about four chains).
+pub const ENSEMBLES: usize = 4;
+
+/// Bulk ESS every parameter should reach (Vehtari et al. 2021's threshold).
+pub const ESS_TARGET: f64 = 400.0;
+/// R̂ every parameter should stay under (Vehtari et al. 2021).
+pub const RHAT_TARGET: f64 = 1.01;
+
+/// The largest walkers and steps a file may ask for (memory stays bounded).
+const MAX_WALKERS: i64 = 4096;
+const MAX_STEPS: i64 = 10_000_000;
+
+impl PosteriorSettings {
+    /// The defaults, writing to `out`.
+    pub fn defaults(out: PathBuf) -> PosteriorSettings {
+        PosteriorSettings {
+            walkers: None,
+            steps: 3000,
+            burn_in: 1000,
+            thin: 1,
+            seed: 1,
+            until_ess: None,
+            max_steps: 50_000,
+            out,
+            walkers_line: 0,
+        }
+    }
+
+    /// Walkers for `dim` parameters: the key, or the default.
+    pub fn walkers_for(&self, dim: usize) -> usize {
+        self.walkers.unwrap_or_else(|| {
+            let m = 8.max(2 * dim + 2);
+            ENSEMBLES * (m + m % 2)
+        })
+    }
+}
+
+/// The experiment's posterior settings: its `[posterior]` keys over the defaults
+/// (the defaults alone without the table; `out` then `../reports/STEM-posterior`).
+pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError> {
+    let Some(keys) = &exp.posterior else {
+        return Ok(PosteriorSettings::defaults(
+            crate::io::experiment::default_out(&exp.file, "posterior"),
+        ));
+    };
+    let d = PosteriorSettings::defaults(keys.out.clone());
+    let at = |line: usize, msg: String| IoError::at_line(&exp.file, line, msg);
+    // A key's value within [lo, hi], or the error naming it and its line.
+    let within = |key: &str, v: Option<(i64, usize)>, lo: i64, hi: i64, why: &str| match v {
+        None => Ok(None),
+        Some((x, line)) if (lo..=hi).contains(&x) => Ok(Some((x, line))),
+        Some((x, line)) => Err(at(line, format!("posterior.{key} = {x}: {why}"))),
+    };
+    let walkers = within(
+        "walkers",
+        keys.walkers,
+        2 * ENSEMBLES as i64,
+        MAX_WALKERS,
+        &format!("must be between {} and {MAX_WALKERS}", 2 * ENSEMBLES),
+    )?;
+    if let Some((w, line)) = walkers {
+        if w % (2 * ENSEMBLES as i64) != 0 {
+            return Err(at(
+                line,
+                format!(
+                    "posterior.walkers = {w}: must be a multiple of {} ({ENSEMBLES} independent ensembles, each moving in two halves)",
+                    2 * ENSEMBLES
+                ),
+            ));
+        }
+    }
+    let steps = within(
+        "steps",
+        keys.steps,
+        1,
+        MAX_STEPS,
+        &format!("must be between 1 and {MAX_STEPS}"),
+    )?;
+    let n_steps = steps.map_or(d.steps as i64, |s| s.0);
+    let burn_in = within(
+        "burn_in",
+        keys.burn_in,
+        0,
+        n_steps - 1,
+        &format!("must be at least 0 and below steps = {n_steps}"),
+    )?;
+    let n_burn = burn_in.map_or(d.burn_in.min(n_steps as usize / 3) as i64, |b| b.0);
+    let thin = within(
+        "thin",
+        keys.thin,
+        1,
+        (n_steps - n_burn).max(1),
+        &format!(
+            "must be at least 1 and at most the steps after burn-in ({})",
+            n_steps - n_burn
+        ),
+    )?;
+    let seed = within("seed", keys.seed, 0, i64::MAX, "must be a whole number ≥ 0")?;
+    let until_ess = within(
+        "until_ess",
+        keys.until_ess,
+        1,
+        100_000_000,
+        "must be a whole number ≥ 1",
+    )?;
+    let max_steps = within(
+        "max_steps",
+        keys.max_steps,
+        n_steps,
+        MAX_STEPS,
+        &format!("must be at least steps = {n_steps} and at most {MAX_STEPS}"),
+    )?;
+    Ok(PosteriorSettings {
+        walkers: walkers.map(|w| w.0 as usize),
+        steps: n_steps as usize,
+        burn_in: n_burn as usize,
+        thin: thin.map_or(d.thin, |t| t.0 as usize),
+        seed: seed.map_or(d.seed, |s| s.0 as u64),
+        until_ess: until_ess.map(|u| u.0 as usize),
+        max_steps: max_steps.map_or(d.max_steps.max(n_steps as usize), |m| m.0 as usize),
+        out: keys.out.clone(),
+        walkers_line: walkers.map_or(0, |w| w.1),
+    })
+}
