@@ -789,6 +789,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             html.push_str("</section>\n");
         }
     }
+    html.push_str(super::html::RENDER_CHECK);
     html.push_str("</body></html>\n");
     (md, html)
 }
