@@ -163,13 +163,25 @@ impl ContactPatch {
                 ),
             ));
         }
-        // One branch-free pass (it vectorises): any bad value, and the contact count.
-        let (any_bad, n_contact) = map.pressure.iter().fold((false, 0usize), |(bad, n), &p| {
-            (
-                bad | !(0.0..=f64::MAX).contains(&p),
-                n + usize::from(p > threshold),
-            )
-        });
+        // One branch-free pass over the rows (it vectorises): any bad value, the
+        // contact count, and each column's first and last contact row (kept as f64
+        // so that min and max vectorise too).
+        let (mut any_bad, mut n_contact) = (false, 0usize);
+        let mut first = vec![f64::INFINITY; map.cols];
+        let mut last = vec![f64::NEG_INFINITY; map.cols];
+        if map.cols > 0 {
+            for (i, row) in map.pressure.chunks_exact(map.cols).enumerate() {
+                let at = i as f64;
+                for ((&p, f), l) in row.iter().zip(first.iter_mut()).zip(last.iter_mut()) {
+                    any_bad |= !(0.0..=f64::MAX).contains(&p);
+                    // (a zero pressure is never contact, whatever the threshold)
+                    let contact = (p > threshold) & (p > 0.0);
+                    n_contact += usize::from(contact);
+                    *f = f.min(if contact { at } else { f64::INFINITY });
+                    *l = l.max(if contact { at } else { f64::NEG_INFINITY });
+                }
+            }
+        }
         if let Some(bad) = any_bad
             .then(|| map.pressure.iter().find(|p| !(0.0..=f64::MAX).contains(*p)))
             .flatten()
@@ -182,23 +194,24 @@ impl ContactPatch {
         }
         let weights = jaeger_weights(map.rows);
         let mut cells = Vec::with_capacity(n_contact);
-        let mut column: Vec<f64> = Vec::with_capacity(map.rows);
+        let mut col: Vec<f64> = Vec::with_capacity(map.rows);
         let mut sums: Vec<f64> = Vec::with_capacity(map.rows);
-        for j in 0..map.cols {
-            column.clear();
-            column.extend(map.pressure[j..].iter().step_by(map.cols).map(|&p| {
+        for (j, (&f, &l)) in first.iter().zip(&last).enumerate() {
+            if f > l {
+                continue;
+            }
+            // rows i0..i_end of column j: its leading edge to its last contact row
+            let (i0, i_end) = (f as usize, l as usize + 1);
+            col.clear();
+            col.extend((i0..i_end).map(|i| {
+                let p = map.pressure[i * map.cols + j];
                 if p > threshold {
                     p
                 } else {
                     0.0
                 }
             }));
-            let Some(i0) = column.iter().position(|&p| p > 0.0) else {
-                continue;
-            };
-            let i_end = column.iter().rposition(|&p| p > 0.0).map_or(i0, |i| i + 1);
-            let col = &column[i0..i_end];
-            jaeger_sums(col, &weights, &mut sums);
+            jaeger_sums(&col, &weights, &mut sums);
             for (m, (&p, &jaeger_sum)) in col.iter().zip(&sums).enumerate() {
                 if p == 0.0 {
                     continue;

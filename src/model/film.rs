@@ -197,6 +197,15 @@ pub fn chi_quasi_static(xi: f64) -> f64 {
     if xi <= 0.0 {
         return 0.0;
     }
+    halley_quasi_static(xi, series_start(xi))
+}
+
+/// [`chi_quasi_static`]'s start: the small-ξ series, the large-ξ series, or the line
+/// between them (0 for ξ ≤ 0).
+fn series_start(xi: f64) -> f64 {
+    if xi <= 0.0 {
+        return 0.0;
+    }
     let small = |x: f64| {
         let x4 = x * x * x * x;
         x * (1.0 - x4 + 4.0 * x4 * x4)
@@ -205,23 +214,33 @@ pub fn chi_quasi_static(xi: f64) -> f64 {
         let u = 1.0 / x;
         1.0 - u / 4.0 - u * u / 32.0
     };
-    let mut chi = if xi <= 0.5 {
+    if xi <= 0.5 {
         small(xi)
     } else if xi >= 2.0 {
         large(xi)
     } else {
         let (lo, hi) = (small(0.5), large(2.0));
         lo + (hi - lo) * (xi - 0.5) / 1.5
-    };
+    }
+}
+
+/// Halley's step δ = 2φφ'/(2φ'² − φφ'') on φ(χ) = χ + ξχ⁴ − ξ (φ' = 1 + 4ξχ³,
+/// φ'' = 12ξχ²): cubic convergence, one division per step like Newton's.
+#[inline]
+fn halley_step(xi: f64, chi: f64) -> f64 {
+    let c2 = chi * chi;
+    let c3 = c2 * chi;
+    let phi = chi + xi * (c3 * chi - 1.0);
+    let d1 = 1.0 + 4.0 * xi * c3;
+    let d2 = 12.0 * xi * c2;
+    2.0 * phi * d1 / (2.0 * d1 * d1 - phi * d2)
+}
+
+/// Halley's iteration from `chi` until a step is below 1e-6 χ.
+#[inline]
+fn halley_quasi_static(xi: f64, mut chi: f64) -> f64 {
     for _ in 0..100 {
-        // Halley's step δ = 2φφ'/(2φ'² − φφ''), φ' = 1 + 4ξχ³, φ'' = 12ξχ²: cubic
-        // convergence, one division per step like Newton's.
-        let c2 = chi * chi;
-        let c3 = c2 * chi;
-        let phi = chi + xi * (c3 * chi - 1.0);
-        let d1 = 1.0 + 4.0 * xi * c3;
-        let d2 = 12.0 * xi * c2;
-        let step = 2.0 * phi * d1 / (2.0 * d1 * d1 - phi * d2);
+        let step = halley_step(xi, chi);
         chi -= step;
         // Once a step is below 1e-6 χ the remaining error is of order its cube,
         // below 1e-17 χ: the iterate is exact to rounding.
@@ -466,20 +485,24 @@ impl FilmContext {
     pub fn log_jacobian(&self, c: &FilmConstants, p: f64) -> [[f64; 4]; 4] {
         let a = 3.325 * p / (self.e_star * self.gradz);
         let kappa = c.kappa;
-        let eps = a * (1.0 - kappa) / kappa;
-        // d ln κ and d ln⟨D⟩ along (ln f, ln ∇z, ln l, ln E*)
-        let dk = [0.0, -eps, 0.0, -eps];
-        let dd = [0.0, -1.0, 1.0, 0.0];
-        let df = [1.0, 0.0, 0.0, 0.0];
-        let mut out = [[0.0; 4]; 4];
-        for j in 0..4 {
-            out[0][j] = 0.5 * dk[j];
-            out[1][j] = df[j] - 0.5 * dd[j] - 0.125 * dk[j];
-            out[2][j] = dd[j] - 0.75 * dk[j];
-            out[3][j] = 0.875 * dk[j] - 0.5 * dd[j];
-        }
-        out
+        log_jacobian_of(a * (1.0 - kappa) / kappa)
     }
+}
+
+/// [`FilmContext::log_jacobian`] from ε = ∂ln κ/∂ln a.
+fn log_jacobian_of(eps: f64) -> [[f64; 4]; 4] {
+    // d ln κ and d ln⟨D⟩ along (ln f, ln ∇z, ln l, ln E*)
+    let dk = [0.0, -eps, 0.0, -eps];
+    let dd = [0.0, -1.0, 1.0, 0.0];
+    let df = [1.0, 0.0, 0.0, 0.0];
+    let mut out = [[0.0; 4]; 4];
+    for j in 0..4 {
+        out[0][j] = 0.5 * dk[j];
+        out[1][j] = df[j] - 0.5 * dd[j] - 0.125 * dk[j];
+        out[2][j] = dd[j] - 0.75 * dk[j];
+        out[3][j] = 0.875 * dk[j] - 0.5 * dd[j];
+    }
+    out
 }
 
 /// The mean of μ(x) = μ_∞/χ(ξ(x)) over a cell's extent [x_a, x_b] along rolling:
@@ -489,6 +512,536 @@ pub fn mean_friction<P: FilmProfile>(c: &FilmConstants, profile: &P, x_a: f64, x
     let xa = x_a / c.x_ref;
     let xb = x_b / c.x_ref;
     c.mu_inf * 2.0 * profile.j_between(xa.sqrt(), xb.sqrt()) / (xb - xa)
+}
+
+// The hot path: the same closed form, arranged so that one wet cell costs one
+// exponential, one logarithm, one arctangent, six square roots and a few divisions.
+
+/// Sub-intervals per octave of ξ in the regime-3 start table (2^QS_BITS).
+const QS_BITS: u32 = 4;
+const QS_PER_OCTAVE: usize = 1 << QS_BITS;
+/// The table covers ξ ∈ [2^QS_E_MIN, 2^QS_E_MAX); outside it [`chi_quasi_static`]'s
+/// series start is as close.
+const QS_E_MIN: i32 = -10;
+const QS_E_MAX: i32 = 20;
+
+/// Per sub-interval [ξ₀, ξ₀ + h) of the table, the cubic in w = (ξ − ξ₀)/h ∈ [0, 1)
+/// through χ(ξ) at the four Chebyshev nodes of the interval: within 1e-7 of χ, so
+/// one Halley step reaches rounding. Built once, from [`chi_quasi_static`].
+fn qs_table() -> &'static [[f64; 4]] {
+    static TABLE: std::sync::OnceLock<Vec<[f64; 4]>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let nodes: [f64; 4] = std::array::from_fn(|i| {
+            0.5 * (1.0 - ((2 * i + 1) as f64 * std::f64::consts::PI / 8.0).cos())
+        });
+        let mut table = Vec::with_capacity((QS_E_MAX - QS_E_MIN) as usize * QS_PER_OCTAVE);
+        for e in QS_E_MIN..QS_E_MAX {
+            let octave = 2f64.powi(e);
+            let h = octave / QS_PER_OCTAVE as f64;
+            for j in 0..QS_PER_OCTAVE {
+                let x0 = octave + j as f64 * h;
+                let values = nodes.map(|w| chi_quasi_static(x0 + h * w));
+                table.push(cubic_through(&nodes, &values));
+            }
+        }
+        table
+    })
+}
+
+/// Monomial coefficients (constant first) of the cubic through (x_i, y_i), by
+/// Newton's divided differences.
+fn cubic_through(x: &[f64; 4], y: &[f64; 4]) -> [f64; 4] {
+    let mut d = *y;
+    for k in 1..4 {
+        for i in (k..4).rev() {
+            d[i] = (d[i] - d[i - 1]) / (x[i] - x[i - k]);
+        }
+    }
+    // p = d₃; p ← p (w − x_k) + d_k for k = 2, 1, 0
+    let mut c = [d[3], 0.0, 0.0, 0.0];
+    for k in (0..3).rev() {
+        let mut next = [0.0; 4];
+        for i in 0..3 {
+            next[i + 1] += c[i];
+            next[i] -= x[k] * c[i];
+        }
+        next[0] += d[k];
+        c = next;
+    }
+    c
+}
+
+/// [`chi_quasi_static`] from a tabulated start: the octave and the top four
+/// mantissa bits of ξ pick a cubic (no division), one Halley step then reaches
+/// rounding (the same iteration and stopping rule, so the same root to an ulp or two).
+#[inline]
+pub fn chi_quasi_static_fast(xi: f64) -> f64 {
+    if xi <= 0.0 {
+        return 0.0;
+    }
+    halley_quasi_static(xi, quasi_static_start(xi))
+}
+
+impl ClosedForm {
+    /// χ(ξ) with the tabulated regime-3 inversion.
+    fn chi_fast(&self, xi: f64) -> f64 {
+        match self.regime(xi) {
+            Regime::Floor => self.chi0,
+            Regime::Linear => self.u_plus * xi,
+            Regime::QuasiStatic => chi_quasi_static_fast(xi),
+        }
+    }
+
+    /// J(ξ) given χ(ξ): regime 3 as J_start + (G(χ) − G(χ_start)) by [`g_difference`].
+    fn j_with_chi(&self, xi: f64, chi: f64) -> f64 {
+        if self.regime(xi) == Regime::QuasiStatic {
+            self.j3_start + g_difference(self.chi3_start, chi)
+        } else {
+            self.j(xi)
+        }
+    }
+
+    /// [`ClosedForm::j_between_and_chi`] with the tabulated inversion (the same
+    /// integral to rounding).
+    pub fn j_between_and_chi_fast(&self, xi_a: f64, xi_b: f64) -> (f64, f64, f64) {
+        let (ca, cb) = (self.chi_fast(xi_a), self.chi_fast(xi_b));
+        if self.regime(xi_a) == Regime::QuasiStatic {
+            (g_difference(ca, cb), ca, cb)
+        } else {
+            (
+                self.j_with_chi(xi_b, cb) - self.j_with_chi(xi_a, ca),
+                ca,
+                cb,
+            )
+        }
+    }
+}
+
+/// What the film kernel needs of a wet cell that no fitted input moves: its
+/// pressure's powers and its extent along rolling (cached with the temperature stage).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WetSite {
+    /// P, Pa
+    pub p: f64,
+    /// √P
+    pub p_sqrt: f64,
+    /// P^(1/4)
+    pub p_quarter: f64,
+    /// P^(−5/4)/(x_b − x_a), Pa^(−5/4)/m
+    pub p_m5_4_per_width: f64,
+    /// The cell's extent [x_a, x_b] from its column's leading edge, m
+    pub x_a: f64,
+    pub x_b: f64,
+}
+
+impl WetSite {
+    pub fn new(p: f64, x_a: f64, x_b: f64) -> WetSite {
+        let p_sqrt = p.sqrt();
+        let p_quarter = p_sqrt.sqrt();
+        WetSite {
+            p,
+            p_sqrt,
+            p_quarter,
+            p_m5_4_per_width: 1.0 / (p * p_quarter * (x_b - x_a)),
+            x_a,
+            x_b,
+        }
+    }
+
+    /// The sites of cells given as (P, steps from the column's leading edge) on rows
+    /// `dx` apart: x_a = steps Δx, x_b = x_a + Δx. (Two passes: the gather, then the
+    /// roots and divisions over a contiguous array, where they vectorise.)
+    pub fn of_cells(cells: impl Iterator<Item = (f64, usize)>, dx: f64) -> Vec<WetSite> {
+        let mut sites: Vec<WetSite> = cells
+            .map(|(p, steps)| {
+                let x_a = steps as f64 * dx;
+                WetSite {
+                    p,
+                    p_sqrt: 0.0,
+                    p_quarter: 0.0,
+                    p_m5_4_per_width: 0.0,
+                    x_a,
+                    x_b: x_a + dx,
+                }
+            })
+            .collect();
+        for s in &mut sites {
+            *s = WetSite::new(s.p, s.x_a, s.x_b);
+        }
+        sites
+    }
+}
+
+/// The closed-form film and viscous friction of wet cells, for one evaluation's
+/// inputs: [`FilmContext::at`], [`ClosedForm`] and [`mean_friction`] (and
+/// [`mean_friction_gradient`]) with the powers of κ and P written out.
+///
+/// With κ_x = κ^(1/2), Eqs. 7–9, 11 and 17 are monomials in κ and P:
+/// I_m = c_I κ^(1/2), 1/x_ref = (c_I/c_x) κ^(3/4) P^(1/2),
+/// 1/h_∞ = h⁻¹ P^(1/4) κ^(−1/8), χ_0 = f h_QLL/h_∞, and the cell's mean
+/// μ_∞ · 2ΔJ/(s_b − s_a) = 2ΔJ · (η v c_x /(c_I h)) κ^(1/8) P^(−5/4)/(x_b − x_a)
+/// (h⁴ = 3η²⟨D⟩²v²/(8ρ_i L), c_I = πηLv²/(λCΔT_m²), c_x = (3ρ_i L⟨D⟩²/8)^(1/2)).
+/// When both ends of a cell are in regime 3 (the usual wet cell) ΔJ = G(χ_b) − G(χ_a)
+/// needs neither χ_0 nor the break points, only the test that ξ_a is past them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilmKernel {
+    /// 3.325/(E* ∇z): a = this · P (Eq. 12)
+    a_coef: f64,
+    /// c_I: I_m = c_I κ_x (Eq. 9)
+    i_m_coef: f64,
+    /// √(2 c_I): ξ₂² = √(2 I_m) r/4 = this · κ^(1/4) r/4
+    sqrt_2_i_m_coef: f64,
+    /// c_I/c_x: 1/x_ref = this · κ^(3/4) √P (Eq. 8)
+    inv_x_ref_coef: f64,
+    /// f h_QLL/h: χ_0 = this · P^(1/4)/κ^(1/8) (Eq. 17)
+    chi0_coef: f64,
+    /// its fourth power: χ_0⁴ = this · P/κ^(1/2)
+    chi0_4_coef: f64,
+    /// η v c_x /(c_I h): μ_∞/(s_b − s_a) = this · κ^(1/8) P^(−5/4)/(x_b − x_a)
+    mu_coef: f64,
+    /// h: h_∞ = this · κ^(1/8)/P^(1/4) (Eq. 7)
+    h_coef: f64,
+}
+
+/// One wet cell through [`FilmKernel`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KernelCell {
+    /// Mean viscous friction over the cell, –
+    pub mu: f64,
+    /// The closed form's regime at the cell centre
+    pub regime: Regime,
+    /// I_m (Eq. 9)
+    pub i_m: f64,
+}
+
+/// What [`FilmKernel::cells`] reports besides each cell's μ.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct KernelSummary {
+    /// Cells by the closed form's regime at their centre: [1, 2, 3]
+    pub regime_counts: [usize; 3],
+    /// Largest I_m over the cells (None without cells)
+    pub max_i_m: Option<f64>,
+}
+
+/// Cells per pass of the kernel (its scratch lives on the stack).
+pub const KERNEL_CHUNK: usize = 64;
+const CHUNK: usize = KERNEL_CHUNK;
+
+/// Largest x = (χ_b − χ_a)/(1 − χ_a χ_b) for which atanh x + atan y (y ≤ x) is summed
+/// as its series: nine terms, the first omitted below x¹⁸/19 < 1e-17 relative.
+const SERIES_MAX: f64 = 0.125;
+
+/// atanh x + atan y for 0 ≤ y ≤ x ≤ [`SERIES_MAX`]: Σ_k x^(2k+1)/(2k+1) + Σ_k (−1)^k y^(2k+1)/(2k+1).
+#[inline]
+fn atanh_plus_atan(x: f64, y: f64) -> f64 {
+    const C: [f64; 9] = [
+        1.0,
+        1.0 / 3.0,
+        1.0 / 5.0,
+        1.0 / 7.0,
+        1.0 / 9.0,
+        1.0 / 11.0,
+        1.0 / 13.0,
+        1.0 / 15.0,
+        1.0 / 17.0,
+    ];
+    let (t, u) = (x * x, -(y * y));
+    let (mut p, mut q) = (C[8], C[8]);
+    for c in C[..8].iter().rev() {
+        p = p * t + c;
+        q = q * u + c;
+    }
+    x * p + y * q
+}
+
+/// The powers of κ and P one cell needs (Eqs. 7–9, 11–13, 17, 19, 22).
+#[derive(Debug, Clone, Copy)]
+struct Powers {
+    /// κ^(1/8)
+    q8: f64,
+    i_m: f64,
+    /// 1/x_ref, s = x/x_ref at both ends
+    inv_x_ref: f64,
+    s_a: f64,
+    s_b: f64,
+    /// μ_∞/(s_b − s_a)
+    w: f64,
+    /// Both ends past ξ₂ in the three-regime case: ΔJ = G(χ_b) − G(χ_a)
+    quasi_static: bool,
+}
+
+impl FilmKernel {
+    pub fn new(ctx: &FilmContext) -> FilmKernel {
+        let h = ctx.h4_coef.sqrt().sqrt();
+        let chi0_coef = ctx.f_h_qll / h;
+        FilmKernel {
+            a_coef: 3.325 / (ctx.e_star * ctx.gradz),
+            i_m_coef: ctx.i_m_coef,
+            sqrt_2_i_m_coef: (2.0 * ctx.i_m_coef).sqrt(),
+            inv_x_ref_coef: ctx.i_m_coef / ctx.x_ref_coef,
+            chi0_coef,
+            chi0_4_coef: chi0_coef * chi0_coef * chi0_coef * chi0_coef,
+            mu_coef: ctx.eta_v * ctx.x_ref_coef / (ctx.i_m_coef * h),
+            h_coef: h,
+        }
+    }
+
+    /// κ = 1 − exp(−3.325 P/(E* ∇z)) (Eq. 12).
+    #[inline]
+    fn kappa(&self, site: &WetSite) -> f64 {
+        -(-self.a_coef * site.p).exp_m1()
+    }
+
+    #[inline]
+    fn powers(&self, site: &WetSite, kappa: f64) -> Powers {
+        // κ_x = √κ (Eq. 13)
+        let q2 = kappa.sqrt();
+        let q4 = q2.sqrt();
+        let q8 = q4.sqrt();
+        // Eq. 9
+        let i_m = self.i_m_coef * q2;
+        // Eq. 8
+        let inv_x_ref = self.inv_x_ref_coef * q2 * q4 * site.p_sqrt;
+        let s_a = site.x_a * inv_x_ref;
+        // Eqs. 19, 22: r = √(1 + 2I_m) + 1, χ₂⁴ = 2I_m/r²; three regimes when
+        // χ_0⁴ < χ₂⁴, i.e. χ_0⁴ r² κ_x < 2 I_m κ_x = 2 c_I κ; ξ_a > ξ₂ as s_a > ξ₂².
+        let r = (1.0 + 2.0 * i_m).sqrt() + 1.0;
+        let three = self.chi0_4_coef * site.p * r * r < 2.0 * self.i_m_coef * kappa;
+        Powers {
+            q8,
+            i_m,
+            inv_x_ref,
+            s_a,
+            s_b: site.x_b * inv_x_ref,
+            // Eqs. 7, 11, 14
+            w: self.mu_coef * q8 * site.p_m5_4_per_width,
+            quasi_static: three & (s_a > 0.25 * self.sqrt_2_i_m_coef * q4 * r),
+        }
+    }
+
+    /// The case and break points of a cell not wholly in regime 3 (Eq. 17: χ_0).
+    fn closed_form(&self, site: &WetSite, pw: &Powers) -> ClosedForm {
+        ClosedForm::new(pw.i_m, self.chi0_coef * site.p_quarter / pw.q8)
+    }
+
+    /// Each site's mean viscous friction into `mu` (as [`mean_friction`] on
+    /// [`ClosedForm`] at [`FilmContext::at`]), with the regime counts and largest I_m.
+    pub fn cells(&self, sites: &[WetSite], mu: &mut [f64]) -> KernelSummary {
+        self.run::<false>(sites, mu, &mut [0.0; 4])
+    }
+
+    /// [`cells`](Self::cells), adding Σ ∂μ/∂(ln f, ln ∇z, ln l, ln E*) over the sites
+    /// to `grad` ([`mean_friction_gradient`] through [`FilmContext::log_jacobian`]).
+    pub fn cells_gradient(
+        &self,
+        sites: &[WetSite],
+        mu: &mut [f64],
+        grad: &mut [f64; 4],
+    ) -> KernelSummary {
+        self.run::<true>(sites, mu, grad)
+    }
+
+    /// One cell.
+    pub fn cell(&self, site: &WetSite) -> KernelCell {
+        let mut mu = [0.0];
+        let s = self.cells(std::slice::from_ref(site), &mut mu);
+        Self::one(mu[0], &s)
+    }
+
+    /// One cell with its ∂μ/∂(ln f, ln ∇z, ln l, ln E*).
+    pub fn cell_gradient(&self, site: &WetSite) -> (KernelCell, [f64; 4]) {
+        let (mut mu, mut grad) = ([0.0], [0.0; 4]);
+        let s = self.cells_gradient(std::slice::from_ref(site), &mut mu, &mut grad);
+        (Self::one(mu[0], &s), grad)
+    }
+
+    fn one(mu: f64, s: &KernelSummary) -> KernelCell {
+        let regime = [Regime::Floor, Regime::Linear, Regime::QuasiStatic]
+            [s.regime_counts.iter().position(|&c| c > 0).unwrap_or(2)];
+        KernelCell {
+            mu,
+            regime,
+            i_m: s.max_i_m.unwrap_or(f64::NAN),
+        }
+    }
+
+    /// The film height at the cell centre, h_∞ χ(ξ_c), m (Eq. 7).
+    pub fn height(&self, site: &WetSite) -> f64 {
+        let pw = self.powers(site, self.kappa(site));
+        let xi_c = (0.5 * (site.x_a + site.x_b) * pw.inv_x_ref).sqrt();
+        let chi_c = if pw.quasi_static {
+            chi_quasi_static_fast(xi_c)
+        } else {
+            self.closed_form(site, &pw).chi_fast(xi_c)
+        };
+        self.h_coef * pw.q8 / site.p_quarter * chi_c
+    }
+
+    fn run<const GRAD: bool>(
+        &self,
+        sites: &[WetSite],
+        mu: &mut [f64],
+        grad: &mut [f64; 4],
+    ) -> KernelSummary {
+        let mut summary = KernelSummary::default();
+        // Σ ∂μ/∂ln(I_m, χ_0, x_ref, μ_∞) and the same weighted by ε = ∂ln κ/∂ln a:
+        // the log Jacobian is J₀ + ε J₁, so the sums are chained once at the end.
+        let mut sums = [[0.0; 4]; 2];
+        for (s, m) in sites.chunks(CHUNK).zip(mu.chunks_mut(CHUNK)) {
+            self.chunk::<GRAD>(s, m, &mut summary, &mut sums);
+        }
+        if GRAD {
+            let j0 = log_jacobian_of(0.0);
+            let j1 = log_jacobian_of(1.0);
+            for (g, out) in grad.iter_mut().enumerate() {
+                for i in 0..4 {
+                    *out += sums[0][i] * j0[i][g] + sums[1][i] * (j1[i][g] - j0[i][g]);
+                }
+            }
+        }
+        summary
+    }
+
+    /// Up to [`CHUNK`] cells in passes over arrays: the exponentials; the powers and
+    /// square roots; the tabulated starts of the regime-3 inversions; one Halley step
+    /// for every end at once; G(χ_b) − G(χ_a) with one division; then the cells not
+    /// wholly in regime 3 (and any end the step did not settle) one by one.
+    fn chunk<const GRAD: bool>(
+        &self,
+        sites: &[WetSite],
+        mu: &mut [f64],
+        summary: &mut KernelSummary,
+        sums: &mut [[f64; 4]; 2],
+    ) {
+        let n = sites.len().min(mu.len()).min(CHUNK);
+        let (sites, mu) = (&sites[..n], &mut mu[..n]);
+        let mut kappa = [0.0; CHUNK];
+        for (k, site) in kappa.iter_mut().zip(sites) {
+            *k = self.kappa(site);
+        }
+        let mut pw = [Powers {
+            q8: 0.0,
+            i_m: 0.0,
+            inv_x_ref: 0.0,
+            s_a: 0.0,
+            s_b: 0.0,
+            w: 0.0,
+            quasi_static: false,
+        }; CHUNK];
+        // ξ at both ends, [ξ_a, ξ_b] per cell
+        let mut xi = [[0.0; 2]; CHUNK];
+        for ((p, x), (site, &k)) in pw
+            .iter_mut()
+            .zip(xi.iter_mut())
+            .zip(sites.iter().zip(&kappa))
+        {
+            *p = self.powers(site, k);
+            *x = [p.s_a.sqrt(), p.s_b.sqrt()];
+        }
+        // χ at both ends: the table's start, then one Halley step for all
+        let mut chi = [[0.0; 2]; CHUNK];
+        for (c, x) in chi.iter_mut().zip(&xi[..n]) {
+            *c = [quasi_static_start(x[0]), quasi_static_start(x[1])];
+        }
+        let mut settled = true;
+        for (c, x) in chi.iter_mut().zip(&xi[..n]) {
+            for e in 0..2 {
+                let step = halley_step(x[e], c[e]);
+                c[e] -= step;
+                settled &= step.abs() <= 1e-6 * c[e];
+            }
+        }
+        if !settled {
+            for (c, x) in chi.iter_mut().zip(&xi[..n]) {
+                for e in 0..2 {
+                    c[e] = halley_quasi_static(x[e], c[e]);
+                }
+            }
+        }
+        // G(χ_b) − G(χ_a) (Eq. 21 corrected, as [`g_difference`]) with one division:
+        // the rational parts over a common denominator, atanh and atan differences
+        // as atanh((b − a)/(1 − ab)) and atan((b − a)/(1 + ab)).
+        let mut series = [true; CHUNK];
+        for (((m, ok), c), p) in mu.iter_mut().zip(series.iter_mut()).zip(&chi).zip(&pw) {
+            let [a, b] = *c;
+            let (a4, b4) = (a * a * a * a, b * b * b * b);
+            let (da, db) = (8.0 * (1.0 - a4) * (1.0 - a4), 8.0 * (1.0 - b4) * (1.0 - b4));
+            let (na, nb) = (a * (5.0 - a4), b * (5.0 - b4));
+            let d = b - a;
+            let (minus, plus) = (1.0 - a * b, 1.0 + a * b);
+            let inv = 1.0 / (da * db * minus * plus);
+            let rational = (nb * da - na * db) * minus * plus * inv;
+            let dd = d * da * db * inv;
+            let (x, y) = (dd * plus, dd * minus);
+            *ok = x <= SERIES_MAX;
+            let dj = rational + 3.0 / 16.0 * atanh_plus_atan(x, y);
+            *m = 2.0 * dj * p.w;
+        }
+        for i in 0..n {
+            let p = &pw[i];
+            let i_m = p.i_m;
+            summary.max_i_m = Some(summary.max_i_m.map_or(i_m, |m: f64| m.max(i_m)));
+            let (cf, mut dj) = if p.quasi_static {
+                summary.regime_counts[2] += 1;
+                if !series[i] {
+                    let dj = g_difference(chi[i][0], chi[i][1]);
+                    mu[i] = 2.0 * dj * p.w;
+                }
+                if !GRAD {
+                    continue;
+                }
+                (None, (0.0, 0.0))
+            } else {
+                let cf = self.closed_form(&sites[i], p);
+                let (dj, ca, cb) = cf.j_between_and_chi_fast(xi[i][0], xi[i][1]);
+                chi[i] = [ca, cb];
+                mu[i] = 2.0 * dj * p.w;
+                let centre = (0.5 * (sites[i].x_a + sites[i].x_b) * p.inv_x_ref).sqrt();
+                summary.regime_counts[cf.regime(centre) as usize - 1] += 1;
+                (Some(cf), (0.0, 0.0))
+            };
+            if !GRAD {
+                continue;
+            }
+            // mean_friction_gradient: [∂μ/∂ln I_m, ∂μ/∂ln χ_0] vanish with both
+            // ends in regime 3, ∂μ/∂ln x_ref = μ − μ_∞(s_b/χ_b − s_a/χ_a)/(s_b − s_a)
+            if let Some(cf) = &cf {
+                let (a0, a1) = cf.dj_dln(xi[i][0], i_m);
+                let (b0, b1) = cf.dj_dln(xi[i][1], i_m);
+                dj = (2.0 * p.w * (b1 - a1), 2.0 * p.w * (b0 - a0));
+            }
+            let s_over_chi = |s: f64, chi: f64| if s == 0.0 { 0.0 } else { s / chi };
+            let by_constant = [
+                dj.0,
+                dj.1,
+                mu[i] - p.w * (s_over_chi(p.s_b, chi[i][1]) - s_over_chi(p.s_a, chi[i][0])),
+                mu[i],
+            ];
+            let a = self.a_coef * sites[i].p;
+            let eps = a * (1.0 - kappa[i]) / kappa[i];
+            for (k, b) in by_constant.iter().enumerate() {
+                sums[0][k] += b;
+                sums[1][k] += eps * b;
+            }
+        }
+    }
+}
+
+/// The start of regime 3's inversion at ξ: the table's cubic, or outside the table
+/// the series of [`chi_quasi_static`] (0 for ξ ≤ 0).
+#[inline]
+fn quasi_static_start(xi: f64) -> f64 {
+    let bits = xi.to_bits();
+    let e = (bits >> 52) as i32 - 1023;
+    if !(QS_E_MIN..QS_E_MAX).contains(&e) {
+        return series_start(xi);
+    }
+    let j = (bits >> (52 - QS_BITS)) as usize & (QS_PER_OCTAVE - 1);
+    let c = qs_table()[(e - QS_E_MIN) as usize * QS_PER_OCTAVE + j];
+    // w = (ξ − ξ₀)/h exactly: the mantissa bits below the top four, as a fraction
+    let low = bits & ((1u64 << (52 - QS_BITS)) - 1);
+    let w = (f64::from_bits(low | 1f64.to_bits()) - 1.0) * QS_PER_OCTAVE as f64;
+    c[0] + w * (c[1] + w * (c[2] + w * c[3]))
 }
 
 #[cfg(test)]
@@ -546,12 +1099,23 @@ mod tests {
             1e-6, 0.01, 0.3, 0.5, 0.51, 0.8, 1.0, 1.99, 2.0, 3.0, 50.0, 1e4,
         ] {
             let chi = chi_quasi_static(xi);
-            let back = chi / (1.0 - chi.powi(4));
+            // The root to rounding: φ(χ) = χ + ξχ⁴ − ξ changes sign within 8 ulps of χ
+            // (φ' δ = (1 + 4ξχ³) 8εχ exceeds φ's own rounding, a few ξε). Mapping χ
+            // back to ξ is ill-conditioned as χ → 1 (d ln ξ/d ln χ = 1 + 4χ⁴/(1 − χ⁴)).
+            let phi = |c: f64| c + xi * (c * c * c * c - 1.0);
+            let delta = 8.0 * f64::EPSILON * chi;
             assert!(
-                (back - xi).abs() <= 1e-12 * xi,
+                phi(chi - delta) < 0.0 && phi(chi + delta) > 0.0,
+                "ξ = {xi}: χ = {chi} is not the root"
+            );
+            let back = chi / (1.0 - chi.powi(4));
+            let cond = 1.0 + 4.0 * chi.powi(4) / (1.0 - chi.powi(4));
+            assert!(
+                (back - xi).abs() <= 1e-15 * cond * xi,
                 "ξ = {xi}: χ = {chi} gives {back}"
             );
             assert!(chi > 0.0 && chi < 1.0);
+            assert!((chi_quasi_static_fast(xi) - chi).abs() <= 4.0 * f64::EPSILON * chi);
         }
     }
 

@@ -16,10 +16,8 @@
 
 use super::brush::brush_force_parts;
 use super::contact::ContactPatch;
-use super::film::{FilmContext, Regime};
-use super::friction::{
-    dry_friction, total_friction, wet_cell, wet_cell_gradient, FilmSolver, FILM_COORDINATES,
-};
+use super::film::{FilmContext, FilmKernel, Regime, WetSite, KERNEL_CHUNK};
+use super::friction::{dry_friction, total_friction, wet_cell, FilmSolver, FILM_COORDINATES};
 use super::inputs::{Kinematics, ModelParams, Operation};
 use super::thermal::{thermal_field, HeatSource, ThermalField};
 use super::variant::{Observation, Weighting};
@@ -31,6 +29,8 @@ use super::ModelError;
 pub struct ThermalStage {
     pub kinematics: Kinematics,
     pub field: ThermalField,
+    /// The wet cells as the film kernel reads them, in the order of `field.wet`
+    pub sites: Vec<WetSite>,
 }
 
 impl ThermalStage {
@@ -48,9 +48,18 @@ impl ThermalStage {
             v_t: kinematics.v_t,
             effusivity: params.rubber.effusivity(),
         };
+        let field = thermal_field(patch, &heat, kinematics.dt_melt);
+        let sites = WetSite::of_cells(
+            field
+                .wet
+                .iter()
+                .map(|&idx| (patch.cells[idx].pressure, patch.cells[idx].steps)),
+            patch.dx,
+        );
         Ok(ThermalStage {
             kinematics,
-            field: thermal_field(patch, &heat, kinematics.dt_melt),
+            field,
+            sites,
         })
     }
 }
@@ -331,41 +340,69 @@ fn stage(
             fl.wet[at] = Some(false);
         }
     }
-    for &idx in &th.wet {
-        let cell = &patch.cells[idx];
-        let x_a = cell.steps as f64 * patch.dx;
-        let w = match grad.as_deref_mut() {
-            Some(g) => {
-                let (w, dw) = wet_cell_gradient(&ctx, cell.pressure, x_a, x_a + patch.dx);
-                for (a, b) in g.iter_mut().zip(dw) {
-                    *a += b;
+    match solver {
+        FilmSolver::Approx if fields.is_none() && cells.is_none() => {
+            // The hot path: the kernel over chunks of wet cells, no allocation.
+            let kernel = FilmKernel::new(&ctx);
+            let mut mu = [0.0; KERNEL_CHUNK];
+            for sites in thermal.sites.chunks(KERNEL_CHUNK) {
+                let mu = &mut mu[..sites.len()];
+                let s = match grad.as_deref_mut() {
+                    Some(g) => kernel.cells_gradient(sites, mu, g),
+                    None => kernel.cells(sites, mu),
+                };
+                sum_mu += mu.iter().sum::<f64>();
+                for (c, n) in regime_counts.iter_mut().zip(s.regime_counts) {
+                    *c += n;
                 }
-                if let Some(c) = cells.as_deref_mut() {
-                    c.grad[idx] = dw;
+                if let Some(m) = s.max_i_m {
+                    max_i_m = Some(max_i_m.map_or(m, |x: f64| x.max(m)));
                 }
-                w
             }
-            None => wet_cell(
-                &ctx,
-                cell.pressure,
-                x_a,
-                x_a + patch.dx,
-                solver,
-                fields.is_some(),
-            )?,
-        };
-        sum_mu += w.mu;
-        if let Some(c) = cells.as_deref_mut() {
-            c.mu[idx] = w.mu;
         }
-        regime_counts[w.regime as usize - 1] += 1;
-        max_i_m = Some(max_i_m.map_or(w.i_m, |m: f64| m.max(w.i_m)));
-        if let Some(fl) = fields.as_deref_mut() {
-            let at = cell.row * patch.cols + cell.col;
-            fl.wet[at] = Some(true);
-            fl.film_height[at] = Some(w.h);
-            fl.mu_visc[at] = Some(w.mu);
-            fl.regime[at] = Some(w.regime);
+        _ => {
+            let mut note = |mu: f64, regime: Regime, i_m: f64| {
+                sum_mu += mu;
+                regime_counts[regime as usize - 1] += 1;
+                max_i_m = Some(max_i_m.map_or(i_m, |m: f64| m.max(i_m)));
+            };
+            let kernel = FilmKernel::new(&ctx);
+            for (&idx, site) in th.wet.iter().zip(&thermal.sites) {
+                let (mu, h, regime, i_m) = match (solver, grad.as_deref_mut()) {
+                    (FilmSolver::Approx, Some(g)) => {
+                        let (w, dw) = kernel.cell_gradient(site);
+                        for (a, b) in g.iter_mut().zip(dw) {
+                            *a += b;
+                        }
+                        if let Some(c) = cells.as_deref_mut() {
+                            c.grad[idx] = dw;
+                        }
+                        (w.mu, f64::NAN, w.regime, w.i_m)
+                    }
+                    (FilmSolver::Approx, None) => {
+                        let w = kernel.cell(site);
+                        let h = fields.as_ref().map_or(f64::NAN, |_| kernel.height(site));
+                        (w.mu, h, w.regime, w.i_m)
+                    }
+                    (FilmSolver::Ode(_), _) => {
+                        let w =
+                            wet_cell(&ctx, site.p, site.x_a, site.x_b, solver, fields.is_some())?;
+                        (w.mu, w.h, w.regime, w.i_m)
+                    }
+                };
+                note(mu, regime, i_m);
+                if let Some(c) = cells.as_deref_mut() {
+                    c.mu[idx] = mu;
+                }
+                if let Some(fl) = fields.as_deref_mut() {
+                    let cell = &patch.cells[idx];
+                    let at = cell.row * patch.cols + cell.col;
+                    fl.wet[at] = Some(true);
+                    fl.film_height[at] = Some(h);
+                    fl.mu_visc[at] = Some(mu);
+                    fl.regime[at] = Some(regime);
+                }
+            }
         }
     }
     let n = patch.cells.len();

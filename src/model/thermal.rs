@@ -77,7 +77,7 @@ pub fn thermal_field(patch: &ContactPatch, heat: &HeatSource, dt_melt: f64) -> T
     let k = per_unit * heat.v_s;
     let n = patch.cells.len();
     let mut dt = Vec::with_capacity(n);
-    let mut wet = Vec::new();
+    let mut wet = Vec::with_capacity(n);
     let (mut sum_wet, mut sum_dry, mut sum_dry_s, mut sum_dry_p) = (0.0, 0.0, 0.0, 0.0);
     for (idx, cell) in patch.cells.iter().enumerate() {
         let rise = k * cell.jaeger_sum;
