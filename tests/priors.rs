@@ -121,3 +121,65 @@ fn a_bad_prior_names_its_key_and_line() {
         );
     }
 }
+
+#[test]
+fn priors_with_shared_inputs_enter_once_per_entry_of_the_joint_vector() {
+    use atiim::io::experiment::{Prior, Scope};
+    // The shared-f campaign (truth f = 0.25): a tight prior on the shared f at 0.3,
+    // and a tight prior on each tire's ∇z at 0.4.
+    let mut e = experiment::read(&root().join("experiments/shared-f.toml")).unwrap();
+    e.fit.profiles = false;
+    for p in &mut e.parameters {
+        p.prior = match p.param {
+            Param::F => Some(Prior::Normal {
+                mean: 0.3,
+                sd: 1e-4,
+            }),
+            Param::Gradz => Some(Prior::Normal {
+                mean: 0.4,
+                sd: 1e-4,
+            }),
+            _ => None,
+        };
+    }
+    assert_eq!(
+        e.parameters
+            .iter()
+            .find(|p| p.param == Param::F)
+            .unwrap()
+            .scope,
+        Scope::Shared
+    );
+    let fit = fit_experiment(&e, &|_, _| {}).unwrap();
+    let shared = fit.shared.as_ref().expect("a joint fit");
+    let unc = shared.uncertainty.as_ref().unwrap();
+    // One row for the shared f, one per tire for ∇z.
+    assert_eq!(unc.with_prior.as_ref().map(|w| w.n_rows), Some(1 + 3));
+    // A prior 1e-4 wide against data that would put f at 0.25 and ∇z elsewhere: the
+    // fit returns the priors' means within 1 %.
+    let f = &shared.rows[0];
+    assert!((f.value - 0.3).abs() <= 1e-2 * 0.3, "f = {}", f.value);
+    assert_eq!(
+        f.prior,
+        Some(Prior::Normal {
+            mean: 0.3,
+            sd: 1e-4
+        })
+    );
+    for tf in &fit.tires {
+        let g = tf.rows.iter().find(|r| r.param == Param::Gradz).unwrap();
+        assert!(
+            (g.value - 0.4).abs() <= 1e-2 * 0.4,
+            "tire {}: ∇z = {}",
+            tf.tire,
+            g.value
+        );
+        assert!(g.prior.is_some() && !g.shared);
+        // A tire's view: its data rows and the prior rows of its inputs (f and its ∇z)
+        let u = tf.uncertainty.as_ref().unwrap();
+        assert_eq!(u.with_prior.as_ref().map(|w| w.n_rows), Some(2));
+    }
+    // fit.json gives the shared f's prior once under `shared`.
+    let j = fit_json(&fit);
+    assert!(!j["shared"]["params"]["f"]["prior"].is_null());
+}

@@ -81,3 +81,44 @@ fn per_tire_false_shares_every_fitted_input() {
     }
     assert!(e.parameters.iter().any(|s| s.vary));
 }
+
+#[test]
+fn profile_of_a_shared_input_refits_the_joint_problem() {
+    // Profiles on: f's profile pins the one f of all tires and refits every tire's
+    // d, ∇z and l with it (the whole joint problem).
+    let mut e = shared_f();
+    e.fit.profiles = true;
+    let joint = fit_experiment(&e, &|_, _| {}).unwrap();
+    let shared = joint.shared.as_ref().unwrap();
+    let f = &shared.rows[0];
+    let (lo, hi) = match f.profile_ci95 {
+        Some((Some(lo), Some(hi))) => (lo, hi),
+        other => panic!("f's profile interval: {other:?}"),
+    };
+    // It contains the joint estimate, and (f enters smoothly; its relative error is
+    // ~5 %) agrees with the linearised f·exp(±1.96 σ_ln f) within a factor 1.5 in
+    // width and 1σ in centre.
+    assert!(lo < f.value && f.value < hi, "{lo} < {} < {hi}", f.value);
+    let (a, b) = f.ci95.expect("linearised interval");
+    let ratio = (hi - lo) / (b - a);
+    assert!(
+        (1.0 / 1.5..=1.5).contains(&ratio),
+        "widths: profile {lo}..{hi}, linearised {a}..{b}"
+    );
+    let se = f.stderr.unwrap();
+    assert!(
+        (0.5 * (lo + hi) - 0.5 * (a + b)).abs() <= se,
+        "centres {lo}..{hi} vs {a}..{b}"
+    );
+    // Every tire reports the same interval for the shared f, and a profile for its
+    // own inputs too.
+    for tf in &joint.tires {
+        let r = tf.rows.iter().find(|r| r.param == Param::F).unwrap();
+        assert_eq!(r.profile_ci95, f.profile_ci95, "tire {}", tf.tire);
+        assert_eq!(tf.profiles.len(), 4, "tire {}: f, d, ∇z, l", tf.tire);
+        assert!(tf
+            .warnings
+            .iter()
+            .all(|w| !w.contains("profiles are not computed")));
+    }
+}

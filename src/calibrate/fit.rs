@@ -6,7 +6,7 @@ use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
 use super::problem::{JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{param_rows, ParamRow};
-use super::uncertainty::{analyse, analyse_with_priors, Uncertainty};
+use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::io::experiment::{Experiment, Loss, Parameter, Scope};
@@ -234,16 +234,6 @@ pub fn fit_experiment(
         .iter()
         .any(|b| b.problem.free.iter().any(|f| f.scope == Scope::Shared));
     let (fits, shared) = if joint {
-        if problems
-            .iter()
-            .any(|b| b.problem.free.iter().any(|f| f.prior.is_some()))
-        {
-            return Err(CalibrationError::Design {
-                file,
-                tire: tires.join(", "),
-                message: "priors in a fit with shared inputs are not supported yet".into(),
-            });
-        }
         let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress)?;
         (fits, Some(shared))
     } else {
@@ -503,7 +493,7 @@ fn fit_tire_values(
     tire_outcome(exp, &problem, &mut fit, &outcomes, &r);
     if exp.fit.profiles {
         progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &z, &unc, &lower, &upper, &settings);
+        fit.profiles = profiles(&problem, &problem.free, &z, &unc, &lower, &upper, &settings);
     }
     starts_warning(&mut fit);
     fit.uncertainty = Some(unc);
@@ -650,9 +640,26 @@ fn fit_joint(
     if let Err(e) = &evaluated {
         status = LmStatus::Failed(e.clone());
     }
-    let unc = evaluated
-        .is_ok()
-        .then(|| analyse(&joint.free.0, &z, &r, &j, exp.fit.scale_covar));
+    let unc = evaluated.is_ok().then(|| {
+        analyse_with_priors(
+            &joint.free.0,
+            &z,
+            &r,
+            &j,
+            exp.fit.scale_covar,
+            joint.n_data(),
+        )
+    });
+    // Profiles over the joint vector: each entry pinned, the whole joint problem
+    // refitted (a shared input's profile moves every tire).
+    let joint_profiles = match &unc {
+        Some(u) if exp.fit.profiles => {
+            progress(&tires.join("+"), "profiles (joint)");
+            let (lower, upper) = joint.free.bounds();
+            profiles(&joint, &joint.free, &z, u, &lower, &upper, &settings)
+        }
+        _ => Vec::new(),
+    };
     let mut fits = Vec::new();
     for (k, problem) in joint.tires.iter().enumerate() {
         let cols = &joint.columns[k];
@@ -666,7 +673,7 @@ fn fit_joint(
             .collect();
         let mut fit = TireFit::new(
             &tires[k],
-            problem.free.clone(),
+            joint.tire_free(k),
             fixed[k].clone(),
             local_runs,
             best,
@@ -675,17 +682,20 @@ fn fit_joint(
         fit.status = status.clone();
         if let Some(u) = &unc {
             let zl = joint.local(k, &z);
-            let rows = joint.rows[k]..joint.rows[k] + problem.n_residuals();
+            let rows = joint.rows_of(k);
             match problem.outcomes(&zl) {
                 Ok(o) => tire_outcome(exp, problem, &mut fit, &o, &r[rows.clone()]),
                 Err((id, e)) => fit.status = LmStatus::Failed(format!("test {id}: {e}")),
             }
-            fit.uncertainty = Some(u.restricted(cols, &r[rows]));
-            if exp.fit.profiles {
-                fit.warnings.push(
-                    "profiles are not computed for a joint fit (shared inputs): the intervals are the linearised ones".into(),
-                );
-            }
+            let prior: Vec<f64> = cols
+                .iter()
+                .filter_map(|&g| joint.prior_row(g).map(|i| r[i]))
+                .collect();
+            fit.uncertainty = Some(u.restricted(cols, &r[rows], &prior));
+            fit.profiles = cols
+                .iter()
+                .filter_map(|&g| joint_profiles.get(g).cloned())
+                .collect();
         }
         starts_warning(&mut fit);
         fit.rows = param_rows(&fit, truth.get(&tires[k]));
@@ -776,13 +786,13 @@ fn residual_rows(
 }
 
 /// The problem with input `k` held at `value` (internal), the rest free.
-struct Pinned<'a> {
-    inner: &'a TireProblem,
+struct Pinned<'a, R: Residuals> {
+    inner: &'a R,
     k: usize,
     value: f64,
 }
 
-impl Pinned<'_> {
+impl<R: Residuals> Pinned<'_, R> {
     fn full(&self, z: &[f64]) -> Vec<f64> {
         let mut v = z.to_vec();
         v.insert(self.k, self.value);
@@ -790,7 +800,7 @@ impl Pinned<'_> {
     }
 }
 
-impl Residuals for Pinned<'_> {
+impl<R: Residuals> Residuals for Pinned<'_, R> {
     fn n_params(&self) -> usize {
         self.inner.n_params() - 1
     }
@@ -800,10 +810,41 @@ impl Residuals for Pinned<'_> {
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         self.inner.residuals(&self.full(z), out)
     }
+    /// The inner problem's Jacobian (exact columns where it has them) without the
+    /// pinned column.
+    fn residuals_and_jacobian(
+        &self,
+        z: &[f64],
+        r: &mut [f64],
+        jac: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        self.reduced(z, jac, |x, m| self.inner.residuals_and_jacobian(x, r, m))
+    }
+    fn jacobian(&self, z: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), ModelError> {
+        self.reduced(z, jac, |x, m| self.inner.jacobian(x, r, m))
+    }
 }
 
-fn profiles(
-    problem: &TireProblem,
+impl<R: Residuals> Pinned<'_, R> {
+    /// `eval` of the inner problem's Jacobian at the full vector, into `jac` without
+    /// the pinned column.
+    fn reduced(
+        &self,
+        z: &[f64],
+        jac: &mut DMatrix<f64>,
+        eval: impl FnOnce(&[f64], &mut DMatrix<f64>) -> Result<(), ModelError>,
+    ) -> Result<(), ModelError> {
+        let mut full = DMatrix::zeros(self.inner.n_residuals(), self.inner.n_params());
+        eval(&self.full(z), &mut full)?;
+        *jac = full.remove_column(self.k);
+        Ok(())
+    }
+}
+
+/// The profile of every entry of `free` (the problem's free inputs, in its order).
+fn profiles<R: Residuals>(
+    problem: &R,
+    free: &ParameterSet,
     z: &[f64],
     unc: &Uncertainty,
     lower: &[f64],
@@ -812,9 +853,9 @@ fn profiles(
 ) -> Vec<Profile> {
     let chi2_min = unc.objective_chi2();
     let threshold = 3.841458820694124 * unc.covariance_scale();
-    (0..problem.free.len())
+    (0..free.len())
         .map(|k| {
-            let f = problem.free[k];
+            let f = free[k];
             let sz = unc.params[k].stderr.map(|s| match f.transform {
                 crate::model::inputs::Transform::Log => s / unc.params[k].value,
                 crate::model::inputs::Transform::Linear => s,

@@ -183,29 +183,14 @@ impl TireProblem {
         self.n_data
     }
 
-    /// The prior rows at z: (θ_k − mean)/sd (or in ln θ) for each free input with a
-    /// prior, in the free inputs' order, after the data rows of `out`.
+    /// The prior rows at z, after the data rows of `out`.
     fn prior_rows(&self, z: &[f64], out: &mut [f64]) {
-        let priors = self.free.iter().zip(z).filter_map(|(f, &zk)| {
-            let pr = f.prior?;
-            Some(pr.residual(f.transform.to_param(zk)))
-        });
-        for (o, v) in out[self.n_data..].iter_mut().zip(priors) {
-            *o = v;
-        }
+        prior_rows(&self.free, z, &mut out[self.n_data..]);
     }
 
-    /// The prior rows of ∂r/∂z: ∂row/∂θ · dθ/dz in the input's own column.
+    /// The prior rows of ∂r/∂z.
     fn prior_jacobian(&self, z: &[f64], jac: &mut DMatrix<f64>) {
-        let mut row = self.n_data;
-        for (k, (f, &zk)) in self.free.iter().zip(z).enumerate() {
-            let Some(pr) = f.prior else { continue };
-            for c in 0..self.free.len() {
-                jac[(row, c)] = 0.0;
-            }
-            jac[(row, k)] = pr.derivative(f.transform.to_param(zk)) * f.transform.dparam_dz(zk);
-            row += 1;
-        }
+        prior_jacobian(&self.free, z, jac, self.n_data);
     }
 
     /// The force a test's residual compares at z, (predicted, measured), N:
@@ -366,6 +351,32 @@ impl Residuals for TireProblem {
     }
 }
 
+/// The prior rows at z: (θ_k − mean)/sd (or in ln θ) for each input of `free` with a
+/// prior, in their order, into `out`.
+fn prior_rows(free: &ParameterSet, z: &[f64], out: &mut [f64]) {
+    let priors = free.iter().zip(z).filter_map(|(f, &zk)| {
+        let pr = f.prior?;
+        Some(pr.residual(f.transform.to_param(zk)))
+    });
+    for (o, v) in out.iter_mut().zip(priors) {
+        *o = v;
+    }
+}
+
+/// The prior rows of ∂r/∂z from row `first` on: ∂row/∂θ · dθ/dz in the input's own
+/// column, zero elsewhere.
+fn prior_jacobian(free: &ParameterSet, z: &[f64], jac: &mut DMatrix<f64>, first: usize) {
+    let mut row = first;
+    for (k, (f, &zk)) in free.iter().zip(z).enumerate() {
+        let Some(pr) = f.prior else { continue };
+        for c in 0..jac.ncols() {
+            jac[(row, c)] = 0.0;
+        }
+        jac[(row, k)] = pr.derivative(f.transform.to_param(zk)) * f.transform.dparam_dz(zk);
+        row += 1;
+    }
+}
+
 /// Which exact derivative of μ_total a free input's column uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Coordinate {
@@ -416,24 +427,29 @@ impl Coordinate {
 /// Several tires fitted together: shared inputs take one value for all of them.
 ///
 /// The joint vector is the shared inputs first (in the experiment's order), then each
-/// tire's own inputs in turn; r is each tire's rows in turn, so ∂r/∂z is
-/// block-structured: a tire's rows depend on the shared columns and its own block.
+/// tire's own inputs in turn; r is each tire's data rows in turn, then one prior row
+/// per entry of the joint vector with a prior (a shared input's once, a per-tire
+/// input's once per tire), so ∂r/∂z is block-structured: a tire's rows depend on the
+/// shared columns and its own block, a prior row on its own column.
 #[derive(Debug, Clone)]
 pub struct JointProblem {
+    /// The tires' problems, data rows only (their priors are the joint problem's)
     pub tires: Vec<TireProblem>,
-    /// The joint vector's inputs (a shared one once)
+    /// The joint vector's inputs (a shared one once), with their priors
     pub free: ParameterSet,
     /// Per tire, the joint index of each of its free inputs (in its own order)
     pub columns: Vec<Vec<usize>>,
     /// Per tire, its first row in r
     pub rows: Vec<usize>,
+    /// Data rows of all tires (the prior rows follow)
+    n_data: usize,
     n_residuals: usize,
 }
 
 impl JointProblem {
-    /// Joins tire problems; an input marked shared takes one column (with the start
-    /// and bounds of the first tire that frees it).
-    pub fn new(tires: Vec<TireProblem>) -> JointProblem {
+    /// Joins tire problems; an input marked shared takes one column (with the start,
+    /// bounds and prior of the first tire that frees it).
+    pub fn new(mut tires: Vec<TireProblem>) -> JointProblem {
         use crate::io::experiment::Scope;
         let mut free: Vec<Parameter> = Vec::new();
         for t in &tires {
@@ -446,8 +462,8 @@ impl JointProblem {
         let n_shared = free.len();
         let mut columns = Vec::new();
         let mut rows = Vec::new();
-        let mut n_residuals = 0;
-        for t in &tires {
+        let mut n_data = 0;
+        for t in &mut tires {
             let mut cols = Vec::new();
             for f in t.free.iter() {
                 let shared = free[..n_shared]
@@ -458,15 +474,22 @@ impl JointProblem {
                     free.len() - 1
                 }));
             }
+            // The tire's prior rows move to the joint problem (a shared input's once).
+            for f in &mut t.free.0 {
+                f.prior = None;
+            }
+            t.n_residuals = t.n_data;
             columns.push(cols);
-            rows.push(n_residuals);
-            n_residuals += t.n_residuals();
+            rows.push(n_data);
+            n_data += t.n_data;
         }
+        let n_residuals = n_data + free.iter().filter(|f| f.prior.is_some()).count();
         JointProblem {
             tires,
             free: ParameterSet(free),
             columns,
             rows,
+            n_data,
             n_residuals,
         }
     }
@@ -476,12 +499,46 @@ impl JointProblem {
         self.columns[k].iter().map(|&c| z[c]).collect()
     }
 
-    fn rows_of(&self, k: usize) -> std::ops::Range<usize> {
+    /// Rows of r that are data (every tire's forces and thermocouples).
+    pub fn n_data(&self) -> usize {
+        self.n_data
+    }
+
+    /// Tire `k`'s data rows in r.
+    pub fn rows_of(&self, k: usize) -> std::ops::Range<usize> {
         self.rows[k]..self.rows[k] + self.tires[k].n_residuals()
     }
 
+    /// The prior row of joint entry `g`, if it has a prior.
+    pub fn prior_row(&self, g: usize) -> Option<usize> {
+        self.free.0.get(g)?.prior?;
+        Some(
+            self.n_data
+                + self.free.0[..g]
+                    .iter()
+                    .filter(|f| f.prior.is_some())
+                    .count(),
+        )
+    }
+
+    /// Tire `k`'s inputs as its own fit reports them: its starts and bounds, with
+    /// the joint vector's priors.
+    pub fn tire_free(&self, k: usize) -> ParameterSet {
+        ParameterSet(
+            self.tires[k]
+                .free
+                .iter()
+                .zip(&self.columns[k])
+                .map(|(f, &g)| Parameter {
+                    prior: self.free[g].prior,
+                    ..*f
+                })
+                .collect(),
+        )
+    }
+
     /// Each tire's Jacobian block from `block` (tire index, problem, its own vector,
-    /// its block), scattered into the joint `jac`.
+    /// its block), scattered into the joint `jac`, then the prior rows.
     fn blocks(
         &self,
         z: &[f64],
@@ -493,6 +550,7 @@ impl JointProblem {
             block(k, t, &self.local(k, z), &mut local)?;
             self.scatter(k, &local, jac);
         }
+        prior_jacobian(&self.free, z, jac, self.n_data);
         Ok(())
     }
 
@@ -519,6 +577,7 @@ impl Residuals for JointProblem {
         for (k, t) in self.tires.iter().enumerate() {
             t.residuals(&self.local(k, z), &mut out[self.rows_of(k)])?;
         }
+        prior_rows(&self.free, z, &mut out[self.n_data..]);
         Ok(())
     }
     fn jacobian(&self, z: &[f64], r: &[f64], jac: &mut DMatrix<f64>) -> Result<(), ModelError> {
@@ -534,6 +593,8 @@ impl Residuals for JointProblem {
     ) -> Result<(), ModelError> {
         self.blocks(z, jac, |k, t, zl, local| {
             t.residuals_and_jacobian(zl, &mut r[self.rows_of(k)], local)
-        })
+        })?;
+        prior_rows(&self.free, z, &mut r[self.n_data..]);
+        Ok(())
     }
 }

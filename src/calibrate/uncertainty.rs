@@ -130,11 +130,24 @@ impl Uncertainty {
 
 impl Uncertainty {
     /// One tire's view of a joint fit: its inputs (`cols`, indices into the joint
-    /// vector) and its rows `r`. χ², reduced χ², AIC and BIC are over its rows with
-    /// its inputs counted; values, errors, identifiability, correlations, the
-    /// condition number and the singular values are the joint fit's.
-    pub fn restricted(&self, cols: &[usize], r: &[f64]) -> Uncertainty {
+    /// vector), its data rows `r` and the prior rows of its inputs `prior` (a shared
+    /// input's in every tire's view). χ², reduced χ², AIC and BIC are over its rows
+    /// with its inputs counted (with and without the prior rows); values, errors,
+    /// identifiability, correlations, the condition number and the singular values
+    /// are the joint fit's.
+    pub fn restricted(&self, cols: &[usize], r: &[f64], prior: &[f64]) -> Uncertainty {
         let (chi2, reduced_chi2, aic, bic) = statistics(r, cols.len());
+        let with_prior = (!prior.is_empty()).then(|| {
+            let all: Vec<f64> = r.iter().chain(prior).copied().collect();
+            let (chi2, reduced_chi2, aic, bic) = statistics(&all, cols.len());
+            WithPrior {
+                n_rows: prior.len(),
+                chi2,
+                reduced_chi2,
+                aic,
+                bic,
+            }
+        });
         let params = cols
             .iter()
             .map(|&g| {
@@ -156,7 +169,7 @@ impl Uncertainty {
             reduced_chi2,
             aic,
             bic,
-            with_prior: None,
+            with_prior,
             scale_covar: self.scale_covar,
             params,
             correlation: cols

@@ -659,12 +659,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                     format!("parameters.{name}.shared = true needs vary = true"),
                 ));
             }
-            if prior.is_some() {
-                return Err(at(
-                    off,
-                    format!("parameters.{name}: a prior on a shared input is not supported yet"),
-                ));
-            }
             Scope::Shared
         } else {
             Scope::PerTire
@@ -769,15 +763,6 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     if !settings.per_tire {
         // One set for all tires: every fitted input shared.
         for spec in specs.values_mut().filter(|s| s.vary) {
-            if spec.prior.is_some() {
-                return Err(IoError::in_file(
-                    path,
-                    format!(
-                        "fit.per_tire = false shares parameters.{} whose prior is not supported on a shared input yet",
-                        spec.param.name()
-                    ),
-                ));
-            }
             spec.scope = Scope::Shared;
         }
     }
