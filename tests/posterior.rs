@@ -579,3 +579,92 @@ fn atiim_report_makes_the_posterior_after_the_fit_and_links_it() {
         "{second}"
     );
 }
+
+/// A shared input is sampled with the joint vector, as the fit fits it: on the
+/// SYNTHETIC shared-f campaign (one f = 0.25 for all tires; here tires B and C),
+/// posterior.json gives f once under `shared` (beside the joint fit's value), each
+/// tire's own inputs under `tires` marked `sampled_with = "shared"`, and a short run
+/// that falls short says so naming the joint vector's entries (`B.d`, not `d`).
+#[test]
+fn a_shared_input_is_sampled_once_with_the_joint_vector() {
+    let dir = scratch("shared");
+    let exp = root().join("experiments/shared-f.toml");
+    let text = std::fs::read_to_string(&exp)
+        .unwrap()
+        .replace(
+            "\"../datasets/",
+            &format!("\"{}/datasets/", root().display()),
+        )
+        .replace("tires = [\"B\", \"C\", \"G\"]", "tires = [\"B\", \"C\"]")
+        .replace("out = \"../reports/shared-f\"", "out = \"fit\"")
+        .replace("multistart = 8", "multistart = 2")
+        .replace("profiles = true", "profiles = false");
+    let p = dir.join("exp.toml");
+    std::fs::write(
+        &p,
+        format!("{text}\n[posterior]\nsteps = 240\nburn_in = 60\n"),
+    )
+    .unwrap();
+    let out = dir.join("post");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args([
+            "posterior",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert_eq!(run.status.code(), Some(0), "{err}");
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("posterior.json")).unwrap()).unwrap();
+    let sh = &j["shared"];
+    // The joint vector: f once, then each tire's own three inputs.
+    let names: Vec<&str> = sh["joint_vector"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["f", "B.d", "B.gradz", "B.l", "C.d", "C.gradz", "C.l"]
+    );
+    let f = &sh["params"]["f"];
+    for t in ["B", "C"] {
+        let tire = &j["tires"][t];
+        assert_eq!(tire["sampled_with"], "shared", "{t}");
+        assert!(
+            tire["params"].get("f").is_none(),
+            "{t}: f belongs to shared"
+        );
+        assert!(tire["params"].get("d").is_some(), "{t}");
+    }
+    // The posterior of f sits on the joint fit (its mode is the fit's optimum):
+    // median within 1.5 fit stderrs of the fit's value, and its sd within a factor
+    // 2 of the fit's stderr (σ as stated, χ²_red near 1 on this synthetic campaign).
+    let fit_value = f["fit"]["value"].as_f64().unwrap();
+    let fit_sd = f["fit"]["stderr"].as_f64().unwrap();
+    let median = f["median"].as_f64().unwrap();
+    let sd = f["sd"].as_f64().unwrap();
+    assert!(
+        (median - fit_value).abs() < 1.5 * fit_sd,
+        "median {median} vs fit {fit_value} ± {fit_sd}"
+    );
+    assert!(
+        sd > 0.5 * fit_sd && sd < 2.0 * fit_sd,
+        "sd {sd} vs {fit_sd}"
+    );
+    // The truth (0.25) inside the 95 % credible interval.
+    let (lo, hi) = (f["q025"].as_f64().unwrap(), f["q975"].as_f64().unwrap());
+    assert!(lo < 0.25 && 0.25 < hi, "[{lo}, {hi}]");
+    // A run this short is not called converged, and its warning names the joint
+    // vector's entries.
+    let status = sh["status"].as_str().expect("the shared set has a status");
+    assert_ne!(status, "converged", "{stdout}");
+    let warn = sh["warnings"][0].as_str().unwrap();
+    assert!(warn.contains("not converged"), "{warn}");
+    assert!(warn.contains("B.") || warn.contains("C."), "{warn}");
+}

@@ -3,7 +3,7 @@
 //! from a ball around the fit's optimum — the outcome as a value
 //! ([`ExperimentPosterior`]), which the report layer writes out.
 
-use super::run::{sample_problem, Sampled};
+use super::run::{sample_named, sample_problem, Sampled};
 use super::settings::PosteriorSettings;
 use super::PosteriorError;
 use crate::calibrate::fit::{build_problem, fit_experiment, load_campaigns, ExperimentFit};
@@ -88,9 +88,10 @@ pub fn posterior_experiment(
             let name = "shared".to_string();
             progress(&name, "sampling the joint vector");
             let z = &sh.runs[sh.best].z;
-            let sampled = sample_problem(
+            let sampled = sample_named(
                 &joint,
                 &joint.free,
+                &sh.names,
                 exp.fit.loss,
                 z,
                 &stderr_z(&joint.free, sh.uncertainty.as_ref()),

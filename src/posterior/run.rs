@@ -310,6 +310,26 @@ pub fn sample_problem<R: Residuals>(
     seed: u64,
     progress: &(dyn Fn(usize, &str) + Sync),
 ) -> Result<Sampled, PosteriorError> {
+    let names: Vec<String> = free.iter().map(|f| f.param.name().to_string()).collect();
+    sample_named(
+        problem, free, &names, loss, optimum, stderr_z, settings, seed, progress,
+    )
+}
+
+/// [`sample_problem`] with the entries' names for its warnings (a joint vector's
+/// `B.d`, where the parameter alone would say `d`).
+#[allow(clippy::too_many_arguments)]
+pub fn sample_named<R: Residuals>(
+    problem: &R,
+    free: &ParameterSet,
+    names: &[String],
+    loss: Loss,
+    optimum: &[f64],
+    stderr_z: &[Option<f64>],
+    settings: &PosteriorSettings,
+    seed: u64,
+    progress: &(dyn Fn(usize, &str) + Sync),
+) -> Result<Sampled, PosteriorError> {
     let dim = problem.n_params();
     let target = Target::new(problem, free, loss);
     let walkers = settings.walkers_for(dim);
@@ -432,16 +452,15 @@ pub fn sample_problem<R: Residuals>(
         })
         .collect();
     let mut warnings = Vec::new();
-    let names: Vec<&str> = free.iter().map(|f| f.param.name()).collect();
     let low: Vec<String> = params
         .iter()
-        .zip(&names)
+        .zip(names)
         .filter(|(p, _)| p.ess.is_nan() || p.ess < ess_target)
         .map(|(p, n)| format!("{n} {:.0}", p.ess))
         .collect();
     let high: Vec<String> = params
         .iter()
-        .zip(&names)
+        .zip(names)
         .filter(|(p, _)| p.rhat.is_nan() || p.rhat > RHAT_TARGET)
         .map(|(p, n)| format!("{n} {:.4}", p.rhat))
         .collect();
