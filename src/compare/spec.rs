@@ -68,19 +68,10 @@ pub fn read(path: &Path) -> Result<ComparisonSpec, IoError> {
 /// `p` without `.` and with each `name/..` pair dropped (as written, no file
 /// system lookup): `./comparisons/../experiments/a.toml` → `experiments/a.toml`.
 fn clean(p: &Path) -> PathBuf {
-    use std::path::Component;
-    let mut out: Vec<Component> = Vec::new();
-    for c in p.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
-                out.pop();
-            }
-            other => out.push(other),
-        }
+    // tidy keeps a leading `.`; a comparison names its files without it.
+    let t = crate::io::experiment::tidy(p);
+    match t.strip_prefix(".") {
+        Ok(rest) if !rest.as_os_str().is_empty() => rest.to_path_buf(),
+        _ => t,
     }
-    if out.is_empty() {
-        return PathBuf::from(".");
-    }
-    out.iter().collect()
 }
