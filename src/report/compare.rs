@@ -5,7 +5,7 @@
 //! through a temporary file and a rename.
 
 use super::fit::sig;
-use super::html::{conditions, esc};
+use super::html::{condition_panel, conditions, esc, padded};
 use super::plot::PALETTE;
 use crate::calibrate::fit::{ResidualRow, TireFit};
 use crate::compare::{Compared, Comparison, Score};
@@ -508,40 +508,14 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
                     (a.min(r.slip), b.max(r.slip))
                 });
-            let pad = |lo: f64, hi: f64| {
-                let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
-                (lo - 0.06 * span, hi + 0.06 * span)
-            };
-            let (xlo, xhi) = pad(xlo, xhi);
-            let (ylo, yhi) = pad(ylo, if yhi.is_finite() { yhi } else { 1.0 });
-            let mut chart = ChartBuilder::on(panel)
-                .caption(
-                    format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
-                    ("sans-serif", 14),
-                )
-                .margin(8)
-                .x_label_area_size(32)
-                .y_label_area_size(48)
-                .build_cartesian_2d(xlo..xhi, ylo..yhi)?;
-            chart
-                .configure_mesh()
-                .x_desc("slip s")
-                .y_desc(y_label)
-                .label_style(("sans-serif", 11))
-                .draw()?;
-            chart.draw_series(rs.iter().map(|r| {
-                PathElement::new(
-                    vec![
-                        (r.slip, (measured(r) - r.sigma) / r.load),
-                        (r.slip, (measured(r) + r.sigma) / r.load),
-                    ],
-                    BLUE.stroke_width(2),
-                )
-            }))?;
-            chart.draw_series(
-                rs.iter()
-                    .map(|r| Circle::new((r.slip, measured(r) / r.load), 3, BLUE.filled())),
-            )?;
+            let (xlo, xhi) = padded(xlo, xhi);
+            let (ylo, yhi) = padded(ylo, if yhi.is_finite() { yhi } else { 1.0 });
+            let points: Vec<(f64, f64, f64)> = rs
+                .iter()
+                .map(|r| (r.slip, measured(r) / r.load, r.sigma / r.load))
+                .collect();
+            let mut chart =
+                condition_panel(panel, *key, (xlo, xhi), (ylo, yhi), y_label, &points, false)?;
             for (i, (e, tf)) in fits.iter().enumerate() {
                 let col = PALETTE[(1 + i) % PALETTE.len()];
                 let pts: Vec<(f64, f64)> = rs

@@ -55,9 +55,63 @@ pub(crate) fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
     out
 }
 
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
+/// A range with 6 % of its span added on each side (a unit span when it is empty).
+pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
     let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
     (lo - 0.06 * span, hi + 0.06 * span)
+}
+
+/// A panel's chart in data coordinates.
+pub(crate) type Panel<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// One condition's panel of a fit-and-compare grid: its caption (load kN, speed
+/// m/s, ice °C as the campaign states them), axes over `x` and `y`, and the measured
+/// points `(slip, F_x/F_z, σ/F_z)` with their ±σ bars (labelled for the legend when
+/// `legend`); the caller draws the model curves on the chart it returns.
+pub(crate) fn condition_panel<'a, 'b>(
+    panel: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    key: (f64, f64, f64),
+    x: (f64, f64),
+    y: (f64, f64),
+    y_label: &str,
+    points: &[(f64, f64, f64)],
+    legend: bool,
+) -> DrawResult<Panel<'a, 'b>> {
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            // The condition as the campaign states it (no padding digits).
+            format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
+            ("sans-serif", 14),
+        )
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(48)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc("slip s")
+        .y_desc(y_label)
+        .label_style(("sans-serif", 11))
+        .draw()?;
+    // ±σ bars, then the measured points on them.
+    chart.draw_series(points.iter().map(|&(s, m, sd)| {
+        PathElement::new(vec![(s, m - sd), (s, m + sd)], BLUE.stroke_width(2))
+    }))?;
+    let measured = chart.draw_series(
+        points
+            .iter()
+            .map(|&(s, m, _)| Circle::new((s, m), 3, BLUE.filled())),
+    )?;
+    if legend {
+        measured
+            .label("measured ± σ")
+            .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
+    }
+    Ok(chart)
 }
 
 /// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test.
@@ -89,39 +143,19 @@ fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
                 });
             let (xlo, xhi) = padded(xlo, xhi);
             let (ylo, yhi) = padded(ylo.min(0.0), yhi);
-            let mut chart = ChartBuilder::on(panel)
-                .caption(
-                    // The condition as the campaign states it (no padding digits).
-                    format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
-                    ("sans-serif", 14),
-                )
-                .margin(8)
-                .x_label_area_size(32)
-                .y_label_area_size(48)
-                .build_cartesian_2d(xlo..xhi, ylo..yhi)?;
-            chart
-                .configure_mesh()
-                .x_desc("slip s")
-                .y_desc(format!("{force} / F_z"))
-                .label_style(("sans-serif", 11))
-                .draw()?;
-            // ±σ bars, then the measured points on them.
-            chart.draw_series(rs.iter().map(|r| {
-                PathElement::new(
-                    vec![
-                        (r.slip, (r.measured - r.sigma) / r.load),
-                        (r.slip, (r.measured + r.sigma) / r.load),
-                    ],
-                    BLUE.stroke_width(2),
-                )
-            }))?;
-            chart
-                .draw_series(
-                    rs.iter()
-                        .map(|r| Circle::new((r.slip, r.measured / r.load), 3, BLUE.filled())),
-                )?
-                .label("measured ± σ")
-                .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
+            let points: Vec<(f64, f64, f64)> = rs
+                .iter()
+                .map(|r| (r.slip, r.measured / r.load, r.sigma / r.load))
+                .collect();
+            let mut chart = condition_panel(
+                panel,
+                *key,
+                (xlo, xhi),
+                (ylo, yhi),
+                &format!("{force} / F_z"),
+                &points,
+                true,
+            )?;
             chart
                 .draw_series(LineSeries::new(
                     rs.iter().map(|r| (r.slip, r.predicted / r.load)),
