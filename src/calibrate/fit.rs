@@ -502,7 +502,7 @@ fn fit_tire_values(
 
 /// The experiment's multistart on `problem` from the start and within the bounds of
 /// `free`.
-fn starts<R: Residuals>(
+pub(crate) fn starts<R: Residuals>(
     exp: &Experiment,
     problem: &R,
     free: &ParameterSet,

@@ -17,7 +17,6 @@
 //! fit, so the numbers do not depend on the thread count.
 
 use crate::calibrate::lm::LmSettings;
-use crate::calibrate::multistart::{multistart, StartPlan};
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
 use crate::io::experiment::Experiment;
 use crate::resolve::PreparedTest;
@@ -158,19 +157,7 @@ fn refit<R: Residuals>(
     free: &crate::calibrate::problem::ParameterSet,
     settings: &LmSettings,
 ) -> Result<Vec<f64>, String> {
-    let (lower, upper) = free.bounds();
-    let (runs, best) = multistart(
-        p,
-        &free.start(),
-        &lower,
-        &upper,
-        StartPlan {
-            n: exp.fit.multistart,
-            seed: exp.fit.seed,
-        },
-        exp.fit.loss,
-        settings,
-    );
+    let (runs, best) = crate::calibrate::fit::starts(exp, p, free, settings);
     let run = &runs[best];
     if !run.cost.is_finite() {
         return Err(run
