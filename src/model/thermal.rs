@@ -91,6 +91,8 @@ pub fn thermal_field(patch: &ContactPatch, heat: &HeatSource, dt_melt: f64) -> T
             sum_dry_p += cell.pressure;
         }
     }
+    // Kept with every cached thermal stage: no room for cells that stayed dry.
+    wet.shrink_to_fit();
     let n_wet = wet.len();
     let n_dry = n - n_wet;
     let mean = |s: f64, m: usize| (m > 0).then(|| s / m as f64);
