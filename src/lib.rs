@@ -20,3 +20,4 @@ pub mod report;
 pub mod resolve;
 pub mod sensitivity;
 pub mod synth;
+pub mod table2;

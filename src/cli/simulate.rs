@@ -14,7 +14,7 @@ use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Operation, Param};
 use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::{evaluate, evaluate_fields, Outcome};
-use crate::model::variant::{HeatPartition, Observation, Variant, Weighting};
+use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
 use crate::report::fields::write_fields;
 use crate::resolve::{Layers, Missing, Values, FLAG_INPUTS};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
@@ -95,6 +95,9 @@ pub struct SimulateArgs {
     /// β by effusivity, e_r/(e_r + e_ice), instead of a number (docs/model.md §10)
     #[arg(long, conflicts_with = "beta")]
     pub beta_effusivity: bool,
+    /// Reading of Eq. 1: point-source (the paper's, docs/model.md §3b) or plane-source (§3)
+    #[arg(long, value_parser = ["point-source", "plane-source"], default_value = "point-source")]
+    pub thermal: String,
     /// Observation of the rig force: direct (|F_x| = μ_total F_z) or brush (docs/model.md §10)
     #[arg(long, value_parser = ["direct", "brush"], default_value = "direct")]
     pub observation: String,
@@ -330,6 +333,7 @@ fn check_flags(a: &SimulateArgs) -> Result<(), CliError> {
 /// The model variant of the flags (docs/model.md §10).
 fn variant(a: &SimulateArgs) -> Variant {
     Variant {
+        thermal: ThermalReading::parse(&a.thermal).unwrap_or_default(),
         observation: Observation::parse(&a.observation).unwrap_or_default(),
         beta: if a.beta_effusivity {
             HeatPartition::Effusivity

@@ -131,7 +131,8 @@ pub fn variant(exp: &Experiment) -> String {
         .collect();
     let v = exp.variant;
     format!(
-        "observation = {}, beta = {}, weighting = {}, film = {}, mu_s = {}; free: {}",
+        "thermal = {}, observation = {}, beta = {}, weighting = {}, film = {}, mu_s = {}; free: {}",
+        v.thermal.name(),
         v.observation.name(),
         match v.beta {
             crate::model::variant::HeatPartition::Number => exp.beta.to_string(),

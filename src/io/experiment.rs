@@ -9,6 +9,7 @@
 //! fixed = "params.toml"              # optional: inputs to hold, per tire
 //! [model]
 //! film = "approx"
+//! thermal = "point-source"          # Eq. 1 as the paper computed it (§3b), or "plane-source" (§3)
 //! mu_s = 0.1
 //! beta = 1.0                         # or "effusivity": β = e_r/(e_r + e_ice)
 //! observation = "direct"             # or "brush" (docs/model.md §10)
@@ -46,7 +47,7 @@
 use super::{checks, line_of, parse_toml, read_text, IoError};
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{Param, Transform};
-use crate::model::variant::{HeatPartition, Observation, Variant, Weighting};
+use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -282,6 +283,8 @@ pub struct SensitivitySpec {
 #[serde(deny_unknown_fields)]
 struct ModelToml {
     film: Option<Spanned<String>>,
+    /// The reading of Eq. 1: "point-source" (§3b, default) or "plane-source" (§3)
+    thermal: Option<Spanned<String>>,
     mu_s: Option<f64>,
     beta: Option<Spanned<BetaToml>>,
     observation: Option<Spanned<String>>,
@@ -807,6 +810,7 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         .unwrap_or(crate::model::inputs::defaults::MU_S);
     let model = e.model.as_ref();
     let (beta, variant) = model_variant(
+        model.and_then(|m| m.thermal.as_ref()),
         model.and_then(|m| m.beta.as_ref()),
         model.and_then(|m| m.observation.as_ref()),
         model.and_then(|m| m.weighting.as_ref()),
@@ -1032,10 +1036,12 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
     })
 }
 
-/// `[model] beta`, `observation` and `weighting` as written (an experiment's or a
-/// synthetic design's): β's number (1 unless given) and the variant; a name outside
-/// the choices is an error at its line (`at` turns an offset and a message into it).
+/// `[model] thermal`, `beta`, `observation` and `weighting` as written (an
+/// experiment's or a synthetic design's): β's number (1 unless given) and the variant;
+/// a name outside the choices is an error at its line (`at` turns an offset and a
+/// message into it).
 pub(crate) fn model_variant(
+    thermal: Option<&Spanned<String>>,
     beta: Option<&Spanned<BetaToml>>,
     observation: Option<&Spanned<String>>,
     weighting: Option<&Spanned<String>>,
@@ -1074,6 +1080,9 @@ pub(crate) fn model_variant(
         )),
     };
     let variant = Variant {
+        thermal: named("thermal", thermal, &ThermalReading::NAMES)?
+            .and_then(|n| ThermalReading::parse(&n))
+            .unwrap_or_default(),
         observation: named("observation", observation, &Observation::NAMES)?
             .and_then(|n| Observation::parse(&n))
             .unwrap_or_default(),

@@ -9,7 +9,9 @@
 //!
 //! The Jaeger sum of Eq. 1 integrated over cells (docs/model.md §3) depends on the map
 //! only through the weighted pressure sum S_i = Σ_{k=i0..i} p_k w(i−k); it is
-//! computed here, once per map, so that the thermal stage is a single scaling.
+//! computed here, once per map, so that the thermal stage is a single scaling. The
+//! paper's own point-source reading (§3b) needs only p_ij / √n_j, n_j the contact
+//! cells of the cell's column; it is cached beside it.
 
 use super::{positive, ModelError};
 
@@ -64,8 +66,11 @@ pub struct Cell {
     pub pressure: f64,
     /// i − i0(j): cells between this one and its column's leading edge
     pub steps: usize,
-    /// S_i = Σ_{k=i0..i} p_k w(i−k), Pa (the map's part of the Jaeger sum)
+    /// S_i = Σ_{k=i0..i} p_k w(i−k), Pa (the map's part of the plane-source rise, §3)
     pub jaeger_sum: f64,
+    /// p_ij / √n_j, Pa, n_j the contact cells of column j (the map's part of the
+    /// point-source rise, §3b: ΔT_ij ∝ p_ij /√t_j with t_j = n_j Δx / V_t)
+    pub point_sum: f64,
 }
 
 /// The contact patch of a map: its contact cells, column by column.
@@ -212,6 +217,9 @@ impl ContactPatch {
                 }
             }));
             jaeger_sums(&col, &weights, &mut sums);
+            // n_j ≥ 1: the column's first and last rows are contact rows
+            let n_j = col.iter().filter(|&&p| p != 0.0).count();
+            let inv_sqrt_n = 1.0 / (n_j as f64).sqrt();
             for (m, (&p, &jaeger_sum)) in col.iter().zip(&sums).enumerate() {
                 if p == 0.0 {
                     continue;
@@ -222,6 +230,7 @@ impl ContactPatch {
                     pressure: p,
                     steps: m,
                     jaeger_sum,
+                    point_sum: p * inv_sqrt_n,
                 });
             }
         }
@@ -319,6 +328,8 @@ mod tests {
         // S at row 3: 1e5·w(2) + 0·w(1) + 2e5·w(0)
         let s = 1e5 * jaeger_weight(2) + 2e5 * jaeger_weight(0);
         assert!((patch.cells[1].jaeger_sum - s).abs() < 1e-9);
+        // n_0 = 2 contact cells (the gap takes no part): p /√2
+        assert!((patch.cells[1].point_sum - 2e5 / 2f64.sqrt()).abs() < 1e-9);
         assert!((patch.load - 3e5 * 0.01 * 0.02).abs() < 1e-9);
         assert_eq!(map.flipped_rows().flipped_rows(), map);
     }

@@ -6,7 +6,7 @@
 //! | stage | depends on |
 //! |---|---|
 //! | [`ContactPatch`] | the map |
-//! | [`ThermalStage`] | patch, V, s, μ_s, β, rubber k ρ c_r, T_ice |
+//! | [`ThermalStage`] | patch, V, s, μ_s, β, rubber k ρ c_r, T_ice, the reading of Eq. 1 |
 //! | [`friction_stage`] | thermal stage, E, ν, ∇z, l, f, d, film solver (and k_t for the brush observation) |
 //!
 //! The model variant (docs/model.md §10) rides on [`ModelParams::variant`]: β by
@@ -46,7 +46,9 @@ impl ThermalStage {
             beta: params.heat_partition(),
             v_s: kinematics.v_s,
             v_t: kinematics.v_t,
-            effusivity: params.rubber.effusivity(),
+            conductivity: params.rubber.conductivity,
+            heat_capacity: params.rubber.density * params.rubber.specific_heat,
+            reading: params.variant.thermal,
         };
         let field = thermal_field(patch, &heat, kinematics.dt_melt);
         let sites = WetSite::of_cells(

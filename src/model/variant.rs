@@ -1,12 +1,51 @@
-//! The model variants beyond the paper's reading (docs/model.md §10): how the rig's
-//! force is observed, how the frictional heat is partitioned, how Eq. 27 weights
-//! friction. The paper's reading (`direct`, a number for β, `area`) is the default.
+//! The model variants (docs/model.md §3b, §10): which reading of Eq. 1 gives the
+//! temperature rise, how the rig's force is observed, how the frictional heat is
+//! partitioned, how Eq. 27 weights friction. The paper's reading (`point-source`,
+//! `direct`, a number for β, `area`) is the default.
 //!
 //! References: Mousavi & Sandu (2020) Eqs. 1, 27, 31; Pacejka, *Tire and Vehicle
 //! Dynamics* §3.2 (the brush model); Carslaw & Jaeger for the partition of heat
 //! between two semi-infinite bodies in contact by their effusivities.
 
 use super::materials::{IceWater, Rubber};
+
+/// Which reading of Jaeger's Eq. 1 gives the tread's temperature rise
+/// ([`super::thermal`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ThermalReading {
+    /// One instantaneous point source per cell, read at the source point after the
+    /// element's time in the patch (docs/model.md §3b: the paper's own reading, which
+    /// reproduces its Table 2)
+    #[default]
+    PointSource,
+    /// Eq. 1 integrated over each cell and over the dwell time in every upstream cell
+    /// (docs/model.md §3: the physically integrated reading)
+    PlaneSource,
+}
+
+impl ThermalReading {
+    pub const NAMES: [&'static str; 2] = ["point-source", "plane-source"];
+    pub fn name(self) -> &'static str {
+        match self {
+            ThermalReading::PointSource => "point-source",
+            ThermalReading::PlaneSource => "plane-source",
+        }
+    }
+    pub fn parse(s: &str) -> Option<ThermalReading> {
+        match s {
+            "point-source" => Some(ThermalReading::PointSource),
+            "plane-source" => Some(ThermalReading::PlaneSource),
+            _ => None,
+        }
+    }
+    /// The section of docs/model.md that states it.
+    pub fn section(self) -> &'static str {
+        match self {
+            ThermalReading::PointSource => "§3b",
+            ThermalReading::PlaneSource => "§3",
+        }
+    }
+}
 
 /// How a rig test's longitudinal force is predicted (docs/model.md §7, §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -39,9 +78,10 @@ pub enum Weighting {
     Load,
 }
 
-/// The model variant of one evaluation: the three choices together.
+/// The model variant of one evaluation: the four choices together.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Variant {
+    pub thermal: ThermalReading,
     pub observation: Observation,
     pub beta: HeatPartition,
     pub weighting: Weighting,
@@ -95,11 +135,12 @@ impl Variant {
 }
 
 impl Variant {
-    /// `{"observation": …, "beta": number or "effusivity", "weighting": …}` as
+    /// `{"thermal": …, "observation": …, "beta": number or "effusivity", "weighting": …}` as
     /// `fit.json`, `simulate --json` and the sensitivity outputs write it (`beta` the
     /// number the variant uses when it takes one).
     pub fn json(&self, beta: f64) -> serde_json::Value {
         serde_json::json!({
+            "thermal": self.thermal.name(),
             "observation": self.observation.name(),
             "beta": match self.beta {
                 HeatPartition::Number => serde_json::json!(beta),
@@ -109,11 +150,14 @@ impl Variant {
         })
     }
 
-    /// The variant in a sentence for a report: "Model: observation `direct`, β = 1,
-    /// Eq. 27 weighting `area` (the paper's reading; docs/model.md §10)."
+    /// The variant in a sentence for a report: "Model: thermal `point-source`
+    /// (docs/model.md §3b), observation `direct`, β = 1, Eq. 27 weighting `area` (the
+    /// paper's reading; docs/model.md §10)."
     pub fn sentence(&self, beta: f64) -> String {
         format!(
-            "Model: observation `{}`, β {}, Eq. 27 weighting `{}` ({}; docs/model.md §10).",
+            "Model: thermal `{}` (docs/model.md {}), observation `{}`, β {}, Eq. 27 weighting `{}` ({}; docs/model.md §10).",
+            self.thermal.name(),
+            self.thermal.section(),
             self.observation.name(),
             match self.beta {
                 HeatPartition::Number => format!("= {beta}"),

@@ -10,3 +10,4 @@ pub mod posterior;
 pub mod provenance;
 pub mod sensitivity;
 pub mod table;
+pub mod table2;

@@ -64,6 +64,8 @@ struct DesignToml {
 #[serde(deny_unknown_fields)]
 struct ModelToml {
     mu_s: Option<f64>,
+    /// The reading of Eq. 1 the campaign is synthesized with ("point-source" default)
+    thermal: Option<toml::Spanned<String>>,
     beta: Option<toml::Spanned<crate::io::experiment::BetaToml>>,
     observation: Option<toml::Spanned<String>>,
     weighting: Option<toml::Spanned<String>>,
@@ -231,6 +233,7 @@ pub fn synthesize(
     };
     let model = d.model.as_ref();
     let (beta, variant) = crate::io::experiment::model_variant(
+        model.and_then(|m| m.thermal.as_ref()),
         model.and_then(|m| m.beta.as_ref()),
         model.and_then(|m| m.observation.as_ref()),
         model.and_then(|m| m.weighting.as_ref()),
@@ -431,6 +434,7 @@ pub fn synthesize(
             let _ = writeln!(meta, "beta = \"effusivity\"");
         }
     }
+    let _ = writeln!(meta, "thermal = \"{}\"", variant.thermal.name());
     let _ = writeln!(meta, "observation = \"{}\"", variant.observation.name());
     let _ = writeln!(meta, "weighting = \"{}\"", variant.weighting.name());
     let _ = writeln!(meta, "free_rolling_slip = {}", fmt_num(free_slip));

@@ -67,7 +67,8 @@ impl Design {
         };
         let _ = writeln!(
             s,
-            "\n[model]\nmu_s = {}\nbeta = {beta}\nobservation = \"{}\"\nweighting = \"{}\"",
+            "\n[model]\nthermal = \"{}\"\nmu_s = {}\nbeta = {beta}\nobservation = \"{}\"\nweighting = \"{}\"",
+            self.variant.thermal.name(),
             num(self.mu_s),
             self.variant.observation.name(),
             self.variant.weighting.name()
