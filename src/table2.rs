@@ -41,8 +41,8 @@
 
 use crate::calibrate::lm::LmSettings;
 use crate::calibrate::multistart::{multistart, RunResult, StartPlan};
-use crate::calibrate::result::reason_text;
 use crate::calibrate::problem::Residuals;
+use crate::calibrate::result::reason_text;
 use crate::calibrate::uncertainty::{analyse, ParamUncertainty};
 use crate::io::compounds::Compounds;
 use crate::io::csv::split_line;
@@ -192,7 +192,11 @@ pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
         }
         let contact_area_m2 = get(area_col, "contact_area_m2")?.value;
         if contact_area_m2 <= 0.0 {
-            return Err(IoError::at_line(path, i + 1, "`contact_area_m2` must be > 0"));
+            return Err(IoError::at_line(
+                path,
+                i + 1,
+                "`contact_area_m2` must be > 0",
+            ));
         }
         rows.push(PaperRow {
             tire: fields.first().cloned().unwrap_or_default(),
@@ -261,10 +265,7 @@ pub enum Table2Error {
     #[error(transparent)]
     Io(#[from] IoError),
     #[error("{context}: {source}")]
-    Model {
-        context: String,
-        source: ModelError,
-    },
+    Model { context: String, source: ModelError },
     #[error("{0}")]
     Input(String),
 }
@@ -591,7 +592,11 @@ pub fn fit(
     let lower: Vec<f64> = free.iter().map(Parameter::lower).collect();
     let upper: Vec<f64> = free.iter().map(Parameter::upper).collect();
     // A start inside the box: the geometric middle of each range.
-    let z0: Vec<f64> = lower.iter().zip(&upper).map(|(a, b)| 0.5 * (a + b)).collect();
+    let z0: Vec<f64> = lower
+        .iter()
+        .zip(&upper)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect();
     let settings = LmSettings::default();
     let build = |slip: f64| -> Result<Problem<'_>, Table2Error> {
         let tires = paper

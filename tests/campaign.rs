@@ -25,6 +25,8 @@ description = "SYNTHETIC test design."
 out = "camp"
 compounds = "{}"
 seed = {seed}
+[model]
+thermal = "plane-source"
 [noise]
 fx_sigma_rel = 0.002
 dT_sigma_C = 0.02
@@ -133,8 +135,11 @@ fn synth_is_byte_identical_for_the_same_seed_and_records_truth() {
     assert_eq!(camp.meta.truth["B"][&atiim::model::inputs::Param::F], 0.3);
     assert_eq!(camp.tests.len(), 6);
     assert_eq!(camp.table.height(), 6);
-    // The description says which tests are wet: the 0.06 m/s ones are dry
-    // (braking and traction at 5 m/s; free rolling at 5 m/s slides too slowly).
+    // The description says which tests are wet: under the design's plane source
+    // (docs/model.md §3) the 0.06 m/s ones are dry (braking and traction at 5 m/s;
+    // free rolling at 5 m/s slides too slowly), and [synthesis] names the reading.
+    let toml = std::fs::read_to_string(a.join("camp/campaign.toml")).unwrap();
+    assert!(toml.contains("thermal = \"plane-source\""), "{toml}");
     assert!(
         camp.meta
             .description

@@ -76,7 +76,9 @@ fn campaign_subset(name: &str, dst: &Path, keep: impl Fn(&[&str]) -> bool) -> Pa
 }
 
 /// An experiment file on `campaign` fitting tire `tire` with the inputs of `free`
-/// free (the others of f, d, ∇z, l fixed at their start).
+/// free (the others of f, d, ∇z, l fixed at their start), under the plane source
+/// (docs/model.md §3): at the rig's 0.06 m/s it melts no cell, so on rig-table3 f, ∇z
+/// and l enter no prediction and the criteria differ by their penalties alone.
 fn experiment_file(
     dir: &Path,
     name: &str,
@@ -86,7 +88,7 @@ fn experiment_file(
     multistart: usize,
 ) -> PathBuf {
     let mut t = format!(
-        "name = \"{name}\"\ncampaign = \"{}\"\ntires = [\"{tire}\"]\nout = \"out-{name}\"\n\n[model]\nmu_s = 0.1\nbeta = 1.0\n",
+        "name = \"{name}\"\ncampaign = \"{}\"\ntires = [\"{tire}\"]\nout = \"out-{name}\"\n\n[model]\nthermal = \"plane-source\"\nmu_s = 0.1\nbeta = 1.0\n",
         campaign.display()
     );
     for (p, init, min, max) in [
@@ -176,7 +178,7 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
             "{name}: {rms} vs {chi2}/{n}"
         );
     }
-    // No test of rig-table3 has wet contact: f, ∇z and l do not enter, both fits
+    // No test of rig-table3 has wet contact under the plane source: f, ∇z and l do not enter, both fits
     // reach the same χ², and the criteria differ by their penalties alone:
     // ΔAIC = 2·3, ΔBIC = 3 ln n.
     let (a, b) = (&c["tires"]["B"]["four"], &c["tires"]["B"]["d-only"]);

@@ -35,6 +35,7 @@ fn restore(dir: &Path, files: &BTreeMap<String, Vec<u8>>) {
 }
 
 /// The rig experiment with another start for f, so its fit.json differs.
+/// rig-table3 with μ_s = `f_init` (two values give two different fits).
 fn variant(dir: &Path, f_init: f64) -> PathBuf {
     let text = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
         .unwrap()
@@ -45,10 +46,9 @@ fn variant(dir: &Path, f_init: f64) -> PathBuf {
                 root().join("datasets/campaigns/rig-table3").display()
             ),
         )
-        .replace(
-            "[parameters.f]\ninit = 0.1",
-            &format!("[parameters.f]\ninit = {f_init}"),
-        );
+        .replace("mu_s = 0.1", &format!("mu_s = {f_init}"))
+        // no profiles: the run is mostly writing, so kills land mid-write often
+        .replace("[fit]\n", "[fit]\nprofiles = false\n");
     let p = dir.join(format!("exp-{f_init}.toml"));
     std::fs::write(&p, text).unwrap();
     p

@@ -48,7 +48,10 @@ fn table2_is_as_printed() {
 #[test]
 fn shipped_campaigns_load_clean_and_match_their_designs() {
     // rig-table3: Table 3 — 3 tires × 3 conditions × (1 free rolling + 7 slips × 2
-    // modes) = 135 tests, all at 0.06 m/s, none wet at the truth (docs/model.md §8).
+    // modes) = 135 tests, all at 0.06 m/s, synthesized under the point source
+    // (docs/model.md §3b): wet only on the −1 °C ice and from 8 % slip on (the rise is
+    // linear in |s|: 2 of 3 tires' worth of 1 K needs several percent), never on the
+    // −10 °C ice, which would need a 10 K rise.
     let (rig, p) = campaign::load(&root().join("datasets/campaigns/rig-table3"), true);
     // Its tests are at −10, −5 and −1 °C while each shipped compound has one property
     // row: one warning per tire that the tread temperature has no effect, nothing else.
@@ -67,12 +70,22 @@ fn shipped_campaigns_load_clean_and_match_their_designs() {
         .tests
         .iter()
         .all(|t| t.speed == 0.06 && t.dt_meas.is_some()));
-    assert!(
-        rig.meta.description.contains("No test has wet contact"),
-        "{}",
-        rig.meta.description
-    );
-    assert_eq!(rig.meta.truth["B"][&Param::D], 1.3e-3);
+    let d = &rig.meta.description;
+    let wet = d
+        .split("Wet contact at the true parameters in 30 of 135 tests: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{d}"));
+    let ids: Vec<&str> = wet.trim_end_matches('.').split(", ").collect();
+    assert_eq!(ids.len(), 30, "{d}");
+    for id in &ids {
+        let t = rig.tests.iter().find(|t| t.id == *id).unwrap();
+        assert!(t.ice_temp_c == -1.0 && t.slip.abs() >= 0.08, "{id}");
+    }
+    let toml = std::fs::read_to_string(root().join("datasets/campaigns/rig-table3/campaign.toml"))
+        .unwrap();
+    assert!(toml.contains("thermal = \"point-source\""));
+    // The truth's f and d are the Table 2 fit's order (datasets/designs/rig-table3.toml).
+    assert_eq!(rig.meta.truth["B"][&Param::D], 7.5e-3);
     // outdoor: 3 tires × (3 road speeds × 11 + 2 × 2 speeds × 6 + 3 slow speeds × 9)
     // = 252 tests, with
     // wet contact in some (the description lists them).
@@ -84,9 +97,12 @@ fn shipped_campaigns_load_clean_and_match_their_designs() {
         .meta
         .description
         .contains("Wet contact at the true parameters in"));
-    assert_eq!(
-        out.meta.truth, rig.meta.truth,
-        "the same tires and truth in both"
+    assert_eq!(out.meta.truth["B"][&Param::D], 1.3e-3);
+    let toml =
+        std::fs::read_to_string(root().join("datasets/campaigns/outdoor/campaign.toml")).unwrap();
+    assert!(
+        toml.contains("thermal = \"plane-source\""),
+        "road speeds: §3"
     );
     // The Parquet copy holds the same table polars builds from tests.csv.
     let pq = std::fs::File::open(root().join("datasets/campaigns/outdoor/tests.parquet")).unwrap();

@@ -11,7 +11,12 @@ use nalgebra::DMatrix;
 use std::path::Path;
 
 fn problem(extra: &[Parameter]) -> TireProblem {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/outdoor.toml");
+    problem_of("experiments/outdoor.toml", extra)
+}
+
+/// Tire B of an experiment's problem, with `extra` inputs freed.
+fn problem_of(experiment: &str, extra: &[Parameter]) -> TireProblem {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(experiment);
     let e = experiment::read(&path).unwrap();
     let camps = load_campaigns(&e).unwrap();
     let p = build_problem(&e, &camps, "B", None, &FilmSolver::Approx)
@@ -43,7 +48,17 @@ fn central(p: &TireProblem, z: &[f64], k: usize) -> Vec<f64> {
 }
 
 fn check(p: &TireProblem, z: &[f64]) {
+    check_with(p, z, false)
+}
+
+/// As [`check`]; with `vs_largest`, a column agrees to 1e-6 of the largest column
+/// instead of its own (a column that nearly vanishes, as l's where regime 3 is rare,
+/// is then compared by its size, not by central differences' rounding in it).
+fn check_with(p: &TireProblem, z: &[f64], vs_largest: bool) {
     let (n, m) = (p.n_residuals(), p.n_params());
+    let largest = (0..m)
+        .map(|k| central(p, z, k).iter().map(|v| v * v).sum::<f64>().sqrt())
+        .fold(0.0f64, f64::max);
     let mut r = vec![0.0; n];
     let mut j = DMatrix::zeros(n, m);
     p.residuals_and_jacobian(z, &mut r, &mut j).unwrap();
@@ -64,8 +79,9 @@ fn check(p: &TireProblem, z: &[f64]) {
         assert!(norm > 0.0, "{name}: the column is not empty");
         // Agreement to 1e-6 of the column: a wrong term in the chain rule (a
         // missing ⅛ or ¾ power) is off by more than 1e-2.
+        let scale = if vs_largest { largest } else { norm };
         assert!(
-            diff <= 1e-6 * norm,
+            diff <= 1e-6 * scale,
             "{name}: exact vs central differ by {diff:e} (column norm {norm:e})"
         );
     }
@@ -106,11 +122,15 @@ fn exact_columns_of_freed_rubber_inputs_match_central_differences() {
     check(&p, &z);
 }
 
-/// `p` with every test's model variant set to `variant` (the same free inputs).
+/// `p` with every test's model variant set to `variant` (the same free inputs), the
+/// reading of Eq. 1 kept as the experiment has it.
 fn with_variant(p: TireProblem, variant: Variant) -> TireProblem {
     let mut tests = p.tests;
     for t in &mut tests {
-        t.inputs.variant = variant;
+        t.inputs.variant = Variant {
+            thermal: t.inputs.variant.thermal,
+            ..variant
+        };
     }
     TireProblem::new(tests, p.free, FilmSolver::Approx).unwrap()
 }
@@ -150,4 +170,36 @@ fn exact_columns_under_the_brush_observation_match_central_differences() {
     let mut z = p.free.start();
     z[p.free.position(Param::KT).unwrap()] = (1e7f64).ln();
     check(&p, &z);
+}
+
+#[test]
+fn exact_columns_under_the_point_source_match_central_differences() {
+    // rig-table3 is synthesized and fitted under the paper's point source (docs/model.md
+    // §3b): its −1 °C tests melt part of the patch, so f, ∇z and l have columns. The
+    // film and friction stage is the same under either reading; this checks that the
+    // thermal stage it sits on is the one the residuals use, with the direct and the
+    // brush observation. l's column nearly vanishes here (regime 3 is rare at the rig):
+    // columns are compared to 1e-6 of the largest.
+    let p = problem_of("experiments/rig-table3.toml", &[]);
+    assert!(p
+        .outcomes(&p.free.start())
+        .unwrap()
+        .iter()
+        .any(|o| o.n_wet > 0));
+    check_with(&p, &p.free.start(), true);
+    let (lo, hi) = p.free.bounds();
+    let mid: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
+    check_with(&p, &mid, true);
+    let brush = Variant {
+        observation: Observation::Brush,
+        ..Variant::default()
+    };
+    let p = with_variant(
+        problem_of(
+            "experiments/rig-table3.toml",
+            &[Parameter::free(Param::KT, 1e6, 1e9)],
+        ),
+        brush,
+    );
+    check_with(&p, &p.free.start(), true);
 }

@@ -4,6 +4,7 @@
 use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaigns};
 use atiim::calibrate::lm::LmStatus;
 use atiim::calibrate::multistart::run_lm;
+use atiim::model::variant::ThermalReading;
 
 /// The solver's defaults with an iteration budget.
 fn its(max_iterations: u64) -> atiim::calibrate::lm::LmSettings {
@@ -235,12 +236,78 @@ fn outdoor_recovers_every_true_parameter() {
 }
 
 #[test]
-fn rig_without_wet_contact_identifies_d_only() {
+fn rig_under_the_point_source_identifies_f_d_and_gradz_and_says_why_not_l() {
+    // rig-table3 synthesized under the paper's point source (docs/model.md §3b): the
+    // −1 °C tests melt part of the patch from 8 % slip on, so f, d and ∇z enter the
+    // forces and are identified: within 3σ of the campaign's truth, relative stderr
+    // ≤ 30 % (the bar). l enters only regime 3 of the film, which the slow rig
+    // hardly reaches: it is not identified, and the report says why by the regimes.
     let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
+    assert_eq!(e.variant.thermal, ThermalReading::PointSource);
     e.fit.profiles = false;
     let fit = fit_experiment(&e, &|_, _| {}).unwrap();
     for tf in &fit.tires {
-        // The premise: no test of rig-table3 has wet contact at the fitted inputs.
+        assert!(
+            matches!(tf.status, LmStatus::Converged(_)),
+            "tire {}: {:?}",
+            tf.tire,
+            tf.status
+        );
+        assert!(tf.residuals.iter().any(|r| r.wet_fraction > 0.0));
+        let u = tf.uncertainty.as_ref().unwrap();
+        for (k, f) in tf.free.iter().enumerate() {
+            let p = &u.params[k];
+            let truth = fit.truth[&tf.tire][&f.param];
+            if f.param == Param::L {
+                assert!(
+                    p.not_identifiable.is_some(),
+                    "tire {}: l identified",
+                    tf.tire
+                );
+                assert_eq!(p.stderr, None);
+                continue;
+            }
+            assert!(
+                p.not_identifiable.is_none(),
+                "tire {} {}: {:?}",
+                tf.tire,
+                f.param.name(),
+                p.not_identifiable
+            );
+            let se = p.stderr.unwrap();
+            assert!(
+                se / p.value <= 0.30,
+                "tire {} {}: relative stderr {:.1} %",
+                tf.tire,
+                f.param.name(),
+                100.0 * se / p.value
+            );
+            assert!(
+                (p.value - truth).abs() <= 3.0 * se,
+                "tire {} {}: {} ± {se} vs truth {truth}",
+                tf.tire,
+                f.param.name(),
+                p.value
+            );
+        }
+        let note = atiim::calibrate::quality::regime_note(tf).expect("a regime note");
+        assert!(
+            note.contains("Not identified: l") && note.contains("regime 3"),
+            "{note}"
+        );
+    }
+}
+
+#[test]
+fn rig_under_the_plane_source_identifies_d_only() {
+    // The same campaign read with the plane source (docs/model.md §3): at 0.06 m/s its
+    // rise stays below 0.3 K, no cell melts, and only d enters the forces (§8).
+    let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
+    e.variant.thermal = ThermalReading::PlaneSource;
+    e.fit.profiles = false;
+    let fit = fit_experiment(&e, &|_, _| {}).unwrap();
+    for tf in &fit.tires {
+        // The premise: no test has wet contact at the fitted inputs.
         assert!(
             tf.residuals.iter().all(|r| r.wet_fraction == 0.0),
             "tire {} has wet contact",
@@ -250,20 +317,13 @@ fn rig_without_wet_contact_identifies_d_only() {
         for (k, f) in tf.free.iter().enumerate() {
             let p = &u.params[k];
             if f.param == Param::D {
-                let truth = fit.truth[&tf.tire][&Param::D];
                 assert!(
                     p.not_identifiable.is_none(),
                     "tire {}: d {:?}",
                     tf.tire,
                     p.not_identifiable
                 );
-                assert!(
-                    (p.value - truth).abs() <= 3.0 * p.stderr.unwrap(),
-                    "tire {}: d = {} ± {:?}, truth {truth}",
-                    tf.tire,
-                    p.value,
-                    p.stderr
-                );
+                assert!(p.stderr.is_some_and(|s| s > 0.0));
             } else {
                 assert!(
                     p.not_identifiable.is_some(),

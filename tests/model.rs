@@ -5,12 +5,26 @@ use atiim::model::contact::{ContactPatch, PressureMap};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{ModelParams, Operation};
 use atiim::model::materials::{IceWater, ZERO_CELSIUS_K};
-use atiim::model::pipeline::{evaluate, Outcome};
+use atiim::model::pipeline::{evaluate, Outcome, ThermalStage};
 use atiim::model::thermal::{thermal_field, HeatSource};
+use atiim::model::variant::{ThermalReading, Variant};
 use atiim::synth::patch::{synthetic_map, PatchSpec};
 use std::path::Path;
 
+/// Table 1's tire under the plane-source reading (docs/model.md §3): the identities
+/// below were derived for it; [`table1_point`] is the paper's own reading (§3b).
 fn table1(tire: &str) -> ModelParams {
+    ModelParams {
+        variant: Variant {
+            thermal: ThermalReading::PlaneSource,
+            ..Variant::default()
+        },
+        ..table1_point(tire)
+    }
+}
+
+/// Table 1's tire under the default reading, the point source (docs/model.md §3b).
+fn table1_point(tire: &str) -> ModelParams {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/materials/compounds.toml");
     let c = compounds::read(&file).unwrap();
     let (rubber, _) = c.tires[tire].compound.at(ZERO_CELSIUS_K - 1.0);
@@ -30,11 +44,15 @@ fn table1(tire: &str) -> ModelParams {
 }
 
 fn run(map: &PressureMap, tire: &str, v: f64, s: f64, ice_c: f64) -> Outcome {
+    run_with(map, &table1(tire), v, s, ice_c)
+}
+
+fn run_with(map: &PressureMap, params: &ModelParams, v: f64, s: f64, ice_c: f64) -> Outcome {
     let patch = ContactPatch::new(map, 0.0).unwrap();
     evaluate(
         &patch,
         &Operation::from_celsius(v, s, ice_c),
-        &table1(tire),
+        params,
         &FilmSolver::Approx,
     )
     .unwrap()
@@ -57,13 +75,16 @@ fn uniform_column_matches_the_plane_source_closed_form() {
     };
     let patch = ContactPatch::new(&map, 0.0).unwrap();
     for &(v, s) in &[(5.0f64, 0.1f64), (5.0, -0.1), (0.06, 0.15)] {
-        let e_r = table1("B").rubber.effusivity();
+        let r = table1("B").rubber;
+        let e_r = r.effusivity();
         let heat = HeatSource {
             mu_s: 0.1,
             beta: 0.8,
             v_s: s.abs() * v,
             v_t: v * (1.0 + s),
-            effusivity: e_r,
+            conductivity: r.conductivity,
+            heat_capacity: r.density * r.specific_heat,
+            reading: ThermalReading::PlaneSource,
         };
         let field = thermal_field(&patch, &heat, 1.0);
         let q = heat.beta * heat.mu_s * p * heat.v_s;
@@ -78,6 +99,110 @@ fn uniform_column_matches_the_plane_source_closed_form() {
             );
         }
     }
+}
+
+#[test]
+fn one_cell_of_the_point_source_is_eq_1_at_the_source_by_hand() {
+    // docs/model.md §3b, written out from Eq. 1 and Eq. 2 without the code's
+    // factorisation: column 1 of a 5 × 2 map has contact cells at rows 1, 2, 4 (a gap
+    // at 3: n_j = 3); the cell at row 2 (p = 2.5e5 Pa) releases Q = β μ_s p v_s ΔA t_j
+    // over t_j = n_j Δx / V_t, and ΔT = Q /(ρ_r c_r (4π α_r t_j)^{3/2}). 1e-12 relative.
+    let dx = 8.4e-3;
+    #[rustfmt::skip]
+    let pressure = vec![
+        1.0e5, 0.0,
+        1.2e5, 1.5e5,
+        0.9e5, 2.5e5,
+        0.0,   0.0,
+        0.0,   3.0e5,
+    ];
+    let map = PressureMap {
+        rows: 5,
+        cols: 2,
+        dx,
+        dy: dx,
+        pressure,
+    };
+    let q = table1_point("C");
+    let (v, s) = (0.06, -0.08);
+    let o = Operation::from_celsius(v, s, -1.0);
+    let patch = ContactPatch::new(&map, 0.0).unwrap();
+    let stage = ThermalStage::new(&patch, &o, &q).unwrap();
+    let k = patch
+        .cells
+        .iter()
+        .position(|c| (c.row, c.col) == (2, 1))
+        .unwrap();
+    let r = q.rubber;
+    let alpha = r.conductivity / (r.density * r.specific_heat);
+    let v_t = v * (1.0 + s);
+    let t_j = 3.0 * dx / v_t;
+    let heat = q.beta * q.mu_s * 2.5e5 * (s.abs() * v) * dx * dx * t_j;
+    let want =
+        heat / (r.density * r.specific_heat * (4.0 * std::f64::consts::PI * alpha * t_j).powf(1.5));
+    let got = stage.field.dt[k];
+    assert!(
+        (got - want).abs() <= 1e-12 * want,
+        "ΔT {got} vs {want} by hand"
+    );
+    // Column 0 has n_0 = 3 contact cells too: its row-0 cell is the same formula.
+    let want0 = want * 1.0e5 / 2.5e5;
+    assert!((stage.field.dt[0] - want0).abs() <= 1e-12 * want0);
+}
+
+#[test]
+fn table1_compounds_under_the_point_source_follow_the_papers_table2() {
+    // docs/model.md §3b, §8: on one map at the rig (0.06 m/s, 10 % braking, −1 °C),
+    // ΔT ∝ √(ρ_r c_r) (k_r is 0.3 for all three): the wet area and μ_dry rise
+    // B < C < G as Table 2 has them, while the larger E lowers μ_visc B > C > G.
+    // The rises' ratio is √(ρc) exactly where each cell is compared (1e-12).
+    let map = synthetic_map(&PatchSpec::clean(4000.0, 144.8e3, -0.1));
+    let o: Vec<Outcome> = ["B", "C", "G"]
+        .iter()
+        .map(|t| run_with(&map, &table1_point(t), 0.06, -0.1, -1.0))
+        .collect();
+    assert!(
+        o.iter().all(|o| o.n_wet > 0),
+        "the point source melts part of the patch"
+    );
+    assert!(
+        o[0].n_wet <= o[1].n_wet && o[1].n_wet <= o[2].n_wet && o[0].n_wet < o[2].n_wet,
+        "wet cells B, C, G = {}, {}, {}",
+        o[0].n_wet,
+        o[1].n_wet,
+        o[2].n_wet
+    );
+    let dry: Vec<f64> = o.iter().map(|o| o.mu_dry.unwrap()).collect();
+    assert!(
+        dry[0] < dry[1] && dry[1] < dry[2],
+        "μ_dry B, C, G = {dry:?}"
+    );
+    let visc: Vec<f64> = o.iter().map(|o| o.mu_visc.unwrap()).collect();
+    assert!(
+        visc[0] > visc[1] && visc[1] > visc[2],
+        "μ_visc B, C, G = {visc:?}"
+    );
+    let rc = |t: &str| {
+        let r = table1_point(t).rubber;
+        (r.density * r.specific_heat).sqrt()
+    };
+    let ratio = o[2].dt_mean / o[0].dt_mean;
+    assert!((ratio - rc("G") / rc("B")).abs() < 1e-12, "ratio {ratio}");
+}
+
+#[test]
+fn under_the_point_source_braking_heats_less_than_traction() {
+    // docs/model.md §3b: ΔT ∝ v_s /√t_j with t_j = n_j Δx / V_t, so at the same |s|
+    // the rise scales as √V_t: braking over traction at |s| = 0.1 is √(0.9/1.1)
+    // exactly, the opposite of the plane source below.
+    let map = synthetic_map(&PatchSpec::clean(4000.0, 144.8e3, 0.1));
+    let drive = run_with(&map, &table1_point("B"), 0.06, 0.1, -10.0);
+    let brake = run_with(&map, &table1_point("B"), 0.06, -0.1, -10.0);
+    let ratio = brake.dt_mean / drive.dt_mean;
+    assert!(
+        (ratio - (0.9f64 / 1.1).sqrt()).abs() < 1e-12,
+        "ratio {ratio}"
+    );
 }
 
 #[test]

@@ -7,6 +7,7 @@ use atiim::model::inputs::{ModelParams, Operation};
 use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{evaluate, evaluate_fields};
 use atiim::model::thermal::{thermal_field, HeatSource};
+use atiim::model::variant::ThermalReading;
 use proptest::prelude::*;
 
 /// Maps of 1–12 rows × 1–8 columns at 8.4 mm, pressures 0 (gap) or 20–600 kPa, at
@@ -114,11 +115,11 @@ proptest! {
     }
 
     #[test]
-    fn temperature_rise_is_linear_in_mu_s_beta_and_v_s(m in maps(), k in 0.1f64..10.0) {
-        // docs/model.md §3: ΔT ∝ β μ_s v_s, each separately (V_t held fixed): scaling one
-        // by k scales every cell's ΔT by k (1e-12 relative).
+    fn temperature_rise_is_linear_in_mu_s_beta_and_v_s(m in maps(), k in 0.1f64..10.0, point in any::<bool>()) {
+        // docs/model.md §3, §3b: under either reading ΔT ∝ β μ_s v_s, each separately
+        // (V_t held fixed): scaling one by k scales every cell's ΔT by k (1e-12 relative).
         let patch = ContactPatch::new(&m, 0.0).unwrap();
-        let base = HeatSource { mu_s: 0.1, beta: 0.5, v_s: 0.3, v_t: 3.0, effusivity: 800.0 };
+        let base = HeatSource { reading: reading(point), ..heat() };
         let f0 = thermal_field(&patch, &base, 1.0);
         for scaled in [
             HeatSource { mu_s: base.mu_s * k, ..base },
@@ -130,5 +131,80 @@ proptest! {
                 prop_assert!((b - k * a).abs() <= 1e-12 * (k * a).abs().max(1e-300));
             }
         }
+    }
+
+    #[test]
+    fn point_source_rise_scales_as_sqrt_rho_c_over_k_three_halves(
+        m in maps(), a in 0.3f64..3.0, b in 0.3f64..3.0, c in 0.3f64..3.0,
+    ) {
+        // docs/model.md §3b: ΔT = β μ_s p v_s ΔA /(ρ_r c_r (4π α_r)^{3/2} √t_j) with
+        // α_r = k_r/(ρ_r c_r), so ΔT ∝ √(ρ_r c_r)/k_r^{3/2}: ρ_r c_r × a·b and k_r × c
+        // scale every cell's rise by √(ab)/c^{3/2} (1e-12 relative).
+        let patch = ContactPatch::new(&m, 0.0).unwrap();
+        let base = HeatSource { reading: ThermalReading::PointSource, ..heat() };
+        let scaled = HeatSource {
+            heat_capacity: base.heat_capacity * a * b,
+            conductivity: base.conductivity * c,
+            ..base
+        };
+        let k = (a * b).sqrt() / c.powf(1.5);
+        let (f0, f1) = (thermal_field(&patch, &base, 1.0), thermal_field(&patch, &scaled, 1.0));
+        for (x, y) in f0.dt.iter().zip(&f1.dt) {
+            prop_assert!((y - k * x).abs() <= 1e-12 * (k * x).abs());
+        }
+        // The plane source goes the other way in ρ_r c_r: ΔT ∝ 1/√(k_r ρ_r c_r) (§3).
+        let plane = HeatSource { reading: ThermalReading::PlaneSource, ..base };
+        let plane_scaled = HeatSource { reading: ThermalReading::PlaneSource, ..scaled };
+        let k_plane = 1.0 / (a * b * c).sqrt();
+        let (g0, g1) = (thermal_field(&patch, &plane, 1.0), thermal_field(&patch, &plane_scaled, 1.0));
+        for (x, y) in g0.dt.iter().zip(&g1.dt) {
+            prop_assert!((y - k_plane * x).abs() <= 1e-12 * (k_plane * x).abs());
+        }
+    }
+
+    #[test]
+    fn point_source_rise_scales_as_one_over_sqrt_t_j(m in maps(), k in 0.1f64..10.0, extra in 1usize..6) {
+        // docs/model.md §3b: t_j = n_j Δx / V_t and ΔT ∝ 1/√t_j. V_t × k (v_s held)
+        // shortens t_j by k: ΔT × √k (1e-12 relative). And a column of uniform pressure
+        // lengthened from n to n + extra contact cells has t_j × (n + extra)/n: each
+        // cell's rise × √(n/(n + extra)).
+        let patch = ContactPatch::new(&m, 0.0).unwrap();
+        let base = HeatSource { reading: ThermalReading::PointSource, ..heat() };
+        let faster = HeatSource { v_t: base.v_t * k, ..base };
+        let (f0, f1) = (thermal_field(&patch, &base, 1.0), thermal_field(&patch, &faster, 1.0));
+        for (x, y) in f0.dt.iter().zip(&f1.dt) {
+            prop_assert!((y - k.sqrt() * x).abs() <= 1e-12 * (k.sqrt() * x).abs());
+        }
+        let n = m.rows;
+        let column = |rows: usize| {
+            let map = PressureMap { rows, cols: 1, dx: 8.4e-3, dy: 8.4e-3, pressure: vec![2e5; rows] };
+            thermal_field(&ContactPatch::new(&map, 0.0).unwrap(), &base, 1.0).dt
+        };
+        let (short, long) = (column(n), column(n + extra));
+        let ratio = (n as f64 / (n + extra) as f64).sqrt();
+        for (x, y) in short.iter().zip(&long) {
+            prop_assert!((y - ratio * x).abs() <= 1e-12 * ratio * x);
+        }
+    }
+}
+
+/// A heat source of tread-like properties (ρ_r c_r = 2.2e6 J/(m³ K), k_r = 0.3 W/(m K)).
+fn heat() -> HeatSource {
+    HeatSource {
+        mu_s: 0.1,
+        beta: 0.5,
+        v_s: 0.3,
+        v_t: 3.0,
+        conductivity: 0.3,
+        heat_capacity: 2.2e6,
+        reading: ThermalReading::PointSource,
+    }
+}
+
+fn reading(point: bool) -> ThermalReading {
+    if point {
+        ThermalReading::PointSource
+    } else {
+        ThermalReading::PlaneSource
     }
 }

@@ -13,7 +13,7 @@ use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{defaults, ModelParams, Operation, Param};
 use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{friction_cells, friction_stage, ThermalStage};
-use atiim::model::variant::{HeatPartition, Observation, Variant, Weighting};
+use atiim::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
 use proptest::prelude::*;
 
 mod common;
@@ -464,11 +464,12 @@ fn variant_keys_are_read_and_bad_ones_named() {
         experiment::read(&p)
     };
     let e =
-        write("[model]\nobservation = \"brush\"\nbeta = \"effusivity\"\nweighting = \"load\"\n")
+        write("[model]\nthermal = \"plane-source\"\nobservation = \"brush\"\nbeta = \"effusivity\"\nweighting = \"load\"\n")
             .unwrap();
     assert_eq!(
         e.variant,
         Variant {
+            thermal: ThermalReading::PlaneSource,
             observation: Observation::Brush,
             beta: HeatPartition::Effusivity,
             weighting: Weighting::Load
@@ -479,6 +480,10 @@ fn variant_keys_are_read_and_bad_ones_named() {
         (
             "[model]\nobservation = \"pacejka\"\n",
             "model.observation = \"pacejka\"",
+        ),
+        (
+            "[model]\nthermal = \"line-source\"\n",
+            "model.thermal = \"line-source\": expected \"point-source\" or \"plane-source\"",
         ),
         (
             "[model]\nweighting = \"mass\"\n",

@@ -43,6 +43,8 @@ pub struct ResidualRow {
     pub wet_fraction: f64,
     /// "dry", or the most common regime of the wet cells ("1", "2", "3")
     pub film_regime: String,
+    /// The test's wet cells by the closed form's regime at their centre: [1, 2, 3]
+    pub regime_counts: [usize; 3],
 }
 
 /// A profile: χ² with one input held at each grid value and the others refitted.
@@ -767,6 +769,7 @@ fn residual_rows(
             residual: r[i],
             wet_fraction: o.wet_fraction,
             film_regime: regime,
+            regime_counts: o.regime_counts,
         };
         rows.push(base.clone());
         if let Some((dt, s)) = t.dt_meas {

@@ -60,6 +60,69 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
     out
 }
 
+/// Why the film inputs a fit could not identify drop out, from the film regimes of
+/// the wet cells at the estimate (docs/model.md §8: in regime 1 only κ/f matters and l
+/// drops out; in regime 2 only κ_x; l enters through h_∞ in regime 3). None when every
+/// free f, ∇z and l is identified, or when no test has wet contact (then none of them
+/// enters at all, which the wet-contact count says).
+pub fn regime_note(tf: &TireFit) -> Option<String> {
+    use crate::model::inputs::Param;
+    let u = tf.uncertainty.as_ref()?;
+    let open: Vec<&str> = tf
+        .free
+        .iter()
+        .zip(&u.params)
+        .filter(|(f, p)| {
+            matches!(f.param, Param::F | Param::Gradz | Param::L) && p.not_identifiable.is_some()
+        })
+        .map(|(f, _)| f.param.name())
+        .collect();
+    let counts =
+        tf.residuals
+            .iter()
+            .filter(|r| r.quantity == "fx_N")
+            .fold([0usize; 3], |mut acc, r| {
+                for (a, c) in acc.iter_mut().zip(r.regime_counts) {
+                    *a += c;
+                }
+                acc
+            });
+    let wet: usize = counts.iter().sum();
+    if open.is_empty() || wet == 0 {
+        return None;
+    }
+    let pct = |c: usize| 100.0 * c as f64 / wet as f64;
+    let mut why = Vec::new();
+    if open.contains(&"l") {
+        why.push(format!(
+            "l enters the film only through h_∞ in regime 3, which holds {:.1} % of the wet cells",
+            pct(counts[2])
+        ));
+    }
+    if open.contains(&"f") {
+        why.push(format!(
+            "f enters only regime 1 (the floor χ₀ = f h_QLL/h_∞), {:.1} % of them",
+            pct(counts[0])
+        ));
+    }
+    if open.contains(&"gradz") {
+        why.push("∇z enters through κ only, with E".to_string());
+    }
+    Some(format!(
+        "Film regimes of the {wet} wet cells over the force tests at the fitted inputs: regime 1 \
+         (floor) {} ({:.1} %), regime 2 {} ({:.1} %), regime 3 {} ({:.1} %). Not identified: {}; \
+         {} (docs/model.md §8).",
+        counts[0],
+        pct(counts[0]),
+        counts[1],
+        pct(counts[1]),
+        counts[2],
+        pct(counts[2]),
+        open.join(", "),
+        why.join("; ")
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -96,7 +96,11 @@ pub fn run(a: &PaperTable2Args) -> Result<(), CliError> {
                 q.label(),
                 o.paper,
                 o.model,
-                if o.reproduced { "" } else { " (not reproduced)" }
+                if o.reproduced {
+                    ""
+                } else {
+                    " (not reproduced)"
+                }
             );
         }
         let m = misses(f);

@@ -727,6 +727,9 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
             md,
             "{wet} of {n} force tests have wet contact at the fitted inputs.\n"
         );
+        if let Some(note) = crate::calibrate::quality::regime_note(tf) {
+            let _ = writeln!(md, "{note}\n");
+        }
     }
     md
 }

@@ -220,7 +220,14 @@ pub fn table2_md(fits: &[Table2Fit; 2]) -> String {
                 }
             )
         };
-        let _ = writeln!(md, "| {} | {} | {} | {} |", q.label(), a.paper, mark(&a), mark(&b));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            q.label(),
+            a.paper,
+            mark(&a),
+            mark(&b)
+        );
     }
     let largest = |f: &Table2Fit| {
         f.compared
@@ -318,7 +325,11 @@ pub fn write_table2_report(fits: &[Table2Fit; 2], dir: &Path) -> Result<Vec<Path
     written.extend(write_table(&mut df, dir, "table2_comparison")?);
     let prof: Vec<(&str, f64, Option<f64>)> = fits
         .iter()
-        .flat_map(|f| f.profile.iter().map(move |p| (f.reading.as_str(), p.0, p.1)))
+        .flat_map(|f| {
+            f.profile
+                .iter()
+                .map(move |p| (f.reading.as_str(), p.0, p.1))
+        })
         .collect();
     let mut df = build(vec![
         Column::new(
