@@ -1,6 +1,9 @@
 //! The forward model's speed (criterion). The calibration calls it thousands of
 //! times, so the figure that matters is one whole evaluation, map to μ_total, on a
 //! realistic wet map: 44 × 52 sensels, about 370 contact cells, ~70 % of them wet.
+//! The historical figures are the plane-source reading (docs/model.md §3) at 5 m/s;
+//! the `*_point_source*` ones are the paper's reading (§3b, the default) at the rig's
+//! 0.06 m/s, 10 % braking on −1 °C ice, where it melts part of the patch (Table 2).
 
 use atiim::model::contact::ContactPatch;
 use atiim::model::film_ode::OdeSettings;
@@ -8,6 +11,7 @@ use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{ModelParams, Operation};
 use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{evaluate, friction_stage, friction_stage_gradient, ThermalStage};
+use atiim::model::variant::{ThermalReading, Variant};
 use atiim::synth::patch::{synthetic_map, PatchSpec};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
@@ -30,7 +34,10 @@ fn params() -> ModelParams {
         beta: 1.0,
         k_t: atiim::model::inputs::defaults::K_T,
         f_rr: atiim::model::inputs::defaults::F_RR,
-        variant: Default::default(),
+        variant: Variant {
+            thermal: ThermalReading::PlaneSource,
+            ..Variant::default()
+        },
     }
 }
 
@@ -133,6 +140,52 @@ fn forward(c: &mut Criterion) {
             )
             .unwrap()
             .0
+            .mu_total
+        })
+    });
+    // The paper's reading at the rig: no column sums, one scaling per cell.
+    let point = ModelParams {
+        variant: Variant::default(),
+        ..p
+    };
+    let brake_op = Operation::from_celsius(0.06, -0.1, -1.0);
+    let o = evaluate(&patch, &brake_op, &point, &FilmSolver::Approx).unwrap();
+    eprintln!(
+        "point source at the rig: {} wet of {} ({:.1} %), regimes {:?}, μ_total {:.4}",
+        o.n_wet,
+        o.n_contact,
+        100.0 * o.wet_fraction,
+        o.regime_counts,
+        o.mu_total
+    );
+    g.bench_function("thermal_stage_only_point_source", |b| {
+        b.iter(|| {
+            ThermalStage::new(black_box(&patch), black_box(&brake_op), black_box(&point))
+                .unwrap()
+                .field
+                .wet
+                .len()
+        })
+    });
+    g.bench_function("thermal_stage_only_plane_source_rig", |b| {
+        b.iter(|| {
+            ThermalStage::new(black_box(&patch), black_box(&brake_op), black_box(&p))
+                .unwrap()
+                .field
+                .wet
+                .len()
+        })
+    });
+    g.bench_function("map_to_mu_total_point_source_rig", |b| {
+        b.iter(|| {
+            let patch = ContactPatch::new(black_box(&map), 0.0).unwrap();
+            evaluate(
+                &patch,
+                black_box(&brake_op),
+                black_box(&point),
+                &FilmSolver::Approx,
+            )
+            .unwrap()
             .mu_total
         })
     });

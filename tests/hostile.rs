@@ -102,6 +102,32 @@ fn compounds() -> String {
         .to_string()
 }
 
+/// A successful `simulate --json`: every number finite, and a null only where
+/// docs/formats.md says a value is undefined (μ_visc and ΔT_wet without a wet cell,
+/// μ_dry and ΔT_dry without a dry one, the brush force under the direct observation).
+fn no_undocumented_null(out: &str, extra: &[&str]) {
+    let v: serde_json::Value = serde_json::from_str(out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let n_wet = v["n_wet_cells"].as_u64().unwrap();
+    let n_dry = v["n_contact_cells"].as_u64().unwrap() - n_wet;
+    for (k, x) in v.as_object().unwrap() {
+        match x {
+            serde_json::Value::Number(n) => {
+                assert!(n.as_f64().unwrap().is_finite(), "{extra:?}: {k} = {n}")
+            }
+            serde_json::Value::Null => {
+                let undefined = match k.as_str() {
+                    "mu_visc" | "dT_wet_C" | "max_melting_index" => n_wet == 0,
+                    "mu_dry" | "dT_dry_C" => n_dry == 0,
+                    "brush_force_N" | "fx_brush_N" => true,
+                    _ => false,
+                };
+                assert!(undefined, "{extra:?}: {k} is null: {out}");
+            }
+            _ => {}
+        }
+    }
+}
+
 fn simulate_args<'a>(map: &'a str, compounds: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut v = vec![
         "simulate",
@@ -191,7 +217,7 @@ fn extreme_inputs_with_out_fail_with_a_message_and_no_half_folder() {
         // Either a clean run, or an error naming what is not finite; never a panic,
         // never a JSON null, never a folder of fields from a failed run.
         match r.code {
-            Some(0) => assert!(!r.out.contains("null"), "{extra:?}: {}", r.out),
+            Some(0) => no_undocumented_null(&r.out, &extra),
             _ => {
                 fails_naming(&r, &["finite"]);
                 assert!(

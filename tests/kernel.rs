@@ -14,6 +14,7 @@ use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{
     evaluate_fields, friction_stage, friction_stage_gradient, ThermalStage,
 };
+use atiim::model::variant::{ThermalReading, Variant};
 use atiim::synth::patch::{synthetic_map, PatchSpec};
 
 /// The agreement asked of the kernel: the two differ only by rounding (the algebra
@@ -44,7 +45,12 @@ fn params(f: f64, gradz: f64, l: f64) -> ModelParams {
         beta,
         k_t: atiim::model::inputs::defaults::K_T,
         f_rr: atiim::model::inputs::defaults::F_RR,
-        variant: Default::default(),
+        // The film kernel sits on the thermal stage's wet set whichever reading made
+        // it; the cases here were chosen on the plane source's (docs/model.md §3).
+        variant: Variant {
+            thermal: ThermalReading::PlaneSource,
+            ..Variant::default()
+        },
     }
 }
 

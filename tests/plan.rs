@@ -1,6 +1,8 @@
 //! `atiim plan` in closed loop on rig-table3 (the Done-when), and its inputs.
 //!
-//! rig-table3 has no wet test, so f, ∇z and l are not identifiable. The advisor's
+//! rig-table3's design read with the plane source (docs/model.md §3; synthesized here,
+//! with the truth it was first shipped with) has no wet test, so f, ∇z and l are not
+//! identifiable. The advisor's
 //! top 10 tests for tire B, planned at the fit's estimate with the campaign's noise,
 //! synthesized at the campaign's truth and fitted together with rig-table3 (one
 //! experiment naming both campaigns) must make them identifiable with relative
@@ -40,9 +42,69 @@ impl Drop for Temp {
 
 fn quiet(_: &str, _: &str) {}
 
-/// rig-table3 for tire B alone, without profiles (they do not enter a plan).
+/// rig-table3's design under the plane source with its first truth (f 0.3/0.25/0.2,
+/// d 1.3/1.2/1.1 mm): a campaign with no wet test, synthesized once per test process.
+/// Returns (campaign folder, experiment file on it).
+fn dry_rig() -> &'static (PathBuf, PathBuf) {
+    static DRY: std::sync::OnceLock<(PathBuf, PathBuf)> = std::sync::OnceLock::new();
+    DRY.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("atiim-plan-{}-dry-rig", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut design =
+            std::fs::read_to_string(root().join("datasets/designs/rig-table3.toml")).unwrap();
+        design = design
+            .replace("thermal = \"point-source\"", "thermal = \"plane-source\"")
+            .replace(
+                "out = \"../campaigns/rig-table3\"",
+                &format!("out = {:?}", dir.join("campaign").display().to_string()),
+            )
+            .replace(
+                "compounds = \"../materials/compounds.toml\"",
+                &format!(
+                    "compounds = {:?}",
+                    root()
+                        .join("datasets/materials/compounds.toml")
+                        .display()
+                        .to_string()
+                ),
+            );
+        for (tire, f, d) in [
+            ("B", "0.3", "1.3e-3"),
+            ("C", "0.25", "1.2e-3"),
+            ("G", "0.2", "1.1e-3"),
+        ] {
+            let head = format!("[truth.{tire}]\nf = 5e-3\nd = 7.5e-3\n");
+            assert!(design.contains(&head), "{head}");
+            design = design.replace(&head, &format!("[truth.{tire}]\nf = {f}\nd = {d}\n"));
+        }
+        let design_path = dir.join("design.toml");
+        std::fs::write(&design_path, design).unwrap();
+        synthesize(&design_path, false, &mut |_, _| {}).unwrap();
+        let exp = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
+            .unwrap()
+            .replace("thermal = \"point-source\"", "thermal = \"plane-source\"")
+            .replace(
+                "[parameters.f]\ninit = 0.01\nmin = 1e-4",
+                "[parameters.f]\ninit = 0.1\nmin = 1e-3",
+            )
+            .replace(
+                "campaign = \"../datasets/campaigns/rig-table3\"",
+                &format!(
+                    "campaign = {:?}",
+                    dir.join("campaign").display().to_string()
+                ),
+            )
+            .replace("../", &format!("{}/", root().display()));
+        let exp_path = dir.join("rig-table3.toml");
+        std::fs::write(&exp_path, exp).unwrap();
+        (dir.join("campaign"), exp_path)
+    })
+}
+
+/// The dry rig for tire B alone, without profiles (they do not enter a plan).
 fn rig_b() -> experiment::Experiment {
-    let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
+    let mut e = experiment::read(&dry_rig().1).unwrap();
     e.tires = Some(vec!["B".into()]);
     e.fit.profiles = false;
     e
@@ -63,17 +125,13 @@ fn row(fit: &ExperimentFit, param: Param) -> (bool, f64) {
 fn refit(dir: &Path) -> ExperimentFit {
     let s = synthesize(&dir.join(DESIGN), false, &mut |_, _| {}).unwrap();
     assert_eq!(s.n_tests, 10);
-    let rig = root().join("experiments/rig-table3.toml");
-    let text = std::fs::read_to_string(&rig).unwrap();
+    let text = std::fs::read_to_string(&dry_rig().1).unwrap();
     // (the [plan] table is not part of the refit)
     let text = text.split("\n[plan]").next().unwrap();
     // The same experiment, naming both campaigns, for tire B.
     let both = format!(
         "campaign = [{:?}, {:?}]",
-        root()
-            .join("datasets/campaigns/rig-table3")
-            .display()
-            .to_string(),
+        dry_rig().0.display().to_string(),
         dir.join("plan-campaign").display().to_string()
     );
     let text: String = text
@@ -98,7 +156,7 @@ fn refit(dir: &Path) -> ExperimentFit {
 }
 
 fn truth_file(dir: &Path) -> PathBuf {
-    let (camp, _) = atiim::io::campaign::load(&root().join("datasets/campaigns/rig-table3"), false);
+    let (camp, _) = atiim::io::campaign::load(&dry_rig().0, false);
     let truth = camp.unwrap().meta.truth;
     let sets = [("B".to_string(), truth["B"].clone())]
         .into_iter()

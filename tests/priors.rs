@@ -13,7 +13,10 @@ fn root() -> &'static Path {
 }
 
 #[test]
-fn rig_priors_return_themselves_and_leave_d_as_fitted() {
+fn rig_priors_return_the_unidentified_input_and_sharpen_the_identified_one() {
+    // rig-table3 under the point source (docs/model.md §3b): the data identify f, d
+    // and ∇z, not l (regime 3 is rare at the rig). A profilometer's ∇z 0.35 ± 0.03 and
+    // l 6.5 ± 0.5 µm enter as prior rows, covariance unscaled.
     let read = |name: &str| {
         let mut e = experiment::read(&root().join("experiments").join(name)).unwrap();
         e.fit.profiles = false;
@@ -22,69 +25,58 @@ fn rig_priors_return_themselves_and_leave_d_as_fitted() {
     let plain = fit_experiment(&read("rig-table3.toml"), &|_, _| {}).unwrap();
     let with = fit_experiment(&read("rig-table3-priors.toml"), &|_, _| {}).unwrap();
     let json = fit_json(&with);
-    // The experiment's priors: ∇z 0.35 ± 0.03, l 6.5 µm ± 0.5 µm, covariance unscaled.
-    let priors = [(Param::Gradz, 0.35, 0.03), (Param::L, 6.5e-6, 0.5e-6)];
     for (tp, tw) in plain.tires.iter().zip(&with.tires) {
         let row = |tf: &atiim::calibrate::fit::TireFit, p: Param| {
             tf.rows.iter().find(|r| r.param == p).unwrap().clone()
         };
-        // d: no test has wet contact, so the roughness does not enter the forces and
-        // d is the same fit (to the solver's tolerance, 1e-6 relative).
-        let (dp, dw) = (row(tp, Param::D), row(tw, Param::D));
+        // l: the data do not move it, so its posterior is the prior: its mean (the
+        // prior row's residual is 0 at the optimum) and, unscaled, its sd
+        // (∂r/∂ln θ = θ/sd, so σ_θ = θ σ_lnθ = sd), within 1 %.
+        let (mean, sd) = (6.5e-6, 0.5e-6);
+        let r = row(tw, Param::L);
+        assert!((r.value - mean).abs() <= 1e-2 * mean, "l: {}", r.value);
+        let se = r.stderr.expect("a prior-determined input has a stderr");
+        assert!((se - sd).abs() <= 1e-2 * sd, "l: stderr {se}");
         assert!(
-            (dp.value - dw.value).abs() <= 1e-6 * dp.value,
+            matches!(r.identifiability, Identifiability::PriorDetermined(_)),
+            "l: {:?}",
+            r.identifiability
+        );
+        let j = &json["tires"][&tw.tire]["params"]["l"];
+        assert_eq!(j["identifiable"], false);
+        assert_eq!(j["identifiability"], "prior-determined");
+        assert_eq!(j["prior"]["mean"], mean);
+        assert_eq!(j["prior"]["sd"], sd);
+        // ∇z: the data and the prior together. Information adds (1/σ² = 1/σ_data² +
+        // 1/σ_prior²), so its stderr is below the prior's sd, and it stays identifiable.
+        let g = row(tw, Param::Gradz);
+        assert_eq!(g.identifiability, Identifiability::Identifiable);
+        assert!(g.stderr.unwrap() < 0.03, "∇z: stderr {:?}", g.stderr);
+        assert_eq!(
+            json["tires"][&tw.tire]["params"]["gradz"]["prior"]["sd"],
+            0.03
+        );
+        // d: set by the dry tests; the priors move it by less than its stderr.
+        let (dp, dw) = (row(tp, Param::D), row(tw, Param::D));
+        assert_eq!(dw.identifiability, Identifiability::Identifiable);
+        assert!(
+            (dp.value - dw.value).abs() <= dw.stderr.unwrap(),
             "tire {}: d {} vs {}",
             tw.tire,
             dp.value,
             dw.value
         );
-        assert_eq!(dw.identifiability, Identifiability::Identifiable);
-        // ∇z and l: the data do not move them, so the posterior is the prior: its
-        // mean (the prior row's residual is 0 at the optimum) and, unscaled, its sd
-        // (∂r/∂ln θ = θ/sd, so σ_θ = θ σ_lnθ = sd), within 1 %.
-        for (p, mean, sd) in priors {
-            let r = row(tw, p);
-            assert!(
-                (r.value - mean).abs() <= 1e-2 * mean,
-                "{}: {}",
-                p.name(),
-                r.value
-            );
-            let se = r.stderr.expect("a prior-determined input has a stderr");
-            assert!((se - sd).abs() <= 1e-2 * sd, "{}: stderr {se}", p.name());
-            assert!(
-                matches!(r.identifiability, Identifiability::PriorDetermined(_)),
-                "{}: {:?}",
-                p.name(),
-                r.identifiability
-            );
-            let j = &json["tires"][&tw.tire]["params"][p.name()];
-            assert_eq!(j["identifiable"], false);
-            assert_eq!(j["identifiability"], "prior-determined");
-            assert_eq!(j["prior"]["mean"], mean);
-            assert_eq!(j["prior"]["sd"], sd);
-        }
-        // f has neither data nor a prior.
-        assert!(matches!(
-            row(tw, Param::F).identifiability,
-            Identifiability::NotIdentifiable(_)
-        ));
-        // χ² over the data rows is the plain fit's; the prior rows add their squares
-        // (≈ 0 here) and two rows to the count.
-        let (up, uw) = (
-            tp.uncertainty.as_ref().unwrap(),
-            tw.uncertainty.as_ref().unwrap(),
-        );
-        assert!((up.chi2 - uw.chi2).abs() <= 1e-6 * up.chi2);
+        // The prior rows add two rows to the count and their squares to χ².
+        let uw = tw.uncertainty.as_ref().unwrap();
         let w = uw.with_prior.as_ref().unwrap();
         assert_eq!(w.n_rows, 2);
-        assert!(w.chi2 >= uw.chi2 && w.chi2 - uw.chi2 <= 1e-6 * uw.chi2);
+        assert!(w.chi2 >= uw.chi2);
         // AIC = n ln(χ²/n) + 2p over n data rows, or n + 2 rows with the priors.
         let (n, k) = (uw.n_data as f64, uw.n_free as f64);
         assert!((uw.aic - (n * (uw.chi2 / n).ln() + 2.0 * k)).abs() < 1e-9 * n);
         let n2 = n + 2.0;
         assert!((w.aic - (n2 * (w.chi2 / n2).ln() + 2.0 * k)).abs() < 1e-9 * n2);
-        assert!(uw.with_prior.is_some() && up.with_prior.is_none());
+        assert!(tp.uncertainty.as_ref().unwrap().with_prior.is_none());
     }
 }
 

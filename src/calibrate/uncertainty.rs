@@ -358,6 +358,36 @@ pub fn analyse_with_priors(
     } else {
         why_data.clone()
     };
+    // With prior rows, whether the data alone determine an input is also a question of
+    // precision: a column the data barely move (l where regime 3 is rare) passes the
+    // flat-column and flat-combination tests, yet its data-only stderr is enormous. It
+    // is then not identified by the data (the prior may still determine it).
+    let why_data: Vec<Option<NotIdentifiable>> = if n > n_data {
+        let keep: Vec<usize> = (0..p).filter(|&k| why_data[k].is_none()).collect();
+        let s2 = if scale_covar { reduced } else { 1.0 };
+        let cov = covariance(
+            &DMatrix::from_fn(n_data, keep.len(), |i, c| j[(i, keep[c])]),
+            s2,
+        )
+        .matrix;
+        (0..p)
+            .map(|k| {
+                why_data[k].clone().or_else(|| {
+                    let c = keep.iter().position(|&m| m == k)?;
+                    let sz = cov[(c, c)].max(0.0).sqrt();
+                    let value = free[k].transform.to_param(z[k]);
+                    let rel = match free[k].transform {
+                        Transform::Log => sz,
+                        Transform::Linear => sz / value.abs(),
+                    };
+                    (!(rel <= MAX_REL_STDERR))
+                        .then_some(NotIdentifiable::Imprecise { rel_stderr: rel })
+                })
+            })
+            .collect()
+    } else {
+        why_data
+    };
     // (members of a nearly flat combination stay in: the pseudo-inverse handles
     // their flat direction)
     let rest: Vec<usize> = (0..p)
