@@ -149,17 +149,17 @@ fn small_experiment(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(root().join("experiments/compound-sensitivity.toml"))
         .unwrap()
         .replace(
-            "campaign = \"../datasets/campaigns/outdoor\"",
+            "campaign = \"../datasets/campaigns/rig-table3\"",
             &format!(
                 "campaign = \"{}\"",
-                root().join("datasets/campaigns/outdoor").display()
+                root().join("datasets/campaigns/rig-table3").display()
             ),
         )
         .replace(
-            "fixed = \"../reports/outdoor/params.toml\"",
+            "fixed = \"../reports/rig-table3/params.toml\"",
             &format!(
                 "fixed = \"{}\"",
-                root().join("reports/outdoor/params.toml").display()
+                root().join("reports/rig-table3/params.toml").display()
             ),
         )
         .replace("tires = [\"B\", \"C\", \"G\"]", "tires = [\"B\"]")

@@ -62,9 +62,14 @@ fn json(out: &Output) -> Value {
 
 #[test]
 fn json_has_the_interface_keys_and_consistent_values() {
-    let v = json(&simulate(&[
-        "--f", "0.1", "--d", "2e-3", "--json", "--load", "4000",
-    ]));
+    // At the rig's 0.06 m/s under the default reading (the point source, docs/model.md
+    // §3b) the patch is part wet, part dry: every average is defined.
+    let v = json(&simulate_at(
+        "0.06",
+        &["--f", "0.1", "--d", "2e-3", "--json", "--load", "4000"],
+    ));
+    assert_eq!(v["model"]["thermal"], "point-source");
+    assert!(v["n_wet_cells"].as_u64().unwrap() > 0);
     for key in [
         "mu_visc",
         "mu_dry",
@@ -102,7 +107,10 @@ fn flags_override_params_which_override_the_compound() {
     let params = dir.join("params.toml");
     std::fs::write(&params, "[tire.B]\nf = 0.2\nd = 3e-3\ngradz = 0.5\n").unwrap();
     let p = params.to_str().unwrap();
-    let v = json(&simulate(&["--params", p, "--d", "1e-3", "--json"]));
+    let v = json(&simulate_at(
+        "0.06",
+        &["--params", p, "--d", "1e-3", "--json"],
+    ));
     assert_eq!(v["inputs"]["f"], 0.2);
     assert_eq!(v["inputs"]["d"], 1e-3);
     assert_eq!(v["inputs"]["gradz"], 0.5);
@@ -110,7 +118,10 @@ fn flags_override_params_which_override_the_compound() {
     assert_eq!(v["input_sources"]["gradz"], "params");
     assert_eq!(v["input_sources"]["l"], "compound");
     // μ_dry ∝ 1/d exactly: halving d from 2e-3 to 1e-3 doubles it.
-    let v2 = json(&simulate(&["--params", p, "--d", "2e-3", "--json"]));
+    let v2 = json(&simulate_at(
+        "0.06",
+        &["--params", p, "--d", "2e-3", "--json"],
+    ));
     let ratio = v["mu_dry"].as_f64().unwrap() / v2["mu_dry"].as_f64().unwrap();
     assert!((ratio - 2.0).abs() < 1e-12);
     // A params file with an unknown input names the key and its line.

@@ -488,12 +488,16 @@ fn a_one_row_compound_table_under_other_tire_temperatures_is_a_warning_in_the_fi
 
 /// An experiment over `c` with f, d, gradz and l all free (their defaults), and
 /// `extra` top-level lines.
+/// An experiment fitting f, d, ∇z and l on the user's campaign, read with the plane
+/// source (docs/model.md §3): at 0.06 m/s no cell is then wet, so only d can be
+/// identified, which these tests of the reports rely on.
 fn experiment_all_free(c: &Camp, name: &str, extra: &str) -> PathBuf {
     let p = c.dir.join(format!("{name}.toml"));
     std::fs::write(
         &p,
         format!(
             "name = \"{name}\"\ncampaign = {:?}\nout = \"{name}\"\n{extra}\n\
+             [model]\nthermal = \"plane-source\"\n\
              [fit]\nmultistart = 1\nprofiles = false\n",
             c.dir.display().to_string()
         ),
@@ -529,7 +533,8 @@ fn assert_identifiable_means_bounded(j: &serde_json::Value) {
 
 #[test]
 fn params_toml_holds_only_identified_values_and_fixed_refuses_the_rest() {
-    // At 0.06 m/s no cell is wet: f, gradz and l enter no prediction.
+    // At 0.06 m/s under the plane source no cell is wet: f, gradz and l enter no
+    // prediction.
     let c = Camp::new("params");
     let e = experiment_all_free(&c, "all", "");
     let f = atiim(&["fit", e.to_str().unwrap()]);

@@ -258,8 +258,9 @@ proptest! {
 
 #[test]
 fn load_weighting_differs_where_pressure_and_friction_vary_together() {
-    // The shipped synthetic map at 0.5 m/s, s = 0.1 on −0.5 °C ice has wet and dry
-    // cells (the wet ones at high pressure, with low viscous friction): the
+    // The shipped synthetic map at the rig's 0.06 m/s, s = 0.1 on −1 °C ice has wet and
+    // dry cells under the default point source (docs/model.md §3b; the wet ones at
+    // high pressure, with low viscous friction): the
     // load-weighted mean differs from the area-weighted one by more than 1 %, and
     // equals Σ μ_cell p / Σ p over the cells the stage reports.
     let path = root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv");
@@ -268,7 +269,7 @@ fn load_weighting_differs_where_pressure_and_friction_vary_together() {
         .pressure_map(FrameChoice::Mean, &path)
         .unwrap();
     let patch = ContactPatch::new(&map, 0.0).unwrap();
-    let op = Operation::from_celsius(0.5, 0.1, -0.5);
+    let op = Operation::from_celsius(0.06, 0.1, -1.0);
     let area = inputs(Variant::default());
     let load = load_weighted(area);
     let th = ThermalStage::new(&patch, &op, &area).unwrap();

@@ -242,6 +242,14 @@ impl ContactPatch {
             ));
         }
         let load = cells.iter().map(|c| c.pressure).sum::<f64>() * map.dx * map.dy;
+        if !load.is_finite() {
+            // (each pressure is finite; only their sum can overflow)
+            return Err(ModelError::invalid(
+                "pressure map",
+                load,
+                "carries a load Σ p A_c that is not a finite number (pressures near the largest float)",
+            ));
+        }
         Ok(ContactPatch {
             rows: map.rows,
             cols: map.cols,
