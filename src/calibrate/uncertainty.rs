@@ -380,7 +380,7 @@ pub fn analyse_with_priors(
                         Transform::Log => sz,
                         Transform::Linear => sz / value.abs(),
                     };
-                    (!(rel <= MAX_REL_STDERR))
+                    (rel.is_nan() || rel > MAX_REL_STDERR)
                         .then_some(NotIdentifiable::Imprecise { rel_stderr: rel })
                 })
             })
