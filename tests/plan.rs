@@ -51,36 +51,15 @@ fn dry_rig() -> &'static (PathBuf, PathBuf) {
         let dir = std::env::temp_dir().join(format!("atiim-plan-{}-dry-rig", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let mut design =
-            std::fs::read_to_string(root().join("datasets/designs/rig-table3.toml")).unwrap();
-        design = design
-            .replace("thermal = \"point-source\"", "thermal = \"plane-source\"")
-            .replace(
-                "out = \"../campaigns/rig-table3\"",
-                &format!("out = {:?}", dir.join("campaign").display().to_string()),
-            )
-            .replace(
-                "compounds = \"../materials/compounds.toml\"",
-                &format!(
-                    "compounds = {:?}",
-                    root()
-                        .join("datasets/materials/compounds.toml")
-                        .display()
-                        .to_string()
-                ),
-            );
-        for (tire, f, d) in [
-            ("B", "0.3", "1.3e-3"),
-            ("C", "0.25", "1.2e-3"),
-            ("G", "0.2", "1.1e-3"),
-        ] {
-            let head = format!("[truth.{tire}]\nf = 5e-3\nd = 7.5e-3\n");
-            assert!(design.contains(&head), "{head}");
-            design = design.replace(&head, &format!("[truth.{tire}]\nf = {f}\nd = {d}\n"));
-        }
-        let design_path = dir.join("design.toml");
-        std::fs::write(&design_path, design).unwrap();
-        synthesize(&design_path, false, &mut |_, _| {}).unwrap();
+        let campaign = common::synth_rig(
+            &dir,
+            "plane-source",
+            &[
+                ("B", "0.3", "1.3e-3"),
+                ("C", "0.25", "1.2e-3"),
+                ("G", "0.2", "1.1e-3"),
+            ],
+        );
         let exp = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
             .unwrap()
             .replace("thermal = \"point-source\"", "thermal = \"plane-source\"")
@@ -90,15 +69,12 @@ fn dry_rig() -> &'static (PathBuf, PathBuf) {
             )
             .replace(
                 "campaign = \"../datasets/campaigns/rig-table3\"",
-                &format!(
-                    "campaign = {:?}",
-                    dir.join("campaign").display().to_string()
-                ),
+                &format!("campaign = {:?}", campaign.display().to_string()),
             )
             .replace("../", &format!("{}/", root().display()));
         let exp_path = dir.join("rig-table3.toml");
         std::fs::write(&exp_path, exp).unwrap();
-        (dir.join("campaign"), exp_path)
+        (campaign, exp_path)
     })
 }
 

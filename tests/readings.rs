@@ -3,6 +3,7 @@
 //! source, and `atiim compare` telling the readings apart on a campaign with
 //! thermocouple rows synthesized under either.
 
+mod common;
 use atiim::table2::{Quantity, Table2Fit};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -119,36 +120,6 @@ fn paper_table2_is_reproduced_by_the_point_source_fit_and_missed_by_the_plane_so
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// rig-table3's design synthesized under `reading` into `dir/campaign` (the shipped
-/// design's truth and seed); returns the campaign folder.
-fn rig_campaign(dir: &Path, reading: &str) -> PathBuf {
-    let design = std::fs::read_to_string(root().join("datasets/designs/rig-table3.toml"))
-        .unwrap()
-        .replace(
-            "thermal = \"point-source\"",
-            &format!("thermal = \"{reading}\""),
-        )
-        .replace(
-            "out = \"../campaigns/rig-table3\"",
-            &format!("out = {:?}", dir.join("campaign").display().to_string()),
-        )
-        .replace(
-            "compounds = \"../materials/compounds.toml\"",
-            &format!(
-                "compounds = {:?}",
-                root()
-                    .join("datasets/materials/compounds.toml")
-                    .display()
-                    .to_string()
-            ),
-        );
-    assert!(design.contains(&format!("thermal = \"{reading}\"")));
-    let p = dir.join("design.toml");
-    std::fs::write(&p, design).unwrap();
-    atiim(&["synth", p.to_str().unwrap()]);
-    dir.join("campaign")
-}
-
 /// An experiment on `campaign` for tire B fitting f, d, ∇z and l under `reading`.
 fn experiment(dir: &Path, campaign: &Path, reading: &str) -> PathBuf {
     let text = format!(
@@ -170,7 +141,7 @@ fn experiment(dir: &Path, campaign: &Path, reading: &str) -> PathBuf {
 /// compare.json.
 fn compare_on(truth: &str) -> Value {
     let dir = scratch(&format!("cmp-{truth}"));
-    let camp = rig_campaign(&dir, truth);
+    let camp = common::synth_rig(&dir, truth, &[]);
     let a = experiment(&dir, &camp, "point-source");
     let b = experiment(&dir, &camp, "plane-source");
     let out = dir.join("cmp");

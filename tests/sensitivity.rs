@@ -644,3 +644,59 @@ fn interval_keys_are_checked_at_their_line_and_the_bootstrap_is_labelled() {
     let svg = std::fs::read_to_string(dir.join("b/sobol_B_mu_total.svg")).unwrap();
     assert!(svg.contains(label));
 }
+
+#[test]
+fn the_papers_conclusions_are_checked_under_each_reading() {
+    // At the rig (compound-sensitivity: 12 % braking and traction, −1 °C) under the
+    // point source (docs/model.md §3b): E lowers κ (Eq. 12) and with it μ_visc, and
+    // ΔT ∝ √(ρ_r c_r) makes the wet area grow with c_p — both claims agree. Under the
+    // plane source (§3a) no cell melts at 0.06 m/s: the claims on μ_visc have no
+    // effect to check, and the study says why.
+    use atiim::io::experiment::Output;
+    use atiim::model::inputs::Param;
+    use atiim::model::variant::ThermalReading;
+    use atiim::sensitivity::conclusions::{check, Verdict};
+    let verdicts = |reading: ThermalReading| {
+        let mut e =
+            experiment::read(&root().join("experiments/compound-sensitivity.toml")).unwrap();
+        e.variant.thermal = reading;
+        let (st, mut spec) = studies(&e).unwrap();
+        spec.samples = 2;
+        spec.replicates = 2;
+        let s = &st[0];
+        let rows = atiim::sensitivity::sobol_rows(
+            s,
+            &spec,
+            0..sobol::design_rows(2, s.inputs.len(), 2),
+            &Default::default(),
+        );
+        check(s, &atiim::sensitivity::analyse(s, &spec, &rows))
+    };
+    let of = |v: &[atiim::sensitivity::conclusions::Checked], p: Param, o: Output| {
+        v.iter()
+            .find(|c| c.claim.input == p && c.claim.output == o)
+            .unwrap()
+            .verdict
+            .clone()
+    };
+    let point = verdicts(ThermalReading::PointSource);
+    assert_eq!(point.len(), 5);
+    assert_eq!(
+        of(&point, Param::YoungsModulus, Output::MuVisc),
+        Verdict::Agrees
+    );
+    assert_eq!(
+        of(&point, Param::SpecificHeat, Output::WetFraction),
+        Verdict::Agrees
+    );
+    let plane = verdicts(ThermalReading::PlaneSource);
+    assert!(matches!(
+        of(&plane, Param::YoungsModulus, Output::MuVisc),
+        Verdict::NoEffect(why) if why.contains("no chosen test has wet contact")
+    ));
+    // μ_dry ∝ 1/e_r under the plane source: a larger c_p lowers μ_total (all dry).
+    assert_eq!(
+        of(&plane, Param::SpecificHeat, Output::MuTotal),
+        Verdict::Agrees
+    );
+}

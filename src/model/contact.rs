@@ -66,7 +66,7 @@ pub struct Cell {
     pub pressure: f64,
     /// i − i0(j): cells between this one and its column's leading edge
     pub steps: usize,
-    /// S_i = Σ_{k=i0..i} p_k w(i−k), Pa (the map's part of the plane-source rise, §3)
+    /// S_i = Σ_{k=i0..i} p_k w(i−k), Pa (the map's part of the plane-source rise, §3a)
     pub jaeger_sum: f64,
     /// p_ij / √n_j, Pa, n_j the contact cells of column j (the map's part of the
     /// point-source rise, §3b: ΔT_ij ∝ p_ij /√t_j with t_j = n_j Δx / V_t)

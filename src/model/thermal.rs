@@ -21,7 +21,7 @@
 //! does not grow along the column); it is kept because it is the system whose numbers
 //! the paper's Table 2 reports.
 //!
-//! **Plane source (§3, `thermal = "plane-source"`: the physically integrated
+//! **Plane source (§3a, `thermal = "plane-source"`: the physically integrated
 //! reading).** Eq. 1's diffusion length √(α t) is far below the 8.4 mm sensel, so
 //! integrating the point source over a cell gives a plane source on a semi-infinite
 //! tread; integrating over the time a tread element dwells in each upstream cell

@@ -19,7 +19,7 @@ pub enum ThermalReading {
     #[default]
     PointSource,
     /// Eq. 1 integrated over each cell and over the dwell time in every upstream cell
-    /// (docs/model.md §3: the physically integrated reading)
+    /// (docs/model.md §3a: the physically integrated reading)
     PlaneSource,
 }
 
@@ -42,7 +42,7 @@ impl ThermalReading {
     pub fn section(self) -> &'static str {
         match self {
             ThermalReading::PointSource => "§3b",
-            ThermalReading::PlaneSource => "§3",
+            ThermalReading::PlaneSource => "§3a",
         }
     }
 }

@@ -113,6 +113,49 @@ fn range_text(s: &Study, j: usize) -> String {
 }
 
 /// Writes the folder; returns the paths written.
+/// The paper's conclusions about E and c_p checked on each tire's study
+/// ([`crate::sensitivity::conclusions`]); nothing where the study has none of their
+/// inputs and outputs.
+fn conclusions_md(md: &mut String, studies: &[Study], results: &[StudyResult]) {
+    let rows: Vec<(String, crate::sensitivity::conclusions::Checked)> = studies
+        .iter()
+        .zip(results)
+        .flat_map(|(s, r)| {
+            crate::sensitivity::conclusions::check(s, r)
+                .into_iter()
+                .map(move |c| (s.tire.clone(), c))
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## The paper's conclusions at these conditions\n\n\
+         Each claim of the paper about the tread compound, against the end-to-end change of the \
+         output over the input's range here (the other inputs at base) and its elasticity at the \
+         base.\n\n| tire | input | output | the paper | Δy over range | elasticity | here |\n|---|---|---|---|---|---|---|"
+    );
+    for (tire, c) in rows {
+        let _ = writeln!(
+            md,
+            "| {tire} | {} | {} | {} ({}) | {:+.3e} | {} | {} |",
+            c.claim.input.name(),
+            c.claim.output.name(),
+            if c.claim.direction > 0 {
+                "rises"
+            } else {
+                "falls"
+            },
+            c.claim.source,
+            c.range_change,
+            c.elasticity.map_or("—".to_string(), |e| format!("{e:+.3}")),
+            c.verdict.text()
+        );
+    }
+    let _ = writeln!(md);
+}
+
 pub fn write_sensitivity(
     dir: &Path,
     spec: &SensitivitySpec,
@@ -349,6 +392,7 @@ pub fn write_sensitivity(
         SobolInterval::Bootstrap => "95 % bootstrap",
     };
     let num = |v: Option<f64>| v.map_or("—".to_string(), |e| format!("{e:+.3}"));
+    conclusions_md(&mut md, studies, results);
     for (s, r) in studies.iter().zip(results) {
         let _ = writeln!(md, "## Tire {} ({} model runs)\n", s.tire, r.runs);
         let _ = writeln!(md, "Tests: {}.\n", s.test_ids.join(", "));

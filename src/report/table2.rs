@@ -273,7 +273,7 @@ pub fn table2_md(fits: &[Table2Fit; 2]) -> String {
 }
 
 fn section(reading: &str) -> &'static str {
-    crate::model::variant::ThermalReading::parse(reading).map_or("§3", |r| r.section())
+    crate::model::variant::ThermalReading::parse(reading).map_or("§3a", |r| r.section())
 }
 
 /// Writes the report folder: table2.md, table2_comparison.csv/.parquet,

@@ -13,6 +13,7 @@
 //! one sets every test to the same value. The Sobol evaluations can be split into
 //! shards (`--shard i/n`) and merged (`--merge`), with the same result as one run.
 
+pub mod conclusions;
 pub mod morris;
 pub mod shard;
 pub mod sobol;

@@ -3,6 +3,7 @@
 use std::path::Path;
 
 /// Copies the folder `from` to `to`, recursively.
+#[allow(dead_code)] // (not every test crate that includes this module uses it)
 pub fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap().flatten() {
@@ -13,4 +14,43 @@ pub fn copy_dir(from: &Path, to: &Path) {
             std::fs::copy(&p, to.join(e.file_name())).unwrap();
         }
     }
+}
+
+/// The shipped rig-table3 design synthesized under the reading `thermal`
+/// (`"point-source"` or `"plane-source"`, docs/model.md §3) into `dir/campaign`, with
+/// each `(tire, f, d)` of `truth` replacing the design's f and d for that tire (the
+/// design's seed, so the same noise draws). Returns the campaign folder.
+#[allow(dead_code)] // (not every test crate that includes this module uses it)
+pub fn synth_rig(dir: &Path, thermal: &str, truth: &[(&str, &str, &str)]) -> std::path::PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut design = std::fs::read_to_string(root.join("datasets/designs/rig-table3.toml"))
+        .unwrap()
+        .replace(
+            "thermal = \"point-source\"",
+            &format!("thermal = \"{thermal}\""),
+        )
+        .replace(
+            "out = \"../campaigns/rig-table3\"",
+            &format!("out = {:?}", dir.join("campaign").display().to_string()),
+        )
+        .replace(
+            "compounds = \"../materials/compounds.toml\"",
+            &format!(
+                "compounds = {:?}",
+                root.join("datasets/materials/compounds.toml")
+                    .display()
+                    .to_string()
+            ),
+        );
+    assert!(design.contains(&format!("thermal = \"{thermal}\"")));
+    for (tire, f, d) in truth {
+        let head = format!("[truth.{tire}]\nf = 5e-3\nd = 7.5e-3\n");
+        assert!(design.contains(&head), "{head}");
+        design = design.replace(&head, &format!("[truth.{tire}]\nf = {f}\nd = {d}\n"));
+    }
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join("design.toml");
+    std::fs::write(&p, design).unwrap();
+    atiim::synth::campaign::synthesize(&p, false, &mut |_, _| {}).unwrap();
+    dir.join("campaign")
 }
