@@ -12,8 +12,10 @@
 pub mod calibrate;
 pub mod cli;
 pub mod compare;
+pub mod format;
 pub mod io;
 pub mod model;
+pub mod parameters;
 pub mod plan;
 pub mod posterior;
 pub mod report;

@@ -81,7 +81,7 @@
 //! ```
 //! use argmin::core::{Error, Executor, Jacobian, Operator, State};
 //! use atiim::calibrate::lm::{BoundedLm, LmSettings, LmState, LmStatus};
-//! use atiim::io::experiment::Loss;
+//! use atiim::parameters::Loss;
 //! use nalgebra::{DMatrix, DVector};
 //!
 //! // y = a · exp(−b t), data made with a = 2, b = 0.5 (no noise).
@@ -122,7 +122,7 @@
 //! ```
 
 use super::qp::{BoxQp, ClarabelQp};
-use crate::io::experiment::Loss;
+use crate::parameters::Loss;
 use argmin::core::{
     Error, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason,
     TerminationStatus, KV,

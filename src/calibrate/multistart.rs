@@ -9,7 +9,7 @@
 
 use super::lm::{BoundedLm, LmSettings, LmState, LmStatus};
 use super::problem::Residuals;
-use crate::io::experiment::Loss;
+use crate::parameters::Loss;
 use argmin::core::{CostFunction, Error, Executor, Jacobian, Operator, State};
 use nalgebra::{DMatrix, DVector};
 use rand::seq::SliceRandom;

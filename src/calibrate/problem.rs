@@ -12,13 +12,13 @@
 //! the brush model's signed F_x with the signed measured F_x (brush).
 
 use crate::io::campaign::Mode;
-use crate::io::experiment::Parameter;
 use crate::model::brush::signed_force;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Param, Stage};
 use crate::model::pipeline::{friction_stage, friction_stage_gradient, Outcome, ThermalStage};
 use crate::model::variant::Observation;
 use crate::model::ModelError;
+use crate::parameters::Parameter;
 use nalgebra::DMatrix;
 use std::borrow::Cow;
 
@@ -68,49 +68,8 @@ pub fn fd_jacobian<R: Residuals + ?Sized>(
 }
 
 pub use crate::model::inputs::Transform;
+pub use crate::parameters::ParameterSet;
 pub use crate::resolve::PreparedTest;
-
-/// The free inputs of a problem, in the solver's order: the problem owns them and
-/// the solver asks it for the start and the bounds in the fitted coordinates.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ParameterSet(pub Vec<Parameter>);
-
-impl ParameterSet {
-    pub fn len(&self) -> usize {
-        self.0.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-    pub fn iter(&self) -> std::slice::Iter<'_, Parameter> {
-        self.0.iter()
-    }
-    /// Lower and upper bounds in the fitted coordinates (may be infinite).
-    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (
-            self.0.iter().map(Parameter::lower).collect(),
-            self.0.iter().map(Parameter::upper).collect(),
-        )
-    }
-    /// The start in the fitted coordinates (each `init`, which the fit resolves).
-    pub fn start(&self) -> Vec<f64> {
-        self.0
-            .iter()
-            .map(|p| p.transform.to_internal(p.init.unwrap_or(f64::NAN)))
-            .collect()
-    }
-    /// Index of `param` among the free inputs.
-    pub fn position(&self, param: Param) -> Option<usize> {
-        self.0.iter().position(|p| p.param == param)
-    }
-}
-
-impl std::ops::Index<usize> for ParameterSet {
-    type Output = Parameter;
-    fn index(&self, k: usize) -> &Parameter {
-        &self.0[k]
-    }
-}
 
 /// One tire's fit problem.
 #[derive(Debug, Clone)]
@@ -450,7 +409,7 @@ impl JointProblem {
     /// Joins tire problems; an input marked shared takes one column (with the start,
     /// bounds and prior of the first tire that frees it).
     pub fn new(mut tires: Vec<TireProblem>) -> JointProblem {
-        use crate::io::experiment::Scope;
+        use crate::parameters::Scope;
         let mut free: Vec<Parameter> = Vec::new();
         for t in &tires {
             for f in t.free.iter().filter(|f| f.scope == Scope::Shared) {

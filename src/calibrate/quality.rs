@@ -37,7 +37,7 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
              (above {MAX_REDUCED_CHI2}, chance below {CHI2_TAIL}); the residuals exceed the \
              stated σ — check units, sign conventions and the campaign's warnings before \
              using these values",
-            super::super::report::fit::sig(u.reduced_chi2),
+            crate::format::sig(u.reduced_chi2),
             dof
         ));
     }

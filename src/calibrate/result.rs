@@ -1,11 +1,9 @@
 //! One result row per input of a tire's fit: what `fit.json`, `report.md`, the HTML
 //! report and the command line all render, built once from the fit.
 
-use super::fit::TireFit;
 use super::uncertainty::NotIdentifiable;
-use crate::io::experiment::{Prior, Scope};
 use crate::model::inputs::{Param, Transform};
-use std::collections::BTreeMap;
+use crate::parameters::Prior;
 
 /// Which bound an input ended on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -140,74 +138,4 @@ pub fn reason_text(n: &NotIdentifiable, names: &[&str]) -> String {
             )
         }
     }
-}
-
-/// The rows of a tire's fit: free inputs in the fit's order, then the fixed ones.
-pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<ParamRow> {
-    let names: Vec<&str> = tf.free.iter().map(|f| f.param.name()).collect();
-    let best = tf.best_run();
-    let mut rows = Vec::new();
-    for (k, fp) in tf.free.iter().enumerate() {
-        let u = tf.uncertainty.as_ref().map(|u| &u.params[k]);
-        let z = best.z.get(k).copied().unwrap_or(f64::NAN);
-        let at_bound = u.filter(|u| u.at_bound).map(|_| {
-            if (z - fp.lower()).abs() <= (fp.upper() - z).abs() {
-                BoundSide::Lower
-            } else {
-                BoundSide::Upper
-            }
-        });
-        rows.push(ParamRow {
-            param: fp.param,
-            vary: true,
-            value: u.map_or(fp.transform.to_param(z), |u| u.value),
-            stderr: u.and_then(|u| u.stderr),
-            ci95: u.and_then(|u| u.ci95),
-            profile_ci95: tf
-                .profiles
-                .iter()
-                .find(|p| p.param == fp.param)
-                .map(|p| p.ci95),
-            identifiability: match u {
-                None => Identifiability::Unknown,
-                Some(u) => match &u.not_identifiable {
-                    None => Identifiability::Identifiable,
-                    Some(n) if u.prior_determined => {
-                        Identifiability::PriorDetermined(reason_text(n, &names))
-                    }
-                    Some(n) => Identifiability::NotIdentifiable(reason_text(n, &names)),
-                },
-            },
-            at_bound,
-            start: fp.init,
-            min: Some(fp.min),
-            max: Some(fp.max),
-            transform: fp.transform,
-            truth: truth.and_then(|t| t.get(&fp.param).copied()),
-            prior: fp.prior,
-            shared: fp.scope == Scope::Shared,
-            source: None,
-        });
-    }
-    for &(p, v, source) in &tf.fixed {
-        rows.push(ParamRow {
-            param: p,
-            vary: false,
-            value: v,
-            stderr: None,
-            ci95: None,
-            profile_ci95: None,
-            identifiability: Identifiability::Fixed,
-            at_bound: None,
-            start: None,
-            min: None,
-            max: None,
-            transform: p.transform(),
-            truth: truth.and_then(|t| t.get(&p).copied()),
-            prior: None,
-            shared: false,
-            source: Some(source),
-        });
-    }
-    rows
 }

@@ -4,9 +4,9 @@
 
 use super::lm::{LmSettings, XScale};
 use super::CalibrationError;
-use crate::io::experiment::Parameter;
 use crate::io::experiment::{Experiment, XScaleKey};
 use crate::io::IoError;
+use crate::parameters::Parameter;
 
 /// The experiment's LM settings for a fit of `free` (x_scale tables name inputs).
 pub fn lm_settings(exp: &Experiment, free: &[Parameter]) -> Result<LmSettings, CalibrationError> {

@@ -23,8 +23,8 @@
 //! - The condition number is that of the column-normalised J over the inputs that
 //!   are neither at a bound nor flat.
 
-use crate::io::experiment::Parameter;
 use crate::model::inputs::Transform;
+use crate::parameters::Parameter;
 use nalgebra::{DMatrix, DVector};
 
 /// Relative singular-value threshold for a nearly flat combination.

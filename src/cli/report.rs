@@ -268,12 +268,7 @@ fn rel(from: &Path, to: &Path) -> String {
         .replace('\\', "/")
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::format::esc;
 
 /// Per-tire status and identified inputs of a fit report.
 fn fit_summary(dir: &Path) -> Vec<(String, String, Vec<String>)> {

@@ -15,7 +15,8 @@ use crate::calibrate::fit::{
 use crate::calibrate::problem::{JointProblem, TireProblem};
 use crate::calibrate::settings::lm_settings;
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{Experiment, Scope};
+use crate::io::experiment::Experiment;
+use crate::parameters::Scope;
 use criteria::{lowest, Criteria, RANKED};
 use cv::CrossValidation;
 use std::path::PathBuf;

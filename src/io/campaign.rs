@@ -136,27 +136,7 @@ impl LeadingEdge {
     }
 }
 
-/// How a test drives the tire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Mode {
-    FreeRolling,
-    Traction,
-    Braking,
-}
-
-impl Mode {
-    pub const ALL: [Mode; 3] = [Mode::FreeRolling, Mode::Traction, Mode::Braking];
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::FreeRolling => "free_rolling",
-            Mode::Traction => "traction",
-            Mode::Braking => "braking",
-        }
-    }
-    pub fn parse(s: &str) -> Option<Mode> {
-        Mode::ALL.into_iter().find(|m| m.name() == s)
-    }
-}
+pub use super::checks::plausibility::Mode;
 
 /// One steady test point, SI (temperatures in °C as in the file).
 #[derive(Debug, Clone, PartialEq)]

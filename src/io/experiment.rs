@@ -46,8 +46,9 @@
 
 use super::{checks, line_of, parse_toml, read_text, IoError};
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{Param, Transform};
+use crate::model::inputs::Param;
 use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
+pub use crate::parameters::{Loss, Parameter, Prior, Scope};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -312,47 +313,6 @@ struct PriorToml {
     log_sd: Option<f64>,
 }
 
-/// Whether a fitted input has one value per tire or one for all tires.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scope {
-    PerTire,
-    /// One value for every tire of the experiment: a joint fit over all their tests
-    Shared,
-}
-
-/// Prior information on a fitted input (PEST++'s prior-information equations): one
-/// extra weighted residual row, so the fit is the maximum a posteriori estimate
-/// under a Gaussian prior.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Prior {
-    /// Normal in SI: the row (θ − mean)/sd
-    Normal { mean: f64, sd: f64 },
-    /// Lognormal with median `mean`: the row (ln θ − ln mean)/log_sd
-    LogNormal { mean: f64, log_sd: f64 },
-}
-
-impl Prior {
-    /// The weighted residual row at θ.
-    pub fn residual(&self, theta: f64) -> f64 {
-        match *self {
-            Prior::Normal { mean, sd } => (theta - mean) / sd,
-            Prior::LogNormal { mean, log_sd } => (theta.ln() - mean.ln()) / log_sd,
-        }
-    }
-    /// ∂(row)/∂θ at θ.
-    pub fn derivative(&self, theta: f64) -> f64 {
-        match *self {
-            Prior::Normal { sd, .. } => 1.0 / sd,
-            Prior::LogNormal { log_sd, .. } => 1.0 / (theta * log_sd),
-        }
-    }
-    pub fn mean(&self) -> f64 {
-        match *self {
-            Prior::Normal { mean, .. } | Prior::LogNormal { mean, .. } => mean,
-        }
-    }
-}
-
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FitToml {
@@ -398,70 +358,6 @@ pub struct SolverKeys {
     pub gtol: Option<(f64, usize)>,
     pub step_bound: Option<(f64, usize)>,
     pub x_scale: Option<(XScaleKey, usize)>,
-}
-
-/// The robust loss applied to the weighted residuals.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Loss {
-    /// Plain least squares
-    Linear,
-    /// ρ(z) = 2(√(1 + z) − 1)
-    SoftL1,
-    /// ρ(z) = z for z ≤ 1, 2√z − 1 beyond
-    Huber,
-}
-
-impl Loss {
-    pub fn name(self) -> &'static str {
-        match self {
-            Loss::Linear => "linear",
-            Loss::SoftL1 => "soft_l1",
-            Loss::Huber => "huber",
-        }
-    }
-}
-
-/// One model input as the fit sees it, in the spirit of lmfit's `Parameter`: its
-/// start, bounds, whether it varies, and the coordinate it is fitted in.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Parameter {
-    pub param: Param,
-    /// Start, SI (None: resolved from the fixed file, compound or default)
-    pub init: Option<f64>,
-    /// Bounds, SI
-    pub min: f64,
-    pub max: f64,
-    pub vary: bool,
-    /// ln θ for scale-type inputs, θ for fractions ([`Param::transform`])
-    pub transform: Transform,
-    /// Prior information (`prior = { mean, sd }` or `{ mean, log_sd }`)
-    pub prior: Option<Prior>,
-    /// `shared = true` (or `[fit] per_tire = false`): one value for all tires
-    pub scope: Scope,
-}
-
-impl Parameter {
-    /// A free input within [min, max] (SI), in its natural coordinate, start unset.
-    pub fn free(param: Param, min: f64, max: f64) -> Parameter {
-        Parameter {
-            param,
-            init: None,
-            min,
-            max,
-            vary: true,
-            transform: param.transform(),
-            prior: None,
-            scope: Scope::PerTire,
-        }
-    }
-    /// Lower bound in the fitted coordinate (may be −∞).
-    pub fn lower(&self) -> f64 {
-        self.transform.to_internal(self.min)
-    }
-    /// Upper bound in the fitted coordinate (may be +∞).
-    pub fn upper(&self) -> f64 {
-        self.transform.to_internal(self.max)
-    }
 }
 
 /// Fit settings with their defaults.

@@ -31,13 +31,14 @@ use crate::calibrate::fit::{
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
 use crate::calibrate::CalibrationError;
 use crate::io::campaign::Campaign;
-use crate::io::experiment::{Experiment, Scope};
+use crate::io::experiment::Experiment;
 use crate::io::params::ParamSets;
 use crate::io::IoError;
 use crate::model::contact::ContactPatch;
 use crate::model::inputs::{Operation, Param, Transform};
 use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::ModelError;
+use crate::parameters::Scope;
 use crate::resolve::{PreparedTest, Source};
 use crate::synth::campaign::{ConditionToml, NoiseToml};
 use crate::synth::design::Design;

@@ -8,10 +8,10 @@ use crate::calibrate::fit::{ExperimentFit, SharedFit};
 use crate::calibrate::result::{Identifiability, ParamRow};
 use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::atomic::write_atomic;
-use crate::io::experiment::Prior;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
 use crate::model::inputs::Transform;
+use crate::parameters::Prior;
 use polars::prelude::{Column, DataFrame};
 use serde_json::{json, Map, Value};
 use std::collections::BTreeMap;
@@ -430,22 +430,7 @@ fn fmt(v: f64) -> String {
     sig(v)
 }
 
-/// Significant digits shown for every number of a report (never fixed decimals).
-pub const SIGNIFICANT: i32 = 5;
-
-/// `v` with [`SIGNIFICANT`] significant digits: positional for 1e-3 ≤ |v| < 1e5,
-/// scientific otherwise (0.0012993, 75.063, 1.2993e-6).
-pub fn sig(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let e = v.abs().log10().floor() as i32;
-    if (-3..5).contains(&e) {
-        format!("{v:.*}", (SIGNIFICANT - 1 - e).max(0) as usize)
-    } else {
-        format!("{v:.*e}", (SIGNIFICANT - 1) as usize)
-    }
-}
+pub use crate::format::{sig, SIGNIFICANT};
 
 /// A row's value, ± stderr, relative error and 95 % interval cells.
 fn value_cells(r: &ParamRow) -> String {

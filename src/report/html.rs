@@ -7,10 +7,10 @@
 //! |F_x|/F_z with ±σ error bars and the model over slip), residuals against slip,
 //! speed, ice temperature and load, and the profiles.
 
-use super::fit::sig;
 use crate::calibrate::fit::{ExperimentFit, ResidualRow, TireFit};
 use crate::calibrate::quality;
 use crate::calibrate::result::Identifiability;
+use crate::format::sig;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use plotters::prelude::*;
@@ -24,12 +24,7 @@ type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 /// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium.
 pub(crate) const RENDER_CHECK: &str = "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
 
-pub(crate) fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+pub(crate) use crate::format::esc;
 
 /// One condition (load N, speed m/s, ice °C) and its force rows, sorted by slip.
 pub(crate) type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);

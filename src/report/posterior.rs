@@ -7,9 +7,9 @@
 use super::fit::sig;
 use crate::calibrate::result::ParamRow;
 use crate::io::atomic::write_atomic;
-use crate::io::experiment::{Parameter, Prior};
 use crate::io::IoError;
 use crate::model::inputs::Transform;
+use crate::parameters::{Parameter, Prior};
 use crate::posterior::experiment::{ExperimentPosterior, GroupPosterior};
 use crate::posterior::settings::{ENSEMBLES, RHAT_TARGET};
 use plotters::prelude::*;
@@ -518,12 +518,7 @@ fn trace_svg(g: &GroupPosterior, cols: &[(usize, String)], title: &str) -> DrawR
     Ok(svg)
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+use crate::format::esc;
 
 fn interval(a: f64, b: f64) -> String {
     format!("[{}, {}]", sig(a), sig(b))

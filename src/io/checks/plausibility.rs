@@ -55,15 +55,36 @@ impl SlipConvention {
     }
 }
 
+/// How a test drives the tire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Mode {
+    FreeRolling,
+    Traction,
+    Braking,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 3] = [Mode::FreeRolling, Mode::Traction, Mode::Braking];
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::FreeRolling => "free_rolling",
+            Mode::Traction => "traction",
+            Mode::Braking => "braking",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Mode> {
+        Mode::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
 /// What is wrong with slip `s` (Eq. 30's sign, already converted from the file's
 /// `convention`) for a test driven as `mode`, if anything.
 pub fn slip_against_mode(
-    mode: crate::io::campaign::Mode,
+    mode: Mode,
     s: f64,
     file_value: f64,
     convention: SlipConvention,
 ) -> Option<String> {
-    use crate::io::campaign::Mode;
     let hint = match convention {
         SlipConvention::Eq30 => {
             "if the rig records brake slip (V − ωR)/V (braking positive), set \
@@ -135,7 +156,6 @@ pub fn kelvin_hint(value_c: f64) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::campaign::Mode;
 
     #[test]
     fn a_load_in_kn_and_a_map_in_psi_are_named() {

@@ -1,0 +1,46 @@
+//! How numbers and text are written for people: one leaf module, with no dependency
+//! on any other module of the crate, that every layer may use (the calibration's
+//! warnings, the reports, the command line), so that a value reads the same wherever
+//! it is printed.
+
+/// Significant digits shown for every number of a report (never fixed decimals).
+pub const SIGNIFICANT: i32 = 5;
+
+/// `v` with [`SIGNIFICANT`] significant digits: positional for 1e-3 ≤ |v| < 1e5,
+/// scientific otherwise; 0 and non-finite values as Rust prints them.
+pub fn sig(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        format!("{v:.*}", (SIGNIFICANT - 1 - e).max(0) as usize)
+    } else {
+        format!("{v:.*e}", (SIGNIFICANT - 1) as usize)
+    }
+}
+
+/// `s` with the four characters HTML gives meaning to escaped (`&`, `<`, `>`, `"`).
+pub fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn five_significant_digits_positional_or_scientific() {
+        // The rule above, at both ends of the positional range and beyond it.
+        assert_eq!(sig(0.28458159), "0.28458");
+        assert_eq!(sig(1.3e-3), "0.0013000");
+        assert_eq!(sig(12345.678), "12346");
+        assert_eq!(sig(6.5e-6), "6.5000e-6");
+        assert_eq!(sig(2.5e7), "2.5000e7");
+        assert_eq!(sig(0.0), "0");
+        assert_eq!(esc("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
+    }
+}
