@@ -196,6 +196,7 @@ pub fn fit_experiment(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<ExperimentFit, CalibrationError> {
     let file = exp.file.display().to_string();
+    exp.check_something_to_fit()?;
     let camps = load_campaigns(exp)?;
     let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
     let mut tires = campaign_tires(&camps);

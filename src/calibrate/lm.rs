@@ -65,7 +65,12 @@
 //!
 //! Where a test fires while some parameter's column has fallen below [`VANISHED`]
 //! of its largest (the model saturated: a plateau, not a minimum), the run is
-//! `stalled`, not `converged`.
+//! `stalled`, not `converged`; so it is where a test fires away from first-order
+//! optimality ([`OPTIMALITY_COSINE`]: neither a small cosine nor a vanishing
+//! Gauss–Newton step). A non-finite quantity never passes a test, and each setting
+//! has a domain in which its test can fail ([`LmSettings::validate`]: tolerances at
+//! most [`MAX_TOLERANCE`], fixed scales in [`X_SCALE_RANGE`], the step bound in
+//! [`STEP_BOUND_RANGE`]).
 //!
 //! # Outcomes
 //!
@@ -189,14 +194,37 @@ pub struct LmSettingsError {
     pub message: &'static str,
 }
 
+/// Largest tolerance a convergence test accepts: with ftol = 1 a test "converges"
+/// after one step wherever it is, so every tolerance stays at or below this.
+pub const MAX_TOLERANCE: f64 = 1e-4;
+/// The step bound's domain: the first trust radius from a thousandth to ten thousand
+/// times ‖Dx₀‖ (MINPACK suggests 0.1 to 100).
+pub const STEP_BOUND_RANGE: (f64, f64) = (1e-3, 1e4);
+/// A fixed scale's domain, in the fitted coordinates (ln θ for scale-type inputs):
+/// outside it the scaled step test passes trivially (1e20: D tiny) or overflows
+/// (1e-200: D infinite).
+pub const X_SCALE_RANGE: (f64, f64) = (1e-6, 1e6);
+/// The first-order optimality a `converged` needs besides the test that fired: the
+/// cosine of r with the range of the free columns of J at most this, *or* an undamped
+/// Gauss–Newton step shorter than [`OPTIMALITY_STEP`] (1 + ‖z‖) in the fitted
+/// coordinates. At an optimum the cosine is 0 (a test met with the default
+/// tolerances leaves it near √ftol = 1e-4); a problem that fits its data exactly
+/// keeps a cosine near 1 as r → 0, but its Gauss–Newton step vanishes. A test that
+/// passed far from the optimum (a scale making the scaled step test trivial, a
+/// tolerance near 1) has neither.
+pub const OPTIMALITY_COSINE: f64 = 1e-2;
+/// See [`OPTIMALITY_COSINE`].
+pub const OPTIMALITY_STEP: f64 = 1e-3;
+
 impl LmSettings {
-    /// Each tolerance finite and ≥ 0 (at least one > 0), max_iterations ≥ 1, the
-    /// step bound finite and > 0, fixed scales finite and > 0.
+    /// Each tolerance finite and in [0, [`MAX_TOLERANCE`]] (at least one > 0),
+    /// max_iterations ≥ 1, the step bound in [`STEP_BOUND_RANGE`], fixed scales in
+    /// [`X_SCALE_RANGE`]: domains in which each convergence test can fail.
     pub fn validate(&self) -> Result<(), LmSettingsError> {
         let err = |key, value: f64, message| {
             Err(LmSettingsError {
                 key,
-                value: format!("{value}"),
+                value: format!("{value:?}"),
                 message,
             })
         };
@@ -208,6 +236,13 @@ impl LmSettings {
             if !(v.is_finite() && v >= 0.0) {
                 return err(key, v, "must be a finite number ≥ 0");
             }
+            if v > MAX_TOLERANCE {
+                return err(
+                    key,
+                    v,
+                    "must be at most 1e-4: a larger tolerance lets the test pass far from the optimum",
+                );
+            }
         }
         if self.ftol == 0.0 && self.xtol == 0.0 && self.gtol == 0.0 {
             return err("ftol", 0.0, "ftol, xtol and gtol cannot all be 0");
@@ -218,9 +253,26 @@ impl LmSettings {
         if !(self.step_bound.is_finite() && self.step_bound > 0.0) {
             return err("step_bound", self.step_bound, "must be a finite number > 0");
         }
+        if !(STEP_BOUND_RANGE.0..=STEP_BOUND_RANGE.1).contains(&self.step_bound) {
+            return err(
+                "step_bound",
+                self.step_bound,
+                "must be in [1e-3, 1e4] (the first trust radius over ‖Dx₀‖)",
+            );
+        }
         if let XScale::Fixed(s) = &self.x_scale {
             if let Some(&v) = s.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
                 return err("x_scale", v, "each scale must be a finite number > 0");
+            }
+            if let Some(&v) = s
+                .iter()
+                .find(|v| !(X_SCALE_RANGE.0..=X_SCALE_RANGE.1).contains(*v))
+            {
+                return err(
+                    "x_scale",
+                    v,
+                    "each scale must be in [1e-6, 1e6] (a size in the fitted coordinates, ln θ for scale-type inputs): beyond, the step test passes trivially or overflows",
+                );
             }
         }
         Ok(())
@@ -669,6 +721,9 @@ where
                     self.settings.gtol
                 ),
                 &vanished,
+                cosine,
+                0.0,
+                0.0,
             );
             return Ok((state.param(z).residuals(r).cost(c), None));
         }
@@ -761,8 +816,10 @@ where
             gn[k] = (z[k] + gn_u[a] / d[k]).clamp(self.lower[k], self.upper[k]);
         }
         let gn_len = (&gn - &z).component_mul(&d).norm();
+        // the same step in the fitted coordinates themselves (for the optimality check)
+        let (gn_plain, z_plain) = ((&gn - &z).norm(), z.norm());
         let ftol = self.settings.ftol * c;
-        if actual.abs() <= ftol && gn_reduction <= ftol && rho <= 2.0 {
+        if ftol.is_finite() && actual.abs() <= ftol && gn_reduction <= ftol && rho <= 2.0 {
             self.status = self.converged_or_plateau(
                 format!(
                     "cost change {:.3e} (Gauss–Newton model: {:.3e}) relative ≤ ftol {:e}",
@@ -771,14 +828,24 @@ where
                     self.settings.ftol
                 ),
                 &vanished,
+                cosine,
+                gn_plain,
+                z_plain,
             );
-        } else if gn_len <= self.settings.xtol * (zd + self.settings.xtol) {
+        } else if gn_len.is_finite()
+            && zd.is_finite()
+            && gn_len <= self.settings.xtol * (zd + self.settings.xtol)
+        {
+            // (a non-finite step or scale never passes: inf ≤ inf would)
             self.status = self.converged_or_plateau(
                 format!(
                     "Gauss–Newton step {gn_len:.3e} ≤ xtol {:e} × (‖Dx‖ + xtol), scaled",
                     self.settings.xtol
                 ),
                 &vanished,
+                cosine,
+                gn_plain,
+                z_plain,
             );
         }
         match trial_r {
@@ -821,13 +888,56 @@ pub const VANISHED: f64 = 1e-12;
 impl<Q: BoxQp> BoundedLm<Q> {
     /// `converged` with its reason, or `stalled` on a plateau where some parameters
     /// no longer move the residuals.
-    fn converged_or_plateau(&self, reason: String, vanished: &[usize]) -> LmStatus {
-        if vanished.is_empty() {
+    fn converged_or_plateau(
+        &self,
+        reason: String,
+        vanished: &[usize],
+        cosine: f64,
+        gn_step: f64,
+        z_norm: f64,
+    ) -> LmStatus {
+        let small_cosine = cosine.is_finite() && cosine <= OPTIMALITY_COSINE;
+        let small_step = gn_step.is_finite() && gn_step <= OPTIMALITY_STEP * (1.0 + z_norm);
+        if !(small_cosine || small_step) {
+            LmStatus::Stalled(format!(
+                "{reason}, but not at an optimum: the cosine of r with the range of J is {cosine:.3e} (> {OPTIMALITY_COSINE:e}) and the Gauss–Newton step {gn_step:.3e} (> {OPTIMALITY_STEP:e} × (1 + ‖z‖)); the tolerances or x_scale let the test pass early"
+            ))
+        } else if vanished.is_empty() {
             LmStatus::Converged(reason)
         } else {
             LmStatus::Stalled(format!(
                 "on a plateau, not at a minimum: the residuals no longer depend on parameter(s) {vanished:?} (their Jacobian columns fell below {VANISHED:e} of their largest); {reason}"
             ))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_test_that_fired_is_converged_only_at_first_order_optimality() {
+        // The rule of OPTIMALITY_COSINE: a small cosine (an optimum with residuals)
+        // or a vanishing Gauss–Newton step (a problem fitting its data exactly, whose
+        // cosine stays near 1) is converged; neither (a test passed far from the
+        // optimum), or non-finite values, is stalled with the reason.
+        let lm = BoundedLm::new(
+            DVector::from_element(1, -1.0),
+            DVector::from_element(1, 1.0),
+            Loss::Linear,
+            LmSettings::default(),
+        )
+        .unwrap();
+        let status =
+            |cos: f64, step: f64| lm.converged_or_plateau("test".into(), &[], cos, step, 1.0);
+        assert!(status(1e-5, 10.0).is_success());
+        assert!(status(0.9, 1e-9).is_success());
+        let far = status(0.5, 0.3);
+        assert!(
+            matches!(&far, LmStatus::Stalled(r) if r.contains("not at an optimum")),
+            "{far:?}"
+        );
+        assert!(!status(f64::NAN, f64::INFINITY).is_success());
     }
 }

@@ -76,7 +76,13 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                     p.0.extend(q.0);
                     camps.extend(camp);
                 }
-                // The solver keys of [fit], checked as the fit will check them.
+                // Something to fit, and the solver keys of [fit], checked as the fit will
+                // check them.
+                if exp.wants_fit {
+                    if let Err(e) = exp.check_something_to_fit() {
+                        p.0.push(e.into());
+                    }
+                }
                 let free: Vec<_> = exp.parameters.iter().filter(|s| s.vary).copied().collect();
                 if let Err(crate::calibrate::CalibrationError::Io(e)) =
                     crate::calibrate::settings::lm_settings(&exp, &free)

@@ -582,6 +582,27 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
                         "a prior needs vary = true (it informs a fitted input)".into()
                     ));
                 }
+                // A mean the fit cannot reach pins the input at a bound, and the prior
+                // row's χ² then inflates every stderr through the χ²_red scaling.
+                if !(spec.min..=spec.max).contains(&pr.mean) {
+                    return Err(bad(format!(
+                        "mean = {} lies outside the bounds [{}, {}]: the fit could not reach it",
+                        pr.mean, spec.min, spec.max
+                    )));
+                }
+                // A spread so small that its row overflows names the prior, not the fit.
+                let scale = match prior {
+                    Prior::Normal { mean, sd } => (spec.max - spec.min).max(mean.abs()) / sd,
+                    Prior::LogNormal { mean, log_sd } => {
+                        (spec.max / spec.min).ln().max(mean.ln().abs()) / log_sd
+                    }
+                };
+                if !(scale.is_finite() && scale < 1e150) {
+                    return Err(bad(format!(
+                        "the spread {w:e} is too small for the bounds [{}, {}]: its residual row would overflow",
+                        spec.min, spec.max
+                    )));
+                }
                 Some(prior)
             }
         };
@@ -1012,6 +1033,24 @@ pub fn tidy(p: &Path) -> PathBuf {
 }
 
 impl Experiment {
+    /// A fit (and a posterior, a plan, a comparison built on one) needs a free input:
+    /// with every input `vary = false` there is nothing to fit or sample, and a
+    /// "converged" over an empty table would be no result at all.
+    pub fn check_something_to_fit(&self) -> Result<(), IoError> {
+        if self.parameters.iter().any(|p| p.vary) {
+            return Ok(());
+        }
+        let names: Vec<&str> = self.parameters.iter().map(|p| p.param.name()).collect();
+        Err(IoError::in_file(
+            &self.file,
+            format!(
+                "nothing to fit: every input is `vary = false` ({}); free one under \
+                 [parameters], or evaluate the held inputs with `atiim simulate --params`",
+                names.join(", ")
+            ),
+        ))
+    }
+
     /// The inputs held per tire by the `fixed` file (empty without one). A file that
     /// marks inputs as not identified is refused, naming the tire, the inputs and the
     /// line, unless `fixed_allow_unidentified = true`.

@@ -52,6 +52,13 @@ fn statistics_json(u: Option<&Uncertainty>) -> Value {
         "bic": u.map(|u| u.bic),
         "condition_number": u.map(|u| u.condition_number),
         "covariance_scaled_by_reduced_chi2": u.map(|u| u.scale_covar),
+        // s² on (JᵀJ)⁺ and the rows its reduced χ² counts (docs/formats.md fit.json)
+        "covariance_scale": u.map(|u| u.covariance_scale()),
+        "covariance_scale_rows": u.map(|u| match (u.scale_covar, &u.with_prior) {
+            (false, _) => "unscaled",
+            (true, Some(_)) => "data and prior rows",
+            (true, None) => "data rows",
+        }),
     })
 }
 
