@@ -1011,15 +1011,17 @@ pub(crate) fn model_variant(
     Ok((number, variant))
 }
 
-/// `dir/../x` as `x`, lexically (so messages print `reports/outdoor`, not
-/// `experiments/../reports/outdoor`); a `..` that follows another `..`, a root or
-/// nothing is kept.
+/// `dir/../x` as `x` and `./x` as `x`, lexically (so messages print
+/// `reports/outdoor`, not `./experiments/../reports/outdoor`); a `..` that follows
+/// another `..`, a root or nothing is kept, and an empty result is `.`.
 pub fn tidy(p: &Path) -> PathBuf {
     use std::path::Component;
     let mut out: Vec<Component> = Vec::new();
     for c in p.components() {
         match c {
-            Component::CurDir if !out.is_empty() => {}
+            // `./x` is `x`: the same report reads the same whether it was made by
+            // `atiim report` (root ".") or by `atiim fit experiments/x.toml`
+            Component::CurDir => {}
             Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
                 out.pop();
             }
