@@ -515,7 +515,9 @@ fn an_ode_that_cannot_finish_fails_one_tire_and_the_others_go_on() {
     // C is held at f = 50 (χ0 ≥ 1: the floor everywhere, no step needed) and fits.
     let dir = scratch("odefail");
     let camp = root().join("datasets/campaigns/outdoor");
-    std::fs::write(dir.join("hold.toml"), "[tire.C]\nf = 50.0\n").unwrap();
+    // (an empty [tire.B]: nothing held for B, said in the file; a fixed file without
+    // the table would be refused, tests/late_checks.rs)
+    std::fs::write(dir.join("hold.toml"), "[tire.B]\n[tire.C]\nf = 50.0\n").unwrap();
     let p = dir.join("exp.toml");
     std::fs::write(
         &p,

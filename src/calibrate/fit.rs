@@ -216,7 +216,7 @@ pub fn fit_experiment(
         }
         tires = want.clone();
     }
-    let fixed_sets = exp.fixed_sets()?;
+    let fixed_sets = exp.fixed_sets_for(&tires)?;
     let mut problems = Vec::new();
     for tire in &tires {
         problems.push(build_problem(

@@ -1053,6 +1053,28 @@ impl Experiment {
         ))
     }
 
+    /// [`Experiment::fixed_sets`] for the tires a command runs on: a `fixed` file with
+    /// no `[tire.T]` for one of them would leave that tire silently unfixed, so it is
+    /// refused, naming the file, the tire and the tires it holds.
+    pub fn fixed_sets_for(&self, tires: &[String]) -> Result<super::params::ParamSets, IoError> {
+        let sets = self.fixed_sets()?;
+        if let Some(f) = &self.fixed {
+            if let Some(missing) = tires.iter().find(|t| !sets.contains_key(*t)) {
+                let held: Vec<&str> = sets.keys().map(String::as_str).collect();
+                return Err(IoError::in_file(
+                    f,
+                    format!(
+                        "no [tire.{missing}] here, but experiment {} fits tire {missing} with this \
+                         file as `fixed` (it holds: {}); add the tire, or leave it out of `tires`",
+                        self.file.display(),
+                        if held.is_empty() { "none".to_string() } else { held.join(", ") }
+                    ),
+                ));
+            }
+        }
+        Ok(sets)
+    }
+
     /// The inputs held per tire by the `fixed` file (empty without one). A file that
     /// marks inputs as not identified is refused, naming the tire, the inputs and the
     /// line, unless `fixed_allow_unidentified = true`.

@@ -101,6 +101,22 @@ pub fn read_marked(path: &Path) -> Result<(ParamSets, Unidentified), IoError> {
             }
             set.insert(param, v);
         }
+        // An input both listed as not identified and given a value would be held at
+        // that value by `fixed` as if it were fitted: the file contradicts itself.
+        if let Some((line, ps)) = marks.get(&tire) {
+            if let Some(p) = ps.iter().find(|p| set.contains_key(*p)) {
+                return Err(IoError::at_line(
+                    path,
+                    *line,
+                    format!(
+                        "tire.{tire}.{NOT_IDENTIFIED} lists `{}`, which the table also gives a \
+                         value: comment the value out (the fit did not identify it) or take it off \
+                         the list",
+                        p.name()
+                    ),
+                ));
+            }
+        }
         out.insert(tire, set);
     }
     Ok((out, marks))

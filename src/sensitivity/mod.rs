@@ -181,7 +181,7 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
     if let Some(t) = spec.tires.clone().or(exp.tires.clone()) {
         tires = t;
     }
-    let fixed = exp.fixed_sets()?;
+    let fixed = exp.fixed_sets_for(&tires)?;
     let mut out = Vec::new();
     for tire in tires {
         let mut tests = prepare(exp, &camps, &tire, fixed.get(&tire))?.tests;
