@@ -118,3 +118,28 @@ fn an_input_both_not_identified_and_given_is_refused_at_its_line() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn plan_n_from_the_command_line_passes_the_files_check() {
+    // `atiim plan --n` accepted what `[plan] n` refuses; now one check (1 to 10 000),
+    // before any fit, with the flag named.
+    let e = root().join("experiments/rig-table3.toml");
+    for n in ["0", "20000"] {
+        let out = scratch(&format!("plan-{n}"));
+        let (code, err) = atiim(&[
+            "plan",
+            e.to_str().unwrap(),
+            "--n",
+            n,
+            "--out",
+            out.join("p").to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains(&format!("--n {n}: between 1 and 10000 tests")),
+            "{err}"
+        );
+        assert!(!out.join("p").exists());
+        assert!(!err.contains("fit, tire"), "refused before the fit: {err}");
+    }
+}

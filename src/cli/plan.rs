@@ -66,10 +66,13 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
             ))
         })?),
     };
-    let n = a.n.or(spec.as_ref().map(|s| s.n)).unwrap_or(10);
-    if n == 0 {
-        return Err(CliError::Input("--n 0: choose at least one test".into()));
-    }
+    let n = match a.n {
+        Some(n) => crate::io::experiment::plan_n(n as i64)
+            .map_err(|why| CliError::Input(format!("--n {n}: {why}")))?,
+        None => spec
+            .as_ref()
+            .map_or(crate::io::experiment::PLAN_N_DEFAULT, |s| s.n),
+    };
     let settings = PlanSettings {
         n,
         target,

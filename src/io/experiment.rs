@@ -885,14 +885,10 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         None => None,
         Some(t) => {
             let n = match &t.n {
-                None => 10,
-                Some(v) if *v.get_ref() >= 1 && *v.get_ref() <= 10_000 => *v.get_ref() as usize,
-                Some(v) => {
-                    return Err(at(
-                        v.span().start,
-                        format!("plan.n = {}: between 1 and 10000 tests", v.get_ref()),
-                    ))
-                }
+                None => PLAN_N_DEFAULT,
+                Some(v) => plan_n(*v.get_ref()).map_err(|why| {
+                    at(v.span().start, format!("plan.n = {}: {why}", v.get_ref()))
+                })?,
             };
             let target = match &t.target {
                 None => None,
@@ -1009,6 +1005,19 @@ pub(crate) fn model_variant(
             .unwrap_or_default(),
     };
     Ok((number, variant))
+}
+
+/// Tests a plan chooses when neither `[plan] n` nor `--n` says (written once).
+pub const PLAN_N_DEFAULT: usize = 10;
+
+/// A plan's test count checked, for `[plan] n` and `atiim plan --n` alike: 1 to
+/// 10 000 (the greedy design's cost grows with it).
+pub fn plan_n(n: i64) -> Result<usize, String> {
+    if (1..=10_000).contains(&n) {
+        Ok(n as usize)
+    } else {
+        Err("between 1 and 10000 tests".into())
+    }
 }
 
 /// `dir/../x` as `x` and `./x` as `x`, lexically (so messages print

@@ -80,7 +80,7 @@ pub struct PlanSettings {
 impl Default for PlanSettings {
     fn default() -> Self {
         PlanSettings {
-            n: 10,
+            n: crate::io::experiment::PLAN_N_DEFAULT,
             target: None,
             truth_from: None,
             seed: 1,
