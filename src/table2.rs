@@ -612,7 +612,8 @@ pub fn fit(
         })
     };
     let mut profile: Vec<(f64, Option<f64>)> = Vec::new();
-    let mut best: Option<(f64, RunResult)> = None;
+    // the best grid slip, its run and its problem (kept, not rebuilt)
+    let mut best: Option<(f64, RunResult, Problem<'_>)> = None;
     for slip in slip_grid(s) {
         let problem = build(slip)?;
         let (runs, at) = multistart(
@@ -631,17 +632,16 @@ pub fn fit(
         let chi2 = run.as_ref().map(|r| 2.0 * r.cost).filter(|c| c.is_finite());
         profile.push((slip, chi2));
         if let (Some(c), Some(r)) = (chi2, run) {
-            if best.as_ref().is_none_or(|(_, b)| c < 2.0 * b.cost) {
-                best = Some((slip, r));
+            if best.as_ref().is_none_or(|(_, b, _)| c < 2.0 * b.cost) {
+                best = Some((slip, r, problem));
             }
         }
     }
-    let (slip, run) = best.ok_or_else(|| {
+    let (slip, run, problem) = best.ok_or_else(|| {
         Table2Error::Input(
             "the model failed at every grid slip (no finite χ²): see the settings".into(),
         )
     })?;
-    let problem = build(slip)?;
     let n = problem.n_residuals();
     let mut r = vec![0.0; n];
     problem
