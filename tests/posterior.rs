@@ -104,6 +104,13 @@ fn group(
     GroupPosterior {
         name: name.into(),
         tires: vec![name.into()],
+        entries: free
+            .iter()
+            .map(|f| atiim::calibrate::problem::JointEntry {
+                tire: Some(name.into()),
+                param: f.param,
+            })
+            .collect(),
         names: free.iter().map(|f| f.param.name().to_string()).collect(),
         free,
         sampled,

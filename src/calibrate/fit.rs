@@ -4,7 +4,7 @@
 
 use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
-use super::problem::{JointProblem, ParameterSet, Residuals, TireProblem};
+use super::problem::{JointEntry, JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
 use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
@@ -579,8 +579,9 @@ pub struct SharedFit {
     pub status: LmStatus,
     /// The joint vector's inputs: the shared ones first, then each tire's own
     pub free: ParameterSet,
-    /// Names of the joint vector's entries: `f` for a shared input, `B.d` for tire
-    /// B's own
+    /// The joint vector's entries: a shared input, or one tire's own
+    pub entries: Vec<JointEntry>,
+    /// Their names: `f` for a shared input, `B.d` for tire B's own
     pub names: Vec<String>,
     pub runs: Vec<RunResult>,
     pub best: usize,
@@ -603,25 +604,10 @@ fn fit_joint(
     let fixed: Vec<Vec<(Param, f64, Source)>> = builts.iter().map(|b| b.fixed.clone()).collect();
     let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
     let settings = super::settings::lm_settings(exp, &joint.free.0)?;
-    let n_shared = joint
-        .free
-        .iter()
-        .filter(|f| f.scope == Scope::Shared)
-        .count();
-    let names: Vec<String> = (0..joint.free.len())
-        .map(|g| {
-            let name = joint.free[g].param.name();
-            if g < n_shared {
-                return name.to_string();
-            }
-            let k = joint
-                .columns
-                .iter()
-                .position(|c| c.contains(&g))
-                .unwrap_or(0);
-            format!("{}.{name}", tires[k])
-        })
-        .collect();
+    let entries = joint.entries(tires);
+    // JointProblem::new puts the shared inputs first
+    let n_shared = entries.iter().take_while(|e| e.tire.is_none()).count();
+    let names: Vec<String> = entries.iter().map(ToString::to_string).collect();
     progress(
         &tires.join("+"),
         &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
@@ -726,6 +712,7 @@ fn fit_joint(
     let shared = SharedFit {
         status,
         free: joint.free.clone(),
+        entries,
         names,
         runs,
         best,

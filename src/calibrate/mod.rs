@@ -31,6 +31,7 @@ pub mod multistart;
 pub mod problem;
 pub mod qp;
 pub mod quality;
+pub mod record;
 pub mod result;
 pub mod settings;
 pub mod uncertainty;

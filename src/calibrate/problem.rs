@@ -383,6 +383,30 @@ impl Coordinate {
     }
 }
 
+/// One entry of a joint vector: a shared input (`tire` None, written `f`) or one
+/// tire's own input (written `B.d`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct JointEntry {
+    pub tire: Option<String>,
+    pub param: crate::model::inputs::Param,
+}
+
+impl JointEntry {
+    /// Whether this entry concerns `tire` (its own input, or a shared one).
+    pub fn concerns(&self, tire: &str) -> bool {
+        self.tire.as_deref().is_none_or(|t| t == tire)
+    }
+}
+
+impl std::fmt::Display for JointEntry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.tire {
+            Some(t) => write!(f, "{t}.{}", self.param.name()),
+            None => f.write_str(self.param.name()),
+        }
+    }
+}
+
 /// Several tires fitted together: shared inputs take one value for all of them.
 ///
 /// The joint vector is the shared inputs first (in the experiment's order), then each
@@ -451,6 +475,32 @@ impl JointProblem {
             n_data,
             n_residuals,
         }
+    }
+
+    /// The joint vector's entries in column order, `tires[k]` naming problem k: a
+    /// shared input once (no tire), then each tire's own inputs.
+    pub fn entries(&self, tires: &[String]) -> Vec<JointEntry> {
+        (0..self.free.len())
+            .map(|g| {
+                let param = self.free[g].param;
+                let owner = self
+                    .columns
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.contains(&g))
+                    .map(|(k, _)| k)
+                    .collect::<Vec<_>>();
+                JointEntry {
+                    tire: match owner.as_slice() {
+                        [k] if self.free[g].scope != crate::parameters::Scope::Shared => {
+                            tires.get(*k).cloned()
+                        }
+                        _ => None,
+                    },
+                    param,
+                }
+            })
+            .collect()
     }
 
     /// Tire `k`'s own vector from the joint one.

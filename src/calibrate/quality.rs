@@ -24,6 +24,12 @@ pub fn chi2_z(chi2: f64, dof: f64) -> f64 {
     ((chi2 / dof).cbrt() - (1.0 - v)) / v.sqrt()
 }
 
+/// Whether χ² on `n_data` rows with `n_free` inputs fails the test above.
+pub fn fails_chi2(chi2: f64, n_data: usize, n_free: usize) -> bool {
+    let dof = n_data.saturating_sub(n_free).max(1) as f64;
+    chi2 / dof > MAX_REDUCED_CHI2 && chi2_z(chi2, dof) > Z_TAIL
+}
+
 /// The fit-quality warnings of one tire (empty when the fit describes its data).
 pub fn warnings(tf: &TireFit) -> Vec<String> {
     let mut out = Vec::new();
@@ -31,7 +37,7 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
         return out;
     };
     let dof = u.n_data.saturating_sub(u.n_free).max(1) as f64;
-    if u.reduced_chi2 > MAX_REDUCED_CHI2 && chi2_z(u.chi2, dof) > Z_TAIL {
+    if fails_chi2(u.chi2, u.n_data, u.n_free) {
         out.push(format!(
             "the fit does not describe the data: reduced χ² = {} on {} degrees of freedom \
              (above {MAX_REDUCED_CHI2}, chance below {CHI2_TAIL}); the residuals exceed the \

@@ -4,6 +4,7 @@
 //! per tire. Exit 0 when written, 1 on bad input (the message names the file).
 
 use super::CliError;
+use crate::compare::record::{CompareRecord, Firsts};
 use crate::compare::{compare, n_refits, CompareError, Progress};
 use crate::io::experiment::{self, Experiment};
 use crate::report::compare::write_compare_report;
@@ -254,24 +255,31 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
 /// The index's summary of a comparison: per tire (and joint), what AICc and the
 /// cross-validation rank first.
 pub(crate) fn index_summary(dir: &Path) -> Vec<String> {
-    let Some(v) = std::fs::read_to_string(dir.join("compare.json"))
+    let Some(record) = std::fs::read_to_string(dir.join("compare.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|t| CompareRecord::from_json(&t).ok())
     else {
         return Vec::new();
     };
-    let line = |who: &str, r: &serde_json::Value| {
-        let name = |k: &str| r[k].as_str().unwrap_or("—").to_string();
+    let line = |who: &str, r: &Firsts| {
+        let name = |k: &str| r.get(k).cloned().flatten().unwrap_or_else(|| "—".into());
         format!("{who}: AICc → {}, CV → {}", name("aicc"), name("cv_rms"))
     };
-    let mut out: Vec<String> = v["ranked_first"]["tires"]
-        .as_object()
-        .into_iter()
-        .flatten()
-        .map(|(t, r)| line(&format!("tire {t}"), r))
+    let mut out: Vec<String> = record
+        .warnings
+        .iter()
+        .filter(|w| w.contains("χ²"))
+        .map(|w| format!("⚠ {w}"))
         .collect();
-    if v["ranked_first"]["joint"].is_object() {
-        out.push(line("joint", &v["ranked_first"]["joint"]));
+    out.extend(
+        record
+            .ranked_first
+            .tires
+            .iter()
+            .map(|(t, r)| line(&format!("tire {t}"), r)),
+    );
+    if let Some(j) = &record.ranked_first.joint {
+        out.push(line("joint", j));
     }
     out
 }

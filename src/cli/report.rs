@@ -16,13 +16,17 @@
 use super::fit::FitArgs;
 use super::sensitivity::SensitivityArgs;
 use super::CliError;
+use crate::calibrate::record::FitRecord;
+use crate::format::esc;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::{self, Experiment};
+use crate::posterior::record::{PosteriorParamRecord, PosteriorRecord};
 use crate::report::provenance::{
     campaigns_of, invalidate, provenance, record, recorded, snapshot, stale_because,
 };
 use clap::Args;
 use serde_json::Value;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -268,78 +272,76 @@ fn rel(from: &Path, to: &Path) -> String {
         .replace('\\', "/")
 }
 
-use crate::format::esc;
-
-/// Per-tire status and identified inputs of a fit report.
-fn fit_summary(dir: &Path) -> Vec<(String, String, Vec<String>)> {
-    let Some(v) = std::fs::read_to_string(dir.join("fit.json"))
+/// Per tire: its status, its quality warnings (in the fit's own words: a fit that
+/// does not describe its data says so wherever its numbers go) and its inputs.
+fn fit_summary(dir: &Path) -> Vec<String> {
+    let Some(record) = std::fs::read_to_string(dir.join("fit.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|t| FitRecord::from_json(&t).ok())
     else {
         return Vec::new();
     };
-    let mut out = Vec::new();
-    if let Some(tires) = v["tires"].as_object() {
-        for (tire, t) in tires {
-            let mut ps = Vec::new();
-            if let Some(params) = t["params"].as_object() {
-                for (name, p) in params {
-                    if p["vary"] != Value::Bool(true) {
-                        continue;
-                    }
-                    let val = p["value"].as_f64().unwrap_or(f64::NAN);
-                    let s = match (p["identifiable"].as_bool(), p["stderr"].as_f64()) {
-                        (Some(true), Some(se)) => format!("{name} = {val:.4e} ± {se:.2e}"),
-                        _ => format!("{name}: not identifiable"),
-                    };
-                    ps.push(s);
-                }
+    record
+        .tires
+        .iter()
+        .map(|(tire, t)| {
+            let params: Vec<String> = t
+                .params
+                .iter()
+                .filter(|(_, p)| p.vary)
+                .map(|(name, p)| match (p.identifiable, p.stderr) {
+                    (Some(true), Some(se)) => format!("{name} = {:.4e} ± {se:.2e}", p.value),
+                    _ => format!("{name}: not identifiable"),
+                })
+                .collect();
+            if t.quality_warnings.is_empty() {
+                format!("{tire} ({}): {}", t.status, params.join(", "))
+            } else {
+                let w: Vec<String> = t
+                    .quality_warnings
+                    .iter()
+                    .map(|w| format!("⚠ {w}"))
+                    .collect();
+                format!(
+                    "{tire} ({}) {} — {}",
+                    t.status,
+                    w.join(" "),
+                    params.join(", ")
+                )
             }
-            out.push((
-                tire.clone(),
-                t["status"].as_str().unwrap_or("?").to_string(),
-                ps,
-            ));
-        }
-    }
-    out
+        })
+        .collect()
 }
 
 /// Per sampled set its status and each input's median and 95 % credible interval.
 fn posterior_summary(dir: &Path) -> Vec<String> {
-    let Some(v) = std::fs::read_to_string(dir.join("posterior.json"))
+    let Some(record) = std::fs::read_to_string(dir.join("posterior.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|t| PosteriorRecord::from_json(&t).ok())
     else {
         return Vec::new();
     };
-    let line = |name: &str, t: &Value, status: &Value| {
-        let ps: Vec<String> = t["params"]
-            .as_object()
-            .into_iter()
-            .flatten()
-            .map(|(n, p)| {
-                let f = |k: &str| p[k].as_f64().map_or("?".into(), crate::report::fit::sig);
-                format!("{n} = {} [{}, {}]", f("median"), f("q025"), f("q975"))
-            })
+    let line = |name: &str, params: &BTreeMap<String, PosteriorParamRecord>, status: &str| {
+        let f = |x: Option<f64>| x.map_or("?".into(), crate::format::sig);
+        let ps: Vec<String> = params
+            .iter()
+            .map(|(n, p)| format!("{n} = {} [{}, {}]", f(p.median), f(p.q025), f(p.q975)))
             .collect();
-        format!(
-            "{name} ({}): {}",
-            status.as_str().unwrap_or("?"),
-            ps.join(", ")
-        )
+        format!("{name} ({status}): {}", ps.join(", "))
     };
+    let shared_status = record.shared.as_ref().map(|s| s.run.status.as_str());
     let mut out = Vec::new();
-    if v["shared"].is_object() {
-        out.push(line("shared", &v["shared"], &v["shared"]["status"]));
+    if let Some(sh) = &record.shared {
+        out.push(line("shared", &sh.params, &sh.run.status));
     }
-    for (tire, t) in v["tires"].as_object().into_iter().flatten() {
-        let status = if t["status"].is_null() {
-            &v["shared"]["status"]
-        } else {
-            &t["status"]
-        };
-        out.push(line(tire, t, status));
+    for (tire, t) in &record.tires {
+        let status = t
+            .run
+            .as_ref()
+            .map(|r| r.status.as_str())
+            .or(shared_status)
+            .unwrap_or("?");
+        out.push(line(tire, &t.params, status));
     }
     out
 }
@@ -402,9 +404,6 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         };
         let ident: Vec<String> = if e.kind == "fit" && !failed {
             fit_summary(&e.dir)
-                .into_iter()
-                .map(|(t, s, ps)| format!("{t} ({s}): {}", ps.join(", ")))
-                .collect()
         } else if e.kind == "compare" && !failed {
             super::compare::index_summary(&e.dir)
         } else if e.kind == "posterior" && !failed {

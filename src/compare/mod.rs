@@ -7,6 +7,7 @@
 
 pub mod criteria;
 pub mod cv;
+pub mod record;
 pub mod spec;
 
 use crate::calibrate::fit::{
@@ -32,6 +33,9 @@ pub enum CompareError {
     #[error("{0}")]
     Refused(String),
 }
+
+/// How each criterion is computed, as compare.json and compare.md state it.
+pub const FORMULAS: &str = "Gaussian likelihood with the measurement σ known, constants dropped: -2 ln L = χ² = Σ ((predicted − measured)/σ)² over the n data rows (forces and thermocouples; prior rows excluded); k free inputs; AIC = χ² + 2k; AICc = AIC + 2k(k+1)/(n−k−1) (n > k+1); BIC = χ² + k ln n; reduced χ² = χ²/(n−k); cv_rms = sqrt(Σ e²/N) over every row of every held-out speed × load × ice-temperature group, e the weighted prediction error of the refit without that group. Lower is better for every criterion; values within 1e-9 (relative) of the lowest tie, and a tie goes to fewer free inputs.";
 
 /// One experiment's score on one tire (or on the joint fit).
 #[derive(Debug, Clone, PartialEq)]
@@ -301,6 +305,31 @@ pub fn compare(exps: &[Experiment], progress: &Progress) -> Result<Comparison, C
     }
     warnings.sort();
     warnings.dedup();
+    // A ranking of models none of which describes the data says so first.
+    let mut misfits = Vec::new();
+    for (k, tire) in tires.iter().enumerate() {
+        let chi2: Vec<(f64, bool)> = out
+            .iter()
+            .filter_map(|e| e.scores[k].criteria.as_ref())
+            .map(|c| {
+                (
+                    c.chi2 / c.n_data.saturating_sub(c.n_free).max(1) as f64,
+                    crate::calibrate::quality::fails_chi2(c.chi2, c.n_data, c.n_free),
+                )
+            })
+            .collect();
+        if !chi2.is_empty() && chi2.iter().all(|&(_, fails)| fails) {
+            let lo = chi2.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
+            let hi = chi2.iter().map(|c| c.0).fold(f64::NEG_INFINITY, f64::max);
+            misfits.push(format!(
+                "tire {tire}: every compared experiment fails the χ² test (reduced χ² {}–{}): the ranking orders models none of which describes the data",
+                crate::format::sig(lo),
+                crate::format::sig(hi)
+            ));
+        }
+    }
+    misfits.extend(warnings);
+    let warnings = misfits;
     Ok(Comparison {
         campaign: out[0].fit.campaign.clone(),
         tires,

@@ -7,7 +7,7 @@ use super::run::{sample_named, sample_problem, Sampled};
 use super::settings::PosteriorSettings;
 use super::PosteriorError;
 use crate::calibrate::fit::{build_problem, fit_experiment, load_campaigns, ExperimentFit};
-use crate::calibrate::problem::{JointProblem, ParameterSet};
+use crate::calibrate::problem::{JointEntry, JointProblem, ParameterSet};
 use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::experiment::Experiment;
 use crate::model::inputs::Transform;
@@ -19,6 +19,8 @@ pub struct GroupPosterior {
     pub name: String,
     /// The tires whose data it samples
     pub tires: Vec<String>,
+    /// The entries: one tire's inputs, or the joint vector's (shared and own)
+    pub entries: Vec<JointEntry>,
     /// Entry names: `f`, or in the joint vector `f` (shared) and `B.d` (tire B's own)
     pub names: Vec<String>,
     pub free: ParameterSet,
@@ -109,6 +111,7 @@ pub fn posterior_experiment(
             groups.push(GroupPosterior {
                 name: name.clone(),
                 tires: tires.clone(),
+                entries: sh.entries.clone(),
                 names: sh.names.clone(),
                 free: joint.free.clone(),
                 sampled,
@@ -136,6 +139,14 @@ pub fn posterior_experiment(
                 groups.push(GroupPosterior {
                     name: tf.tire.clone(),
                     tires: vec![tf.tire.clone()],
+                    entries: problem
+                        .free
+                        .iter()
+                        .map(|f| JointEntry {
+                            tire: Some(tf.tire.clone()),
+                            param: f.param,
+                        })
+                        .collect(),
                     names: problem
                         .free
                         .iter()

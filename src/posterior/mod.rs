@@ -18,6 +18,7 @@
 
 pub mod diagnostics;
 pub mod experiment;
+pub mod record;
 pub mod run;
 pub mod settings;
 

@@ -8,135 +8,25 @@ use super::fit::sig;
 use super::html::{condition_panel, conditions, esc, padded};
 use super::plot::PALETTE;
 use crate::calibrate::fit::{ResidualRow, TireFit};
+use crate::compare::record::CompareRecord;
 use crate::compare::{Compared, Comparison, Score};
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use crate::model::variant::Observation;
 use plotters::prelude::*;
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// How each criterion is computed, as compare.json and compare.md state it.
-pub const FORMULAS: &str = "Gaussian likelihood with the measurement σ known, constants dropped: -2 ln L = χ² = Σ ((predicted − measured)/σ)² over the n data rows (forces and thermocouples; prior rows excluded); k free inputs; AIC = χ² + 2k; AICc = AIC + 2k(k+1)/(n−k−1) (n > k+1); BIC = χ² + k ln n; reduced χ² = χ²/(n−k); cv_rms = sqrt(Σ e²/N) over every row of every held-out speed × load × ice-temperature group, e the weighted prediction error of the refit without that group. Lower is better for every criterion; values within 1e-9 (relative) of the lowest tie, and a tie goes to fewer free inputs.";
+pub use crate::compare::FORMULAS;
 
-fn num(v: Option<f64>) -> Value {
-    v.filter(|x| x.is_finite())
-        .map_or(Value::Null, |x| json!(x))
-}
-
-fn score_json(s: &Score) -> Value {
-    let c = s.criteria.as_ref();
-    let held: Vec<Value> = s
-        .cv
-        .held
-        .iter()
-        .map(|h| {
-            json!({
-                "group": h.group.label(),
-                "load_N": h.group.load,
-                "speed_mps": h.group.speed,
-                "ice_temp_C": h.group.ice_temp_c,
-                "n_rows": h.n_rows,
-                "sum_sq": num(h.sum_sq),
-                "failure": h.failure,
-                "refit": h.refit.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<Map<String, Value>>(),
-            })
-        })
-        .collect();
-    json!({
-        "status": s.status,
-        "n_data": c.map(|c| c.n_data),
-        "n_free": c.map(|c| c.n_free),
-        "chi2": num(c.map(|c| c.chi2)),
-        "reduced_chi2": num(c.and_then(|c| c.reduced_chi2)),
-        "aic": num(c.map(|c| c.aic)),
-        "aicc": num(c.and_then(|c| c.aicc)),
-        "bic": num(c.map(|c| c.bic)),
-        "cv_rms": num(s.cv.rms),
-        "cv_rows": s.cv.n_rows(),
-        "cv_note": s.cv.note,
-        "cv_held_out": held,
-    })
-}
-
-fn params_json(tf: &TireFit) -> Value {
-    let m: Map<String, Value> = tf
-        .rows
-        .iter()
-        .map(|r| {
-            (
-                r.name().to_string(),
-                json!({
-                    "value": r.value,
-                    "stderr": r.stderr,
-                    "vary": r.vary,
-                    "unit": r.unit(),
-                    "identifiability": r.identifiability.name(),
-                    "truth": r.truth,
-                }),
-            )
-        })
-        .collect();
-    Value::Object(m)
-}
-
-fn firsts(c: &Comparison, best: &[(&str, Option<usize>)]) -> Value {
-    let m: Map<String, Value> = best
-        .iter()
-        .map(|(k, i)| {
-            (
-                k.to_string(),
-                i.map_or(Value::Null, |i| json!(c.experiments[i].name)),
-            )
-        })
-        .collect();
-    Value::Object(m)
+/// compare.json as a value: the typed record serialised.
+pub fn compare_json(c: &Comparison) -> Value {
+    serde_json::to_value(CompareRecord::new(c)).expect("a CompareRecord serialises")
 }
 
 fn tire_fit<'a>(e: &'a Compared, tire: &str) -> Option<&'a TireFit> {
     e.fit.tires.iter().find(|t| t.tire == tire)
-}
-
-/// compare.json as a value.
-pub fn compare_json(c: &Comparison) -> Value {
-    let mut tires = Map::new();
-    let mut ranked = Map::new();
-    for (k, t) in c.tires.iter().enumerate() {
-        let mut per = Map::new();
-        for e in &c.experiments {
-            let mut v = score_json(&e.scores[k]);
-            if let Some(tf) = tire_fit(e, t) {
-                v["params"] = params_json(tf);
-            }
-            per.insert(e.name.clone(), v);
-        }
-        tires.insert(t.clone(), Value::Object(per));
-        ranked.insert(t.clone(), firsts(c, &c.best_on_tire(k)));
-    }
-    let mut out = json!({
-        "campaign": c.campaign,
-        "formulas": FORMULAS,
-        "experiments": c.experiments.iter().map(|e| json!({
-            "name": e.name,
-            "file": e.file.display().to_string(),
-            "variant": e.variant,
-            "loss": e.fit.loss.name(),
-        })).collect::<Vec<_>>(),
-        "tires": tires,
-        "ranked_first": {"tires": ranked},
-        "warnings": c.warnings,
-    });
-    if c.experiments.iter().any(|e| e.joint.is_some()) {
-        let joint: Map<String, Value> = c
-            .experiments
-            .iter()
-            .filter_map(|e| Some((e.name.clone(), score_json(e.joint.as_ref()?))))
-            .collect();
-        out["joint"] = Value::Object(joint);
-        out["ranked_first"]["joint"] = firsts(c, &c.best_joint());
-    }
-    out
 }
 
 fn opt(v: Option<f64>) -> String {
@@ -547,7 +437,8 @@ pub fn write_compare_report(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>, 
         }
     }
     let p = dir.join("compare.json");
-    let json = serde_json::to_string_pretty(&compare_json(c)).expect("JSON values serialise");
+    let json =
+        serde_json::to_string_pretty(&CompareRecord::new(c)).expect("a CompareRecord serialises");
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
     let md = compare_md(c, &pictures);

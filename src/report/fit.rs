@@ -4,227 +4,22 @@
 
 use super::plot::{xy_svg, Series};
 use super::table::write_table;
-use crate::calibrate::fit::{ExperimentFit, SharedFit};
+use crate::calibrate::fit::ExperimentFit;
+use crate::calibrate::record::FitRecord;
 use crate::calibrate::result::{Identifiability, ParamRow};
-use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::atomic::write_atomic;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
-use crate::model::inputs::Transform;
 use crate::parameters::Prior;
 use polars::prelude::{Column, DataFrame};
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Each row's entry by input name.
-fn rows_json(rows: &[ParamRow]) -> Map<String, Value> {
-    rows.iter()
-        .map(|r| (r.name().to_string(), row_json(r)))
-        .collect()
-}
-
-/// Correlations between the named entries of a fit's vector (those with one).
-fn correlation_json(u: &Uncertainty, names: &[String]) -> Map<String, Value> {
-    names
-        .iter()
-        .enumerate()
-        .map(|(a, na)| {
-            let row: Map<String, Value> = names
-                .iter()
-                .enumerate()
-                .filter(|&(b, _)| b != a)
-                .filter_map(|(b, nb)| Some((nb.clone(), json!(u.correlation[a][b]?))))
-                .collect();
-            (na.clone(), Value::Object(row))
-        })
-        .collect()
-}
-
-/// χ², criteria and scaling of a fit (null without a result).
-fn statistics_json(u: Option<&Uncertainty>) -> Value {
-    json!({
-        "n_data": u.map(|u| u.n_data),
-        "chi2": u.map(|u| u.chi2),
-        "reduced_chi2": u.map(|u| u.reduced_chi2),
-        "aic": u.map(|u| u.aic),
-        "bic": u.map(|u| u.bic),
-        "condition_number": u.map(|u| u.condition_number),
-        "covariance_scaled_by_reduced_chi2": u.map(|u| u.scale_covar),
-        // s² on (JᵀJ)⁺ and the rows its reduced χ² counts (docs/formats.md fit.json)
-        "covariance_scale": u.map(|u| u.covariance_scale()),
-        "covariance_scale_rows": u.map(|u| match (u.scale_covar, &u.with_prior) {
-            (false, _) => "unscaled",
-            (true, Some(_)) => "data and prior rows",
-            (true, None) => "data rows",
-        }),
-    })
-}
-
-fn merge(into: &mut Value, from: Value) {
-    if let (Value::Object(a), Value::Object(b)) = (into, from) {
-        a.extend(b);
-    }
-}
-
-/// One input's entry under a tire's `params` in fit.json.
-pub fn row_json(r: &ParamRow) -> Value {
-    if !r.vary {
-        return json!({
-            "value": r.value,
-            "stderr": null,
-            "vary": false,
-            "unit": r.unit(),
-            "identifiability": r.identifiability.name(),
-            "source": r.source.map(|s| s.name()),
-        });
-    }
-    let mut o = json!({
-        "value": r.value,
-        "stderr": r.stderr,
-        "vary": true,
-        "at_bound": r.at_bound.is_some(),
-        "identifiable": r.identifiability.is_identifiable(),
-        "identifiability": r.identifiability.name(),
-        "start": r.start,
-        "min": r.min,
-        "max": r.max,
-        "unit": r.unit(),
-        "log_space": r.transform == Transform::Log,
-    });
-    if let Some(side) = r.at_bound {
-        o["bound_side"] = json!(side.name());
-    }
-    if let Some((lo, hi)) = r.ci95 {
-        o["ci95"] = json!([lo, hi]);
-    }
-    if let Some(reason) = r.identifiability.reason() {
-        o["not_identifiable_reason"] = json!(reason);
-    }
-    if let Some((lo, hi)) = r.profile_ci95 {
-        o["profile_ci95"] = json!([lo, hi]);
-    }
-    if let Some(t) = r.truth {
-        o["truth"] = json!(t);
-    }
-    if r.shared {
-        o["shared"] = json!(true);
-    }
-    if let Some(p) = r.prior {
-        o["prior"] = match p {
-            Prior::Normal { mean, sd } => json!({"mean": mean, "sd": sd}),
-            Prior::LogNormal { mean, log_sd } => json!({"mean": mean, "log_sd": log_sd}),
-        };
-    }
-    o
-}
-
-/// fit.json as a value.
+/// fit.json as a value: the typed record ([`FitRecord`]) serialised.
 pub fn fit_json(f: &ExperimentFit) -> Value {
-    let mut tires = Map::new();
-    for tf in &f.tires {
-        let best = tf.best_run();
-        let unc = tf.uncertainty.as_ref();
-        let params = rows_json(&tf.rows);
-        let names: Vec<String> = tf.free.iter().map(|f| f.param.name().to_string()).collect();
-        let corr = unc.map_or(Map::new(), |u| correlation_json(u, &names));
-        // Covariance of the inputs that have a standard error, in their SI units:
-        // cov_ab = ρ_ab σ_a σ_b (first order in the log-space inputs' values).
-        let mut cov = Map::new();
-        if let Some(u) = unc {
-            for (a, fa) in tf.free.iter().enumerate() {
-                let mut row = Map::new();
-                for (b, fb) in tf.free.iter().enumerate() {
-                    let c = if a == b {
-                        u.params[a].stderr.map(|s| s * s)
-                    } else {
-                        u.correlation[a][b]
-                            .zip(u.params[a].stderr.zip(u.params[b].stderr))
-                            .map(|(r, (sa, sb))| r * sa * sb)
-                    };
-                    if let Some(c) = c {
-                        row.insert(fb.param.name().to_string(), json!(c));
-                    }
-                }
-                if !row.is_empty() {
-                    cov.insert(fa.param.name().to_string(), Value::Object(row));
-                }
-            }
-        }
-        let at_best = tf.starts_at_best();
-        let mut t = json!({
-            "status": tf.status.name(),
-            "n_free": tf.free.len(),
-            "with_prior_rows": unc.and_then(|u| u.with_prior.as_ref()).map(|w| json!({
-                "n_prior_rows": w.n_rows,
-                "chi2": w.chi2,
-                "reduced_chi2": w.reduced_chi2,
-                "aic": w.aic,
-                "bic": w.bic,
-            })),
-            "iterations": best.iterations,
-            "evaluations": tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
-            "jacobians": tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
-            "starts": tf.runs.len(),
-            "starts_at_best": at_best,
-            "params": params,
-            "correlation": corr,
-            "covariance": cov,
-            "cost": best.cost,
-            "optimality": unc.map(|u| u.optimality),
-            "warnings": tf.warnings,
-            "quality_warnings": crate::calibrate::quality::warnings(tf),
-        });
-        merge(&mut t, statistics_json(unc));
-        if let Some(r) = tf.status.reason() {
-            t["reason"] = json!(r);
-        }
-        t["solver"] = json!(tf
-            .settings
-            .describe()
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), Value::String(v)))
-            .collect::<Map<String, Value>>());
-        tires.insert(tf.tire.clone(), t);
-    }
-    let mut out = json!({
-        "experiment": f.name,
-        "campaign": f.campaign,
-        "synthetic_campaign": f.synthetic,
-        "loss": f.loss.name(),
-        "film": f.film.name(),
-        "model": f.variant.json(f.beta),
-        "fitted_speed_range_mps": [f.speed_range.0, f.speed_range.1],
-        "campaign_warnings": f.campaign_warnings,
-        "tires": tires,
-    });
-    if let Some(sh) = &f.shared {
-        out["shared"] = shared_json(sh);
-    }
-    out
-}
-
-/// The joint fit: the shared inputs once, and the joint vector's statistics.
-fn shared_json(sh: &SharedFit) -> Value {
-    let u = sh.uncertainty.as_ref();
-    let best = &sh.runs[sh.best];
-    let mut o = json!({
-        "status": sh.status.name(),
-        "joint_vector": sh.names,
-        "n_free": sh.free.len(),
-        "params": rows_json(&sh.rows),
-        "correlation": u.map_or(Map::new(), |u| correlation_json(u, &sh.names)),
-        "iterations": best.iterations,
-        "evaluations": sh.runs.iter().map(|r| r.evaluations).sum::<u64>(),
-        "jacobians": sh.runs.iter().map(|r| r.jacobians).sum::<u64>(),
-        "starts": sh.runs.len(),
-    });
-    merge(&mut o, statistics_json(u));
-    if let Some(r) = sh.status.reason() {
-        o["reason"] = json!(r);
-    }
-    o
+    serde_json::to_value(FitRecord::new(f)).expect("a FitRecord serialises")
 }
 
 fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame> {
@@ -729,7 +524,7 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
 /// Writes the whole folder; returns the paths written.
 pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
     let mut out = Vec::new();
-    let json = serde_json::to_string_pretty(&fit_json(f)).expect("JSON values serialise");
+    let json = serde_json::to_string_pretty(&FitRecord::new(f)).expect("a FitRecord serialises");
     let p = dir.join("fit.json");
     write_atomic(&p, json.as_bytes())?;
     out.push(p);

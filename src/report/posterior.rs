@@ -5,234 +5,26 @@
 //! labelled in SI. Every file goes through a temporary file and a rename.
 
 use super::fit::sig;
-use crate::calibrate::result::ParamRow;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use crate::model::inputs::Transform;
-use crate::parameters::{Parameter, Prior};
+use crate::parameters::Parameter;
 use crate::posterior::experiment::{ExperimentPosterior, GroupPosterior};
+use crate::posterior::record::{
+    fit_row, likelihood_text, prior_text, tire_columns, PosteriorRecord,
+};
 use crate::posterior::settings::{ENSEMBLES, RHAT_TARGET};
 use plotters::prelude::*;
 use polars::prelude::{Column, DataFrame, ParquetWriter};
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-/// What the log-posterior is, in words (the same in every report).
-pub fn likelihood_text(p: &ExperimentPosterior) -> String {
-    format!(
-        "ln p(z | data) = −½ Σ ρ(r_i(z)²) + Σ ln π(z_k): r the fit's weighted residuals (each force test's (predicted − measured)/σ under the experiment's model variant, each thermocouple's (ΔT̄ − ΔT)/σ_T, and the fit's prior rows), ρ the fit's loss ({}), σ as the campaign gives them (not rescaled by the fit's χ²_red); z the fitted coordinates (ln θ for log-space inputs)",
-        p.fit.loss.name()
-    )
-}
-
-/// An input's prior in words.
-pub fn prior_text(f: &Parameter) -> String {
-    let bounds = format!("[{}, {}]", sig(f.min), sig(f.max));
-    match f.prior {
-        None => match f.transform {
-            Transform::Log => format!("log-uniform on {bounds} (flat in ln θ)"),
-            Transform::Linear => format!("uniform on {bounds}"),
-        },
-        Some(Prior::Normal { mean, sd }) => {
-            format!(
-                "normal(mean {}, sd {}) in θ, within {bounds}",
-                sig(mean),
-                sig(sd)
-            )
-        }
-        Some(Prior::LogNormal { mean, log_sd }) => format!(
-            "lognormal(median {}, sd of ln θ {}), within {bounds}",
-            sig(mean),
-            sig(log_sd)
-        ),
-    }
-}
-
-/// The columns of a sampled set that concern `tire`, with plain input names.
-fn tire_columns(g: &GroupPosterior, tire: &str) -> Vec<(usize, String)> {
-    let own = format!("{tire}.");
-    g.names
-        .iter()
-        .enumerate()
-        .filter_map(|(k, n)| {
-            if g.name == tire {
-                Some((k, n.clone()))
-            } else if let Some(rest) = n.strip_prefix(&own) {
-                Some((k, rest.to_string()))
-            } else if !n.contains('.') {
-                Some((k, n.clone()))
-            } else {
-                None
-            }
-        })
-        .collect()
-}
-
-/// The fit's row of `tire`'s input `name`.
-fn fit_row<'a>(p: &'a ExperimentPosterior, tire: &str, name: &str) -> Option<&'a ParamRow> {
-    p.fit
-        .tires
-        .iter()
-        .find(|t| t.tire == tire)?
-        .rows
-        .iter()
-        .find(|r| r.vary && r.name() == name)
-}
-
-fn param_json(g: &GroupPosterior, k: usize, row: Option<&ParamRow>) -> Value {
-    let q = &g.sampled.params[k];
-    let f = &g.free[k];
-    let mut o = json!({
-        "median": q.median,
-        "mean": q.mean,
-        "sd": q.sd,
-        "q025": q.q025,
-        "q16": q.q16,
-        "q84": q.q84,
-        "q975": q.q975,
-        "ess": q.ess,
-        "rhat": q.rhat,
-        "tau_steps": q.tau,
-        "unit": f.param.unit(),
-        "log_space": f.transform == Transform::Log,
-        "prior": prior_text(f),
-    });
-    if let Some(r) = row {
-        o["fit"] = json!({
-            "value": r.value,
-            "stderr": r.stderr,
-            "ci95": r.ci95.map(|c| [c.0, c.1]),
-            "profile_ci95": r.profile_ci95.map(|c| [c.0, c.1]),
-        });
-        if let Some(t) = r.truth {
-            o["truth"] = json!(t);
-        }
-    }
-    o
-}
-
-/// The run's figures of one sampled set (steps, walkers, seed, acceptance, …).
-fn run_json(g: &GroupPosterior) -> Value {
-    let s = &g.sampled;
-    json!({
-        "status": s.convergence.name(),
-        "more_steps_needed": s.convergence.more_steps(),
-        "steps": s.chains.steps_run,
-        "walkers": s.chains.walkers,
-        "burn_in": s.burn_in_steps,
-        "thin": s.chains.thin,
-        "kept_draws": (s.chains.steps - s.burn_draws) * s.chains.walkers,
-        "seed": s.seed,
-        "acceptance_fraction": s.chains.acceptance_fraction(),
-        "tau_steps": g.names.iter().zip(&s.params).map(|(n, q)| (n.clone(), json!(q.tau))).collect::<Map<String, Value>>(),
-        "ess_target": s.ess_target,
-        "rhat_target": RHAT_TARGET,
-        "model_failures": s.model_failures,
-        "warnings": s.warnings,
-    })
-}
-
-/// Covariance (SI) between the entries `cols`, named `names`.
-fn covariance_json(g: &GroupPosterior, cols: &[(usize, String)]) -> Value {
-    let m: Map<String, Value> = cols
-        .iter()
-        .map(|(a, na)| {
-            let row: Map<String, Value> = cols
-                .iter()
-                .map(|(b, nb)| (nb.clone(), json!(g.sampled.covariance[*a][*b])))
-                .collect();
-            (na.clone(), Value::Object(row))
-        })
-        .collect();
-    Value::Object(m)
-}
-
-/// posterior.json as a value.
+/// posterior.json as a value: the typed record serialised.
 pub fn posterior_json(p: &ExperimentPosterior) -> Value {
-    let s = &p.settings;
-    let mut tires = Map::new();
-    let mut shared = None;
-    for g in &p.groups {
-        let joint = g.name == "shared";
-        for tire in &g.tires {
-            let cols: Vec<(usize, String)> = tire_columns(g, tire)
-                .into_iter()
-                .filter(|(k, _)| !joint || g.names[*k].contains('.'))
-                .collect();
-            let params: Map<String, Value> = cols
-                .iter()
-                .map(|(k, n)| (n.clone(), param_json(g, *k, fit_row(p, tire, n))))
-                .collect();
-            let fit = p.fit.tires.iter().find(|t| &t.tire == tire);
-            let mut t = json!({
-                "params": params,
-                "covariance": covariance_json(g, &cols),
-                "fit_reduced_chi2": fit.and_then(|f| f.uncertainty.as_ref()).map(|u| u.reduced_chi2),
-            });
-            if joint {
-                t["sampled_with"] = json!("shared");
-            } else if let (Value::Object(a), Value::Object(b)) = (&mut t, run_json(g)) {
-                a.extend(b);
-            }
-            tires.insert(tire.clone(), t);
-        }
-        if joint {
-            let cols: Vec<(usize, String)> = g
-                .names
-                .iter()
-                .enumerate()
-                .filter(|(_, n)| !n.contains('.'))
-                .map(|(k, n)| (k, n.clone()))
-                .collect();
-            let sh_rows = p.fit.shared.as_ref().map(|sh| &sh.rows);
-            let params: Map<String, Value> = cols
-                .iter()
-                .map(|(k, n)| {
-                    let row = sh_rows.and_then(|rows| rows.iter().find(|r| r.name() == n));
-                    (n.clone(), param_json(g, *k, row))
-                })
-                .collect();
-            let mut o = json!({
-                "params": params,
-                "joint_vector": g.names,
-                "covariance": covariance_json(g, &g.names.iter().cloned().enumerate().collect::<Vec<_>>()),
-            });
-            if let (Value::Object(a), Value::Object(b)) = (&mut o, run_json(g)) {
-                a.extend(b);
-            }
-            shared = Some(o);
-        }
-    }
-    let mut out = json!({
-        "experiment": p.fit.name,
-        "campaign": p.fit.campaign,
-        "synthetic_campaign": p.fit.synthetic,
-        "loss": p.fit.loss.name(),
-        "film": p.fit.film.name(),
-        "model": p.fit.variant.json(p.fit.beta),
-        "likelihood": likelihood_text(p),
-        "prior": "per input under params.*.prior: flat in the fitted coordinate over the bounds (log-uniform for log-space inputs) unless the experiment gives a prior",
-        "sampler": {
-            "method": format!("affine-invariant ensemble sampler, stretch move a = 2 (Goodman & Weare 2010), the walkers in {ENSEMBLES} independent ensembles, started in a ball around the fit's optimum (0.1 × its standard errors, reflected into the bounds)"),
-            "walkers": s.walkers,
-            "steps": s.steps,
-            "burn_in": s.burn_in,
-            "thin": s.thin,
-            "seed": s.seed,
-            "until_ess": s.until_ess,
-            "max_steps": s.max_steps,
-            "ess": "walkers × kept draws / τ, τ the integrated autocorrelation time of the walker-averaged autocorrelation (Sokal's window, c = 5)",
-            "rhat": format!("rank-normalised split-R̂ (Vehtari et al. 2021) between the {ENSEMBLES} ensembles, each ensemble's walkers pooled per half"),
-        },
-        "tires": tires,
-    });
-    if let Some(sh) = shared {
-        out["shared"] = sh;
-    }
-    out
+    serde_json::to_value(PosteriorRecord::new(p)).expect("a PosteriorRecord serialises")
 }
 
 /// The chains of a sampled set as a table: walker, step, burn_in, log_posterior and
@@ -604,7 +396,8 @@ pub fn write_posterior_report(
         r.map_err(|e| IoError::in_file(path, format!("cannot draw: {e}")))
     };
     let json_path = dir.join("posterior.json");
-    let text = serde_json::to_string_pretty(&posterior_json(p)).expect("a JSON value prints");
+    let text = serde_json::to_string_pretty(&PosteriorRecord::new(p))
+        .expect("a PosteriorRecord serialises");
     write_atomic(&json_path, format!("{text}\n").as_bytes())?;
     written.push(json_path);
     for g in &p.groups {
@@ -698,7 +491,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
         format!("Likelihood and prior: {}.", likelihood_text(p)),
         "Prior per input in the table: flat in the fitted coordinate over the bounds (log-uniform for log-space inputs) unless the experiment gives one.".to_string(),
         format!(
-            "Sampler: affine-invariant ensemble, stretch move a = 2 (Goodman & Weare 2010), in {ENSEMBLES} independent ensembles (R̂ compares them); walkers {}, steps {}, burn-in {}, thin {}, seed {}{}; targets ESS ≥ {} and R̂ ≤ {RHAT_TARGET} for every input (Vehtari et al. 2021).",
+            "Sampler: affine-invariant ensemble, stretch move a = 2, in {ENSEMBLES} independent ensembles (R̂ compares them); walkers {}, steps {}, burn-in {}, thin {}, seed {}{}; targets ESS ≥ {} and R̂ ≤ {RHAT_TARGET} for every input (method: docs/formats.md, `[posterior]`).",
             s.walkers.map_or(format!("{ENSEMBLES} × max(8, 2 × inputs + 2)"), |w| w.to_string()),
             s.steps,
             s.burn_in,
