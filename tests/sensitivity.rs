@@ -255,6 +255,39 @@ fn shards_evaluate_their_slice_and_merge_to_the_single_run() {
             "{f} differs"
         );
     }
+    // A shard with one digit of one value changed after it was written (its design
+    // hash, slice and end line all still match) is refused, naming the file: its end
+    // line's checksum no longer matches its lines.
+    let shard1 = sharded.join("shards/B-1-of-3.csv");
+    let clean = std::fs::read_to_string(&shard1).unwrap();
+    let row = clean.lines().nth(2).unwrap();
+    let (head, last) = row.rsplit_once(',').unwrap();
+    let digit = last
+        .char_indices()
+        .rev()
+        .find(|(_, c)| c.is_ascii_digit())
+        .unwrap();
+    let flipped = if digit.1 == '1' { '2' } else { '1' };
+    let edited_last = format!("{}{flipped}{}", &last[..digit.0], &last[digit.0 + 1..]);
+    std::fs::write(
+        &shard1,
+        clean.replacen(row, &format!("{head},{edited_last}"), 1),
+    )
+    .unwrap();
+    let out = atiim(&[
+        "sensitivity",
+        p,
+        "--merge",
+        "--out",
+        sharded.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("B-1-of-3.csv") && err.contains("checksum"),
+        "{err}"
+    );
+    std::fs::write(&shard1, clean).unwrap();
     // A missing shard is an error that says how many rows are missing.
     std::fs::remove_file(sharded.join("shards/B-2-of-3.csv")).unwrap();
     let out = atiim(&[

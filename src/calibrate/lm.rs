@@ -619,6 +619,10 @@ where
         Ok((state.param(z).residuals(r).cost(c), None))
     }
 
+    // One LM iteration is one sequence: Jacobian, scaling, the trust-region QP, the
+    // gain ratio, the radius update and every convergence test on the same step;
+    // split, its state would travel through a dozen arguments.
+    #[allow(clippy::too_many_lines)]
     fn next_iter(
         &mut self,
         problem: &mut Problem<O>,

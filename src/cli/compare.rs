@@ -202,13 +202,12 @@ fn failed(name: String, dir: PathBuf, why: &str) -> Reported {
 /// Rebuilds one comparison if its inputs changed; true when it was rebuilt.
 fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<bool, CliError> {
     use crate::report::provenance::{
-        campaigns_of, hash_file, invalidate, provenance, record, recorded, snapshot, stale_because,
+        campaigns_of, hash_inputs, input_files, invalidate, program, project_root, record,
+        recorded, snapshot, stale_because, Provenance,
     };
-    let mut inputs = serde_json::Map::new();
-    inputs.insert(
-        spec.file.display().to_string(),
-        serde_json::Value::String(hash_file(&spec.file)?),
-    );
+    // comparisons/NAME.toml: the project is the folder holding comparisons/
+    let root = project_root(&spec.file);
+    let mut files = vec![spec.file.clone()];
     for f in &spec.experiments {
         let e = experiment::read(f)?;
         let camps = campaigns_of(&e).ok_or_else(|| {
@@ -218,15 +217,15 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
                 f.display()
             ))
         })?;
-        if let Some(m) = provenance(&e, &camps, "compare")?["inputs"].as_object() {
-            inputs.extend(m.clone());
-        }
+        files.extend(input_files(&e, &camps, "compare"));
     }
-    let now = serde_json::json!({
-        "kind": "compare",
-        "program": format!("atiim {}", env!("CARGO_PKG_VERSION")),
-        "inputs": inputs,
-    });
+    let now = Provenance {
+        kind: "compare".into(),
+        program: program(),
+        inputs: hash_inputs(&files, &root)?,
+        ok: None,
+        outputs: Vec::new(),
+    };
     let dir = &spec.out;
     let why = if force {
         Some("--force".to_string())
@@ -248,7 +247,7 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
         experiments: spec.experiments.clone(),
         out: Some(dir.clone()),
     })?;
-    record(dir, "compare", &now, true, &before)?;
+    record(dir, &now, true, &before)?;
     Ok(true)
 }
 

@@ -25,7 +25,6 @@ use crate::report::provenance::{
     campaigns_of, invalidate, provenance, record, recorded, snapshot, stale_because,
 };
 use clap::Args;
-use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -142,33 +141,59 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             })
             .filter(|_| names.contains(&e.name.as_str()))
     };
-    // Fits first, then sensitivity studies, posteriors and plans.
-    for pass in ["fit", "sensitivity", "posterior", "plan"] {
-        for e in &good {
-            let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) else {
-                continue;
-            };
-            let (status, done) = match build(a, e, kind, &dir, shared(e, &dir)) {
-                Ok((good, rebuilt)) => {
-                    ok &= good;
-                    let note = if good { "" } else { " (a tire failed)" };
-                    let done = if rebuilt { "rebuilt" } else { "up to date" };
-                    (format!("up to date{note}"), format!("{done}{note}"))
-                }
-                Err(err) => {
-                    eprintln!("report {}: {kind}: {err}", e.name);
-                    ok = false;
-                    (format!("failed: {err}"), "failed".to_string())
-                }
-            };
-            entries.push(Entry {
-                experiment: e.name.clone(),
-                kind,
-                dir,
-                status,
-                done,
+    // Fits first, then sensitivity studies, posteriors and plans — except that a
+    // report reading another's output (a fixed file that is a fit's params.toml, a
+    // plan's --truth-from) comes after it.
+    let (order, cycles) = build_order(&good);
+    for (e, kind, why) in cycles {
+        eprintln!("report {}: {kind}: {why}", e.name);
+        ok = false;
+        entries.push(Entry {
+            experiment: e.name.clone(),
+            kind,
+            dir: PathBuf::new(),
+            status: format!("failed: {why}"),
+            done: "failed".into(),
+        });
+    }
+    let mut failed_dirs: Vec<PathBuf> = Vec::new();
+    for node in order {
+        let (e, kind, dir) = (node.experiment, node.kind, node.dir);
+        let failed_source = node
+            .after
+            .iter()
+            .find(|d| failed_dirs.contains(d))
+            .map(|d| {
+                format!(
+                    "its input comes from {}, which failed in this run",
+                    d.display()
+                )
             });
-        }
+        let result = match failed_source {
+            Some(why) => Err(CliError::Input(why)),
+            None => build(a, e, kind, &dir, shared(e, &dir)),
+        };
+        let (status, done) = match result {
+            Ok((good, rebuilt)) => {
+                ok &= good;
+                let note = if good { "" } else { " (a tire failed)" };
+                let done = if rebuilt { "rebuilt" } else { "up to date" };
+                (format!("up to date{note}"), format!("{done}{note}"))
+            }
+            Err(err) => {
+                eprintln!("report {}: {kind}: {err}", e.name);
+                ok = false;
+                failed_dirs.push(crate::io::comparable_path(&dir));
+                (format!("failed: {err}"), "failed".to_string())
+            }
+        };
+        entries.push(Entry {
+            experiment: e.name.clone(),
+            kind,
+            dir,
+            status,
+            done,
+        });
     }
     // Comparisons (comparisons/*.toml, docs/formats.md), after the fits.
     for c in super::compare::report_pass(&a.root, a.force) {
@@ -189,6 +214,106 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
         println!("{:<24} {:<12} {}", en.experiment, en.kind, en.done);
     }
     Ok(ok)
+}
+
+/// One report to build, with the report folders whose outputs it reads.
+struct Node<'a> {
+    experiment: &'a Experiment,
+    kind: &'static str,
+    dir: PathBuf,
+    /// Folders (comparable paths) of the reports that must be built first
+    after: Vec<PathBuf>,
+}
+
+/// The files of a report that other reports may have written: the fixed-parameter
+/// file and, for a plan, its candidates and the fit it takes its truth from.
+fn produced_inputs(e: &Experiment, kind: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = e.fixed.iter().cloned().collect();
+    if let (Some(p), "plan") = (&e.plan, kind) {
+        v.push(p.candidates.clone());
+        v.extend(p.truth_from.clone());
+    }
+    v
+}
+
+/// The reports in the order to build them: by kind (fits, studies, posteriors,
+/// plans) and name, moved after every report whose folder holds a file they read.
+/// Reports on a cycle (each reading the other's output) are returned apart with the
+/// cycle named, and are not built.
+#[allow(clippy::type_complexity)]
+fn build_order<'a>(
+    good: &[&'a Experiment],
+) -> (Vec<Node<'a>>, Vec<(&'a Experiment, &'static str, String)>) {
+    let mut nodes: Vec<Node<'a>> = Vec::new();
+    for pass in ["fit", "sensitivity", "posterior", "plan"] {
+        for e in good {
+            if let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) {
+                nodes.push(Node {
+                    experiment: e,
+                    kind,
+                    dir,
+                    after: Vec::new(),
+                });
+            }
+        }
+    }
+    let dirs: Vec<PathBuf> = nodes
+        .iter()
+        .map(|n| crate::io::comparable_path(&n.dir))
+        .collect();
+    // deps[k]: the nodes whose folder holds an input of node k
+    let deps: Vec<Vec<usize>> = nodes
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            let files: Vec<PathBuf> = produced_inputs(n.experiment, n.kind)
+                .iter()
+                .map(|f| crate::io::comparable_path(f))
+                .collect();
+            (0..nodes.len())
+                .filter(|&j| j != k && dirs[j] != dirs[k])
+                .filter(|&j| files.iter().any(|f| f.starts_with(&dirs[j])))
+                .collect()
+        })
+        .collect();
+    for (k, d) in deps.iter().enumerate() {
+        nodes[k].after = d.iter().map(|&j| dirs[j].clone()).collect();
+    }
+    // Kahn's algorithm, always taking the first ready node in pass order.
+    let mut done = vec![false; nodes.len()];
+    let mut order = Vec::new();
+    while let Some(k) = (0..nodes.len()).find(|&k| !done[k] && deps[k].iter().all(|&j| done[j])) {
+        done[k] = true;
+        order.push(k);
+    }
+    let label = |k: usize| format!("{} ({})", nodes[k].experiment.name, nodes[k].kind);
+    let mut cycles = Vec::new();
+    for k in (0..nodes.len()).filter(|&k| !done[k]) {
+        // Walk back along unbuilt dependencies until a node repeats: that is the cycle.
+        let mut path = vec![k];
+        let mut at = k;
+        while let Some(&j) = deps[at].iter().find(|&&j| !done[j]) {
+            if let Some(p) = path.iter().position(|&x| x == j) {
+                path.drain(..p);
+                break;
+            }
+            path.push(j);
+            at = j;
+        }
+        let mut names: Vec<String> = path.iter().rev().map(|&x| label(x)).collect();
+        names.push(names[0].clone());
+        cycles.push((
+            nodes[k].experiment,
+            nodes[k].kind,
+            format!(
+                "its inputs form a cycle: {} (each reads an output of the one before it); none of them is built",
+                names.join(" → ")
+            ),
+        ));
+    }
+    let mut slots: Vec<Option<Node<'a>>> = nodes.into_iter().map(Some).collect();
+    let ordered = order.into_iter().filter_map(|k| slots[k].take()).collect();
+    (ordered, cycles)
 }
 
 /// Rebuilds one report when its inputs changed (or a file it wrote is gone);
@@ -218,9 +343,7 @@ fn build(
     };
     let Some(why) = why else {
         eprintln!("report {}: {kind}: up to date", e.name);
-        let good = before
-            .as_ref()
-            .is_none_or(|b| b["ok"] != Value::Bool(false));
+        let good = before.as_ref().is_none_or(|b| b.ok != Some(false));
         return Ok((good, false));
     };
     eprintln!(
@@ -262,7 +385,7 @@ fn build(
             true
         }
     };
-    record(dir, kind, &now, good, &files_before)?;
+    record(dir, &now, good, &files_before)?;
     Ok((good, true))
 }
 

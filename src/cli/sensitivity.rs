@@ -69,13 +69,9 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
         })?;
         // The inputs' contents, not their paths: shards may run from other folders.
         let p = provenance(&exp, &camps, "sensitivity")?;
-        let mut hashes: Vec<String> = p["inputs"]
-            .as_object()
-            .into_iter()
-            .flat_map(|m| m.values().map(|v| v.to_string()))
-            .collect();
-        hashes.sort();
-        format!("{} {}", p["program"], hashes.join(" "))
+        let mut hashes: Vec<&str> = p.inputs.values().map(String::as_str).collect();
+        hashes.sort_unstable();
+        format!("{} {}", p.program, hashes.join(" "))
     } else {
         String::new()
     };

@@ -2,7 +2,9 @@
 //! campaign.toml, tests.csv and every map they name), compounds and fixed-parameter
 //! files, one per file, and the program version, kept in the report folder as
 //! `inputs-fit.json` or `inputs-sensitivity.json` (a fit and a study may share a
-//! folder), together with the names of the files the report wrote.
+//! folder), together with the names of the files the report wrote. Files are named
+//! relative to the project (the folder holding `experiments/`), so that the record
+//! does not depend on the working directory `atiim report` runs from.
 //!
 //! `atiim report` rebuilds a report exactly when these differ, or when a file the
 //! report wrote is gone. The record is removed before a rebuild starts and written
@@ -12,9 +14,10 @@
 use crate::io::campaign::{self, Campaign};
 use crate::io::experiment::Experiment;
 use crate::io::{atomic::write_atomic, IoError};
-use serde_json::{json, Map, Value};
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 pub fn hash_file(path: &Path) -> Result<String, IoError> {
     let bytes = crate::io::read_bytes(path)?;
@@ -24,11 +27,49 @@ pub fn hash_file(path: &Path) -> Result<String, IoError> {
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
-/// The provenance record of a `kind` ("fit" or "sensitivity") report: `inputs` maps
-/// each input file (as the experiment names it) to its hash.
-pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Value, IoError> {
-    let mut files: Vec<std::path::PathBuf> = vec![exp.file.clone()];
-    // every campaign of the experiment, each with its compounds and maps
+/// A report's provenance record (`inputs-KIND.json`), typed: what it was made from
+/// and, once the report is built, whether every tire had a result and which files
+/// the rebuild wrote.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// `fit`, `sensitivity`, `plan`, `posterior` or `compare`
+    pub kind: String,
+    /// `atiim VERSION`
+    pub program: String,
+    /// Each input file, by its path relative to the project (the folder holding
+    /// `experiments/`), to its SHA-256: the same project reported from another
+    /// working directory has the same record.
+    pub inputs: BTreeMap<String, String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ok: Option<bool>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outputs: Vec<String>,
+}
+
+/// The project an experiment (or comparison) file belongs to: the folder holding
+/// its `experiments/` (or `comparisons/`) folder, or the file's own folder when it
+/// is elsewhere.
+pub fn project_root(file: &Path) -> PathBuf {
+    let abs = crate::io::comparable_path(file);
+    let dir = abs.parent().map(Path::to_path_buf).unwrap_or_default();
+    match (dir.file_name(), dir.parent()) {
+        (Some(n), Some(up)) if n == "experiments" || n == "comparisons" => up.to_path_buf(),
+        _ => dir,
+    }
+}
+
+/// `file` as the record names it: relative to `root` with `/` separators.
+pub fn project_key(file: &Path, root: &Path) -> String {
+    crate::io::relative_path(&crate::io::comparable_path(file), root)
+        .to_string_lossy()
+        .replace('\\', "/")
+}
+
+/// Every file a `kind` report of `exp` reads: the experiment, each campaign with
+/// its compounds, tests and maps, the fixed-parameter files, and for a plan its
+/// candidates and the fit it takes its truth from.
+pub fn input_files(exp: &Experiment, camps: &[Campaign], kind: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = vec![exp.file.clone()];
     for camp in camps {
         files.push(camp.meta.compounds.clone());
         files.push(camp.dir.join("campaign.toml"));
@@ -36,53 +77,63 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Va
         files.extend(camp.tests.iter().map(|t| t.map.clone()));
     }
     files.extend(exp.fixed.clone());
-    // a plan also depends on its candidates (and the truth it is given)
     if let (Some(p), "plan") = (&exp.plan, kind) {
         files.push(p.candidates.clone());
         files.extend(p.truth_from.clone());
     }
-    let mut inputs = Map::new();
-    for f in &files {
-        let key = f.display().to_string();
-        if !inputs.contains_key(&key) {
-            inputs.insert(key, Value::String(hash_file(f)?));
-        }
-    }
-    Ok(json!({
-        "kind": kind,
-        "program": format!("atiim {}", env!("CARGO_PKG_VERSION")),
-        "inputs": inputs,
-    }))
+    files
 }
 
-/// The record of the `kind` report in `dir`, if any.
-pub fn recorded(dir: &Path, kind: &str) -> Option<Value> {
+/// Hashes `files` under their project keys.
+pub fn hash_inputs(files: &[PathBuf], root: &Path) -> Result<BTreeMap<String, String>, IoError> {
+    let mut inputs = BTreeMap::new();
+    for f in files {
+        let key = project_key(f, root);
+        if !inputs.contains_key(&key) {
+            inputs.insert(key, hash_file(f)?);
+        }
+    }
+    Ok(inputs)
+}
+
+/// The provenance record of a `kind` report of `exp` (before it is built).
+pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Provenance, IoError> {
+    let root = project_root(&exp.file);
+    Ok(Provenance {
+        kind: kind.to_string(),
+        program: program(),
+        inputs: hash_inputs(&input_files(exp, camps, kind), &root)?,
+        ok: None,
+        outputs: Vec::new(),
+    })
+}
+
+/// `atiim VERSION`, as records name the program.
+pub fn program() -> String {
+    format!("atiim {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The record of the `kind` report in `dir`, if any (an unreadable record is none:
+/// the report is rebuilt).
+pub fn recorded(dir: &Path, kind: &str) -> Option<Provenance> {
     let text = crate::io::read_text(&record_path(dir, kind)).ok()?;
     serde_json::from_str(&text).ok()
 }
 
-fn record_path(dir: &Path, kind: &str) -> std::path::PathBuf {
+fn record_path(dir: &Path, kind: &str) -> PathBuf {
     dir.join(format!("inputs-{kind}.json"))
 }
 
 /// Why the report recorded as `before` is not current for the inputs `now`, naming
 /// the files that changed; None when it is current.
-pub fn stale_because(dir: &Path, before: Option<&Value>, now: &Value) -> Option<String> {
+pub fn stale_because(dir: &Path, before: Option<&Provenance>, now: &Provenance) -> Option<String> {
     let Some(before) = before else {
         return Some("no record of its inputs".into());
     };
-    if before["program"] != now["program"] {
-        return Some(format!(
-            "made by {}, now {}",
-            before["program"].as_str().unwrap_or("another version"),
-            now["program"].as_str().unwrap_or("?")
-        ));
+    if before.program != now.program {
+        return Some(format!("made by {}, now {}", before.program, now.program));
     }
-    let empty = Map::new();
-    let (old, new) = (
-        before["inputs"].as_object().unwrap_or(&empty),
-        now["inputs"].as_object().unwrap_or(&empty),
-    );
+    let (old, new) = (&before.inputs, &now.inputs);
     let mut changed: Vec<String> = new
         .iter()
         .filter(|(k, v)| old.get(*k) != Some(v))
@@ -106,11 +157,10 @@ pub fn stale_because(dir: &Path, before: Option<&Value>, now: &Value) -> Option<
             }
         ));
     }
-    let missing: Vec<&str> = before["outputs"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(Value::as_str)
+    let missing: Vec<&str> = before
+        .outputs
+        .iter()
+        .map(String::as_str)
         .filter(|f| !dir.join(f).is_file())
         .collect();
     if !missing.is_empty() {
@@ -165,25 +215,27 @@ pub fn snapshot(dir: &Path) -> Vec<(String, u64, Option<std::time::SystemTime>)>
 /// result) and the files the rebuild wrote: those new or changed since `before`.
 pub fn record(
     dir: &Path,
-    kind: &str,
-    now: &Value,
+    now: &Provenance,
     ok: bool,
     before: &[(String, u64, Option<std::time::SystemTime>)],
 ) -> Result<(), IoError> {
-    let own = record_path(dir, kind);
-    let outputs: Vec<Value> = snapshot(dir)
+    let own = record_path(dir, &now.kind);
+    let outputs: Vec<String> = snapshot(dir)
         .into_iter()
         .filter(|f| !before.contains(f))
         .map(|f| f.0)
         .filter(|f| !f.starts_with("inputs-") && !f.starts_with('.'))
-        .map(Value::String)
         .collect();
-    let mut v = now.clone();
-    v["ok"] = Value::Bool(ok);
-    v["outputs"] = Value::Array(outputs);
+    let v = Provenance {
+        ok: Some(ok),
+        outputs,
+        ..now.clone()
+    };
     write_atomic(
         &own,
-        serde_json::to_string_pretty(&v).expect("JSON").as_bytes(),
+        serde_json::to_string_pretty(&v)
+            .expect("a Provenance serialises")
+            .as_bytes(),
     )
 }
 

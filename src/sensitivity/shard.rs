@@ -6,7 +6,7 @@
 //! row,mu_total,mu_visc
 //! 128,0.0123,0.0045
 //! …
-//! # end rows=128
+//! # end rows=128 sha256=<sha256 of every line above this one>
 //! ```
 //!
 //! The design hash covers everything the rows depend on (the experiment's inputs,
@@ -14,7 +14,9 @@
 //! shard of another design — a changed seed, range or campaign — is refused rather
 //! than merged. Every value must parse exactly as written (`NaN` marks a model
 //! error, as the writer writes it); the end line with its row count makes a
-//! truncated file an error, not a shorter one.
+//! truncated file an error, not a shorter one, and its checksum of the lines above
+//! it makes an edited file (one digit of one value changed after the shard was
+//! written) an error naming the file, not a merge of other numbers.
 
 use crate::io::IoError;
 use sha2::{Digest, Sha256};
@@ -71,8 +73,17 @@ pub fn to_text(
                 .join(",")
         );
     }
-    let _ = writeln!(text, "# end rows={}", rows.len());
+    let sum = body_hash(&text);
+    let _ = writeln!(text, "# end rows={} sha256={sum}", rows.len());
     text
+}
+
+/// SHA-256 (hex) of a shard's lines above its end line, as written.
+fn body_hash(body: &str) -> String {
+    Sha256::digest(body.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// The rows of one shard file, checked against the design `want`: its header, its
@@ -139,7 +150,17 @@ pub fn parse(
     let mut rows = Vec::with_capacity(slice.len());
     loop {
         let (n, line) = next("end line")?;
-        if let Some(count) = line.strip_prefix("# end rows=") {
+        if let Some(end) = line.strip_prefix("# end rows=") {
+            let (count, sum) = end.split_once(" sha256=").unwrap_or((end, ""));
+            // the lines above line n, as written
+            let body_len: usize = text.split_inclusive('\n').take(n - 1).map(str::len).sum();
+            let body = &text[..body_len];
+            if sum != body_hash(body) {
+                return Err(at(
+                    n,
+                    "its checksum (sha256= on the end line) does not match its lines: the shard was changed after it was written; run the shard again".into(),
+                ));
+            }
             if count.parse::<usize>().ok() != Some(rows.len()) || rows.len() != slice.len() {
                 return Err(at(
                     n,
@@ -207,6 +228,12 @@ mod tests {
         let rows = parse(&text, Path::new("s.csv"), &h).unwrap();
         assert_eq!(rows[0], (0, vec![0.125]));
         assert!(rows[1].1[0].is_nan());
+        // One changed digit of one value is an error naming the file, not a merge.
+        let edited = text.replacen("0.125", "0.126", 1);
+        let e = parse(&edited, Path::new("s.csv"), &h)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.csv") && e.contains("checksum"), "{e}");
         // Any cut of the file is an error, never fewer rows.
         for cut in 1..text.len() {
             assert!(

@@ -1,0 +1,156 @@
+//! Issue 20, class 2 (stale results called up to date), through the release binary:
+//! `atiim report` builds a report after the reports whose outputs it reads (a
+//! `fixed` file that is another experiment's params.toml), rebuilds it when its
+//! source's output changed in the same run, refuses a cycle naming it, records
+//! inputs relative to the project so another working directory finds everything up
+//! to date, and a sensitivity shard edited after it was written is refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("atiim-stale-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.join("experiments")).unwrap();
+    d
+}
+
+/// `atiim ARGS` run in `cwd`: exit code, stdout, stderr.
+fn atiim_in(cwd: &Path, args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .current_dir(cwd)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A brush-campaign experiment: `body` its parameters, `extra` top-level keys.
+fn experiment(dir: &Path, name: &str, mu_s: f64, extra: &str, body: &str) {
+    std::fs::write(
+        dir.join(format!("experiments/{name}.toml")),
+        format!(
+            "name = \"{name}\"\ncampaign = {:?}\nout = \"../reports/{name}\"\n{extra}\n\
+             [model]\nfilm = \"approx\"\nthermal = \"plane-source\"\nmu_s = {mu_s}\nobservation = \"brush\"\n\
+             {body}\n[fit]\nmultistart = 1\nseed = 1\nprofiles = false\n",
+            root().join("datasets/campaigns/brush").display().to_string(),
+        ),
+    )
+    .unwrap();
+}
+
+/// The source: d fitted with f, ∇z, l held.
+const SOURCE: &str =
+    "[parameters.f]\ninit = 0.3\nvary = false\n[parameters.gradz]\ninit = 0.35\nvary = false\n\
+[parameters.l]\ninit = 6.5e-6\nvary = false\n[parameters.d]\ninit = 3e-3\nmin = 1e-5\nmax = 5e-2\n\
+[parameters.k_t]\ninit = 3e7\nvary = false\n[parameters.f_rr]\ninit = 0.01\nvary = false\n";
+/// The user: f, ∇z, l and d from the source's params.toml, k_t and f_rr fitted.
+const USER: &str = "[parameters.k_t]\ninit = 3e7\nmin = 1e6\nmax = 1e9\n[parameters.f_rr]\ninit = 0.01\nmin = 0.0\nmax = 0.1\n";
+
+/// The line of `atiim report`'s stdout for `name`, e.g. "rebuilt".
+fn done<'a>(out: &'a str, name: &str) -> Vec<&'a str> {
+    out.lines()
+        .filter(|l| l.split_whitespace().next() == Some(name))
+        .map(|l| l.split_whitespace().skip(2).collect::<Vec<_>>().join(" "))
+        .map(|s| {
+            if s.starts_with("rebuilt") {
+                "rebuilt"
+            } else if s.starts_with("up to date") {
+                "up to date"
+            } else {
+                "failed"
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_report_is_built_after_the_report_whose_output_it_reads() {
+    let dir = scratch("order");
+    // Alphabetically the user comes first: it used to be built before its source
+    // (and fail on a first run), then be called up to date while its source changed.
+    experiment(&dir, "z-source", 0.1, "", SOURCE);
+    experiment(
+        &dir,
+        "a-user",
+        0.1,
+        "fixed = \"../reports/z-source/params.toml\"",
+        USER,
+    );
+    let r = dir.to_str().unwrap();
+    let (code, out, err) = atiim_in(&dir, &["report", "--root", r]);
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert_eq!(done(&out, "z-source"), ["rebuilt"], "{out}");
+    assert_eq!(done(&out, "a-user"), ["rebuilt"], "{out}");
+    let z_at = out.find("z-source").unwrap();
+    let a_at = out.find("a-user").unwrap();
+    assert!(z_at < a_at, "the source is built first:\n{out}");
+    // The source's inputs change (μ_s): its d changes, so the user's fixed file
+    // changes in the same run and the user is rebuilt, not called up to date.
+    experiment(&dir, "z-source", 0.12, "", SOURCE);
+    let (code, out, err) = atiim_in(&dir, &["report", "--root", r]);
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert_eq!(done(&out, "z-source"), ["rebuilt"], "{out}");
+    assert_eq!(done(&out, "a-user"), ["rebuilt"], "{out}\n{err}");
+    assert!(
+        err.contains("z-source/params.toml"),
+        "names the changed input:\n{err}"
+    );
+    // Nothing changed: both current, from the project folder and from elsewhere
+    // (the records name files relative to the project, not the working directory).
+    for (cwd, root_arg) in [
+        (dir.clone(), r.to_string()),
+        (dir.join("experiments"), "..".to_string()),
+        (std::env::temp_dir(), r.to_string()),
+    ] {
+        let (code, out, err) = atiim_in(&cwd, &["report", "--root", &root_arg]);
+        assert_eq!(code, Some(0), "{out}\n{err}");
+        assert_eq!(
+            done(&out, "z-source"),
+            ["up to date"],
+            "from {}:\n{out}\n{err}",
+            cwd.display()
+        );
+        assert_eq!(
+            done(&out, "a-user"),
+            ["up to date"],
+            "from {}:\n{out}\n{err}",
+            cwd.display()
+        );
+    }
+    let rec = std::fs::read_to_string(dir.join("reports/a-user/inputs-fit.json")).unwrap();
+    assert!(
+        rec.contains("\"experiments/a-user.toml\"")
+            && rec.contains("\"reports/z-source/params.toml\""),
+        "inputs named relative to the project:\n{rec}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn reports_that_read_each_others_outputs_are_refused_as_a_cycle() {
+    let dir = scratch("cycle");
+    experiment(&dir, "x", 0.1, "fixed = \"../reports/y/params.toml\"", USER);
+    experiment(&dir, "y", 0.1, "fixed = \"../reports/x/params.toml\"", USER);
+    experiment(&dir, "free", 0.1, "", SOURCE);
+    let (code, out, err) = atiim_in(&dir, &["report", "--root", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("cycle") && err.contains("x (fit) → y (fit) → x (fit)")
+            || err.contains("y (fit) → x (fit) → y (fit)"),
+        "{err}"
+    );
+    assert_eq!(done(&out, "x"), ["failed"], "{out}");
+    assert_eq!(done(&out, "y"), ["failed"], "{out}");
+    // the rest of the project is still built
+    assert_eq!(done(&out, "free"), ["rebuilt"], "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
