@@ -590,7 +590,12 @@ fn two_experiments_sharing_an_out_are_refused_and_a_broken_one_stops_no_other() 
     for e in ["b", "c"] {
         assert_eq!(status(&r.out, e), "failed", "{}", r.out);
     }
-    assert!(r.err.contains("shared by experiments b, c"), "{}", r.err);
+    assert!(
+        r.err.contains("is also the folder of c (fit")
+            && r.err.contains("is also the folder of b (fit"),
+        "{}",
+        r.err
+    );
     assert!(r.err.contains("broken.toml:1"), "{}", r.err);
     assert!(
         r.err.contains("zz-fifo.toml") && r.err.contains("regular file"),
@@ -605,7 +610,7 @@ fn two_experiments_sharing_an_out_are_refused_and_a_broken_one_stops_no_other() 
     ]);
     assert_eq!(v.code, Some(1), "{}", v.err);
     assert!(
-        v.err.contains("also written by experiment") && v.err.contains("c.toml"),
+        v.err.contains("is also the folder of c (fit") && v.err.contains("c.toml"),
         "{}",
         v.err
     );

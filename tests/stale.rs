@@ -154,3 +154,38 @@ fn reports_that_read_each_others_outputs_are_refused_as_a_cycle() {
     assert_eq!(done(&out, "free"), ["rebuilt"], "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 20, class 3: an output folder belongs to one report. A comparison whose
+/// `out` is a fit's folder would overwrite the fit's compare_B.svg; `report`
+/// refuses both and builds the rest, and `validate` names the other owner.
+#[test]
+fn an_out_another_report_owns_is_refused_by_report_and_validate() {
+    let dir = scratch("owners");
+    experiment(&dir, "z-source", 0.1, "", SOURCE);
+    experiment(&dir, "other", 0.12, "", SOURCE);
+    std::fs::create_dir_all(dir.join("comparisons")).unwrap();
+    std::fs::write(
+        dir.join("comparisons/onto-a-fit.toml"),
+        "name = \"onto-a-fit\"\nexperiments = [\"../experiments/z-source.toml\", \"../experiments/other.toml\"]\nout = \"../reports/z-source\"\n",
+    )
+    .unwrap();
+    let (code, out, err) = atiim_in(&dir, &["report", "--root", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert_eq!(done(&out, "z-source"), ["failed"], "{out}");
+    assert_eq!(done(&out, "onto-a-fit"), ["failed"], "{out}");
+    assert_eq!(done(&out, "other"), ["rebuilt"], "{out}");
+    assert!(
+        err.contains("is also the folder of onto-a-fit (compare")
+            && err.contains("is also the folder of z-source (fit"),
+        "{err}"
+    );
+    assert!(!dir.join("reports/z-source/compare_B.svg").exists());
+    let e = dir.join("experiments/z-source.toml");
+    let (code, out, err) = atiim_in(&dir, &["validate", e.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("z-source.toml") && err.contains("onto-a-fit (compare"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -148,7 +148,11 @@ pub(crate) struct Reported {
 /// rebuilt when its inputs changed: the comparison file, and every compared
 /// experiment's file, campaigns, maps, compounds and fixed parameters, recorded in
 /// `inputs-compare.json` of its folder.
-pub(crate) fn report_pass(root: &Path, force: bool) -> Vec<Reported> {
+pub(crate) fn report_pass(
+    root: &Path,
+    force: bool,
+    registry: &[super::report::Owner],
+) -> Vec<Reported> {
     let dir = root.join("comparisons");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .into_iter()
@@ -172,6 +176,12 @@ pub(crate) fn report_pass(root: &Path, force: bool) -> Vec<Reported> {
                     return failed(stem, PathBuf::new(), &e.to_string());
                 }
             };
+            if let Some(why) =
+                super::report::owned_by_another(registry, &spec.file, "compare", &spec.out)
+            {
+                eprintln!("report {}: compare: {why}", spec.name);
+                return failed(spec.name, spec.out, &why);
+            }
             match rebuild(&spec, force) {
                 Ok(rebuilt) => Reported {
                     name: spec.name,

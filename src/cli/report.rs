@@ -94,6 +94,93 @@ pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     v
 }
 
+/// One report folder of a project and the report that writes it.
+#[derive(Debug, Clone)]
+pub(crate) struct Owner {
+    /// The experiment or comparison file
+    pub file: PathBuf,
+    /// Its name (the experiment's or comparison's `name`)
+    pub name: String,
+    pub kind: &'static str,
+    /// The folder, as a comparable path
+    pub dir: PathBuf,
+}
+
+/// Every report folder of the project at `root` (its experiments/*.toml and
+/// comparisons/*.toml that read), with its owner: the one registry `atiim report`
+/// and `atiim validate` check outputs against.
+pub(crate) fn registry(root: &Path) -> Vec<Owner> {
+    let list = |sub: &str| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(root.join(sub))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        v.sort();
+        v
+    };
+    let mut out = Vec::new();
+    for f in list("experiments") {
+        if let Ok(e) = experiment::read(&f) {
+            for (kind, dir) in reports_of(&e) {
+                out.push(Owner {
+                    file: f.clone(),
+                    name: e.name.clone(),
+                    kind,
+                    dir: crate::io::comparable_path(&dir),
+                });
+            }
+        }
+    }
+    for f in list("comparisons") {
+        if let Ok(c) = crate::compare::spec::read(&f) {
+            out.push(Owner {
+                file: f.clone(),
+                name: c.name.clone(),
+                kind: "compare",
+                dir: crate::io::comparable_path(&c.out),
+            });
+        }
+    }
+    out
+}
+
+/// Why the `kind` report of `file` may not write `dir`: another report of the
+/// registry owns that folder. A fit and a sensitivity study of the same experiment
+/// may share one (their files and records have distinct names); nothing else may.
+pub(crate) fn owned_by_another(
+    reg: &[Owner],
+    file: &Path,
+    kind: &str,
+    dir: &Path,
+) -> Option<String> {
+    let me = crate::io::comparable_path(file);
+    let dir_c = crate::io::comparable_path(dir);
+    let others: Vec<String> = reg
+        .iter()
+        .filter(|o| o.dir == dir_c)
+        .filter(|o| !(crate::io::comparable_path(&o.file) == me && o.kind == kind))
+        .filter(|o| {
+            let same_exp = crate::io::comparable_path(&o.file) == me;
+            let pair = matches!(
+                (kind, o.kind),
+                ("fit", "sensitivity") | ("sensitivity", "fit")
+            );
+            !(same_exp && pair)
+        })
+        .map(|o| format!("{} ({}, {})", o.name, o.kind, o.file.display()))
+        .collect();
+    (!others.is_empty()).then(|| {
+        format!(
+            "out {} is also the folder of {}: each report needs a folder of its own (their files would overwrite each other)",
+            dir.display(),
+            others.join(", ")
+        )
+    })
+}
+
 pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
     let exps = experiments(&a.root)?;
     let mut entries = Vec::new();
@@ -118,29 +205,12 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             }
         }
     }
-    // Two experiments writing one folder would overwrite each other's reports and
-    // each rebuild the other on every run: both are refused.
-    let mut owners: std::collections::BTreeMap<PathBuf, Vec<&str>> = Default::default();
-    for e in &good {
-        for (_, dir) in reports_of(e) {
-            let names = owners.entry(crate::io::comparable_path(&dir)).or_default();
-            if !names.contains(&e.name.as_str()) {
-                names.push(&e.name);
-            }
-        }
-    }
-    let shared = |e: &Experiment, dir: &Path| -> Option<String> {
-        let names = &owners[&crate::io::comparable_path(dir)];
-        (names.len() > 1)
-            .then(|| {
-                format!(
-                    "out {} is shared by experiments {}: give each its own `out`",
-                    dir.display(),
-                    names.join(", ")
-                )
-            })
-            .filter(|_| names.contains(&e.name.as_str()))
-    };
+    // Each output folder belongs to one report (fit, study, plan, posterior or
+    // comparison): two writing one folder would overwrite each other's files and each
+    // rebuild the other on every run, so both are refused.
+    let reg = registry(&a.root);
+    let shared =
+        |e: &Experiment, kind: &str, dir: &Path| owned_by_another(&reg, &e.file, kind, dir);
     // Fits first, then sensitivity studies, posteriors and plans — except that a
     // report reading another's output (a fixed file that is a fit's params.toml, a
     // plan's --truth-from) comes after it.
@@ -171,7 +241,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             });
         let result = match failed_source {
             Some(why) => Err(CliError::Input(why)),
-            None => build(a, e, kind, &dir, shared(e, &dir)),
+            None => build(a, e, kind, &dir, shared(e, kind, &dir)),
         };
         let (status, done) = match result {
             Ok((good, rebuilt)) => {
@@ -196,7 +266,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
         });
     }
     // Comparisons (comparisons/*.toml, docs/formats.md), after the fits.
-    for c in super::compare::report_pass(&a.root, a.force) {
+    for c in super::compare::report_pass(&a.root, a.force, &reg) {
         ok &= c.ok;
         entries.push(Entry {
             experiment: c.name,

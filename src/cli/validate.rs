@@ -89,18 +89,13 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                 {
                     p.0.push(e.into());
                 }
-                // Two experiments writing one folder overwrite each other's reports
-                // (`report` refuses both): name the others in this folder that do.
-                for (other, dir) in sharing_an_out(&file, &exp) {
-                    p.error(
-                        &file,
-                        None,
-                        format!(
-                            "out {} is also written by experiment {}: give each its own `out`",
-                            dir.display(),
-                            other.display()
-                        ),
-                    );
+                // Each output folder belongs to one report of the project (`report`
+                // refuses both): name the others that write one of this experiment's.
+                let reg = super::report::registry(&crate::report::provenance::project_root(&file));
+                for (kind, dir) in super::report::reports_of(&exp) {
+                    if let Some(why) = super::report::owned_by_another(&reg, &file, kind, &dir) {
+                        p.error(&file, None, format!("{kind}: {why}"));
+                    }
                 }
                 if let (true, Some(tires)) = (camps.len() == exp.campaigns.len(), &exp.tires) {
                     for t in tires
@@ -142,44 +137,4 @@ pub fn run(a: &ValidateArgs) -> Result<bool, CliError> {
         );
     }
     Ok(e == 0)
-}
-
-/// The other experiment files beside `file` whose reports go to a folder of `exp`'s,
-/// with that folder.
-fn sharing_an_out(
-    file: &std::path::Path,
-    exp: &crate::io::experiment::Experiment,
-) -> Vec<(std::path::PathBuf, std::path::PathBuf)> {
-    use crate::io::comparable_path;
-    let mine: Vec<std::path::PathBuf> = super::report::reports_of(exp)
-        .into_iter()
-        .map(|(_, d)| d)
-        .collect();
-    let dir = file.parent().unwrap_or(std::path::Path::new("."));
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut files: Vec<std::path::PathBuf> = entries
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .filter(|p| comparable_path(p) != comparable_path(file))
-        .collect();
-    files.sort();
-    let mut out = Vec::new();
-    for f in files {
-        // Files that are not experiments (or are broken) are validated on their own.
-        let Ok(other) = crate::io::experiment::read(&f) else {
-            continue;
-        };
-        for (_, d) in super::report::reports_of(&other) {
-            if let Some(m) = mine
-                .iter()
-                .find(|m| comparable_path(m) == comparable_path(&d))
-            {
-                out.push((f.clone(), m.clone()));
-            }
-        }
-    }
-    out
 }
