@@ -264,7 +264,13 @@ fn validate_lists_every_problem_with_its_line() {
         .0
         .iter()
         .any(|p| p.severity == Severity::Error && p.line == Some(14)));
-    // The binary prints them all and exits 1.
+    // The binary prints them all and exits 1. It checks the campaign as a fit loads
+    // it, so there the load mismatch is an error too (validate says what fit says).
+    let (_, problems) = campaign::load_for(&camp, campaign::Purpose::Fit);
+    assert!(problems
+        .0
+        .iter()
+        .any(|p| p.severity == Severity::Error && p.line == Some(14)));
     let out = atiim(&["validate", camp.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -276,7 +282,7 @@ fn validate_lists_every_problem_with_its_line() {
 }
 
 #[test]
-fn a_load_mismatch_alone_warns_and_exits_0() {
+fn a_load_mismatch_alone_is_an_error_for_validate_as_for_fit() {
     let dir = scratch("warn");
     let design = small_design(&dir, 5);
     atiim(&["synth", design.to_str().unwrap()]);
@@ -287,9 +293,26 @@ fn a_load_mismatch_alone_warns_and_exits_0() {
     std::fs::write(camp.join("tests.csv"), lines.join("\n") + "\n").unwrap();
     let out = atiim(&["validate", camp.join("tests.csv").to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("error: ")
+            && err.contains(":3: test ")
+            && err.contains("off load_N = 5000")
+            && err.contains("allow_load_mismatch = true"),
+        "{err}"
+    );
+    // allowed in campaign.toml, it is the warning it is for a fit
+    let meta = std::fs::read_to_string(camp.join("campaign.toml")).unwrap();
+    std::fs::write(
+        camp.join("campaign.toml"),
+        format!("allow_load_mismatch = true\n{meta}"),
+    )
+    .unwrap();
+    let out = atiim(&["validate", camp.join("tests.csv").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(
-        err.contains("warning: ") && err.contains(":3: test ") && err.contains("off load_N = 5000"),
+        err.contains("warning: ") && err.contains("off load_N = 5000"),
         "{err}"
     );
 }

@@ -1,7 +1,8 @@
 //! Issue 20, class 4 (checks that came too late or not at all), the cases done so
 //! far, each through the release binary: a `fixed` file that holds only some of the
 //! fitted tires (the others were silently unfixed), and a params file that lists an
-//! input as not identified yet gives it a value (it was silently held).
+//! input as not identified yet gives it a value (it was silently held), a candidate on
+//! ice at 0 °C, and what validate says of a fixed file.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -142,4 +143,66 @@ fn plan_n_from_the_command_line_passes_the_files_check() {
         assert!(!out.join("p").exists());
         assert!(!err.contains("fit, tire"), "refused before the fit: {err}");
     }
+}
+
+/// A candidate at ice_temp_C = 0 (the model needs ice below its melting point) is
+/// refused at its line by `validate` and by `plan` before any fit, not later in
+/// the model naming the experiment.
+#[test]
+fn a_candidate_on_ice_at_zero_is_refused_at_its_line() {
+    let dir = scratch("ice0");
+    let text = std::fs::read_to_string(root().join("datasets/candidates/rig-table3.toml"))
+        .unwrap()
+        .replacen("ice_temp_C = -10.0", "ice_temp_C = 0.0", 1);
+    // the line of the block that holds it
+    let line = text.lines().position(|l| l == "[[conditions]]").unwrap() + 1;
+    let cand = dir.join("cand.toml");
+    std::fs::write(&cand, &text).unwrap();
+    let at = format!("{}:{line}: conditions[0]", cand.display());
+    let (code, err) = atiim(&["validate", cand.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&at) && err.contains("below 0 °C"), "{err}");
+    let e = root().join("experiments/rig-table3.toml");
+    let (code, err) = atiim(&[
+        "plan",
+        e.to_str().unwrap(),
+        "--candidates",
+        cand.to_str().unwrap(),
+        "--out",
+        dir.join("plan").to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains(&at) && err.contains("below 0 °C"), "{err}");
+    assert!(
+        !err.contains("fit rig-table3"),
+        "refused before any fit:\n{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `validate` says what `fit` says of a fixed file: an experiment whose fixed file
+/// lacks a fitted tire is not `valid`, and a params file's not-identified inputs
+/// are named at their line.
+#[test]
+fn validate_checks_a_fixed_file_as_fit_does() {
+    let dir = scratch("validate-fixed");
+    let fixed = dir.join("params.toml");
+    std::fs::write(&fixed, "[tire.B]\nd = 7.5e-3\n").unwrap();
+    let e = experiment(&dir, "[\"B\", \"C\"]", &fixed);
+    let (code, err) = atiim(&["validate", e.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("no [tire.C] here"), "{err}");
+    // marked inputs: the experiment is refused as fit refuses it, the file warned of
+    std::fs::write(&fixed, "[tire.B]\nd = 7.5e-3\nnot_identified = [\"l\"]\n").unwrap();
+    let e = experiment(&dir, "[\"B\"]", &fixed);
+    let (code, err) = atiim(&["validate", e.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("fixed_allow_unidentified = true"), "{err}");
+    let (code, err) = atiim(&["validate", fixed.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains(&format!("{}:3:", fixed.display())) && err.contains("l not identified"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -275,13 +275,14 @@ fn free_rolling_with_a_large_slip_is_refused() {
 }
 
 #[test]
-fn a_load_in_kn_warns_in_validate_and_stops_a_fit_unless_allowed() {
+fn a_load_in_kn_stops_validate_and_a_fit_unless_allowed() {
     let c = Camp::new("kn");
     let kn = format!("{}", c.cell(3, LOAD).parse::<f64>().unwrap() / 1e3);
     c.set(3, LOAD, &kn);
+    // validate says what fit will say: not `valid` for a campaign fit refuses
     let v = validate(&c);
-    assert_eq!(v.code, Some(0), "a warning for validate: {}", v.stderr);
-    let warn = format!("warning: {}", at(&c, 3));
+    assert_eq!(v.code, Some(1), "an error for validate too: {}", v.stderr);
+    let warn = format!("error: {}", at(&c, 3));
     assert!(
         v.stderr.contains(&warn) && v.stderr.contains("load_N recorded in kN?"),
         "{}",
@@ -395,8 +396,9 @@ fn a_map_in_psi_labelled_kpa_and_one_labelled_kgf_are_named() {
     rewrite_map(&c, 3, |x| x / 6.894757293168, "kPa");
     // Line 4: values in kPa under UNITS kgf/cm2 (Σp·A 98 times the load).
     rewrite_map(&c, 4, |x| x, "kgf/cm2");
+    // validate refuses what fit refuses, with the same lines
     let v = validate(&c);
-    assert_eq!(v.code, Some(0), "{}", v.stderr);
+    assert_eq!(v.code, Some(1), "{}", v.stderr);
     for (line, words) in [
         (3, "the map's values in psi under UNITS kPa?"),
         (4, "the map's values in kPa under UNITS kgf/cm2?"),

@@ -8,8 +8,17 @@
 //!   with a slight excess raise it.
 //! - **More than half the free inputs at a bound**: the box, not the data, decides
 //!   the result.
+//! - **Residuals that trend with a test condition** (|s|, s, V, F_z, ice
+//!   temperature): Spearman's rank correlation ρ of the force tests' weighted
+//!   residuals with the variable (ties share their mean rank), tested by
+//!   z = ρ √(n − 1), normal under no trend for n ≳ 10; flagged when the two-sided
+//!   p < [`TREND_P`] / 5 (Bonferroni over the five variables) and n ≥ 10. A trend
+//!   says the model's form, not only its inputs, misses the data. When the
+//!   measured F_x/F_z rises with |s| while the prediction does not move with it,
+//!   the warning adds that the direct observation predicts no slip dependence and
+//!   points to `observation = "brush"` (docs/model.md §10).
 
-use super::fit::TireFit;
+use super::fit::{ResidualRow, TireFit};
 
 /// Reduced χ² above which a fit may be called a misfit.
 pub const MAX_REDUCED_CHI2: f64 = 2.0;
@@ -17,6 +26,128 @@ pub const MAX_REDUCED_CHI2: f64 = 2.0;
 pub const CHI2_TAIL: f64 = 1e-3;
 /// z of the one-sided normal quantile of [`CHI2_TAIL`].
 const Z_TAIL: f64 = 3.090232306167813;
+
+/// Two-sided p below which (Bonferroni-divided by the five variables) a residual
+/// trend is flagged.
+pub const TREND_P: f64 = 1e-3;
+
+/// Ranks 1..n of `x`, ties sharing their mean rank.
+fn ranks(x: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..x.len()).collect();
+    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let mut r = vec![0.0; x.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && x[idx[j + 1]] == x[idx[i]] {
+            j += 1;
+        }
+        let mean = (i + j) as f64 / 2.0 + 1.0;
+        for &k in &idx[i..=j] {
+            r[k] = mean;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman's ρ of `x` and `y` (Pearson's correlation of their ranks); None when
+/// either is constant.
+pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
+    let (rx, ry) = (ranks(x), ranks(y));
+    let n = rx.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in rx.iter().zip(&ry) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}
+
+/// Two-sided normal tail probability of |z| (Abramowitz & Stegun 7.1.26 for erfc,
+/// absolute error below 1.5e-7).
+fn two_sided_p(z: f64) -> f64 {
+    let x = z.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    (poly * (-x * x).exp()).clamp(0.0, 1.0)
+}
+
+/// The residual trends of one tire's force tests: (variable, ρ, p) for each
+/// variable whose trend passes the test above, strongest first.
+pub fn trends(tf: &TireFit) -> Vec<(&'static str, f64, f64)> {
+    let rows: Vec<_> = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == "fx_N")
+        .collect();
+    let n = rows.len();
+    if n < 10 {
+        return Vec::new();
+    }
+    let res: Vec<f64> = rows.iter().map(|r| r.residual).collect();
+    type Var = (&'static str, fn(&ResidualRow) -> f64);
+    let vars: [Var; 5] = [
+        ("|slip|", |r| r.slip.abs()),
+        ("slip", |r| r.slip),
+        ("speed", |r| r.speed),
+        ("load", |r| r.load),
+        ("ice temperature", |r| r.ice_temp_c),
+    ];
+    let mut out: Vec<(&'static str, f64, f64)> = vars
+        .iter()
+        .filter_map(|(name, f)| {
+            let x: Vec<f64> = rows.iter().map(|r| f(r)).collect();
+            let rho = spearman(&x, &res)?;
+            let p = two_sided_p(rho * ((n - 1) as f64).sqrt());
+            (p < TREND_P / vars.len() as f64).then_some((*name, rho, p))
+        })
+        .collect();
+    out.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    out
+}
+
+/// The trend warning of one tire, if its residuals trend with a condition.
+fn trend_warning(tf: &TireFit) -> Option<String> {
+    let t = trends(tf);
+    let (var, rho, p) = *t.first()?;
+    let others: Vec<String> = t[1..]
+        .iter()
+        .map(|(v, r, _)| format!("{v} (ρ = {r:.2})"))
+        .collect();
+    let mut w = format!(
+        "the residuals trend with {var} (Spearman ρ = {rho:.2}, p = {p:.1e} over {} force tests{}): the model's form misses how the force depends on it, not only its inputs",
+        tf.residuals.iter().filter(|r| r.quantity == "fx_N").count(),
+        if others.is_empty() {
+            String::new()
+        } else {
+            format!("; also {}", others.join(", "))
+        }
+    );
+    // Measured friction rising with |s| while the prediction stays flat in it: the
+    // direct observation (μ_total F_z at any slip) has no slip build-up.
+    let rows: Vec<_> = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == "fx_N")
+        .collect();
+    let s: Vec<f64> = rows.iter().map(|r| r.slip.abs()).collect();
+    let meas: Vec<f64> = rows.iter().map(|r| r.measured.abs() / r.load).collect();
+    let pred: Vec<f64> = rows.iter().map(|r| r.predicted.abs() / r.load).collect();
+    let rises = spearman(&s, &meas).is_some_and(|r| r > 0.5);
+    let flat = spearman(&s, &pred).is_none_or(|r| r.abs() < 0.2);
+    if (var == "|slip|" || var == "slip") && rises && flat {
+        w.push_str(
+            "; the measured force rises with |s| but the prediction does not change with slip: this observation predicts no slip dependence — `observation = \"brush\"` (docs/model.md §10) models the force's build-up with slip",
+        );
+    }
+    Some(w)
+}
 
 /// The Wilson–Hilferty z-score of χ² with ν degrees of freedom.
 pub fn chi2_z(chi2: f64, dof: f64) -> f64 {
@@ -54,6 +185,7 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
         .filter(|(_, p)| p.at_bound)
         .map(|(f, _)| f.param.name())
         .collect();
+    out.extend(trend_warning(tf));
     if 2 * at_bound.len() > tf.free.len() {
         out.push(format!(
             "{} of {} free inputs ended at a bound ({}): the bounds, not the data, decide \
@@ -132,6 +264,22 @@ pub fn regime_note(tf: &TireFit) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spearman_and_its_test_match_closed_forms() {
+        // A monotone relation has ρ = ±1; ties share their mean rank.
+        let x = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(spearman(&x, &[2.0, 4.0, 8.0, 16.0, 32.0]), Some(1.0));
+        assert_eq!(spearman(&x, &[5.0, 4.0, 3.0, 2.0, 1.0]), Some(-1.0));
+        assert_eq!(ranks(&[3.0, 1.0, 3.0, 2.0]), vec![3.5, 1.0, 3.5, 2.0]);
+        assert_eq!(spearman(&x, &[1.0; 5]), None);
+        // ρ of (1..5) and (2,1,4,3,5): 1 − 6 Σd²/(n(n²−1)) = 1 − 6·4/120 = 0.8
+        let r = spearman(&x, &[2.0, 1.0, 4.0, 3.0, 5.0]).unwrap();
+        assert!((r - 0.8).abs() < 1e-12, "{r}");
+        // Two-sided normal tails: p(1.959964) = 0.05, p(3.290527) = 0.001.
+        assert!((two_sided_p(1.959_964) - 0.05).abs() < 1e-6);
+        assert!((two_sided_p(3.290_527) - 0.001).abs() < 1e-7);
+    }
 
     #[test]
     fn wilson_hilferty_matches_the_chi2_table() {

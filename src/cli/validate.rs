@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
-    /// A campaign folder, its campaign.toml or tests.csv, a compounds file, or an experiment
+    /// A campaign folder, its campaign.toml or tests.csv, a compounds file, a params file, a plan's candidates file, or an experiment
     pub path: PathBuf,
 }
 
@@ -19,6 +19,10 @@ pub struct ValidateArgs {
 enum Target {
     Campaign(PathBuf),
     Compounds(PathBuf),
+    /// A params.toml (`[tire.T]` tables of model inputs, as `atiim fit` writes it)
+    Params(PathBuf),
+    /// A plan's candidates file (`[[conditions]]` blocks, no `out`)
+    Candidates(PathBuf),
     Experiment(PathBuf),
 }
 
@@ -41,14 +45,40 @@ fn classify(path: &Path) -> Result<Target, CliError> {
     if name.ends_with(".toml") {
         let text = crate::io::read_text(path)?;
         if text.lines().any(|l| l.trim_start().starts_with("[tire.")) {
-            return Ok(Target::Compounds(path.to_path_buf()));
+            // A compounds file describes materials ([tire.T.props] rows, densities);
+            // a params file holds model inputs (f = …, d = …, not_identified).
+            let compounds = text.contains(".props") || text.contains("density_kg_m3");
+            let key = |l: &str| l.split('=').next().map(|k| k.trim().to_string());
+            let params = !compounds
+                && text
+                    .lines()
+                    .filter(|l| !l.trim_start().starts_with('#'))
+                    .any(|l| {
+                        key(l).is_some_and(|k| {
+                            k == crate::io::params::NOT_IDENTIFIED
+                                || crate::model::inputs::Param::from_name(&k).is_some()
+                        })
+                    });
+            return Ok(if params {
+                Target::Params(path.to_path_buf())
+            } else {
+                Target::Compounds(path.to_path_buf())
+            });
+        }
+        let has = |key: &str| {
+            text.lines()
+                .any(|l| l.split('=').next().is_some_and(|k| k.trim() == key))
+        };
+        // A synth design has [[conditions]] too, but also out/[truth].
+        if text.lines().any(|l| l.trim() == "[[conditions]]") && !has("out") {
+            return Ok(Target::Candidates(path.to_path_buf()));
         }
         if text.lines().any(|l| l.trim_start().starts_with("campaign")) {
             return Ok(Target::Experiment(path.to_path_buf()));
         }
     }
     Err(CliError::Input(format!(
-        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file or experiment",
+        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file, params file, candidates file or experiment",
         path.display()
     )))
 }
@@ -56,7 +86,42 @@ fn classify(path: &Path) -> Result<Target, CliError> {
 /// Checks PATH; prints every problem; Ok(true) when there is no error.
 pub fn check(path: &Path) -> Result<Problems, CliError> {
     Ok(match classify(path)? {
-        Target::Campaign(dir) => campaign::load(&dir, true).1,
+        // As a fit loads it: what `fit` would refuse (a load in kN against its map, …)
+        // is an error here too, not a warning that lets `valid` through.
+        Target::Campaign(dir) => campaign::load_for(&dir, campaign::Purpose::Fit).1,
+        // A params file as `fixed =` and `simulate --params` read it; inputs it marks
+        // as not identified are named (an experiment then needs
+        // fixed_allow_unidentified = true to use it as `fixed`).
+        Target::Params(file) => {
+            let mut p = Problems::default();
+            match crate::io::params::read_marked(&file) {
+                Err(e) => p.0.push(e.into()),
+                Ok((_, marks)) => {
+                    for (tire, (line, ps)) in marks.iter().filter(|(_, (_, ps))| !ps.is_empty()) {
+                        let names: Vec<&str> = ps.iter().map(|p| p.name()).collect();
+                        p.warn(
+                            &file,
+                            Some(*line),
+                            format!(
+                                "tire.{tire}: {} not identified by the fit that wrote this file (no value here); an experiment using it as `fixed` needs fixed_allow_unidentified = true",
+                                names.join(", ")
+                            ),
+                        );
+                    }
+                }
+            }
+            p
+        }
+        // Candidates as `atiim plan` reads them: every block's values, the limits.
+        Target::Candidates(file) => {
+            let mut p = Problems::default();
+            match crate::plan::candidates::read(&file) {
+                Err(crate::plan::PlanError::Io(e)) => p.0.push(e.into()),
+                Err(e) => p.error(&file, None, e.to_string()),
+                Ok(_) => {}
+            }
+            p
+        }
         Target::Compounds(file) => {
             let mut p = Problems::default();
             if let Err(e) = compounds::read(&file) {
@@ -72,7 +137,7 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                 let mut p = Problems::default();
                 let mut camps = Vec::new();
                 for c in &exp.campaigns {
-                    let (camp, q) = campaign::load(c, true);
+                    let (camp, q) = campaign::load_for(c, campaign::Purpose::Fit);
                     p.0.extend(q.0);
                     camps.extend(camp);
                 }
@@ -88,6 +153,17 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                     crate::calibrate::settings::lm_settings(&exp, &free)
                 {
                     p.0.push(e.into());
+                }
+                // The fixed file, checked as fit checks it (tires it lacks, inputs it
+                // marks as not identified).
+                if exp.fixed.is_some() && camps.len() == exp.campaigns.len() {
+                    let tires = exp
+                        .tires
+                        .clone()
+                        .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
+                    if let Err(e) = exp.fixed_sets_for(&tires) {
+                        p.0.push(e.into());
+                    }
                 }
                 // Each output folder belongs to one report of the project (`report`
                 // refuses both): name the others that write one of this experiment's.

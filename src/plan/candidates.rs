@@ -220,9 +220,12 @@ fn check_block(c: &ConditionToml) -> Result<(), String> {
             c.tire_temp_C
         ));
     }
-    if !(c.ice_temp_C.is_finite() && c.ice_temp_C <= 0.0 && c.ice_temp_C > -273.15) {
+    // The model needs ice below its melting point: at 0 °C the melt temperature
+    // rise T_m − T_ice is zero and every contact cell is wet from the start (the
+    // model refuses it, later and naming the experiment, not this line).
+    if !(c.ice_temp_C.is_finite() && c.ice_temp_C < 0.0 && c.ice_temp_C > -273.15) {
         return Err(format!(
-            "ice_temp_C = {}: ice is at or below 0 °C",
+            "ice_temp_C = {}: the model needs ice below 0 °C",
             c.ice_temp_C
         ));
     }

@@ -88,9 +88,9 @@ pub fn input_files(exp: &Experiment, camps: &[Campaign], kind: &str) -> Vec<Path
 pub fn hash_inputs(files: &[PathBuf], root: &Path) -> Result<BTreeMap<String, String>, IoError> {
     let mut inputs = BTreeMap::new();
     for f in files {
-        let key = project_key(f, root);
-        if !inputs.contains_key(&key) {
-            inputs.insert(key, hash_file(f)?);
+        if let std::collections::btree_map::Entry::Vacant(slot) = inputs.entry(project_key(f, root))
+        {
+            slot.insert(hash_file(f)?);
         }
     }
     Ok(inputs)
