@@ -131,6 +131,7 @@ fn no_fit() -> ExperimentFit {
         shared: None,
         speed_range: (0.0, 0.0),
         campaign_warnings: Vec::new(),
+        joint: None,
     }
 }
 

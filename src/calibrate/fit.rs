@@ -4,7 +4,7 @@
 
 use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
-use super::problem::{JointEntry, JointProblem, ParameterSet, Residuals, TireProblem};
+use super::problem::{Held, JointEntry, JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
 use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
@@ -77,6 +77,9 @@ pub struct TireFit {
     /// One row per input, free then fixed: what every report renders
     pub rows: Vec<ParamRow>,
     pub warnings: Vec<String>,
+    /// The problem this tire was fitted on, with its priors (in a joint fit, its
+    /// part of the experiment's `joint` problem, which holds the priors once)
+    pub problem: Option<Held<TireProblem>>,
 }
 
 impl TireFit {
@@ -102,6 +105,7 @@ impl TireFit {
             profiles: Vec::new(),
             rows: Vec::new(),
             warnings: Vec::new(),
+            problem: None,
         }
     }
 
@@ -140,6 +144,8 @@ pub struct ExperimentFit {
     pub speed_range: (f64, f64),
     /// The campaign's warnings (file, line, message), as `validate` prints them
     pub campaign_warnings: Vec<String>,
+    /// The joint problem of a fit with shared inputs (the tires' problems inside)
+    pub joint: Option<Held<JointProblem>>,
 }
 
 fn err_model(file: &str, context: String) -> impl Fn(ModelError) -> CalibrationError + '_ {
@@ -237,9 +243,9 @@ pub fn fit_experiment(
     let joint = problems
         .iter()
         .any(|b| b.problem.free.iter().any(|f| f.scope == Scope::Shared));
-    let (fits, shared) = if joint {
-        let (fits, shared) = fit_joint(exp, &tires, problems, &truth, progress)?;
-        (fits, Some(shared))
+    let (fits, shared, joint) = if joint {
+        let (fits, shared, joint) = fit_joint(exp, &tires, problems, &truth, progress)?;
+        (fits, Some(shared), Some(joint))
     } else {
         let mut settings = Vec::with_capacity(problems.len());
         for b in &problems {
@@ -255,7 +261,7 @@ pub fn fit_experiment(
                 fit
             })
             .collect();
-        (fits, None)
+        (fits, None, None)
     };
     let speeds: Vec<f64> = camps
         .iter()
@@ -282,6 +288,7 @@ pub fn fit_experiment(
             .iter()
             .flat_map(|c| c.warnings.iter().cloned())
             .collect(),
+        joint,
     })
 }
 
@@ -458,11 +465,13 @@ fn fit_tire_values(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
     let Built { problem, fixed } = built;
+    let problem = Held::new(problem);
     let free = problem.free.clone();
     let (lower, upper) = free.bounds();
     progress(tire, &format!("{} starts", exp.fit.multistart));
-    let (runs, best) = starts(exp, &problem, &free, &settings);
+    let (runs, best) = starts(exp, &*problem, &free, &settings);
     let mut fit = TireFit::new(tire, free, fixed, runs, best, settings.clone());
+    fit.problem = Some(problem.clone());
     if !fit.best_run().cost.is_finite() {
         fit.status = LmStatus::Failed(
             fit.best_run()
@@ -497,7 +506,15 @@ fn fit_tire_values(
     tire_outcome(exp, &problem, &mut fit, &outcomes, &r);
     if exp.fit.profiles {
         progress(tire, "profiles");
-        fit.profiles = profiles(&problem, &problem.free, &z, &unc, &lower, &upper, &settings);
+        fit.profiles = profiles(
+            &*problem,
+            &problem.free,
+            &z,
+            &unc,
+            &lower,
+            &upper,
+            &settings,
+        );
     }
     starts_warning(&mut fit);
     fit.uncertainty = Some(unc);
@@ -600,9 +617,17 @@ fn fit_joint(
     builts: Vec<Built>,
     truth: &BTreeMap<String, BTreeMap<Param, f64>>,
     progress: &(dyn Fn(&str, &str) + Sync),
-) -> Result<(Vec<TireFit>, SharedFit), CalibrationError> {
+) -> Result<(Vec<TireFit>, SharedFit, Held<JointProblem>), CalibrationError> {
     let fixed: Vec<Vec<(Param, f64, Source)>> = builts.iter().map(|b| b.fixed.clone()).collect();
-    let joint = JointProblem::new(builts.into_iter().map(|b| b.problem).collect());
+    // Each tire's own problem (with its priors) for what builds on the fit, and the
+    // joint problem the fit runs on.
+    let own: Vec<Held<TireProblem>> = builts
+        .iter()
+        .map(|b| Held::new(b.problem.clone()))
+        .collect();
+    let joint = Held::new(JointProblem::new(
+        builts.into_iter().map(|b| b.problem).collect(),
+    ));
     let settings = super::settings::lm_settings(exp, &joint.free.0)?;
     let entries = joint.entries(tires);
     // JointProblem::new puts the shared inputs first
@@ -612,7 +637,7 @@ fn fit_joint(
         &tires.join("+"),
         &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
     );
-    let (runs, best) = starts(exp, &joint, &joint.free, &settings);
+    let (runs, best) = starts(exp, &*joint, &joint.free, &settings);
     let mut status = runs[best].status.clone();
     let z = runs[best].z.clone();
     let mut r = vec![0.0; joint.n_residuals()];
@@ -646,7 +671,7 @@ fn fit_joint(
         Some(u) if exp.fit.profiles => {
             progress(&tires.join("+"), "profiles (joint)");
             let (lower, upper) = joint.free.bounds();
-            profiles(&joint, &joint.free, &z, u, &lower, &upper, &settings)
+            profiles(&*joint, &joint.free, &z, u, &lower, &upper, &settings)
         }
         _ => Vec::new(),
     };
@@ -669,6 +694,7 @@ fn fit_joint(
             best,
             settings.clone(),
         );
+        fit.problem = Some(own[k].clone());
         fit.status = status.clone();
         if let Some(u) = &unc {
             let zl = joint.local(k, &z);
@@ -719,7 +745,7 @@ fn fit_joint(
         uncertainty: unc,
         rows,
     };
-    Ok((fits, shared))
+    Ok((fits, shared, joint))
 }
 
 fn residual_rows(

@@ -71,6 +71,40 @@ pub use crate::model::inputs::Transform;
 pub use crate::parameters::ParameterSet;
 pub use crate::resolve::PreparedTest;
 
+/// A prepared problem a fit ran on, kept with its result (tests, thermal stages
+/// computed once, free inputs, the joint layout) so that what builds on the fit —
+/// posterior, comparison, plan — uses the very problem instead of building it
+/// again. Two handles are equal when they hold the same problem (identity: a
+/// problem is determined by the experiment it was built from, and fits compare
+/// by their results).
+#[derive(Debug)]
+pub struct Held<T>(pub std::sync::Arc<T>);
+
+impl<T> Clone for Held<T> {
+    fn clone(&self) -> Self {
+        Held(std::sync::Arc::clone(&self.0))
+    }
+}
+
+impl<T> PartialEq for Held<T> {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+impl<T> std::ops::Deref for Held<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+impl<T> Held<T> {
+    pub fn new(t: T) -> Self {
+        Held(std::sync::Arc::new(t))
+    }
+}
+
 /// One tire's fit problem.
 #[derive(Debug, Clone)]
 pub struct TireProblem {

@@ -10,9 +10,7 @@ pub mod cv;
 pub mod record;
 pub mod spec;
 
-use crate::calibrate::fit::{
-    build_problem, campaign_tires, fit_experiment, load_campaigns, ExperimentFit,
-};
+use crate::calibrate::fit::{campaign_tires, fit_experiment, load_campaigns, ExperimentFit};
 use crate::calibrate::problem::{JointProblem, TireProblem};
 use crate::calibrate::settings::lm_settings;
 use crate::calibrate::CalibrationError;
@@ -338,13 +336,18 @@ pub fn compare(exps: &[Experiment], progress: &Progress) -> Result<Comparison, C
     })
 }
 
-/// The tire problems of an experiment, as its fit builds them.
-fn problems(exp: &Experiment, tires: &[String]) -> Result<Vec<TireProblem>, CompareError> {
-    let camps = load_campaigns(exp)?;
-    let fixed = exp.fixed_sets()?;
-    tires
+/// The tire problems the fit of an experiment ran on (each with its priors).
+fn problems(fit: &ExperimentFit) -> Result<Vec<TireProblem>, CompareError> {
+    fit.tires
         .iter()
-        .map(|t| Ok(build_problem(exp, &camps, t, fixed.get(t), &exp.film)?.problem))
+        .map(|t| {
+            t.problem.as_deref().cloned().ok_or_else(|| {
+                CompareError::Refused(format!(
+                    "{}: tire {}: the fit kept no problem to cross-validate",
+                    fit.name, t.tire
+                ))
+            })
+        })
         .collect()
 }
 
@@ -357,7 +360,7 @@ fn score(
 ) -> Result<Compared, CompareError> {
     // Every tire the experiment fits (a joint fit needs them all), then the compared ones.
     let own: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
-    let problems = problems(exp, &own)?;
+    let problems = problems(&fit)?;
     let criteria_of = |k: usize| {
         fit.tires[k]
             .uncertainty

@@ -6,8 +6,8 @@
 use super::run::{sample_named, sample_problem, Sampled};
 use super::settings::PosteriorSettings;
 use super::PosteriorError;
-use crate::calibrate::fit::{build_problem, fit_experiment, load_campaigns, ExperimentFit};
-use crate::calibrate::problem::{JointEntry, JointProblem, ParameterSet};
+use crate::calibrate::fit::{fit_experiment, ExperimentFit};
+use crate::calibrate::problem::{JointEntry, JointProblem, ParameterSet, TireProblem};
 use crate::calibrate::uncertainty::Uncertainty;
 use crate::io::experiment::Experiment;
 use crate::model::inputs::Transform;
@@ -66,11 +66,12 @@ pub fn posterior_experiment(
 ) -> Result<ExperimentPosterior, PosteriorError> {
     let file = exp.file.display().to_string();
     let fit = fit_experiment(exp, progress)?;
-    let camps = load_campaigns(exp)?;
-    let fixed = exp
-        .fixed_sets()
-        .map_err(crate::calibrate::CalibrationError::from)?;
-    let mut problems = Vec::new();
+    // The problems the fit ran on (campaigns read and thermal stages computed once).
+    let no_problem = |tire: &str| PosteriorError::Fit {
+        file: file.clone(),
+        tire: tire.to_string(),
+        reason: "the fit kept no problem to sample".to_string(),
+    };
     for tf in &fit.tires {
         if !tf.best_run().cost.is_finite() || tf.status.name() == "failed" {
             return Err(PosteriorError::Fit {
@@ -79,19 +80,17 @@ pub fn posterior_experiment(
                 reason: tf.status.reason().unwrap_or("failed").to_string(),
             });
         }
-        problems
-            .push(build_problem(exp, &camps, &tf.tire, fixed.get(&tf.tire), &exp.film)?.problem);
     }
     let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
     let mut groups = Vec::new();
     match &fit.shared {
         Some(sh) => {
-            let joint = JointProblem::new(problems);
+            let joint: &JointProblem = fit.joint.as_deref().ok_or_else(|| no_problem("shared"))?;
             let name = "shared".to_string();
             progress(&name, "sampling the joint vector");
             let z = &sh.runs[sh.best].z;
             let sampled = sample_named(
-                &joint,
+                joint,
                 &joint.free,
                 &sh.names,
                 exp.fit.loss,
@@ -118,7 +117,9 @@ pub fn posterior_experiment(
             });
         }
         None => {
-            for (g, (tf, problem)) in fit.tires.iter().zip(&problems).enumerate() {
+            for (g, tf) in fit.tires.iter().enumerate() {
+                let problem: &TireProblem =
+                    tf.problem.as_deref().ok_or_else(|| no_problem(&tf.tire))?;
                 progress(&tf.tire, "sampling");
                 let sampled = sample_problem(
                     problem,
