@@ -206,3 +206,37 @@ fn validate_checks_a_fixed_file_as_fit_does() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `[posterior]` keys that cannot give a posterior are refused at their line before
+/// any fit: walkers too few for the sampled inputs (the stretch move needs 2 × dim
+/// per ensemble; this used to fail after the fit, without the file), and a run too
+/// short to estimate τ, ESS and R̂ (steps = 1 printed NaN and "9 more steps").
+#[test]
+fn posterior_keys_that_cannot_sample_are_refused_at_their_line() {
+    let dir = scratch("posterior-keys");
+    let base = format!(
+        "name = \"p\"\ncampaign = {:?}\ntires = [\"B\"]\nout = \"out\"\n\
+         [parameters.f]\ninit = 0.3\nmin = 1e-3\nmax = 1.0\n[parameters.gradz]\ninit = 0.35\nvary = false\n\
+         [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n[posterior]\n",
+        root().join("datasets/campaigns/outdoor").display().to_string()
+    );
+    let line = base.lines().count() + 1;
+    for (keys, words) in [
+        // f and d free: 2 inputs need 2 × 2 × 4 = 16 walkers
+        ("walkers = 8\n", "posterior.walkers = 8: 2 sampled input(s) need at least 2 × 2 walkers in each of the 4 ensembles: 16 or more"),
+        ("steps = 1\n", "posterior.steps = 1: must be between 20"),
+        ("steps = 30\nburn_in = 25\n", "posterior.burn_in = 25: must be at least 0 and keep 10 of steps = 30"),
+    ] {
+        let p = dir.join("p.toml");
+        std::fs::write(&p, format!("{base}{keys}")).unwrap();
+        let key_line = if keys.starts_with("steps = 30") { line + 1 } else { line };
+        let (code, err) = atiim(&["posterior", p.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains(&format!("{}:{key_line}:", p.display())) && err.contains(words),
+            "{keys}: {err}"
+        );
+        assert!(!err.contains("starts"), "refused before the fit:\n{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -43,6 +43,26 @@ pub const RHAT_TARGET: f64 = 1.01;
 /// The largest walkers and steps a file may ask for (memory stays bounded).
 const MAX_WALKERS: i64 = 4096;
 const MAX_STEPS: i64 = 10_000_000;
+/// The fewest steps a run may take, and the fewest it may keep after burn-in: τ
+/// (Sokal's window), ESS and split-R̂ (each ensemble's kept draws halved) are not
+/// estimates on fewer — a run of 1 step printed NaN for them and guessed the steps
+/// still needed from those NaNs.
+pub const MIN_STEPS: i64 = 20;
+pub const MIN_KEPT_STEPS: i64 = 10;
+
+/// The inputs a posterior of `exp` samples jointly, when the file alone says: per
+/// tire its free inputs; with shared inputs, the shared ones once and each tire's
+/// own per tire (needs the experiment's `tires`; None otherwise).
+pub fn sampled_dim(exp: &Experiment) -> Option<usize> {
+    use crate::parameters::Scope;
+    let free = exp.parameters.iter().filter(|p| p.vary);
+    let shared = free.clone().filter(|p| p.scope == Scope::Shared).count();
+    let own = free.count() - shared;
+    if shared == 0 {
+        return Some(own);
+    }
+    exp.tires.as_ref().map(|t| shared + own * t.len())
+}
 
 impl PosteriorSettings {
     /// The defaults, writing to `out`.
@@ -103,20 +123,35 @@ pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError
             ));
         }
     }
+    if let (Some((w, line)), Some(dim)) = (walkers, sampled_dim(exp)) {
+        let need = 2 * dim.max(1) * ENSEMBLES;
+        if (w as usize) < need {
+            return Err(at(
+                line,
+                format!(
+                    "posterior.walkers = {w}: {dim} sampled input(s) need at least 2 × {dim} walkers in each of the {ENSEMBLES} ensembles: {need} or more (a multiple of {})",
+                    2 * ENSEMBLES
+                ),
+            ));
+        }
+    }
     let steps = within(
         "steps",
         keys.steps,
-        1,
+        MIN_STEPS,
         MAX_STEPS,
-        &format!("must be between 1 and {MAX_STEPS}"),
+        &format!("must be between {MIN_STEPS} and {MAX_STEPS} (τ, ESS and R̂ need at least {MIN_STEPS} steps)"),
     )?;
     let n_steps = steps.map_or(d.steps as i64, |s| s.0);
     let burn_in = within(
         "burn_in",
         keys.burn_in,
         0,
-        n_steps - 1,
-        &format!("must be at least 0 and below steps = {n_steps}"),
+        n_steps - MIN_KEPT_STEPS,
+        &format!(
+            "must be at least 0 and keep {MIN_KEPT_STEPS} of steps = {n_steps} after it (at most {})",
+            n_steps - MIN_KEPT_STEPS
+        ),
     )?;
     let n_burn = burn_in.map_or(d.burn_in.min(n_steps as usize / 3) as i64, |b| b.0);
     let thin = within(
