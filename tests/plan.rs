@@ -316,7 +316,7 @@ fn the_command_names_bad_candidates_by_line_and_exits_1() {
     let (code, err) = run();
     assert_eq!(code, Some(1), "{err}");
     assert!(
-        err.contains("c.toml:1") && err.contains("ice_temp_C = 2: ice is at or below 0 °C"),
+        err.contains("c.toml:1") && err.contains("ice_temp_C = 2: the model needs ice below 0 °C"),
         "{err}"
     );
     assert!(!out_dir.exists());

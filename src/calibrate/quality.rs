@@ -276,9 +276,10 @@ mod tests {
         // ρ of (1..5) and (2,1,4,3,5): 1 − 6 Σd²/(n(n²−1)) = 1 − 6·4/120 = 0.8
         let r = spearman(&x, &[2.0, 1.0, 4.0, 3.0, 5.0]).unwrap();
         assert!((r - 0.8).abs() < 1e-12, "{r}");
-        // Two-sided normal tails: p(1.959964) = 0.05, p(3.290527) = 0.001.
-        assert!((two_sided_p(1.959_964) - 0.05).abs() < 1e-6);
-        assert!((two_sided_p(3.290_527) - 0.001).abs() < 1e-7);
+        // Two-sided normal tails: p(1.959964) = 0.05, p(3.290527) = 0.001, within
+        // the 1.5e-7 absolute error of the erfc approximation (A&S 7.1.26).
+        assert!((two_sided_p(1.959_964) - 0.05).abs() < 1.5e-7);
+        assert!((two_sided_p(3.290_527) - 0.001).abs() < 1.5e-7);
     }
 
     #[test]
