@@ -5,7 +5,7 @@
 //! the `*_point_source*` ones are the paper's reading (§3b, the default) at the rig's
 //! 0.06 m/s, 10 % braking on −1 °C ice, where it melts part of the patch (Table 2).
 
-use atiim::model::contact::ContactPatch;
+use atiim::model::contact::{ContactPatch, PressureMap};
 use atiim::model::film_ode::OdeSettings;
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{ModelParams, Operation};
@@ -13,8 +13,10 @@ use atiim::model::materials::{IceWater, Rubber};
 use atiim::model::pipeline::{evaluate, friction_stage, friction_stage_gradient, ThermalStage};
 use atiim::model::variant::{ThermalReading, Variant};
 use atiim::synth::patch::{synthetic_map, PatchSpec};
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkGroup, Criterion};
 
+/// Tire B's inputs (Table 1), under the plane-source reading.
 fn params() -> ModelParams {
     ModelParams {
         // Table 1, tire B
@@ -41,6 +43,8 @@ fn params() -> ModelParams {
     }
 }
 
+/// The forward model's benchmarks, in one group `forward`: the whole evaluation,
+/// its stages, the paper's point-source reading at the rig, and the film ODE.
 fn forward(c: &mut Criterion) {
     let map = synthetic_map(&PatchSpec {
         noise_rel: 0.03,
@@ -65,25 +69,37 @@ fn forward(c: &mut Criterion) {
         o.mu_total
     );
     let mut g = c.benchmark_group("forward");
+    bench_evaluate(&mut g, &map, &patch, &wet_op, &rig_op, &p);
+    bench_stages(&mut g, &patch, &wet_op, &p);
+    bench_point_source(&mut g, &map, &patch, &p);
+    bench_ode(&mut g, &patch, &wet_op, &p);
+    g.finish();
+}
+
+/// Whole evaluations, map or patch to μ_total (wet at 5 m/s, dry at the rig), and
+/// the contact patch alone.
+fn bench_evaluate(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    map: &PressureMap,
+    patch: &ContactPatch,
+    wet_op: &Operation,
+    rig_op: &Operation,
+    p: &ModelParams,
+) {
     g.bench_function("map_to_mu_total_wet", |b| {
         b.iter(|| {
-            let patch = ContactPatch::new(black_box(&map), 0.0).unwrap();
-            evaluate(
-                &patch,
-                black_box(&wet_op),
-                black_box(&p),
-                &FilmSolver::Approx,
-            )
-            .unwrap()
-            .mu_total
+            let patch = ContactPatch::new(black_box(map), 0.0).unwrap();
+            evaluate(&patch, black_box(wet_op), black_box(p), &FilmSolver::Approx)
+                .unwrap()
+                .mu_total
         })
     });
     g.bench_function("patch_to_mu_total_wet", |b| {
         b.iter(|| {
             evaluate(
-                black_box(&patch),
-                black_box(&wet_op),
-                black_box(&p),
+                black_box(patch),
+                black_box(wet_op),
+                black_box(p),
                 &FilmSolver::Approx,
             )
             .unwrap()
@@ -93,9 +109,9 @@ fn forward(c: &mut Criterion) {
     g.bench_function("patch_to_mu_total_dry_rig", |b| {
         b.iter(|| {
             evaluate(
-                black_box(&patch),
-                black_box(&rig_op),
-                black_box(&p),
+                black_box(patch),
+                black_box(rig_op),
+                black_box(p),
                 &FilmSolver::Approx,
             )
             .unwrap()
@@ -103,12 +119,22 @@ fn forward(c: &mut Criterion) {
         })
     });
     g.bench_function("contact_patch_only", |b| {
-        b.iter(|| ContactPatch::new(black_box(&map), 0.0).unwrap().cells.len())
+        b.iter(|| ContactPatch::new(black_box(map), 0.0).unwrap().cells.len())
     });
-    let thermal = ThermalStage::new(&patch, &wet_op, &p).unwrap();
+}
+
+/// The stages of one wet evaluation: the thermal stage, then film and friction on
+/// the cached thermal stage, without and with the exact derivatives.
+fn bench_stages(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    patch: &ContactPatch,
+    wet_op: &Operation,
+    p: &ModelParams,
+) {
+    let thermal = ThermalStage::new(patch, wet_op, p).unwrap();
     g.bench_function("thermal_stage_only", |b| {
         b.iter(|| {
-            ThermalStage::new(black_box(&patch), black_box(&wet_op), black_box(&p))
+            ThermalStage::new(black_box(patch), black_box(wet_op), black_box(p))
                 .unwrap()
                 .field
                 .wet
@@ -118,9 +144,9 @@ fn forward(c: &mut Criterion) {
     g.bench_function("film_and_friction_cached_thermal", |b| {
         b.iter(|| {
             friction_stage(
-                black_box(&patch),
+                black_box(patch),
                 black_box(&thermal),
-                black_box(&p),
+                black_box(p),
                 &FilmSolver::Approx,
                 None,
             )
@@ -133,9 +159,9 @@ fn forward(c: &mut Criterion) {
     g.bench_function("film_and_friction_with_gradient_cached_thermal", |b| {
         b.iter(|| {
             friction_stage_gradient(
-                black_box(&patch),
+                black_box(patch),
                 black_box(&thermal),
-                black_box(&p),
+                black_box(p),
                 &FilmSolver::Approx,
             )
             .unwrap()
@@ -143,13 +169,22 @@ fn forward(c: &mut Criterion) {
             .mu_total
         })
     });
-    // The paper's reading at the rig: no column sums, one scaling per cell.
+}
+
+/// The paper's reading at the rig (0.06 m/s, 10 % braking): no column sums, one
+/// scaling per cell; beside it the plane-source thermal stage at the same point.
+fn bench_point_source(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    map: &PressureMap,
+    patch: &ContactPatch,
+    p: &ModelParams,
+) {
     let point = ModelParams {
         variant: Variant::default(),
-        ..p
+        ..*p
     };
     let brake_op = Operation::from_celsius(0.06, -0.1, -1.0);
-    let o = evaluate(&patch, &brake_op, &point, &FilmSolver::Approx).unwrap();
+    let o = evaluate(patch, &brake_op, &point, &FilmSolver::Approx).unwrap();
     eprintln!(
         "point source at the rig: {} wet of {} ({:.1} %), regimes {:?}, μ_total {:.4}",
         o.n_wet,
@@ -160,7 +195,7 @@ fn forward(c: &mut Criterion) {
     );
     g.bench_function("thermal_stage_only_point_source", |b| {
         b.iter(|| {
-            ThermalStage::new(black_box(&patch), black_box(&brake_op), black_box(&point))
+            ThermalStage::new(black_box(patch), black_box(&brake_op), black_box(&point))
                 .unwrap()
                 .field
                 .wet
@@ -169,7 +204,7 @@ fn forward(c: &mut Criterion) {
     });
     g.bench_function("thermal_stage_only_plane_source_rig", |b| {
         b.iter(|| {
-            ThermalStage::new(black_box(&patch), black_box(&brake_op), black_box(&p))
+            ThermalStage::new(black_box(patch), black_box(&brake_op), black_box(p))
                 .unwrap()
                 .field
                 .wet
@@ -178,7 +213,7 @@ fn forward(c: &mut Criterion) {
     });
     g.bench_function("map_to_mu_total_point_source_rig", |b| {
         b.iter(|| {
-            let patch = ContactPatch::new(black_box(&map), 0.0).unwrap();
+            let patch = ContactPatch::new(black_box(map), 0.0).unwrap();
             evaluate(
                 &patch,
                 black_box(&brake_op),
@@ -189,20 +224,28 @@ fn forward(c: &mut Criterion) {
             .mu_total
         })
     });
+}
+
+/// The wet evaluation with the film ODE (10 samples: it is slow).
+fn bench_ode(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    patch: &ContactPatch,
+    wet_op: &Operation,
+    p: &ModelParams,
+) {
     g.sample_size(10);
     g.bench_function("patch_to_mu_total_wet_ode", |b| {
         b.iter(|| {
             evaluate(
-                black_box(&patch),
-                &wet_op,
-                &p,
+                black_box(patch),
+                wet_op,
+                p,
                 &FilmSolver::Ode(OdeSettings::default()),
             )
             .unwrap()
             .mu_total
         })
     });
-    g.finish();
 }
 
 criterion_group!(benches, forward);

@@ -339,18 +339,7 @@ pub fn analyse_with_priors(
             bic,
         }
     });
-    let at_bound: Vec<bool> = (0..p)
-        .map(|k| {
-            let (lower, upper) = (free[k].lower(), free[k].upper());
-            let span = if lower.is_finite() && upper.is_finite() {
-                upper - lower
-            } else {
-                1.0
-            };
-            (lower.is_finite() && z[k] - lower <= 1e-6 * span)
-                || (upper.is_finite() && upper - z[k] <= 1e-6 * span)
-        })
-        .collect();
+    let at_bound = at_bounds(free, z);
     let j_data = j.rows(0, n_data).into_owned();
     let (why_data, singular_values, condition_number) = classify(&j_data, &at_bound);
     let why = if n > n_data {
@@ -469,18 +458,7 @@ pub fn analyse_with_priors(
                 .collect()
         })
         .collect();
-    // g = Jᵀr, with the components a bound holds (at the bound, pushed outward) dropped.
-    let optimality = (0..p)
-        .map(|k| {
-            let g: f64 = (0..n).map(|i| j[(i, k)] * r[i]).sum();
-            let held = (z[k] <= free[k].lower() && g > 0.0) || (z[k] >= free[k].upper() && g < 0.0);
-            if held {
-                0.0
-            } else {
-                g.abs()
-            }
-        })
-        .fold(0.0, f64::max);
+    let optimality = optimality(free, z, r, j);
     Uncertainty {
         n_data,
         n_free: p,
@@ -496,4 +474,38 @@ pub fn analyse_with_priors(
         singular_values,
         optimality,
     }
+}
+
+/// Whether each free input's internal value `z` is at a bound (within 1e-6 of the
+/// bounds' span, or of 1 where a bound is infinite).
+fn at_bounds(free: &[Parameter], z: &[f64]) -> Vec<bool> {
+    (0..free.len())
+        .map(|k| {
+            let (lower, upper) = (free[k].lower(), free[k].upper());
+            let span = if lower.is_finite() && upper.is_finite() {
+                upper - lower
+            } else {
+                1.0
+            };
+            (lower.is_finite() && z[k] - lower <= 1e-6 * span)
+                || (upper.is_finite() && upper - z[k] <= 1e-6 * span)
+        })
+        .collect()
+}
+
+/// The first-order optimality at `z`: the largest |g| of g = Jᵀr, with the
+/// components a bound holds (at the bound, pushed outward) dropped.
+fn optimality(free: &[Parameter], z: &[f64], r: &[f64], j: &DMatrix<f64>) -> f64 {
+    let n = r.len();
+    (0..free.len())
+        .map(|k| {
+            let g: f64 = (0..n).map(|i| j[(i, k)] * r[i]).sum();
+            let held = (z[k] <= free[k].lower() && g > 0.0) || (z[k] >= free[k].upper() && g < 0.0);
+            if held {
+                0.0
+            } else {
+                g.abs()
+            }
+        })
+        .fold(0.0, f64::max)
 }

@@ -8,7 +8,7 @@ use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
 use crate::io::{compounds, params, IoError};
 use crate::model::brush::signed_force;
-use crate::model::contact::ContactPatch;
+use crate::model::contact::{ContactPatch, PressureMap};
 use crate::model::film::APPROX_I_M_LIMIT;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Operation, Param};
@@ -124,49 +124,11 @@ pub struct SimulateArgs {
     pub out: Option<PathBuf>,
 }
 
+/// `atiim simulate`: the forward model on one map, its averages printed (and its
+/// cell fields written with `--out`).
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     let mut warnings: Vec<String> = Vec::new();
-    let export = tekscan::read(&a.map)?;
-    warnings.extend(export.warnings.iter().cloned());
-    let choice = a.frame.map_or(FrameChoice::Mean, FrameChoice::Number);
-    let mut map = export.pressure_map(choice, &a.map)?;
-    if a.leading_edge == LeadingEdge::LastRow {
-        map = map.flipped_rows();
-    }
-    let load_raw = map.load();
-    if let Some(fz) = a.load {
-        if !(fz.is_finite() && fz > 0.0) {
-            return Err(CliError::Input(format!(
-                "--load {fz}: must be finite and > 0"
-            )));
-        }
-        let mismatch = (load_raw - fz).abs() / fz;
-        if mismatch > crate::io::checks::plausibility::DEFAULT_LOAD_TOLERANCE {
-            let guesses =
-                crate::io::checks::plausibility::likely_unit_slips(load_raw / fz, export.unit.name)
-                    .into_iter()
-                    .map(|g| g.replace("load_N", "--load"))
-                    .collect::<Vec<_>>();
-            warnings.push(format!(
-                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}{}",
-                a.map.display(),
-                100.0 * mismatch,
-                if guesses.is_empty() {
-                    String::new()
-                } else {
-                    format!("; likely a unit slip: {}", guesses.join(" or "))
-                },
-                if a.scale_to_load {
-                    "; rescaled to the load"
-                } else {
-                    ""
-                }
-            ));
-        }
-        if a.scale_to_load {
-            map = map.scaled_to_load(fz);
-        }
-    }
+    let map = read_map(a, &mut warnings)?;
     let compounds = compounds::read(&a.compounds)?;
     let tire = compounds.tire(&a.tire, &a.compounds)?;
     let tire_temp_c = a.tire_temp.unwrap_or(a.ice_temp);
@@ -227,8 +189,85 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             ));
         }
     }
-    // A number that is not finite never reaches the JSON (where it would be null)
-    // or the pictures: it is an error that names the output and the inputs.
+    check_finite(a, &out, &params)?;
+    let sources: serde_json::Map<String, serde_json::Value> = resolved
+        .sources
+        .iter()
+        .map(|(p, s)| (p.name().to_string(), json!(s.name())))
+        .collect();
+    let sources = serde_json::Value::Object(sources);
+    let summary = summary_json(a, &out, &params, sources, &warnings);
+    let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
+    if let (Some(dir), Some(fields)) = (&a.out, &fields) {
+        let title = format!(
+            "tire {}, V = {} m/s, s = {}, ice {} °C",
+            a.tire, a.speed, a.slip, a.ice_temp
+        );
+        let written = write_fields(dir, fields, patch.dx, patch.dy, &title, &text)?;
+        eprintln!("wrote {} files to {}", written.len(), dir.display());
+    }
+    for w in &warnings {
+        eprintln!("atiim: warning: {w}");
+    }
+    if a.json {
+        println!("{text}");
+    } else {
+        print_human(a, &out, &params);
+    }
+    Ok(())
+}
+
+/// The map as `--map`, `--frame`, `--leading-edge` make it, its load checked against
+/// `--load` (a mismatch is a warning) and rescaled with `--scale-to-load`; the
+/// export's warnings go into `warnings`.
+fn read_map(a: &SimulateArgs, warnings: &mut Vec<String>) -> Result<PressureMap, CliError> {
+    let export = tekscan::read(&a.map)?;
+    warnings.extend(export.warnings.iter().cloned());
+    let choice = a.frame.map_or(FrameChoice::Mean, FrameChoice::Number);
+    let mut map = export.pressure_map(choice, &a.map)?;
+    if a.leading_edge == LeadingEdge::LastRow {
+        map = map.flipped_rows();
+    }
+    let load_raw = map.load();
+    if let Some(fz) = a.load {
+        if !(fz.is_finite() && fz > 0.0) {
+            return Err(CliError::Input(format!(
+                "--load {fz}: must be finite and > 0"
+            )));
+        }
+        let mismatch = (load_raw - fz).abs() / fz;
+        if mismatch > crate::io::checks::plausibility::DEFAULT_LOAD_TOLERANCE {
+            let guesses =
+                crate::io::checks::plausibility::likely_unit_slips(load_raw / fz, export.unit.name)
+                    .into_iter()
+                    .map(|g| g.replace("load_N", "--load"))
+                    .collect::<Vec<_>>();
+            warnings.push(format!(
+                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}{}",
+                a.map.display(),
+                100.0 * mismatch,
+                if guesses.is_empty() {
+                    String::new()
+                } else {
+                    format!("; likely a unit slip: {}", guesses.join(" or "))
+                },
+                if a.scale_to_load {
+                    "; rescaled to the load"
+                } else {
+                    ""
+                }
+            ));
+        }
+        if a.scale_to_load {
+            map = map.scaled_to_load(fz);
+        }
+    }
+    Ok(map)
+}
+
+/// A number that is not finite never reaches the JSON (where it would be null) or
+/// the pictures: it is an error that names the output and the inputs.
+fn check_finite(a: &SimulateArgs, out: &Outcome, params: &ModelParams) -> Result<(), CliError> {
     let outputs = [
         ("mu_total", Some(out.mu_total)),
         ("mu_visc", out.mu_visc),
@@ -253,30 +292,6 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             a.speed,
             a.slip
         )));
-    }
-    let sources: serde_json::Map<String, serde_json::Value> = resolved
-        .sources
-        .iter()
-        .map(|(p, s)| (p.name().to_string(), json!(s.name())))
-        .collect();
-    let sources = serde_json::Value::Object(sources);
-    let summary = summary_json(a, &out, &params, sources, &warnings);
-    let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
-    if let (Some(dir), Some(fields)) = (&a.out, &fields) {
-        let title = format!(
-            "tire {}, V = {} m/s, s = {}, ice {} °C",
-            a.tire, a.speed, a.slip, a.ice_temp
-        );
-        let written = write_fields(dir, fields, patch.dx, patch.dy, &title, &text)?;
-        eprintln!("wrote {} files to {}", written.len(), dir.display());
-    }
-    for w in &warnings {
-        eprintln!("atiim: warning: {w}");
-    }
-    if a.json {
-        println!("{text}");
-    } else {
-        print_human(a, &out, &params);
     }
     Ok(())
 }

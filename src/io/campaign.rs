@@ -572,6 +572,37 @@ fn read_tests(
             return None;
         }
     };
+    let col = read_tests_header(&names, path, hline, problems)?;
+    let file = TestsFile {
+        path,
+        dir,
+        compounds,
+        convention,
+        col: &col,
+        width: names.len(),
+    };
+    let errors_before = problems.errors().count();
+    let mut tests = Vec::new();
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for (line, raw) in lines {
+        if let Some(t) = file.read_row(line, raw, &mut seen, problems) {
+            tests.push(t);
+        }
+    }
+    if tests.is_empty() && problems.errors().count() == errors_before {
+        problems.error(path, None, "no test rows");
+    }
+    Some(tests)
+}
+
+/// Checks tests.csv's header (`names`, at line `hline`): each column's index, or None
+/// where a required column is missing or one is named twice.
+fn read_tests_header<'a>(
+    names: &'a [String],
+    path: &Path,
+    hline: usize,
+    problems: &mut Problems,
+) -> Option<HashMap<&'a str, usize>> {
     // One message per kind of header problem, however many columns have it.
     let mut col: HashMap<&str, usize> = HashMap::new();
     let (mut twice, mut unknown): (Vec<&str>, Vec<&str>) = (Vec::new(), Vec::new());
@@ -630,210 +661,88 @@ fn read_tests(
     if unusable {
         return None;
     }
-    let errors_before = problems.errors().count();
-    let mut tests = Vec::new();
-    let mut seen: HashMap<String, usize> = HashMap::new();
-    for (line, raw) in lines {
+    Some(col)
+}
+
+/// tests.csv as its rows are read: where it is, what it is checked against, and
+/// its header's columns.
+struct TestsFile<'a> {
+    path: &'a Path,
+    /// The campaign folder, which maps are resolved against
+    dir: &'a Path,
+    compounds: Option<&'a Compounds>,
+    convention: SlipConvention,
+    col: &'a HashMap<&'a str, usize>,
+    /// Fields in the header
+    width: usize,
+}
+
+/// The numeric cells of one row of tests.csv (None: blank, absent or bad).
+struct RowNumbers {
+    load: Option<f64>,
+    inflation: Option<f64>,
+    tire_temp: Option<f64>,
+    ice_temp: Option<f64>,
+    speed: Option<f64>,
+    /// The file's slip
+    slip_file: Option<f64>,
+    /// Eq. 30's s, by the campaign's convention
+    slip: Option<f64>,
+    fx: Option<f64>,
+    fx_sigma: Option<f64>,
+    dt_meas: Option<f64>,
+    dt_sigma: Option<f64>,
+}
+
+impl TestsFile<'_> {
+    /// Reads the row at `line` (`seen`: the test ids so far, with their lines); its
+    /// test, or None where a cell is bad (each a problem).
+    fn read_row(
+        &self,
+        line: usize,
+        raw: &str,
+        seen: &mut HashMap<String, usize>,
+        problems: &mut Problems,
+    ) -> Option<TestPoint> {
         let fields = match split_line(raw) {
             Ok(f) => f,
             Err(e) => {
-                problems.error(path, Some(line), e);
-                continue;
-            }
-        };
-        if fields.len() != names.len() {
-            problems.error(
-                path,
-                Some(line),
-                format!("{} fields, the header has {}", fields.len(), names.len()),
-            );
-            continue;
-        }
-        let cell = |name: &str| col.get(name).map(|&k| fields[k].as_str());
-        let mut bad = false;
-        let mut num = |name: &str, ok: fn(f64) -> bool, what: &str| -> Option<f64> {
-            let raw = cell(name)?;
-            if raw.is_empty() {
+                problems.error(self.path, Some(line), e);
                 return None;
             }
-            match raw.parse::<f64>() {
-                Ok(v) if v.is_finite() && ok(v) => Some(v),
-                Ok(v) if !v.is_finite() => {
-                    problems.error(
-                        path,
-                        Some(line),
-                        format!("{name} = `{raw}`: not a finite number"),
-                    );
-                    bad = true;
-                    None
-                }
-                Ok(_) => {
-                    problems.error(path, Some(line), format!("{name} = `{raw}`: {what}"));
-                    bad = true;
-                    None
-                }
-                Err(_) => {
-                    problems.error(path, Some(line), format!("{name} = `{raw}`: not a number"));
-                    bad = true;
-                    None
-                }
-            }
         };
-        let load = num("load_N", |v| v > 0.0, "must be > 0");
-        let inflation = num("inflation_kPa", |v| v > 0.0, "must be > 0");
-        let tire_temp = num("tire_temp_C", |_| true, "");
-        let ice_temp = num("ice_temp_C", |_| true, "");
-        let speed = num(
-            "speed_mps",
-            |v| v > 0.0 && v <= checks::MAX_SPEED_MPS,
-            "must be > 0 and at most 100 m/s (360 km/h): the column is in m/s (km/h ÷ 3.6)",
-        );
-        // The file's value, then Eq. 30's s by the campaign's convention.
-        let slip_file = num("slip", |_| true, "");
-        let slip = slip_file.map(|v| convention.to_eq30(v));
-        let fx = num("fx_N", |_| true, "");
-        let fx_sigma = num("fx_sigma_N", |v| v > 0.0, "must be > 0");
-        let dt_meas = num("dT_meas_C", |_| true, "");
-        let dt_sigma = num("dT_sigma_C", |v| v > 0.0, "must be > 0");
-        let raw_of = |name: &str| cell(name).unwrap_or_default().to_string();
-        let hint = |v: f64| checks::kelvin_hint(v).map_or(String::new(), |h| format!("; {h}"));
-        let (tmin, tmax) = checks::TIRE_TEMP_LIMITS_C;
-        let tire_temp = match tire_temp {
-            Some(v) if !(tmin..=tmax).contains(&v) => {
-                problems.error(
-                    path,
-                    Some(line),
-                    format!(
-                        "tire_temp_C = `{}`: a tread temperature must be in [{tmin}, {tmax}] °C{}",
-                        raw_of("tire_temp_C"),
-                        hint(v)
-                    ),
-                );
-                bad = true;
-                None
-            }
-            Some(v) => {
-                let (a, b) = checks::TIRE_TEMP_USUAL_C;
-                if v < a || v > b {
-                    problems.warn(
-                        path,
-                        Some(line),
-                        format!("tire_temp_C = {v}: unusual for a tread on ice (usually in [{a}, {b}] °C)"),
-                    );
-                }
-                Some(v)
-            }
-            None => None,
-        };
-        let ice_temp = match ice_temp {
-            Some(v) if !(v < 0.0 && v > -41.0) => {
-                problems.error(
-                    path,
-                    Some(line),
-                    format!(
-                        "ice_temp_C = `{}`: ice must be below its melting point 0 °C (and above −41 °C, Eq. 18){}",
-                        raw_of("ice_temp_C"),
-                        hint(v)
-                    ),
-                );
-                bad = true;
-                None
-            }
-            other => other,
-        };
-        let slip = match slip {
-            Some(s) if !(s > -1.0 && s <= 1.0) => {
-                problems.error(
-                    path,
-                    Some(line),
-                    format!(
-                        "slip = `{}`: must be in (−1, 1] (≤ −1 is a locked or reversed wheel){}",
-                        raw_of("slip"),
-                        if convention == SlipConvention::BrakingPositive {
-                            " as Eq. 30's s (the file's braking_positive value negated)"
-                        } else {
-                            ""
-                        }
-                    ),
-                );
-                bad = true;
-                None
-            }
-            other => other,
-        };
-        for (name, v) in [
-            ("load_N", load),
-            ("inflation_kPa", inflation),
-            ("tire_temp_C", tire_temp),
-            ("ice_temp_C", ice_temp),
-            ("speed_mps", speed),
-            ("slip", slip),
-            ("fx_N", fx),
-        ] {
-            if v.is_none() && cell(name) == Some("") {
-                problems.error(path, Some(line), format!("{name} is blank"));
-                bad = true;
-            }
-        }
-        if dt_meas.is_some() && dt_sigma.is_none() && !bad {
-            problems.error(path, Some(line), "dT_meas_C is given without dT_sigma_C");
-            bad = true;
-        }
-        let id = cell("test_id").unwrap_or_default().to_string();
-        if id.is_empty() {
-            problems.error(path, Some(line), "test_id is blank");
-            bad = true;
-        } else if let Some(first) = seen.insert(id.clone(), line) {
+        if fields.len() != self.width {
             problems.error(
-                path,
+                self.path,
                 Some(line),
-                format!("duplicate test_id `{id}` (first at line {first})"),
+                format!("{} fields, the header has {}", fields.len(), self.width),
             );
-            bad = true;
+            return None;
         }
-        let tire = cell("tire").unwrap_or_default().to_string();
-        if let Some(c) = compounds {
-            if !c.tires.contains_key(&tire) {
-                let known: Vec<&str> = c.tires.keys().map(String::as_str).collect();
-                problems.error(
-                    path,
-                    Some(line),
-                    format!("unknown tire `{tire}` (compounds: {})", known.join(", ")),
-                );
-                bad = true;
+        let mut row = RowReader {
+            path: self.path,
+            line,
+            fields: &fields,
+            col: self.col,
+            problems,
+            bad: false,
+        };
+        let n = row.numbers(self.convention);
+        row.check_blanks(&n);
+        if n.dt_meas.is_some() && n.dt_sigma.is_none() && !row.bad {
+            row.error("dT_meas_C is given without dT_sigma_C");
+        }
+        let id = row.test_id(seen);
+        let tire = row.tire(self.compounds);
+        let mode = row.mode();
+        let map = row.map(self.dir);
+        if let (Some(m), Some(s), Some(v), false) = (mode, n.slip, n.slip_file, row.bad) {
+            if let Some(msg) = checks::slip_against_mode(m, s, v, self.convention) {
+                row.error(format!("test {id}: {msg}"));
             }
         }
-        let mode_raw = cell("mode").unwrap_or_default();
-        let mode = Mode::parse(mode_raw);
-        if mode.is_none() {
-            problems.error(
-                path,
-                Some(line),
-                format!("unknown mode `{mode_raw}` (free_rolling, traction, braking)"),
-            );
-            bad = true;
-        }
-        let map_raw = cell("map").unwrap_or_default();
-        let map = dir.join(map_raw);
-        if map_raw.is_empty() {
-            problems.error(path, Some(line), "map is blank");
-            bad = true;
-        } else if !map.is_file() {
-            problems.error(
-                path,
-                Some(line),
-                format!("map `{map_raw}` does not exist ({})", map.display()),
-            );
-            bad = true;
-        }
-        if let (Some(m), Some(s), Some(v), false) = (mode, slip, slip_file, bad) {
-            if let Some(msg) = checks::slip_against_mode(m, s, v, convention) {
-                problems.error(path, Some(line), format!("test {id}: {msg}"));
-                bad = true;
-            }
-        }
-        if bad {
-            continue;
+        if row.bad {
+            return None;
         }
         let (
             Some(load),
@@ -844,11 +753,20 @@ fn read_tests(
             Some(slip),
             Some(fx),
             Some(mode),
-        ) = (load, inflation, tire_temp, ice_temp, speed, slip, fx, mode)
+        ) = (
+            n.load,
+            n.inflation,
+            n.tire_temp,
+            n.ice_temp,
+            n.speed,
+            n.slip,
+            n.fx,
+            mode,
+        )
         else {
-            continue;
+            return None;
         };
-        tests.push(TestPoint {
+        Some(TestPoint {
             id,
             tire,
             mode,
@@ -859,16 +777,238 @@ fn read_tests(
             speed,
             slip,
             fx,
-            fx_sigma: fx_sigma.unwrap_or(0.01 * load),
+            fx_sigma: n.fx_sigma.unwrap_or(0.01 * load),
             map,
-            dt_meas: dt_meas.zip(dt_sigma),
+            dt_meas: n.dt_meas.zip(n.dt_sigma),
             line,
-        });
+        })
     }
-    if tests.is_empty() && problems.errors().count() == errors_before {
-        problems.error(path, None, "no test rows");
+}
+
+/// One data row of tests.csv being checked: where it is, its cells, and whether a
+/// cell was bad so far.
+struct RowReader<'a, 'p> {
+    path: &'a Path,
+    line: usize,
+    fields: &'a [String],
+    col: &'a HashMap<&'a str, usize>,
+    problems: &'p mut Problems,
+    bad: bool,
+}
+
+impl<'a> RowReader<'a, '_> {
+    /// The cell of a column (None: the header has no such column).
+    fn cell(&self, name: &str) -> Option<&'a str> {
+        self.col.get(name).map(|&k| self.fields[k].as_str())
     }
-    Some(tests)
+
+    /// A cell as written, empty where the header has no such column.
+    fn raw_of(&self, name: &str) -> String {
+        self.cell(name).unwrap_or_default().to_string()
+    }
+
+    /// An error at this row's line, which makes the row bad.
+    fn error(&mut self, message: impl Into<String>) {
+        self.problems.error(self.path, Some(self.line), message);
+        self.bad = true;
+    }
+
+    /// A number cell that must satisfy `ok` (else the error `what`); None where it is
+    /// blank, absent or bad.
+    fn number(&mut self, name: &str, ok: fn(f64) -> bool, what: &str) -> Option<f64> {
+        let raw = self.cell(name)?;
+        if raw.is_empty() {
+            return None;
+        }
+        match raw.parse::<f64>() {
+            Ok(v) if v.is_finite() && ok(v) => Some(v),
+            Ok(v) if !v.is_finite() => {
+                self.error(format!("{name} = `{raw}`: not a finite number"));
+                None
+            }
+            Ok(_) => {
+                self.error(format!("{name} = `{raw}`: {what}"));
+                None
+            }
+            Err(_) => {
+                self.error(format!("{name} = `{raw}`: not a number"));
+                None
+            }
+        }
+    }
+
+    /// The row's numbers, each checked, then the temperatures and the slip checked
+    /// against their ranges.
+    fn numbers(&mut self, convention: SlipConvention) -> RowNumbers {
+        let load = self.number("load_N", |v| v > 0.0, "must be > 0");
+        let inflation = self.number("inflation_kPa", |v| v > 0.0, "must be > 0");
+        let tire_temp = self.number("tire_temp_C", |_| true, "");
+        let ice_temp = self.number("ice_temp_C", |_| true, "");
+        let speed = self.number(
+            "speed_mps",
+            |v| v > 0.0 && v <= checks::MAX_SPEED_MPS,
+            "must be > 0 and at most 100 m/s (360 km/h): the column is in m/s (km/h ÷ 3.6)",
+        );
+        // The file's value, then Eq. 30's s by the campaign's convention.
+        let slip_file = self.number("slip", |_| true, "");
+        let slip = slip_file.map(|v| convention.to_eq30(v));
+        let fx = self.number("fx_N", |_| true, "");
+        let fx_sigma = self.number("fx_sigma_N", |v| v > 0.0, "must be > 0");
+        let dt_meas = self.number("dT_meas_C", |_| true, "");
+        let dt_sigma = self.number("dT_sigma_C", |v| v > 0.0, "must be > 0");
+        let tire_temp = self.check_tire_temp(tire_temp);
+        let ice_temp = self.check_ice_temp(ice_temp);
+        let slip = self.check_slip(slip, convention);
+        RowNumbers {
+            load,
+            inflation,
+            tire_temp,
+            ice_temp,
+            speed,
+            slip_file,
+            slip,
+            fx,
+            fx_sigma,
+            dt_meas,
+            dt_sigma,
+        }
+    }
+
+    /// `; HINT` where a temperature looks like kelvins, else nothing.
+    fn hint(v: f64) -> String {
+        checks::kelvin_hint(v).map_or(String::new(), |h| format!("; {h}"))
+    }
+
+    /// The tread temperature within its limits (a warning where it is unusual).
+    fn check_tire_temp(&mut self, tire_temp: Option<f64>) -> Option<f64> {
+        let (tmin, tmax) = checks::TIRE_TEMP_LIMITS_C;
+        match tire_temp {
+            Some(v) if !(tmin..=tmax).contains(&v) => {
+                self.error(format!(
+                    "tire_temp_C = `{}`: a tread temperature must be in [{tmin}, {tmax}] °C{}",
+                    self.raw_of("tire_temp_C"),
+                    Self::hint(v)
+                ));
+                None
+            }
+            Some(v) => {
+                let (a, b) = checks::TIRE_TEMP_USUAL_C;
+                if v < a || v > b {
+                    self.problems.warn(
+                        self.path,
+                        Some(self.line),
+                        format!("tire_temp_C = {v}: unusual for a tread on ice (usually in [{a}, {b}] °C)"),
+                    );
+                }
+                Some(v)
+            }
+            None => None,
+        }
+    }
+
+    /// The ice temperature below melting and above −41 °C (Eq. 18).
+    fn check_ice_temp(&mut self, ice_temp: Option<f64>) -> Option<f64> {
+        match ice_temp {
+            Some(v) if !(v < 0.0 && v > -41.0) => {
+                self.error(format!(
+                    "ice_temp_C = `{}`: ice must be below its melting point 0 °C (and above −41 °C, Eq. 18){}",
+                    self.raw_of("ice_temp_C"),
+                    Self::hint(v)
+                ));
+                None
+            }
+            other => other,
+        }
+    }
+
+    /// Eq. 30's s in (−1, 1].
+    fn check_slip(&mut self, slip: Option<f64>, convention: SlipConvention) -> Option<f64> {
+        match slip {
+            Some(s) if !(s > -1.0 && s <= 1.0) => {
+                self.error(format!(
+                    "slip = `{}`: must be in (−1, 1] (≤ −1 is a locked or reversed wheel){}",
+                    self.raw_of("slip"),
+                    if convention == SlipConvention::BrakingPositive {
+                        " as Eq. 30's s (the file's braking_positive value negated)"
+                    } else {
+                        ""
+                    }
+                ));
+                None
+            }
+            other => other,
+        }
+    }
+
+    /// A required number left blank is an error.
+    fn check_blanks(&mut self, n: &RowNumbers) {
+        for (name, v) in [
+            ("load_N", n.load),
+            ("inflation_kPa", n.inflation),
+            ("tire_temp_C", n.tire_temp),
+            ("ice_temp_C", n.ice_temp),
+            ("speed_mps", n.speed),
+            ("slip", n.slip),
+            ("fx_N", n.fx),
+        ] {
+            if v.is_none() && self.cell(name) == Some("") {
+                self.error(format!("{name} is blank"));
+            }
+        }
+    }
+
+    /// The test id, not blank and not seen before (`seen`: ids with their lines).
+    fn test_id(&mut self, seen: &mut HashMap<String, usize>) -> String {
+        let id = self.cell("test_id").unwrap_or_default().to_string();
+        if id.is_empty() {
+            self.error("test_id is blank");
+        } else if let Some(first) = seen.insert(id.clone(), self.line) {
+            self.error(format!("duplicate test_id `{id}` (first at line {first})"));
+        }
+        id
+    }
+
+    /// The tire, one of the compounds' where there are compounds.
+    fn tire(&mut self, compounds: Option<&Compounds>) -> String {
+        let tire = self.cell("tire").unwrap_or_default().to_string();
+        if let Some(c) = compounds {
+            if !c.tires.contains_key(&tire) {
+                let known: Vec<&str> = c.tires.keys().map(String::as_str).collect();
+                self.error(format!(
+                    "unknown tire `{tire}` (compounds: {})",
+                    known.join(", ")
+                ));
+            }
+        }
+        tire
+    }
+
+    /// The mode (None: unknown, an error).
+    fn mode(&mut self) -> Option<Mode> {
+        let mode_raw = self.cell("mode").unwrap_or_default();
+        let mode = Mode::parse(mode_raw);
+        if mode.is_none() {
+            self.error(format!(
+                "unknown mode `{mode_raw}` (free_rolling, traction, braking)"
+            ));
+        }
+        mode
+    }
+
+    /// The map's path, resolved against the campaign folder `dir`; it must exist.
+    fn map(&mut self, dir: &Path) -> PathBuf {
+        let map_raw = self.cell("map").unwrap_or_default();
+        let map = dir.join(map_raw);
+        if map_raw.is_empty() {
+            self.error("map is blank");
+        } else if !map.is_file() {
+            self.error(format!(
+                "map `{map_raw}` does not exist ({})",
+                map.display()
+            ));
+        }
+        map
+    }
 }
 
 /// The clean tests as a polars table (the file's columns, in its units).

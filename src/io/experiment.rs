@@ -442,21 +442,114 @@ pub fn default_parameter(p: Param) -> Parameter {
     }
 }
 
+/// The experiment file being read: its path, text and folder, for messages and paths.
+struct Source<'a> {
+    path: &'a Path,
+    text: &'a str,
+    base: &'a Path,
+}
+
+impl Source<'_> {
+    /// An error at the line of byte `offset` of the file.
+    fn at(&self, offset: usize, msg: String) -> IoError {
+        IoError::at_line(self.path, line_of(self.text, offset), msg)
+    }
+
+    /// The line of byte `offset` of the file.
+    fn line(&self, offset: usize) -> usize {
+        line_of(self.text, offset)
+    }
+
+    /// A count from the file (or its default), checked before anything is sized by it.
+    fn count(&self, c: checks::Count, v: Option<usize>, default: usize) -> Result<usize, IoError> {
+        c.check(v.unwrap_or(default) as u64)
+            .map_err(|why| IoError::in_file(self.path, why))
+    }
+
+    /// A count at its key's line (or its default, which is in range).
+    fn count_at(
+        &self,
+        c: checks::Count,
+        v: &Option<Spanned<usize>>,
+        default: usize,
+    ) -> Result<usize, IoError> {
+        match v {
+            Some(v) => c
+                .check(*v.get_ref() as u64)
+                .map_err(|why| self.at(v.span().start, why)),
+            None => self.count(c, None, default),
+        }
+    }
+
+    /// A path written in the file, relative to the file's folder, tidied.
+    fn resolve(&self, p: impl AsRef<Path>) -> PathBuf {
+        tidy(&self.base.join(p))
+    }
+}
+
 /// Reads an experiment file.
 pub fn read(path: &Path) -> Result<Experiment, IoError> {
     let text = read_text(path)?;
     let e: ExperimentToml = parse_toml(path, &text)?;
-    let base = path.parent().unwrap_or(Path::new("."));
-    let at = |offset: usize, msg: String| IoError::at_line(path, line_of(&text, offset), msg);
-    // A count from the file (or its default), checked before anything is sized by it.
-    let count = |c: checks::Count, v: Option<usize>, default: usize| {
-        c.check(v.unwrap_or(default) as u64)
-            .map_err(|why| IoError::in_file(path, why))
+    let src = Source {
+        path,
+        text: &text,
+        base: path.parent().unwrap_or(Path::new(".")),
     };
-    let mut film = match e.model.as_ref().and_then(|m| m.film.as_ref()) {
+    let film = read_film(e.model.as_ref(), &src)?;
+    let mut specs = read_parameters(&e.parameters, &src)?;
+    let campaigns = read_campaigns(&e.campaign, &src)?;
+    check_tire_lists(&e, path)?;
+    let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
+    let settings = read_fit_table(e.fit.as_ref(), &src)?;
+    if !settings.per_tire {
+        // One set for all tires: every fitted input shared.
+        for spec in specs.values_mut().filter(|s| s.vary) {
+            spec.scope = Scope::Shared;
+        }
+    }
+    let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, &src)?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let sensitivity = match e.sensitivity {
+        None => None,
+        Some(t) => Some(read_sensitivity_table(t, variant.beta, &stem, &src)?),
+    };
+    let plan = match e.plan {
+        None => None,
+        Some(t) => Some(read_plan_table(t, &src)?),
+    };
+    let posterior = e.posterior.map(|t| read_posterior_table(t, &src));
+    Ok(Experiment {
+        file: path.to_path_buf(),
+        name: e.name,
+        campaign: campaigns[0].clone(),
+        campaigns,
+        tires: e.tires,
+        out: src.resolve(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
+        fixed: e.fixed.map(|f| src.resolve(f)),
+        fixed_allow_unidentified: e.fixed_allow_unidentified.unwrap_or(false),
+        film,
+        mu_s,
+        beta,
+        variant,
+        parameters: specs.into_values().collect(),
+        fit: settings,
+        sensitivity,
+        plan,
+        wants_fit,
+        posterior,
+    })
+}
+
+/// `[model] film` and `ode_max_steps`: the film solver (default "approx").
+fn read_film(model: Option<&ModelToml>, src: &Source) -> Result<FilmSolver, IoError> {
+    let mut film = match model.and_then(|m| m.film.as_ref()) {
         None => FilmSolver::Approx,
         Some(s) => FilmSolver::parse(s.get_ref()).ok_or_else(|| {
-            at(
+            src.at(
                 s.span().start,
                 format!(
                     "model.film = \"{}\": expected \"approx\" or \"ode\"",
@@ -466,176 +559,229 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         })?,
     };
     if let FilmSolver::Ode(settings) = &mut film {
-        if let Some(n) = e.model.as_ref().and_then(|m| m.ode_max_steps) {
+        if let Some(n) = model.and_then(|m| m.ode_max_steps) {
             settings.max_steps = n;
         }
     }
+    Ok(film)
+}
+
+/// The `[parameters]` tables over the defaults (f, d, gradz, l free), each checked.
+fn read_parameters(
+    parameters: &BTreeMap<String, Spanned<ParamToml>>,
+    src: &Source,
+) -> Result<BTreeMap<Param, Parameter>, IoError> {
     let mut specs: BTreeMap<Param, Parameter> = BTreeMap::new();
     for p in [Param::F, Param::D, Param::Gradz, Param::L] {
         specs.insert(p, default_parameter(p));
     }
-    for (name, sp) in &e.parameters {
-        let off = sp.span().start;
-        let p = Param::from_name(name).ok_or_else(|| {
-            let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
-            at(
+    for (name, sp) in parameters {
+        let (p, spec) = read_parameter(name, sp, &specs, src)?;
+        specs.insert(p, spec);
+    }
+    Ok(specs)
+}
+
+/// One `[parameters.NAME]` table over its default (`specs`, or free default bounds):
+/// bounds, start, prior and scope checked.
+fn read_parameter(
+    name: &str,
+    sp: &Spanned<ParamToml>,
+    specs: &BTreeMap<Param, Parameter>,
+    src: &Source,
+) -> Result<(Param, Parameter), IoError> {
+    let off = sp.span().start;
+    let p = Param::from_name(name).ok_or_else(|| {
+        let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
+        src.at(
+            off,
+            format!(
+                "parameters.{name}: unknown model input (known: {})",
+                known.join(", ")
+            ),
+        )
+    })?;
+    let t = sp.get_ref();
+    let d = specs.get(&p).copied().unwrap_or_else(|| Parameter {
+        vary: true,
+        ..default_parameter(p)
+    });
+    let spec = Parameter {
+        init: t.init,
+        min: t.min.unwrap_or(d.min),
+        max: t.max.unwrap_or(d.max),
+        vary: t.vary.unwrap_or(true),
+        ..d
+    };
+    check_parameter_bounds(name, p, &spec, off, src)?;
+    let prior = match &t.prior {
+        None => None,
+        Some(pr) => Some(read_prior(name, pr, &spec, off, src)?),
+    };
+    let scope = if t.shared.unwrap_or(false) {
+        if !spec.vary {
+            return Err(src.at(
                 off,
-                format!(
-                    "parameters.{name}: unknown model input (known: {})",
-                    known.join(", ")
-                ),
-            )
-        })?;
-        let t = sp.get_ref();
-        let d = specs.get(&p).copied().unwrap_or_else(|| Parameter {
-            vary: true,
-            ..default_parameter(p)
-        });
-        let spec = Parameter {
-            init: t.init,
-            min: t.min.unwrap_or(d.min),
-            max: t.max.unwrap_or(d.max),
-            vary: t.vary.unwrap_or(true),
-            ..d
-        };
-        for (k, v) in [
-            ("min", Some(spec.min)),
-            ("max", Some(spec.max)),
-            ("init", spec.init),
-        ] {
-            if let Some(v) = v {
-                if v.is_nan() || (k != "max" && !v.is_finite()) {
-                    return Err(at(
-                        off,
-                        format!("parameters.{name}.{k} = {v}: not a finite number"),
-                    ));
-                }
+                format!("parameters.{name}.shared = true needs vary = true"),
+            ));
+        }
+        Scope::Shared
+    } else {
+        Scope::PerTire
+    };
+    Ok((
+        p,
+        Parameter {
+            prior,
+            scope,
+            ..spec
+        },
+    ))
+}
+
+/// An input's bounds and start: finite, ordered, positive where fitted in log space,
+/// in the physical domain, and the start within the bounds.
+fn check_parameter_bounds(
+    name: &str,
+    p: Param,
+    spec: &Parameter,
+    off: usize,
+    src: &Source,
+) -> Result<(), IoError> {
+    for (k, v) in [
+        ("min", Some(spec.min)),
+        ("max", Some(spec.max)),
+        ("init", spec.init),
+    ] {
+        if let Some(v) = v {
+            if v.is_nan() || (k != "max" && !v.is_finite()) {
+                return Err(src.at(
+                    off,
+                    format!("parameters.{name}.{k} = {v}: not a finite number"),
+                ));
             }
         }
-        if spec.min >= spec.max {
-            return Err(at(
+    }
+    if spec.min >= spec.max {
+        return Err(src.at(
+            off,
+            format!(
+                "parameters.{name}: min = {} is not below max = {}",
+                spec.min, spec.max
+            ),
+        ));
+    }
+    if p.is_scale() && spec.vary && spec.min <= 0.0 {
+        return Err(src.at(
+            off,
+            format!(
+                "parameters.{name}.min = {}: {name} is fitted in log space and needs min > 0",
+                spec.min
+            ),
+        ));
+    }
+    // The physical domain: of the bounds where the input is free, of the value
+    // where it is held.
+    let domain = if spec.vary {
+        checks::range(p, spec.min, spec.max).map(|_| ())
+    } else {
+        spec.init
+            .map_or(Ok(()), |v| checks::value(p, v).map(|_| ()))
+    };
+    if let Err(why) = domain {
+        return Err(src.at(off, format!("parameters.{why}")));
+    }
+    if let Some(i) = spec.init {
+        if i < spec.min || i > spec.max {
+            return Err(src.at(
                 off,
                 format!(
-                    "parameters.{name}: min = {} is not below max = {}",
+                    "parameters.{name}.init = {i} is outside its bounds [{}, {}]",
                     spec.min, spec.max
                 ),
             ));
         }
-        if p.is_scale() && spec.vary && spec.min <= 0.0 {
-            return Err(at(
-                off,
-                format!(
-                    "parameters.{name}.min = {}: {name} is fitted in log space and needs min > 0",
-                    spec.min
-                ),
-            ));
-        }
-        // The physical domain: of the bounds where the input is free, of the value
-        // where it is held.
-        let domain = if spec.vary {
-            checks::range(p, spec.min, spec.max).map(|_| ())
-        } else {
-            spec.init
-                .map_or(Ok(()), |v| checks::value(p, v).map(|_| ()))
-        };
-        if let Err(why) = domain {
-            return Err(at(off, format!("parameters.{why}")));
-        }
-        if let Some(i) = spec.init {
-            if i < spec.min || i > spec.max {
-                return Err(at(
-                    off,
-                    format!(
-                        "parameters.{name}.init = {i} is outside its bounds [{}, {}]",
-                        spec.min, spec.max
-                    ),
-                ));
-            }
-        }
-        let prior = match &t.prior {
-            None => None,
-            Some(pr) => {
-                let bad = |m: String| at(off, format!("parameters.{name}.prior: {m}"));
-                if !pr.mean.is_finite() {
-                    return Err(bad(format!("mean = {} is not a finite number", pr.mean)));
-                }
-                let prior = match (pr.sd, pr.log_sd) {
-                    (Some(sd), None) => Prior::Normal { mean: pr.mean, sd },
-                    (None, Some(log_sd)) if pr.mean > 0.0 => Prior::LogNormal {
-                        mean: pr.mean,
-                        log_sd,
-                    },
-                    (None, Some(_)) => {
-                        return Err(bad(format!(
-                            "a lognormal prior (log_sd) needs mean > 0, not {}",
-                            pr.mean
-                        )))
-                    }
-                    _ => return Err(bad("give either sd (normal) or log_sd (lognormal)".into())),
-                };
-                let w = pr.sd.or(pr.log_sd).unwrap_or(f64::NAN);
-                if !(w.is_finite() && w > 0.0) {
-                    return Err(bad(format!("the spread {w} must be finite and > 0")));
-                }
-                if !spec.vary {
-                    return Err(bad(
-                        "a prior needs vary = true (it informs a fitted input)".into()
-                    ));
-                }
-                // A mean the fit cannot reach pins the input at a bound, and the prior
-                // row's χ² then inflates every stderr through the χ²_red scaling.
-                if !(spec.min..=spec.max).contains(&pr.mean) {
-                    return Err(bad(format!(
-                        "mean = {} lies outside the bounds [{}, {}]: the fit could not reach it",
-                        pr.mean, spec.min, spec.max
-                    )));
-                }
-                // A spread so small that its row overflows names the prior, not the fit.
-                let scale = match prior {
-                    Prior::Normal { mean, sd } => (spec.max - spec.min).max(mean.abs()) / sd,
-                    Prior::LogNormal { mean, log_sd } => {
-                        (spec.max / spec.min).ln().max(mean.ln().abs()) / log_sd
-                    }
-                };
-                if !(scale.is_finite() && scale < 1e150) {
-                    return Err(bad(format!(
-                        "the spread {w:e} is too small for the bounds [{}, {}]: its residual row would overflow",
-                        spec.min, spec.max
-                    )));
-                }
-                Some(prior)
-            }
-        };
-        let scope = if t.shared.unwrap_or(false) {
-            if !spec.vary {
-                return Err(at(
-                    off,
-                    format!("parameters.{name}.shared = true needs vary = true"),
-                ));
-            }
-            Scope::Shared
-        } else {
-            Scope::PerTire
-        };
-        specs.insert(
-            p,
-            Parameter {
-                prior,
-                scope,
-                ..spec
-            },
-        );
     }
-    let campaigns: Vec<PathBuf> = match &e.campaign {
-        CampaignToml::One(c) => vec![tidy(&base.join(c))],
-        CampaignToml::Many(cs) => cs.iter().map(|c| tidy(&base.join(c))).collect(),
+    Ok(())
+}
+
+/// `parameters.NAME.prior`: a normal (sd) or lognormal (log_sd) prior on a fitted
+/// input, its mean within the bounds and its residual row finite.
+fn read_prior(
+    name: &str,
+    pr: &PriorToml,
+    spec: &Parameter,
+    off: usize,
+    src: &Source,
+) -> Result<Prior, IoError> {
+    let bad = |m: String| src.at(off, format!("parameters.{name}.prior: {m}"));
+    if !pr.mean.is_finite() {
+        return Err(bad(format!("mean = {} is not a finite number", pr.mean)));
+    }
+    let prior = match (pr.sd, pr.log_sd) {
+        (Some(sd), None) => Prior::Normal { mean: pr.mean, sd },
+        (None, Some(log_sd)) if pr.mean > 0.0 => Prior::LogNormal {
+            mean: pr.mean,
+            log_sd,
+        },
+        (None, Some(_)) => {
+            return Err(bad(format!(
+                "a lognormal prior (log_sd) needs mean > 0, not {}",
+                pr.mean
+            )))
+        }
+        _ => return Err(bad("give either sd (normal) or log_sd (lognormal)".into())),
+    };
+    let w = pr.sd.or(pr.log_sd).unwrap_or(f64::NAN);
+    if !(w.is_finite() && w > 0.0) {
+        return Err(bad(format!("the spread {w} must be finite and > 0")));
+    }
+    if !spec.vary {
+        return Err(bad(
+            "a prior needs vary = true (it informs a fitted input)".into()
+        ));
+    }
+    // A mean the fit cannot reach pins the input at a bound, and the prior
+    // row's χ² then inflates every stderr through the χ²_red scaling.
+    if !(spec.min..=spec.max).contains(&pr.mean) {
+        return Err(bad(format!(
+            "mean = {} lies outside the bounds [{}, {}]: the fit could not reach it",
+            pr.mean, spec.min, spec.max
+        )));
+    }
+    // A spread so small that its row overflows names the prior, not the fit.
+    let scale = match prior {
+        Prior::Normal { mean, sd } => (spec.max - spec.min).max(mean.abs()) / sd,
+        Prior::LogNormal { mean, log_sd } => {
+            (spec.max / spec.min).ln().max(mean.ln().abs()) / log_sd
+        }
+    };
+    if !(scale.is_finite() && scale < 1e150) {
+        return Err(bad(format!(
+            "the spread {w:e} is too small for the bounds [{}, {}]: its residual row would overflow",
+            spec.min, spec.max
+        )));
+    }
+    Ok(prior)
+}
+
+/// `campaign`: the campaign folders, resolved, at least one.
+fn read_campaigns(campaign: &CampaignToml, src: &Source) -> Result<Vec<PathBuf>, IoError> {
+    let campaigns: Vec<PathBuf> = match campaign {
+        CampaignToml::One(c) => vec![src.resolve(c)],
+        CampaignToml::Many(cs) => cs.iter().map(|c| src.resolve(c)).collect(),
     };
     if campaigns.is_empty() {
         return Err(IoError::in_file(
-            path,
+            src.path,
             "campaign = []: name at least one campaign",
         ));
     }
+    Ok(campaigns)
+}
+
+/// `tires` and `sensitivity.tires`: an empty list is refused (leave the key out).
+fn check_tire_lists(e: &ExperimentToml, path: &Path) -> Result<(), IoError> {
     for (key, list) in [
         ("tires", e.tires.as_ref()),
         (
@@ -650,8 +796,11 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             ));
         }
     }
-    let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
-    let fit = e.fit.as_ref();
+    Ok(())
+}
+
+/// The `[fit]` table, with its defaults (no table: every default).
+fn read_fit_table(fit: Option<&FitToml>, src: &Source) -> Result<FitSettings, IoError> {
     let loss = match fit.and_then(|f| f.loss.as_ref()) {
         None => Loss::Linear,
         Some(s) => match s.get_ref().as_str() {
@@ -659,16 +808,16 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
             "soft_l1" => Loss::SoftL1,
             "huber" => Loss::Huber,
             other => {
-                return Err(at(
+                return Err(src.at(
                     s.span().start,
                     format!("fit.loss = \"{other}\": linear, soft_l1 or huber"),
                 ))
             }
         },
     };
-    let settings = FitSettings {
+    Ok(FitSettings {
         per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
-        multistart: count(
+        multistart: src.count(
             checks::counts::MULTISTART,
             fit.and_then(|f| f.multistart),
             8,
@@ -677,67 +826,68 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         loss,
         solver: match fit {
             None => SolverKeys::default(),
-            Some(f) => {
-                let line = |off: usize| line_of(&text, off);
-                let num = |v: &Option<Spanned<f64>>| {
-                    v.as_ref().map(|s| (*s.get_ref(), line(s.span().start)))
-                };
-                SolverKeys {
-                    max_iterations: f
-                        .max_iterations
-                        .as_ref()
-                        .map(|s| (*s.get_ref(), line(s.span().start))),
-                    ftol: num(&f.ftol),
-                    xtol: num(&f.xtol),
-                    gtol: num(&f.gtol),
-                    step_bound: num(&f.step_bound),
-                    x_scale: match &f.x_scale {
-                        None => None,
-                        Some(s) => Some((
-                            match s.get_ref() {
-                                XScaleToml::Name(n) if n == "jac" => XScaleKey::Jac,
-                                XScaleToml::Name(n) => {
-                                    return Err(at(
-                                        s.span().start,
-                                        format!("fit.x_scale = \"{n}\": expected \"jac\", a number or a table of numbers per input"),
-                                    ))
-                                }
-                                XScaleToml::All(v) => XScaleKey::All(*v),
-                                XScaleToml::Per(m) => XScaleKey::Per(m.clone()),
-                            },
-                            line(s.span().start),
-                        )),
-                    },
-                }
-            }
+            Some(f) => read_solver_keys(f, src)?,
         },
         scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
         profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
-    };
-    if !settings.per_tire {
-        // One set for all tires: every fitted input shared.
-        for spec in specs.values_mut().filter(|s| s.vary) {
-            spec.scope = Scope::Shared;
-        }
-    }
-    let mu_s = e
-        .model
-        .as_ref()
+    })
+}
+
+/// The solver keys of `[fit]` as written, each with its line; `x_scale`'s name checked.
+fn read_solver_keys(f: &FitToml, src: &Source) -> Result<SolverKeys, IoError> {
+    let num =
+        |v: &Option<Spanned<f64>>| v.as_ref().map(|s| (*s.get_ref(), src.line(s.span().start)));
+    Ok(SolverKeys {
+        max_iterations: f
+            .max_iterations
+            .as_ref()
+            .map(|s| (*s.get_ref(), src.line(s.span().start))),
+        ftol: num(&f.ftol),
+        xtol: num(&f.xtol),
+        gtol: num(&f.gtol),
+        step_bound: num(&f.step_bound),
+        x_scale: match &f.x_scale {
+            None => None,
+            Some(s) => Some((
+                match s.get_ref() {
+                    XScaleToml::Name(n) if n == "jac" => XScaleKey::Jac,
+                    XScaleToml::Name(n) => {
+                        return Err(src.at(
+                            s.span().start,
+                            format!("fit.x_scale = \"{n}\": expected \"jac\", a number or a table of numbers per input"),
+                        ))
+                    }
+                    XScaleToml::All(v) => XScaleKey::All(*v),
+                    XScaleToml::Per(m) => XScaleKey::Per(m.clone()),
+                },
+                src.line(s.span().start),
+            )),
+        },
+    })
+}
+
+/// The rest of `[model]`: μ_s, β's number and the variant, with β not also fitted
+/// under `beta = "effusivity"` and both values in their domains.
+fn read_model_table(
+    model: Option<&ModelToml>,
+    parameters: &BTreeMap<String, Spanned<ParamToml>>,
+    src: &Source,
+) -> Result<(f64, f64, Variant), IoError> {
+    let mu_s = model
         .and_then(|m| m.mu_s)
         .unwrap_or(crate::model::inputs::defaults::MU_S);
-    let model = e.model.as_ref();
     let (beta, variant) = model_variant(
         model.and_then(|m| m.thermal.as_ref()),
         model.and_then(|m| m.beta.as_ref()),
         model.and_then(|m| m.observation.as_ref()),
         model.and_then(|m| m.weighting.as_ref()),
-        &at,
+        &|offset, msg| src.at(offset, msg),
     )?;
     let partition = variant.beta;
     if partition == HeatPartition::Effusivity {
         // β is then derived from the tread and the ice: it cannot also be fitted.
-        if let Some(sp) = e.parameters.get("beta") {
-            return Err(at(
+        if let Some(sp) = parameters.get("beta") {
+            return Err(src.at(
                 sp.span().start,
                 "parameters.beta: model.beta = \"effusivity\" derives β from the tread and the ice; \
                  remove [parameters.beta] or give model.beta a number"
@@ -746,207 +896,193 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         }
     }
     for (p, v) in [(Param::MuS, mu_s), (Param::Beta, beta)] {
-        checks::value(p, v).map_err(|why| IoError::in_file(path, format!("model.{why}")))?;
+        checks::value(p, v).map_err(|why| IoError::in_file(src.path, format!("model.{why}")))?;
     }
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let sensitivity = match e.sensitivity {
-        None => None,
-        Some(t) => {
-            let mut outputs = Vec::new();
-            for o in t.outputs.unwrap_or_default() {
-                let out = Output::ALL.into_iter().find(|x| x.name() == o.get_ref()).ok_or_else(|| {
-                    at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction, fx_over_fz)", o.get_ref()))
-                })?;
-                outputs.push(out);
-            }
-            if outputs.is_empty() {
-                outputs = Output::DEFAULT.to_vec();
-            }
-            let mut inputs = Vec::new();
-            for (name, r) in &t.inputs {
-                let off = r.span().start;
-                let param = Param::from_name(name).ok_or_else(|| {
-                    at(
-                        off,
-                        format!("sensitivity.inputs.{name}: unknown model input"),
-                    )
-                })?;
-                let v = r.get_ref();
-                let range = match (v.min, v.max, v.rel) {
-                    (Some(a), Some(b), None) => Range::Absolute(a, b),
-                    (None, None, Some([a, b])) => Range::Relative(a, b),
-                    _ => {
-                        return Err(at(
-                            off,
-                            format!(
-                            "sensitivity.inputs.{name}: give either min and max, or rel = [lo, hi]"
-                        ),
-                        ))
-                    }
-                };
-                let (a, b) = match range {
-                    Range::Absolute(a, b) | Range::Relative(a, b) => (a, b),
-                };
-                if !(a.is_finite() && b.is_finite() && a < b) {
-                    return Err(at(off, format!("sensitivity.inputs.{name}: the range [{a}, {b}] must be finite and increasing")));
-                }
-                // An absolute range is checked here; a relative one, which depends on
-                // each tire's value, where the study is built.
-                if let Range::Absolute(..) = range {
-                    checks::range(param, a, b)
-                        .map_err(|why| at(off, format!("sensitivity.inputs.{why}")))?;
-                }
-                let log = v.log.unwrap_or(false);
-                if log && a <= 0.0 {
-                    return Err(at(
-                        off,
-                        format!("sensitivity.inputs.{name}: log = true needs a positive range"),
-                    ));
-                }
-                if param == Param::Beta && variant.beta == HeatPartition::Effusivity {
-                    return Err(at(
-                        off,
-                        "sensitivity.inputs.beta: model.beta = \"effusivity\" derives β from the tread and the ice".into(),
-                    ));
-                }
-                inputs.push(SensitivityInput { param, range, log });
-            }
-            if inputs.is_empty() {
-                return Err(IoError::in_file(
-                    path,
-                    "sensitivity.inputs: name at least one input",
-                ));
-            }
-            // A count at its key's line (or its default, which is in range).
-            let count_at = |c: checks::Count, v: &Option<Spanned<usize>>, default: usize| match v {
-                Some(v) => c
-                    .check(*v.get_ref() as u64)
-                    .map_err(|why| at(v.span().start, why)),
-                None => count(c, None, default),
-            };
-            let interval = match &t.interval {
-                None => SobolInterval::Replicates,
-                Some(s) => [SobolInterval::Replicates, SobolInterval::Bootstrap]
-                    .into_iter()
-                    .find(|i| i.name() == s.get_ref())
-                    .ok_or_else(|| {
-                        at(
-                            s.span().start,
-                            format!(
-                                "sensitivity.interval = \"{}\": expected \"replicates\" or \"bootstrap\"",
-                                s.get_ref()
-                            ),
-                        )
-                    })?,
-            };
-            let replicates = match (interval, &t.replicates) {
-                (SobolInterval::Bootstrap, Some(r)) if *r.get_ref() != 1 => {
-                    return Err(at(
-                        r.span().start,
-                        format!(
-                            "sensitivity.replicates = {}: the bootstrap interval uses one design; remove the key or use interval = \"replicates\"",
-                            r.get_ref()
-                        ),
-                    ))
-                }
-                (SobolInterval::Bootstrap, _) => 1,
-                (SobolInterval::Replicates, r) => count_at(checks::counts::REPLICATES, r, 8)?,
-            };
-            Some(SensitivitySpec {
-                tires: t.tires,
-                tests: t.tests,
-                outputs,
-                inputs,
-                samples: count_at(checks::counts::SAMPLES, &t.samples, 256)?,
-                replicates,
-                interval,
-                seed: t.seed.unwrap_or(1),
-                bootstrap: count_at(checks::counts::BOOTSTRAP, &t.bootstrap, 200)?,
-                morris_trajectories: count(
-                    checks::counts::MORRIS_TRAJECTORIES,
-                    t.morris_trajectories,
-                    20,
-                )?,
-                morris_levels: count(checks::counts::MORRIS_LEVELS, t.morris_levels, 4)?,
-                curve_points: count(checks::counts::CURVE_POINTS, t.curve_points, 21)?,
-                out: tidy(
-                    &base.join(
-                        t.out
-                            .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+    Ok((mu_s, beta, variant))
+}
+
+/// The `[sensitivity]` table, with its defaults (`stem`: the file's, for the
+/// default report folder; `partition`: how `[model]` splits the heat).
+fn read_sensitivity_table(
+    t: SensitivityToml,
+    partition: HeatPartition,
+    stem: &str,
+    src: &Source,
+) -> Result<SensitivitySpec, IoError> {
+    let mut outputs = Vec::new();
+    for o in t.outputs.unwrap_or_default() {
+        let out = Output::ALL.into_iter().find(|x| x.name() == o.get_ref()).ok_or_else(|| {
+            src.at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction, fx_over_fz)", o.get_ref()))
+        })?;
+        outputs.push(out);
+    }
+    if outputs.is_empty() {
+        outputs = Output::DEFAULT.to_vec();
+    }
+    let mut inputs = Vec::new();
+    for (name, r) in &t.inputs {
+        inputs.push(read_sensitivity_input(name, r, partition, src)?);
+    }
+    if inputs.is_empty() {
+        return Err(IoError::in_file(
+            src.path,
+            "sensitivity.inputs: name at least one input",
+        ));
+    }
+    let interval = match &t.interval {
+        None => SobolInterval::Replicates,
+        Some(s) => [SobolInterval::Replicates, SobolInterval::Bootstrap]
+            .into_iter()
+            .find(|i| i.name() == s.get_ref())
+            .ok_or_else(|| {
+                src.at(
+                    s.span().start,
+                    format!(
+                        "sensitivity.interval = \"{}\": expected \"replicates\" or \"bootstrap\"",
+                        s.get_ref()
                     ),
+                )
+            })?,
+    };
+    let replicates = match (interval, &t.replicates) {
+        (SobolInterval::Bootstrap, Some(r)) if *r.get_ref() != 1 => {
+            return Err(src.at(
+                r.span().start,
+                format!(
+                    "sensitivity.replicates = {}: the bootstrap interval uses one design; remove the key or use interval = \"replicates\"",
+                    r.get_ref()
                 ),
-            })
+            ))
         }
+        (SobolInterval::Bootstrap, _) => 1,
+        (SobolInterval::Replicates, r) => src.count_at(checks::counts::REPLICATES, r, 8)?,
     };
-    let plan = match e.plan {
-        None => None,
-        Some(t) => {
-            let n = match &t.n {
-                None => PLAN_N_DEFAULT,
-                Some(v) => plan_n(*v.get_ref()).map_err(|why| {
-                    at(v.span().start, format!("plan.n = {}: {why}", v.get_ref()))
-                })?,
-            };
-            let target = match &t.target {
-                None => None,
-                Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
-                    at(
-                        s.span().start,
-                        format!("plan.target = \"{}\": unknown model input", s.get_ref()),
-                    )
-                })?),
-            };
-            Some(PlanSpec {
-                candidates: tidy(&base.join(&t.candidates)),
-                n,
-                target,
-                truth_from: t.truth_from.map(|f| tidy(&base.join(f))),
-                seed: t.seed.unwrap_or(1),
-                out: t
-                    .out
-                    .map_or_else(|| default_out(path, "plan"), |o| tidy(&base.join(o))),
-            })
-        }
-    };
-    let posterior = e.posterior.map(|t| {
-        let line =
-            |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), line_of(&text, s.span().start)));
-        PosteriorKeys {
-            walkers: line(t.walkers),
-            steps: line(t.steps),
-            burn_in: line(t.burn_in),
-            thin: line(t.thin),
-            seed: line(t.seed),
-            until_ess: line(t.until_ess),
-            max_steps: line(t.max_steps),
-            out: t
-                .out
-                .map_or_else(|| default_out(path, "posterior"), |o| tidy(&base.join(o))),
-        }
-    });
-    Ok(Experiment {
-        file: path.to_path_buf(),
-        name: e.name,
-        campaign: campaigns[0].clone(),
-        campaigns,
-        tires: e.tires,
-        out: tidy(&base.join(e.out.unwrap_or_else(|| format!("../reports/{stem}")))),
-        fixed: e.fixed.map(|f| tidy(&base.join(f))),
-        fixed_allow_unidentified: e.fixed_allow_unidentified.unwrap_or(false),
-        film,
-        mu_s,
-        beta,
-        variant,
-        parameters: specs.into_values().collect(),
-        fit: settings,
-        sensitivity,
-        plan,
-        wants_fit,
-        posterior,
+    Ok(SensitivitySpec {
+        tires: t.tires,
+        tests: t.tests,
+        outputs,
+        inputs,
+        samples: src.count_at(checks::counts::SAMPLES, &t.samples, 256)?,
+        replicates,
+        interval,
+        seed: t.seed.unwrap_or(1),
+        bootstrap: src.count_at(checks::counts::BOOTSTRAP, &t.bootstrap, 200)?,
+        morris_trajectories: src.count(
+            checks::counts::MORRIS_TRAJECTORIES,
+            t.morris_trajectories,
+            20,
+        )?,
+        morris_levels: src.count(checks::counts::MORRIS_LEVELS, t.morris_levels, 4)?,
+        curve_points: src.count(checks::counts::CURVE_POINTS, t.curve_points, 21)?,
+        out: src.resolve(
+            t.out
+                .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
+        ),
     })
+}
+
+/// One `sensitivity.inputs.NAME` range: absolute or relative, finite and increasing,
+/// positive under `log = true`, and not β where `[model]` derives it.
+fn read_sensitivity_input(
+    name: &str,
+    r: &Spanned<RangeToml>,
+    partition: HeatPartition,
+    src: &Source,
+) -> Result<SensitivityInput, IoError> {
+    let off = r.span().start;
+    let param = Param::from_name(name).ok_or_else(|| {
+        src.at(
+            off,
+            format!("sensitivity.inputs.{name}: unknown model input"),
+        )
+    })?;
+    let v = r.get_ref();
+    let range = match (v.min, v.max, v.rel) {
+        (Some(a), Some(b), None) => Range::Absolute(a, b),
+        (None, None, Some([a, b])) => Range::Relative(a, b),
+        _ => {
+            return Err(src.at(
+                off,
+                format!("sensitivity.inputs.{name}: give either min and max, or rel = [lo, hi]"),
+            ))
+        }
+    };
+    let (a, b) = match range {
+        Range::Absolute(a, b) | Range::Relative(a, b) => (a, b),
+    };
+    if !(a.is_finite() && b.is_finite() && a < b) {
+        return Err(src.at(
+            off,
+            format!(
+                "sensitivity.inputs.{name}: the range [{a}, {b}] must be finite and increasing"
+            ),
+        ));
+    }
+    // An absolute range is checked here; a relative one, which depends on
+    // each tire's value, where the study is built.
+    if let Range::Absolute(..) = range {
+        checks::range(param, a, b)
+            .map_err(|why| src.at(off, format!("sensitivity.inputs.{why}")))?;
+    }
+    let log = v.log.unwrap_or(false);
+    if log && a <= 0.0 {
+        return Err(src.at(
+            off,
+            format!("sensitivity.inputs.{name}: log = true needs a positive range"),
+        ));
+    }
+    if param == Param::Beta && partition == HeatPartition::Effusivity {
+        return Err(src.at(
+            off,
+            "sensitivity.inputs.beta: model.beta = \"effusivity\" derives β from the tread and the ice".into(),
+        ));
+    }
+    Ok(SensitivityInput { param, range, log })
+}
+
+/// The `[plan]` table, paths resolved, with its defaults.
+fn read_plan_table(t: PlanToml, src: &Source) -> Result<PlanSpec, IoError> {
+    let n = match &t.n {
+        None => PLAN_N_DEFAULT,
+        Some(v) => plan_n(*v.get_ref())
+            .map_err(|why| src.at(v.span().start, format!("plan.n = {}: {why}", v.get_ref())))?,
+    };
+    let target = match &t.target {
+        None => None,
+        Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
+            src.at(
+                s.span().start,
+                format!("plan.target = \"{}\": unknown model input", s.get_ref()),
+            )
+        })?),
+    };
+    Ok(PlanSpec {
+        candidates: src.resolve(&t.candidates),
+        n,
+        target,
+        truth_from: t.truth_from.map(|f| src.resolve(f)),
+        seed: t.seed.unwrap_or(1),
+        out: t
+            .out
+            .map_or_else(|| default_out(src.path, "plan"), |o| src.resolve(o)),
+    })
+}
+
+/// The `[posterior]` keys as written, each with its line, and the report folder.
+fn read_posterior_table(t: PosteriorToml, src: &Source) -> PosteriorKeys {
+    let line = |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), src.line(s.span().start)));
+    PosteriorKeys {
+        walkers: line(t.walkers),
+        steps: line(t.steps),
+        burn_in: line(t.burn_in),
+        thin: line(t.thin),
+        seed: line(t.seed),
+        until_ess: line(t.until_ess),
+        max_steps: line(t.max_steps),
+        out: t
+            .out
+            .map_or_else(|| default_out(src.path, "posterior"), |o| src.resolve(o)),
+    }
 }
 
 /// `[model] thermal`, `beta`, `observation` and `weighting` as written (an

@@ -159,11 +159,57 @@ fn frame_header(line: &str) -> Option<&str> {
 
 /// Parses an export's text; `file` names it in errors.
 pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l)).peekable();
+    let header = read_header(&mut lines, text, file)?;
+    let dims = read_dimensions(&header, file)?;
+    let mut warnings = Vec::new();
+    let mirror_row = read_mirror(&header, "MIRROR_ROW", file, &mut warnings)?;
+    let mirror_col = read_mirror(&header, "MIRROR_COL", file, &mut warnings)?;
+    let frames = read_frames(lines, &dims, header.end, text, file)?;
+    Ok(TekscanExport {
+        header: header.lines,
+        rows: dims.rows,
+        cols: dims.cols,
+        row_spacing: dims.row_spacing,
+        col_spacing: dims.col_spacing,
+        unit: dims.unit,
+        mirror_row,
+        mirror_col,
+        frames,
+        warnings,
+    })
+}
+
+/// An export's header as read: its `KEY value` lines in order, each key's last
+/// line, and the line it ends at (the first `Frame` line, else the file's last).
+struct Header {
+    lines: Vec<(String, String)>,
+    key_line: std::collections::HashMap<String, usize>,
+    end: usize,
+}
+
+impl Header {
+    /// A key's last value with its line; a missing key is an error at the header's end.
+    fn get(&self, key: &str, file: &Path) -> Result<(usize, &str), IoError> {
+        self.lines
+            .iter()
+            .rev()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| (self.key_line[key], v.as_str()))
+            .ok_or_else(|| IoError::at_line(file, self.end, format!("header has no `{key}` line")))
+    }
+}
+
+/// The header: `KEY value` lines (numbered `lines`) up to the first `Frame` line,
+/// which is left in `lines`.
+fn read_header<'t, I: Iterator<Item = (usize, &'t str)>>(
+    lines: &mut std::iter::Peekable<I>,
+    text: &str,
+    file: &Path,
+) -> Result<Header, IoError> {
     let err = |line: usize, msg: String| IoError::at_line(file, line, msg);
     let mut header: Vec<(String, String)> = Vec::new();
     let mut key_line = std::collections::HashMap::new();
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l)).peekable();
-    // Header: KEY value lines up to the first `Frame` line.
     while let Some(&(no, line)) = lines.peek() {
         if frame_header(line).is_some() {
             break;
@@ -189,17 +235,30 @@ pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
         key_line.insert(key.to_string(), no);
         header.push((key.to_string(), value.trim().to_string()));
     }
-    let header_end = lines
+    let end = lines
         .peek()
         .map_or(text.lines().count().max(1), |&(n, _)| n);
-    let get = |key: &str| -> Result<(usize, &str), IoError> {
-        header
-            .iter()
-            .rev()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| (key_line[key], v.as_str()))
-            .ok_or_else(|| err(header_end, format!("header has no `{key}` line")))
-    };
+    Ok(Header {
+        lines: header,
+        key_line,
+        end,
+    })
+}
+
+/// The grid a header declares: sensels (ROWS × COLS), their spacings (m) and the
+/// pressure unit.
+struct Dimensions {
+    rows: usize,
+    cols: usize,
+    row_spacing: f64,
+    col_spacing: f64,
+    unit: PressureUnit,
+}
+
+/// ROWS, COLS, ROW_SPACING, COL_SPACING and UNITS from the header, each checked.
+fn read_dimensions(header: &Header, file: &Path) -> Result<Dimensions, IoError> {
+    let err = |line: usize, msg: String| IoError::at_line(file, line, msg);
+    let get = |key: &str| header.get(key, file);
     let (l, v) = get("ROWS")?;
     let rows = parse_count(v).map_err(|m| err(l, format!("ROWS: {m}")))?;
     let (l, v) = get("COLS")?;
@@ -225,28 +284,55 @@ pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
             ),
         )
     })?;
-    let mut warnings = Vec::new();
-    let mut mirror = |key: &str| -> Result<bool, IoError> {
-        match get(key) {
-            Err(_) => Ok(false),
-            Ok((l, v)) => match v.trim() {
-                "0" => Ok(false),
-                "1" => {
-                    warnings.push(format!(
-                        "{}:{l}: {key} is 1; orientation comes from the campaign's \
-                         leading_edge, the map is not mirrored again",
-                        file.display()
-                    ));
-                    Ok(true)
-                }
-                other => Err(err(l, format!("{key}: expected 0 or 1, found `{other}`"))),
-            },
-        }
-    };
-    let mirror_row = mirror("MIRROR_ROW")?;
-    let mirror_col = mirror("MIRROR_COL")?;
+    Ok(Dimensions {
+        rows,
+        cols,
+        row_spacing,
+        col_spacing,
+        unit,
+    })
+}
 
-    // Frames.
+/// A mirror flag (`MIRROR_ROW`, `MIRROR_COL`): 0 or 1, absent as 0; a 1 is recorded
+/// in `warnings`, as it is not applied again.
+fn read_mirror(
+    header: &Header,
+    key: &str,
+    file: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<bool, IoError> {
+    match header.get(key, file) {
+        Err(_) => Ok(false),
+        Ok((l, v)) => match v.trim() {
+            "0" => Ok(false),
+            "1" => {
+                warnings.push(format!(
+                    "{}:{l}: {key} is 1; orientation comes from the campaign's \
+                     leading_edge, the map is not mirrored again",
+                    file.display()
+                ));
+                Ok(true)
+            }
+            other => Err(IoError::at_line(
+                file,
+                l,
+                format!("{key}: expected 0 or 1, found `{other}`"),
+            )),
+        },
+    }
+}
+
+/// The frames after the header (`lines` from the first `Frame` line), each with
+/// ROWS rows of COLS values.
+fn read_frames<'t>(
+    lines: impl Iterator<Item = (usize, &'t str)>,
+    dims: &Dimensions,
+    header_end: usize,
+    text: &str,
+    file: &Path,
+) -> Result<Vec<Frame>, IoError> {
+    let err = |line: usize, msg: String| IoError::at_line(file, line, msg);
+    let (rows, cols) = (dims.rows, dims.cols);
     let mut frames: Vec<Frame> = Vec::new();
     let mut current: Option<Frame> = None;
     let mut row_count = 0usize;
@@ -288,41 +374,7 @@ pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
                 format!("frame {} has more than {rows} rows (ROWS)", frame.number),
             ));
         }
-        let mut fields: Vec<&str> = t.split(',').map(str::trim).collect();
-        if fields.len() == cols + 1 && fields.last() == Some(&"") {
-            fields.pop();
-        }
-        if fields.len() != cols {
-            return Err(err(
-                no,
-                format!("row has {} values, COLS says {cols}", fields.len()),
-            ));
-        }
-        for (c, field) in fields.iter().enumerate() {
-            if field.eq_ignore_ascii_case("b") {
-                frame.values.push(None);
-                continue;
-            }
-            let p: f64 = field.parse().map_err(|_| {
-                err(
-                    no,
-                    format!("column {}: `{}` is not a number", c + 1, clip(field)),
-                )
-            })?;
-            if !p.is_finite() {
-                return Err(err(
-                    no,
-                    format!("column {}: `{field}` is not a finite pressure", c + 1),
-                ));
-            }
-            if p < 0.0 {
-                return Err(err(
-                    no,
-                    format!("column {}: negative pressure {field}", c + 1),
-                ));
-            }
-            frame.values.push(Some(p));
-        }
+        read_frame_row(t, no, cols, frame, file)?;
         row_count += 1;
     }
     match current {
@@ -343,18 +395,55 @@ pub fn parse(text: &str, file: &Path) -> Result<TekscanExport, IoError> {
             ))
         }
     }
-    Ok(TekscanExport {
-        header,
-        rows,
-        cols,
-        row_spacing,
-        col_spacing,
-        unit,
-        mirror_row,
-        mirror_col,
-        frames,
-        warnings,
-    })
+    Ok(frames)
+}
+
+/// One data row `t` (at line `no`) of COLS values, `B` for a blank sensel, appended
+/// to `frame`: each a finite pressure ≥ 0.
+fn read_frame_row(
+    t: &str,
+    no: usize,
+    cols: usize,
+    frame: &mut Frame,
+    file: &Path,
+) -> Result<(), IoError> {
+    let err = |line: usize, msg: String| IoError::at_line(file, line, msg);
+    let mut fields: Vec<&str> = t.split(',').map(str::trim).collect();
+    if fields.len() == cols + 1 && fields.last() == Some(&"") {
+        fields.pop();
+    }
+    if fields.len() != cols {
+        return Err(err(
+            no,
+            format!("row has {} values, COLS says {cols}", fields.len()),
+        ));
+    }
+    for (c, field) in fields.iter().enumerate() {
+        if field.eq_ignore_ascii_case("b") {
+            frame.values.push(None);
+            continue;
+        }
+        let p: f64 = field.parse().map_err(|_| {
+            err(
+                no,
+                format!("column {}: `{}` is not a number", c + 1, clip(field)),
+            )
+        })?;
+        if !p.is_finite() {
+            return Err(err(
+                no,
+                format!("column {}: `{field}` is not a finite pressure", c + 1),
+            ));
+        }
+        if p < 0.0 {
+            return Err(err(
+                no,
+                format!("column {}: negative pressure {field}", c + 1),
+            ));
+        }
+        frame.values.push(Some(p));
+    }
+    Ok(())
 }
 
 fn clip(s: &str) -> String {

@@ -250,17 +250,7 @@ pub fn plan(
     let cands = candidates::read(candidates_path)?;
     let file = exp.file.display().to_string();
     let camps = load_campaigns(exp)?;
-    // The fit as `atiim fit` makes it, without profiles (they do not enter a plan).
-    let mut quick = exp.clone();
-    quick.fit.profiles = false;
-    let fit = fit_experiment(&quick, progress)?;
-    if let Some(t) = fit.tires.iter().find(|t| !t.status.is_success()) {
-        return Err(PlanError::Input(format!(
-            "{file}: tire {}: the fit did not converge ({}): a plan needs an estimate",
-            t.tire,
-            t.status.name()
-        )));
-    }
+    let fit = converged_fit(exp, &file, progress)?;
     let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
     let fixed_sets = exp.fixed_sets()?;
     let mut problems = Vec::new();
@@ -268,14 +258,7 @@ pub fn plan(
         problems.push(build_problem(exp, &camps, tire, fixed_sets.get(tire), &exp.film)?.problem);
     }
     let joint = JointProblem::new(problems);
-    let z: Vec<f64> = match &fit.shared {
-        Some(s) => s.runs[s.best].z.clone(),
-        None => fit
-            .tires
-            .iter()
-            .flat_map(|t| t.best_run().z.clone())
-            .collect(),
-    };
+    let z = estimate_of(&fit);
     let p = joint.n_params();
     let coordinates = coordinates_of(&fit, &joint, &z, &tires);
     // Information of the data taken (and the prior rows) at the estimate.
@@ -285,41 +268,20 @@ pub fn plan(
         .residuals_and_jacobian(&z, &mut r, &mut j)
         .map_err(model_err(format!("{file}: at the estimate")))?;
     let base = j.transpose() * &j;
-    // Every candidate's rows, in the joint columns.
-    let mut noise = BTreeMap::new();
-    let mut rows: Vec<DMatrix<f64>> = Vec::with_capacity(cands.tests.len());
-    let mut maps = Vec::with_capacity(cands.tests.len());
-    let mut order = Vec::new();
-    for (k, tire) in tires.iter().enumerate() {
-        let mine: Vec<&Candidate> = cands.tests.iter().filter(|c| &c.tire == tire).collect();
-        let n = tire_noise(&camps, &joint.tires[k], tire);
-        noise.insert(tire.clone(), n);
-        if mine.is_empty() {
-            continue;
-        }
-        let (local, srcs) = candidate_rows(
-            exp,
-            &camps,
-            &joint.tires[k],
-            tire,
-            &mine,
-            n,
-            &fixed_sets,
-            &joint.local(k, &z),
-            candidates_path,
-        )?;
-        for (c, (lj, src)) in mine.into_iter().zip(local.into_iter().zip(srcs)) {
-            let mut g = DMatrix::zeros(lj.nrows(), p);
-            for (lc, &gc) in joint.columns[k].iter().enumerate() {
-                for i in 0..lj.nrows() {
-                    g[(i, gc)] = lj[(i, lc)];
-                }
-            }
-            rows.push(g);
-            maps.push(src);
-            order.push(c.clone());
-        }
-    }
+    let est = Estimate {
+        exp,
+        camps: &camps,
+        tires: &tires,
+        fixed_sets: &fixed_sets,
+        joint: &joint,
+        z: &z,
+    };
+    let CandidateInfo {
+        noise,
+        rows,
+        maps,
+        order,
+    } = candidate_info(&est, &cands.tests, candidates_path)?;
     if let Some(c) = cands.tests.iter().find(|c| !tires.contains(&c.tire)) {
         return Err(PlanError::Input(format!(
             "{}:{}: conditions {:?}: tire {} is not fitted by {file} (tires: {})",
@@ -336,46 +298,9 @@ pub fn plan(
             candidates_path.display()
         )));
     }
-    // The ridge: a prior as wide as the bounds, in the fitted coordinate.
-    let sd: Vec<f64> = joint
-        .free
-        .iter()
-        .map(|f| {
-            let w = f.upper() - f.lower();
-            if w.is_finite() && w > 0.0 {
-                w
-            } else {
-                10.0
-            }
-        })
-        .collect();
+    let sd = ridge_sd(&joint);
     let ridge: Vec<f64> = sd.iter().map(|s| 1.0 / (s * s)).collect();
-    let criterion = match settings.target {
-        None => Criterion::DOptimal,
-        Some(t) => {
-            let ks: Vec<(usize, f64)> = coordinates
-                .iter()
-                .enumerate()
-                .filter(|(_, c)| c.param == t)
-                .map(|(k, c)| {
-                    let w = match c.transform {
-                        Transform::Log => 1.0,
-                        Transform::Linear => 1.0 / (c.value * c.value).max(f64::MIN_POSITIVE),
-                    };
-                    (k, w)
-                })
-                .collect();
-            if ks.is_empty() {
-                let free: Vec<&str> = joint.free.iter().map(|f| f.param.name()).collect();
-                return Err(PlanError::Input(format!(
-                    "--target {}: not a free input of {file} (free: {})",
-                    t.name(),
-                    free.join(", ")
-                )));
-            }
-            Criterion::Target(ks)
-        }
-    };
+    let criterion = criterion_of(settings.target, &coordinates, &joint, &file)?;
     let sel = optimal::greedy(&base, &ridge, &rows, settings.n, &criterion).ok_or_else(|| {
         PlanError::Input(format!(
             "{file}: the information at the estimate cannot be inverted even with the ridge"
@@ -433,6 +358,161 @@ pub fn plan(
         truth_source,
         variant: exp.variant.sentence(exp.beta),
         fit,
+    })
+}
+
+/// The fit as `atiim fit` makes it, without profiles (they do not enter a plan);
+/// every tire must have converged (`file`: the experiment's, for messages).
+fn converged_fit(
+    exp: &Experiment,
+    file: &str,
+    progress: &(dyn Fn(&str, &str) + Sync),
+) -> Result<ExperimentFit, PlanError> {
+    let mut quick = exp.clone();
+    quick.fit.profiles = false;
+    let fit = fit_experiment(&quick, progress)?;
+    if let Some(t) = fit.tires.iter().find(|t| !t.status.is_success()) {
+        return Err(PlanError::Input(format!(
+            "{file}: tire {}: the fit did not converge ({}): a plan needs an estimate",
+            t.tire,
+            t.status.name()
+        )));
+    }
+    Ok(fit)
+}
+
+/// The estimate ẑ in the joint columns: the shared fit's best run, or each tire's.
+fn estimate_of(fit: &ExperimentFit) -> Vec<f64> {
+    match &fit.shared {
+        Some(s) => s.runs[s.best].z.clone(),
+        None => fit
+            .tires
+            .iter()
+            .flat_map(|t| t.best_run().z.clone())
+            .collect(),
+    }
+}
+
+/// What a plan builds on: the experiment, its campaigns, its fitted tires with their
+/// fixed sets, and the joint fit problem at the estimate ẑ.
+struct Estimate<'a> {
+    exp: &'a Experiment,
+    camps: &'a [Campaign],
+    tires: &'a [String],
+    fixed_sets: &'a ParamSets,
+    joint: &'a JointProblem,
+    z: &'a [f64],
+}
+
+/// Every candidate's information rows in the joint columns, in order, with its
+/// map's source, and each fitted tire's noise.
+struct CandidateInfo {
+    noise: BTreeMap<String, Noise>,
+    rows: Vec<DMatrix<f64>>,
+    maps: Vec<MapSource>,
+    order: Vec<Candidate>,
+}
+
+/// Every candidate's rows, in the joint columns, tire by tire (`cands_file`: the
+/// candidates file, for messages).
+fn candidate_info(
+    est: &Estimate,
+    cands: &[Candidate],
+    cands_file: &Path,
+) -> Result<CandidateInfo, PlanError> {
+    let (joint, p) = (est.joint, est.joint.n_params());
+    let mut noise = BTreeMap::new();
+    let mut rows: Vec<DMatrix<f64>> = Vec::with_capacity(cands.len());
+    let mut maps = Vec::with_capacity(cands.len());
+    let mut order = Vec::new();
+    for (k, tire) in est.tires.iter().enumerate() {
+        let mine: Vec<&Candidate> = cands.iter().filter(|c| &c.tire == tire).collect();
+        let n = tire_noise(est.camps, &joint.tires[k], tire);
+        noise.insert(tire.clone(), n);
+        if mine.is_empty() {
+            continue;
+        }
+        let (local, srcs) = candidate_rows(
+            est.exp,
+            est.camps,
+            &joint.tires[k],
+            tire,
+            &mine,
+            n,
+            est.fixed_sets,
+            &joint.local(k, est.z),
+            cands_file,
+        )?;
+        for (c, (lj, src)) in mine.into_iter().zip(local.into_iter().zip(srcs)) {
+            let mut g = DMatrix::zeros(lj.nrows(), p);
+            for (lc, &gc) in joint.columns[k].iter().enumerate() {
+                for i in 0..lj.nrows() {
+                    g[(i, gc)] = lj[(i, lc)];
+                }
+            }
+            rows.push(g);
+            maps.push(src);
+            order.push(c.clone());
+        }
+    }
+    Ok(CandidateInfo {
+        noise,
+        rows,
+        maps,
+        order,
+    })
+}
+
+/// The ridge's standard deviations: a prior as wide as the bounds, in the fitted
+/// coordinate (10 where a bound is infinite).
+fn ridge_sd(joint: &JointProblem) -> Vec<f64> {
+    joint
+        .free
+        .iter()
+        .map(|f| {
+            let w = f.upper() - f.lower();
+            if w.is_finite() && w > 0.0 {
+                w
+            } else {
+                10.0
+            }
+        })
+        .collect()
+}
+
+/// D-optimality, or the variance of the `target` input's coordinates (weighted to
+/// relative variance where fitted linearly), which must be free.
+fn criterion_of(
+    target: Option<Param>,
+    coordinates: &[Coordinate],
+    joint: &JointProblem,
+    file: &str,
+) -> Result<Criterion, PlanError> {
+    Ok(match target {
+        None => Criterion::DOptimal,
+        Some(t) => {
+            let ks: Vec<(usize, f64)> = coordinates
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.param == t)
+                .map(|(k, c)| {
+                    let w = match c.transform {
+                        Transform::Log => 1.0,
+                        Transform::Linear => 1.0 / (c.value * c.value).max(f64::MIN_POSITIVE),
+                    };
+                    (k, w)
+                })
+                .collect();
+            if ks.is_empty() {
+                let free: Vec<&str> = joint.free.iter().map(|f| f.param.name()).collect();
+                return Err(PlanError::Input(format!(
+                    "--target {}: not a free input of {file} (free: {})",
+                    t.name(),
+                    free.join(", ")
+                )));
+            }
+            Criterion::Target(ks)
+        }
     })
 }
 

@@ -332,6 +332,43 @@ pub fn sample_named<R: Residuals>(
 ) -> Result<Sampled, PosteriorError> {
     let dim = problem.n_params();
     let target = Target::new(problem, free, loss);
+    let es = ensemble_settings(dim, settings, seed)?;
+    let bounds = free.bounds();
+    let scales = start_scales(dim, &bounds, stderr_z, optimum);
+    let start = start_ball(&target, optimum, &scales, &bounds, es.walkers, seed);
+    let mut ens = Ensemble::new(&target, &start, &es, settings.thin)?;
+    let burn_draws = settings.burn_in / settings.thin;
+    let ess_target = settings.until_ess.map_or(ESS_TARGET, |n| n as f64);
+    let (diag, convergence) = run_to_targets(
+        &mut ens, &target, settings, burn_draws, ess_target, progress,
+    );
+    let chains = ens.chains;
+    let (params, si) = summarise(dim, free, &chains, burn_draws, &diag);
+    let covariance = covariance_of(dim, &params, &si);
+    let mut sampled = Sampled {
+        chains,
+        burn_draws,
+        burn_in_steps: settings.burn_in,
+        seed,
+        params,
+        covariance,
+        optimum: optimum.to_vec(),
+        ess_target,
+        convergence,
+        model_failures: target.failures(),
+        warnings: Vec::new(),
+    };
+    sampled.warnings = warnings_of(&sampled, names, settings);
+    Ok(sampled)
+}
+
+/// The ensemble's settings for `dim` parameters, checked (a bad walker count names
+/// its line), and the kept draws' size bounded (at most 2·10⁸ numbers).
+fn ensemble_settings(
+    dim: usize,
+    settings: &PosteriorSettings,
+    seed: u64,
+) -> Result<EnsembleSettings, PosteriorError> {
     let walkers = settings.walkers_for(dim);
     let es = EnsembleSettings {
         walkers,
@@ -363,8 +400,18 @@ pub fn sample_named<R: Residuals>(
             ),
         });
     }
-    let bounds = free.bounds();
-    let scales: Vec<f64> = (0..dim)
+    Ok(es)
+}
+
+/// The start ball's size per coordinate: the fit's stderr in z where it has a
+/// positive one, else 10⁻³ of the bounds' span (or of max(|z|, 1) where unbounded).
+fn start_scales(
+    dim: usize,
+    bounds: &(Vec<f64>, Vec<f64>),
+    stderr_z: &[Option<f64>],
+    optimum: &[f64],
+) -> Vec<f64> {
+    (0..dim)
         .map(|k| {
             let span = bounds.1[k] - bounds.0[k];
             match stderr_z.get(k).copied().flatten() {
@@ -373,13 +420,21 @@ pub fn sample_named<R: Residuals>(
                 _ => 1e-3 * optimum[k].abs().max(1.0),
             }
         })
-        .collect();
-    let start = start_ball(&target, optimum, &scales, &bounds, walkers, seed);
-    let mut ens = Ensemble::new(&target, &start, &es, settings.thin)?;
-    let burn_draws = settings.burn_in / settings.thin;
-    let ess_target = settings.until_ess.map_or(ESS_TARGET, |n| n as f64);
+        .collect()
+}
+
+/// Runs the ensemble its `steps`, then (with `until_ess`) in blocks until the targets
+/// or `max_steps`: the diagnostics of the kept draws, and whether they met the targets.
+fn run_to_targets<T: LogDensity>(
+    ens: &mut Ensemble,
+    target: &T,
+    settings: &PosteriorSettings,
+    burn_draws: usize,
+    ess_target: f64,
+    progress: &(dyn Fn(usize, &str) + Sync),
+) -> (Vec<(f64, f64, f64)>, Convergence) {
     let report = |steps: usize| progress(steps, "");
-    ens.advance(&target, settings.steps, &report);
+    ens.advance(target, settings.steps, &report);
     let mut diag = diagnose(&ens.chains, burn_draws);
     let kept_steps = |c: &Chains| (c.steps - burn_draws) * c.thin;
     let convergence;
@@ -402,13 +457,24 @@ pub fn sample_named<R: Residuals>(
                 done,
                 &format!("{done} steps short of the targets: {block} more"),
             );
-            ens.advance(&target, block, &report);
+            ens.advance(target, block, &report);
             diag = diagnose(&ens.chains, burn_draws);
             continue;
         };
         break;
     }
-    let chains = ens.chains;
+    (diag, convergence)
+}
+
+/// The summary (SI) and diagnostics (`diag`) of each of the `dim` parameters from
+/// the kept draws, with those draws in SI, per parameter.
+fn summarise(
+    dim: usize,
+    free: &ParameterSet,
+    chains: &Chains,
+    burn_draws: usize,
+    diag: &[(f64, f64, f64)],
+) -> (Vec<ParamPosterior>, Vec<Vec<f64>>) {
     let mut params = Vec::with_capacity(dim);
     let mut si: Vec<Vec<f64>> = Vec::with_capacity(dim);
     for (k, f) in free.iter().enumerate() {
@@ -436,7 +502,12 @@ pub fn sample_named<R: Residuals>(
         });
         si.push(draws);
     }
-    let covariance: Vec<Vec<f64>> = (0..dim)
+    (params, si)
+}
+
+/// The sample covariance (SI) of the `dim` parameters' draws `si` about their means.
+fn covariance_of(dim: usize, params: &[ParamPosterior], si: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    (0..dim)
         .map(|a| {
             (0..dim)
                 .map(|b| {
@@ -450,7 +521,14 @@ pub fn sample_named<R: Residuals>(
                 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// A run's warnings: short of the targets (and why, by the entries' `names`), a
+/// burn-in under 2 τ, a poor acceptance fraction, model failures.
+fn warnings_of(s: &Sampled, names: &[String], settings: &PosteriorSettings) -> Vec<String> {
+    let (params, chains, burn_draws, ess_target) =
+        (&s.params, &s.chains, s.burn_draws, s.ess_target);
     let mut warnings = Vec::new();
     let low: Vec<String> = params
         .iter()
@@ -464,7 +542,7 @@ pub fn sample_named<R: Residuals>(
         .filter(|(p, _)| p.rhat.is_nan() || p.rhat > RHAT_TARGET)
         .map(|(p, n)| format!("{n} {:.4}", p.rhat))
         .collect();
-    if let Some(more) = convergence.more_steps() {
+    if let Some(more) = s.convergence.more_steps() {
         let mut why = Vec::new();
         if !low.is_empty() {
             why.push(format!("ESS below {ess_target:.0} ({})", low.join(", ")));
@@ -480,7 +558,7 @@ pub fn sample_named<R: Residuals>(
                 MIN_TAUS * tau_max
             ));
         }
-        let stopped = match convergence {
+        let stopped = match s.convergence {
             Convergence::StoppedAtMaxSteps { .. } => {
                 format!(", stopped at max_steps = {}", settings.max_steps)
             }
@@ -511,23 +589,11 @@ pub fn sample_named<R: Residuals>(
             "acceptance fraction {acc:.3} outside 0.1–0.9: the ensemble moves poorly"
         ));
     }
-    let model_failures = target.failures();
+    let model_failures = s.model_failures;
     if model_failures > 0 {
         warnings.push(format!(
             "{model_failures} proposals inside the bounds where the model gave no finite residuals were rejected (density taken as 0)"
         ));
     }
-    Ok(Sampled {
-        chains,
-        burn_draws,
-        burn_in_steps: settings.burn_in,
-        seed,
-        params,
-        covariance,
-        optimum: optimum.to_vec(),
-        ess_target,
-        convergence,
-        model_failures,
-        warnings,
-    })
+    warnings
 }

@@ -24,7 +24,7 @@ use super::patch::{synthetic_map, PatchSpec, TEKSCAN_3150};
 use crate::io::campaign::{LeadingEdge, Mode};
 use crate::io::compounds;
 use crate::io::csv::quote;
-use crate::io::tekscan::{self, pressure_unit, FrameChoice};
+use crate::io::tekscan::{self, pressure_unit, FrameChoice, PressureUnit};
 use crate::io::{parse_toml, read_text, IoError};
 use crate::model::brush::signed_force;
 use crate::model::contact::ContactPatch;
@@ -32,7 +32,7 @@ use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, Operation, Param};
 use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::evaluate;
-use crate::model::variant::{HeatPartition, Observation};
+use crate::model::variant::{HeatPartition, Observation, Variant};
 use crate::model::ModelError;
 use crate::resolve::{Layers, Values};
 use rand::SeedableRng;
@@ -193,36 +193,11 @@ pub fn synthesize(
         Some(s) => LeadingEdge::parse(s)
             .ok_or_else(|| bad(format!("leading_edge = \"{s}\": first_row or last_row")))?,
     };
-    let n = &d.noise;
-    for (k, v) in [
-        ("noise.fx_sigma_rel", n.fx_sigma_rel),
-        ("noise.dT_sigma_C", n.dT_sigma_C),
-        ("noise.map_noise_rel", n.map_noise_rel),
-        ("noise.map_threshold_kPa", n.map_threshold_kPa),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(bad(format!("{k} = {v}: must be finite and ≥ 0")));
-        }
-    }
-    if !(n.fx_sigma_rel > 0.0 && n.saturation_kPa > 0.0 && n.saturation_kPa.is_finite()) {
-        return Err(bad(
-            "noise.fx_sigma_rel and noise.saturation_kPa must be > 0".into(),
-        ));
-    }
+    check_noise(&d.noise, &bad)?;
     let compounds_path = base.join(&d.compounds);
     let compounds = compounds::read(&compounds_path)?;
     let out_dir = base.join(&d.out);
-    let mut truth: BTreeMap<String, BTreeMap<Param, f64>> = BTreeMap::new();
-    for (tire, set) in &d.truth {
-        compounds.tire(tire, &compounds_path)?;
-        let mut s = BTreeMap::new();
-        for (k, v) in set {
-            let p = Param::from_name(k)
-                .ok_or_else(|| bad(format!("truth.{tire}.{k}: unknown model input")))?;
-            s.insert(p, *v);
-        }
-        truth.insert(tire.clone(), s);
-    }
+    let truth = read_truth(&d, &compounds, &compounds_path, &bad)?;
     let mu_s = d
         .model
         .as_ref()
@@ -240,17 +215,103 @@ pub fn synthesize(
         &at,
     )?;
     let free_slip = d.free_rolling_slip.unwrap_or(-0.005);
-
-    // The test list, in a fixed order.
-    struct Planned<'a> {
-        c: &'a ConditionToml,
-        tire: String,
-        speed: f64,
-        mode: Mode,
-        slip: f64,
+    let plan = plan_tests(&d.conditions, &truth, free_slip, &bad)?;
+    let s = Synth {
+        design_path,
+        d: &d,
+        leading_edge,
+        compounds: &compounds,
+        compounds_path: &compounds_path,
+        truth: &truth,
+        mu_s,
+        beta,
+        variant,
+        free_slip,
+        kpa: pressure_unit("kPa").expect("kPa is known"),
+        normal: Normal::new(0.0, 1.0).expect("unit normal"),
+    };
+    let mut rows = String::from(
+        "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C\n",
+    );
+    let mut wet_tests = Vec::new();
+    let mut stage = super::output::Staging::begin(&out_dir, force)?;
+    for (k, t) in plan.iter().enumerate() {
+        progress(k, plan.len());
+        s.synth_test(k, t, &mut rows, &mut wet_tests, &mut stage)?;
     }
+    progress(plan.len(), plan.len());
+    stage.write("tests.csv", rows.as_bytes())?;
+    let meta = s.campaign_toml(&out_dir, &wet_tests, plan.len());
+    stage.write("campaign.toml", meta.as_bytes())?;
+    write_parquet(&mut stage, &out_dir, &bad)?;
+    stage.commit()?;
+    Ok(SynthSummary {
+        dir: out_dir,
+        n_tests: plan.len(),
+        wet_tests,
+    })
+}
+
+/// The `[noise]` table: each σ and threshold finite and ≥ 0, the force σ and the
+/// saturation > 0.
+fn check_noise(n: &NoiseToml, bad: &dyn Fn(String) -> SynthError) -> Result<(), SynthError> {
+    for (k, v) in [
+        ("noise.fx_sigma_rel", n.fx_sigma_rel),
+        ("noise.dT_sigma_C", n.dT_sigma_C),
+        ("noise.map_noise_rel", n.map_noise_rel),
+        ("noise.map_threshold_kPa", n.map_threshold_kPa),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(format!("{k} = {v}: must be finite and ≥ 0")));
+        }
+    }
+    if !(n.fx_sigma_rel > 0.0 && n.saturation_kPa > 0.0 && n.saturation_kPa.is_finite()) {
+        return Err(bad(
+            "noise.fx_sigma_rel and noise.saturation_kPa must be > 0".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The `[truth.TIRE]` tables: each tire in the compounds, each key a model input.
+fn read_truth(
+    d: &DesignToml,
+    compounds: &compounds::Compounds,
+    compounds_path: &Path,
+    bad: &dyn Fn(String) -> SynthError,
+) -> Result<BTreeMap<String, BTreeMap<Param, f64>>, SynthError> {
+    let mut truth: BTreeMap<String, BTreeMap<Param, f64>> = BTreeMap::new();
+    for (tire, set) in &d.truth {
+        compounds.tire(tire, compounds_path)?;
+        let mut s = BTreeMap::new();
+        for (k, v) in set {
+            let p = Param::from_name(k)
+                .ok_or_else(|| bad(format!("truth.{tire}.{k}: unknown model input")))?;
+            s.insert(p, *v);
+        }
+        truth.insert(tire.clone(), s);
+    }
+    Ok(truth)
+}
+
+/// One planned test: its condition block, tire, speed (m/s), mode and signed slip.
+struct Planned<'a> {
+    c: &'a ConditionToml,
+    tire: String,
+    speed: f64,
+    mode: Mode,
+    slip: f64,
+}
+
+/// The test list, in a fixed order; every tire of a condition needs its truth.
+fn plan_tests<'a>(
+    conditions: &'a [ConditionToml],
+    truth: &BTreeMap<String, BTreeMap<Param, f64>>,
+    free_slip: f64,
+    bad: &dyn Fn(String) -> SynthError,
+) -> Result<Vec<Planned<'a>>, SynthError> {
     let mut plan = Vec::new();
-    for c in &d.conditions {
+    for c in conditions {
         if let Some(tire) = c.tires.iter().find(|t| !truth.contains_key(*t)) {
             return Err(bad(format!(
                 "condition {}: tire {tire} has no [truth.{tire}]",
@@ -267,20 +328,48 @@ pub fn synthesize(
             });
         }
     }
-    let kpa = pressure_unit("kPa").expect("kPa is known");
-    let mut rows = String::from(
-        "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C\n",
-    );
-    let mut wet_tests = Vec::new();
-    let mut stage = super::output::Staging::begin(&out_dir, force)?;
-    let normal = Normal::new(0.0, 1.0).expect("unit normal");
-    for (k, t) in plan.iter().enumerate() {
-        progress(k, plan.len());
+    Ok(plan)
+}
+
+/// A design being synthesized: its file, its checked settings and its truth.
+struct Synth<'a> {
+    design_path: &'a Path,
+    d: &'a DesignToml,
+    leading_edge: LeadingEdge,
+    compounds: &'a compounds::Compounds,
+    compounds_path: &'a Path,
+    truth: &'a BTreeMap<String, BTreeMap<Param, f64>>,
+    mu_s: f64,
+    beta: f64,
+    variant: Variant,
+    free_slip: f64,
+    /// The unit the maps are written in
+    kpa: PressureUnit,
+    normal: Normal<f64>,
+}
+
+impl Synth<'_> {
+    /// An error in the design file.
+    fn bad(&self, msg: String) -> SynthError {
+        SynthError::Io(IoError::in_file(self.design_path, msg))
+    }
+
+    /// Synthesizes test `k` of the plan: its map (staged), its row of tests.csv
+    /// (appended to `rows`), and its id in `wet_tests` where its contact is wet.
+    fn synth_test(
+        &self,
+        k: usize,
+        t: &Planned,
+        rows: &mut String,
+        wet_tests: &mut Vec<String>,
+        stage: &mut super::output::Staging,
+    ) -> Result<(), SynthError> {
+        let (d, n, leading_edge) = (self.d, &self.d.noise, self.leading_edge);
         let c = t.c;
         let id = test_id(&t.tire, &c.label, t.speed, t.mode, t.slip);
         // The id names the map file: a label with `/` or `..` may not move it.
         crate::io::checks::name(&id)
-            .map_err(|why| bad(format!("condition {}: test id: {why}", c.label)))?;
+            .map_err(|why| self.bad(format!("condition {}: test id: {why}", c.label)))?;
         let mut rng =
             ChaCha8Rng::seed_from_u64(d.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
         let spec = PatchSpec {
@@ -297,7 +386,7 @@ pub fn synthesize(
         let map_name = format!("maps/{id}.csv");
         let map_text = tekscan::to_export_text(
             std::slice::from_ref(&map),
-            kpa,
+            self.kpa,
             &format!("{id}.csv"),
             "3150 (SYNTHETIC: atiim synth)",
             n.map_threshold_kPa,
@@ -308,30 +397,30 @@ pub fn synthesize(
                 .pressure_map(FrameChoice::Mean, Path::new(&map_name))?,
         );
         let model_err = |source| SynthError::Model {
-            file: design_path.display().to_string(),
+            file: self.design_path.display().to_string(),
             test: id.clone(),
             source,
         };
         let patch = ContactPatch::new(&read_back, 0.0).map_err(model_err)?;
-        let tc = compounds.tire(&t.tire, &compounds_path)?;
+        let tc = self.compounds.tire(&t.tire, self.compounds_path)?;
         let (rubber, _) = tc.compound.at(c.tire_temp_C + ZERO_CELSIUS_K);
-        let set = &truth[&t.tire];
+        let set = &self.truth[&t.tire];
         for p in [Param::F, Param::D] {
             if !set.contains_key(&p) {
-                return Err(bad(format!("truth.{}: needs {}", t.tire, p.name())));
+                return Err(self.bad(format!("truth.{}: needs {}", t.tire, p.name())));
             }
         }
         // The design's [model] and its truth are the experiment layer (truth wins).
-        let mut experiment = Values::from([(Param::MuS, mu_s), (Param::Beta, beta)]);
+        let mut experiment = Values::from([(Param::MuS, self.mu_s), (Param::Beta, self.beta)]);
         experiment.extend(set.iter().map(|(&p, &v)| (p, v)));
         let layers = Layers {
             experiment,
-            variant,
+            variant: self.variant,
             ..Layers::default()
         };
         let params = layers
             .resolve(tc, rubber)
-            .map_err(|e| bad(format!("truth.{}: {e}", t.tire)))?
+            .map_err(|e| self.bad(format!("truth.{}: {e}", t.tire)))?
             .params;
         let op = Operation::from_celsius(t.speed, t.slip, c.ice_temp_C);
         let o = evaluate(&patch, &op, &params, &FilmSolver::Approx).map_err(model_err)?;
@@ -339,8 +428,8 @@ pub fn synthesize(
             wet_tests.push(id.clone());
         }
         let sigma = n.fx_sigma_rel * c.load_N;
-        let noise = sigma * normal.sample(&mut rng);
-        let fx = match variant.observation {
+        let noise = sigma * self.normal.sample(&mut rng);
+        let fx = match self.variant.observation {
             Observation::Direct => {
                 let magnitude = o.mu_total * c.load_N + noise;
                 if t.mode == Mode::Traction {
@@ -356,7 +445,7 @@ pub fn synthesize(
             }
         };
         let (dt_meas, dt_sigma) = if c.thermocouple && n.dT_sigma_C > 0.0 {
-            let v = o.dt_mean + n.dT_sigma_C * normal.sample(&mut rng);
+            let v = o.dt_mean + n.dT_sigma_C * self.normal.sample(&mut rng);
             (fmt_num(v), fmt_num(n.dT_sigma_C))
         } else {
             (String::new(), String::new())
@@ -380,78 +469,87 @@ pub fn synthesize(
             dt_sigma
         );
         stage.write(&map_name, map_text.as_bytes())?;
+        Ok(())
     }
-    progress(plan.len(), plan.len());
-    stage.write("tests.csv", rows.as_bytes())?;
-    let wet_note = if wet_tests.is_empty() {
-        format!(
-            "No test has wet contact at the true parameters (all {} tests dry).",
-            plan.len()
-        )
-    } else {
-        format!(
-            "Wet contact at the true parameters in {} of {} tests: {}.",
-            wet_tests.len(),
-            plan.len(),
-            wet_tests.join(", ")
-        )
-    };
-    let mut meta = String::new();
-    let design_rel = relative(design_path, &out_dir);
-    let _ = writeln!(
-        meta,
-        "# SYNTHETIC campaign written by `atiim synth` from {}:",
-        design_rel.display()
-    );
-    let _ = writeln!(
-        meta,
-        "# maps, forces and thermocouple readings are generated, not measured."
-    );
-    let _ = writeln!(meta, "name = {}", toml_str(&d.name));
-    let _ = writeln!(
-        meta,
-        "description = {}",
-        toml_str(&format!("{} {}", d.description.trim(), wet_note))
-    );
-    let _ = writeln!(meta, "synthetic = true");
-    let _ = writeln!(meta, "leading_edge = \"{}\"", leading_edge.name());
-    let rel = relative(&compounds_path, &out_dir);
-    let _ = writeln!(meta, "compounds = {}", toml_str(&rel.to_string_lossy()));
-    let _ = writeln!(meta, "\n[synthesis]");
-    let _ = writeln!(
-        meta,
-        "generator = \"atiim {} synth\"",
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(meta, "seed = {}", d.seed);
-    let _ = writeln!(meta, "film = \"approx\"");
-    let _ = writeln!(meta, "mu_s = {}", fmt_num(mu_s));
-    match variant.beta {
-        HeatPartition::Number => {
-            let _ = writeln!(meta, "beta = {}", fmt_num(beta));
+
+    /// campaign.toml: the campaign's keys, the `[synthesis]` settings and the truth
+    /// (`n_tests` tests, those in `wet_tests` with wet contact).
+    fn campaign_toml(&self, out_dir: &Path, wet_tests: &[String], n_tests: usize) -> String {
+        let (d, n, variant, beta) = (self.d, &self.d.noise, self.variant, self.beta);
+        let wet_note = if wet_tests.is_empty() {
+            format!("No test has wet contact at the true parameters (all {n_tests} tests dry).")
+        } else {
+            format!(
+                "Wet contact at the true parameters in {} of {} tests: {}.",
+                wet_tests.len(),
+                n_tests,
+                wet_tests.join(", ")
+            )
+        };
+        let mut meta = String::new();
+        let design_rel = relative(self.design_path, out_dir);
+        let _ = writeln!(
+            meta,
+            "# SYNTHETIC campaign written by `atiim synth` from {}:",
+            design_rel.display()
+        );
+        let _ = writeln!(
+            meta,
+            "# maps, forces and thermocouple readings are generated, not measured."
+        );
+        let _ = writeln!(meta, "name = {}", toml_str(&d.name));
+        let _ = writeln!(
+            meta,
+            "description = {}",
+            toml_str(&format!("{} {}", d.description.trim(), wet_note))
+        );
+        let _ = writeln!(meta, "synthetic = true");
+        let _ = writeln!(meta, "leading_edge = \"{}\"", self.leading_edge.name());
+        let rel = relative(self.compounds_path, out_dir);
+        let _ = writeln!(meta, "compounds = {}", toml_str(&rel.to_string_lossy()));
+        let _ = writeln!(meta, "\n[synthesis]");
+        let _ = writeln!(
+            meta,
+            "generator = \"atiim {} synth\"",
+            env!("CARGO_PKG_VERSION")
+        );
+        let _ = writeln!(meta, "seed = {}", d.seed);
+        let _ = writeln!(meta, "film = \"approx\"");
+        let _ = writeln!(meta, "mu_s = {}", fmt_num(self.mu_s));
+        match variant.beta {
+            HeatPartition::Number => {
+                let _ = writeln!(meta, "beta = {}", fmt_num(beta));
+            }
+            HeatPartition::Effusivity => {
+                let _ = writeln!(meta, "beta = \"effusivity\"");
+            }
         }
-        HeatPartition::Effusivity => {
-            let _ = writeln!(meta, "beta = \"effusivity\"");
+        let _ = writeln!(meta, "thermal = \"{}\"", variant.thermal.name());
+        let _ = writeln!(meta, "observation = \"{}\"", variant.observation.name());
+        let _ = writeln!(meta, "weighting = \"{}\"", variant.weighting.name());
+        let _ = writeln!(meta, "free_rolling_slip = {}", fmt_num(self.free_slip));
+        let _ = writeln!(meta, "fx_sigma_rel = {}", fmt_num(n.fx_sigma_rel));
+        let _ = writeln!(meta, "dT_sigma_C = {}", fmt_num(n.dT_sigma_C));
+        let _ = writeln!(meta, "map_noise_rel = {}", fmt_num(n.map_noise_rel));
+        let _ = writeln!(meta, "map_threshold_kPa = {}", fmt_num(n.map_threshold_kPa));
+        let _ = writeln!(meta, "saturation_kPa = {}", fmt_num(n.saturation_kPa));
+        for (tire, set) in self.truth {
+            let _ = writeln!(meta, "\n[truth.{}]", crate::io::toml_key(tire));
+            for (p, v) in set {
+                let _ = writeln!(meta, "{} = {:e}", p.name(), v);
+            }
         }
+        meta
     }
-    let _ = writeln!(meta, "thermal = \"{}\"", variant.thermal.name());
-    let _ = writeln!(meta, "observation = \"{}\"", variant.observation.name());
-    let _ = writeln!(meta, "weighting = \"{}\"", variant.weighting.name());
-    let _ = writeln!(meta, "free_rolling_slip = {}", fmt_num(free_slip));
-    let _ = writeln!(meta, "fx_sigma_rel = {}", fmt_num(n.fx_sigma_rel));
-    let _ = writeln!(meta, "dT_sigma_C = {}", fmt_num(n.dT_sigma_C));
-    let _ = writeln!(meta, "map_noise_rel = {}", fmt_num(n.map_noise_rel));
-    let _ = writeln!(meta, "map_threshold_kPa = {}", fmt_num(n.map_threshold_kPa));
-    let _ = writeln!(meta, "saturation_kPa = {}", fmt_num(n.saturation_kPa));
-    for (tire, set) in &truth {
-        let _ = writeln!(meta, "\n[truth.{}]", crate::io::toml_key(tire));
-        for (p, v) in set {
-            let _ = writeln!(meta, "{} = {:e}", p.name(), v);
-        }
-    }
-    stage.write("campaign.toml", meta.as_bytes())?;
-    // The same table for pandas, polars and R: loaded back (so it is exactly what the
-    // workbench reads) and written as Parquet.
+}
+
+/// tests.parquet: the staged campaign loaded back (so the table is exactly what the
+/// workbench reads) and written as Parquet, for pandas, polars and R.
+fn write_parquet(
+    stage: &mut super::output::Staging,
+    out_dir: &Path,
+    bad: &dyn Fn(String) -> SynthError,
+) -> Result<(), SynthError> {
     let (camp, problems) = crate::io::campaign::load(stage.path(), false);
     let Some(mut camp) = camp else {
         let first = problems
@@ -473,12 +571,7 @@ pub fn synthesize(
             )
         })?;
     stage.write("tests.parquet", &bytes)?;
-    stage.commit()?;
-    Ok(SynthSummary {
-        dir: out_dir,
-        n_tests: plan.len(),
-        wet_tests,
-    })
+    Ok(())
 }
 
 /// A TOML basic string.
