@@ -419,3 +419,46 @@ fn report_makes_the_plan_of_a_plan_table_and_rebuilds_it_when_the_candidates_cha
         ("up to date".into(), "rebuilt".into())
     );
 }
+
+/// The dry run's [truth] holds only what the fit determined: rig-table3's fit leaves
+/// l unidentified (pinned at its bound 5e-5 m), which the design used to write as
+/// the truth; now l is left out and named in the file's first lines, and the
+/// identified f, d, ∇z are the estimate.
+#[test]
+fn a_plan_design_does_not_take_an_unidentified_estimate_for_the_truth() {
+    let t = Temp::new("truth-only-identified");
+    let e = root().join("experiments/rig-table3.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args([
+            "plan",
+            e.to_str().unwrap(),
+            "--n",
+            "2",
+            "--out",
+            t.0.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(t.0.join(DESIGN)).unwrap();
+    let design: toml::Table = text.parse().unwrap();
+    let b = design["truth"]["B"].as_table().unwrap();
+    for p in ["f", "d", "gradz"] {
+        assert!(b.contains_key(p), "{p} identified: in [truth]\n{text}");
+    }
+    assert!(
+        !b.contains_key("l"),
+        "l not identified: not in [truth]\n{text}"
+    );
+    assert!(
+        text.lines()
+            .take_while(|l| l.starts_with('#'))
+            .any(|l| l.contains("tire B: l is not identified") && l.contains("--truth-from")),
+        "{text}"
+    );
+}

@@ -25,10 +25,9 @@
 pub mod candidates;
 pub mod optimal;
 
-use crate::calibrate::fit::{
-    build_problem, fit_experiment, fit_layers, load_campaigns, ExperimentFit,
-};
+use crate::calibrate::fit::{fit_experiment, fit_layers, load_campaigns, ExperimentFit};
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
+use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
 use crate::io::campaign::Campaign;
 use crate::io::experiment::Experiment;
@@ -253,9 +252,13 @@ pub fn plan(
     let fit = converged_fit(exp, &file, progress)?;
     let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
     let fixed_sets = exp.fixed_sets()?;
+    // The problems the fit ran on (each tire's with its priors), not built again.
     let mut problems = Vec::new();
-    for tire in &tires {
-        problems.push(build_problem(exp, &camps, tire, fixed_sets.get(tire), &exp.film)?.problem);
+    for tf in &fit.tires {
+        let pr = tf.problem.as_deref().ok_or_else(|| {
+            PlanError::Input(format!("{file}: tire {}: the fit kept no problem", tf.tire))
+        })?;
+        problems.push(pr.clone());
     }
     let joint = JointProblem::new(problems);
     let z = estimate_of(&fit);
@@ -762,12 +765,44 @@ fn design_of(
     let mut tires: Vec<String> = chosen.iter().map(|c| c.candidate.tire.clone()).collect();
     tires.sort();
     tires.dedup();
-    // The estimate (every free input) and what the experiment holds per tire.
+    // The truth of the dry run, per tire: the fit's estimate of each input the data
+    // (or its prior) determine, the prior mean of one they do not, what the
+    // experiment holds; an input with neither is left out and named, never the
+    // start value or a bound the fit stopped at passed off as truth.
     let mut truth: ParamSets = BTreeMap::new();
+    let mut notes: Vec<String> = Vec::new();
     for tf in fit.tires.iter().filter(|t| tires.contains(&t.tire)) {
         let mut set = BTreeMap::new();
-        for (f, &zk) in tf.free.iter().zip(&tf.best_run().z) {
-            set.insert(f.param, f.transform.to_param(zk));
+        for (k, (f, &zk)) in tf.free.iter().zip(&tf.best_run().z).enumerate() {
+            let determined = tf.rows.get(k).is_some_and(|r| {
+                r.param == f.param
+                    && matches!(
+                        r.identifiability,
+                        Identifiability::Identifiable | Identifiability::PriorDetermined(_)
+                    )
+            });
+            if determined {
+                set.insert(f.param, f.transform.to_param(zk));
+            } else if let Some(prior) = f.prior {
+                let mean = match prior {
+                    crate::parameters::Prior::Normal { mean, .. }
+                    | crate::parameters::Prior::LogNormal { mean, .. } => mean,
+                };
+                set.insert(f.param, mean);
+                notes.push(format!(
+                    "tire {}: {} is not identified by the fit; [truth] holds its prior mean {}",
+                    tf.tire,
+                    f.param.name(),
+                    crate::format::sig(mean)
+                ));
+            } else {
+                notes.push(format!(
+                    "tire {}: {} is not identified by the fit and has no prior: it is not in [truth] \
+                     (synth then takes the model's default, docs/model.md §1); give it with --truth-from",
+                    tf.tire,
+                    f.param.name()
+                ));
+            }
         }
         for (p, v, src) in &tf.fixed {
             if matches!(src, Source::Fixed | Source::Experiment) {
@@ -787,6 +822,12 @@ fn design_of(
                         format!("no [tire.{tire}]: the plan has tests of tire {tire}"),
                     )
                 })?;
+                // what the file gives replaces the notes on those inputs
+                notes.retain(|n| {
+                    !given
+                        .keys()
+                        .any(|p| n.starts_with(&format!("tire {tire}: {} ", p.name())))
+                });
                 truth
                     .entry(tire.clone())
                     .or_default()
@@ -798,6 +839,18 @@ fn design_of(
             )
         }
     };
+    // A fit that does not describe its data says so first.
+    let mut warnings: Vec<String> = fit
+        .tires
+        .iter()
+        .filter(|t| tires.contains(&t.tire))
+        .flat_map(|t| {
+            crate::calibrate::quality::warnings(t)
+                .into_iter()
+                .map(move |w| format!("WARNING, tire {}: {w}", t.tire))
+        })
+        .collect();
+    warnings.extend(notes);
     let conditions: Vec<ConditionToml> = chosen
         .iter()
         .enumerate()
@@ -851,10 +904,13 @@ fn design_of(
         Some(t) => format!("least variance of {}", t.name()),
     };
     let design = Design {
-        header: vec![
-            "SYNTHETIC dry run of the tests `atiim plan` chose; regenerate with `atiim plan`.".into(),
-            format!("Run: atiim synth plan-design.toml  (writes plan-campaign/ beside this file)"),
-        ],
+        header: warnings
+            .into_iter()
+            .chain([
+                "SYNTHETIC dry run of the tests `atiim plan` chose; regenerate with `atiim plan`.".into(),
+                "Run: atiim synth plan-design.toml  (writes plan-campaign/ beside this file)".to_string(),
+            ])
+            .collect(),
         name: format!("{}-plan", exp.name),
         description: format!(
             "SYNTHETIC. The {} tests `atiim plan` chose ({criterion}) for experiment {} from {}, made at {}.",
