@@ -5,8 +5,8 @@
 //! through a temporary file and a rename.
 
 use super::fit::sig;
-use super::html::{condition_panel, conditions, esc, padded};
-use super::plot::PALETTE;
+use super::html::{condition_panel, conditions, esc, measured_entry, padded};
+use super::plot::{legend_column, LegendEntry, Mark, PALETTE, SLIP_SCALE};
 use crate::calibrate::fit::{ResidualRow, TireFit};
 use crate::compare::record::CompareRecord;
 use crate::compare::{Compared, Comparison, Score};
@@ -33,8 +33,75 @@ fn opt(v: Option<f64>) -> String {
     v.filter(|x| x.is_finite()).map_or("—".into(), sig)
 }
 
-/// The criteria table (one row per experiment) with the differences to the lowest.
-fn criteria_table(md: &mut String, c: &Comparison, score: &dyn Fn(&Compared) -> Option<&Score>) {
+/// The condition groups (load × speed × ice temperature) of a tire's data rows.
+fn tire_groups(tf: &TireFit) -> usize {
+    let mut keys: Vec<(u64, u64, u64)> = Vec::new();
+    for r in &tf.residuals {
+        let k = (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys.len()
+}
+
+/// "no condition group", "one condition group", "3 condition groups".
+fn groups_text(n: usize) -> String {
+    match n {
+        0 => "no condition group".into(),
+        1 => "one condition group".into(),
+        n => format!("{n} condition groups"),
+    }
+}
+
+/// The CV RMS cell: the value, or why there is none. The cross-validation's note
+/// counts the groups it held out ("0 condition group(s)" when there was one group,
+/// so nothing to hold out); the report counts the data's own groups instead: those
+/// of tire `tire`, or for the joint row of all tires pooled (an experiment sharing
+/// inputs) or of the first tire with fewer than two (tires fitted apart).
+fn cv_cell(s: &Score, e: &Compared, tire: Option<&str>) -> String {
+    let note = match (s.cv.rms, &s.cv.note) {
+        (Some(v), _) => return sig(v),
+        (None, None) => return "—".into(),
+        (None, Some(n)) => n,
+    };
+    let Some((_, why)) = note.split_once(" condition group(s): ") else {
+        return format!("— ({note})");
+    };
+    let text = match tire {
+        Some(t) => tire_fit(e, t).map(|tf| groups_text(tire_groups(tf))),
+        None if e.fit.shared.is_some() => {
+            let mut keys: Vec<(u64, u64, u64)> = Vec::new();
+            for r in e.fit.tires.iter().flat_map(|t| &t.residuals) {
+                let k = (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits());
+                if !keys.contains(&k) {
+                    keys.push(k);
+                }
+            }
+            Some(groups_text(keys.len()))
+        }
+        None => e
+            .fit
+            .tires
+            .iter()
+            .map(|tf| (tf, tire_groups(tf)))
+            .find(|(_, n)| *n < 2)
+            .map(|(tf, n)| format!("tire {} has {}", tf.tire, groups_text(n))),
+    };
+    match text {
+        Some(t) => format!("— ({t}: {why})"),
+        None => format!("— ({note})"),
+    }
+}
+
+/// The criteria table (one row per experiment) with the differences to the lowest;
+/// `tire` names the tire of a per-tire table (None: the joint one).
+fn criteria_table(
+    md: &mut String,
+    c: &Comparison,
+    score: &dyn Fn(&Compared) -> Option<&Score>,
+    tire: Option<&str>,
+) {
     let _ = writeln!(
         md,
         "| experiment | status | n_data | n_free | χ² | reduced χ² | AIC | ΔAIC | AICc | ΔAICc | BIC | ΔBIC | CV RMS |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -66,11 +133,7 @@ fn criteria_table(md: &mut String, c: &Comparison, score: &dyn Fn(&Compared) -> 
             d(cr.and_then(|c| c.aicc), ac0),
             opt(cr.map(|c| c.bic)),
             d(cr.map(|c| c.bic), b0),
-            match (s.cv.rms, &s.cv.note) {
-                (Some(v), _) => sig(v),
-                (None, Some(n)) => format!("— ({n})"),
-                (None, None) => "—".into(),
-            }
+            cv_cell(s, e, tire)
         );
     }
     let _ = writeln!(md);
@@ -191,13 +254,13 @@ fn compare_md(c: &Comparison, pictures: &[String]) -> String {
     }
     if c.experiments.iter().any(|e| e.joint.is_some()) {
         let _ = writeln!(md, "## All tires together\n\nSome experiment shares inputs across tires: its joint fit counts a shared input once. For experiments fitted per tire, n, k and χ² add over the tires and the held-out rows pool.\n");
-        criteria_table(&mut md, c, &|e| e.joint.as_ref());
+        criteria_table(&mut md, c, &|e| e.joint.as_ref(), None);
         md.push_str(&ranked_line(c, &c.best_joint()));
         let _ = writeln!(md);
     }
     for (k, t) in c.tires.iter().enumerate() {
         let _ = writeln!(md, "## Tire {t}\n");
-        criteria_table(&mut md, c, &|e| Some(&e.scores[k]));
+        criteria_table(&mut md, c, &|e| Some(&e.scores[k]), Some(t));
         md.push_str(&ranked_line(c, &c.best_on_tire(k)));
         let _ = writeln!(md, "\n### Estimates side by side\n");
         estimates_table(&mut md, c, t);
@@ -348,32 +411,13 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
     let y_label = if signed { "F_x / F_z" } else { "|F_x| / F_z" };
     let mut svg = String::new();
     {
-        let legend_h = 22 * (fits.len() as u32 + 1) + 16;
+        let legend_h = 20 * (fits.len() as u32 + 1) + 16;
         let root =
             SVGBackend::with_string(&mut svg, (cols as u32 * 330, rows as u32 * 270 + legend_h))
                 .into_drawing_area();
         root.fill(&WHITE)?;
         let (top, bottom) = root.split_vertically(legend_h);
-        let font = ("sans-serif", 13).into_font();
-        top.draw(&Circle::new((18, 16), 3, BLUE.filled()))?;
-        top.draw(&Text::new(
-            format!("tire {tire}: measured {y_label} ± σ/F_z"),
-            (30, 9),
-            font.clone(),
-        ))?;
-        for (i, (e, _)) in fits.iter().enumerate() {
-            let y = 16 + 22 * (i as i32 + 1);
-            let col = PALETTE[(1 + i) % PALETTE.len()];
-            top.draw(&PathElement::new(
-                vec![(8, y), (28, y)],
-                col.stroke_width(2),
-            ))?;
-            top.draw(&Text::new(
-                format!("{} ({})", e.name, e.fit.variant.observation.name()),
-                (34, y - 7),
-                font.clone(),
-            ))?;
-        }
+        let (mut hidden, mut total) = (0, 0);
         for (panel, (key, rs)) in bottom.split_evenly((rows, cols)).iter().zip(&conds) {
             let mut ys: Vec<f64> = rs
                 .iter()
@@ -396,26 +440,40 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
             let (xlo, xhi) = rs
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-                    (a.min(r.slip), b.max(r.slip))
+                    (a.min(SLIP_SCALE * r.slip), b.max(SLIP_SCALE * r.slip))
                 });
             let (xlo, xhi) = padded(xlo, xhi);
             let (ylo, yhi) = padded(ylo, if yhi.is_finite() { yhi } else { 1.0 });
             let points: Vec<(f64, f64, f64)> = rs
                 .iter()
-                .map(|r| (r.slip, measured(r) / r.load, r.sigma / r.load))
+                .map(|r| (SLIP_SCALE * r.slip, measured(r) / r.load, r.sigma / r.load))
                 .collect();
-            let mut chart =
-                condition_panel(panel, *key, (xlo, xhi), (ylo, yhi), y_label, &points, false)?;
+            let (mut chart, h) =
+                condition_panel(panel, *key, (xlo, xhi), (ylo, yhi), y_label, &points)?;
+            hidden += h;
+            total += points.len();
             for (i, (e, tf)) in fits.iter().enumerate() {
                 let col = PALETTE[(1 + i) % PALETTE.len()];
                 let pts: Vec<(f64, f64)> = rs
                     .iter()
-                    .filter_map(|r| Some((r.slip, predicted(e, tf, &r.test_id)?)))
+                    .filter_map(|r| Some((SLIP_SCALE * r.slip, predicted(e, tf, &r.test_id)?)))
                     .filter(|p| p.1.is_finite())
                     .collect();
                 chart.draw_series(LineSeries::new(pts, col.stroke_width(2)))?;
             }
         }
+        // The legend, once, above the panels.
+        let mut entries = vec![measured_entry(
+            &format!("tire {tire}: measured {y_label}"),
+            hidden,
+            total,
+        )];
+        entries.extend(fits.iter().enumerate().map(|(i, (e, _))| LegendEntry {
+            mark: Mark::Line,
+            colour: PALETTE[(1 + i) % PALETTE.len()],
+            text: format!("{} ({})", e.name, e.fit.variant.observation.name()),
+        }));
+        legend_column(&top, &entries, (8, 8), 13)?;
         root.present()?;
     }
     Ok(Some(svg))

@@ -2,8 +2,11 @@
 //! `report.md` and pictures (measured vs predicted against slip, residuals,
 //! profiles). Every file goes through a temporary file and a rename.
 
-use super::plot::{xy_svg, Series};
+use super::plot::{
+    display_label, display_unit, xy_svg, xy_svg_with, Series, XyStyle, SLIP_LABEL, SLIP_SCALE,
+};
 use super::table::write_table;
+use super::text::{profile_interval, speeds_text, with_display};
 use crate::calibrate::fit::ExperimentFit;
 use crate::calibrate::record::FitRecord;
 use crate::calibrate::result::{Identifiability, ParamRow};
@@ -127,7 +130,10 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
             rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
             series.push(Series {
                 name: format!("measured, {key}"),
-                points: rows.iter().map(|r| (r.slip, r.measured / r.load)).collect(),
+                points: rows
+                    .iter()
+                    .map(|r| (SLIP_SCALE * r.slip, r.measured / r.load))
+                    .collect(),
                 markers: true,
                 colour: ci,
             });
@@ -135,7 +141,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                 name: format!("model, {key}"),
                 points: rows
                     .iter()
-                    .map(|r| (r.slip, r.predicted / r.load))
+                    .map(|r| (SLIP_SCALE * r.slip, r.predicted / r.load))
                     .collect(),
                 markers: false,
                 colour: ci,
@@ -150,7 +156,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                     tf.tire,
                     f.variant.force_symbol()
                 ),
-                "slip ratio s (braking < 0 < traction)",
+                &format!("{SLIP_LABEL}: braking < 0 < traction"),
                 &format!("{} / F_z (–)", f.variant.force_symbol()),
                 &series,
                 None,
@@ -173,7 +179,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                     .residuals
                     .iter()
                     .filter(|r| r.quantity == *q)
-                    .map(|r| (r.slip, r.residual))
+                    .map(|r| (SLIP_SCALE * r.slip, r.residual))
                     .collect(),
                 markers: true,
                 colour: i,
@@ -184,7 +190,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         let svg = draw(
             xy_svg(
                 &format!("Tire {}: weighted residuals", tf.tire),
-                "slip ratio s",
+                SLIP_LABEL,
                 "(predicted − measured)/σ",
                 &series,
                 Some(0.0),
@@ -194,38 +200,70 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         write_atomic(&p, svg.as_bytes())?;
         names.push(name);
         for pr in &tf.profiles {
-            let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.objective_chi2());
-            let s2 = tf
-                .uncertainty
-                .as_ref()
-                .map_or(1.0, |u| u.covariance_scale());
-            let series = vec![Series {
-                name: "χ² − χ²_min (others refitted)".into(),
-                points: pr.points.iter().map(|&(v, c)| (v, c - chi_min)).collect(),
-                markers: false,
-                colour: 0,
-            }];
             let name = format!("profile_{}_{}.svg", tf.tire, pr.param.name());
             let p = dir.join(&name);
-            let svg = draw(
-                xy_svg(
-                    &format!(
-                        "Tire {}: profile of {} (dashed: 95 % level)",
-                        tf.tire,
-                        pr.param.name()
-                    ),
-                    &format!("{} ({})", pr.param.name(), pr.param.unit()),
-                    "Δχ²",
-                    &series,
-                    Some(3.841458820694124 * s2),
-                ),
-                &p,
-            )?;
-            write_atomic(&p, svg.as_bytes())?;
+            write_atomic(&p, draw(profile_svg(tf, pr), &p)?.as_bytes())?;
             names.push(name);
         }
     }
     Ok(names)
+}
+
+/// A profile's picture: Δχ² against the input in its display unit, the dashed 95 %
+/// level; an input the data do not identify drawn smaller, its title saying so.
+fn profile_svg(
+    tf: &crate::calibrate::fit::TireFit,
+    pr: &crate::calibrate::fit::Profile,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let chi_min = tf.uncertainty.as_ref().map_or(0.0, |u| u.objective_chi2());
+    let s2 = tf
+        .uncertainty
+        .as_ref()
+        .map_or(1.0, |u| u.covariance_scale());
+    let (scale, _) = display_unit(pr.param);
+    let series = vec![Series {
+        name: "χ² − χ²_min (others refitted)".into(),
+        points: pr
+            .points
+            .iter()
+            .map(|&(v, c)| (scale * v, c - chi_min))
+            .collect(),
+        markers: false,
+        colour: 0,
+    }];
+    let flat = tf
+        .rows
+        .iter()
+        .find(|r| r.param == pr.param)
+        .is_some_and(|r| !r.identifiability.is_identifiable());
+    let name = pr.param.name();
+    let (title, y_label, style) = if flat {
+        (
+            format!(
+                "Tire {}: profile of {name}, flat: the data do not determine {name}",
+                tf.tire
+            ),
+            "Δχ² (dashed: 95 % level)",
+            XyStyle {
+                size: (560, 340),
+                ..XyStyle::default()
+            },
+        )
+    } else {
+        (
+            format!("Tire {}: profile of {name} (dashed: 95 % level)", tf.tire),
+            "Δχ²",
+            XyStyle::default(),
+        )
+    };
+    xy_svg_with(
+        &title,
+        &display_label(pr.param),
+        y_label,
+        &series,
+        Some(3.841458820694124 * s2),
+        &style,
+    )
 }
 
 fn fmt(v: f64) -> String {
@@ -234,11 +272,12 @@ fn fmt(v: f64) -> String {
 
 pub use crate::format::{sig, SIGNIFICANT};
 
-/// A row's value, ± stderr, relative error and 95 % interval cells.
+/// A row's value (d and l also in mm / µm), ± stderr, relative error and 95 %
+/// interval cells.
 fn value_cells(r: &ParamRow) -> String {
     format!(
         "{} | {} | {} | {}",
-        fmt(r.value),
+        with_display(r.param, r.value),
         r.stderr.map_or("—".into(), fmt),
         r.rel_stderr()
             .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
@@ -247,20 +286,34 @@ fn value_cells(r: &ParamRow) -> String {
     )
 }
 
-fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
-    let mut md = String::new();
+/// The lines under a tire's pictures: how many force tests have wet contact, and
+/// the film regimes with what they leave unidentified (report.md and report.html).
+pub(crate) fn contact_notes(tf: &crate::calibrate::fit::TireFit) -> Vec<String> {
+    let wet = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == "fx_N" && r.wet_fraction > 0.0)
+        .count();
+    let n = tf.residuals.iter().filter(|r| r.quantity == "fx_N").count();
+    let mut out = vec![format!(
+        "{wet} of {n} force tests have wet contact at the fitted inputs."
+    )];
+    out.extend(crate::calibrate::quality::regime_note(tf));
+    out
+}
+
+/// The page's heading, campaign line, variant and campaign warnings.
+fn header_md(md: &mut String, f: &ExperimentFit) {
     let _ = writeln!(md, "# Fit report: {}\n", f.name);
     let _ = writeln!(
         md,
-        "Campaign `{}`{}; loss `{}`; film `{}`. Fitted speeds {}–{} m/s: predictions outside that \
-         range extrapolate (docs/model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
+        "Campaign `{}`{}; loss `{}`; film `{}`. {} (docs/model.md §9: μ_dry scales as 1/√V_t and under-predicts road-speed friction \
          when fitted at a slow rig).\n",
         f.campaign,
         if f.synthetic { " (**synthetic**: truth shown beside the fit)" } else { "" },
         f.loss.name(),
         f.film.name(),
-        f.speed_range.0,
-        f.speed_range.1
+        speeds_text(f.speed_range.0, f.speed_range.1)
     );
     let _ = writeln!(md, "{}\n", f.variant.sentence(f.beta));
     if !f.campaign_warnings.is_empty() {
@@ -274,249 +327,272 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
         }
         let _ = writeln!(md);
     }
-    if let Some(sh) = &f.shared {
-        let names: Vec<&str> = f.tires.iter().map(|t| t.tire.as_str()).collect();
+}
+
+/// The joint fit's section when inputs are shared across tires.
+fn shared_md(md: &mut String, f: &ExperimentFit) {
+    let Some(sh) = &f.shared else { return };
+    let names: Vec<&str> = f.tires.iter().map(|t| t.tire.as_str()).collect();
+    let _ = writeln!(
+        md,
+        "## Shared inputs (one joint fit over tires {})\n\nStatus: **{}**{}. The joint vector is {}; each tire's rows depend on the shared inputs and on its own, so the Jacobian is block-structured and the covariance, correlations and identifiability below are over the whole joint vector. Each tire's section repeats a shared input with the same value and error.\n",
+        names.join(", "),
+        sh.status.name(),
+        sh.status.reason().map(|r| format!(" ({r})")).unwrap_or_default(),
+        sh.names.join(", ")
+    );
+    let Some(u) = &sh.uncertainty else { return };
+    let _ = writeln!(
+        md,
+        "| statistic | value |\n|---|---|\n| data / free inputs | {} / {} |\n| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |\n| condition number (column-normalised J) | {} |\n",
+        u.n_data,
+        u.n_free,
+        fmt(u.chi2),
+        fmt(u.reduced_chi2),
+        fmt(u.aic),
+        fmt(u.bic),
+        fmt(u.condition_number)
+    );
+    let _ = writeln!(
+        md,
+        "| input | value | ± stderr | rel. | 95 % interval | identifiability | truth |\n|---|---|---|---|---|---|---|"
+    );
+    for r in &sh.rows {
         let _ = writeln!(
             md,
-            "## Shared inputs (one joint fit over tires {})\n\nStatus: **{}**{}. The joint vector is {}; each tire's rows depend on the shared inputs and on its own, so the Jacobian is block-structured and the covariance, correlations and identifiability below are over the whole joint vector. Each tire's section repeats a shared input with the same value and error.\n",
-            names.join(", "),
-            sh.status.name(),
-            sh.status.reason().map(|r| format!(" ({r})")).unwrap_or_default(),
-            sh.names.join(", ")
+            "| {} ({}) | {} | {} | {} |",
+            r.name(),
+            r.unit(),
+            value_cells(r),
+            match r.identifiability.reason() {
+                Some(why) => format!("{}: {why}", r.identifiability.name()),
+                None => r.identifiability.name().to_string(),
+            },
+            r.truth.map_or("—".into(), fmt)
         );
-        if let Some(u) = &sh.uncertainty {
-            let _ = writeln!(
-                md,
-                "| statistic | value |\n|---|---|\n| data / free inputs | {} / {} |\n| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |\n| condition number (column-normalised J) | {} |\n",
-                u.n_data,
-                u.n_free,
-                fmt(u.chi2),
-                fmt(u.reduced_chi2),
-                fmt(u.aic),
-                fmt(u.bic),
-                fmt(u.condition_number)
-            );
-            let _ = writeln!(
-                md,
-                "| input | value | ± stderr | rel. | 95 % interval | identifiability | truth |\n|---|---|---|---|---|---|---|"
-            );
-            for r in &sh.rows {
-                let _ = writeln!(
-                    md,
-                    "| {} ({}) | {} | {} | {} |",
-                    r.name(),
-                    r.unit(),
-                    value_cells(r),
-                    match r.identifiability.reason() {
-                        Some(why) => format!("{}: {why}", r.identifiability.name()),
-                        None => r.identifiability.name().to_string(),
-                    },
-                    r.truth.map_or("—".into(), fmt)
-                );
-            }
-            let _ = writeln!(md);
+    }
+    let _ = writeln!(md);
+}
+
+/// A tire's statistics table and the covariance sentence.
+fn statistics_md(
+    md: &mut String,
+    tf: &crate::calibrate::fit::TireFit,
+    u: &crate::calibrate::uncertainty::Uncertainty,
+) {
+    let best = tf.best_run();
+    let _ = writeln!(md, "| statistic | value |\n|---|---|");
+    let _ = writeln!(md, "| data / free inputs | {} / {} |", u.n_data, u.n_free);
+    let _ = writeln!(
+        md,
+        "| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |",
+        fmt(u.chi2),
+        fmt(u.reduced_chi2),
+        fmt(u.aic),
+        fmt(u.bic)
+    );
+    if let Some(w) = &u.with_prior {
+        let _ = writeln!(
+            md,
+            "| prior rows | {} |\n| χ² with prior rows | {} |\n| reduced χ² with prior rows | {} |\n| AIC with prior rows | {} |\n| BIC with prior rows | {} |",
+            w.n_rows,
+            fmt(w.chi2),
+            fmt(w.reduced_chi2),
+            fmt(w.aic),
+            fmt(w.bic)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "| condition number (column-normalised J) | {} |\n| optimality (largest \\|∂C/∂z\\| not held by a bound) | {} |",
+        fmt(u.condition_number),
+        fmt(u.optimality)
+    );
+    let _ = writeln!(
+        md,
+        "| evaluations (all starts) | {} residual, {} Jacobian |\n| starts at the best cost | {} of {} |\n| iterations of the best start | {} |",
+        tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
+        tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
+        tf.starts_at_best(),
+        tf.runs.len(),
+        best.iterations
+    );
+    let _ = writeln!(
+        md,
+        "\nCovariance {} (lmfit's default is scaled).{}\n",
+        if u.scale_covar {
+            "scaled by the reduced χ²"
+        } else {
+            "not scaled"
+        },
+        match (&u.with_prior, u.scale_covar) {
+            (None, _) => "",
+            (Some(_), true) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, and its scaling uses the reduced χ² over data and prior rows together (n_data + n_prior − n_free degrees of freedom); identifiability is judged on the data rows alone.",
+            (Some(_), false) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, unscaled, so an input the data do not move returns its prior sd; identifiability is judged on the data rows alone.",
+        }
+    );
+}
+
+/// The flags cell of a free input's row: identifiability, prior, shared.
+fn flags_cell(r: &ParamRow) -> String {
+    let flags = match &r.identifiability {
+        Identifiability::NotIdentifiable(why) => {
+            format!("**not identifiable**: {why}")
+        }
+        Identifiability::PriorDetermined(why) => format!(
+            "**prior-determined** (the data alone: {why}); prior {}",
+            r.prior.map_or("—".into(), |p| match p {
+                Prior::Normal { mean, sd } => format!("{} ± {}", fmt(mean), fmt(sd)),
+                Prior::LogNormal { mean, log_sd } =>
+                    format!("median {}, log sd {}", fmt(mean), fmt(log_sd)),
+            })
+        ),
+        other => other.name().to_string(),
+    };
+    if r.shared {
+        format!("{flags} · shared")
+    } else {
+        flags
+    }
+}
+
+/// A tire's table of inputs (free and fixed), with the truth where known.
+fn inputs_md(md: &mut String, tf: &crate::calibrate::fit::TireFit) {
+    let truth = tf.rows.iter().any(|r| r.truth.is_some());
+    let _ = writeln!(
+        md,
+        "| input | value | ± stderr | rel. | 95 % interval | profile 95 % | start | bounds | flags |{}\n|---|---|---|---|---|---|---|---|---|{}",
+        if truth { " truth | (fit − truth)/σ |" } else { "" },
+        if truth { "---|---|" } else { "" }
+    );
+    for r in &tf.rows {
+        let mut line = if r.vary {
+            format!(
+                "| {} ({}) | {} | {} | {} | [{}, {}] | {} |",
+                r.name(),
+                r.unit(),
+                value_cells(r),
+                profile_interval(r.profile_ci95),
+                r.start.map_or("—".into(), fmt),
+                r.min.map_or("—".into(), fmt),
+                r.max.map_or("—".into(), fmt),
+                flags_cell(r)
+            )
+        } else {
+            format!(
+                "| {} ({}) | {} | fixed ({}) | | | | | | |",
+                r.name(),
+                r.unit(),
+                with_display(r.param, r.value),
+                r.source.map_or("the experiment", |s| s.describe())
+            )
+        };
+        if truth && r.vary {
+            line.push_str(&format!(
+                " {} | {} |",
+                r.truth.map_or("—".into(), fmt),
+                r.z_vs_truth().map_or("—".into(), |z| format!("{z:+.2}"))
+            ));
+        }
+        let _ = writeln!(md, "{line}");
+    }
+}
+
+/// The correlations of a tire's identifiable inputs (when there are two or more).
+fn correlations_md(
+    md: &mut String,
+    tf: &crate::calibrate::fit::TireFit,
+    u: &crate::calibrate::uncertainty::Uncertainty,
+) {
+    let id: Vec<usize> = (0..tf.free.len())
+        .filter(|&k| u.params[k].not_identifiable.is_none())
+        .collect();
+    if id.len() <= 1 {
+        return;
+    }
+    let _ = writeln!(md, "\nCorrelations (identifiable inputs):\n");
+    let head: Vec<&str> = id.iter().map(|&k| tf.free[k].param.name()).collect();
+    let _ = writeln!(
+        md,
+        "| | {} |\n|---|{}",
+        head.join(" | "),
+        "---|".repeat(id.len())
+    );
+    for &a in &id {
+        let cells: Vec<String> = id
+            .iter()
+            .map(|&b| u.correlation[a][b].map_or("—".into(), |c| format!("{c:+.3}")))
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} |",
+            tf.free[a].param.name(),
+            cells.join(" | ")
+        );
+    }
+}
+
+/// One tire's section of report.md.
+fn tire_md(md: &mut String, tf: &crate::calibrate::fit::TireFit, pictures: &[String]) {
+    let _ = writeln!(md, "## Tire {}\n", tf.tire);
+    let _ = writeln!(
+        md,
+        "Status: **{}**{}.\n",
+        tf.status.name(),
+        tf.status
+            .reason()
+            .map(|r| format!(" ({r})"))
+            .unwrap_or_default()
+    );
+    if !tf.status.is_success() {
+        let _ = writeln!(
+            md,
+            "> **Warning**: the best start did not converge; its values are where the solver stopped, not an optimum.\n"
+        );
+    }
+    let _ = writeln!(
+        md,
+        "Solver: bounded Levenberg–Marquardt, {}.\n",
+        tf.settings
+            .describe()
+            .into_iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for w in crate::calibrate::quality::warnings(tf) {
+        let _ = writeln!(md, "> **Warning: {w}.**\n");
+    }
+    if let Some(u) = &tf.uncertainty {
+        statistics_md(md, tf, u);
+        inputs_md(md, tf);
+        correlations_md(md, tf, u);
+    }
+    if !tf.warnings.is_empty() {
+        let _ = writeln!(md, "\nWarnings:\n");
+        for w in &tf.warnings {
+            let _ = writeln!(md, "- {w}");
         }
     }
+    let _ = writeln!(md);
+    for p in pictures
+        .iter()
+        .filter(|p| p.contains(&format!("_{}", tf.tire)))
+    {
+        let _ = writeln!(md, "![{p}]({p})");
+    }
+    let _ = writeln!(md);
+    for note in contact_notes(tf) {
+        let _ = writeln!(md, "{note}\n");
+    }
+}
+
+fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
+    let mut md = String::new();
+    header_md(&mut md, f);
+    shared_md(&mut md, f);
     for tf in &f.tires {
-        let _ = writeln!(md, "## Tire {}\n", tf.tire);
-        let best = tf.best_run();
-        let _ = writeln!(
-            md,
-            "Status: **{}**{}.\n",
-            tf.status.name(),
-            tf.status
-                .reason()
-                .map(|r| format!(" ({r})"))
-                .unwrap_or_default()
-        );
-        if !tf.status.is_success() {
-            let _ = writeln!(
-                md,
-                "> **Warning**: the best start did not converge; its values are where the solver stopped, not an optimum.\n"
-            );
-        }
-        let _ = writeln!(
-            md,
-            "Solver: bounded Levenberg–Marquardt, {}.\n",
-            tf.settings
-                .describe()
-                .into_iter()
-                .map(|(k, v)| format!("{k} = {v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        for w in crate::calibrate::quality::warnings(tf) {
-            let _ = writeln!(md, "> **Warning: {w}.**\n");
-        }
-        if let Some(u) = &tf.uncertainty {
-            let _ = writeln!(md, "| statistic | value |\n|---|---|");
-            let _ = writeln!(md, "| data / free inputs | {} / {} |", u.n_data, u.n_free);
-            let _ = writeln!(
-                md,
-                "| χ² | {} |\n| reduced χ² | {} |\n| AIC | {} |\n| BIC | {} |",
-                fmt(u.chi2),
-                fmt(u.reduced_chi2),
-                fmt(u.aic),
-                fmt(u.bic)
-            );
-            if let Some(w) = &u.with_prior {
-                let _ = writeln!(
-                    md,
-                    "| prior rows | {} |\n| χ² with prior rows | {} |\n| reduced χ² with prior rows | {} |\n| AIC with prior rows | {} |\n| BIC with prior rows | {} |",
-                    w.n_rows,
-                    fmt(w.chi2),
-                    fmt(w.reduced_chi2),
-                    fmt(w.aic),
-                    fmt(w.bic)
-                );
-            }
-            let _ = writeln!(
-                md,
-                "| condition number (column-normalised J) | {} |\n| optimality (largest \\|∂C/∂z\\| not held by a bound) | {} |",
-                fmt(u.condition_number),
-                fmt(u.optimality)
-            );
-            let _ = writeln!(
-                md,
-                "| evaluations (all starts) | {} residual, {} Jacobian |\n| starts at the best cost | {} of {} |\n| iterations of the best start | {} |",
-                tf.runs.iter().map(|r| r.evaluations).sum::<u64>(),
-                tf.runs.iter().map(|r| r.jacobians).sum::<u64>(),
-                tf.starts_at_best(),
-                tf.runs.len(),
-                best.iterations
-            );
-            let _ = writeln!(
-                md,
-                "\nCovariance {} (lmfit's default is scaled).{}\n",
-                if u.scale_covar {
-                    "scaled by the reduced χ²"
-                } else {
-                    "not scaled"
-                },
-                match (&u.with_prior, u.scale_covar) {
-                    (None, _) => "",
-                    (Some(_), true) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, and its scaling uses the reduced χ² over data and prior rows together (n_data + n_prior − n_free degrees of freedom); identifiability is judged on the data rows alone.",
-                    (Some(_), false) => " Prior rows are residual rows of the fit: the covariance is that of the posterior, unscaled, so an input the data do not move returns its prior sd; identifiability is judged on the data rows alone.",
-                }
-            );
-            let truth = tf.rows.iter().any(|r| r.truth.is_some());
-            let _ = writeln!(
-                md,
-                "| input | value | ± stderr | rel. | 95 % interval | profile 95 % | start | bounds | flags |{}\n|---|---|---|---|---|---|---|---|---|{}",
-                if truth { " truth | (fit − truth)/σ |" } else { "" },
-                if truth { "---|---|" } else { "" }
-            );
-            for r in &tf.rows {
-                let mut line = if r.vary {
-                    let flags = match &r.identifiability {
-                        Identifiability::NotIdentifiable(why) => {
-                            format!("**not identifiable**: {why}")
-                        }
-                        Identifiability::PriorDetermined(why) => format!(
-                            "**prior-determined** (the data alone: {why}); prior {}",
-                            r.prior.map_or("—".into(), |p| match p {
-                                Prior::Normal { mean, sd } =>
-                                    format!("{} ± {}", fmt(mean), fmt(sd)),
-                                Prior::LogNormal { mean, log_sd } =>
-                                    format!("median {}, log sd {}", fmt(mean), fmt(log_sd)),
-                            })
-                        ),
-                        other => other.name().to_string(),
-                    };
-                    let flags = if r.shared {
-                        format!("{flags} · shared")
-                    } else {
-                        flags
-                    };
-                    let prof = r.profile_ci95.map_or("—".to_string(), |(lo, hi)| {
-                        format!(
-                            "[{}, {}]",
-                            lo.map_or("…".into(), fmt),
-                            hi.map_or("…".into(), fmt)
-                        )
-                    });
-                    format!(
-                        "| {} ({}) | {} | {} | {} | [{}, {}] | {} |",
-                        r.name(),
-                        r.unit(),
-                        value_cells(r),
-                        prof,
-                        r.start.map_or("—".into(), fmt),
-                        r.min.map_or("—".into(), fmt),
-                        r.max.map_or("—".into(), fmt),
-                        flags
-                    )
-                } else {
-                    format!(
-                        "| {} ({}) | {} | fixed ({}) | | | | | | |",
-                        r.name(),
-                        r.unit(),
-                        fmt(r.value),
-                        r.source.map_or("the experiment", |s| s.describe())
-                    )
-                };
-                if truth && r.vary {
-                    line.push_str(&format!(
-                        " {} | {} |",
-                        r.truth.map_or("—".into(), fmt),
-                        r.z_vs_truth().map_or("—".into(), |z| format!("{z:+.2}"))
-                    ));
-                }
-                let _ = writeln!(md, "{line}");
-            }
-            let id: Vec<usize> = (0..tf.free.len())
-                .filter(|&k| u.params[k].not_identifiable.is_none())
-                .collect();
-            if id.len() > 1 {
-                let _ = writeln!(md, "\nCorrelations (identifiable inputs):\n");
-                let head: Vec<&str> = id.iter().map(|&k| tf.free[k].param.name()).collect();
-                let _ = writeln!(
-                    md,
-                    "| | {} |\n|---|{}",
-                    head.join(" | "),
-                    "---|".repeat(id.len())
-                );
-                for &a in &id {
-                    let cells: Vec<String> = id
-                        .iter()
-                        .map(|&b| u.correlation[a][b].map_or("—".into(), |c| format!("{c:+.3}")))
-                        .collect();
-                    let _ = writeln!(
-                        md,
-                        "| {} | {} |",
-                        tf.free[a].param.name(),
-                        cells.join(" | ")
-                    );
-                }
-            }
-        }
-        if !tf.warnings.is_empty() {
-            let _ = writeln!(md, "\nWarnings:\n");
-            for w in &tf.warnings {
-                let _ = writeln!(md, "- {w}");
-            }
-        }
-        let _ = writeln!(md);
-        for p in pictures
-            .iter()
-            .filter(|p| p.contains(&format!("_{}", tf.tire)))
-        {
-            let _ = writeln!(md, "![{p}]({p})");
-        }
-        let _ = writeln!(md);
-        let wet = tf
-            .residuals
-            .iter()
-            .filter(|r| r.quantity == "fx_N" && r.wet_fraction > 0.0)
-            .count();
-        let n = tf.residuals.iter().filter(|r| r.quantity == "fx_N").count();
-        let _ = writeln!(
-            md,
-            "{wet} of {n} force tests have wet contact at the fitted inputs.\n"
-        );
-        if let Some(note) = crate::calibrate::quality::regime_note(tf) {
-            let _ = writeln!(md, "{note}\n");
-        }
+        tire_md(&mut md, tf, pictures);
     }
     md
 }
@@ -530,8 +606,18 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
     out.push(p);
     let (sets, left_out) = param_sets(f);
     let p = dir.join("params.toml");
+    // A fit that does not describe its data says so first, in the fit's words.
+    let verdict: String = f
+        .tires
+        .iter()
+        .flat_map(|t| {
+            crate::calibrate::quality::warnings(t)
+                .into_iter()
+                .map(move |w| format!("WARNING, tire {}: {w}\n", t.tire))
+        })
+        .collect();
     let header = format!(
-        "Inputs of experiment `{}` (atiim fit), SI units: the identified ones and those the\nexperiment fixed; ready for `simulate --params` and an experiment's `fixed`. Inputs\nthe data did not identify are commented out with the reason and listed in\n`not_identified`; `fixed =` refuses such a file unless the experiment sets\n`fixed_allow_unidentified = true` (then those inputs are taken as the experiment says).",
+        "{verdict}Inputs of experiment `{}` (atiim fit), SI units: the identified ones and those the\nexperiment fixed; ready for `simulate --params` and an experiment's `fixed`. Inputs\nthe data did not identify are commented out with the reason and listed in\n`not_identified`; `fixed =` refuses such a file unless the experiment sets\n`fixed_allow_unidentified = true` (then those inputs are taken as the experiment says).",
         f.name
     );
     write_atomic(

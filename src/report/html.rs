@@ -7,6 +7,8 @@
 //! |F_x|/F_z with ±σ error bars and the model over slip), residuals against slip,
 //! speed, ice temperature and load, and the profiles.
 
+use super::plot::{legend_rows, tick_formatter, LegendEntry, Mark, LABELS, SLIP_LABEL, SLIP_SCALE};
+use super::text::{profile_interval, speeds_text, with_display};
 use crate::calibrate::fit::{ExperimentFit, ResidualRow, TireFit};
 use crate::calibrate::quality;
 use crate::calibrate::result::Identifiability;
@@ -21,8 +23,9 @@ type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// The last lines of every HTML report: after the page has loaded, its own script
 /// counts the pictures, those with no rendered size and the tables into
-/// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium.
-pub(crate) const RENDER_CHECK: &str = "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
+/// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium
+/// (the paragraph is `hidden`: in the DOM, not on the page).
+pub(crate) const RENDER_CHECK: &str = "<p id=\"render-check\" hidden>(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
 
 pub(crate) use crate::format::esc;
 
@@ -63,10 +66,15 @@ pub(crate) type Panel<'a, 'b> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// The radius of a measured point's marker in the condition panels, px.
+const MARKER: i32 = 3;
+
 /// One condition's panel of a fit-and-compare grid: its caption (load kN, speed
-/// m/s, ice °C as the campaign states them), axes over `x` and `y`, and the measured
-/// points `(slip, F_x/F_z, σ/F_z)` with their ±σ bars (labelled for the legend when
-/// `legend`); the caller draws the model curves on the chart it returns.
+/// m/s, ice °C as the campaign states them), axes over `x` (slip in %) and `y`, and
+/// the measured points `(slip %, F_x/F_z, σ/F_z)` with their ±σ bars; the caller
+/// draws the model curves on the chart it returns, with the number of points whose
+/// ±σ bar is shorter than the marker (hidden under it). No legend inside: the
+/// grid draws one beside the panels ([`measured_entry`]).
 pub(crate) fn condition_panel<'a, 'b>(
     panel: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
     key: (f64, f64, f64),
@@ -74,8 +82,7 @@ pub(crate) fn condition_panel<'a, 'b>(
     y: (f64, f64),
     y_label: &str,
     points: &[(f64, f64, f64)],
-    legend: bool,
-) -> DrawResult<Panel<'a, 'b>> {
+) -> DrawResult<(Panel<'a, 'b>, usize)> {
     let mut chart = ChartBuilder::on(panel)
         .caption(
             // The condition as the campaign states it (no padding digits).
@@ -83,33 +90,62 @@ pub(crate) fn condition_panel<'a, 'b>(
             ("sans-serif", 14),
         )
         .margin(8)
+        .margin_right(16)
         .x_label_area_size(32)
         .y_label_area_size(48)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    let xf = tick_formatter(x.0, x.1, LABELS);
+    let yf = tick_formatter(y.0, y.1, LABELS);
     chart
         .configure_mesh()
-        .x_desc("slip s")
+        .x_desc(SLIP_LABEL)
         .y_desc(y_label)
         .label_style(("sans-serif", 11))
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
         .draw()?;
     // ±σ bars, then the measured points on them.
     chart.draw_series(points.iter().map(|&(s, m, sd)| {
         PathElement::new(vec![(s, m - sd), (s, m + sd)], BLUE.stroke_width(2))
     }))?;
-    let measured = chart.draw_series(
+    chart.draw_series(
         points
             .iter()
-            .map(|&(s, m, _)| Circle::new((s, m), 3, BLUE.filled())),
+            .map(|&(s, m, _)| Circle::new((s, m), MARKER as u32, BLUE.filled())),
     )?;
-    if legend {
-        measured
-            .label("measured ± σ")
-            .legend(|(x, y)| Circle::new((x + 8, y), 3, BLUE.filled()));
-    }
-    Ok(chart)
+    let hidden = points
+        .iter()
+        .filter(|&&(s, m, sd)| {
+            let (_, top) = chart.backend_coord(&(s, m + sd));
+            let (_, mid) = chart.backend_coord(&(s, m));
+            (mid - top).abs() <= MARKER
+        })
+        .count();
+    Ok((chart, hidden))
 }
 
-/// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test.
+/// The legend entry of the measured points: "measured ± σ", or, where the ±σ bars
+/// are shorter than the marker, saying so rather than showing bars nobody sees.
+pub(crate) fn measured_entry(text: &str, hidden: usize, total: usize) -> LegendEntry {
+    let text = if total > 0 && hidden == total {
+        format!("{text} (±σ smaller than the marker)")
+    } else if hidden > 0 {
+        format!("{text} ± σ (where no bar shows, ±σ is smaller than the marker)")
+    } else {
+        format!("{text} ± σ")
+    };
+    LegendEntry {
+        mark: Mark::Dot,
+        colour: BLUE,
+        text,
+    }
+}
+
+/// Height of a legend strip over a grid of panels, px.
+const LEGEND_STRIP: u32 = 30;
+
+/// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test,
+/// the legend in a strip above the panels.
 fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
     let conds = conditions(tf);
     let n = conds.len().max(1);
@@ -117,10 +153,15 @@ fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
     let rows = n.div_ceil(cols);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (cols as u32 * 330, rows as u32 * 270))
-            .into_drawing_area();
+        let root = SVGBackend::with_string(
+            &mut svg,
+            (cols as u32 * 330, rows as u32 * 270 + LEGEND_STRIP),
+        )
+        .into_drawing_area();
         root.fill(&WHITE)?;
-        for (panel, (key, rs)) in root.split_evenly((rows, cols)).iter().zip(&conds) {
+        let (strip, grid) = root.split_vertically(LEGEND_STRIP);
+        let (mut hidden, mut total) = (0, 0);
+        for (panel, (key, rs)) in grid.split_evenly((rows, cols)).iter().zip(&conds) {
             let ys = rs.iter().flat_map(|r| {
                 [
                     (r.measured - r.sigma) / r.load,
@@ -134,60 +175,69 @@ fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
             let (xlo, xhi) = rs
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-                    (a.min(r.slip), b.max(r.slip))
+                    (a.min(SLIP_SCALE * r.slip), b.max(SLIP_SCALE * r.slip))
                 });
             let (xlo, xhi) = padded(xlo, xhi);
             let (ylo, yhi) = padded(ylo.min(0.0), yhi);
             let points: Vec<(f64, f64, f64)> = rs
                 .iter()
-                .map(|r| (r.slip, r.measured / r.load, r.sigma / r.load))
+                .map(|r| (SLIP_SCALE * r.slip, r.measured / r.load, r.sigma / r.load))
                 .collect();
-            let mut chart = condition_panel(
+            let (mut chart, h) = condition_panel(
                 panel,
                 *key,
                 (xlo, xhi),
                 (ylo, yhi),
                 &format!("{force} / F_z"),
                 &points,
-                true,
             )?;
-            chart
-                .draw_series(LineSeries::new(
-                    rs.iter().map(|r| (r.slip, r.predicted / r.load)),
-                    RED.stroke_width(2),
-                ))?
-                .label("model")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .label_font(("sans-serif", 11))
-                .draw()?;
+            hidden += h;
+            total += points.len();
+            chart.draw_series(LineSeries::new(
+                rs.iter()
+                    .map(|r| (SLIP_SCALE * r.slip, r.predicted / r.load)),
+                RED.stroke_width(2),
+            ))?;
         }
+        let entries = [
+            measured_entry("measured", hidden, total),
+            LegendEntry {
+                mark: Mark::Line,
+                colour: RED,
+                text: "model".into(),
+            },
+        ];
+        legend_rows(&strip, &entries, (12, 8), 13)?;
         root.present()?;
     }
     Ok(svg)
 }
 
-/// Weighted residuals against slip, speed, ice temperature and load.
+/// Weighted residuals against slip, speed, ice temperature and load, the legend
+/// (force and thermocouple rows) in a strip above the panels.
 fn residual_grid_svg(tf: &TireFit) -> DrawResult<String> {
     type Axis = (&'static str, fn(&ResidualRow) -> f64);
     let axes: [Axis; 4] = [
-        ("slip s", |r| r.slip),
+        (SLIP_LABEL, |r| SLIP_SCALE * r.slip),
         ("speed V (m/s)", |r| r.speed),
         ("ice temperature (°C)", |r| r.ice_temp_c),
         ("load F_z (kN)", |r| r.load / 1e3),
     ];
+    let kinds = [
+        ("fx_N", BLUE, "force rows (fx_N)"),
+        ("dT_C", RED, "thermocouple rows (dT_C)"),
+    ];
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (2 * 380, 2 * 270)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (2 * 380, 2 * 270 + LEGEND_STRIP))
+            .into_drawing_area();
         root.fill(&WHITE)?;
+        let (strip, grid) = root.split_vertically(LEGEND_STRIP);
         let (rlo, rhi) = tf.residuals.iter().fold((-1.0f64, 1.0f64), |(a, b), r| {
             (a.min(r.residual), b.max(r.residual))
         });
         let (rlo, rhi) = padded(rlo, rhi);
-        for (panel, (name, x)) in root.split_evenly((2, 2)).iter().zip(axes) {
+        for (panel, (name, x)) in grid.split_evenly((2, 2)).iter().zip(axes) {
             let (xlo, xhi) = tf
                 .residuals
                 .iter()
@@ -198,17 +248,22 @@ fn residual_grid_svg(tf: &TireFit) -> DrawResult<String> {
             let mut chart = ChartBuilder::on(panel)
                 .caption(format!("residuals against {name}"), ("sans-serif", 14))
                 .margin(8)
+                .margin_right(16)
                 .x_label_area_size(32)
                 .y_label_area_size(44)
                 .build_cartesian_2d(xlo..xhi, rlo..rhi)?;
+            let xf = tick_formatter(xlo, xhi, LABELS);
+            let yf = tick_formatter(rlo, rhi, LABELS);
             chart
                 .configure_mesh()
                 .x_desc(name)
                 .y_desc("(pred − meas)/σ")
                 .label_style(("sans-serif", 11))
+                .x_label_formatter(&xf)
+                .y_label_formatter(&yf)
                 .draw()?;
             chart.draw_series(LineSeries::new([(xlo, 0.0), (xhi, 0.0)], BLACK.mix(0.4)))?;
-            for (q, colour) in [("fx_N", BLUE), ("dT_C", RED)] {
+            for (q, colour, _) in kinds {
                 chart.draw_series(
                     tf.residuals
                         .iter()
@@ -217,6 +272,16 @@ fn residual_grid_svg(tf: &TireFit) -> DrawResult<String> {
                 )?;
             }
         }
+        let entries: Vec<LegendEntry> = kinds
+            .iter()
+            .filter(|(q, _, _)| tf.residuals.iter().any(|r| r.quantity == *q))
+            .map(|&(_, colour, text)| LegendEntry {
+                mark: Mark::Dot,
+                colour,
+                text: text.into(),
+            })
+            .collect();
+        legend_rows(&strip, &entries, (12, 8), 13)?;
         root.present()?;
     }
     Ok(svg)
@@ -249,182 +314,189 @@ fn warnings(html: &mut String, title: &str, ws: &[String]) {
     html.push_str("</ul></div>\n");
 }
 
-fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut String) {
-    let _ = writeln!(
-        html,
-        "<section><h2>Tire {}</h2><p>Status: <b>{}</b>{}</p>",
-        esc(&tf.tire),
-        tf.status.name(),
-        tf.status
-            .reason()
-            .map(|r| format!(" ({})", esc(r)))
-            .unwrap_or_default()
-    );
-    warnings(
-        html,
-        "The fit does not describe its data",
-        &quality::warnings(tf),
-    );
+/// The fit statistics table of a tire.
+fn statistics_table(
+    html: &mut String,
+    f: &ExperimentFit,
+    tf: &TireFit,
+    u: &crate::calibrate::uncertainty::Uncertainty,
+) {
     let best = tf.best_run();
-    if let Some(u) = &tf.uncertainty {
-        let dof = u.n_data.saturating_sub(u.n_free);
-        let stats: Vec<Vec<String>> = [
-            (
-                "method",
-                format!(
-                    "bounded Levenberg–Marquardt (steps as box-constrained QPs), {} start(s): the first at init, the others over the bounds; loss {}",
-                    tf.runs.len(),
-                    f.loss.name()
-                ),
+    let dof = u.n_data.saturating_sub(u.n_free);
+    let stats: Vec<Vec<String>> = [
+        (
+            "method",
+            format!(
+                "bounded Levenberg–Marquardt (steps as box-constrained QPs), {} start(s): the first at init, the others over the bounds; loss {}",
+                tf.runs.len(),
+                f.loss.name()
             ),
-            (
-                "tolerances and settings",
-                tf.settings
-                    .describe()
-                    .into_iter()
-                    .map(|(k, v)| format!("{k} = {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
+        ),
+        (
+            "tolerances and settings",
+            tf.settings
+                .describe()
+                .into_iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        ),
+        ("data points (n_data)", u.n_data.to_string()),
+        ("free inputs (n_free)", u.n_free.to_string()),
+        ("degrees of freedom", dof.to_string()),
+        ("χ²", sig(u.chi2)),
+        ("reduced χ²", sig(u.reduced_chi2)),
+        ("cost of the best start (½ Σ ρ(r²))", sig(best.cost)),
+        (
+            "optimality (largest |∂C/∂z| not held by a bound)",
+            sig(u.optimality),
+        ),
+        ("AIC / BIC", format!("{} / {}", sig(u.aic), sig(u.bic))),
+        (
+            "condition number (column-normalised J)",
+            sig(u.condition_number),
+        ),
+        (
+            "best start: iterations, nfev, njev",
+            format!(
+                "{}, {}, {}",
+                best.iterations, best.evaluations, best.jacobians
             ),
-            ("data points (n_data)", u.n_data.to_string()),
-            ("free inputs (n_free)", u.n_free.to_string()),
-            ("degrees of freedom", dof.to_string()),
-            ("χ²", sig(u.chi2)),
-            ("reduced χ²", sig(u.reduced_chi2)),
-            ("cost of the best start (½ Σ ρ(r²))", sig(best.cost)),
-            (
-                "optimality (largest |∂C/∂z| not held by a bound)",
-                sig(u.optimality),
+        ),
+        (
+            "starts at the best cost",
+            format!("{} of {}", tf.starts_at_best(), tf.runs.len()),
+        ),
+        (
+            "covariance",
+            if u.scale_covar {
+                "scaled by the reduced χ² (lmfit's default)".into()
+            } else {
+                "not scaled".into()
+            },
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| vec![esc(k), esc(&v)])
+    .collect();
+    html.push_str("<h3>Fit statistics</h3>\n");
+    table(html, &["statistic", "value"], &stats);
+}
+
+/// One row of the free inputs' table.
+fn free_row(r: &crate::calibrate::result::ParamRow, truth: bool) -> Vec<String> {
+    let init = r.start.map_or("—".to_string(), sig);
+    let value = match r.stderr {
+        Some(s) => format!(
+            "{} ± {} ({} %) (init = {init})",
+            with_display(r.param, r.value),
+            sig(s),
+            sig(100.0 * s / r.value.abs()),
+        ),
+        None => format!("{} (init = {init})", with_display(r.param, r.value)),
+    };
+    let mut row = vec![
+        format!("{} ({})", esc(r.name()), esc(r.unit())),
+        esc(&value),
+        format!(
+            "[{}, {}]",
+            r.min.map_or("—".into(), sig),
+            r.max.map_or("—".into(), sig)
+        ),
+        r.at_bound.map_or("—", |b| b.name()).to_string(),
+        r.ci95
+            .map_or("—".into(), |(a, b)| format!("[{}, {}]", sig(a), sig(b))),
+        esc(&profile_interval(r.profile_ci95)),
+        match &r.identifiability {
+            Identifiability::Identifiable => "identifiable".into(),
+            other => format!(
+                "<b>{}</b>{}",
+                other.name().replace('-', " "),
+                other
+                    .reason()
+                    .map(|w| format!(": {}", esc(w)))
+                    .unwrap_or_default()
             ),
-            ("AIC / BIC", format!("{} / {}", sig(u.aic), sig(u.bic))),
-            (
-                "condition number (column-normalised J)",
-                sig(u.condition_number),
-            ),
-            (
-                "best start: iterations, nfev, njev",
-                format!(
-                    "{}, {}, {}",
-                    best.iterations, best.evaluations, best.jacobians
-                ),
-            ),
-            (
-                "starts at the best cost",
-                format!("{} of {}", tf.starts_at_best(), tf.runs.len()),
-            ),
-            (
-                "covariance",
-                if u.scale_covar {
-                    "scaled by the reduced χ² (lmfit's default)".into()
-                } else {
-                    "not scaled".into()
-                },
-            ),
-        ]
-        .into_iter()
-        .map(|(k, v)| vec![esc(k), esc(&v)])
-        .collect();
-        html.push_str("<h3>Fit statistics</h3>\n");
-        table(html, &["statistic", "value"], &stats);
-        let truth = f.truth.get(&tf.tire);
-        let mut rows = Vec::new();
-        // One row per fitted input, from the fit's result rows (as report.md and fit.json).
-        for r in tf.rows.iter().filter(|r| r.vary) {
-            let init = r.start.map_or("—".to_string(), sig);
-            let value = match r.stderr {
-                Some(s) => format!(
-                    "{} ± {} ({} %) (init = {init})",
-                    sig(r.value),
-                    sig(s),
-                    sig(100.0 * s / r.value.abs()),
-                ),
-                None => format!("{} (init = {init})", sig(r.value)),
-            };
-            let prof = r.profile_ci95.map_or("—".to_string(), |(a, b)| {
-                format!(
-                    "[{}, {}]",
-                    a.map_or("…".into(), sig),
-                    b.map_or("…".into(), sig)
-                )
-            });
-            let mut row = vec![
-                format!("{} ({})", esc(r.name()), esc(r.unit())),
-                esc(&value),
-                format!(
-                    "[{}, {}]",
-                    r.min.map_or("—".into(), sig),
-                    r.max.map_or("—".into(), sig)
-                ),
-                r.at_bound.map_or("—", |b| b.name()).to_string(),
-                r.ci95
-                    .map_or("—".into(), |(a, b)| format!("[{}, {}]", sig(a), sig(b))),
-                prof,
-                match &r.identifiability {
-                    Identifiability::Identifiable => "identifiable".into(),
-                    other => format!(
-                        "<b>{}</b>{}",
-                        other.name().replace('-', " "),
-                        other
-                            .reason()
-                            .map(|w| format!(": {}", esc(w)))
-                            .unwrap_or_default()
-                    ),
-                },
-            ];
-            if truth.is_some() {
-                row.push(r.truth.map_or("—".into(), sig));
-            }
-            rows.push(row);
-        }
-        let mut head = vec![
-            "input",
-            "value ± stderr (rel.) (init)",
-            "bounds",
-            "at bound",
-            "95 % interval",
-            "profile 95 %",
-            "identifiability",
-        ];
-        if truth.is_some() {
-            head.push("truth");
-        }
-        html.push_str("<h3>Free inputs</h3>\n");
-        table(html, &head, &rows);
-        if !tf.fixed.is_empty() {
-            html.push_str("<h3>Fixed inputs</h3>\n");
-            let rows: Vec<Vec<String>> = tf
-                .fixed
-                .iter()
-                .map(|(p, v, source)| {
-                    vec![
-                        format!("{} ({})", esc(p.name()), esc(p.unit())),
-                        sig(*v),
-                        source.describe().to_string(),
-                    ]
-                })
-                .collect();
-            table(html, &["input", "value", "source"], &rows);
-        }
-        let id: Vec<usize> = (0..tf.free.len())
-            .filter(|&k| u.params[k].not_identifiable.is_none())
-            .collect();
-        if id.len() > 1 {
-            html.push_str("<h3>Correlations (identifiable inputs)</h3>\n");
-            let mut head = vec![""];
-            head.extend(id.iter().map(|&k| tf.free[k].param.name()));
-            let rows: Vec<Vec<String>> = id
-                .iter()
-                .map(|&a| {
-                    let mut r = vec![esc(tf.free[a].param.name())];
-                    r.extend(id.iter().map(|&b| {
-                        u.correlation[a][b].map_or("—".into(), |c| format!("{c:+.3}"))
-                    }));
-                    r
-                })
-                .collect();
-            table(html, &head, &rows);
-        }
+        },
+    ];
+    if truth {
+        row.push(r.truth.map_or("—".into(), sig));
     }
+    row
+}
+
+/// The free and fixed inputs' tables of a tire.
+fn inputs_tables(html: &mut String, f: &ExperimentFit, tf: &TireFit) {
+    let truth = f.truth.contains_key(&tf.tire);
+    // One row per fitted input, from the fit's result rows (as report.md and fit.json).
+    let rows: Vec<Vec<String>> = tf
+        .rows
+        .iter()
+        .filter(|r| r.vary)
+        .map(|r| free_row(r, truth))
+        .collect();
+    let mut head = vec![
+        "input",
+        "value ± stderr (rel.) (init)",
+        "bounds",
+        "at bound",
+        "95 % interval",
+        "profile 95 %",
+        "identifiability",
+    ];
+    if truth {
+        head.push("truth");
+    }
+    html.push_str("<h3>Free inputs</h3>\n");
+    table(html, &head, &rows);
+    if !tf.fixed.is_empty() {
+        html.push_str("<h3>Fixed inputs</h3>\n");
+        let rows: Vec<Vec<String>> = tf
+            .fixed
+            .iter()
+            .map(|(p, v, source)| {
+                vec![
+                    format!("{} ({})", esc(p.name()), esc(p.unit())),
+                    esc(&with_display(*p, *v)),
+                    source.describe().to_string(),
+                ]
+            })
+            .collect();
+        table(html, &["input", "value", "source"], &rows);
+    }
+}
+
+/// The correlations of a tire's identifiable inputs (two or more).
+fn correlations_table(
+    html: &mut String,
+    tf: &TireFit,
+    u: &crate::calibrate::uncertainty::Uncertainty,
+) {
+    let id: Vec<usize> = (0..tf.free.len())
+        .filter(|&k| u.params[k].not_identifiable.is_none())
+        .collect();
+    if id.len() <= 1 {
+        return;
+    }
+    html.push_str("<h3>Correlations (identifiable inputs)</h3>\n");
+    let mut head = vec![""];
+    head.extend(id.iter().map(|&k| tf.free[k].param.name()));
+    let rows: Vec<Vec<String>> = id
+        .iter()
+        .map(|&a| {
+            let mut r = vec![esc(tf.free[a].param.name())];
+            r.extend(
+                id.iter()
+                    .map(|&b| u.correlation[a][b].map_or("—".into(), |c| format!("{c:+.3}"))),
+            );
+            r
+        })
+        .collect();
+    table(html, &head, &rows);
+}
+
+/// One row per start of a tire's fit.
+fn starts_table(html: &mut String, tf: &TireFit) {
     html.push_str("<h3>Starts</h3>\n");
     let names: Vec<&str> = tf.free.iter().map(|f| f.param.name()).collect();
     let rows: Vec<Vec<String>> = tf
@@ -463,7 +535,35 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
         ],
         &rows,
     );
+}
+
+fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut String) {
+    let _ = writeln!(
+        html,
+        "<section><h2>Tire {}</h2><p>Status: <b>{}</b>{}</p>",
+        esc(&tf.tire),
+        tf.status.name(),
+        tf.status
+            .reason()
+            .map(|r| format!(" ({})", esc(r)))
+            .unwrap_or_default()
+    );
+    warnings(
+        html,
+        "The fit does not describe its data",
+        &quality::warnings(tf),
+    );
+    if let Some(u) = &tf.uncertainty {
+        statistics_table(html, f, tf, u);
+        inputs_tables(html, f, tf);
+        correlations_table(html, tf, u);
+    }
+    starts_table(html, tf);
     warnings(html, "Fit warnings", &tf.warnings);
+    // Why an input is not identified (wet contact, film regimes), as report.md says.
+    for note in super::fit::contact_notes(tf) {
+        let _ = writeln!(html, "<p>{}</p>", esc(&note));
+    }
     for p in pictures {
         let _ = writeln!(
             html,
@@ -491,14 +591,13 @@ pub fn write_html(
     );
     let _ = writeln!(
         html,
-        "<h1>Fit report: {}</h1>\n<p>Campaign <code>{}</code>{}; loss <code>{}</code>; film <code>{}</code>. Fitted speeds {}–{} m/s: predictions outside that range extrapolate (docs/model.md §9). The same results as tables: <a href=\"report.md\">report.md</a>, <a href=\"fit.json\">fit.json</a>, <a href=\"residuals.csv\">residuals.csv</a>, <a href=\"params.toml\">params.toml</a>.</p>",
+        "<h1>Fit report: {}</h1>\n<p>Campaign <code>{}</code>{}; loss <code>{}</code>; film <code>{}</code>. {} (docs/model.md §9). The same results as tables: <a href=\"report.md\">report.md</a>, <a href=\"fit.json\">fit.json</a>, <a href=\"residuals.csv\">residuals.csv</a>, <a href=\"params.toml\">params.toml</a>.</p>",
         esc(&f.name),
         esc(&f.campaign),
         if f.synthetic { " (<b>synthetic</b>: truth beside the fit)" } else { "" },
         f.loss.name(),
         f.film.name(),
-        sig(f.speed_range.0),
-        sig(f.speed_range.1)
+        speeds_text(f.speed_range.0, f.speed_range.1)
     );
     // The sentence's `names` as <code> (escaped; backticks come in pairs there).
     let sentence: String = esc(&f.variant.sentence(f.beta))

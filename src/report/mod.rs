@@ -11,3 +11,4 @@ pub mod provenance;
 pub mod sensitivity;
 pub mod table;
 pub mod table2;
+pub mod text;

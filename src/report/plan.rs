@@ -4,7 +4,7 @@
 //! to a temporary name and renamed.
 
 use super::fit::sig;
-use super::plot::{xy_svg, Series};
+use super::plot::{xy_svg_with, Series, Ticks, XyStyle};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
@@ -113,16 +113,23 @@ fn picture(plan: &Plan) -> Result<String, String> {
             colour: k,
         })
         .collect();
-    xy_svg(
+    // The curves are log₁₀ of the relative stderr; the axis is labelled in % at
+    // 1, 2, 5 × 10ᵏ %, and the dashed target sits at its own percentage.
+    xy_svg_with(
         &format!(
             "{}: predicted relative stderr (dashed: {} %)",
             plan.experiment,
             100.0 * MARK_REL
         ),
         "tests added (in rank order)",
-        "log10 (stderr / |value|)",
+        "relative stderr, stderr / |value| (log axis)",
         &series,
         Some(MARK_REL.log10()),
+        &XyStyle {
+            x: Ticks::Integer,
+            y: Ticks::Log10Percent,
+            ..XyStyle::default()
+        },
     )
     .map_err(|e| e.to_string())
 }

@@ -3,6 +3,9 @@
 //! leading edge is at the top, rolling runs downward; contact cells where a field
 //! is undefined (the film on a dry cell) are grey.
 
+use crate::model::inputs::Param;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 
@@ -63,6 +66,8 @@ where
         .x_label_area_size(40)
         .y_label_area_size(56)
         .build_cartesian_2d(mm(c0, g.dy)..mm(c1, g.dy), mm(r1, g.dx)..mm(r0, g.dx))?;
+    let xf = tick_formatter(mm(c0, g.dy), mm(c1, g.dy), LABELS);
+    let yf = tick_formatter(mm(r0, g.dx), mm(r1, g.dx), LABELS);
     chart
         .configure_mesh()
         .disable_mesh()
@@ -70,6 +75,8 @@ where
         .y_desc("along rolling, x (mm): leading edge at the top")
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 14))
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
         .draw()?;
     let mut rects = Vec::new();
     for i in r0..r1 {
@@ -92,21 +99,170 @@ where
     Ok(())
 }
 
-/// A tick label that resolves a hundredth of the axis range: fixed decimals for
-/// ordinary magnitudes, scientific notation where those would need many digits.
-fn axis_tick(v: f64, range: f64) -> String {
-    let digits = tick_digits(range);
-    if digits > 5 || v.abs() >= 1e6 {
-        let sig = ((v.abs().max(range).log10() - range.log10()).ceil() as usize + 2).min(12);
-        format!("{v:.sig$e}")
-    } else {
-        format!("{v:.digits$}")
+/// Labelled ticks per axis (plotters' default, used by every chart here).
+pub(crate) const LABELS: usize = 11;
+
+/// Slip as every picture shows it: percent (SI, a ratio, stays in the files).
+pub const SLIP_SCALE: f64 = 100.0;
+/// The slip axis title of every picture.
+pub const SLIP_LABEL: &str = "slip s (%)";
+
+/// The unit a picture or a table shows an input in, as (factor from SI, unit): the
+/// penetration depth d in mm and the roughness length l in µm; every other input in
+/// SI. The files (fit.json, params.toml, …) stay in SI.
+pub fn display_unit(p: Param) -> (f64, &'static str) {
+    match p {
+        Param::D => (1e3, "mm"),
+        Param::L => (1e6, "µm"),
+        other => (1.0, other.unit()),
     }
 }
 
-/// Decimals that resolve about a hundredth of the colour range.
-fn tick_digits(range: f64) -> usize {
-    (2.0 - range.log10().floor()).clamp(0.0, 12.0) as usize
+/// An axis title for an input in its display unit: "d (mm)", "f" when
+/// dimensionless.
+pub fn display_label(p: Param) -> String {
+    match display_unit(p).1 {
+        "-" => p.name().to_string(),
+        unit => format!("{} ({unit})", p.name()),
+    }
+}
+
+/// The labelled ticks plotters puts on `lo..hi` when asked for at most `n`.
+pub(crate) fn linear_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    if n == 0 || !(lo.is_finite() && hi.is_finite()) {
+        return Vec::new();
+    }
+    let coord: RangedCoordf64 = (lo.min(hi)..lo.max(hi)).into();
+    coord.key_points(n)
+}
+
+/// `s` without the sign of a negative zero ("-0.00" → "0.00", "-0.0e0" → "0.0e0").
+fn no_negative_zero(s: String) -> String {
+    match s.strip_prefix('-') {
+        Some(rest)
+            if rest
+                .split('e')
+                .next()
+                .is_some_and(|m| m.chars().all(|c| c == '0' || c == '.')) =>
+        {
+            rest.to_string()
+        }
+        _ => s,
+    }
+}
+
+/// The one tick label of every axis: as many decimals as the `step` between ticks
+/// needs (0.1 → one, 0.02 → two, 5 → none), scientific notation where the axis
+/// reaches `magnitude` ≥ 1e6 or the step is below 1e-5; never a negative zero.
+pub fn tick_label(v: f64, step: f64, magnitude: f64) -> String {
+    let step = if step.is_finite() && step > 0.0 {
+        step
+    } else {
+        v.abs().max(1.0)
+    };
+    // A tick at zero may come as rounding residue (-1e-20 on a 1e-7 step): zero.
+    let v = if v.abs() < 1e-6 * step { 0.0 } else { v };
+    // The decimal place of the step's leading digit (a little above so that
+    // 0.0999999 counts as 0.1).
+    let e_step = (step.log10() + 1e-6).floor() as i32;
+    let s = if magnitude >= 1e6 || e_step < -5 {
+        let e_mag = if magnitude > 0.0 && magnitude.is_finite() {
+            magnitude.log10().floor() as i32
+        } else {
+            e_step
+        };
+        let decimals = (e_mag - e_step).clamp(0, 12) as usize;
+        format!("{v:.decimals$e}")
+    } else {
+        let decimals = (-e_step).clamp(0, 12) as usize;
+        format!("{v:.decimals$}")
+    };
+    no_negative_zero(s)
+}
+
+/// The label formatter of an axis over `lo..hi` with at most `n` labelled ticks (as
+/// plotters places them): [`tick_label`] at their step.
+pub fn tick_formatter(lo: f64, hi: f64, n: usize) -> impl Fn(&f64) -> String + Clone {
+    let ticks = linear_ticks(lo, hi, n);
+    let step = match ticks.as_slice() {
+        [a, b, ..] => (b - a).abs(),
+        _ => (hi - lo).abs(),
+    };
+    let magnitude = lo.abs().max(hi.abs());
+    move |v: &f64| tick_label(*v, step, magnitude)
+}
+
+/// How an axis of [`xy_svg_with`] places and labels its ticks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Ticks {
+    /// Round values, labelled by [`tick_label`]
+    #[default]
+    Linear,
+    /// Whole numbers only (counts)
+    Integer,
+    /// The axis holds log₁₀ of a fraction: ticks at 1, 2, 5 × 10ᵏ %, labelled in %
+    Log10Percent,
+}
+
+/// A percentage as a tick shows it: "0.5 %", "1 %", "20 %".
+fn percent_label(p: f64) -> String {
+    let decimals = (-(p.log10() + 1e-6).floor()).clamp(0.0, 12.0) as usize;
+    format!("{} %", no_negative_zero(format!("{p:.decimals$}")))
+}
+
+/// The labelled and the light tick positions of an axis over `lo..hi`, and the label
+/// of a labelled one.
+type AxisTicks = (Vec<f64>, Vec<f64>, Box<dyn Fn(&f64) -> String>);
+
+fn axis_ticks(kind: Ticks, lo: f64, hi: f64) -> AxisTicks {
+    match kind {
+        Ticks::Linear => (
+            linear_ticks(lo, hi, LABELS),
+            linear_ticks(lo, hi, LABELS * 10),
+            Box::new(tick_formatter(lo, hi, LABELS)),
+        ),
+        Ticks::Integer => {
+            let ticks = linear_ticks(lo, hi, LABELS);
+            let step = match ticks.as_slice() {
+                [a, b, ..] => (b - a).abs().max(1.0).round(),
+                _ => 1.0,
+            };
+            let first = (lo / step).ceil() as i64;
+            let last = (hi / step).floor() as i64;
+            let bold = (first..=last).map(|k| k as f64 * step).collect();
+            (
+                bold,
+                Vec::new(),
+                Box::new(|v: &f64| no_negative_zero(format!("{v:.0}"))),
+            )
+        }
+        Ticks::Log10Percent => {
+            // In percent: log₁₀(p) = v + 2.
+            let (a, b) = (lo + 2.0, hi + 2.0);
+            let decade = |mants: &[f64]| -> Vec<f64> {
+                let mut out = Vec::new();
+                for k in (a.floor() as i32 - 1)..=(b.ceil() as i32 + 1) {
+                    for m in mants {
+                        let v = m.log10() + k as f64;
+                        if v >= a - 1e-9 && v <= b + 1e-9 {
+                            out.push(v - 2.0);
+                        }
+                    }
+                }
+                out
+            };
+            let mut bold = decade(&[1.0, 2.0, 5.0]);
+            if bold.len() > LABELS {
+                bold = decade(&[1.0]);
+            }
+            let light = decade(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
+            (
+                bold,
+                light,
+                Box::new(|v: &f64| percent_label(10f64.powf(*v + 2.0))),
+            )
+        }
+    }
 }
 
 /// A heat map of a numeric field with a colour bar labelled `unit`. Cells whose
@@ -165,7 +321,7 @@ pub fn heatmap_svg(title: &str, unit: &str, g: &Grid<f64>) -> DrawResult<String>
             .y_desc(&unit)
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 15))
-            .y_label_formatter(&|v| axis_tick(*v, hi - lo))
+            .y_label_formatter(&tick_formatter(lo, hi, LABELS))
             .draw()?;
         let steps = 128;
         cb.draw_series((0..steps).map(|k| {
@@ -236,6 +392,26 @@ pub(crate) const PALETTE: [RGBColor; 12] = [
     RGBColor(100, 180, 255),
 ];
 
+/// The layout of an x–y chart: tick kinds and the chart's size (the legend adds to
+/// its width).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct XyStyle {
+    pub x: Ticks,
+    pub y: Ticks,
+    /// Width and height of the chart without its legend, px
+    pub size: (u32, u32),
+}
+
+impl Default for XyStyle {
+    fn default() -> Self {
+        XyStyle {
+            x: Ticks::Linear,
+            y: Ticks::Linear,
+            size: (760, 540),
+        }
+    }
+}
+
 /// An x–y chart of several series, with a legend to its right; `hline` draws a
 /// dashed level.
 pub fn xy_svg(
@@ -245,20 +421,66 @@ pub fn xy_svg(
     series: &[Series],
     hline: Option<f64>,
 ) -> DrawResult<String> {
-    let all: Vec<(f64, f64)> = series
+    xy_svg_with(title, x_label, y_label, series, hline, &XyStyle::default())
+}
+
+/// An f64 axis whose ticks are given (plotters' `WithKeyPoints` over an f64 range
+/// has no label formatter): `bold` labelled, `light` the light grid lines.
+pub(crate) struct TickedAxis {
+    inner: RangedCoordf64,
+    bold: Vec<f64>,
+    light: Vec<f64>,
+}
+
+impl TickedAxis {
+    pub(crate) fn new(lo: f64, hi: f64, bold: Vec<f64>, light: Vec<f64>) -> TickedAxis {
+        TickedAxis {
+            inner: (lo..hi).into(),
+            bold,
+            light,
+        }
+    }
+}
+
+impl Ranged for TickedAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.max_num_points() == 0 {
+            // `x_labels(0)` / `y_labels(0)`: no ticks on this axis
+            Vec::new()
+        } else if hint.weight().allow_light_points() {
+            self.light.clone()
+        } else {
+            self.bold.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
+/// The smallest and largest finite x and y of `series` (and `hline`), padded by 5 %.
+fn xy_ranges(series: &[Series], hline: Option<f64>) -> ((f64, f64), (f64, f64)) {
+    let (mut x0, mut x1, mut y0, mut y1) = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
         .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    let (mut x0, mut x1, mut y0, mut y1) = all.iter().fold(
-        (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ),
-        |(a, b, c, d), &(x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
-    );
+        .fold(
+            (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ),
+            |(a, b, c, d), (x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
+        );
     if let Some(h) = hline {
         y0 = y0.min(h);
         y1 = y1.max(h);
@@ -274,23 +496,40 @@ pub fn xy_svg(
         };
         (a - d, b + d)
     };
-    let (x0, x1) = pad(x0, x1);
-    let (y0, y1) = pad(y0, y1);
+    (pad(x0, x1), pad(y0, y1))
+}
+
+/// [`xy_svg`] with its axes' ticks and its size set by `style`.
+pub fn xy_svg_with(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    hline: Option<f64>,
+    style: &XyStyle,
+) -> DrawResult<String> {
+    let ((x0, x1), (y0, y1)) = xy_ranges(series, hline);
     let legend_w = if series.len() > 1 { 300 } else { 0 };
+    let (w, h) = style.size;
+    let small = w < 700;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (760 + legend_w, 540)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (w + legend_w, h)).into_drawing_area();
         root.fill(&WHITE)?;
-        let (main, legend) = root.split_horizontally(760);
+        let (main, legend) = root.split_horizontally(w);
+        let (xb, xl, xf) = axis_ticks(style.x, x0, x1);
+        let (yb, yl, yf) = axis_ticks(style.y, y0, y1);
         let mut chart = ChartBuilder::on(&main)
-            .caption(title, ("sans-serif", 18))
+            .caption(title, ("sans-serif", if small { 15 } else { 18 }))
             .margin(14)
+            // room for the last x tick's label, centred on the axis' end
+            .margin_right(40)
             .x_label_area_size(44)
             .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
-        let (xr, yr) = (x1 - x0, y1 - y0);
-        let xf = move |v: &f64| axis_tick(*v, xr);
-        let yf = move |v: &f64| axis_tick(*v, yr);
+            .build_cartesian_2d(
+                TickedAxis::new(x0, x1, xb, xl),
+                TickedAxis::new(y0, y1, yb, yl),
+            )?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -324,24 +563,122 @@ pub fn xy_svg(
             }
         }
         if legend_w > 0 {
-            let font = ("sans-serif", 12).into_font();
-            for (k, s) in series.iter().enumerate() {
-                let c = PALETTE[s.colour % PALETTE.len()];
-                let y = 50 + 20 * k as i32;
-                if s.markers {
-                    legend.draw(&Circle::new((18, y + 6), 4, c.filled()))?;
-                } else {
-                    legend.draw(&PathElement::new(
-                        vec![(8, y + 6), (28, y + 6)],
-                        c.stroke_width(2),
-                    ))?;
-                }
-                legend.draw(&Text::new(s.name.clone(), (36, y), font.clone()))?;
-            }
+            let entries: Vec<LegendEntry> = series
+                .iter()
+                .map(|s| LegendEntry {
+                    mark: if s.markers { Mark::Dot } else { Mark::Line },
+                    colour: PALETTE[s.colour % PALETTE.len()],
+                    text: s.name.clone(),
+                })
+                .collect();
+            legend_column(&legend, &entries, (8, 50), 12)?;
         }
         root.present()?;
     }
     Ok(svg)
+}
+
+/// How a legend entry is marked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Mark {
+    /// A filled dot (measurements)
+    Dot,
+    /// A solid line
+    Line,
+    /// A dashed line
+    Dashed,
+    /// A filled square (bars)
+    Square,
+}
+
+/// One entry of a legend.
+#[derive(Debug, Clone)]
+pub(crate) struct LegendEntry {
+    pub mark: Mark,
+    pub colour: RGBColor,
+    pub text: String,
+}
+
+/// Draws `mark` in a 20 px wide slot whose left end is at `(x, y)` (y the centre).
+fn draw_mark<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    mark: Mark,
+    colour: RGBColor,
+    (x, y): (i32, i32),
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    match mark {
+        Mark::Dot => area.draw(&Circle::new((x + 10, y), 4, colour.filled()))?,
+        Mark::Line => area.draw(&PathElement::new(
+            vec![(x, y), (x + 20, y)],
+            colour.stroke_width(2),
+        ))?,
+        Mark::Dashed => {
+            for k in 0..3 {
+                area.draw(&PathElement::new(
+                    vec![(x + 8 * k, y), (x + 8 * k + 5, y)],
+                    colour.stroke_width(1),
+                ))?;
+            }
+        }
+        Mark::Square => area.draw(&Rectangle::new(
+            [(x + 3, y - 6), (x + 17, y + 6)],
+            colour.mix(0.75).filled(),
+        ))?,
+    }
+    Ok(())
+}
+
+/// A legend as one column of entries from `origin` (top left), one per 20 px.
+pub(crate) fn legend_column<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[LegendEntry],
+    origin: (i32, i32),
+    font_size: u32,
+) -> DrawResult<()>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", font_size).into_font();
+    for (k, e) in entries.iter().enumerate() {
+        let y = origin.1 + 20 * k as i32;
+        draw_mark(area, e.mark, e.colour, (origin.0, y + 6))?;
+        area.draw(&Text::new(e.text.clone(), (origin.0 + 28, y), font.clone()))?;
+    }
+    Ok(())
+}
+
+/// A legend as rows of entries side by side, wrapped at the area's width; returns
+/// the number of rows. Rows are 20 px apart from `origin` (top left).
+pub(crate) fn legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[LegendEntry],
+    origin: (i32, i32),
+    font_size: u32,
+) -> DrawResult<usize>
+where
+    DB::ErrorType: 'static,
+{
+    let font: TextStyle = ("sans-serif", font_size).into_font().into();
+    let width = area.dim_in_pixel().0 as i32;
+    let (mut x, mut row) = (origin.0, 0usize);
+    for e in entries {
+        let text_w = area
+            .estimate_text_size(&e.text, &font)
+            .map_or(7 * e.text.chars().count() as i32, |(w, _)| w as i32);
+        let w = 28 + text_w + 22;
+        if x > origin.0 && x + w > width {
+            x = origin.0;
+            row += 1;
+        }
+        let y = origin.1 + 20 * row as i32;
+        draw_mark(area, e.mark, e.colour, (x, y + 8))?;
+        area.draw(&Text::new(e.text.clone(), (x + 28, y), font.clone()))?;
+        x += w;
+    }
+    Ok(row + 1)
 }
 
 /// One group of bars (e.g. S1 or ST) over the same categories, with intervals.
@@ -388,17 +725,32 @@ pub fn bars_svg(
                 String::new()
             }
         };
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 17))
+        // The title, then the legend in a strip of its own, then the bars.
+        let below = root.titled(title, ("sans-serif", 17))?;
+        let (strip, plot) = below.split_vertically(28);
+        let entries: Vec<LegendEntry> = groups
+            .iter()
+            .enumerate()
+            .map(|(gi, gr)| LegendEntry {
+                mark: Mark::Square,
+                colour: PALETTE[gi % PALETTE.len()],
+                text: gr.name.clone(),
+            })
+            .collect();
+        legend_rows(&strip, &entries, (80, 4), 13)?;
+        let mut chart = ChartBuilder::on(&plot)
             .margin(14)
+            .margin_top(4)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(-0.6..(n as f64 - 0.4), (y0 - pad)..(y1 + pad))?;
+        let yf = tick_formatter(y0 - pad, y1 + pad, LABELS);
         chart
             .configure_mesh()
             .disable_x_mesh()
             .x_labels(n + 1)
             .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
             .y_desc(y_label)
             .label_style(("sans-serif", 13))
             .axis_desc_style(("sans-serif", 14))
@@ -431,16 +783,6 @@ pub fn bars_svg(
                     )))?;
                 }
             }
-            let y = 30 + 18 * gi as i32;
-            root.draw(&Rectangle::new(
-                [(640, y), (656, y + 12)],
-                c.mix(0.75).filled(),
-            ))?;
-            root.draw(&Text::new(
-                gr.name.clone(),
-                (662, y),
-                ("sans-serif", 12).into_font(),
-            ))?;
         }
         root.present()?;
     }
@@ -450,6 +792,40 @@ pub fn bars_svg(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_have_no_negative_zero_and_the_step_s_decimals() {
+        assert_eq!(tick_label(-1e-17, 0.1, 0.3), "0.0");
+        assert_eq!(tick_label(-0.0, 0.02, 0.3), "0.00");
+        assert_eq!(tick_label(-0.2, 0.1, 0.3), "-0.2");
+        assert_eq!(tick_label(0.34, 0.02, 0.34), "0.34");
+        assert_eq!(tick_label(300.0, 50.0, 900.0), "300");
+        assert_eq!(tick_label(-1e-20, 2e-7, 1e-6), "0.0e0");
+        assert_eq!(tick_label(2.5e7, 5e6, 3e7), "2.5e7");
+        let f = tick_formatter(-0.33, 0.33, LABELS);
+        let labels: Vec<String> = linear_ticks(-0.33, 0.33, LABELS).iter().map(&f).collect();
+        assert!(
+            labels.iter().all(|l| !l.starts_with("-0.0") || l.len() > 4),
+            "{labels:?}"
+        );
+        assert!(labels.contains(&"0.0".to_string()), "{labels:?}");
+    }
+
+    #[test]
+    fn percent_and_integer_ticks() {
+        let (bold, _, f) = axis_ticks(Ticks::Log10Percent, -2.8, 0.7);
+        let labels: Vec<String> = bold.iter().map(&f).collect();
+        assert!(labels.contains(&"1 %".to_string()), "{labels:?}");
+        assert!(labels.contains(&"10 %".to_string()), "{labels:?}");
+        assert!(labels.contains(&"100 %".to_string()), "{labels:?}");
+        let (bold, _, f) = axis_ticks(Ticks::Integer, -0.5, 10.5);
+        let labels: Vec<String> = bold.iter().map(&f).collect();
+        assert_eq!(labels.first().map(String::as_str), Some("0"));
+        assert!(labels.iter().all(|l| !l.contains('.')), "{labels:?}");
+        assert_eq!(display_unit(Param::D), (1e3, "mm"));
+        assert_eq!(display_label(Param::L), "l (µm)");
+        assert_eq!(display_label(Param::F), "f");
+    }
 
     #[test]
     fn heat_maps_of_extreme_and_non_finite_values_draw() {

@@ -2,9 +2,14 @@
 //! `posterior.md`, `posterior.html`, and per tire a corner plot (`corner_TIRE.svg`:
 //! marginal histograms and pairwise 2-D histograms) and trace plots
 //! (`trace_TIRE.svg`), in the fitted coordinates (log axes for log-space inputs)
-//! labelled in SI. Every file goes through a temporary file and a rename.
+//! with ticks at round values in display units (d in mm, l in µm). Every file goes through a temporary file and a rename.
 
 use super::fit::sig;
+use super::plot::{
+    display_unit, legend_rows, linear_ticks, tick_formatter, tick_label, LegendEntry, Mark,
+    TickedAxis, LABELS, PALETTE,
+};
+use super::text::{profile_interval, with_display};
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use crate::model::inputs::Transform;
@@ -57,33 +62,88 @@ fn chains_table(g: &GroupPosterior) -> polars::prelude::PolarsResult<DataFrame> 
     DataFrame::new(n, cols)
 }
 
-/// Tick labels in SI for an axis in the fitted coordinate.
-fn si_tick(t: Transform) -> impl Fn(&f64) -> String {
-    move |z: &f64| sig(t.to_param(*z))
+/// The ticks of an axis in the fitted coordinate over `z0..z1`: round values of the
+/// input in its display unit (at most `n`; 1, 2, 5 × 10ᵏ over a log axis spanning
+/// more than a decade) placed at their fitted coordinate (ln θ on a log axis), and
+/// their labels in the display unit.
+fn coord_ticks(
+    f: &Parameter,
+    (z0, z1): (f64, f64),
+    n: usize,
+) -> (Vec<f64>, impl Fn(&f64) -> String) {
+    let (scale, _) = display_unit(f.param);
+    let t = f.transform;
+    let shown = move |z: f64| t.to_param(z) * scale;
+    let (a, b) = (shown(z0), shown(z1));
+    let mut values = linear_ticks(a, b, n);
+    let mut step = match values.as_slice() {
+        [x, y, ..] => Some((y - x).abs()),
+        _ => None,
+    };
+    if t == Transform::Log && a > 0.0 && b / a > 10.0 {
+        let decades = |mants: &[f64]| -> Vec<f64> {
+            let mut out = Vec::new();
+            for k in (a.log10().floor() as i32)..=(b.log10().ceil() as i32) {
+                for m in mants {
+                    let v = m * 10f64.powi(k);
+                    if v >= a && v <= b {
+                        out.push(v);
+                    }
+                }
+            }
+            out
+        };
+        values = decades(&[1.0, 2.0, 5.0]);
+        if values.len() > n {
+            values = decades(&[1.0]);
+        }
+        step = None;
+    }
+    let magnitude = a.abs().max(b.abs());
+    let at: Vec<f64> = values.iter().map(|v| t.to_internal(v / scale)).collect();
+    let label = move |z: &f64| {
+        let v = shown(*z);
+        match step {
+            Some(st) => tick_label(v, st, magnitude),
+            None => tick_label(v, v.abs(), v.abs()),
+        }
+    };
+    (at, label)
 }
 
-/// An axis title: the input, its unit and whether the axis is logarithmic.
+/// An axis title: the input in its display unit and whether the axis is
+/// logarithmic: "d (mm), log axis".
 fn axis_title(name: &str, f: &Parameter) -> String {
-    let unit = f.param.unit();
-    let unit = if unit == "-" {
-        String::new()
-    } else {
-        format!(", {unit}")
+    let label = match display_unit(f.param).1 {
+        "-" => name.to_string(),
+        unit => format!("{name} ({unit})"),
     };
     match f.transform {
-        Transform::Log => format!("{name}{unit} (log axis)"),
-        Transform::Linear => format!("{name}{unit}"),
+        Transform::Log => format!("{label}, log axis"),
+        Transform::Linear => label,
     }
 }
 
 /// (min, max) of the kept draws of entry k, padded; a point widened.
 fn range_of(v: &[f64]) -> (f64, f64) {
-    let (lo, hi) = v
+    range_with(v, None)
+}
+
+/// [`range_of`] widened to hold `also` (the truth) when it lies within one span of
+/// the draws (a truth farther off is not drawn).
+fn range_with(v: &[f64], also: Option<f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = v
         .iter()
         .filter(|x| x.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         });
+    if let Some(t) = also.filter(|t| t.is_finite() && lo.is_finite()) {
+        let span = (hi - lo).max(lo.abs().max(1e-12) * 1e-3);
+        if t >= lo - span && t <= hi + span {
+            (lo, hi) = (lo.min(t), hi.max(t));
+        }
+    }
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -95,147 +155,260 @@ fn range_of(v: &[f64]) -> (f64, f64) {
     (lo - 0.04 * span, hi + 0.04 * span)
 }
 
+/// The fit's optimum's colour in the corner and trace plots.
+const RED_OPT: RGBColor = RGBColor(214, 39, 40);
+
+/// What every panel of a corner plot draws from.
+struct Corner<'a> {
+    g: &'a GroupPosterior,
+    cols: &'a [(usize, String)],
+    /// The kept draws per column, fitted coordinate
+    draws: Vec<Vec<f64>>,
+    /// The axis range per column
+    ranges: Vec<(f64, f64)>,
+    /// The truth per column, fitted coordinate
+    truth_z: Vec<Option<f64>>,
+}
+
+impl Corner<'_> {
+    /// The truth of column `c` where it lies on its axis.
+    fn shown(&self, c: usize) -> Option<f64> {
+        self.truth_z[c].filter(|z| *z >= self.ranges[c].0 && *z <= self.ranges[c].1)
+    }
+
+    /// Label area sizes of panel (i, j): x labels on the bottom row, y labels on the
+    /// first column.
+    fn label_areas(&self, i: usize, j: usize) -> (u32, u32) {
+        let d = self.cols.len();
+        (if i == d - 1 { 44 } else { 8 }, if j == 0 { 64 } else { 8 })
+    }
+}
+
+type Area<'b> = DrawingArea<SVGBackend<'b>, plotters::coord::Shift>;
+
+/// A diagonal panel: the histogram of column `i`, its 2.5/50/97.5 % quantiles, the
+/// truth and the fit's optimum.
+fn diagonal_panel(area: &Area<'_>, cp: &Corner<'_>, i: usize) -> DrawResult<()> {
+    let d = cp.cols.len();
+    let bins = 36usize;
+    let k = cp.cols[i].0;
+    let f = &cp.g.free[k];
+    let (xl, yl) = cp.label_areas(i, i);
+    let (x0, x1) = cp.ranges[i];
+    let (xt, xf) = coord_ticks(f, (x0, x1), 4);
+    let mut counts = vec![0usize; bins];
+    for &x in &cp.draws[i] {
+        let b = (((x - x0) / (x1 - x0)) * bins as f64).floor();
+        if b >= 0.0 && (b as usize) < bins {
+            counts[b as usize] += 1;
+        }
+    }
+    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.08;
+    let mut chart = ChartBuilder::on(area)
+        .margin(4)
+        .margin_right(14)
+        .x_label_area_size(xl)
+        .y_label_area_size(yl)
+        .build_cartesian_2d(TickedAxis::new(x0, x1, xt, Vec::new()), 0.0..top.max(1.0))?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh()
+        .y_labels(0)
+        .x_label_formatter(&xf)
+        .label_style(("sans-serif", 11));
+    if i == d - 1 {
+        mesh.x_desc(axis_title(&cp.cols[i].1, f));
+    }
+    mesh.draw()?;
+    let bw = (x1 - x0) / bins as f64;
+    chart.draw_series(counts.iter().enumerate().map(|(b, &c)| {
+        let a = x0 + b as f64 * bw;
+        Rectangle::new(
+            [(a, 0.0), (a + bw, c as f64)],
+            RGBColor(31, 119, 180).mix(0.7).filled(),
+        )
+    }))?;
+    let q = &cp.g.sampled.params[k];
+    for (v, dashed) in [(q.q025, true), (q.median, false), (q.q975, true)] {
+        let z = f.transform.to_internal(v);
+        let style = BLACK.stroke_width(1);
+        if dashed {
+            chart.draw_series(DashedLineSeries::new(vec![(z, 0.0), (z, top)], 4, 3, style))?;
+        } else {
+            chart.draw_series(LineSeries::new(vec![(z, 0.0), (z, top)], style))?;
+        }
+    }
+    if let Some(zt) = cp.shown(i) {
+        chart.draw_series(LineSeries::new(
+            vec![(zt, 0.0), (zt, top)],
+            PALETTE[2].stroke_width(2),
+        ))?;
+    }
+    let zf = cp.g.sampled.optimum[k];
+    chart.draw_series(LineSeries::new(
+        vec![(zf, 0.0), (zf, top)],
+        RED_OPT.stroke_width(2),
+    ))?;
+    Ok(())
+}
+
+/// A panel below the diagonal: the 2-D histogram of columns `j` (x) and `i` (y),
+/// the truth (○) and the fit's optimum (×).
+fn pair_panel(area: &Area<'_>, cp: &Corner<'_>, i: usize, j: usize) -> DrawResult<()> {
+    let d = cp.cols.len();
+    let (ki, kj) = (cp.cols[i].0, cp.cols[j].0);
+    let (fi, fj) = (&cp.g.free[ki], &cp.g.free[kj]);
+    let (xl, yl) = cp.label_areas(i, j);
+    let ((x0, x1), (y0, y1)) = (cp.ranges[j], cp.ranges[i]);
+    // Ticks on the bottom row's x axes and the first column's y axes only.
+    let (xt, xf) = coord_ticks(fj, (x0, x1), 4);
+    let (yt, yf) = coord_ticks(fi, (y0, y1), 4);
+    let xt = if i == d - 1 { xt } else { Vec::new() };
+    let yt = if j == 0 { yt } else { Vec::new() };
+    let mut chart = ChartBuilder::on(area)
+        .margin(4)
+        .margin_right(14)
+        .x_label_area_size(xl)
+        .y_label_area_size(yl)
+        .build_cartesian_2d(
+            TickedAxis::new(x0, x1, xt, Vec::new()),
+            TickedAxis::new(y0, y1, yt, Vec::new()),
+        )?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh()
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .label_style(("sans-serif", 11));
+    if i == d - 1 {
+        mesh.x_desc(axis_title(&cp.cols[j].1, fj));
+    }
+    if j == 0 {
+        mesh.y_desc(axis_title(&cp.cols[i].1, fi));
+    }
+    mesh.draw()?;
+    let nb = 30usize;
+    let mut grid = vec![0usize; nb * nb];
+    for (&x, &y) in cp.draws[j].iter().zip(&cp.draws[i]) {
+        let bx = ((x - x0) / (x1 - x0) * nb as f64).floor();
+        let by = ((y - y0) / (y1 - y0) * nb as f64).floor();
+        if bx >= 0.0 && by >= 0.0 && (bx as usize) < nb && (by as usize) < nb {
+            grid[by as usize * nb + bx as usize] += 1;
+        }
+    }
+    let top = *grid.iter().max().unwrap_or(&1) as f64;
+    let (bx, by) = ((x1 - x0) / nb as f64, (y1 - y0) / nb as f64);
+    chart.draw_series(
+        grid.iter()
+            .enumerate()
+            .filter(|(_, &c)| c > 0)
+            .map(|(idx, &c)| {
+                let (r, col) = (idx / nb, idx % nb);
+                let t = (c as f64 / top).sqrt();
+                let shade = |lo: f64, hi: f64| (hi + (lo - hi) * t) as u8;
+                Rectangle::new(
+                    [
+                        (x0 + col as f64 * bx, y0 + r as f64 * by),
+                        (x0 + (col + 1) as f64 * bx, y0 + (r + 1) as f64 * by),
+                    ],
+                    RGBColor(shade(8.0, 235.0), shade(48.0, 242.0), shade(107.0, 250.0)).filled(),
+                )
+            }),
+    )?;
+    if let (Some(tx), Some(ty)) = (cp.shown(j), cp.shown(i)) {
+        chart.draw_series(std::iter::once(Circle::new(
+            (tx, ty),
+            5,
+            PALETTE[2].stroke_width(2),
+        )))?;
+    }
+    let (zx, zy) = (cp.g.sampled.optimum[kj], cp.g.sampled.optimum[ki]);
+    chart.draw_series(std::iter::once(Cross::new(
+        (zx, zy),
+        5,
+        RED_OPT.stroke_width(2),
+    )))?;
+    Ok(())
+}
+
 /// Corner plot of `cols` of a sampled set: histograms on the diagonal, 2-D
-/// histograms below, the fit's optimum in red.
-fn corner_svg(g: &GroupPosterior, cols: &[(usize, String)], title: &str) -> DrawResult<String> {
+/// histograms below, the fit's optimum in red and the truth (`truth`, SI, per
+/// column, on a synthetic campaign) in green, a legend under the title.
+fn corner_svg(
+    g: &GroupPosterior,
+    cols: &[(usize, String)],
+    truth: &[Option<f64>],
+    title: &str,
+) -> DrawResult<String> {
     let d = cols.len();
     let draws: Vec<Vec<f64>> = cols.iter().map(|(k, _)| g.sampled.pooled(*k)).collect();
-    let ranges: Vec<(f64, f64)> = draws.iter().map(|v| range_of(v)).collect();
+    // The truth in the fitted coordinate, per column.
+    let truth_z: Vec<Option<f64>> = cols
+        .iter()
+        .enumerate()
+        .map(|(c, (k, _))| {
+            truth
+                .get(c)
+                .copied()
+                .flatten()
+                .map(|t| g.free[*k].transform.to_internal(t))
+                .filter(|z| z.is_finite())
+        })
+        .collect();
+    let ranges: Vec<(f64, f64)> = draws
+        .iter()
+        .zip(&truth_z)
+        .map(|(v, t)| range_with(v, *t))
+        .collect();
+    let cp = Corner {
+        g,
+        cols,
+        draws,
+        ranges,
+        truth_z,
+    };
     let panel = 210u32;
-    let (w, h) = (panel * d as u32 + 40, panel * d as u32 + 60);
-    let bins = 36usize;
-    let red = RGBColor(214, 39, 40);
+    let legend_h = 28u32;
+    let (w, h) = (panel * d as u32 + 40, panel * d as u32 + 60 + legend_h);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(title, ("sans-serif", 18))?;
+        let (strip, root) = root.split_vertically(legend_h);
+        let mut entries = vec![
+            LegendEntry {
+                mark: Mark::Line,
+                colour: RED_OPT,
+                text: "fit's optimum (× in the 2-D panels)".into(),
+            },
+            LegendEntry {
+                mark: Mark::Line,
+                colour: BLACK,
+                text: "posterior median".into(),
+            },
+            LegendEntry {
+                mark: Mark::Dashed,
+                colour: BLACK,
+                text: "2.5 % and 97.5 % quantiles".into(),
+            },
+        ];
+        if (0..d).any(|c| cp.shown(c).is_some()) {
+            entries.insert(
+                1,
+                LegendEntry {
+                    mark: Mark::Line,
+                    colour: PALETTE[2],
+                    text: "truth (○ in the 2-D panels)".into(),
+                },
+            );
+        }
+        legend_rows(&strip, &entries, (12, 4), 12)?;
         let areas = root.split_evenly((d, d));
         for i in 0..d {
-            for j in 0..d {
-                if j > i {
-                    continue;
-                }
-                let area = &areas[i * d + j];
-                let (ki, _) = &cols[i];
-                let (kj, _) = &cols[j];
-                let (fi, fj) = (&g.free[*ki], &g.free[*kj]);
-                let xl = if i == d - 1 { 44 } else { 8 };
-                let yl = if j == 0 { 64 } else { 8 };
-                let (x0, x1) = ranges[j];
+            for j in 0..=i {
                 if i == j {
-                    let v = &draws[i];
-                    let mut counts = vec![0usize; bins];
-                    for &x in v {
-                        let b = (((x - x0) / (x1 - x0)) * bins as f64).floor();
-                        if b >= 0.0 && (b as usize) < bins {
-                            counts[b as usize] += 1;
-                        }
-                    }
-                    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.08;
-                    let mut chart = ChartBuilder::on(area)
-                        .margin(4)
-                        .x_label_area_size(xl)
-                        .y_label_area_size(yl)
-                        .build_cartesian_2d(x0..x1, 0.0..top.max(1.0))?;
-                    let tick = si_tick(fj.transform);
-                    let mut mesh = chart.configure_mesh();
-                    mesh.disable_mesh()
-                        .x_labels(4)
-                        .y_labels(0)
-                        .x_label_formatter(&tick)
-                        .label_style(("sans-serif", 11));
-                    if i == d - 1 {
-                        mesh.x_desc(axis_title(&cols[j].1, fj));
-                    }
-                    mesh.draw()?;
-                    let bw = (x1 - x0) / bins as f64;
-                    chart.draw_series(counts.iter().enumerate().map(|(b, &c)| {
-                        let a = x0 + b as f64 * bw;
-                        Rectangle::new(
-                            [(a, 0.0), (a + bw, c as f64)],
-                            RGBColor(31, 119, 180).mix(0.7).filled(),
-                        )
-                    }))?;
-                    let q = &g.sampled.params[*ki];
-                    for (v, dashed) in [(q.q025, true), (q.median, false), (q.q975, true)] {
-                        let z = fi.transform.to_internal(v);
-                        let style = BLACK.stroke_width(1);
-                        if dashed {
-                            chart.draw_series(DashedLineSeries::new(
-                                vec![(z, 0.0), (z, top)],
-                                4,
-                                3,
-                                style,
-                            ))?;
-                        } else {
-                            chart.draw_series(LineSeries::new(vec![(z, 0.0), (z, top)], style))?;
-                        }
-                    }
-                    let zf = g.sampled.optimum[*ki];
-                    chart.draw_series(LineSeries::new(
-                        vec![(zf, 0.0), (zf, top)],
-                        red.stroke_width(2),
-                    ))?;
+                    diagonal_panel(&areas[i * d + j], &cp, i)?;
                 } else {
-                    let (y0, y1) = ranges[i];
-                    let mut chart = ChartBuilder::on(area)
-                        .margin(4)
-                        .x_label_area_size(xl)
-                        .y_label_area_size(yl)
-                        .build_cartesian_2d(x0..x1, y0..y1)?;
-                    let tx = si_tick(fj.transform);
-                    let ty = si_tick(fi.transform);
-                    let mut mesh = chart.configure_mesh();
-                    mesh.disable_mesh()
-                        .x_labels(if i == d - 1 { 4 } else { 0 })
-                        .y_labels(if j == 0 { 4 } else { 0 })
-                        .x_label_formatter(&tx)
-                        .y_label_formatter(&ty)
-                        .label_style(("sans-serif", 11));
-                    if i == d - 1 {
-                        mesh.x_desc(axis_title(&cols[j].1, fj));
-                    }
-                    if j == 0 {
-                        mesh.y_desc(axis_title(&cols[i].1, fi));
-                    }
-                    mesh.draw()?;
-                    let nb = 30usize;
-                    let mut grid = vec![0usize; nb * nb];
-                    for (&x, &y) in draws[j].iter().zip(&draws[i]) {
-                        let bx = ((x - x0) / (x1 - x0) * nb as f64).floor();
-                        let by = ((y - y0) / (y1 - y0) * nb as f64).floor();
-                        if bx >= 0.0 && by >= 0.0 && (bx as usize) < nb && (by as usize) < nb {
-                            grid[by as usize * nb + bx as usize] += 1;
-                        }
-                    }
-                    let top = *grid.iter().max().unwrap_or(&1) as f64;
-                    let (bx, by) = ((x1 - x0) / nb as f64, (y1 - y0) / nb as f64);
-                    chart.draw_series(grid.iter().enumerate().filter(|(_, &c)| c > 0).map(
-                        |(idx, &c)| {
-                            let (r, col) = (idx / nb, idx % nb);
-                            let t = (c as f64 / top).sqrt();
-                            let shade = |lo: f64, hi: f64| (hi + (lo - hi) * t) as u8;
-                            Rectangle::new(
-                                [
-                                    (x0 + col as f64 * bx, y0 + r as f64 * by),
-                                    (x0 + (col + 1) as f64 * bx, y0 + (r + 1) as f64 * by),
-                                ],
-                                RGBColor(
-                                    shade(8.0, 235.0),
-                                    shade(48.0, 242.0),
-                                    shade(107.0, 250.0),
-                                )
-                                .filled(),
-                            )
-                        },
-                    ))?;
-                    let (zx, zy) = (g.sampled.optimum[*kj], g.sampled.optimum[*ki]);
-                    chart.draw_series(std::iter::once(Cross::new(
-                        (zx, zy),
-                        5,
-                        red.stroke_width(2),
-                    )))?;
+                    pair_panel(&areas[i * d + j], &cp, i, j)?;
                 }
             }
         }
@@ -266,17 +439,17 @@ fn trace_svg(g: &GroupPosterior, cols: &[(usize, String)], title: &str) -> DrawR
             let f = &g.free[*k];
             let all: Vec<f64> = (0..c.walkers).flat_map(|w| c.trace(w, *k, 0)).collect();
             let (y0, y1) = range_of(&all);
+            let (yt, ty) = coord_ticks(f, (y0, y1), 4);
             let mut chart = ChartBuilder::on(&areas[row])
                 .margin(6)
+                .margin_right(16)
                 .x_label_area_size(if row == d - 1 { 36 } else { 18 })
                 .y_label_area_size(76)
-                .build_cartesian_2d(0.0..x1, y0..y1)?;
-            let ty = si_tick(f.transform);
+                .build_cartesian_2d(0.0..x1, TickedAxis::new(y0, y1, yt, Vec::new()))?;
             let mut mesh = chart.configure_mesh();
-            let tx = |v: &f64| format!("{v:.0}");
+            let tx = tick_formatter(0.0, x1, LABELS);
             mesh.light_line_style(RGBColor(238, 238, 238))
                 .x_label_formatter(&tx)
-                .y_labels(4)
                 .y_label_formatter(&ty)
                 .y_desc(axis_title(name, f))
                 .label_style(("sans-serif", 11));
@@ -302,7 +475,7 @@ fn trace_svg(g: &GroupPosterior, cols: &[(usize, String)], title: &str) -> DrawR
                 vec![(0.0, zf), (x1, zf)],
                 6,
                 4,
-                RGBColor(214, 39, 40).stroke_width(2),
+                RED_OPT.stroke_width(2),
             ))?;
         }
         root.present()?;
@@ -327,20 +500,14 @@ fn table_rows(p: &ExperimentPosterior, g: &GroupPosterior, tire: &str) -> Vec<Ve
             let fit_ci = row
                 .and_then(|r| r.ci95)
                 .map_or("—".into(), |c| interval(c.0, c.1));
-            let prof = row.and_then(|r| r.profile_ci95).map_or("—".into(), |c| {
-                format!(
-                    "[{}, {}]",
-                    c.0.map_or("beyond grid".into(), sig),
-                    c.1.map_or("beyond grid".into(), sig)
-                )
-            });
+            let prof = profile_interval(row.and_then(|r| r.profile_ci95));
             vec![
                 name,
                 f.param.unit().to_string(),
-                row.map_or("—".into(), |r| sig(r.value)),
+                row.map_or("—".into(), |r| with_display(f.param, r.value)),
                 fit_ci,
                 prof,
-                sig(q.median),
+                with_display(f.param, q.median),
                 interval(q.q16, q.q84),
                 interval(q.q025, q.q975),
                 format!("{} ± {}", sig(q.mean), sig(q.sd)),
@@ -422,7 +589,11 @@ pub fn write_posterior_report(
                     corner_svg(
                         g,
                         &cols,
-                        &format!("tire {tire}: posterior (fit's optimum in red)"),
+                        &cols
+                            .iter()
+                            .map(|(_, name)| fit_row(p, tire, name).and_then(|r| r.truth))
+                            .collect::<Vec<_>>(),
+                        &format!("tire {tire}: posterior"),
                     ),
                 ),
                 (

@@ -2,7 +2,7 @@
 //! tables (CSV + Parquet), bar charts of the indices with their intervals, the
 //! curves, and `summary.md`.
 
-use super::plot::{bars_svg, BarGroup};
+use super::plot::{bars_svg, tick_formatter, BarGroup, LABELS};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
 use crate::io::experiment::{SensitivitySpec, SobolInterval};
@@ -59,11 +59,15 @@ fn curves_svg(
                 .x_label_area_size(30)
                 .y_label_area_size(70)
                 .build_cartesian_2d(x0..x1, y0..y1)?;
+            let xf = tick_formatter(x0, x1, LABELS);
+            let yf = tick_formatter(y0, y1, LABELS);
             chart
                 .configure_mesh()
                 .x_desc(x_label)
                 .y_desc(*name)
                 .label_style(("sans-serif", 11))
+                .x_label_formatter(&xf)
+                .y_label_formatter(&yf)
                 .draw()?;
             chart.draw_series(LineSeries::new(
                 pts.iter().copied(),
@@ -112,7 +116,6 @@ fn range_text(s: &Study, j: usize) -> String {
     }
 }
 
-/// Writes the folder; returns the paths written.
 /// The paper's conclusions about E and c_p checked on each tire's study
 /// ([`crate::sensitivity::conclusions`]); nothing where the study has none of their
 /// inputs and outputs.
@@ -156,13 +159,13 @@ fn conclusions_md(md: &mut String, studies: &[Study], results: &[StudyResult]) {
     let _ = writeln!(md);
 }
 
-pub fn write_sensitivity(
+/// The Sobol, Morris and elasticity tables (one row per tire, output and input).
+fn index_tables(
     dir: &Path,
-    spec: &SensitivitySpec,
+    label: &str,
     studies: &[Study],
     results: &[StudyResult],
 ) -> Result<Vec<PathBuf>, IoError> {
-    let label = interval_label(spec);
     let mut out = Vec::new();
     let (mut t, mut o, mut i) = (Vec::new(), Vec::new(), Vec::new());
     let (mut s1, mut s1l, mut s1h, mut s1e, mut st, mut stl, mut sth, mut ste) = (
@@ -221,7 +224,7 @@ pub fn write_sensitivity(
         Column::new("ST_lo95".into(), stl),
         Column::new("ST_hi95".into(), sth),
         Column::new("ST_se".into(), ste),
-        Column::new("interval".into(), vec![label.clone(); t.len()]),
+        Column::new("interval".into(), vec![label.to_string(); t.len()]),
     ]);
     out.extend(write_table(&mut df(dir, "sobol.csv", c)?, dir, "sobol")?);
     let mut c = key();
@@ -244,6 +247,16 @@ pub fn write_sensitivity(
         dir,
         "elasticities",
     )?);
+    Ok(out)
+}
+
+/// The one-at-a-time curves' table.
+fn curves_table(
+    dir: &Path,
+    studies: &[Study],
+    results: &[StudyResult],
+) -> Result<Vec<PathBuf>, IoError> {
+    let mut out = Vec::new();
     // Curves: one row per (tire, input, coordinate) with every output.
     let (mut ct, mut ci, mut cv, mut cf) = (vec![], vec![], vec![], vec![]);
     let n_out = studies.first().map_or(0, |s| s.outputs.len());
@@ -279,6 +292,16 @@ pub fn write_sensitivity(
         }
     }
     out.extend(write_table(&mut df(dir, "curves.csv", c)?, dir, "curves")?);
+    Ok(out)
+}
+
+/// The Sobol bar charts and the curves' pictures; returns their file names.
+fn pictures(
+    dir: &Path,
+    label: &str,
+    studies: &[Study],
+    results: &[StudyResult],
+) -> Result<Vec<String>, IoError> {
     // Pictures.
     let draw = |r: Result<String, Box<dyn std::error::Error>>, p: &Path| {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
@@ -359,7 +382,16 @@ pub fn write_sensitivity(
             pictures.push(name);
         }
     }
-    let mut md = String::new();
+    Ok(pictures)
+}
+
+/// summary.md's heading, design and method paragraphs, and the paper's conclusions.
+fn summary_head(
+    md: &mut String,
+    spec: &SensitivitySpec,
+    studies: &[Study],
+    results: &[StudyResult],
+) {
     let _ = writeln!(md, "# Sensitivity analysis\n");
     let design = match spec.interval {
         SobolInterval::Replicates => format!(
@@ -387,12 +419,22 @@ pub fn write_sensitivity(
     if let Some(q) = studies.first().and_then(|s| s.first_test()) {
         let _ = writeln!(md, "{}\n", q.inputs.variant.sentence(q.inputs.beta));
     }
+    conclusions_md(md, studies, results);
+}
+
+/// Each tire's tables and pictures in summary.md.
+fn summary_tires(
+    md: &mut String,
+    spec: &SensitivitySpec,
+    studies: &[Study],
+    results: &[StudyResult],
+    pictures: &[String],
+) {
     let ci_head = match spec.interval {
         SobolInterval::Replicates => "95 % t",
         SobolInterval::Bootstrap => "95 % bootstrap",
     };
     let num = |v: Option<f64>| v.map_or("—".to_string(), |e| format!("{e:+.3}"));
-    conclusions_md(&mut md, studies, results);
     for (s, r) in studies.iter().zip(results) {
         let _ = writeln!(md, "## Tire {} ({} model runs)\n", s.tire, r.runs);
         let _ = writeln!(md, "Tests: {}.\n", s.test_ids.join(", "));
@@ -461,6 +503,22 @@ pub fn write_sensitivity(
         }
         let _ = writeln!(md);
     }
+}
+
+/// Writes the folder; returns the paths written.
+pub fn write_sensitivity(
+    dir: &Path,
+    spec: &SensitivitySpec,
+    studies: &[Study],
+    results: &[StudyResult],
+) -> Result<Vec<PathBuf>, IoError> {
+    let label = interval_label(spec);
+    let mut out = index_tables(dir, &label, studies, results)?;
+    out.extend(curves_table(dir, studies, results)?);
+    let pictures = pictures(dir, &label, studies, results)?;
+    let mut md = String::new();
+    summary_head(&mut md, spec, studies, results);
+    summary_tires(&mut md, spec, studies, results, &pictures);
     let p = dir.join("summary.md");
     write_atomic(&p, md.as_bytes())?;
     out.push(p);
