@@ -240,3 +240,46 @@ fn posterior_keys_that_cannot_sample_are_refused_at_their_line() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `plan --truth-from` values outside the physical domains are refused before any
+/// work (synth used to refuse the design afterwards), and `--target` of an input
+/// that is not free lists the free inputs once, not once per tire.
+#[test]
+fn plan_truth_from_and_target_are_checked_before_any_work() {
+    let dir = scratch("plan-flags");
+    let truth = dir.join("truth.toml");
+    std::fs::write(&truth, "[tire.B]\nd = -1e-3\nf = 0.01\n").unwrap();
+    let e = root().join("experiments/rig-table3.toml");
+    let out = dir.join("o");
+    let (code, err) = atiim(&[
+        "plan",
+        e.to_str().unwrap(),
+        "--truth-from",
+        truth.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "{}: tire.B.d = -0.001 is outside its physical domain",
+            truth.display()
+        )),
+        "{err}"
+    );
+    assert!(!err.contains("starts"), "refused before the fit:\n{err}");
+    let (code, err) = atiim(&[
+        "plan",
+        e.to_str().unwrap(),
+        "--target",
+        "mu_s",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("(free: f, d, gradz, l)"),
+        "each input once:\n{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

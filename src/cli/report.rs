@@ -648,9 +648,9 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         }
         html.push_str("</section>\n");
     }
-    html.push_str(
-        "<p id=\"render-check\">(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length;});</script>\n</body></html>\n",
-    );
+    // the one render check every page carries (hidden; tests/browser reads it)
+    html.push_str(crate::report::html::RENDER_CHECK);
+    html.push_str("</body></html>\n");
     let mut wrote = false;
     for (name, bytes) in [("index.md", md.as_bytes()), ("index.html", html.as_bytes())] {
         let p = reports.join(name);

@@ -247,6 +247,19 @@ pub fn plan(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<Plan, PlanError> {
     let cands = candidates::read(candidates_path)?;
+    // The truth a dry run would be made at: physical, or refused before any work.
+    if let Some(path) = &settings.truth_from {
+        for (tire, set) in crate::io::params::read(path)? {
+            for (p, v) in set {
+                crate::io::checks::value(p, v).map_err(|e| {
+                    IoError::in_file(
+                        path,
+                        format!("tire.{tire}.{e}: the plan's dry run needs physical inputs"),
+                    )
+                })?;
+            }
+        }
+    }
     let file = exp.file.display().to_string();
     let camps = load_campaigns(exp)?;
     let fit = converged_fit(exp, &file, progress)?;
@@ -304,6 +317,21 @@ pub fn plan(
     let sd = ridge_sd(&joint);
     let ridge: Vec<f64> = sd.iter().map(|s| 1.0 / (s * s)).collect();
     let criterion = criterion_of(settings.target, &coordinates, &joint, &file)?;
+    // A target no candidate informs (its columns zero in every candidate's rows):
+    // any n tests would leave its variance as it is, so there is nothing to plan.
+    if let (Criterion::Target(ks), Some(t)) = (&criterion, settings.target) {
+        let informs = |m: &DMatrix<f64>| {
+            ks.iter()
+                .any(|&(k, _)| (0..m.nrows()).any(|i| m[(i, k)] != 0.0 && m[(i, k)].is_finite()))
+        };
+        if !rows.iter().any(informs) {
+            return Err(PlanError::Input(format!(
+                "--target {}: no candidate of {} informs it (its sensitivity is zero in every candidate test); choose another target or other candidates",
+                t.name(),
+                candidates_path.display()
+            )));
+        }
+    }
     let sel = optimal::greedy(&base, &ridge, &rows, settings.n, &criterion).ok_or_else(|| {
         PlanError::Input(format!(
             "{file}: the information at the estimate cannot be inverted even with the ridge"
@@ -507,7 +535,13 @@ fn criterion_of(
                 })
                 .collect();
             if ks.is_empty() {
-                let free: Vec<&str> = joint.free.iter().map(|f| f.param.name()).collect();
+                // each input once, though every tire frees it
+                let mut free: Vec<&str> = Vec::new();
+                for f in joint.free.iter() {
+                    if !free.contains(&f.param.name()) {
+                        free.push(f.param.name());
+                    }
+                }
                 return Err(PlanError::Input(format!(
                     "--target {}: not a free input of {file} (free: {})",
                     t.name(),
@@ -752,19 +786,15 @@ fn candidate_rows(
     Ok((out, sources))
 }
 
-/// plan-design.toml: one `[[conditions]]` block per chosen test, in rank order.
-fn design_of(
+/// The truth of a plan's dry run for `tires`, the words saying where it came from,
+/// and the notes the design leads with (the fit's quality warnings, the inputs
+/// left out).
+fn dry_run_truth(
     exp: &Experiment,
-    camps: &[Campaign],
     fit: &ExperimentFit,
-    chosen: &[Chosen],
-    noise: &BTreeMap<String, Noise>,
-    cands: &candidates::Candidates,
+    tires: &[String],
     settings: &PlanSettings,
-) -> Result<(Design, PathBuf, String), PlanError> {
-    let mut tires: Vec<String> = chosen.iter().map(|c| c.candidate.tire.clone()).collect();
-    tires.sort();
-    tires.dedup();
+) -> Result<(ParamSets, String, Vec<String>), PlanError> {
     // The truth of the dry run, per tire: the fit's estimate of each input the data
     // (or its prior) determine, the prior mean of one they do not, what the
     // experiment holds; an input with neither is left out and named, never the
@@ -815,7 +845,7 @@ fn design_of(
         None => format!("the estimate of the fit of {}", exp.name),
         Some(path) => {
             let sets = crate::io::params::read(path)?;
-            for tire in &tires {
+            for tire in tires {
                 let given = sets.get(tire).ok_or_else(|| {
                     IoError::in_file(
                         path,
@@ -851,6 +881,23 @@ fn design_of(
         })
         .collect();
     warnings.extend(notes);
+    Ok((truth, truth_source, warnings))
+}
+
+/// plan-design.toml: one `[[conditions]]` block per chosen test, in rank order.
+fn design_of(
+    exp: &Experiment,
+    camps: &[Campaign],
+    fit: &ExperimentFit,
+    chosen: &[Chosen],
+    noise: &BTreeMap<String, Noise>,
+    cands: &candidates::Candidates,
+    settings: &PlanSettings,
+) -> Result<(Design, PathBuf, String), PlanError> {
+    let mut tires: Vec<String> = chosen.iter().map(|c| c.candidate.tire.clone()).collect();
+    tires.sort();
+    tires.dedup();
+    let (truth, truth_source, warnings) = dry_run_truth(exp, fit, &tires, settings)?;
     let conditions: Vec<ConditionToml> = chosen
         .iter()
         .enumerate()
