@@ -28,6 +28,16 @@ pub fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// A percentage with two significant digits and no padding zeros: 20, 86, 9701,
+/// 1.5, 0.15 (a whole number from 10 up), so that a small excess never reads "0 %".
+pub fn percent(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 || v.abs() >= 10.0 {
+        return format!("{v:.0}");
+    }
+    let decimals = (1.0 - v.abs().log10().floor()).clamp(0.0, 12.0) as usize;
+    format!("{v:.decimals$}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,5 +52,16 @@ mod tests {
         assert_eq!(sig(2.5e7), "2.5000e7");
         assert_eq!(sig(0.0), "0");
         assert_eq!(esc("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
+    }
+
+    #[test]
+    fn percentages_keep_two_significant_digits() {
+        // the issue's case: 0.15 % printed as "0 %"
+        assert_eq!(percent(0.15), "0.15");
+        assert_eq!(percent(1.5), "1.5");
+        assert_eq!(percent(20.0), "20");
+        assert_eq!(percent(86.4), "86");
+        assert_eq!(percent(9701.3), "9701");
+        assert_eq!(percent(0.0), "0");
     }
 }

@@ -151,7 +151,7 @@ pub(crate) struct Reported {
 pub(crate) fn report_pass(
     root: &Path,
     force: bool,
-    registry: &[super::report::Owner],
+    registry: &[super::owners::Owner],
 ) -> Vec<Reported> {
     let dir = root.join("comparisons");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -177,7 +177,7 @@ pub(crate) fn report_pass(
                 }
             };
             if let Some(why) =
-                super::report::owned_by_another(registry, &spec.file, "compare", &spec.out)
+                super::owners::owned_by_another(registry, &spec.file, "compare", &spec.out)
             {
                 eprintln!("report {}: compare: {why}", spec.name);
                 return failed(spec.name, spec.out, &why);

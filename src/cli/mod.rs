@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod fit;
+pub mod owners;
 pub mod paper_table2;
 pub mod plan;
 pub mod posterior;

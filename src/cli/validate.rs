@@ -167,9 +167,9 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                 }
                 // Each output folder belongs to one report of the project (`report`
                 // refuses both): name the others that write one of this experiment's.
-                let reg = super::report::registry(&crate::report::provenance::project_root(&file));
-                for (kind, dir) in super::report::reports_of(&exp) {
-                    if let Some(why) = super::report::owned_by_another(&reg, &file, kind, &dir) {
+                let reg = super::owners::registry(&crate::report::provenance::project_root(&file));
+                for (kind, dir) in super::owners::reports_of(&exp) {
+                    if let Some(why) = super::owners::owned_by_another(&reg, &file, kind, &dir) {
                         p.error(&file, None, format!("{kind}: {why}"));
                     }
                 }

@@ -512,9 +512,9 @@ fn check_map(
                     if off > meta.load_tolerance {
                         let guesses = checks::likely_unit_slips(load / t.load, e.unit.name);
                         let mut message = format!(
-                            "test {}: its map carries Σp·A = {load:.0} N, {:.0} % off load_N = {} (load_tolerance {})",
+                            "test {}: its map carries Σp·A = {load:.0} N, {} % off load_N = {} (load_tolerance {})",
                             t.id,
-                            100.0 * off,
+                            crate::format::percent(100.0 * off),
                             t.load,
                             meta.load_tolerance
                         );

@@ -5,7 +5,7 @@
 //! through a temporary file and a rename.
 
 use super::fit::sig;
-use super::html::{condition_panel, conditions, esc, measured_entry, padded};
+use super::html::{condition_panel, conditions, measured_entry, padded};
 use super::plot::{legend_column, LegendEntry, Mark, PALETTE, SLIP_SCALE};
 use crate::calibrate::fit::{ResidualRow, TireFit};
 use crate::compare::record::CompareRecord;
@@ -275,86 +275,9 @@ fn compare_md(c: &Comparison, pictures: &[String]) -> String {
     md
 }
 
-/// compare.html: the markdown's tables as HTML (the pictures inline).
+/// compare.html: the markdown as HTML (the pictures inline).
 fn compare_html(c: &Comparison, md: &str) -> String {
-    let mut html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Comparison on {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 7px}}img{{max-width:100%;border:1px solid #eee}}blockquote{{background:#fff8e0;margin:0;padding:4px 1em}}</style></head><body>\n",
-        esc(&c.campaign)
-    );
-    // A small markdown subset: headings, tables, images, quotes, paragraphs.
-    let mut in_table = false;
-    for line in md.lines() {
-        let t = line.trim();
-        if t.starts_with('|') {
-            let cells: Vec<&str> = t.trim_matches('|').split('|').map(str::trim).collect();
-            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
-                continue;
-            }
-            let tag = if in_table { "td" } else { "th" };
-            if !in_table {
-                html.push_str("<table>\n");
-                in_table = true;
-            }
-            html.push_str("<tr>");
-            for cell in cells {
-                let _ = write!(html, "<{tag}>{}</{tag}>", inline(cell));
-            }
-            html.push_str("</tr>\n");
-            continue;
-        }
-        if in_table {
-            html.push_str("</table>\n");
-            in_table = false;
-        }
-        if t.is_empty() {
-            continue;
-        }
-        if let Some(h) = t.strip_prefix("### ") {
-            let _ = writeln!(html, "<h3>{}</h3>", inline(h));
-        } else if let Some(h) = t.strip_prefix("## ") {
-            let _ = writeln!(html, "<h2>{}</h2>", inline(h));
-        } else if let Some(h) = t.strip_prefix("# ") {
-            let _ = writeln!(html, "<h1>{}</h1>", inline(h));
-        } else if let Some(q) = t.strip_prefix("> ") {
-            let _ = writeln!(html, "<blockquote>{}</blockquote>", inline(q));
-        } else if let Some(rest) = t.strip_prefix("![") {
-            let (alt, src) = rest.split_once("](").unwrap_or((rest, ""));
-            let src = src.trim_end_matches(')');
-            let _ = writeln!(
-                html,
-                "<p><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\"></a></p>",
-                esc(src),
-                esc(alt)
-            );
-        } else {
-            let _ = writeln!(html, "<p>{}</p>", inline(t));
-        }
-    }
-    if in_table {
-        html.push_str("</table>\n");
-    }
-    html.push_str(super::html::RENDER_CHECK);
-    html.push_str("</body></html>\n");
-    html
-}
-
-/// Escapes, then renders **bold** and `code`.
-fn inline(s: &str) -> String {
-    let mut out = String::new();
-    for (i, part) in esc(s).split("**").enumerate() {
-        if i % 2 == 1 {
-            let _ = write!(out, "<b>{part}</b>");
-        } else {
-            for (j, p) in part.split('`').enumerate() {
-                if j % 2 == 1 {
-                    let _ = write!(out, "<code>{p}</code>");
-                } else {
-                    out.push_str(p);
-                }
-            }
-        }
-    }
-    out
+    super::page::markdown_page(&format!("Comparison on {}", c.campaign), md, "")
 }
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;

@@ -286,22 +286,6 @@ fn value_cells(r: &ParamRow) -> String {
     )
 }
 
-/// The lines under a tire's pictures: how many force tests have wet contact, and
-/// the film regimes with what they leave unidentified (report.md and report.html).
-pub(crate) fn contact_notes(tf: &crate::calibrate::fit::TireFit) -> Vec<String> {
-    let wet = tf
-        .residuals
-        .iter()
-        .filter(|r| r.quantity == "fx_N" && r.wet_fraction > 0.0)
-        .count();
-    let n = tf.residuals.iter().filter(|r| r.quantity == "fx_N").count();
-    let mut out = vec![format!(
-        "{wet} of {n} force tests have wet contact at the fitted inputs."
-    )];
-    out.extend(crate::calibrate::quality::regime_note(tf));
-    out
-}
-
 /// The page's heading, campaign line, variant and campaign warnings.
 fn header_md(md: &mut String, f: &ExperimentFit) {
     let _ = writeln!(md, "# Fit report: {}\n", f.name);
@@ -582,7 +566,7 @@ fn tire_md(md: &mut String, tf: &crate::calibrate::fit::TireFit, pictures: &[Str
         let _ = writeln!(md, "![{p}]({p})");
     }
     let _ = writeln!(md);
-    for note in contact_notes(tf) {
+    for note in super::text::contact_notes(tf) {
         let _ = writeln!(md, "{note}\n");
     }
 }

@@ -561,7 +561,7 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
     starts_table(html, tf);
     warnings(html, "Fit warnings", &tf.warnings);
     // Why an input is not identified (wet contact, film regimes), as report.md says.
-    for note in super::fit::contact_notes(tf) {
+    for note in super::text::contact_notes(tf) {
         let _ = writeln!(html, "<p>{}</p>", esc(&note));
     }
     for p in pictures {

@@ -4,6 +4,7 @@ pub mod compare;
 pub mod fields;
 pub mod fit;
 pub mod html;
+pub mod page;
 pub mod plan;
 pub mod plot;
 pub mod posterior;

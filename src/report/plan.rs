@@ -21,8 +21,6 @@ pub const DESIGN: &str = "plan-design.toml";
 /// The relative standard error the plan's picture marks (dashed).
 pub const MARK_REL: f64 = 0.3;
 
-use super::html::esc;
-
 fn pct(v: f64) -> String {
     if v.is_finite() {
         format!("{} %", sig(100.0 * v))
@@ -298,70 +296,13 @@ fn markdown(plan: &Plan, design_rel: &str) -> String {
     md
 }
 
-/// Escaped text with markdown's `**bold**` as <b>.
-fn inline(s: &str) -> String {
-    let mut out = String::new();
-    for (k, part) in esc(s).split("**").enumerate() {
-        if k % 2 == 1 {
-            let _ = write!(out, "<b>{part}</b>");
-        } else {
-            out.push_str(part);
-        }
-    }
-    out
-}
-
-fn html(plan: &Plan, md_tables: &str) -> String {
-    let mut h = String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
-    let _ = write!(
-        h,
-        "<title>Test plan: {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}img{{max-width:100%;border:1px solid #eee}}</style></head><body>\n",
-        esc(&plan.experiment)
-    );
-    // The markdown's paragraphs and tables, as HTML.
-    let mut in_table = false;
-    for line in md_tables.lines() {
-        if line.starts_with('|') {
-            let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
-                continue;
-            }
-            let tag = if in_table { "td" } else { "th" };
-            if !in_table {
-                h.push_str("<table>\n");
-                in_table = true;
-            }
-            h.push_str("<tr>");
-            for c in cells {
-                let _ = write!(h, "<{tag}>{}</{tag}>", esc(c));
-            }
-            h.push_str("</tr>\n");
-            continue;
-        }
-        if in_table {
-            h.push_str("</table>\n");
-            in_table = false;
-        }
-        if let Some(t) = line.strip_prefix("## ") {
-            let _ = writeln!(h, "<h2>{}</h2>", esc(t));
-        } else if let Some(t) = line.strip_prefix("# ") {
-            let _ = writeln!(h, "<h1>{}</h1>", esc(t));
-        } else if line.starts_with("![") {
-            let _ = writeln!(
-                h,
-                "<figure><a href=\"{PICTURE}\"><img src=\"{PICTURE}\" alt=\"{PICTURE}\"></a></figure>"
-            );
-        } else if !line.trim().is_empty() {
-            let _ = writeln!(h, "<p>{}</p>", inline(line));
-        }
-    }
-    if in_table {
-        h.push_str("</table>\n");
-    }
-    h.push_str("<p>The same as tables: <a href=\"plan.md\">plan.md</a>, <a href=\"plan.csv\">plan.csv</a>, <a href=\"plan.parquet\">plan.parquet</a>; the design: <a href=\"plan-design.toml\">plan-design.toml</a>.</p>\n");
-    h.push_str(super::html::RENDER_CHECK);
-    h.push_str("</body></html>\n");
-    h
+/// plan.html: the markdown as HTML, with links to the files.
+fn html(plan: &Plan, md: &str) -> String {
+    super::page::markdown_page(
+        &format!("Test plan: {}", plan.experiment),
+        md,
+        "<p>The same as tables: <a href=\"plan.md\">plan.md</a>, <a href=\"plan.csv\">plan.csv</a>, <a href=\"plan.parquet\">plan.parquet</a>; the design: <a href=\"plan-design.toml\">plan-design.toml</a>.</p>\n",
+    )
 }
 
 /// Writes the plan report into `dir`; returns the paths written.

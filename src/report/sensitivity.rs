@@ -505,6 +505,12 @@ fn summary_tires(
     }
 }
 
+/// The study's name for a page title: its tires.
+fn spec_title(studies: &[Study]) -> String {
+    let tires: Vec<&str> = studies.iter().map(|s| s.tire.as_str()).collect();
+    format!("tire {}", tires.join(", "))
+}
+
 /// Writes the folder; returns the paths written.
 pub fn write_sensitivity(
     dir: &Path,
@@ -521,6 +527,15 @@ pub fn write_sensitivity(
     summary_tires(&mut md, spec, studies, results, &pictures);
     let p = dir.join("summary.md");
     write_atomic(&p, md.as_bytes())?;
+    out.push(p);
+    // The same as a page (pictures inline), through the one page writer.
+    let p = dir.join("summary.html");
+    let html = super::page::markdown_page(
+        &format!("Sensitivity study: {}", spec_title(studies)),
+        &md,
+        "<p>The same as tables: <a href=\"summary.md\">summary.md</a>, <a href=\"sobol.csv\">sobol.csv</a>, <a href=\"morris.csv\">morris.csv</a>, <a href=\"elasticities.csv\">elasticities.csv</a>, <a href=\"curves.csv\">curves.csv</a>.</p>\n",
+    );
+    write_atomic(&p, html.as_bytes())?;
     out.push(p);
     out.extend(pictures.iter().map(|n| dir.join(n)));
     Ok(out)

@@ -65,6 +65,22 @@ pub fn profile_interval(ci: Option<(Option<f64>, Option<f64>)>) -> String {
     }
 }
 
+/// The lines under a tire's pictures: how many force tests have wet contact, and
+/// the film regimes with what they leave unidentified (report.md and report.html).
+pub(crate) fn contact_notes(tf: &crate::calibrate::fit::TireFit) -> Vec<String> {
+    let wet = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == "fx_N" && r.wet_fraction > 0.0)
+        .count();
+    let n = tf.residuals.iter().filter(|r| r.quantity == "fx_N").count();
+    let mut out = vec![format!(
+        "{wet} of {n} force tests have wet contact at the fitted inputs."
+    )];
+    out.extend(crate::calibrate::quality::regime_note(tf));
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

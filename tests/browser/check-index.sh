@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Opens reports/index.html, every fit's report.html and every compare.html,
-# plan.html and posterior.html in headless Chromium (Debian's
+# plan.html, posterior.html and sensitivity summary.html in headless Chromium (Debian's
 # package, installed here when missing) and checks that each page loads, every
 # picture on it has a non-zero rendered size, and a fit report has its tables. Each
 # page's own script writes "images=N zero=M [tables=T]" into #render-check after the
@@ -51,8 +51,8 @@ for fit in "$root"/reports/*/fit.json; do
     failed=$((failed + 1))
   fi
 done
-# Every comparison, test plan and posterior report (their table and pictures).
-for page in "$root"/reports/*/compare.html "$root"/reports/*/plan.html "$root"/reports/*/posterior.html; do
+# Every comparison, test plan, posterior and sensitivity report (their tables and pictures).
+for page in "$root"/reports/*/compare.html "$root"/reports/*/plan.html "$root"/reports/*/posterior.html "$root"/reports/*/summary.html; do
   [ -e "$page" ] || continue
   check_page "$page" 1
 done

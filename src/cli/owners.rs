@@ -1,0 +1,112 @@
+//! Which report writes which folder: the reports an experiment makes, and one
+//! registry of every report folder of a project, which `atiim report`, `atiim
+//! validate` and the comparisons' pass check outputs against (each output folder
+//! belongs to one report).
+
+use crate::io::experiment::{self, Experiment};
+use std::path::{Path, PathBuf};
+
+/// The reports each experiment makes: (kind, folder).
+pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
+    let mut v = Vec::new();
+    if e.wants_fit {
+        v.push(("fit", e.out.clone()));
+    }
+    if let Some(s) = &e.sensitivity {
+        v.push(("sensitivity", s.out.clone()));
+    }
+    if let Some(p) = &e.plan {
+        v.push(("plan", p.out.clone()));
+    }
+    if let Some(p) = &e.posterior {
+        v.push(("posterior", p.out.clone()));
+    }
+    v
+}
+
+/// One report folder of a project and the report that writes it.
+#[derive(Debug, Clone)]
+pub(crate) struct Owner {
+    /// The experiment or comparison file
+    pub file: PathBuf,
+    /// Its name (the experiment's or comparison's `name`)
+    pub name: String,
+    pub kind: &'static str,
+    /// The folder, as a comparable path
+    pub dir: PathBuf,
+}
+
+/// Every report folder of the project at `root` (its experiments/*.toml and
+/// comparisons/*.toml that read), with its owner: the one registry `atiim report`
+/// and `atiim validate` check outputs against.
+pub(crate) fn registry(root: &Path) -> Vec<Owner> {
+    let list = |sub: &str| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(root.join(sub))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        v.sort();
+        v
+    };
+    let mut out = Vec::new();
+    for f in list("experiments") {
+        if let Ok(e) = experiment::read(&f) {
+            for (kind, dir) in reports_of(&e) {
+                out.push(Owner {
+                    file: f.clone(),
+                    name: e.name.clone(),
+                    kind,
+                    dir: crate::io::comparable_path(&dir),
+                });
+            }
+        }
+    }
+    for f in list("comparisons") {
+        if let Ok(c) = crate::compare::spec::read(&f) {
+            out.push(Owner {
+                file: f.clone(),
+                name: c.name.clone(),
+                kind: "compare",
+                dir: crate::io::comparable_path(&c.out),
+            });
+        }
+    }
+    out
+}
+
+/// Why the `kind` report of `file` may not write `dir`: another report of the
+/// registry owns that folder. A fit and a sensitivity study of the same experiment
+/// may share one (their files and records have distinct names); nothing else may.
+pub(crate) fn owned_by_another(
+    reg: &[Owner],
+    file: &Path,
+    kind: &str,
+    dir: &Path,
+) -> Option<String> {
+    let me = crate::io::comparable_path(file);
+    let dir_c = crate::io::comparable_path(dir);
+    let others: Vec<String> = reg
+        .iter()
+        .filter(|o| o.dir == dir_c)
+        .filter(|o| !(crate::io::comparable_path(&o.file) == me && o.kind == kind))
+        .filter(|o| {
+            let same_exp = crate::io::comparable_path(&o.file) == me;
+            let pair = matches!(
+                (kind, o.kind),
+                ("fit", "sensitivity") | ("sensitivity", "fit")
+            );
+            !(same_exp && pair)
+        })
+        .map(|o| format!("{} ({}, {})", o.name, o.kind, o.file.display()))
+        .collect();
+    (!others.is_empty()).then(|| {
+        format!(
+            "out {} is also the folder of {}: each report needs a folder of its own (their files would overwrite each other)",
+            dir.display(),
+            others.join(", ")
+        )
+    })
+}

@@ -1,0 +1,114 @@
+//! One page writer: a report's markdown as a self-contained HTML page (head, the
+//! shared style, the render check the browser test reads, `esc`). compare.html,
+//! plan.html and the sensitivity study's summary.html come from their markdown
+//! through [`markdown_page`], so the three say the same as their .md files.
+//!
+//! The markdown is the subset the reports write: `#`/`##`/`###` headings, pipe
+//! tables (a row of dashes ends the header), `![alt](src)` pictures, `> ` quotes,
+//! paragraphs, `**bold**` and `` `code` `` inline.
+
+use crate::format::esc;
+use std::fmt::Write as _;
+
+/// The style every report page shares.
+pub const STYLE: &str = "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px}img{max-width:100%;border:1px solid #eee}blockquote{background:#fff8e0;margin:0;padding:4px 1em}";
+
+/// Escaped text with `**bold**` as <b> and `` `code` `` as <code>.
+pub fn inline(s: &str) -> String {
+    let mut out = String::new();
+    for (i, part) in esc(s).split("**").enumerate() {
+        if i % 2 == 1 {
+            let _ = write!(out, "<b>{part}</b>");
+        } else {
+            for (j, p) in part.split('`').enumerate() {
+                if j % 2 == 1 {
+                    let _ = write!(out, "<code>{p}</code>");
+                } else {
+                    out.push_str(p);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The page titled `title` holding `md` as HTML, then `footer` (raw HTML, e.g.
+/// links to the files), then the render check.
+pub fn markdown_page(title: &str, md: &str, footer: &str) -> String {
+    let mut html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>{STYLE}</style></head><body>\n",
+        esc(title)
+    );
+    let mut in_table = false;
+    for line in md.lines() {
+        let t = line.trim();
+        if t.starts_with('|') {
+            let cells: Vec<&str> = t.trim_matches('|').split('|').map(str::trim).collect();
+            if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
+                continue;
+            }
+            let tag = if in_table { "td" } else { "th" };
+            if !in_table {
+                html.push_str("<table>\n");
+                in_table = true;
+            }
+            html.push_str("<tr>");
+            for cell in cells {
+                let _ = write!(html, "<{tag}>{}</{tag}>", inline(cell));
+            }
+            html.push_str("</tr>\n");
+            continue;
+        }
+        if in_table {
+            html.push_str("</table>\n");
+            in_table = false;
+        }
+        if t.is_empty() {
+            continue;
+        }
+        if let Some(h) = t.strip_prefix("### ") {
+            let _ = writeln!(html, "<h3>{}</h3>", inline(h));
+        } else if let Some(h) = t.strip_prefix("## ") {
+            let _ = writeln!(html, "<h2>{}</h2>", inline(h));
+        } else if let Some(h) = t.strip_prefix("# ") {
+            let _ = writeln!(html, "<h1>{}</h1>", inline(h));
+        } else if let Some(q) = t.strip_prefix("> ") {
+            let _ = writeln!(html, "<blockquote>{}</blockquote>", inline(q));
+        } else if let Some(rest) = t.strip_prefix("![") {
+            let (alt, src) = rest.split_once("](").unwrap_or((rest, ""));
+            let src = src.trim_end_matches(')');
+            let _ = writeln!(
+                html,
+                "<p><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\"></a></p>",
+                esc(src),
+                esc(alt)
+            );
+        } else {
+            let _ = writeln!(html, "<p>{}</p>", inline(t));
+        }
+    }
+    if in_table {
+        html.push_str("</table>\n");
+    }
+    html.push_str(footer);
+    html.push_str(super::html::RENDER_CHECK);
+    html.push_str("</body></html>\n");
+    html
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn markdown_becomes_the_same_content_in_html() {
+        let md = "# T\n\n| a | b |\n|---|---|\n| 1 | **2** |\n\n![p](x.svg)\n\n> note `k`\n";
+        let h = markdown_page("t<", md, "");
+        assert!(h.contains("<title>t&lt;</title>"));
+        assert!(h.contains("<h1>T</h1>"));
+        assert!(h.contains("<tr><th>a</th><th>b</th></tr>\n<tr><td>1</td><td><b>2</b></td></tr>"));
+        assert!(h.contains("<img src=\"x.svg\" alt=\"p\">"));
+        assert!(h.contains("<blockquote>note <code>k</code></blockquote>"));
+        assert!(h.contains("id=\"render-check\" hidden"));
+    }
+}
