@@ -153,15 +153,7 @@ pub(crate) fn report_pass(
     force: bool,
     registry: &[super::owners::Owner],
 ) -> Vec<Reported> {
-    let dir = root.join("comparisons");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
+    let files = super::owners::toml_files(&root.join("comparisons"));
     files
         .iter()
         .map(|f| {

@@ -36,21 +36,24 @@ pub(crate) struct Owner {
     pub dir: PathBuf,
 }
 
+/// The `*.toml` files of `dir`, sorted (none when it cannot be listed).
+pub(crate) fn toml_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
 /// Every report folder of the project at `root` (its experiments/*.toml and
 /// comparisons/*.toml that read), with its owner: the one registry `atiim report`
 /// and `atiim validate` check outputs against.
 pub(crate) fn registry(root: &Path) -> Vec<Owner> {
-    let list = |sub: &str| -> Vec<PathBuf> {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(root.join(sub))
-            .into_iter()
-            .flatten()
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect();
-        v.sort();
-        v
-    };
+    let list = |sub: &str| toml_files(&root.join(sub));
     let mut out = Vec::new();
     for f in list("experiments") {
         if let Ok(e) = experiment::read(&f) {
