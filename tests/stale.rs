@@ -180,6 +180,23 @@ fn an_out_another_report_owns_is_refused_by_report_and_validate() {
         "{err}"
     );
     assert!(!dir.join("reports/z-source/compare_B.svg").exists());
+    // The index links neither failed report (issue 20: failed comparisons and
+    // posteriors were linked as if they had a result), and links the built one.
+    let index = std::fs::read_to_string(dir.join("reports/index.md")).unwrap();
+    let row = |name: &str| {
+        index
+            .lines()
+            .find(|l| l.starts_with(&format!("| {name} |")))
+            .unwrap_or_else(|| panic!("no row for {name}:\n{index}"))
+            .to_string()
+    };
+    assert!(!row("onto-a-fit").contains("]("), "{}", row("onto-a-fit"));
+    assert!(!row("z-source").contains("]("), "{}", row("z-source"));
+    assert!(
+        row("other").contains("](other/report.md)"),
+        "{}",
+        row("other")
+    );
     let e = dir.join("experiments/z-source.toml");
     let (code, out, err) = atiim_in(&dir, &["validate", e.to_str().unwrap()]);
     assert_eq!(code, Some(1), "{out}\n{err}");

@@ -468,14 +468,17 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         };
         let link = rel(reports, &e.dir.join(main));
         // A failed report's folder holds nothing of this experiment's to show.
+        // Nor is a file left there by an earlier run this run's result: no link.
         let failed = e.status.starts_with("failed");
-        let (main, link) = if e.kind == "experiment" || e.dir.as_os_str().is_empty() {
+        let (main, link) = if e.kind == "experiment" || e.dir.as_os_str().is_empty() || failed {
             ("", String::new())
         } else {
             (main, link)
         };
         // The HTML index links a fit's report.html (pictures in a browser) where it exists.
-        let html_main = if e.kind == "fit" && e.dir.join("report.html").is_file() {
+        let html_main = if failed {
+            ""
+        } else if e.kind == "fit" && e.dir.join("report.html").is_file() {
             "report.html"
         } else if e.kind == "compare" && e.dir.join("compare.html").is_file() {
             "compare.html"
@@ -504,20 +507,33 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | [{main}]({link}) |",
+            "| {} | {} | {} | {} | {} |",
             e.experiment,
             e.kind,
             e.status,
-            ident.join("<br>")
+            ident.join("<br>"),
+            if main.is_empty() {
+                "—".to_string()
+            } else {
+                format!("[{main}]({link})")
+            }
         );
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td><a href=\"{}\">{html_main}</a></td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&e.experiment),
             e.kind,
             esc(&e.status),
-            ident.iter().map(|s| esc(s)).collect::<Vec<_>>().join("<br>"),
-            esc(&html_link)
+            ident
+                .iter()
+                .map(|s| esc(s))
+                .collect::<Vec<_>>()
+                .join("<br>"),
+            if html_main.is_empty() {
+                "—".to_string()
+            } else {
+                format!("<a href=\"{}\">{html_main}</a>", esc(&html_link))
+            }
         );
     }
     html.push_str("</table>\n");
