@@ -191,17 +191,6 @@ struct Node<'a> {
     after: Vec<PathBuf>,
 }
 
-/// The files of a report that other reports may have written: the fixed-parameter
-/// file and, for a plan, its candidates and the fit it takes its truth from.
-fn produced_inputs(e: &Experiment, kind: &str) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = e.fixed.iter().cloned().collect();
-    if let (Some(p), "plan") = (&e.plan, kind) {
-        v.push(p.candidates.clone());
-        v.extend(p.truth_from.clone());
-    }
-    v
-}
-
 /// The reports in the order to build them: by kind (fits, studies, posteriors,
 /// plans) and name, moved after every report whose folder holds a file they read.
 /// Reports on a cycle (each reading the other's output) are returned apart with the
@@ -232,7 +221,7 @@ fn build_order<'a>(
         .iter()
         .enumerate()
         .map(|(k, n)| {
-            let files: Vec<PathBuf> = produced_inputs(n.experiment, n.kind)
+            let files: Vec<PathBuf> = crate::report::provenance::side_inputs(n.experiment, n.kind)
                 .iter()
                 .map(|f| crate::io::comparable_path(f))
                 .collect();

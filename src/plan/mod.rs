@@ -814,10 +814,7 @@ fn dry_run_truth(
             if determined {
                 set.insert(f.param, f.transform.to_param(zk));
             } else if let Some(prior) = f.prior {
-                let mean = match prior {
-                    crate::parameters::Prior::Normal { mean, .. }
-                    | crate::parameters::Prior::LogNormal { mean, .. } => mean,
-                };
+                let mean = prior.mean();
                 set.insert(f.param, mean);
                 notes.push(format!(
                     "tire {}: {} is not identified by the fit; [truth] holds its prior mean {}",

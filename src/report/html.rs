@@ -472,9 +472,7 @@ fn correlations_table(
     tf: &TireFit,
     u: &crate::calibrate::uncertainty::Uncertainty,
 ) {
-    let id: Vec<usize> = (0..tf.free.len())
-        .filter(|&k| u.params[k].not_identifiable.is_none())
-        .collect();
+    let id = super::text::identified_columns(u);
     if id.len() <= 1 {
         return;
     }

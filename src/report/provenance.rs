@@ -76,7 +76,15 @@ pub fn input_files(exp: &Experiment, camps: &[Campaign], kind: &str) -> Vec<Path
         files.push(camp.dir.join("tests.csv"));
         files.extend(camp.tests.iter().map(|t| t.map.clone()));
     }
-    files.extend(exp.fixed.clone());
+    files.extend(side_inputs(exp, kind));
+    files
+}
+
+/// The inputs of a `kind` report besides its experiment and campaigns — the files
+/// another report may have written: the fixed-parameter file and, for a plan, its
+/// candidates and the fit it takes its truth from.
+pub fn side_inputs(exp: &Experiment, kind: &str) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = exp.fixed.iter().cloned().collect();
     if let (Some(p), "plan") = (&exp.plan, kind) {
         files.push(p.candidates.clone());
         files.extend(p.truth_from.clone());

@@ -81,6 +81,14 @@ pub(crate) fn contact_notes(tf: &crate::calibrate::fit::TireFit) -> Vec<String> 
     out
 }
 
+/// The free inputs (by index) a tire's correlation tables show: the identifiable
+/// ones (report.md and report.html alike).
+pub(crate) fn identified_columns(u: &crate::calibrate::uncertainty::Uncertainty) -> Vec<usize> {
+    (0..u.params.len())
+        .filter(|&k| u.params[k].not_identifiable.is_none())
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
