@@ -2,8 +2,8 @@
 //! campaign as `experiments/outdoor.toml` ships it (8 starts per tire, all four
 //! inputs free), without the profile likelihoods, which are report-only.
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::fit_experiment;
-use atiim::io::experiment;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 
@@ -27,7 +27,12 @@ fn fit(c: &mut Criterion) {
     let tests: usize = f
         .tires
         .iter()
-        .map(|t| t.residuals.iter().filter(|r| r.quantity == "fx_N").count())
+        .map(|t| {
+            t.residuals
+                .iter()
+                .filter(|r| r.quantity == atiim::calibrate::fit::Observed::Force)
+                .count()
+        })
         .sum();
     eprintln!(
         "outdoor fit: {} tires, {tests} force tests, {evals} residual evaluations and {jacs} Jacobians over all starts, {} threads",

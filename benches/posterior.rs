@@ -4,8 +4,8 @@
 //! run once with each tire's time, steps, ESS and R̂ printed; criterion then times
 //! a 20-step block of tire B's ensemble (the unit the run is made of).
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::{build_problem, load_campaigns};
-use atiim::io::experiment;
 use atiim::posterior::experiment::posterior_experiment;
 use atiim::posterior::run::Target;
 use atiim::posterior::settings::{posterior_settings, ENSEMBLES};

@@ -2,9 +2,10 @@
 //! runs — on one map (test B-road-v5-br100 of `outdoor`, wet contact), including the
 //! index estimation with 100 bootstrap resamples (criterion).
 
-use atiim::io::experiment::{self, Range, SensitivityInput, SobolInterval};
+use atiim::calibrate::experiment;
 use atiim::model::inputs::Param;
-use atiim::sensitivity::{sobol, sobol_rows, studies};
+use atiim::sensitivity::settings::{Range, SensitivityInput, SensitivitySettings, SobolInterval};
+use atiim::sensitivity::{sobol, sobol_rows, studies_with};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 
@@ -14,7 +15,7 @@ fn bench(c: &mut Criterion) {
     )
     .unwrap();
     e.tires = Some(vec!["B".into()]);
-    let spec = e.sensitivity.as_mut().unwrap();
+    let mut spec = SensitivitySettings::read(&e).unwrap().unwrap();
     spec.tires = Some(vec!["B".into()]);
     spec.tests = Some(vec!["B-road-v5-br100".into()]);
     spec.samples = 4096;
@@ -37,7 +38,7 @@ fn bench(c: &mut Criterion) {
         log: false,
     })
     .collect();
-    let (st, spec) = studies(&e).unwrap();
+    let (st, spec) = studies_with(&e, spec).unwrap();
     let s = &st[0];
     let rows = sobol::n_rows(spec.samples, s.inputs.len());
     eprintln!(

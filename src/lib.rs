@@ -23,3 +23,4 @@ pub mod resolve;
 pub mod sensitivity;
 pub mod synth;
 pub mod table2;
+pub mod units;

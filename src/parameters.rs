@@ -102,6 +102,18 @@ impl Parameter {
             scope: Scope::PerTire,
         }
     }
+    /// θ at the fitted coordinate z. The round trip through ln and exp moves a bound
+    /// or start a few ulps (5e-5 comes back as 5.000000000000004e-5): a value within
+    /// 1e-14 (relative) of the bounds or of the start is that number as written, so
+    /// that reports and params.toml print what the user wrote.
+    pub fn value_at(&self, z: f64) -> f64 {
+        let theta = self.transform.to_param(z);
+        [Some(self.min), Some(self.max), self.init]
+            .into_iter()
+            .flatten()
+            .find(|v| v.is_finite() && (theta - v).abs() <= 1e-14 * v.abs())
+            .unwrap_or(theta)
+    }
     /// Lower bound in the fitted coordinate (may be −∞).
     pub fn lower(&self) -> f64 {
         self.transform.to_internal(self.min)

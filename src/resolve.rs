@@ -249,7 +249,7 @@ pub fn prepare_tire(
                     p
                 }
             };
-            let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
+            let (rubber, _) = tc.compound.at(crate::units::from_celsius(t.tire_temp_c));
             let inputs = layers
                 .resolve(tc, rubber)
                 .map_err(|source| PrepareError::Missing {

@@ -50,7 +50,6 @@ use crate::io::{read_text, IoError};
 use crate::model::contact::ContactPatch;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{ModelParams, Operation, Param};
-use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::{friction_stage, Outcome, ThermalStage};
 use crate::model::variant::{ThermalReading, Variant};
 use crate::model::ModelError;
@@ -490,7 +489,7 @@ fn tire_at(
     let model_err = |context: String| move |source| Table2Error::Model { context, source };
     let patch = ContactPatch::new(&map, 0.0)
         .map_err(model_err(format!("synthetic map for tire {}", paper.tire)))?;
-    let (rubber, _) = tc.compound.at(s.temp_c + ZERO_CELSIUS_K);
+    let (rubber, _) = tc.compound.at(crate::units::from_celsius(s.temp_c));
     let flags: Values = [
         (Param::F, s.f_bounds.0),
         (Param::D, s.d_bounds_m.0),
@@ -692,7 +691,9 @@ pub fn fit(
         }
         tires.push(TireDetail {
             tire: row.tire.clone(),
-            inflation_kpa: s.load_n / (CONTACT_PRESSURE_RATIO * row.contact_area_m2) / 1e3,
+            inflation_kpa: crate::units::to_kpa(
+                s.load_n / (CONTACT_PRESSURE_RATIO * row.contact_area_m2),
+            ),
             contact_area_m2: o.contact_area_m2,
             n_contact: o.n_contact,
             n_wet: o.n_wet,

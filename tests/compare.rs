@@ -3,8 +3,8 @@
 //! 2 threads, the comparison a report picks up, and bad input refused naming the
 //! file.
 
+use atiim::calibrate::experiment;
 use atiim::compare::{compare, Comparison, Progress};
-use atiim::io::experiment;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;

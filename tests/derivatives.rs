@@ -1,12 +1,13 @@
 //! The exact Jacobian of the closed-form film and friction stage against central
 //! differences, on the shipped `outdoor` campaign (wet and dry tests).
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::{build_problem, load_campaigns};
 use atiim::calibrate::problem::{ParameterSet, Residuals, TireProblem};
-use atiim::io::experiment::{self, Parameter};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::Param;
 use atiim::model::variant::{Observation, Variant, Weighting};
+use atiim::parameters::Parameter;
 use nalgebra::DMatrix;
 use std::path::Path;
 

@@ -13,12 +13,13 @@ fn its(max_iterations: u64) -> atiim::calibrate::lm::LmSettings {
         ..Default::default()
     }
 }
+use atiim::calibrate::experiment;
 use atiim::calibrate::problem::{fd_jacobian, Residuals};
 use atiim::calibrate::uncertainty::{analyse, NotIdentifiable};
-use atiim::io::experiment::{self, Loss, Parameter};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::Param;
 use atiim::model::ModelError;
+use atiim::parameters::{Loss, Parameter};
 use nalgebra::DMatrix;
 use std::path::{Path, PathBuf};
 

@@ -10,7 +10,8 @@
 //! A hang or an unbounded allocation would fail the run by its time and memory.
 //! Seeded: the same inputs every run.
 
-use atiim::io::{campaign, compounds, experiment, params, tekscan};
+use atiim::calibrate::experiment;
+use atiim::io::{campaign, compounds, params, tekscan};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -920,7 +920,7 @@ fn tests_on_one_map_share_one_contact_patch() {
         "name = \"m\"\ncampaign = \"campaigns/camp\"\ntires = [\"B\"]\nout = \"out\"\n",
     )
     .unwrap();
-    let exp = atiim::io::experiment::read(&e).unwrap();
+    let exp = atiim::calibrate::experiment::read(&e).unwrap();
     let c = atiim::calibrate::fit::load_campaigns(&exp).unwrap();
     let p = atiim::calibrate::fit::build_problem(&exp, &c, "B", None, &exp.film)
         .unwrap()

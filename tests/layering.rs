@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// The layer of each top-level module; a module may use only lower layers.
 fn layer(module: &str) -> Option<u32> {
     Some(match module {
-        "format" => 0,
+        "format" | "units" => 0,
         "model" => 1,
         "parameters" => 2,
         "io" => 3,

@@ -30,7 +30,7 @@
 use argmin::core::{Error, Executor, Jacobian, Operator, State};
 use atiim::calibrate::lm::{BoundedLm, LmSettings, LmState, LmStatus};
 use atiim::calibrate::uncertainty::covariance;
-use atiim::io::experiment::Loss;
+use atiim::parameters::Loss;
 use nalgebra::{DMatrix, DVector};
 use std::io::Write;
 use std::ops::{Add, Div, Mul, Neg, Sub};

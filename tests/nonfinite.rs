@@ -1,6 +1,7 @@
 //! Non-finite values are rejected where they enter, with the file and field named.
 
-use atiim::io::{compounds, experiment, params};
+use atiim::calibrate::experiment;
+use atiim::io::{compounds, params};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -10,9 +10,9 @@
 //! not, so the test can tell a plan from any 10 tests.
 
 mod common;
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::{fit_experiment, ExperimentFit};
 use atiim::calibrate::result::Identifiability;
-use atiim::io::experiment;
 use atiim::model::inputs::Param;
 use atiim::plan::{plan, Plan, PlanSettings};
 use atiim::report::plan::{write_plan_report, DESIGN};
@@ -335,7 +335,7 @@ fn the_command_names_bad_candidates_by_line_and_exits_1() {
         err.contains("c.toml:1") && err.contains("tire Z is not fitted"),
         "{err}"
     );
-    // [plan] keys are checked where the experiment is read.
+    // [plan] keys are checked by the plan's own table parser, before any work.
     let e = t.0.join("e.toml");
     let text = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
         .unwrap()
@@ -345,7 +345,10 @@ fn the_command_names_bad_candidates_by_line_and_exits_1() {
         )
         .replace("n = 10", "n = 0");
     std::fs::write(&e, text).unwrap();
-    let err = experiment::read(&e).unwrap_err().to_string();
+    let exp = experiment::read(&e).unwrap();
+    let err = atiim::plan::settings::PlanTable::read(&exp)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("plan.n = 0: between 1 and 10000"), "{err}");
 }
 

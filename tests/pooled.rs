@@ -1,8 +1,8 @@
 //! Several campaigns in one experiment: tests pooled per tire, ids unique.
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::{fit_experiment, load_campaigns};
 use atiim::calibrate::CalibrationError;
-use atiim::io::experiment;
 use std::path::{Path, PathBuf};
 
 fn root() -> &'static Path {
@@ -55,7 +55,7 @@ fn two_campaigns_pool_their_tests_per_tire() {
     let got: Vec<String> = tf
         .residuals
         .iter()
-        .filter(|r| r.quantity == "fx_N")
+        .filter(|r| r.quantity == atiim::calibrate::fit::Observed::Force)
         .map(|r| r.test_id.clone())
         .collect();
     assert_eq!(got, want);

@@ -5,12 +5,13 @@
 
 mod common;
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::ExperimentFit;
 use atiim::calibrate::problem::{ParameterSet, Residuals};
-use atiim::io::experiment::{self, Loss, Parameter};
 use atiim::model::friction::FilmSolver;
 use atiim::model::inputs::{Param, Transform};
 use atiim::model::ModelError;
+use atiim::parameters::{Loss, Parameter};
 use atiim::posterior::experiment::{ExperimentPosterior, GroupPosterior};
 use atiim::posterior::run::{sample_problem, Convergence};
 use atiim::posterior::settings::{posterior_settings, PosteriorSettings};
@@ -451,7 +452,7 @@ fn a_normal_prior_on_a_log_space_input_is_sampled_as_a_density_in_theta() {
     // Without the change of variable (ln |dθ/dz| = z) the density in θ would be
     // N(θ)/θ, whose mean is lower by ≈ 0.03 — 10 such errors away.
     let free = ParameterSet(vec![Parameter {
-        prior: Some(atiim::io::experiment::Prior::Normal {
+        prior: Some(atiim::parameters::Prior::Normal {
             mean: 0.35,
             sd: 0.1,
         }),

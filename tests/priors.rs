@@ -1,9 +1,9 @@
 //! Prior information: extra weighted residual rows (the MAP fit), `prior-determined`
 //! inputs, and the statistics with and without the prior rows.
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::fit_experiment;
 use atiim::calibrate::result::Identifiability;
-use atiim::io::experiment;
 use atiim::model::inputs::Param;
 use atiim::report::fit::fit_json;
 use std::path::Path;
@@ -116,7 +116,7 @@ fn a_bad_prior_names_its_key_and_line() {
 
 #[test]
 fn priors_with_shared_inputs_enter_once_per_entry_of_the_joint_vector() {
-    use atiim::io::experiment::{Prior, Scope};
+    use atiim::parameters::{Prior, Scope};
     // The shared-f campaign (truth f = 0.25): a tight prior on the shared f at 0.3,
     // and a tight prior on each tire's ∇z at 0.4.
     let mut e = experiment::read(&root().join("experiments/shared-f.toml")).unwrap();

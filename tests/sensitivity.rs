@@ -2,7 +2,7 @@
 //! linear function, elasticities against a closed form, and shards against a
 //! single run.
 
-use atiim::io::experiment;
+use atiim::calibrate::experiment;
 use atiim::sensitivity::{morris, sobol, studies};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -685,10 +685,10 @@ fn the_papers_conclusions_are_checked_under_each_reading() {
     // ΔT ∝ √(ρ_r c_r) makes the wet area grow with c_p — both claims agree. Under the
     // plane source (§3a) no cell melts at 0.06 m/s: the claims on μ_visc have no
     // effect to check, and the study says why.
-    use atiim::io::experiment::Output;
     use atiim::model::inputs::Param;
     use atiim::model::variant::ThermalReading;
     use atiim::sensitivity::conclusions::{check, Verdict};
+    use atiim::sensitivity::settings::Output;
     let verdicts = |reading: ThermalReading| {
         let mut e =
             experiment::read(&root().join("experiments/compound-sensitivity.toml")).unwrap();

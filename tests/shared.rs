@@ -1,9 +1,10 @@
 //! Shared inputs: one f for tires B, C and G of the synthetic `shared-f` campaign
 //! (truth f = 0.25 for all three), fitted jointly with d, ∇z and l per tire.
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::fit_experiment;
-use atiim::io::experiment::{self, Scope};
 use atiim::model::inputs::Param;
+use atiim::parameters::Scope;
 use atiim::report::fit::fit_json;
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 use argmin::core::{Error, Executor, Jacobian, Operator, State, TerminationReason};
 use atiim::calibrate::lm::{BoundedLm, LmSettings, LmState, LmStatus, XScale, QP_RETRIES};
 use atiim::calibrate::qp::{BoxQp, ClarabelQp, QpError};
-use atiim::io::experiment::Loss;
+use atiim::parameters::Loss;
 use nalgebra::{DMatrix, DVector};
 use std::sync::atomic::{AtomicU32, Ordering};
 

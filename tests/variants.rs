@@ -3,10 +3,10 @@
 //! load-weighted Eq. 27, a fit of the shipped brush campaign, and `synth` with
 //! either observation.
 
+use atiim::calibrate::experiment;
 use atiim::calibrate::fit::{build_problem, fit_experiment, load_campaigns};
 use atiim::calibrate::problem::{ParameterSet, PreparedTest, Residuals, TireProblem};
 use atiim::io::campaign::Mode;
-use atiim::io::experiment;
 use atiim::io::tekscan::{self, FrameChoice};
 use atiim::model::contact::{ContactPatch, PressureMap};
 use atiim::model::friction::FilmSolver;

@@ -8,8 +8,8 @@ use super::problem::{Held, JointEntry, JointProblem, ParameterSet, Residuals, Ti
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
 use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
+use super::Experiment;
 use crate::io::campaign::{self, Campaign, Mode};
-use crate::io::experiment::Experiment;
 use crate::model::film::Regime;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::Param;
@@ -30,8 +30,8 @@ pub struct ResidualRow {
     pub ice_temp_c: f64,
     /// F_z, N
     pub load: f64,
-    /// "fx_N" or "dT_C"
-    pub quantity: &'static str,
+    /// What the row compares: a force or a thermocouple reading
+    pub quantity: Observed,
     /// |F_x| (N; the signed F_x under the brush observation) or ΔT̄ (K): what the
     /// residual compares
     pub measured: f64,
@@ -46,6 +46,33 @@ pub struct ResidualRow {
     pub film_regime: String,
     /// The test's wet cells by the closed form's regime at their centre: [1, 2, 3]
     pub regime_counts: [usize; 3],
+}
+
+/// What a residual row compares: a test's longitudinal force or its thermocouple
+/// temperature rise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Observed {
+    /// F_x, N (docs/model.md §7)
+    Force,
+    /// ΔT̄, K
+    Temperature,
+}
+
+impl Observed {
+    pub const ALL: [Observed; 2] = [Observed::Force, Observed::Temperature];
+    /// The name of the measured column in tests.csv, which residuals.csv repeats
+    pub fn column(self) -> &'static str {
+        match self {
+            Observed::Force => "fx_N",
+            Observed::Temperature => "dT_C",
+        }
+    }
+}
+
+impl std::fmt::Display for Observed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.column())
+    }
 }
 
 /// A profile: χ² with one input held at each grid value and the others refitted.
@@ -776,7 +803,7 @@ fn residual_rows(
             slip: t.op.slip,
             ice_temp_c: t.ice_temp_c,
             load: t.load,
-            quantity: "fx_N",
+            quantity: Observed::Force,
             measured,
             fx_signed: Some(t.fx),
             predicted,
@@ -789,7 +816,7 @@ fn residual_rows(
         rows.push(base.clone());
         if let Some((dt, s)) = t.dt_meas {
             rows.push(ResidualRow {
-                quantity: "dT_C",
+                quantity: Observed::Temperature,
                 measured: dt,
                 fx_signed: None,
                 predicted: o.dt_mean,
@@ -994,7 +1021,7 @@ pub fn param_rows(tf: &TireFit, truth: Option<&BTreeMap<Param, f64>>) -> Vec<Par
         rows.push(ParamRow {
             param: fp.param,
             vary: true,
-            value: u.map_or(fp.transform.to_param(z), |u| u.value),
+            value: u.map_or(fp.value_at(z), |u| u.value),
             stderr: u.and_then(|u| u.stderr),
             ci95: u.and_then(|u| u.ci95),
             profile_ci95: tf

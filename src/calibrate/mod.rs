@@ -25,6 +25,7 @@
 //! [`multistart`], [`uncertainty`], [`fit`] (one experiment, per tire, the whole
 //! outcome as a value).
 
+pub mod experiment;
 pub mod fit;
 pub mod lm;
 pub mod multistart;
@@ -35,6 +36,8 @@ pub mod record;
 pub mod result;
 pub mod settings;
 pub mod uncertainty;
+
+pub use experiment::Experiment;
 
 use crate::io::IoError;
 use crate::model::ModelError;

@@ -18,7 +18,7 @@
 //!   the warning adds that the direct observation predicts no slip dependence and
 //!   points to `observation = "brush"` (docs/model.md §10).
 
-use super::fit::{ResidualRow, TireFit};
+use super::fit::{Observed, ResidualRow, TireFit};
 
 /// Reduced χ² above which a fit may be called a misfit.
 pub const MAX_REDUCED_CHI2: f64 = 2.0;
@@ -84,7 +84,7 @@ pub fn trends(tf: &TireFit) -> Vec<(&'static str, f64, f64)> {
     let rows: Vec<_> = tf
         .residuals
         .iter()
-        .filter(|r| r.quantity == "fx_N")
+        .filter(|r| r.quantity == Observed::Force)
         .collect();
     let n = rows.len();
     if n < 10 {
@@ -122,7 +122,7 @@ fn trend_warning(tf: &TireFit) -> Option<String> {
         .collect();
     let mut w = format!(
         "the residuals trend with {var} (Spearman ρ = {rho:.2}, p = {p:.1e} over {} force tests{}): the model's form misses how the force depends on it, not only its inputs",
-        tf.residuals.iter().filter(|r| r.quantity == "fx_N").count(),
+        tf.residuals.iter().filter(|r| r.quantity == Observed::Force).count(),
         if others.is_empty() {
             String::new()
         } else {
@@ -134,7 +134,7 @@ fn trend_warning(tf: &TireFit) -> Option<String> {
     let rows: Vec<_> = tf
         .residuals
         .iter()
-        .filter(|r| r.quantity == "fx_N")
+        .filter(|r| r.quantity == Observed::Force)
         .collect();
     let s: Vec<f64> = rows.iter().map(|r| r.slip.abs()).collect();
     let meas: Vec<f64> = rows.iter().map(|r| r.measured.abs() / r.load).collect();
@@ -215,16 +215,16 @@ pub fn regime_note(tf: &TireFit) -> Option<String> {
         })
         .map(|(f, _)| f.param.name())
         .collect();
-    let counts =
-        tf.residuals
-            .iter()
-            .filter(|r| r.quantity == "fx_N")
-            .fold([0usize; 3], |mut acc, r| {
-                for (a, c) in acc.iter_mut().zip(r.regime_counts) {
-                    *a += c;
-                }
-                acc
-            });
+    let counts = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == Observed::Force)
+        .fold([0usize; 3], |mut acc, r| {
+            for (a, c) in acc.iter_mut().zip(r.regime_counts) {
+                *a += c;
+            }
+            acc
+        });
     let wet: usize = counts.iter().sum();
     if open.is_empty() || wet == 0 {
         return None;

@@ -1,15 +1,181 @@
-//! The solver settings of an experiment: the `[fit]` keys as written over the
-//! solver's defaults ([`LmSettings::default`]), checked by [`LmSettings::validate`]
-//! with the error naming the file, the line and the key.
+//! `[fit]`: the fit's settings, parsed from the experiment file here and nowhere
+//! else, with their defaults and checks; the solver keys over the solver's defaults
+//! ([`LmSettings::default`]), checked by [`LmSettings::validate`], each error naming
+//! the file, the line and the key.
+//!
+//! ```toml
+//! [fit]
+//! per_tire = true                   # false: every fitted input shared
+//! multistart = 8                    # starts over the bounds, the first at init
+//! seed = 1
+//! loss = "linear"                   # or "soft_l1", "huber"
+//! max_iterations = 200              # trial steps per start
+//! ftol = 1e-8                       # solver tolerances (calibrate::lm)
+//! xtol = 1e-8
+//! gtol = 1e-8
+//! step_bound = 100.0                # first trust radius = step_bound·‖Dx₀‖
+//! x_scale = "jac"                   # or a number, or { f = 1.0, d = 0.5 }
+//! scale_covar = true                # covariance scaled by the reduced χ²
+//! profiles = true                   # profile-likelihood intervals
+//! ```
 
 use super::lm::{LmSettings, XScale};
 use super::CalibrationError;
-use crate::io::experiment::{Experiment, XScaleKey};
+use crate::io::checks::Count;
+use crate::io::experiment::Source;
 use crate::io::IoError;
-use crate::parameters::Parameter;
+use crate::parameters::{Loss, Parameter};
+use std::collections::BTreeMap;
+use toml::Spanned;
+
+/// Starts a fit may make per tire.
+pub const MULTISTART: Count = Count::new("fit.multistart", 1, 10_000);
+
+/// The file's one key this module reads.
+#[derive(serde::Deserialize)]
+struct WithFit {
+    fit: Option<FitToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FitToml {
+    per_tire: Option<bool>,
+    multistart: Option<usize>,
+    seed: Option<u64>,
+    loss: Option<Spanned<String>>,
+    max_iterations: Option<Spanned<i64>>,
+    ftol: Option<Spanned<f64>>,
+    xtol: Option<Spanned<f64>>,
+    gtol: Option<Spanned<f64>>,
+    step_bound: Option<Spanned<f64>>,
+    x_scale: Option<Spanned<XScaleToml>>,
+    scale_covar: Option<bool>,
+    profiles: Option<bool>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum XScaleToml {
+    Name(String),
+    All(f64),
+    Per(BTreeMap<String, f64>),
+}
+
+/// `x_scale` as written: the Jacobian's column norms, one size for every fitted
+/// coordinate, or one per named input (the others: the Jacobian's).
+#[derive(Debug, Clone, PartialEq)]
+pub enum XScaleKey {
+    Jac,
+    All(f64),
+    Per(BTreeMap<String, f64>),
+}
+
+/// The solver keys of `[fit]` as written, each with its line (None: the solver's
+/// default, [`LmSettings::default`]), checked against the fit's free inputs by
+/// [`lm_settings`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SolverKeys {
+    pub max_iterations: Option<(i64, usize)>,
+    pub ftol: Option<(f64, usize)>,
+    pub xtol: Option<(f64, usize)>,
+    pub gtol: Option<(f64, usize)>,
+    pub step_bound: Option<(f64, usize)>,
+    pub x_scale: Option<(XScaleKey, usize)>,
+}
+
+/// Fit settings with their defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSettings {
+    /// One set of inputs per tire [true]; false: every fitted input shared
+    pub per_tire: bool,
+    /// Starts over the bounds, the first at `init` [8]
+    pub multistart: usize,
+    /// Seed of the starts [1]
+    pub seed: u64,
+    /// The robust loss [linear]
+    pub loss: Loss,
+    /// The solver's keys (tolerances, iteration budget, damping, scaling)
+    pub solver: SolverKeys,
+    /// Covariance scaled by the reduced χ² [true, as lmfit]
+    pub scale_covar: bool,
+    /// Profile-likelihood intervals [true]
+    pub profiles: bool,
+}
+
+impl FitSettings {
+    /// The `[fit]` table of an experiment file over the defaults (no table: every
+    /// default).
+    pub fn read(src: &Source) -> Result<FitSettings, IoError> {
+        let fit = src.parse::<WithFit>()?.fit;
+        let fit = fit.as_ref();
+        let loss = match fit.and_then(|f| f.loss.as_ref()) {
+            None => Loss::Linear,
+            Some(s) => match s.get_ref().as_str() {
+                "linear" => Loss::Linear,
+                "soft_l1" => Loss::SoftL1,
+                "huber" => Loss::Huber,
+                other => {
+                    return Err(src.at_key(
+                        s,
+                        format!("fit.loss = \"{other}\": linear, soft_l1 or huber"),
+                    ))
+                }
+            },
+        };
+        Ok(FitSettings {
+            per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
+            multistart: src.count(MULTISTART, fit.and_then(|f| f.multistart), 8)?,
+            seed: fit.and_then(|f| f.seed).unwrap_or(1),
+            loss,
+            solver: match fit {
+                None => SolverKeys::default(),
+                Some(f) => solver_keys(f, src)?,
+            },
+            scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
+            profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
+        })
+    }
+}
+
+/// The solver keys of `[fit]` as written, each with its line; `x_scale`'s name checked.
+fn solver_keys(f: &FitToml, src: &Source) -> Result<SolverKeys, IoError> {
+    let num =
+        |v: &Option<Spanned<f64>>| v.as_ref().map(|s| (*s.get_ref(), src.line(s.span().start)));
+    Ok(SolverKeys {
+        max_iterations: f
+            .max_iterations
+            .as_ref()
+            .map(|s| (*s.get_ref(), src.line(s.span().start))),
+        ftol: num(&f.ftol),
+        xtol: num(&f.xtol),
+        gtol: num(&f.gtol),
+        step_bound: num(&f.step_bound),
+        x_scale: match &f.x_scale {
+            None => None,
+            Some(s) => Some((
+                match s.get_ref() {
+                    XScaleToml::Name(n) if n == "jac" => XScaleKey::Jac,
+                    XScaleToml::Name(n) => {
+                        return Err(src.at_key(
+                            s,
+                            format!("fit.x_scale = \"{n}\": expected \"jac\", a number or a table of numbers per input"),
+                        ))
+                    }
+                    XScaleToml::All(v) => XScaleKey::All(*v),
+                    XScaleToml::Per(m) => XScaleKey::Per(m.clone()),
+                },
+                src.line(s.span().start),
+            )),
+        },
+    })
+}
 
 /// The experiment's LM settings for a fit of `free` (x_scale tables name inputs).
-pub fn lm_settings(exp: &Experiment, free: &[Parameter]) -> Result<LmSettings, CalibrationError> {
+pub fn lm_settings(
+    exp: &super::Experiment,
+    free: &[Parameter],
+) -> Result<LmSettings, CalibrationError> {
     let keys = &exp.fit.solver;
     let d = LmSettings::default();
     let at =

@@ -410,7 +410,7 @@ pub fn analyse_with_priors(
     let params: Vec<ParamUncertainty> = (0..p)
         .map(|k| {
             let f = &free[k];
-            let value = f.transform.to_param(z[k]);
+            let value = f.value_at(z[k]);
             let sz = cov_of(k, k).map(|c| c.max(0.0).sqrt());
             let (stderr, ci95) = match (sz, f.transform) {
                 (None, _) => (None, None),

@@ -4,9 +4,9 @@
 //! per tire. Exit 0 when written, 1 on bad input (the message names the file).
 
 use super::CliError;
+use crate::calibrate::Experiment;
 use crate::compare::record::{CompareRecord, Firsts};
 use crate::compare::{compare, n_refits, CompareError, Progress};
-use crate::io::experiment::{self, Experiment};
 use crate::report::compare::write_compare_report;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -46,7 +46,7 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
     let exps: Vec<Experiment> = a
         .experiments
         .iter()
-        .map(|f| experiment::read(f))
+        .map(|f| super::read_experiment(f))
         .collect::<Result<_, _>>()?;
     let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
     for e in &exps {
@@ -211,7 +211,7 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
     let root = project_root(&spec.file);
     let mut files = vec![spec.file.clone()];
     for f in &spec.experiments {
-        let e = experiment::read(f)?;
+        let e = super::read_experiment(f)?;
         let camps = campaigns_of(&e).ok_or_else(|| {
             CliError::Input(format!(
                 "a campaign of {} has errors (atiim validate {})",

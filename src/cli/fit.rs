@@ -3,10 +3,10 @@
 //! report is still written for the tires that worked).
 
 use super::CliError;
+use crate::calibrate::experiment;
 use crate::calibrate::fit::fit_experiment;
 use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
-use crate::io::experiment;
 use crate::report::fit::write_fit_report;
 use clap::Args;
 use std::path::PathBuf;
@@ -31,7 +31,7 @@ impl From<CalibrationError> for CliError {
 }
 
 pub fn run(a: &FitArgs) -> Result<bool, CliError> {
-    let exp = experiment::read(&a.experiment)?;
+    let exp = super::read_experiment(&a.experiment)?;
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     refuse_out_holding_inputs(&exp, &out)?;
     let started = std::time::Instant::now();

@@ -69,6 +69,20 @@ pub enum Command {
 }
 
 /// Runs the command line and returns the process exit code.
+/// Reads an experiment for a command: its common part and `[fit]`, then each
+/// analysis table by the module that owns it, so that every command (and `atiim
+/// report`) refuses a file with an error in any of its tables, as `validate` does,
+/// before any work.
+pub(crate) fn read_experiment(
+    path: &std::path::Path,
+) -> Result<crate::calibrate::Experiment, IoError> {
+    let e = crate::calibrate::experiment::read(path)?;
+    match validate::analysis_table_errors(&e).into_iter().next() {
+        Some(err) => Err(err),
+        None => Ok(e),
+    }
+}
+
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {

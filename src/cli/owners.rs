@@ -3,23 +3,26 @@
 //! validate` and the comparisons' pass check outputs against (each output folder
 //! belongs to one report).
 
-use crate::io::experiment::{self, Experiment};
+use crate::calibrate::experiment::{self, Experiment};
 use std::path::{Path, PathBuf};
 
-/// The reports each experiment makes: (kind, folder).
+/// The reports each experiment makes: (kind, folder). A table with errors gives no
+/// folder here: `validate` and `report` name its error.
 pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
     let mut v = Vec::new();
     if e.wants_fit {
         v.push(("fit", e.out.clone()));
     }
-    if let Some(s) = &e.sensitivity {
-        v.push(("sensitivity", s.out.clone()));
+    if let Ok(Some(s)) = crate::sensitivity::settings::SensitivitySettings::read(e) {
+        v.push(("sensitivity", s.out));
     }
-    if let Some(p) = &e.plan {
-        v.push(("plan", p.out.clone()));
+    if let Ok(Some(p)) = crate::plan::settings::PlanTable::read(e) {
+        v.push(("plan", p.out));
     }
-    if let Some(p) = &e.posterior {
-        v.push(("posterior", p.out.clone()));
+    if e.tables.contains(&"posterior") {
+        if let Ok(p) = crate::posterior::settings::posterior_settings(e) {
+            v.push(("posterior", p.out));
+        }
     }
     v
 }

@@ -3,8 +3,8 @@
 //! plan.csv/.parquet, plan.md/.html, a picture and plan-design.toml.
 
 use super::CliError;
-use crate::io::experiment;
 use crate::model::inputs::Param;
+use crate::plan::settings::PlanTable;
 use crate::plan::{plan, PlanError, PlanSettings};
 use crate::report::plan::write_plan_report;
 use clap::Args;
@@ -44,8 +44,8 @@ impl From<PlanError> for CliError {
 }
 
 pub fn run(a: &PlanArgs) -> Result<(), CliError> {
-    let exp = experiment::read(&a.experiment)?;
-    let spec = exp.plan.clone();
+    let exp = super::read_experiment(&a.experiment)?;
+    let spec = PlanTable::read(&exp)?;
     let candidates = a
         .candidates
         .clone()
@@ -57,7 +57,7 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
             ))
         })?;
     let target = match a.target.as_deref() {
-        None => spec.as_ref().and_then(|s| s.target),
+        None => spec.as_ref().and_then(|s| s.settings.target),
         Some(name) => Some(Param::from_name(name).ok_or_else(|| {
             let known: Vec<_> = Param::ALL.iter().map(|p| p.name()).collect();
             CliError::Input(format!(
@@ -67,26 +67,27 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
         })?),
     };
     let n = match a.n {
-        Some(n) => crate::io::experiment::plan_n(n as i64)
+        Some(n) => crate::plan::settings::plan_n(n as i64)
             .map_err(|why| CliError::Input(format!("--n {n}: {why}")))?,
         None => spec
             .as_ref()
-            .map_or(crate::io::experiment::PLAN_N_DEFAULT, |s| s.n),
+            .map_or(PlanSettings::default().n, |s| s.settings.n),
     };
+    let table = spec
+        .as_ref()
+        .map(|s| s.settings.clone())
+        .unwrap_or_default();
     let settings = PlanSettings {
         n,
         target,
-        truth_from: a
-            .truth_from
-            .clone()
-            .or_else(|| spec.as_ref().and_then(|s| s.truth_from.clone())),
-        seed: spec.as_ref().map_or(1, |s| s.seed),
+        truth_from: a.truth_from.clone().or(table.truth_from.clone()),
+        ..table
     };
     let out = a
         .out
         .clone()
         .or_else(|| spec.as_ref().map(|s| s.out.clone()))
-        .unwrap_or_else(|| experiment::default_out(&exp.file, "plan"));
+        .unwrap_or_else(|| crate::io::experiment::default_out(&exp.file, "plan"));
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("plan {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("fit, tire {tire}: {stage}"));

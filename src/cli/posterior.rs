@@ -5,7 +5,6 @@
 //! warnings say which); 1 when it cannot run.
 
 use super::CliError;
-use crate::io::experiment;
 use crate::posterior::experiment::posterior_experiment;
 use crate::posterior::settings::posterior_settings;
 use crate::posterior::PosteriorError;
@@ -39,7 +38,7 @@ impl From<PosteriorError> for CliError {
 }
 
 pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
-    let exp = experiment::read(&a.experiment)?;
+    let exp = super::read_experiment(&a.experiment)?;
     let mut settings = posterior_settings(&exp)?;
     if let Some(n) = a.until_ess {
         settings.until_ess = Some(n as usize);
@@ -66,7 +65,7 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
     let sets = if exp
         .parameters
         .iter()
-        .any(|p| p.vary && p.scope == experiment::Scope::Shared)
+        .any(|p| p.vary && p.scope == crate::parameters::Scope::Shared)
     {
         1
     } else {

@@ -18,9 +18,9 @@ use super::owners::{owned_by_another, registry, reports_of};
 use super::sensitivity::SensitivityArgs;
 use super::CliError;
 use crate::calibrate::record::FitRecord;
+use crate::calibrate::Experiment;
 use crate::format::esc;
 use crate::io::atomic::write_atomic;
-use crate::io::experiment::{self, Experiment};
 use crate::posterior::record::{PosteriorParamRecord, PosteriorRecord};
 use crate::report::provenance::{
     campaigns_of, invalidate, provenance, record, recorded, snapshot, stale_because,
@@ -71,7 +71,9 @@ fn experiments(root: &Path) -> Result<Vec<Read>, CliError> {
     Ok(files
         .into_iter()
         .map(|f| {
-            let e = experiment::read(&f).map_err(CliError::from);
+            // An analysis table with an error fails the experiment's reports as a bad
+            // file does: none of them would be built from what it says.
+            let e = super::read_experiment(&f).map_err(CliError::from);
             (f, e)
         })
         .collect())

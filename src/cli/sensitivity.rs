@@ -7,7 +7,7 @@
 
 use super::CliError;
 use crate::io::atomic::write_atomic;
-use crate::io::{experiment, read_text, IoError};
+use crate::io::{read_text, IoError};
 use crate::report::provenance::{campaigns_of, provenance};
 use crate::report::sensitivity::write_sensitivity;
 use crate::sensitivity::{analyse, shard, sobol, sobol_rows, studies};
@@ -57,7 +57,7 @@ pub fn slice(i: usize, n: usize, m: usize) -> std::ops::Range<usize> {
 }
 
 pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
-    let exp = experiment::read(&a.experiment)?;
+    let exp = super::read_experiment(&a.experiment)?;
     let (studies, spec) = studies(&exp)?;
     // What every shard of this design must carry (see sensitivity::shard).
     let inputs = if a.shard.is_some() || a.merge {
@@ -84,7 +84,7 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
                     // Without `out`, a path that depends on the working folder
                     &format!(
                         "{:?}",
-                        crate::io::experiment::SensitivitySpec {
+                        crate::sensitivity::settings::SensitivitySettings {
                             out: PathBuf::new(),
                             ..spec.clone()
                         }

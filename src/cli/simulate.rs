@@ -171,7 +171,8 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         context: format!("simulate {} (tire {})", a.map.display(), a.tire),
         source,
     };
-    let patch = ContactPatch::new(&map, a.threshold_kpa * 1e3).map_err(model_err)?;
+    let patch =
+        ContactPatch::new(&map, crate::units::from_kpa(a.threshold_kpa)).map_err(model_err)?;
     let (out, fields) = if a.out.is_some() {
         let (o, f) = evaluate_fields(&patch, &op, &params, &solver).map_err(model_err)?;
         (o, Some(f))

@@ -51,12 +51,12 @@ pub fn run(a: &SynthMapArgs) -> Result<(), CliError> {
     }
     let spec = PatchSpec {
         load: a.load_n,
-        inflation: a.inflation_kpa * 1e3,
+        inflation: crate::units::from_kpa(a.inflation_kpa),
         slip: a.slip,
         grid: TEKSCAN_3150,
         noise_rel: a.noise,
-        threshold: a.threshold_kpa * 1e3,
-        saturation: a.saturation_kpa * 1e3,
+        threshold: crate::units::from_kpa(a.threshold_kpa),
+        saturation: crate::units::from_kpa(a.saturation_kpa),
         seed: a.seed,
     };
     let map = synthetic_map(&spec);

@@ -4,8 +4,9 @@
 //! Exit 1 if any is an error; warnings alone exit 0.
 
 use super::CliError;
+use crate::calibrate::experiment;
 use crate::io::campaign::{self, Problems};
-use crate::io::{compounds, experiment};
+use crate::io::compounds;
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -141,6 +142,10 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                     p.0.extend(q.0);
                     camps.extend(camp);
                 }
+                // Each analysis table, checked by the module that reads it.
+                for e in analysis_table_errors(&exp) {
+                    p.0.push(e.into());
+                }
                 // Something to fit, and the solver keys of [fit], checked as the fit will
                 // check them.
                 if exp.wants_fit {
@@ -190,6 +195,18 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             }
         },
     })
+}
+
+/// The errors of an experiment's `[sensitivity]`, `[plan]` and `[posterior]` tables,
+/// each found by the parser its command uses (`[fit]`'s stop the read itself).
+pub(crate) fn analysis_table_errors(exp: &experiment::Experiment) -> Vec<crate::io::IoError> {
+    let mut errors = Vec::new();
+    errors.extend(crate::sensitivity::settings::SensitivitySettings::read(exp).err());
+    errors.extend(crate::plan::settings::PlanTable::read(exp).err());
+    if exp.tables.contains(&"posterior") {
+        errors.extend(crate::posterior::settings::posterior_settings(exp).err());
+    }
+    errors
 }
 
 pub fn run(a: &ValidateArgs) -> Result<bool, CliError> {

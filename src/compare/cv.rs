@@ -18,7 +18,7 @@
 
 use crate::calibrate::lm::LmSettings;
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
-use crate::io::experiment::Experiment;
+use crate::calibrate::Experiment;
 use crate::resolve::PreparedTest;
 use rayon::prelude::*;
 
@@ -44,7 +44,7 @@ impl Group {
     pub fn label(&self) -> String {
         format!(
             "{} kN, {} m/s, ice {} °C",
-            self.load / 1e3,
+            crate::units::to_kn(self.load),
             self.speed,
             self.ice_temp_c
         )

@@ -14,7 +14,7 @@ use crate::calibrate::fit::{campaign_tires, fit_experiment, load_campaigns, Expe
 use crate::calibrate::problem::{JointProblem, TireProblem};
 use crate::calibrate::settings::lm_settings;
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::Experiment;
+use crate::calibrate::Experiment;
 use crate::parameters::Scope;
 use criteria::{lowest, Criteria, RANKED};
 use cv::CrossValidation;

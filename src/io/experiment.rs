@@ -1,5 +1,9 @@
-//! An experiment file: which campaign, which tires, which inputs are free, and how
-//! to fit them (docs/formats.md "An experiment").
+//! An experiment file's common part: which campaign, which tires, the model and which
+//! inputs are free (docs/formats.md "An experiment"). Each analysis table is a type
+//! of the module that uses it and parses itself from the file's [`Source`]:
+//! `[fit]` ([`crate::calibrate::settings::FitSettings`]), `[sensitivity]`
+//! (`sensitivity::settings`), `[posterior]` (`posterior::settings`) and `[plan]`
+//! (`plan::settings`); `calibrate::experiment::read` composes the fit's.
 //!
 //! ```toml
 //! name = "outdoor"
@@ -22,24 +26,13 @@
 //! vary = true
 //! prior = { mean = 0.35, sd = 0.02 }   # optional; or { mean = …, log_sd = … } (lognormal)
 //! shared = false                     # true: one value for all tires (a joint fit)
-//! [fit]
-//! per_tire = true                   # false: every fitted input shared
-//! multistart = 8
-//! seed = 1
-//! loss = "linear"                    # or "soft_l1", "huber"
-//! max_iterations = 200              # trial steps per start
-//! ftol = 1e-8                        # solver tolerances (calibrate::lm, SciPy's defaults)
-//! xtol = 1e-8
-//! gtol = 1e-8
-//! step_bound = 100.0                 # initial damping: first trust radius = step_bound·‖Dx₀‖
-//! x_scale = "jac"                    # or a number, or { f = 1.0, d = 0.5 } in fitted coordinates
-//! scale_covar = true                 # covariance scaled by the reduced χ² (lmfit's default)
-//! profiles = true                    # profile-likelihood intervals in the report
-//! [plan]                             # optional: the next tests (`atiim plan`)
+//! [fit]                              # optional: the fit (calibrate::settings)
+//! multistart = 8                    # per_tire, seed, loss, solver keys, scale_covar, profiles
+//! [plan]                             # optional: the next tests (plan::settings)
 //! candidates = "../datasets/candidates/rig-table3.toml"
-//! n = 10                             # tests over all tires
 //! [posterior]                        # optional: `atiim posterior` (posterior::settings)
 //! walkers = 40                       # steps, burn_in, thin, seed, until_ess, max_steps, out
+//! [sensitivity]                      # optional: `atiim sensitivity` (sensitivity::settings)
 //! ```
 //!
 //! Unknown keys are errors naming the key and line. Paths are relative to the file.
@@ -48,7 +41,8 @@ use super::{checks, line_of, parse_toml, read_text, IoError};
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::Param;
 use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
-pub use crate::parameters::{Loss, Parameter, Prior, Scope};
+pub use crate::parameters::{Parameter, Prior, Scope};
+use serde::de::IgnoredAny;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -65,37 +59,11 @@ struct ExperimentToml {
     model: Option<ModelToml>,
     #[serde(default)]
     parameters: BTreeMap<String, Spanned<ParamToml>>,
-    fit: Option<FitToml>,
-    sensitivity: Option<SensitivityToml>,
-    plan: Option<PlanToml>,
-    posterior: Option<PosteriorToml>,
-}
-
-/// `[plan]`: the test plan `atiim plan` and `atiim report` make (docs/formats.md).
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlanToml {
-    candidates: String,
-    n: Option<Spanned<i64>>,
-    target: Option<Spanned<String>>,
-    truth_from: Option<String>,
-    seed: Option<u64>,
-    out: Option<String>,
-}
-
-/// The `[plan]` table, paths resolved, with defaults.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlanSpec {
-    pub candidates: PathBuf,
-    /// Tests to choose over all tires [10]
-    pub n: usize,
-    /// Minimise this input's variance instead of D-optimality
-    pub target: Option<Param>,
-    pub truth_from: Option<PathBuf>,
-    /// Seed of the plan's synth design [1]
-    pub seed: u64,
-    /// Report folder [../reports/STEM-plan]
-    pub out: PathBuf,
+    // The analysis tables, each parsed by the module that owns it (module docs)
+    fit: Option<IgnoredAny>,
+    sensitivity: Option<IgnoredAny>,
+    plan: Option<IgnoredAny>,
+    posterior: Option<IgnoredAny>,
 }
 
 /// The default report folder `../reports/STEM-SUFFIX` of an experiment file.
@@ -122,162 +90,6 @@ pub(crate) enum BetaToml {
 enum CampaignToml {
     One(String),
     Many(Vec<String>),
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SensitivityToml {
-    tires: Option<Vec<String>>,
-    tests: Option<Vec<String>>,
-    outputs: Option<Vec<Spanned<String>>>,
-    samples: Option<Spanned<usize>>,
-    replicates: Option<Spanned<usize>>,
-    interval: Option<Spanned<String>>,
-    seed: Option<u64>,
-    bootstrap: Option<Spanned<usize>>,
-    morris_trajectories: Option<usize>,
-    morris_levels: Option<usize>,
-    curve_points: Option<usize>,
-    out: Option<String>,
-    inputs: BTreeMap<String, Spanned<RangeToml>>,
-}
-
-/// `[posterior]`: the sampler's keys (checked, with their defaults, by
-/// `posterior::settings`).
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PosteriorToml {
-    walkers: Option<Spanned<i64>>,
-    steps: Option<Spanned<i64>>,
-    burn_in: Option<Spanned<i64>>,
-    thin: Option<Spanned<i64>>,
-    seed: Option<Spanned<i64>>,
-    until_ess: Option<Spanned<i64>>,
-    max_steps: Option<Spanned<i64>>,
-    out: Option<String>,
-}
-
-/// The `[posterior]` keys as written, each with its line (None: the default), and
-/// the report folder (`out`, default `../reports/STEM-posterior`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PosteriorKeys {
-    pub walkers: Option<(i64, usize)>,
-    pub steps: Option<(i64, usize)>,
-    pub burn_in: Option<(i64, usize)>,
-    pub thin: Option<(i64, usize)>,
-    pub seed: Option<(i64, usize)>,
-    pub until_ess: Option<(i64, usize)>,
-    pub max_steps: Option<(i64, usize)>,
-    pub out: PathBuf,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RangeToml {
-    min: Option<f64>,
-    max: Option<f64>,
-    rel: Option<[f64; 2]>,
-    log: Option<bool>,
-}
-
-/// A model output the sensitivity analysis studies (means over the chosen tests).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Output {
-    MuTotal,
-    /// Mean over the tests with wet contact; 0 where no test has any
-    MuVisc,
-    /// Mean over the tests with dry cells
-    MuDry,
-    WetFraction,
-    /// Mean over the tests of |F_x|/F_z as the observation predicts it (μ_total
-    /// under the direct observation; the brush model's force, where k_t and f_rr
-    /// enter, under the brush one)
-    Force,
-}
-
-impl Output {
-    pub const ALL: [Output; 5] = [
-        Output::MuTotal,
-        Output::MuVisc,
-        Output::MuDry,
-        Output::WetFraction,
-        Output::Force,
-    ];
-    /// The outputs of a study that names none.
-    pub const DEFAULT: [Output; 4] = [
-        Output::MuTotal,
-        Output::MuVisc,
-        Output::MuDry,
-        Output::WetFraction,
-    ];
-    pub fn name(self) -> &'static str {
-        match self {
-            Output::MuTotal => "mu_total",
-            Output::MuVisc => "mu_visc",
-            Output::MuDry => "mu_dry",
-            Output::WetFraction => "wet_fraction",
-            Output::Force => "fx_over_fz",
-        }
-    }
-}
-
-/// The range an input is sampled over: absolute, or relative to each tire's value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Range {
-    Absolute(f64, f64),
-    Relative(f64, f64),
-}
-
-/// One input of a sensitivity study.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SensitivityInput {
-    pub param: Param,
-    pub range: Range,
-    /// Sample uniformly in ln θ
-    pub log: bool,
-}
-
-/// How the Sobol indices' 95 % intervals are computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SobolInterval {
-    /// R independent Owen scrambles; Student-t interval across their estimates
-    Replicates,
-    /// Percentile bootstrap over the rows of one scrambled design
-    Bootstrap,
-}
-
-impl SobolInterval {
-    pub fn name(self) -> &'static str {
-        match self {
-            SobolInterval::Replicates => "replicates",
-            SobolInterval::Bootstrap => "bootstrap",
-        }
-    }
-}
-
-/// The `[sensitivity]` table, with defaults.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SensitivitySpec {
-    pub tires: Option<Vec<String>>,
-    pub tests: Option<Vec<String>>,
-    pub outputs: Vec<Output>,
-    pub inputs: Vec<SensitivityInput>,
-    /// Base samples N of each Saltelli design (N (k + 2) runs) [256]
-    pub samples: usize,
-    /// Independent scrambled designs R: 8 with `interval = "replicates"` (the
-    /// default), 1 with `"bootstrap"`
-    pub replicates: usize,
-    /// How the 95 % intervals are computed [replicates]
-    pub interval: SobolInterval,
-    pub seed: u64,
-    /// Bootstrap resamples for `interval = "bootstrap"` [200]
-    pub bootstrap: usize,
-    /// Morris trajectories [20] on `morris_levels` levels [4]
-    pub morris_trajectories: usize,
-    pub morris_levels: usize,
-    /// Points per one-at-a-time curve [21]
-    pub curve_points: usize,
-    pub out: PathBuf,
 }
 
 #[derive(serde::Deserialize)]
@@ -313,72 +125,9 @@ struct PriorToml {
     log_sd: Option<f64>,
 }
 
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FitToml {
-    per_tire: Option<bool>,
-    multistart: Option<usize>,
-    seed: Option<u64>,
-    loss: Option<Spanned<String>>,
-    max_iterations: Option<Spanned<i64>>,
-    ftol: Option<Spanned<f64>>,
-    xtol: Option<Spanned<f64>>,
-    gtol: Option<Spanned<f64>>,
-    step_bound: Option<Spanned<f64>>,
-    x_scale: Option<Spanned<XScaleToml>>,
-    scale_covar: Option<bool>,
-    profiles: Option<bool>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(untagged)]
-enum XScaleToml {
-    Name(String),
-    All(f64),
-    Per(BTreeMap<String, f64>),
-}
-
-/// `x_scale` as written: the Jacobian's column norms, one size for every fitted
-/// coordinate, or one per named input (the others: the Jacobian's).
+/// An experiment file's common part, paths resolved: what every analysis of it shares.
 #[derive(Debug, Clone, PartialEq)]
-pub enum XScaleKey {
-    Jac,
-    All(f64),
-    Per(BTreeMap<String, f64>),
-}
-
-/// The solver keys of `[fit]` as written, each with its line (None: the solver's
-/// default, `calibrate::lm::LmSettings::default()`). The calibration checks their
-/// domains, so that defaults and checks live beside the solver.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct SolverKeys {
-    pub max_iterations: Option<(i64, usize)>,
-    pub ftol: Option<(f64, usize)>,
-    pub xtol: Option<(f64, usize)>,
-    pub gtol: Option<(f64, usize)>,
-    pub step_bound: Option<(f64, usize)>,
-    pub x_scale: Option<(XScaleKey, usize)>,
-}
-
-/// Fit settings with their defaults.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FitSettings {
-    pub per_tire: bool,
-    /// Starts over the bounds, the first at `init` (default 8)
-    pub multistart: usize,
-    pub seed: u64,
-    pub loss: Loss,
-    /// The solver's keys (tolerances, iteration budget, damping, scaling)
-    pub solver: SolverKeys,
-    /// Covariance scaled by the reduced χ² (default true, as lmfit)
-    pub scale_covar: bool,
-    /// Profile-likelihood intervals (default true)
-    pub profiles: bool,
-}
-
-/// A loaded experiment, paths resolved.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Experiment {
+pub struct Setup {
     pub file: PathBuf,
     pub name: String,
     /// The first campaign (see `campaigns`)
@@ -402,16 +151,14 @@ pub struct Experiment {
     pub variant: Variant,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
     pub parameters: Vec<Parameter>,
-    pub fit: FitSettings,
-    /// The [sensitivity] table, for `atiim sensitivity`
-    pub sensitivity: Option<SensitivitySpec>,
-    /// The [plan] table, for `atiim plan` and `atiim report`
-    pub plan: Option<PlanSpec>,
     /// Whether `atiim report` makes a fit report: the file has [fit] or
     /// [parameters], or no [sensitivity] table
     pub wants_fit: bool,
-    /// The [posterior] table, for `atiim posterior` (and `atiim report`)
-    pub posterior: Option<PosteriorKeys>,
+    /// The analysis tables the file has (`fit`, `sensitivity`, `plan`,
+    /// `posterior`), each read by its own module from `source`
+    pub tables: Vec<&'static str>,
+    /// The file as read, for the analysis tables' own parsers
+    pub source: Source,
 }
 
 /// Default bounds of the inputs free by default (SI), wide enough for tread rubbers.
@@ -442,32 +189,64 @@ pub fn default_parameter(p: Param) -> Parameter {
     }
 }
 
-/// The experiment file being read: its path, text and folder, for messages and paths.
-struct Source<'a> {
-    path: &'a Path,
-    text: &'a str,
-    base: &'a Path,
+/// An experiment file as read: its path, text and folder, for the tables' parsers,
+/// their messages (file and line) and their paths (relative to the file).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Source {
+    pub path: PathBuf,
+    pub text: String,
+    pub base: PathBuf,
 }
 
-impl Source<'_> {
+impl Source {
+    /// Reads `path`.
+    pub fn read(path: &Path) -> Result<Source, IoError> {
+        Ok(Source {
+            path: path.to_path_buf(),
+            text: read_text(path)?,
+            base: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        })
+    }
+
+    /// The file parsed as `T`: a table's parser declares the one key it owns (the
+    /// file's other keys are the experiment reader's), with spans over the whole text.
+    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, IoError> {
+        parse_toml(&self.path, &self.text)
+    }
+
     /// An error at the line of byte `offset` of the file.
-    fn at(&self, offset: usize, msg: String) -> IoError {
-        IoError::at_line(self.path, line_of(self.text, offset), msg)
+    pub fn at(&self, offset: usize, msg: String) -> IoError {
+        IoError::at_line(&self.path, line_of(&self.text, offset), msg)
+    }
+
+    /// An error at a key's value (its line).
+    pub fn at_key<T>(&self, v: &Spanned<T>, msg: String) -> IoError {
+        self.at(v.span().start, msg)
+    }
+
+    /// An error about the file as a whole.
+    pub fn whole(&self, msg: impl Into<String>) -> IoError {
+        IoError::in_file(&self.path, msg)
     }
 
     /// The line of byte `offset` of the file.
-    fn line(&self, offset: usize) -> usize {
-        line_of(self.text, offset)
+    pub fn line(&self, offset: usize) -> usize {
+        line_of(&self.text, offset)
     }
 
     /// A count from the file (or its default), checked before anything is sized by it.
-    fn count(&self, c: checks::Count, v: Option<usize>, default: usize) -> Result<usize, IoError> {
+    pub fn count(
+        &self,
+        c: checks::Count,
+        v: Option<usize>,
+        default: usize,
+    ) -> Result<usize, IoError> {
         c.check(v.unwrap_or(default) as u64)
-            .map_err(|why| IoError::in_file(self.path, why))
+            .map_err(|why| self.whole(why))
     }
 
     /// A count at its key's line (or its default, which is in range).
-    fn count_at(
+    pub fn count_at(
         &self,
         c: checks::Count,
         v: &Option<Spanned<usize>>,
@@ -482,53 +261,56 @@ impl Source<'_> {
     }
 
     /// A path written in the file, relative to the file's folder, tidied.
-    fn resolve(&self, p: impl AsRef<Path>) -> PathBuf {
+    pub fn resolve(&self, p: impl AsRef<Path>) -> PathBuf {
         tidy(&self.base.join(p))
+    }
+
+    /// The file's stem, for default report folders.
+    pub fn stem(&self) -> String {
+        self.path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+
+    /// `out = "…"` as written, or the default folder `../reports/STEM-SUFFIX`.
+    pub fn out_or_default(&self, out: Option<&String>, suffix: &str) -> PathBuf {
+        out.map_or_else(|| default_out(&self.path, suffix), |o| self.resolve(o))
     }
 }
 
-/// Reads an experiment file.
-pub fn read(path: &Path) -> Result<Experiment, IoError> {
-    let text = read_text(path)?;
-    let e: ExperimentToml = parse_toml(path, &text)?;
-    let src = Source {
-        path,
-        text: &text,
-        base: path.parent().unwrap_or(Path::new(".")),
-    };
-    let film = read_film(e.model.as_ref(), &src)?;
-    let mut specs = read_parameters(&e.parameters, &src)?;
-    let campaigns = read_campaigns(&e.campaign, &src)?;
-    check_tire_lists(&e, path)?;
-    let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
-    let settings = read_fit_table(e.fit.as_ref(), &src)?;
-    if !settings.per_tire {
-        // One set for all tires: every fitted input shared.
-        for spec in specs.values_mut().filter(|s| s.vary) {
-            spec.scope = Scope::Shared;
-        }
+/// Reads an experiment file's common part (the analysis tables are their modules').
+pub fn read(path: &Path) -> Result<Setup, IoError> {
+    let source = Source::read(path)?;
+    let e: ExperimentToml = source.parse()?;
+    let src = &source;
+    let film = read_film(e.model.as_ref(), src)?;
+    let specs = read_parameters(&e.parameters, src)?;
+    let campaigns = read_campaigns(&e.campaign, src)?;
+    if e.tires.as_ref().is_some_and(Vec::is_empty) {
+        return Err(src.whole("tires = []: name at least one tire, or leave the key out for all"));
     }
-    let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, &src)?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let sensitivity = match e.sensitivity {
-        None => None,
-        Some(t) => Some(read_sensitivity_table(t, variant.beta, &stem, &src)?),
-    };
-    let plan = match e.plan {
-        None => None,
-        Some(t) => Some(read_plan_table(t, &src)?),
-    };
-    let posterior = e.posterior.map(|t| read_posterior_table(t, &src));
-    Ok(Experiment {
+    let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
+    let tables = [
+        ("fit", e.fit.is_some()),
+        ("sensitivity", e.sensitivity.is_some()),
+        ("plan", e.plan.is_some()),
+        ("posterior", e.posterior.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, has)| has.then_some(k))
+    .collect();
+    let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, src)?;
+    Ok(Setup {
         file: path.to_path_buf(),
         name: e.name,
         campaign: campaigns[0].clone(),
         campaigns,
         tires: e.tires,
-        out: src.resolve(e.out.unwrap_or_else(|| format!("../reports/{stem}"))),
+        out: src.resolve(
+            e.out
+                .unwrap_or_else(|| format!("../reports/{}", src.stem())),
+        ),
         fixed: e.fixed.map(|f| src.resolve(f)),
         fixed_allow_unidentified: e.fixed_allow_unidentified.unwrap_or(false),
         film,
@@ -536,11 +318,9 @@ pub fn read(path: &Path) -> Result<Experiment, IoError> {
         beta,
         variant,
         parameters: specs.into_values().collect(),
-        fit: settings,
-        sensitivity,
-        plan,
         wants_fit,
-        posterior,
+        tables,
+        source,
     })
 }
 
@@ -773,97 +553,11 @@ fn read_campaigns(campaign: &CampaignToml, src: &Source) -> Result<Vec<PathBuf>,
     };
     if campaigns.is_empty() {
         return Err(IoError::in_file(
-            src.path,
+            &src.path,
             "campaign = []: name at least one campaign",
         ));
     }
     Ok(campaigns)
-}
-
-/// `tires` and `sensitivity.tires`: an empty list is refused (leave the key out).
-fn check_tire_lists(e: &ExperimentToml, path: &Path) -> Result<(), IoError> {
-    for (key, list) in [
-        ("tires", e.tires.as_ref()),
-        (
-            "sensitivity.tires",
-            e.sensitivity.as_ref().and_then(|t| t.tires.as_ref()),
-        ),
-    ] {
-        if list.is_some_and(Vec::is_empty) {
-            return Err(IoError::in_file(
-                path,
-                format!("{key} = []: name at least one tire, or leave the key out for all"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// The `[fit]` table, with its defaults (no table: every default).
-fn read_fit_table(fit: Option<&FitToml>, src: &Source) -> Result<FitSettings, IoError> {
-    let loss = match fit.and_then(|f| f.loss.as_ref()) {
-        None => Loss::Linear,
-        Some(s) => match s.get_ref().as_str() {
-            "linear" => Loss::Linear,
-            "soft_l1" => Loss::SoftL1,
-            "huber" => Loss::Huber,
-            other => {
-                return Err(src.at(
-                    s.span().start,
-                    format!("fit.loss = \"{other}\": linear, soft_l1 or huber"),
-                ))
-            }
-        },
-    };
-    Ok(FitSettings {
-        per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
-        multistart: src.count(
-            checks::counts::MULTISTART,
-            fit.and_then(|f| f.multistart),
-            8,
-        )?,
-        seed: fit.and_then(|f| f.seed).unwrap_or(1),
-        loss,
-        solver: match fit {
-            None => SolverKeys::default(),
-            Some(f) => read_solver_keys(f, src)?,
-        },
-        scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
-        profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
-    })
-}
-
-/// The solver keys of `[fit]` as written, each with its line; `x_scale`'s name checked.
-fn read_solver_keys(f: &FitToml, src: &Source) -> Result<SolverKeys, IoError> {
-    let num =
-        |v: &Option<Spanned<f64>>| v.as_ref().map(|s| (*s.get_ref(), src.line(s.span().start)));
-    Ok(SolverKeys {
-        max_iterations: f
-            .max_iterations
-            .as_ref()
-            .map(|s| (*s.get_ref(), src.line(s.span().start))),
-        ftol: num(&f.ftol),
-        xtol: num(&f.xtol),
-        gtol: num(&f.gtol),
-        step_bound: num(&f.step_bound),
-        x_scale: match &f.x_scale {
-            None => None,
-            Some(s) => Some((
-                match s.get_ref() {
-                    XScaleToml::Name(n) if n == "jac" => XScaleKey::Jac,
-                    XScaleToml::Name(n) => {
-                        return Err(src.at(
-                            s.span().start,
-                            format!("fit.x_scale = \"{n}\": expected \"jac\", a number or a table of numbers per input"),
-                        ))
-                    }
-                    XScaleToml::All(v) => XScaleKey::All(*v),
-                    XScaleToml::Per(m) => XScaleKey::Per(m.clone()),
-                },
-                src.line(s.span().start),
-            )),
-        },
-    })
 }
 
 /// The rest of `[model]`: μ_s, β's number and the variant, with β not also fitted
@@ -896,193 +590,9 @@ fn read_model_table(
         }
     }
     for (p, v) in [(Param::MuS, mu_s), (Param::Beta, beta)] {
-        checks::value(p, v).map_err(|why| IoError::in_file(src.path, format!("model.{why}")))?;
+        checks::value(p, v).map_err(|why| src.whole(format!("model.{why}")))?;
     }
     Ok((mu_s, beta, variant))
-}
-
-/// The `[sensitivity]` table, with its defaults (`stem`: the file's, for the
-/// default report folder; `partition`: how `[model]` splits the heat).
-fn read_sensitivity_table(
-    t: SensitivityToml,
-    partition: HeatPartition,
-    stem: &str,
-    src: &Source,
-) -> Result<SensitivitySpec, IoError> {
-    let mut outputs = Vec::new();
-    for o in t.outputs.unwrap_or_default() {
-        let out = Output::ALL.into_iter().find(|x| x.name() == o.get_ref()).ok_or_else(|| {
-            src.at(o.span().start, format!("sensitivity.outputs: unknown output `{}` (mu_total, mu_visc, mu_dry, wet_fraction, fx_over_fz)", o.get_ref()))
-        })?;
-        outputs.push(out);
-    }
-    if outputs.is_empty() {
-        outputs = Output::DEFAULT.to_vec();
-    }
-    let mut inputs = Vec::new();
-    for (name, r) in &t.inputs {
-        inputs.push(read_sensitivity_input(name, r, partition, src)?);
-    }
-    if inputs.is_empty() {
-        return Err(IoError::in_file(
-            src.path,
-            "sensitivity.inputs: name at least one input",
-        ));
-    }
-    let interval = match &t.interval {
-        None => SobolInterval::Replicates,
-        Some(s) => [SobolInterval::Replicates, SobolInterval::Bootstrap]
-            .into_iter()
-            .find(|i| i.name() == s.get_ref())
-            .ok_or_else(|| {
-                src.at(
-                    s.span().start,
-                    format!(
-                        "sensitivity.interval = \"{}\": expected \"replicates\" or \"bootstrap\"",
-                        s.get_ref()
-                    ),
-                )
-            })?,
-    };
-    let replicates = match (interval, &t.replicates) {
-        (SobolInterval::Bootstrap, Some(r)) if *r.get_ref() != 1 => {
-            return Err(src.at(
-                r.span().start,
-                format!(
-                    "sensitivity.replicates = {}: the bootstrap interval uses one design; remove the key or use interval = \"replicates\"",
-                    r.get_ref()
-                ),
-            ))
-        }
-        (SobolInterval::Bootstrap, _) => 1,
-        (SobolInterval::Replicates, r) => src.count_at(checks::counts::REPLICATES, r, 8)?,
-    };
-    Ok(SensitivitySpec {
-        tires: t.tires,
-        tests: t.tests,
-        outputs,
-        inputs,
-        samples: src.count_at(checks::counts::SAMPLES, &t.samples, 256)?,
-        replicates,
-        interval,
-        seed: t.seed.unwrap_or(1),
-        bootstrap: src.count_at(checks::counts::BOOTSTRAP, &t.bootstrap, 200)?,
-        morris_trajectories: src.count(
-            checks::counts::MORRIS_TRAJECTORIES,
-            t.morris_trajectories,
-            20,
-        )?,
-        morris_levels: src.count(checks::counts::MORRIS_LEVELS, t.morris_levels, 4)?,
-        curve_points: src.count(checks::counts::CURVE_POINTS, t.curve_points, 21)?,
-        out: src.resolve(
-            t.out
-                .unwrap_or_else(|| format!("../reports/{stem}-sensitivity")),
-        ),
-    })
-}
-
-/// One `sensitivity.inputs.NAME` range: absolute or relative, finite and increasing,
-/// positive under `log = true`, and not β where `[model]` derives it.
-fn read_sensitivity_input(
-    name: &str,
-    r: &Spanned<RangeToml>,
-    partition: HeatPartition,
-    src: &Source,
-) -> Result<SensitivityInput, IoError> {
-    let off = r.span().start;
-    let param = Param::from_name(name).ok_or_else(|| {
-        src.at(
-            off,
-            format!("sensitivity.inputs.{name}: unknown model input"),
-        )
-    })?;
-    let v = r.get_ref();
-    let range = match (v.min, v.max, v.rel) {
-        (Some(a), Some(b), None) => Range::Absolute(a, b),
-        (None, None, Some([a, b])) => Range::Relative(a, b),
-        _ => {
-            return Err(src.at(
-                off,
-                format!("sensitivity.inputs.{name}: give either min and max, or rel = [lo, hi]"),
-            ))
-        }
-    };
-    let (a, b) = match range {
-        Range::Absolute(a, b) | Range::Relative(a, b) => (a, b),
-    };
-    if !(a.is_finite() && b.is_finite() && a < b) {
-        return Err(src.at(
-            off,
-            format!(
-                "sensitivity.inputs.{name}: the range [{a}, {b}] must be finite and increasing"
-            ),
-        ));
-    }
-    // An absolute range is checked here; a relative one, which depends on
-    // each tire's value, where the study is built.
-    if let Range::Absolute(..) = range {
-        checks::range(param, a, b)
-            .map_err(|why| src.at(off, format!("sensitivity.inputs.{why}")))?;
-    }
-    let log = v.log.unwrap_or(false);
-    if log && a <= 0.0 {
-        return Err(src.at(
-            off,
-            format!("sensitivity.inputs.{name}: log = true needs a positive range"),
-        ));
-    }
-    if param == Param::Beta && partition == HeatPartition::Effusivity {
-        return Err(src.at(
-            off,
-            "sensitivity.inputs.beta: model.beta = \"effusivity\" derives β from the tread and the ice".into(),
-        ));
-    }
-    Ok(SensitivityInput { param, range, log })
-}
-
-/// The `[plan]` table, paths resolved, with its defaults.
-fn read_plan_table(t: PlanToml, src: &Source) -> Result<PlanSpec, IoError> {
-    let n = match &t.n {
-        None => PLAN_N_DEFAULT,
-        Some(v) => plan_n(*v.get_ref())
-            .map_err(|why| src.at(v.span().start, format!("plan.n = {}: {why}", v.get_ref())))?,
-    };
-    let target = match &t.target {
-        None => None,
-        Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
-            src.at(
-                s.span().start,
-                format!("plan.target = \"{}\": unknown model input", s.get_ref()),
-            )
-        })?),
-    };
-    Ok(PlanSpec {
-        candidates: src.resolve(&t.candidates),
-        n,
-        target,
-        truth_from: t.truth_from.map(|f| src.resolve(f)),
-        seed: t.seed.unwrap_or(1),
-        out: t
-            .out
-            .map_or_else(|| default_out(src.path, "plan"), |o| src.resolve(o)),
-    })
-}
-
-/// The `[posterior]` keys as written, each with its line, and the report folder.
-fn read_posterior_table(t: PosteriorToml, src: &Source) -> PosteriorKeys {
-    let line = |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), src.line(s.span().start)));
-    PosteriorKeys {
-        walkers: line(t.walkers),
-        steps: line(t.steps),
-        burn_in: line(t.burn_in),
-        thin: line(t.thin),
-        seed: line(t.seed),
-        until_ess: line(t.until_ess),
-        max_steps: line(t.max_steps),
-        out: t
-            .out
-            .map_or_else(|| default_out(src.path, "posterior"), |o| src.resolve(o)),
-    }
 }
 
 /// `[model] thermal`, `beta`, `observation` and `weighting` as written (an
@@ -1143,19 +653,6 @@ pub(crate) fn model_variant(
     Ok((number, variant))
 }
 
-/// Tests a plan chooses when neither `[plan] n` nor `--n` says (written once).
-pub const PLAN_N_DEFAULT: usize = 10;
-
-/// A plan's test count checked, for `[plan] n` and `atiim plan --n` alike: 1 to
-/// 10 000 (the greedy design's cost grows with it).
-pub fn plan_n(n: i64) -> Result<usize, String> {
-    if (1..=10_000).contains(&n) {
-        Ok(n as usize)
-    } else {
-        Err("between 1 and 10000 tests".into())
-    }
-}
-
 /// `dir/../x` as `x` and `./x` as `x`, lexically (so messages print
 /// `reports/outdoor`, not `./experiments/../reports/outdoor`); a `..` that follows
 /// another `..`, a root or nothing is kept, and an empty result is `.`.
@@ -1179,7 +676,7 @@ pub fn tidy(p: &Path) -> PathBuf {
     out.iter().collect()
 }
 
-impl Experiment {
+impl Setup {
     /// A fit (and a posterior, a plan, a comparison built on one) needs a free input:
     /// with every input `vary = false` there is nothing to fit or sample, and a
     /// "converged" over an empty table would be no result at all.

@@ -1,4 +1,6 @@
-//! Files ⇄ types. Units are converted to SI here and nowhere else.
+//! Files ⇄ types. The files' units (kPa, °C, kN, mm) are converted to SI as each is
+//! read, with the factors of [`crate::units`]; the types hold SI (or say their unit in
+//! the field name, as `tire_temp_c`).
 //!
 //! Every error names the file and, where there is one, the line or key at fault.
 

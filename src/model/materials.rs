@@ -63,8 +63,8 @@ pub struct IceWater {
     pub melting_point_k: f64,
 }
 
-/// 0 °C in kelvin.
-pub const ZERO_CELSIUS_K: f64 = 273.15;
+/// 0 °C in kelvin (the one definition is in [`crate::units`]).
+pub use crate::units::ZERO_CELSIUS_K;
 
 impl Default for IceWater {
     /// The paper's values at −1 °C (§4.1), ice density 917 kg/m³, T_m = 0 °C.

@@ -24,18 +24,20 @@
 
 pub mod candidates;
 pub mod optimal;
+pub mod settings;
+
+pub use settings::PlanSettings;
 
 use crate::calibrate::fit::{fit_experiment, fit_layers, load_campaigns, ExperimentFit};
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
 use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
+use crate::calibrate::Experiment;
 use crate::io::campaign::Campaign;
-use crate::io::experiment::Experiment;
 use crate::io::params::ParamSets;
 use crate::io::IoError;
 use crate::model::contact::ContactPatch;
 use crate::model::inputs::{Operation, Param, Transform};
-use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::ModelError;
 use crate::parameters::Scope;
 use crate::resolve::{PreparedTest, Source};
@@ -60,31 +62,6 @@ pub enum PlanError {
     Model { context: String, source: ModelError },
     #[error("{0}")]
     Input(String),
-}
-
-/// Settings of one plan (the `[plan]` table or the command line).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlanSettings {
-    /// Tests to choose, over all tires [10]
-    pub n: usize,
-    /// Minimise this input's variance instead of D-optimality
-    pub target: Option<Param>,
-    /// A params.toml whose sets go into plan-design.toml's `[truth]` (default: the
-    /// estimate)
-    pub truth_from: Option<PathBuf>,
-    /// Seed of plan-design.toml [1]
-    pub seed: u64,
-}
-
-impl Default for PlanSettings {
-    fn default() -> Self {
-        PlanSettings {
-            n: crate::io::experiment::PLAN_N_DEFAULT,
-            target: None,
-            truth_from: None,
-            seed: 1,
-        }
-    }
 }
 
 /// One entry of the fitted vector: a tire's input, or a shared one.
@@ -676,7 +653,8 @@ fn candidate_rows(
             .iter()
             .filter(|(t, _, tol, _)| {
                 (t.load - c.load_n).abs() <= tol * c.load_n
-                    && (t.inflation - c.inflation_kpa * 1e3).abs() <= tol * c.inflation_kpa * 1e3
+                    && (t.inflation - crate::units::from_kpa(c.inflation_kpa)).abs()
+                        <= tol * crate::units::from_kpa(c.inflation_kpa)
             })
             .min_by(|a, b| {
                 let d = |t: &crate::io::campaign::TestPoint| {
@@ -705,7 +683,7 @@ fn candidate_rows(
                     None => {
                         let map = synthetic_map(&PatchSpec::clean(
                             c.load_n,
-                            c.inflation_kpa * 1e3,
+                            crate::units::from_kpa(c.inflation_kpa),
                             c.slip,
                         ));
                         let p =
@@ -717,7 +695,7 @@ fn candidate_rows(
                 (patch, MapSource::Synthetic)
             }
         };
-        let (rubber, _) = tc.compound.at(c.tire_temp_c + ZERO_CELSIUS_K);
+        let (rubber, _) = tc.compound.at(crate::units::from_celsius(c.tire_temp_c));
         let inputs = layers
             .resolve(tc, rubber)
             .map_err(|e| PlanError::Input(format!("{ctx}: {e}")))?

@@ -9,7 +9,7 @@ use super::PosteriorError;
 use crate::calibrate::fit::{fit_experiment, ExperimentFit};
 use crate::calibrate::problem::{JointEntry, JointProblem, ParameterSet, TireProblem};
 use crate::calibrate::uncertainty::Uncertainty;
-use crate::io::experiment::Experiment;
+use crate::calibrate::Experiment;
 use crate::model::inputs::Transform;
 
 /// One sampled set: a tire's own inputs, or the joint vector of a shared fit.

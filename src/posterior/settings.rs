@@ -1,9 +1,53 @@
-//! The `[posterior]` keys as written over their defaults, checked with the error
-//! naming the file, the line and the key (as `calibrate::settings` does for `[fit]`).
+//! `[posterior]`: the sampler's settings, parsed from the experiment file here and
+//! nowhere else, over their defaults, each error naming the file, the line and the
+//! key (as `calibrate::settings` does for `[fit]`).
+//!
+//! ```toml
+//! [posterior]
+//! walkers = 40        # in all, over 4 ensembles
+//! steps = 3000        # per walker, counting the burn-in
+//! burn_in = 1000
+//! thin = 1
+//! seed = 1
+//! until_ess = 400     # optional: extend in blocks until every input has this ESS
+//! max_steps = 50000   # the cap of an extended run
+//! out = "../reports/STEM-posterior"
+//! ```
 
-use crate::io::experiment::Experiment;
+use crate::calibrate::Experiment;
 use crate::io::IoError;
 use std::path::PathBuf;
+use toml::Spanned;
+
+/// The file's one key this module reads.
+#[derive(serde::Deserialize)]
+struct WithPosterior {
+    posterior: Option<PosteriorToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PosteriorToml {
+    walkers: Option<Spanned<i64>>,
+    steps: Option<Spanned<i64>>,
+    burn_in: Option<Spanned<i64>>,
+    thin: Option<Spanned<i64>>,
+    seed: Option<Spanned<i64>>,
+    until_ess: Option<Spanned<i64>>,
+    max_steps: Option<Spanned<i64>>,
+    out: Option<String>,
+}
+
+/// The `[posterior]` keys as written, each with its line (None: the default).
+struct PosteriorKeys {
+    walkers: Option<(i64, usize)>,
+    steps: Option<(i64, usize)>,
+    burn_in: Option<(i64, usize)>,
+    thin: Option<(i64, usize)>,
+    seed: Option<(i64, usize)>,
+    until_ess: Option<(i64, usize)>,
+    max_steps: Option<(i64, usize)>,
+}
 
 /// The posterior run's settings, with their defaults.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,12 +136,23 @@ impl PosteriorSettings {
 /// The experiment's posterior settings: its `[posterior]` keys over the defaults
 /// (the defaults alone without the table; `out` then `../reports/STEM-posterior`).
 pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError> {
-    let Some(keys) = &exp.posterior else {
+    let src = &exp.source;
+    let Some(t) = src.parse::<WithPosterior>()?.posterior else {
         return Ok(PosteriorSettings::defaults(
-            crate::io::experiment::default_out(&exp.file, "posterior"),
+            src.out_or_default(None, "posterior"),
         ));
     };
-    let d = PosteriorSettings::defaults(keys.out.clone());
+    let line = |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), src.line(s.span().start)));
+    let d = PosteriorSettings::defaults(src.out_or_default(t.out.as_ref(), "posterior"));
+    let keys = &PosteriorKeys {
+        walkers: line(t.walkers),
+        steps: line(t.steps),
+        burn_in: line(t.burn_in),
+        thin: line(t.thin),
+        seed: line(t.seed),
+        until_ess: line(t.until_ess),
+        max_steps: line(t.max_steps),
+    };
     let at = |line: usize, msg: String| IoError::at_line(&exp.file, line, msg);
     // A key's value within [lo, hi], or the error naming it and its line.
     let within = |key: &str, v: Option<(i64, usize)>, lo: i64, hi: i64, why: &str| match v {
@@ -187,7 +242,7 @@ pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError
         seed: seed.map_or(d.seed, |s| s.0 as u64),
         until_ess: until_ess.map(|u| u.0 as usize),
         max_steps: max_steps.map_or(d.max_steps.max(n_steps as usize), |m| m.0 as usize),
-        out: keys.out.clone(),
+        out: d.out,
         walkers_line: walkers.map_or(0, |w| w.1),
     })
 }

@@ -7,7 +7,7 @@
 use super::fit::sig;
 use super::html::{condition_panel, conditions, measured_entry, padded};
 use super::plot::{legend_column, LegendEntry, Mark, PALETTE, SLIP_SCALE};
-use crate::calibrate::fit::{ResidualRow, TireFit};
+use crate::calibrate::fit::{Observed, ResidualRow, TireFit};
 use crate::compare::record::CompareRecord;
 use crate::compare::{Compared, Comparison, Score};
 use crate::io::atomic::write_atomic;
@@ -322,7 +322,7 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
         let r = tf
             .residuals
             .iter()
-            .find(|r| r.quantity == "fx_N" && r.test_id == id)?;
+            .find(|r| r.quantity == Observed::Force && r.test_id == id)?;
         let own_signed = e.fit.variant.observation == Observation::Brush;
         let p = if signed && !own_signed {
             sign_of(r) * r.predicted

@@ -7,7 +7,7 @@ use super::plot::{
 };
 use super::table::write_table;
 use super::text::{profile_interval, speeds_text, with_display};
-use crate::calibrate::fit::ExperimentFit;
+use crate::calibrate::fit::{ExperimentFit, Observed};
 use crate::calibrate::record::FitRecord;
 use crate::calibrate::result::{Identifiability, ParamRow};
 use crate::io::atomic::write_atomic;
@@ -109,7 +109,11 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
             (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits())
         };
         let mut conds: Vec<&crate::calibrate::fit::ResidualRow> = Vec::new();
-        for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
+        for r in tf
+            .residuals
+            .iter()
+            .filter(|r| r.quantity == Observed::Force)
+        {
             if !conds.iter().any(|c| key_of(c) == key_of(r)) {
                 conds.push(r);
             }
@@ -118,14 +122,14 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         for (ci, c) in conds.iter().enumerate() {
             let key = format!(
                 "{} kN, {} m/s, ice {} °C",
-                c.load / 1e3,
+                crate::units::to_kn(c.load),
                 c.speed,
                 c.ice_temp_c
             );
             let mut rows: Vec<_> = tf
                 .residuals
                 .iter()
-                .filter(|r| r.quantity == "fx_N" && key_of(r) == key_of(c))
+                .filter(|r| r.quantity == Observed::Force && key_of(r) == key_of(c))
                 .collect();
             rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
             series.push(Series {
@@ -166,11 +170,11 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
         write_atomic(&p, svg.as_bytes())?;
         names.push(name);
         // Residuals against slip, forces and thermocouples.
-        let series: Vec<Series> = ["fx_N", "dT_C"]
+        let series: Vec<Series> = Observed::ALL
             .iter()
             .enumerate()
             .map(|(i, q)| Series {
-                name: if *q == "fx_N" {
+                name: if *q == Observed::Force {
                     "force residuals".into()
                 } else {
                     "thermocouple residuals".into()

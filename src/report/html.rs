@@ -9,7 +9,7 @@
 
 use super::plot::{legend_rows, tick_formatter, LegendEntry, Mark, LABELS, SLIP_LABEL, SLIP_SCALE};
 use super::text::{profile_interval, speeds_text, with_display};
-use crate::calibrate::fit::{ExperimentFit, ResidualRow, TireFit};
+use crate::calibrate::fit::{ExperimentFit, Observed, ResidualRow, TireFit};
 use crate::calibrate::quality;
 use crate::calibrate::result::Identifiability;
 use crate::format::sig;
@@ -35,7 +35,11 @@ pub(crate) type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
 /// The conditions of a tire's force tests.
 pub(crate) fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
     let mut out: Vec<Condition<'_>> = Vec::new();
-    for r in tf.residuals.iter().filter(|r| r.quantity == "fx_N") {
+    for r in tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == Observed::Force)
+    {
         let key = (r.load, r.speed, r.ice_temp_c);
         match out.iter_mut().find(|(k, _)| *k == key) {
             Some((_, rows)) => rows.push(r),
@@ -86,7 +90,12 @@ pub(crate) fn condition_panel<'a, 'b>(
     let mut chart = ChartBuilder::on(panel)
         .caption(
             // The condition as the campaign states it (no padding digits).
-            format!("{} kN, {} m/s, ice {} °C", key.0 / 1e3, key.1, key.2),
+            format!(
+                "{} kN, {} m/s, ice {} °C",
+                crate::units::to_kn(key.0),
+                key.1,
+                key.2
+            ),
             ("sans-serif", 14),
         )
         .margin(8)
@@ -221,11 +230,11 @@ fn residual_grid_svg(tf: &TireFit) -> DrawResult<String> {
         (SLIP_LABEL, |r| SLIP_SCALE * r.slip),
         ("speed V (m/s)", |r| r.speed),
         ("ice temperature (°C)", |r| r.ice_temp_c),
-        ("load F_z (kN)", |r| r.load / 1e3),
+        ("load F_z (kN)", |r| crate::units::to_kn(r.load)),
     ];
     let kinds = [
-        ("fx_N", BLUE, "force rows (fx_N)"),
-        ("dT_C", RED, "thermocouple rows (dT_C)"),
+        (Observed::Force, BLUE, "force rows (fx_N)"),
+        (Observed::Temperature, RED, "thermocouple rows (dT_C)"),
     ];
     let mut svg = String::new();
     {

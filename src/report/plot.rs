@@ -59,7 +59,7 @@ where
     DB::ErrorType: 'static,
 {
     let (r0, r1, c0, c1) = extent(g);
-    let mm = |n: usize, h: f64| n as f64 * h * 1e3;
+    let mm = |n: usize, h: f64| crate::units::to_mm(n as f64 * h);
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 18))
         .margin(12)
@@ -112,8 +112,8 @@ pub const SLIP_LABEL: &str = "slip s (%)";
 /// SI. The files (fit.json, params.toml, …) stay in SI.
 pub fn display_unit(p: Param) -> (f64, &'static str) {
     match p {
-        Param::D => (1e3, "mm"),
-        Param::L => (1e6, "µm"),
+        Param::D => (crate::units::MM_PER_M, "mm"),
+        Param::L => (crate::units::UM_PER_M, "µm"),
         other => (1.0, other.unit()),
     }
 }

@@ -11,8 +11,8 @@
 //! only after the rebuild succeeded, so a rebuild that was killed or failed is
 //! rebuilt next time instead of being taken for current.
 
+use crate::calibrate::Experiment;
 use crate::io::campaign::{self, Campaign};
-use crate::io::experiment::Experiment;
 use crate::io::{atomic::write_atomic, IoError};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -85,9 +85,12 @@ pub fn input_files(exp: &Experiment, camps: &[Campaign], kind: &str) -> Vec<Path
 /// candidates and the fit it takes its truth from.
 pub fn side_inputs(exp: &Experiment, kind: &str) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = exp.fixed.iter().cloned().collect();
-    if let (Some(p), "plan") = (&exp.plan, kind) {
-        files.push(p.candidates.clone());
-        files.extend(p.truth_from.clone());
+    if kind == "plan" {
+        // A table with errors stops the plan before any provenance is written.
+        if let Ok(Some(p)) = crate::plan::settings::PlanTable::read(exp) {
+            files.push(p.candidates);
+            files.extend(p.settings.truth_from);
+        }
     }
     files
 }

@@ -5,8 +5,8 @@
 use super::plot::{bars_svg, tick_formatter, BarGroup, LABELS};
 use super::table::write_table;
 use crate::io::atomic::write_atomic;
-use crate::io::experiment::{SensitivitySpec, SobolInterval};
 use crate::io::IoError;
+use crate::sensitivity::settings::{SensitivitySettings, SobolInterval};
 use crate::sensitivity::{Study, StudyResult};
 use polars::prelude::{Column, DataFrame};
 use std::fmt::Write as _;
@@ -87,7 +87,7 @@ fn df(dir: &Path, name: &str, cols: Vec<Column>) -> Result<DataFrame, IoError> {
 
 /// The label of a study's Sobol intervals, as every table, picture and summary
 /// states it.
-pub fn interval_label(spec: &SensitivitySpec) -> String {
+pub fn interval_label(spec: &SensitivitySettings) -> String {
     match spec.interval {
         SobolInterval::Replicates => {
             format!("Student-t over {} independent scrambles", spec.replicates)
@@ -388,7 +388,7 @@ fn pictures(
 /// summary.md's heading, design and method paragraphs, and the paper's conclusions.
 fn summary_head(
     md: &mut String,
-    spec: &SensitivitySpec,
+    spec: &SensitivitySettings,
     studies: &[Study],
     results: &[StudyResult],
 ) {
@@ -425,7 +425,7 @@ fn summary_head(
 /// Each tire's tables and pictures in summary.md.
 fn summary_tires(
     md: &mut String,
-    spec: &SensitivitySpec,
+    spec: &SensitivitySettings,
     studies: &[Study],
     results: &[StudyResult],
     pictures: &[String],
@@ -514,7 +514,7 @@ fn spec_title(studies: &[Study]) -> String {
 /// Writes the folder; returns the paths written.
 pub fn write_sensitivity(
     dir: &Path,
-    spec: &SensitivitySpec,
+    spec: &SensitivitySettings,
     studies: &[Study],
     results: &[StudyResult],
 ) -> Result<Vec<PathBuf>, IoError> {

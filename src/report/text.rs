@@ -71,9 +71,13 @@ pub(crate) fn contact_notes(tf: &crate::calibrate::fit::TireFit) -> Vec<String> 
     let wet = tf
         .residuals
         .iter()
-        .filter(|r| r.quantity == "fx_N" && r.wet_fraction > 0.0)
+        .filter(|r| r.quantity == crate::calibrate::fit::Observed::Force && r.wet_fraction > 0.0)
         .count();
-    let n = tf.residuals.iter().filter(|r| r.quantity == "fx_N").count();
+    let n = tf
+        .residuals
+        .iter()
+        .filter(|r| r.quantity == crate::calibrate::fit::Observed::Force)
+        .count();
     let mut out = vec![format!(
         "{wet} of {n} force tests have wet contact at the fitted inputs."
     )];

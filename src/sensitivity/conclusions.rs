@@ -7,8 +7,8 @@
 //! in one input; a study with that input and output says whether its end-to-end
 //! change over the input's range (the others at base) has that direction.
 
+use super::settings::Output;
 use super::{Study, StudyResult};
-use crate::io::experiment::Output;
 use crate::model::inputs::Param;
 
 /// One claim of the paper: `output` moves in `direction` (+1 up, −1 down) as

@@ -15,17 +15,18 @@
 
 pub mod conclusions;
 pub mod morris;
+pub mod settings;
 pub mod shard;
 pub mod sobol;
 
 use crate::calibrate::fit::{campaign_tires, load_campaigns, prepare};
 use crate::calibrate::problem::{ParameterSet, TireProblem};
 use crate::calibrate::CalibrationError;
-use crate::io::experiment::{
-    Experiment, Output, Parameter, Range, Scope, SensitivitySpec, SobolInterval,
-};
+use crate::calibrate::Experiment;
 use crate::model::inputs::{Param, Transform};
+use crate::parameters::{Parameter, Scope};
 use rayon::prelude::*;
+use settings::{Output, Range, SensitivitySettings, SobolInterval};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One input of a study: the range of its sampled coordinate.
@@ -166,16 +167,22 @@ impl Study {
 }
 
 /// Builds the studies of an experiment's [sensitivity] table, one per tire.
-pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), CalibrationError> {
+pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySettings), CalibrationError> {
+    let spec = SensitivitySettings::read(exp)?.ok_or_else(|| CalibrationError::Design {
+        file: exp.file.display().to_string(),
+        tire: "-".into(),
+        message: "has no [sensitivity] table".into(),
+    })?;
+    studies_with(exp, spec)
+}
+
+/// The studies of `spec` (an experiment's table, or one changed by the caller) on
+/// the experiment's campaigns, one per tire.
+pub fn studies_with(
+    exp: &Experiment,
+    spec: SensitivitySettings,
+) -> Result<(Vec<Study>, SensitivitySettings), CalibrationError> {
     let file = exp.file.display().to_string();
-    let spec = exp
-        .sensitivity
-        .clone()
-        .ok_or_else(|| CalibrationError::Design {
-            file: file.clone(),
-            tire: "-".into(),
-            message: "has no [sensitivity] table".into(),
-        })?;
     let camps = load_campaigns(exp)?;
     let mut tires = campaign_tires(&camps);
     if let Some(t) = spec.tires.clone().or(exp.tires.clone()) {
@@ -289,7 +296,7 @@ pub fn studies(exp: &Experiment) -> Result<(Vec<Study>, SensitivitySpec), Calibr
 /// Evaluates rows `rows` of a study's Sobol designs (replicate after replicate); `done` counts evaluations.
 pub fn sobol_rows(
     study: &Study,
-    spec: &SensitivitySpec,
+    spec: &SensitivitySettings,
     rows: std::ops::Range<usize>,
     done: &AtomicUsize,
 ) -> Vec<Vec<f64>> {
@@ -355,7 +362,7 @@ pub struct StudyResult {
 
 /// The analysis from the Sobol outputs `y_rows` (all rows, in order) plus Morris,
 /// elasticities and curves computed here.
-pub fn analyse(study: &Study, spec: &SensitivitySpec, y_rows: &[Vec<f64>]) -> StudyResult {
+pub fn analyse(study: &Study, spec: &SensitivitySettings, y_rows: &[Vec<f64>]) -> StudyResult {
     let k = study.inputs.len();
     let n_out = study.outputs.len();
     let sob: Vec<sobol::SobolIndices> = (0..n_out)

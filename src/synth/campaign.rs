@@ -374,12 +374,12 @@ impl Synth<'_> {
             ChaCha8Rng::seed_from_u64(d.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
         let spec = PatchSpec {
             load: c.load_N,
-            inflation: c.inflation_kPa * 1e3,
+            inflation: crate::units::from_kpa(c.inflation_kPa),
             slip: t.slip,
             grid: TEKSCAN_3150,
             noise_rel: n.map_noise_rel,
-            threshold: n.map_threshold_kPa * 1e3,
-            saturation: n.saturation_kPa * 1e3,
+            threshold: crate::units::from_kpa(n.map_threshold_kPa),
+            saturation: crate::units::from_kpa(n.saturation_kPa),
             seed: rand::RngCore::next_u64(&mut rng),
         };
         let map = leading_edge.orient(synthetic_map(&spec));

@@ -6,7 +6,8 @@
 //!
 //! - the physical domain of each model input ([`domain`]): d > 0, 0 ≤ ν ≤ 0.5, …,
 //!   applied to single values and to ranges (fit bounds, sensitivity ranges);
-//! - the allowed span of each count or size ([`Count`]): samples, starts, bootstrap
+//! - the type of the allowed span of a count or size ([`Count`]; each table's
+//!   spans live with its parser): samples, starts, bootstrap
 //!   resamples, Morris trajectories and levels, curve points, checked before anything
 //!   is allocated from them.
 //!
@@ -170,25 +171,6 @@ impl Count {
     }
 }
 
-/// The counts of an experiment and their spans. The upper ends are far above any
-/// useful study (they bound memory and time, not the science): a Sobol design of
-/// 2¹⁶ base samples (the sequence's length) in up to 10⁴ replicates, 10⁴ fit starts, 10⁵ bootstrap resamples, 10⁵ Morris
-/// trajectories on up to 1000 levels, 10⁵ points per curve.
-pub mod counts {
-    use super::Count;
-    /// At most 2¹⁶: the length of the scrambled Sobol sequence (crate `sobol_burley`)
-    pub const SAMPLES: Count = Count::new("sensitivity.samples", 2, 1 << 16);
-    /// At least 2 designs: one gives no spread across replicates
-    pub const REPLICATES: Count = Count::new("sensitivity.replicates", 2, 10_000);
-    /// At least 2 resamples: one gives no spread, and so NaN intervals
-    pub const BOOTSTRAP: Count = Count::new("sensitivity.bootstrap", 2, 100_000);
-    pub const MORRIS_TRAJECTORIES: Count =
-        Count::new("sensitivity.morris_trajectories", 2, 100_000);
-    pub const MORRIS_LEVELS: Count = Count::new("sensitivity.morris_levels", 2, 1000);
-    pub const CURVE_POINTS: Count = Count::new("sensitivity.curve_points", 2, 100_000);
-    pub const MULTISTART: Count = Count::new("fit.multistart", 1, 10_000);
-}
-
 /// A name that becomes part of a file name or a TOML key (a tire, a test id): any
 /// text but empty, a path separator (`/`, `\\`), a control character, or a leading
 /// `.` (which would make `..` or a hidden file). Spaces are allowed: TOML keys are
@@ -257,9 +239,10 @@ mod tests {
 
     #[test]
     fn counts_refuse_outside_their_span() {
-        assert!(counts::SAMPLES.check(4_611_686_018_427_387_904).is_err());
-        assert!(counts::MULTISTART.check(1_000_000_000_000).is_err());
-        assert!(counts::BOOTSTRAP.check(0).is_err());
-        assert_eq!(counts::SAMPLES.check(1024), Ok(1024));
+        let samples = Count::new("sensitivity.samples", 2, 1 << 16);
+        assert!(samples.check(4_611_686_018_427_387_904).is_err());
+        assert!(samples.check(1).is_err());
+        assert_eq!(samples.check(1024), Ok(1024));
+        assert!(samples.check(1024).is_ok_and(|n| n == 1024));
     }
 }

@@ -124,7 +124,11 @@ pub fn likely_unit_slips(ratio: f64, map_unit: &str) -> Vec<String> {
     if !(ratio.is_finite() && ratio > 0.0) {
         return out;
     }
-    for (name, newtons) in [("kN", 1e3), ("kgf", 9.80665), ("lbf", 4.4482216152605)] {
+    for (name, newtons) in [
+        ("kN", crate::units::N_PER_KN),
+        ("kgf", crate::units::N_PER_KGF),
+        ("lbf", crate::units::N_PER_LBF),
+    ] {
         if near(newtons) {
             out.push(format!("load_N recorded in {name}?"));
         }
@@ -148,7 +152,7 @@ pub fn kelvin_hint(value_c: f64) -> Option<String> {
     (value_c > KELVIN_SUSPECT_C).then(|| {
         format!(
             "looks like Kelvin ({value_c} K = {:.2} °C); the column is in °C",
-            value_c - 273.15
+            crate::units::to_celsius(value_c)
         )
     })
 }

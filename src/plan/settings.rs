@@ -1,0 +1,119 @@
+//! `[plan]`: the next tests `atiim plan` and `atiim report` choose, parsed from the
+//! experiment file here and nowhere else, with its defaults; the command line's
+//! `--n` goes through the same check ([`plan_n`]).
+//!
+//! ```toml
+//! [plan]
+//! candidates = "../datasets/candidates/rig-table3.toml"
+//! n = 10                             # tests over all tires
+//! target = "d"                       # optional: minimise this input's variance
+//! truth_from = "params.toml"         # optional: the design's truth
+//! seed = 1                           # seed of the plan's synthetic design
+//! out = "../reports/STEM-plan"
+//! ```
+
+use crate::io::experiment::Setup;
+use crate::io::IoError;
+use crate::model::inputs::Param;
+use std::path::PathBuf;
+use toml::Spanned;
+
+/// Tests a plan chooses when neither `[plan] n` nor `--n` says (written once).
+pub const PLAN_N_DEFAULT: usize = 10;
+
+/// A plan's test count checked, for `[plan] n` and `atiim plan --n` alike: 1 to
+/// 10 000 (the greedy design's cost grows with it).
+pub fn plan_n(n: i64) -> Result<usize, String> {
+    if (1..=10_000).contains(&n) {
+        Ok(n as usize)
+    } else {
+        Err("between 1 and 10000 tests".into())
+    }
+}
+
+/// The file's one key this module reads.
+#[derive(serde::Deserialize)]
+struct WithPlan {
+    plan: Option<PlanToml>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanToml {
+    candidates: String,
+    n: Option<Spanned<i64>>,
+    target: Option<Spanned<String>>,
+    truth_from: Option<String>,
+    seed: Option<u64>,
+    out: Option<String>,
+}
+
+/// Settings of one plan: the `[plan]` table's, with the command line's over them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanSettings {
+    /// Tests to choose, over all tires [`PLAN_N_DEFAULT`]
+    pub n: usize,
+    /// Minimise this input's variance instead of D-optimality
+    pub target: Option<Param>,
+    /// A params.toml whose sets go into plan-design.toml's `[truth]` (default: the
+    /// estimate)
+    pub truth_from: Option<PathBuf>,
+    /// Seed of plan-design.toml [1]
+    pub seed: u64,
+}
+
+impl Default for PlanSettings {
+    fn default() -> Self {
+        PlanSettings {
+            n: PLAN_N_DEFAULT,
+            target: None,
+            truth_from: None,
+            seed: 1,
+        }
+    }
+}
+
+/// The `[plan]` table, paths resolved, with defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanTable {
+    /// The candidate tests
+    pub candidates: PathBuf,
+    pub settings: PlanSettings,
+    /// Report folder [../reports/STEM-plan]
+    pub out: PathBuf,
+}
+
+impl PlanTable {
+    /// The `[plan]` table of an experiment (None without one), over its defaults.
+    pub fn read(setup: &Setup) -> Result<Option<PlanTable>, IoError> {
+        let src = &setup.source;
+        let Some(t) = src.parse::<WithPlan>()?.plan else {
+            return Ok(None);
+        };
+        let d = PlanSettings::default();
+        let n = match &t.n {
+            None => d.n,
+            Some(v) => plan_n(*v.get_ref())
+                .map_err(|why| src.at_key(v, format!("plan.n = {}: {why}", v.get_ref())))?,
+        };
+        let target = match &t.target {
+            None => None,
+            Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
+                src.at_key(
+                    s,
+                    format!("plan.target = \"{}\": unknown model input", s.get_ref()),
+                )
+            })?),
+        };
+        Ok(Some(PlanTable {
+            candidates: src.resolve(&t.candidates),
+            settings: PlanSettings {
+                n,
+                target,
+                truth_from: t.truth_from.map(|f| src.resolve(f)),
+                seed: t.seed.unwrap_or(d.seed),
+            },
+            out: src.out_or_default(t.out.as_ref(), "plan"),
+        }))
+    }
+}
