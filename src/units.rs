@@ -14,6 +14,8 @@ pub const N_PER_KN: f64 = 1e3;
 pub const N_PER_KGF: f64 = 9.80665;
 /// Newton per pound-force (exact by definition: 0.453 592 37 kg × 9.806 65 m/s²).
 pub const N_PER_LBF: f64 = 4.4482216152605;
+/// Pascal per psi (1 lbf per square inch, 0.0254 m exactly).
+pub const PA_PER_PSI: f64 = 6894.757293168;
 /// Millimetres per metre.
 pub const MM_PER_M: f64 = 1e3;
 /// Micrometres per metre.
@@ -65,5 +67,7 @@ mod tests {
         assert_eq!(to_mm(7.5e-3), 7.5);
         // 1 lbf = 0.45359237 kg × g_n exactly
         assert!((N_PER_LBF - 0.453_592_37 * N_PER_KGF).abs() < 1e-13);
+        // 1 psi = 1 lbf / (0.0254 m)²
+        assert!((PA_PER_PSI - N_PER_LBF / (0.0254 * 0.0254)).abs() < 1e-8);
     }
 }

@@ -10,6 +10,7 @@ pub mod checks;
 pub mod compounds;
 pub mod csv;
 pub mod experiment;
+pub mod import;
 pub mod params;
 pub mod tekscan;
 

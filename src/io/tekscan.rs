@@ -33,7 +33,7 @@ pub const UNITS: [PressureUnit; 10] = [
     },
     PressureUnit {
         name: "kPa",
-        pascal: 1e3,
+        pascal: crate::units::PA_PER_KPA,
     },
     PressureUnit {
         name: "MPa",
@@ -41,7 +41,7 @@ pub const UNITS: [PressureUnit; 10] = [
     },
     PressureUnit {
         name: "psi",
-        pascal: 6894.757293168,
+        pascal: crate::units::PA_PER_PSI,
     },
     PressureUnit {
         name: "bar",
