@@ -465,3 +465,65 @@ fn a_plan_design_does_not_take_an_unidentified_estimate_for_the_truth() {
         "{text}"
     );
 }
+
+#[test]
+fn per_tire_allocation_gives_every_tire_its_tests_and_joint_spends_n_in_all() {
+    // Three tires with nothing shared: their problems are independent. Per tire
+    // (the default), n = 4 tests for each of B, C and G; joint, 4 in all, wherever the
+    // one criterion gains most (issue 19: the shipped plan once put all on tire B).
+    let mut e = experiment::read(&dry_rig().1).unwrap();
+    e.fit.profiles = false;
+    let cands = root().join("datasets/candidates/rig-table3.toml");
+    let per_tire = plan(
+        &e,
+        &cands,
+        &PlanSettings {
+            n: 4,
+            ..PlanSettings::default()
+        },
+        &quiet,
+    )
+    .unwrap();
+    assert_eq!(
+        per_tire.settings.allocation,
+        Some(atiim::plan::Allocation::PerTire)
+    );
+    for tire in ["B", "C", "G"] {
+        let n = per_tire
+            .chosen
+            .iter()
+            .filter(|c| c.candidate.tire == tire)
+            .count();
+        assert_eq!(n, 4, "tire {tire}: {n} tests");
+    }
+    let joint = plan(
+        &e,
+        &cands,
+        &PlanSettings {
+            n: 4,
+            allocation: Some(atiim::plan::Allocation::Joint),
+            ..PlanSettings::default()
+        },
+        &quiet,
+    )
+    .unwrap();
+    assert_eq!(joint.chosen.len(), 4);
+    // Per tire, every tire's inputs gain: each tire has an input whose predicted
+    // stderr after the plan is below its stderr before (by more than 1 %), and no
+    // input's stderr rises (information only adds).
+    let last = &per_tire.chosen.last().unwrap().stderr;
+    for tire in ["B", "C", "G"] {
+        let gained = per_tire
+            .of_tire(tire)
+            .into_iter()
+            .any(|k| last[k] < 0.99 * per_tire.base_stderr[k]);
+        assert!(gained, "tire {tire}: no input gained");
+    }
+    for (k, (a, b)) in last.iter().zip(&per_tire.base_stderr).enumerate() {
+        assert!(
+            a <= &(b * (1.0 + 1e-9)),
+            "{}: {a} > {b}",
+            per_tire.coordinates[k].name
+        );
+    }
+}

@@ -14,7 +14,7 @@ use atiim::model::ModelError;
 use atiim::parameters::{Loss, Parameter};
 use atiim::posterior::experiment::{ExperimentPosterior, GroupPosterior};
 use atiim::posterior::run::{sample_problem, Convergence};
-use atiim::posterior::settings::{posterior_settings, PosteriorSettings};
+use atiim::posterior::settings::{posterior_settings, Noise, PosteriorSettings};
 use atiim::report::posterior::write_posterior_report;
 use nalgebra::{DMatrix, DVector};
 use std::path::{Path, PathBuf};
@@ -89,11 +89,14 @@ fn linear_problem() -> (Linear, ParameterSet, DVector<f64>, DMatrix<f64>) {
     (Linear { a, b, sigma }, free, mean, cov)
 }
 
+/// A fixed-length run (no extension) with the stated σ: the problems here are
+/// checked against their exact posteriors under the stated noise.
 fn settings(steps: usize, burn_in: usize) -> PosteriorSettings {
     PosteriorSettings {
         steps,
         burn_in,
-        ..PosteriorSettings::defaults(PathBuf::from("unused"))
+        until_ess: None,
+        ..PosteriorSettings::defaults(PathBuf::from("unused"), Noise::Stated)
     }
 }
 
@@ -406,7 +409,10 @@ fn run_cli(exp: &Path, out: &Path, threads: &str, extra: &[&str]) -> Vec<u8> {
 fn posterior_json_is_byte_identical_with_one_and_two_threads() {
     // One tire, d free: a short run.
     let dir = scratch("threads");
-    let p = write_experiment(&dir, "walkers = 8\nsteps = 60\nburn_in = 20\nseed = 5\n");
+    let p = write_experiment(
+        &dir,
+        "walkers = 8\nsteps = 60\nburn_in = 20\nmax_steps = 60\nseed = 5\n",
+    );
     let outputs: Vec<Vec<u8>> = ["1", "2"]
         .iter()
         .map(|t| run_cli(&p, &dir.join(format!("t{t}")), t, &[]))
@@ -611,7 +617,7 @@ fn a_shared_input_is_sampled_once_with_the_joint_vector() {
     let p = dir.join("exp.toml");
     std::fs::write(
         &p,
-        format!("{text}\n[posterior]\nsteps = 240\nburn_in = 60\n"),
+        format!("{text}\n[posterior]\nsteps = 240\nburn_in = 60\nmax_steps = 240\n"),
     )
     .unwrap();
     let out = dir.join("post");

@@ -113,8 +113,9 @@ fn plan_picture_reads_in_percent_with_whole_test_counts() {
     ]);
     let t = texts(&read(&out.join("plan_stderr.svg")));
     assert!(t.iter().any(|s| s == "10 %"), "{t:?}");
+    // Whole test counts on the x axis (30 tests: 10 per tire), never "5.0".
     assert!(
-        t.iter().any(|s| s == "3") && !t.iter().any(|s| s == "3.0"),
+        t.iter().any(|s| s == "5") && !t.iter().any(|s| s == "5.0"),
         "{t:?}"
     );
     let _ = std::fs::remove_dir_all(&out);

@@ -649,6 +649,58 @@ fn a_fit_of_loads_in_kn_says_it_does_not_describe_its_data() {
 }
 
 #[test]
+fn a_posterior_of_a_fit_that_does_not_describe_its_data_says_so_everywhere() {
+    // The loads-in-kN misfit, sampled: the sampler's status may say converged (it
+    // speaks of the chains only), but posterior.json says describes_data = false with
+    // the fit's warnings, and posterior.md/html and the command's output lead with
+    // them (issue 19). Short fixed-length run: the verdict does not depend on it.
+    let c = Camp::new("post-kn");
+    let mut rows = c.rows();
+    for r in rows.iter_mut().skip(1) {
+        r[LOAD] = format!("{}", r[LOAD].parse::<f64>().unwrap() / 1e3);
+    }
+    c.write_rows(&rows);
+    c.add_meta("allow_load_mismatch = true");
+    let e = experiment_all_free(
+        &c,
+        "kn",
+        "[posterior]\nwalkers = 32\nsteps = 60\nburn_in = 20\nmax_steps = 60\nout = \"kn-post\"",
+    );
+    let r = atiim(&["posterior", e.to_str().unwrap()]);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(
+        r.stdout
+            .contains("warning: the fit of tire B: the fit does not describe the data"),
+        "{}",
+        r.stdout
+    );
+    let dir = c.dir.join("kn-post");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("posterior.json")).unwrap())
+            .unwrap();
+    let b = &j["tires"]["B"];
+    assert_eq!(b["describes_data"], serde_json::Value::Bool(false), "{b}");
+    assert!(b["fit_warnings"][0]
+        .as_str()
+        .unwrap()
+        .starts_with("the fit does not describe the data"));
+    // The fit scales its covariance (the default), so the posterior's noise does too,
+    // and its scale s says how far the stated σ are off (loads 1000× too small).
+    assert_eq!(b["noise"], "scaled");
+    assert!(b["noise_scale"]["median"].as_f64().unwrap() > 10.0, "{b}");
+    for page in ["posterior.md", "posterior.html"] {
+        let text = std::fs::read_to_string(dir.join(page)).unwrap();
+        let warn = text.find("The fit's warnings").unwrap_or(usize::MAX);
+        let how = text.find("How it was sampled").unwrap();
+        assert!(warn < how, "{page}: the fit's warnings come first");
+        assert!(
+            text.contains("tire B: the fit does not describe the data"),
+            "{page}"
+        );
+    }
+}
+
+#[test]
 fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
     let c = Camp::new("html");
     let e = experiment_all_free(&c, "page", "");

@@ -26,6 +26,10 @@ use std::borrow::Cow;
 pub trait Residuals: Sync {
     fn n_params(&self) -> usize;
     fn n_residuals(&self) -> usize;
+    /// The leading rows of r that are data (the rest: prior rows). Default: all.
+    fn n_data(&self) -> usize {
+        self.n_residuals()
+    }
     /// r(z) into `out` (length n_residuals).
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError>;
     /// ∂r/∂z at z, given r = r(z). Default: forward differences.
@@ -222,6 +226,9 @@ impl Residuals for TireProblem {
     }
     fn n_residuals(&self) -> usize {
         self.n_residuals
+    }
+    fn n_data(&self) -> usize {
+        self.n_data
     }
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         let outcomes = self.outcomes(z).map_err(|(_, e)| e)?;
@@ -615,6 +622,9 @@ impl Residuals for JointProblem {
     }
     fn n_residuals(&self) -> usize {
         self.n_residuals
+    }
+    fn n_data(&self) -> usize {
+        self.n_data
     }
     fn residuals(&self, z: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         for (k, t) in self.tires.iter().enumerate() {

@@ -161,6 +161,14 @@ pub fn fails_chi2(chi2: f64, n_data: usize, n_free: usize) -> bool {
     chi2 / dof > MAX_REDUCED_CHI2 && chi2_z(chi2, dof) > Z_TAIL
 }
 
+/// Whether the fit of one tire passes the χ² test above (a fit without an
+/// uncertainty analysis has no test and is not said to describe its data).
+pub fn describes_data(tf: &TireFit) -> bool {
+    tf.uncertainty
+        .as_ref()
+        .is_some_and(|u| !fails_chi2(u.chi2, u.n_data, u.n_free))
+}
+
 /// The fit-quality warnings of one tire (empty when the fit describes its data).
 pub fn warnings(tf: &TireFit) -> Vec<String> {
     let mut out = Vec::new();

@@ -87,7 +87,7 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
         .out
         .clone()
         .or_else(|| spec.as_ref().map(|s| s.out.clone()))
-        .unwrap_or_else(|| crate::io::experiment::default_out(&exp.file, "plan"));
+        .unwrap_or_else(|| exp.beside_out(None, "plan"));
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("plan {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("fit, tire {tire}: {stage}"));
@@ -114,6 +114,9 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
             })
             .collect();
         println!("{:>3}  {:<28} {}", k + 1, ch.candidate.id, rel.join(", "));
+    }
+    if let Some(t) = p.still_open_text() {
+        println!("note: {t}");
     }
     Ok(())
 }

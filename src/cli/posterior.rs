@@ -16,7 +16,7 @@ use std::path::PathBuf;
 pub struct PosteriorArgs {
     /// The experiment file (its [posterior] table, or the defaults)
     pub experiment: PathBuf,
-    /// Report folder (default: the [posterior] table's `out`, or reports/STEM-posterior)
+    /// Report folder (default: the [posterior] table's `out`, or the fit's `out` + `-posterior`)
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Extend the run in blocks until every input has this ESS and R̂ ≤ 1.01 (up to max_steps)
@@ -89,6 +89,13 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
     bar.finish();
     let post = post?;
     let written = write_posterior_report(&post, &out)?;
+    // The fit's verdict first: a posterior of a fit that does not describe its data
+    // is never printed without it.
+    for t in &post.fit.tires {
+        for w in crate::calibrate::quality::warnings(t) {
+            println!("warning: the fit of tire {}: {w}", t.tire);
+        }
+    }
     eprintln!(
         "posterior {}: {} set{} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,
@@ -114,6 +121,14 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
             println!(
                 "  {name:<8} median {:<12.5e} 95 % [{:.5e}, {:.5e}]  ESS {:>6.0}  R̂ {:.4}",
                 q.median, q.q025, q.q975, q.ess, q.rhat
+            );
+        }
+        if let Some(n) = &s.noise_scale {
+            println!(
+                "  noise scale s = {} (95 % [{}, {}]): the data's σ × s",
+                crate::format::sig(n.median),
+                crate::format::sig(n.q025),
+                crate::format::sig(n.q975)
             );
         }
         for w in &s.warnings {

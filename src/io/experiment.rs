@@ -66,16 +66,6 @@ struct ExperimentToml {
     posterior: Option<IgnoredAny>,
 }
 
-/// The default report folder `../reports/STEM-SUFFIX` of an experiment file.
-pub fn default_out(file: &Path, suffix: &str) -> PathBuf {
-    let base = file.parent().unwrap_or(Path::new("."));
-    let stem = file
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    tidy(&base.join(format!("../reports/{stem}-{suffix}")))
-}
-
 /// `beta = 0.5` or `beta = "effusivity"`.
 #[derive(Debug, serde::Deserialize)]
 #[serde(untagged)]
@@ -271,11 +261,6 @@ impl Source {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
-    }
-
-    /// `out = "…"` as written, or the default folder `../reports/STEM-SUFFIX`.
-    pub fn out_or_default(&self, out: Option<&String>, suffix: &str) -> PathBuf {
-        out.map_or_else(|| default_out(&self.path, suffix), |o| self.resolve(o))
     }
 }
 
@@ -677,6 +662,21 @@ pub fn tidy(p: &Path) -> PathBuf {
 }
 
 impl Setup {
+    /// A report folder of one of the experiment's analyses: `out = "…"` as written in
+    /// its table (relative to the file), or beside the fit's: `OUT-SUFFIX` (so a
+    /// posterior or plan of an experiment whose `out` is elsewhere lands beside it,
+    /// not in the working folder's reports/).
+    pub fn beside_out(&self, out: Option<&String>, suffix: &str) -> PathBuf {
+        match out {
+            Some(o) => self.source.resolve(o),
+            None => {
+                let mut name = self.out.as_os_str().to_os_string();
+                name.push(format!("-{suffix}"));
+                PathBuf::from(name)
+            }
+        }
+    }
+
     /// A fit (and a posterior, a plan, a comparison built on one) needs a free input:
     /// with every input `vary = false` there is nothing to fit or sample, and a
     /// "converged" over an empty table would be no result at all.

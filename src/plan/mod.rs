@@ -11,8 +11,10 @@
 //! campaign's `load_tolerance` in load and inflation), or on the synthetic patch
 //! model ([`crate::synth::patch`]) where none is that near — with the campaign's
 //! noise (σ_F/F_z and σ_T of the tire's tests), and its Jacobian row(s) at ẑ are its
-//! information. [`optimal::greedy`] then chooses N tests (over all tires) by
-//! D-optimality, or by the variance of one input (`--target`). Where F is singular
+//! information. [`optimal::greedy`] then chooses N tests by D-optimality, or by the
+//! variance of one input (`--target`): N for each tire among its own candidates
+//! (`allocation = "per-tire"`, the default when no input is shared), or N over all
+//! tires on the joint information (`"joint"`, the default with shared inputs). Where F is singular
 //! (an input no data depends on), a ridge is added: a prior of standard deviation
 //! equal to each input's bound range in the fitted coordinate (10 where a bound is
 //! infinite), far weaker than any data.
@@ -26,7 +28,7 @@ pub mod candidates;
 pub mod optimal;
 pub mod settings;
 
-pub use settings::PlanSettings;
+pub use settings::{Allocation, PlanSettings};
 
 use crate::calibrate::fit::{fit_experiment, fit_layers, load_campaigns, ExperimentFit};
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
@@ -223,7 +225,7 @@ pub fn plan(
     settings: &PlanSettings,
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<Plan, PlanError> {
-    let cands = candidates::read(candidates_path)?;
+    let mut cands = candidates::read(candidates_path)?;
     // The truth a dry run would be made at: physical, or refused before any work.
     if let Some(path) = &settings.truth_from {
         for (tire, set) in crate::io::params::read(path)? {
@@ -269,22 +271,13 @@ pub fn plan(
         joint: &joint,
         z: &z,
     };
+    keep_fitted_tires(&mut cands, &tires, &camps, candidates_path, &file)?;
     let CandidateInfo {
         noise,
         rows,
         maps,
         order,
     } = candidate_info(&est, &cands.tests, candidates_path)?;
-    if let Some(c) = cands.tests.iter().find(|c| !tires.contains(&c.tire)) {
-        return Err(PlanError::Input(format!(
-            "{}:{}: conditions {:?}: tire {} is not fitted by {file} (tires: {})",
-            candidates_path.display(),
-            c.line,
-            c.label,
-            c.tire,
-            tires.join(", ")
-        )));
-    }
     if order.is_empty() {
         return Err(PlanError::Input(format!(
             "{}: every candidate is outside [limits]: nothing to plan",
@@ -309,11 +302,21 @@ pub fn plan(
             )));
         }
     }
-    let sel = optimal::greedy(&base, &ridge, &rows, settings.n, &criterion).ok_or_else(|| {
+    let allocation = settings
+        .allocation
+        .unwrap_or_else(|| default_allocation(exp));
+    let sel = select(
+        allocation, &base, &ridge, &rows, &order, &tires, settings.n, &criterion,
+    )
+    .ok_or_else(|| {
         PlanError::Input(format!(
             "{file}: the information at the estimate cannot be inverted even with the ridge"
         ))
     })?;
+    let settings = &PlanSettings {
+        allocation: Some(allocation),
+        ..settings.clone()
+    };
     let se = |cov: &DMatrix<f64>| -> Vec<f64> {
         (0..p)
             .map(|k| stderr_si(&coordinates[k], cov[(k, k)]))
@@ -367,6 +370,159 @@ pub fn plan(
         variant: exp.variant.sentence(exp.beta),
         fit,
     })
+}
+
+/// The candidates of the fitted tires: one of a tire the campaign does not have is
+/// a mistake in the file (an error naming its line); one of a campaign's tire that
+/// the experiment leaves out (`tires`) is not for this plan, and is dropped.
+fn keep_fitted_tires(
+    cands: &mut candidates::Candidates,
+    tires: &[String],
+    camps: &[Campaign],
+    candidates_path: &Path,
+    file: &str,
+) -> Result<(), PlanError> {
+    let in_campaign = crate::calibrate::fit::campaign_tires(camps);
+    if let Some(c) = cands
+        .tests
+        .iter()
+        .find(|c| !tires.contains(&c.tire) && !in_campaign.contains(&c.tire))
+    {
+        return Err(PlanError::Input(format!(
+            "{}:{}: conditions {:?}: tire {} is not fitted by {file} (tires: {})",
+            candidates_path.display(),
+            c.line,
+            c.label,
+            c.tire,
+            tires.join(", ")
+        )));
+    }
+    cands.tests.retain(|c| tires.contains(&c.tire));
+    cands.excluded.retain(|(c, _)| tires.contains(&c.tire));
+    Ok(())
+}
+
+/// The greedy selection under `allocation`: n over all tires (joint), or n for
+/// each tire among its own candidates (per-tire; `order[i]` is candidate i).
+#[allow(clippy::too_many_arguments)]
+fn select(
+    allocation: Allocation,
+    base: &DMatrix<f64>,
+    ridge: &[f64],
+    rows: &[DMatrix<f64>],
+    order: &[candidates::Candidate],
+    tires: &[String],
+    n: usize,
+    criterion: &optimal::Criterion,
+) -> Option<optimal::Selection> {
+    match allocation {
+        Allocation::Joint => optimal::greedy(base, ridge, rows, n, criterion),
+        Allocation::PerTire => {
+            let group: Vec<usize> = order
+                .iter()
+                .map(|c| {
+                    tires
+                        .iter()
+                        .position(|t| *t == c.tire)
+                        .unwrap_or(usize::MAX)
+                })
+                .collect();
+            optimal::greedy_groups(base, ridge, rows, &group, &vec![n; tires.len()], criterion)
+        }
+    }
+}
+
+/// The predicted relative standard error a plan aims to bring every input to.
+pub const REL_STDERR_GOAL: f64 = 0.30;
+
+impl Plan {
+    /// The inputs whose predicted relative standard error after the plan is still
+    /// above [`REL_STDERR_GOAL`]: (coordinate, relative stderr after, before, the
+    /// fraction by which the last test that informs it lowered it).
+    pub fn still_open(&self) -> Vec<(usize, f64, f64, Option<f64>)> {
+        let after = self.chosen.last().map_or(&self.base_stderr, |c| &c.stderr);
+        (0..self.coordinates.len())
+            .filter_map(|k| {
+                let rel = self.relative(k, after[k]);
+                if rel <= REL_STDERR_GOAL {
+                    return None;
+                }
+                // Its stderr along the chosen tests that can inform it (its tire's;
+                // every test for a shared input), and how much the last four of
+                // them lowered it (or the last step that did, with fewer).
+                let mut seq = vec![self.base_stderr[k]];
+                seq.extend(
+                    self.chosen
+                        .iter()
+                        .filter(|c| {
+                            self.coordinates[k]
+                                .tire
+                                .as_deref()
+                                .is_none_or(|t| c.candidate.tire == t)
+                        })
+                        .map(|c| c.stderr[k]),
+                );
+                let last = seq
+                    .windows(2)
+                    .rev()
+                    .find(|w| w[1] < w[0])
+                    .map(|w| 1.0 - w[1] / w[0]);
+                let recent = (seq.len() > 4).then(|| 1.0 - seq[seq.len() - 1] / seq[seq.len() - 5]);
+                Some((
+                    k,
+                    rel,
+                    self.relative(k, self.base_stderr[k]),
+                    recent.or(last),
+                ))
+            })
+            .collect()
+    }
+
+    /// [`Plan::still_open`] in words, for the report and the command line (None when
+    /// every input reaches the goal).
+    pub fn still_open_text(&self) -> Option<String> {
+        let open = self.still_open();
+        if open.is_empty() {
+            return None;
+        }
+        let pc = |v: f64| format!("{} %", crate::format::percent(100.0 * v));
+        let list: Vec<String> = open
+            .iter()
+            .map(|&(k, a, b, recent)| {
+                let name = &self.coordinates[k].name;
+                let why = match recent {
+                    Some(f) if f < 0.01 => "the last tests chosen no longer lower it: these candidates hold little more about it, and more of the same kind will not get it there; candidates at other conditions (speed, load, ice temperature) are needed".to_string(),
+                    Some(f) => format!("the last tests still lowered it by {}: more tests (`--n`) may reach the goal", pc(f)),
+                    None => "no chosen test lowers it: no candidate informs it".to_string(),
+                };
+                format!("{name} {} (from {}): {why}", pc(a), pc(b))
+            })
+            .collect();
+        Some(format!(
+            "after these tests, {} above {} predicted relative standard error — {}.",
+            if open.len() == 1 {
+                "one input is still"
+            } else {
+                "inputs are still"
+            },
+            pc(REL_STDERR_GOAL),
+            list.join("; ")
+        ))
+    }
+}
+
+/// The allocation a plan takes when its settings name none: per-tire unless an input
+/// is shared across the tires (then their problems are one).
+pub fn default_allocation(exp: &Experiment) -> Allocation {
+    if exp
+        .parameters
+        .iter()
+        .any(|p| p.vary && p.scope == crate::parameters::Scope::Shared)
+    {
+        Allocation::Joint
+    } else {
+        Allocation::PerTire
+    }
 }
 
 /// The fit as `atiim fit` makes it, without profiles (they do not enter a plan);

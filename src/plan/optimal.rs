@@ -111,6 +111,29 @@ pub fn greedy(
     n: usize,
     criterion: &Criterion,
 ) -> Option<Selection> {
+    greedy_groups(
+        base,
+        ridge,
+        candidates,
+        &vec![0; candidates.len()],
+        &[n],
+        criterion,
+    )
+}
+
+/// [`greedy`] with a quota per group: `group[i]` is candidate i's group, and
+/// `quotas[g]` tests are chosen among group g's candidates, the groups in turn, each
+/// step from the information of everything chosen before (a plan's per-tire
+/// allocation: n tests for each tire). `exhausted` when a group ran out of
+/// candidates that add information before its quota.
+pub fn greedy_groups(
+    base: &DMatrix<f64>,
+    ridge: &[f64],
+    candidates: &[DMatrix<f64>],
+    group: &[usize],
+    quotas: &[usize],
+    criterion: &Criterion,
+) -> Option<Selection> {
     let ridged = is_singular(base, ridge);
     let mut f = base.clone();
     if ridged {
@@ -121,31 +144,33 @@ pub fn greedy(
     let mut taken = vec![false; candidates.len()];
     let (mut order, mut gains, mut covariances) = (Vec::new(), Vec::new(), Vec::new());
     let mut exhausted = false;
-    while order.len() < n {
-        let mut best: Option<(usize, f64, DMatrix<f64>)> = None;
-        for (i, j) in candidates.iter().enumerate() {
-            if taken[i] {
-                continue;
+    for (g, &quota) in quotas.iter().enumerate() {
+        for _ in 0..quota {
+            let mut best: Option<(usize, f64, DMatrix<f64>)> = None;
+            for (i, j) in candidates.iter().enumerate() {
+                if taken[i] || group[i] != g {
+                    continue;
+                }
+                let Some((new, logdet)) = update(&c, j) else {
+                    continue;
+                };
+                let gn = gain(criterion, &c, &new, logdet);
+                if gn.is_finite() && best.as_ref().is_none_or(|b| gn > b.1) {
+                    best = Some((i, gn, new));
+                }
             }
-            let Some((new, logdet)) = update(&c, j) else {
-                continue;
-            };
-            let g = gain(criterion, &c, &new, logdet);
-            if g.is_finite() && best.as_ref().is_none_or(|b| g > b.1) {
-                best = Some((i, g, new));
-            }
-        }
-        match best {
-            Some((i, g, new)) if g > MIN_GAIN => {
-                taken[i] = true;
-                order.push(i);
-                gains.push(g);
-                c = new;
-                covariances.push(c.clone());
-            }
-            _ => {
-                exhausted = true;
-                break;
+            match best {
+                Some((i, gn, new)) if gn > MIN_GAIN => {
+                    taken[i] = true;
+                    order.push(i);
+                    gains.push(gn);
+                    c = new;
+                    covariances.push(c.clone());
+                }
+                _ => {
+                    exhausted = true;
+                    break;
+                }
             }
         }
     }

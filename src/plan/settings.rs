@@ -5,11 +5,12 @@
 //! ```toml
 //! [plan]
 //! candidates = "../datasets/candidates/rig-table3.toml"
-//! n = 10                             # tests over all tires
+//! n = 10                             # tests per tire (per-tire) or over all (joint)
+//! allocation = "per-tire"            # or "joint"; default per-tire unless an input is shared
 //! target = "d"                       # optional: minimise this input's variance
 //! truth_from = "params.toml"         # optional: the design's truth
 //! seed = 1                           # seed of the plan's synthetic design
-//! out = "../reports/STEM-plan"
+//! out = "../reports/rig-table3-plan"   # default: the experiment's `out` + "-plan"
 //! ```
 
 use crate::io::experiment::Setup;
@@ -43,16 +44,49 @@ struct PlanToml {
     candidates: String,
     n: Option<Spanned<i64>>,
     target: Option<Spanned<String>>,
+    allocation: Option<Spanned<String>>,
     truth_from: Option<String>,
     seed: Option<u64>,
     out: Option<String>,
 }
 
+/// How a plan's tests are shared among an experiment's tires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Allocation {
+    /// n tests for each tire, each chosen for the information it adds (the
+    /// default when no input is shared: the tires' problems are then independent,
+    /// and one criterion over all would spend every test on the tire it helps most)
+    PerTire,
+    /// n tests over all tires by one criterion on the joint information (the
+    /// default when an input is shared across tires)
+    Joint,
+}
+
+impl Allocation {
+    pub const NAMES: [&'static str; 2] = ["per-tire", "joint"];
+    pub fn name(self) -> &'static str {
+        match self {
+            Allocation::PerTire => "per-tire",
+            Allocation::Joint => "joint",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Allocation> {
+        match s {
+            "per-tire" => Some(Allocation::PerTire),
+            "joint" => Some(Allocation::Joint),
+            _ => None,
+        }
+    }
+}
+
 /// Settings of one plan: the `[plan]` table's, with the command line's over them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanSettings {
-    /// Tests to choose, over all tires [`PLAN_N_DEFAULT`]
+    /// Tests to choose: for each tire (per-tire) or over all (joint) [`PLAN_N_DEFAULT`]
     pub n: usize,
+    /// How the tests are shared among the tires [None: per-tire unless an input is
+    /// shared, then joint]
+    pub allocation: Option<Allocation>,
     /// Minimise this input's variance instead of D-optimality
     pub target: Option<Param>,
     /// A params.toml whose sets go into plan-design.toml's `[truth]` (default: the
@@ -66,6 +100,7 @@ impl Default for PlanSettings {
     fn default() -> Self {
         PlanSettings {
             n: PLAN_N_DEFAULT,
+            allocation: None,
             target: None,
             truth_from: None,
             seed: 1,
@@ -79,7 +114,7 @@ pub struct PlanTable {
     /// The candidate tests
     pub candidates: PathBuf,
     pub settings: PlanSettings,
-    /// Report folder [../reports/STEM-plan]
+    /// Report folder [the experiment's `out` + `-plan`]
     pub out: PathBuf,
 }
 
@@ -105,15 +140,28 @@ impl PlanTable {
                 )
             })?),
         };
+        let allocation = match &t.allocation {
+            None => None,
+            Some(a) => Some(Allocation::parse(a.get_ref()).ok_or_else(|| {
+                src.at_key(
+                    a,
+                    format!(
+                        "plan.allocation = \"{}\": expected \"per-tire\" or \"joint\"",
+                        a.get_ref()
+                    ),
+                )
+            })?),
+        };
         Ok(Some(PlanTable {
             candidates: src.resolve(&t.candidates),
             settings: PlanSettings {
                 n,
+                allocation,
                 target,
                 truth_from: t.truth_from.map(|f| src.resolve(f)),
                 seed: t.seed.unwrap_or(d.seed),
             },
-            out: src.out_or_default(t.out.as_ref(), "plan"),
+            out: setup.beside_out(t.out.as_ref(), "plan"),
         }))
     }
 }

@@ -4,7 +4,7 @@
 //! (ESS or R̂ of a run too short to estimate them) is `null`, never NaN.
 
 use super::experiment::{ExperimentPosterior, GroupPosterior};
-use super::settings::{ENSEMBLES, RHAT_TARGET};
+use super::settings::{Noise, ENSEMBLES, RHAT_TARGET};
 use crate::calibrate::record::{finite, Header, NamedMatrix};
 use crate::calibrate::result::ParamRow;
 use crate::format::sig;
@@ -15,10 +15,16 @@ use std::collections::BTreeMap;
 
 /// What the log-posterior is, in words (the same in every report).
 pub fn likelihood_text(p: &ExperimentPosterior) -> String {
-    format!(
-        "ln p(z | data) = −½ Σ ρ(r_i(z)²) + Σ ln π(z_k): r the fit's weighted residuals (each force test's (predicted − measured)/σ under the experiment's model variant, each thermocouple's (ΔT̄ − ΔT)/σ_T, and the fit's prior rows), ρ the fit's loss ({}), σ as the campaign gives them (not rescaled by the fit's χ²_red); z the fitted coordinates (ln θ for log-space inputs)",
-        p.fit.loss.name()
-    )
+    let rows = "r the fit's weighted residuals (each force test's (predicted − measured)/σ under the experiment's model variant, each thermocouple's (ΔT̄ − ΔT)/σ_T, and the fit's prior rows)";
+    match p.settings.noise {
+        Noise::Stated => format!(
+            "ln p(z | data) = −½ Σ ρ(r_i(z)²) + Σ ln π(z_k): {rows}, ρ the fit's loss ({}), σ as the campaign gives them (noise = \"stated\": not rescaled by the fit's χ²_red); z the fitted coordinates (ln θ for log-space inputs)",
+            p.fit.loss.name()
+        ),
+        Noise::Scaled => format!(
+            "ln p(z | data) = −(n/2) ln χ²_d(z) − ½ χ²_prior(z) + Σ ln π(z_k): {rows}; noise = \"scaled\": every data row's σ times one scale s with Jeffreys' prior p(s) ∝ 1/s, integrated out (χ²_d = Σ r_i² over the n data rows, the posterior of the fit that scales its covariance by χ²_red; s reported per set); z the fitted coordinates (ln θ for log-space inputs)"
+        ),
+    }
 }
 
 /// An input's prior in words.
@@ -90,6 +96,8 @@ pub struct SamplerRecord {
     pub seed: u64,
     pub until_ess: Option<usize>,
     pub max_steps: usize,
+    /// `stated` or `scaled` (the likelihood says what each means)
+    pub noise: String,
     /// How ESS is estimated, in words.
     pub ess: String,
     /// How R̂ is estimated, in words.
@@ -148,7 +156,21 @@ pub struct RunRecord {
     pub ess_target: f64,
     pub rhat_target: f64,
     pub model_failures: u64,
+    /// The data's noise: `stated` or `scaled`
+    pub noise: String,
+    /// The noise scale s's posterior under `scaled` (σ_i · s)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_scale: Option<NoiseScaleRecord>,
     pub warnings: Vec<String>,
+}
+
+/// The noise scale s's posterior: median and 95 % interval, and the draws.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoiseScaleRecord {
+    pub median: f64,
+    pub q025: f64,
+    pub q975: f64,
+    pub draws: usize,
 }
 
 impl RunRecord {
@@ -173,6 +195,13 @@ impl RunRecord {
             ess_target: s.ess_target,
             rhat_target: RHAT_TARGET,
             model_failures: s.model_failures,
+            noise: s.noise.name().to_string(),
+            noise_scale: s.noise_scale.map(|n| NoiseScaleRecord {
+                median: n.median,
+                q025: n.q025,
+                q975: n.q975,
+                draws: n.draws,
+            }),
             warnings: s.warnings.clone(),
         }
     }
@@ -184,6 +213,11 @@ pub struct PosteriorTireRecord {
     pub params: BTreeMap<String, PosteriorParamRecord>,
     pub covariance: NamedMatrix,
     pub fit_reduced_chi2: Option<f64>,
+    /// Whether the fit describes this tire's data (its χ² test, calibrate::quality);
+    /// the sampler's `status` says only whether the chains converged
+    pub describes_data: bool,
+    /// The fit's quality warnings for this tire, in the fit report's words
+    pub fit_warnings: Vec<String>,
     /// `shared` when the tire was sampled in the joint vector (its run figures are
     /// under `shared`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -266,6 +300,10 @@ impl PosteriorRecord {
                         fit_reduced_chi2: fit
                             .and_then(|f| f.uncertainty.as_ref())
                             .and_then(|u| finite(u.reduced_chi2)),
+                        describes_data: fit.is_some_and(crate::calibrate::quality::describes_data),
+                        fit_warnings: fit
+                            .map(crate::calibrate::quality::warnings)
+                            .unwrap_or_default(),
                         sampled_with: joint.then(|| "shared".to_string()),
                         run: (!joint).then(|| RunRecord::new(g)),
                     },
@@ -308,6 +346,7 @@ impl PosteriorRecord {
                 seed: s.seed,
                 until_ess: s.until_ess,
                 max_steps: s.max_steps,
+                noise: s.noise.name().to_string(),
                 ess: "walkers × kept draws / τ, τ the integrated autocorrelation time of the walker-averaged autocorrelation (Sokal's window, c = 5)".to_string(),
                 rhat: format!("rank-normalised split-R̂ between the {ENSEMBLES} ensembles, each ensemble's walkers pooled per half (docs/formats.md, `[posterior]`)"),
             },

@@ -18,9 +18,21 @@
 //! or in ln θ, so its change of variable to z adds ln |dθ/dz| (normal prior) or
 //! ln |d ln θ/dz| (lognormal prior) — the sampled θ then follows the stated
 //! prior where the data say nothing.
+//!
+//! With `noise = "scaled"` the data rows' σ_i are σ_i·s with one unknown scale s
+//! under Jeffreys' prior p(s) ∝ 1/s, and s is integrated out (linear loss):
+//!
+//! ```text
+//! ∫ s^(−n) exp(−χ²_d(z) / 2s²) s^(−1) ds ∝ χ²_d(z)^(−n/2)
+//! ln p(z | data) = −(n/2) ln χ²_d(z) − ½ χ²_prior(z) + Σ_k ln π_k(z_k) + const
+//! ```
+//!
+//! with n the data rows and χ²_d their Σ r_i²: the posterior of the fit that scales
+//! its covariance by χ²_red. Given z, s² = χ²_d(z)/X with X ~ χ²_n, which is how
+//! the run reports s ([`NoiseScale`]).
 
 use super::diagnostics::{autocorrelation_time, split_rhat_ensembles};
-use super::settings::{PosteriorSettings, ENSEMBLES, ESS_TARGET, RHAT_TARGET};
+use super::settings::{Noise, PosteriorSettings, ENSEMBLES, ESS_TARGET, RHAT_TARGET};
 use super::{Chains, Ensemble, EnsembleSettings, LogDensity, PosteriorError};
 use crate::calibrate::lm::cost;
 use crate::calibrate::problem::{ParameterSet, Residuals};
@@ -37,6 +49,8 @@ pub struct Target<'a, R: Residuals> {
     pub problem: &'a R,
     pub free: &'a ParameterSet,
     pub loss: Loss,
+    /// The data rows' noise (stated σ, or σ·s with s integrated out)
+    pub noise: Noise,
     lower: Vec<f64>,
     upper: Vec<f64>,
     /// Points inside the bounds where the model gave no finite residuals
@@ -45,11 +59,17 @@ pub struct Target<'a, R: Residuals> {
 
 impl<'a, R: Residuals> Target<'a, R> {
     pub fn new(problem: &'a R, free: &'a ParameterSet, loss: Loss) -> Self {
+        Self::with_noise(problem, free, loss, Noise::Stated)
+    }
+    /// The log-posterior with the data rows' noise `noise` (`Scaled` needs the linear
+    /// loss: the settings refuse it otherwise).
+    pub fn with_noise(problem: &'a R, free: &'a ParameterSet, loss: Loss, noise: Noise) -> Self {
         let (lower, upper) = free.bounds();
         Target {
             problem,
             free,
             loss,
+            noise,
             lower,
             upper,
             failures: AtomicU64::new(0),
@@ -90,7 +110,15 @@ impl<R: Residuals> LogDensity for Target<'_, R> {
         if self.problem.residuals(z, &mut r).is_err() {
             return fail();
         }
-        let mut lp = -cost(self.loss, &DVector::from_vec(r));
+        let mut lp = match self.noise {
+            Noise::Stated => -cost(self.loss, &DVector::from_vec(r)),
+            Noise::Scaled => {
+                let n = self.problem.n_data();
+                let chi2_d: f64 = r[..n].iter().map(|v| v * v).sum();
+                let chi2_p: f64 = r[n..].iter().map(|v| v * v).sum();
+                -0.5 * n as f64 * chi2_d.ln() - 0.5 * chi2_p
+            }
+        };
         for (f, &zk) in self.free.iter().zip(z) {
             if let Some(p) = &f.prior {
                 lp += prior_jacobian(p, f.transform, zk);
@@ -169,7 +197,67 @@ pub struct Sampled {
     pub convergence: Convergence,
     /// Evaluations where the model failed inside the bounds
     pub model_failures: u64,
+    /// The data's noise as sampled, and with `Scaled` the scale s's posterior
+    pub noise: Noise,
+    pub noise_scale: Option<NoiseScale>,
     pub warnings: Vec<String>,
+}
+
+/// The posterior of the noise scale s (σ_i·s) under `noise = "scaled"`: from up to
+/// [`NOISE_SCALE_DRAWS`] kept draws evenly spread over the chains, s² = χ²_d(z)/X
+/// with X ~ χ²_n each (seeded).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseScale {
+    pub median: f64,
+    pub q025: f64,
+    pub q975: f64,
+    /// Draws it was estimated from
+    pub draws: usize,
+}
+
+/// Kept draws the noise scale's posterior is estimated from (one model evaluation
+/// each).
+pub const NOISE_SCALE_DRAWS: usize = 400;
+
+/// The noise scale's posterior from the kept draws of `chains` (None when no draw's
+/// residuals could be evaluated).
+fn noise_scale<R: Residuals>(
+    problem: &R,
+    chains: &Chains,
+    burn_draws: usize,
+    seed: u64,
+) -> Option<NoiseScale> {
+    use rand_distr::ChiSquared;
+    let kept = (chains.steps - burn_draws) * chains.walkers;
+    if kept == 0 {
+        return None;
+    }
+    let n = problem.n_data();
+    let take = kept.min(NOISE_SCALE_DRAWS);
+    let chi2 = ChiSquared::new(n as f64).ok()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5CA1_E000);
+    let mut r = vec![0.0; problem.n_residuals()];
+    let mut s: Vec<f64> = (0..take)
+        .filter_map(|i| {
+            let d = i * kept / take;
+            let z = chains.at(burn_draws + d / chains.walkers, d % chains.walkers);
+            problem.residuals(z, &mut r).ok()?;
+            let chi2_d: f64 = r[..n].iter().map(|v| v * v).sum();
+            let x: f64 = chi2.sample(&mut rng);
+            let v = (chi2_d / x).sqrt();
+            v.is_finite().then_some(v)
+        })
+        .collect();
+    if s.is_empty() {
+        return None;
+    }
+    s.sort_by(f64::total_cmp);
+    Some(NoiseScale {
+        median: quantile(&s, 0.5),
+        q025: quantile(&s, 0.025),
+        q975: quantile(&s, 0.975),
+        draws: s.len(),
+    })
 }
 
 impl Sampled {
@@ -331,7 +419,7 @@ pub fn sample_named<R: Residuals>(
     progress: &(dyn Fn(usize, &str) + Sync),
 ) -> Result<Sampled, PosteriorError> {
     let dim = problem.n_params();
-    let target = Target::new(problem, free, loss);
+    let target = Target::with_noise(problem, free, loss, settings.noise);
     let es = ensemble_settings(dim, settings, seed)?;
     let bounds = free.bounds();
     let scales = start_scales(dim, &bounds, stderr_z, optimum);
@@ -356,8 +444,13 @@ pub fn sample_named<R: Residuals>(
         ess_target,
         convergence,
         model_failures: target.failures(),
+        noise: settings.noise,
+        noise_scale: None,
         warnings: Vec::new(),
     };
+    if settings.noise == Noise::Scaled {
+        sampled.noise_scale = noise_scale(problem, &sampled.chains, burn_draws, seed);
+    }
     sampled.warnings = warnings_of(&sampled, names, settings);
     Ok(sampled)
 }

@@ -5,14 +5,19 @@
 //! ```toml
 //! [posterior]
 //! walkers = 40        # in all, over 4 ensembles
-//! steps = 3000        # per walker, counting the burn-in
-//! burn_in = 1000
+//! steps = 1000        # the first block per walker, counting the burn-in
+//! burn_in = 333       # default steps / 3
 //! thin = 1
 //! seed = 1
-//! until_ess = 400     # optional: extend in blocks until every input has this ESS
-//! max_steps = 50000   # the cap of an extended run
-//! out = "../reports/STEM-posterior"
+//! until_ess = 400     # extend in blocks until every input has this ESS, R̂ ≤ 1.01
+//!                     # and ≥ 10 τ of kept steps (the default)
+//! max_steps = 50000   # the cap: a run that reaches it says so
+//! noise = "scaled"    # or "stated": as the fit's scale_covar (docs/model.md §11)
+//! out = "../reports/outdoor-posterior"   # default: the experiment's `out` + "-posterior"
 //! ```
+//!
+//! By default a run is sized by its diagnostics: `steps` is the first block, and
+//! the run goes on in blocks until every input reaches the targets or `max_steps`.
 
 use crate::calibrate::Experiment;
 use crate::io::IoError;
@@ -35,6 +40,7 @@ struct PosteriorToml {
     seed: Option<Spanned<i64>>,
     until_ess: Option<Spanned<i64>>,
     max_steps: Option<Spanned<i64>>,
+    noise: Option<Spanned<String>>,
     out: Option<String>,
 }
 
@@ -56,23 +62,54 @@ pub struct PosteriorSettings {
     /// 2 × parameters + 2), rounded up to even per ensemble]; a multiple of 8 with
     /// at least 2 × the parameters per ensemble
     pub walkers: Option<usize>,
-    /// Steps per walker, counting the burn-in [3000]
+    /// Steps per walker of the first block, counting the burn-in [1000]
     pub steps: usize,
-    /// Steps dropped from the start of every chain [1000]
+    /// Steps dropped from the start of every chain [steps / 3]
     pub burn_in: usize,
     /// One draw kept every `thin` steps [1]
     pub thin: usize,
     /// Seed of the start ball and of the moves [1]
     pub seed: u64,
-    /// Extend the run in blocks until every parameter has this ESS (and R̂ ≤ 1.01)
-    /// [none: one run of `steps`]
+    /// Extend the run in blocks until every parameter has this ESS (and R̂ ≤ 1.01,
+    /// and ≥ 10 τ of kept steps) [400, the ESS target]
     pub until_ess: Option<usize>,
     /// The most steps an extended run may reach [50 000]
     pub max_steps: usize,
-    /// Report folder [`../reports/STEM-posterior` beside the experiment]
+    /// The data rows' noise: the stated σ, or σ·s with one scale s sampled
+    /// [scaled when the fit scales its covariance by χ²_red and its loss is linear]
+    pub noise: Noise,
+    /// Report folder [the experiment's `out` + `-posterior`]
     pub out: PathBuf,
     /// Lines of the keys as written (0: not written), for errors found later
     pub walkers_line: usize,
+}
+
+/// The noise the posterior's likelihood assumes for the data rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Noise {
+    /// Each row's σ as the campaign states it
+    Stated,
+    /// σ_i · s with one scale s for every data row, Jeffreys prior p(s) ∝ 1/s,
+    /// marginalised: the posterior of the fit that scales its covariance by χ²_red
+    Scaled,
+}
+
+impl Noise {
+    pub fn name(self) -> &'static str {
+        match self {
+            Noise::Stated => "stated",
+            Noise::Scaled => "scaled",
+        }
+    }
+    /// The default: as the fit (scaled when it scales its covariance by χ²_red and
+    /// its loss is linear, where the scale has a closed-form marginal).
+    pub fn of_fit(exp: &Experiment) -> Noise {
+        if exp.fit.scale_covar && exp.fit.loss == crate::parameters::Loss::Linear {
+            Noise::Scaled
+        } else {
+            Noise::Stated
+        }
+    }
 }
 
 /// Independent ensembles of a run: R̂ compares them (Vehtari et al.'s thresholds
@@ -109,16 +146,17 @@ pub fn sampled_dim(exp: &Experiment) -> Option<usize> {
 }
 
 impl PosteriorSettings {
-    /// The defaults, writing to `out`.
-    pub fn defaults(out: PathBuf) -> PosteriorSettings {
+    /// The defaults, writing to `out`, with the data's noise `noise`.
+    pub fn defaults(out: PathBuf, noise: Noise) -> PosteriorSettings {
         PosteriorSettings {
             walkers: None,
-            steps: 3000,
-            burn_in: 1000,
+            steps: 1000,
+            burn_in: 333,
             thin: 1,
             seed: 1,
-            until_ess: None,
+            until_ess: Some(ESS_TARGET as usize),
             max_steps: 50_000,
+            noise,
             out,
             walkers_line: 0,
         }
@@ -134,16 +172,18 @@ impl PosteriorSettings {
 }
 
 /// The experiment's posterior settings: its `[posterior]` keys over the defaults
-/// (the defaults alone without the table; `out` then `../reports/STEM-posterior`).
+/// (the defaults alone without the table; `out` then the fit's `out` + `-posterior`).
 pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError> {
     let src = &exp.source;
     let Some(t) = src.parse::<WithPosterior>()?.posterior else {
         return Ok(PosteriorSettings::defaults(
-            src.out_or_default(None, "posterior"),
+            exp.beside_out(None, "posterior"),
+            Noise::of_fit(exp),
         ));
     };
+    let noise = read_noise(t.noise.as_ref(), exp)?;
     let line = |v: Option<Spanned<i64>>| v.map(|s| (*s.get_ref(), src.line(s.span().start)));
-    let d = PosteriorSettings::defaults(src.out_or_default(t.out.as_ref(), "posterior"));
+    let d = PosteriorSettings::defaults(exp.beside_out(t.out.as_ref(), "posterior"), noise);
     let keys = &PosteriorKeys {
         walkers: line(t.walkers),
         steps: line(t.steps),
@@ -208,7 +248,7 @@ pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError
             n_steps - MIN_KEPT_STEPS
         ),
     )?;
-    let n_burn = burn_in.map_or(d.burn_in.min(n_steps as usize / 3) as i64, |b| b.0);
+    let n_burn = burn_in.map_or(n_steps / 3, |b| b.0);
     let thin = within(
         "thin",
         keys.thin,
@@ -240,9 +280,34 @@ pub fn posterior_settings(exp: &Experiment) -> Result<PosteriorSettings, IoError
         burn_in: n_burn as usize,
         thin: thin.map_or(d.thin, |t| t.0 as usize),
         seed: seed.map_or(d.seed, |s| s.0 as u64),
-        until_ess: until_ess.map(|u| u.0 as usize),
+        until_ess: until_ess.map_or(d.until_ess, |u| Some(u.0 as usize)),
         max_steps: max_steps.map_or(d.max_steps.max(n_steps as usize), |m| m.0 as usize),
+        noise: d.noise,
         out: d.out,
         walkers_line: walkers.map_or(0, |w| w.1),
     })
+}
+
+/// `noise = "stated" | "scaled"` (default: as the fit, [`Noise::of_fit`]).
+fn read_noise(n: Option<&Spanned<String>>, exp: &Experiment) -> Result<Noise, IoError> {
+    let src = &exp.source;
+    let Some(n) = n else {
+        return Ok(Noise::of_fit(exp));
+    };
+    match n.get_ref().as_str() {
+        "stated" => Ok(Noise::Stated),
+        "scaled" if exp.fit.loss == crate::parameters::Loss::Linear => Ok(Noise::Scaled),
+        "scaled" => Err(src.at_key(
+            n,
+            format!(
+                "posterior.noise = \"scaled\": the noise scale has a closed form only under \
+                 fit.loss = \"linear\" (this fit's is \"{}\"); use \"stated\"",
+                exp.fit.loss.name()
+            ),
+        )),
+        other => Err(src.at_key(
+            n,
+            format!("posterior.noise = \"{other}\": expected \"stated\" or \"scaled\""),
+        )),
+    }
 }

@@ -133,14 +133,24 @@ fn picture(plan: &Plan) -> Result<String, String> {
 }
 
 fn criterion(plan: &Plan) -> String {
-    match plan.settings.target {
+    let by = match plan.settings.target {
         None => "D-optimal (greatest log det of the information at each step)".into(),
         Some(t) => format!(
             "target `{}` (least relative variance of {} at each step)",
             t.name(),
             t.name()
         ),
-    }
+    };
+    let n = plan.settings.n;
+    let rule = match plan.settings.allocation {
+        Some(crate::plan::Allocation::Joint) | None => {
+            format!("allocation `joint`: {n} tests over all tires by one criterion")
+        }
+        Some(crate::plan::Allocation::PerTire) => {
+            format!("allocation `per-tire`: {n} tests for each tire, chosen among its candidates")
+        }
+    };
+    format!("{by}; {rule}")
 }
 
 fn ridge_note(plan: &Plan) -> String {
@@ -224,6 +234,9 @@ fn markdown(plan: &Plan, design_rel: &str) -> String {
             "**Only {} tests chosen**: no remaining candidate adds information (or none remains).\n",
             plan.chosen.len()
         );
+    }
+    if let Some(t) = plan.still_open_text() {
+        let _ = writeln!(md, "**Not every input reaches the goal**: {t}\n");
     }
     let _ = writeln!(md, "## The estimate and its predicted standard errors\n");
     let _ = writeln!(

@@ -540,8 +540,17 @@ const HEADER: [&str; 14] = [
 
 fn run_line(g: &GroupPosterior) -> String {
     let s = &g.sampled;
+    let scale = s.noise_scale.map_or(String::new(), |n| {
+        format!(
+            "; noise scale s = {} (95 % {}–{}, the σ's of tests.csv × s; from {} draws)",
+            sig(n.median),
+            sig(n.q025),
+            sig(n.q975),
+            n.draws
+        )
+    });
     format!(
-        "{}: {} walkers × {} steps (burn-in {}, thin {}), seed {}, acceptance fraction {:.3}, {} kept draws",
+        "{}: {} walkers × {} steps (burn-in {}, thin {}), seed {}, acceptance fraction {:.3}, {} kept draws{scale}",
         s.convergence.name(),
         s.chains.walkers,
         s.chains.steps_run,
@@ -551,6 +560,20 @@ fn run_line(g: &GroupPosterior) -> String {
         s.chains.acceptance_fraction(),
         (s.chains.steps - s.burn_draws) * s.chains.walkers
     )
+}
+
+/// The fit's quality warnings, per tire, as the fit report words them: a posterior
+/// of a fit that does not describe its data is never shown without them.
+fn fit_verdict(p: &ExperimentPosterior) -> Vec<String> {
+    p.fit
+        .tires
+        .iter()
+        .flat_map(|t| {
+            crate::calibrate::quality::warnings(t)
+                .into_iter()
+                .map(move |w| format!("tire {}: {w}", t.tire))
+        })
+        .collect()
 }
 
 /// Writes the report folder; returns the paths written.
@@ -657,6 +680,19 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let verdict = fit_verdict(p);
+    if !verdict.is_empty() {
+        md.push_str(
+            "## ⚠ The fit's warnings
+
+",
+        );
+        html.push_str(
+            "<h2>⚠ The fit's warnings</h2>
+",
+        );
+        warnings(&mut md, &mut html, &verdict);
+    }
     let s = &p.settings;
     let how = [
         format!("Likelihood and prior: {}.", likelihood_text(p)),
@@ -702,13 +738,21 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             }
             let tf = f.tires.iter().find(|t| &t.tire == tire);
             if let Some(u) = tf.and_then(|t| t.uncertainty.as_ref()) {
+                let posterior = match p.settings.noise {
+                    crate::posterior::settings::Noise::Scaled => {
+                        "the posterior's by its sampled noise scale s (noise = \"scaled\")"
+                    }
+                    crate::posterior::settings::Noise::Stated => {
+                        "the posterior's are not (noise = \"stated\": σ as given)"
+                    }
+                };
                 let note = format!(
                     "The fit's χ²_red = {}{}",
                     sig(u.reduced_chi2),
                     if u.scale_covar {
-                        ": its intervals are scaled by √χ²_red, the posterior's are not (σ as given)."
+                        format!(": its intervals are scaled by √χ²_red, {posterior}.")
                     } else {
-                        "."
+                        format!(" (its intervals not scaled); {posterior}.")
                     }
                 );
                 let _ = writeln!(md, "{note}\n");
