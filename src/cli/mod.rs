@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod fit;
+pub mod import;
 pub mod owners;
 pub mod paper_table2;
 pub mod plan;
@@ -48,6 +49,8 @@ pub enum Command {
     Compare(compare::CompareArgs),
     /// Calibrate f, d, ∇z, l (or any inputs) per tire and write the report folder.
     Fit(fit::FitArgs),
+    /// Turn raw rig records (TYDEX, CSV time series) into a campaign, by a recipe.
+    Import(import::ImportArgs),
     /// The paper's Table 2 beside the model's values (reports/paper-table2).
     PaperTable2(paper_table2::PaperTable2Args),
     /// Which rig tests to run next: greedy D-optimal design on the fit's information.
@@ -88,6 +91,7 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Compare(args) => compare::run(&args),
         Command::Fit(args) => fit::run(&args),
+        Command::Import(args) => import::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
         Command::Plan(args) => plan::run(&args).map(|()| true),
         Command::Posterior(args) => posterior::run(&args),

@@ -250,7 +250,17 @@ pub const REQUIRED: [&str; 11] = [
     "fx_N",
     "map",
 ];
-pub const OPTIONAL: [&str; 3] = ["fx_sigma_N", "dT_meas_C", "dT_sigma_C"];
+/// (`source_file`, `window_start_s`, `window_end_s` and `frames` are the provenance
+/// `atiim import` writes: known, so not warned about, and not read.)
+pub const OPTIONAL: [&str; 7] = [
+    "fx_sigma_N",
+    "dT_meas_C",
+    "dT_sigma_C",
+    "source_file",
+    "window_start_s",
+    "window_end_s",
+    "frames",
+];
 
 /// Reads `campaign.toml` of `dir`, adding its problems.
 fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {

@@ -6,3 +6,4 @@ pub mod campaign;
 pub mod design;
 pub mod output;
 pub mod patch;
+pub mod records;

@@ -17,6 +17,8 @@
 //! Every error names the file, and the line where there is one; the channel lookup
 //! lists the channels the file has.
 
+pub mod campaign;
+pub mod recipe;
 pub mod series;
 pub mod stats;
 pub mod tydex;
