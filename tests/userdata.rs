@@ -822,3 +822,70 @@ fn small_cli_items_shard_usage_closed_pipe_and_one_tire() {
     let f = fit(&c);
     assert!(f.stderr.contains(": 1 tire in "), "{}", f.stderr);
 }
+
+#[test]
+fn one_bad_map_shared_by_many_tests_is_one_message_naming_them() {
+    // Twenty tests point at one map whose data rows are cut short: validate says so
+    // once for the map and once for the tests that use it (issue 19), not once per
+    // test, and names them.
+    let c = Camp::new("shared-map");
+    let mut rows = c.rows();
+    let shared = rows[1][MAP].clone();
+    for r in rows.iter_mut().skip(1).take(20) {
+        r[MAP] = shared.clone();
+    }
+    c.write_rows(&rows);
+    let map = c.dir.join(&shared);
+    let text = std::fs::read_to_string(&map).unwrap();
+    let cut: Vec<&str> = text.lines().collect();
+    std::fs::write(&map, cut[..cut.len() - 5].join("\n") + "\n").unwrap();
+    let r = validate(&c);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    let map_name = map.file_name().unwrap().to_str().unwrap();
+    let about_map = r.stderr.lines().filter(|l| l.contains(map_name)).count();
+    let about_tests = r
+        .stderr
+        .lines()
+        .filter(|l| l.contains("use this malformed map"))
+        .collect::<Vec<_>>();
+    assert_eq!(about_tests.len(), 1, "{}", r.stderr);
+    assert!(about_tests[0].contains("20 tests"), "{}", about_tests[0]);
+    assert!(about_tests[0].contains(&rows[1][0]), "{}", about_tests[0]);
+    // The map's own error and the tests' line: two lines, not forty.
+    assert!(
+        about_map <= 2,
+        "{about_map} lines name the map:\n{}",
+        r.stderr
+    );
+}
+
+#[test]
+fn slips_in_percent_and_a_semicolon_file_get_their_hints() {
+    // slip = 8 (meant 8 %): refused with the hint that it looks like a percentage.
+    let c = Camp::new("percent");
+    let mut rows = c.rows();
+    for r in rows.iter_mut().skip(1) {
+        let s: f64 = r[SLIP].parse().unwrap();
+        r[SLIP] = format!("{}", s * 100.0);
+    }
+    c.write_rows(&rows);
+    let r = validate(&c);
+    assert_eq!(r.code, Some(1));
+    assert!(
+        r.stderr.contains("a percentage? slip is a fraction here"),
+        "{}",
+        r.stderr
+    );
+    // A spreadsheet's ';' export: the header is one column; the hint says why.
+    let c = Camp::new("semicolons");
+    let text = std::fs::read_to_string(c.tests_csv()).unwrap();
+    std::fs::write(c.tests_csv(), text.replace(',', ";")).unwrap();
+    let r = validate(&c);
+    assert_eq!(r.code, Some(1));
+    assert!(
+        r.stderr.contains("the header has semicolons and no commas"),
+        "{}",
+        r.stderr
+    );
+    assert!(r.stderr.contains(":1: missing column(s)"), "{}", r.stderr);
+}

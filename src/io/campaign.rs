@@ -397,9 +397,7 @@ fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaig
     if let (Some(meta), Some(tests)) = (&meta, &tests) {
         if check_maps {
             let strict = purpose == Purpose::Fit && !meta.allow_load_mismatch;
-            for t in tests {
-                check_map(t, meta, strict, &tests_path, &mut problems);
-            }
+            check_maps_of(tests, meta, strict, &tests_path, &mut problems);
         }
         if let Some(c) = &compounds {
             check_compound_temperatures(tests, c, &meta.compounds, &tests_path, &mut problems);
@@ -493,59 +491,106 @@ fn check_compound_temperatures(
     }
 }
 
-fn check_map(
-    t: &TestPoint,
+/// Each map read once, however many tests use it: a malformed map is one message
+/// naming it and the tests that use it (not one per test), its warnings are given
+/// once, and the load each test's row states is checked against its mean frame.
+fn check_maps_of(
+    tests: &[TestPoint],
     meta: &CampaignMeta,
     strict: bool,
     tests_path: &Path,
     problems: &mut Problems,
 ) {
-    let edge = meta.leading_edge;
-    match tekscan::read(&t.map) {
-        Err(e) => {
-            problems.0.push(e.into());
-            problems.error(
+    let mut by_map: Vec<(&Path, Vec<&TestPoint>)> = Vec::new();
+    for t in tests {
+        match by_map.iter_mut().find(|(m, _)| *m == t.map.as_path()) {
+            Some((_, ts)) => ts.push(t),
+            None => by_map.push((&t.map, vec![t])),
+        }
+    }
+    for (map, users) in by_map {
+        let export = match tekscan::read(map) {
+            Err(e) => {
+                problems.0.push(e.into());
+                let first = users[0];
+                let named: Vec<String> = users
+                    .iter()
+                    .take(8)
+                    .map(|t| format!("{} (line {})", t.id, t.line))
+                    .collect();
+                let message = if users.len() == 1 {
+                    format!("test {}: its map is malformed (above)", first.id)
+                } else {
+                    format!(
+                        "{} tests use this malformed map (above): {}{}",
+                        users.len(),
+                        named.join(", "),
+                        if users.len() > 8 { ", …" } else { "" }
+                    )
+                };
+                problems.error(tests_path, Some(first.line), message);
+                continue;
+            }
+            Ok(e) => e,
+        };
+        for w in &export.warnings {
+            problems.warn(map, None, w.clone());
+        }
+        let m = match export.pressure_map(FrameChoice::Mean, map) {
+            Err(err) => {
+                problems.0.push(err.into());
+                continue;
+            }
+            Ok(m) => m,
+        };
+        let load = meta.leading_edge.orient(m).load();
+        for t in users {
+            check_load(
+                t,
+                load,
+                export.unit.name,
+                meta,
+                strict,
                 tests_path,
-                Some(t.line),
-                format!("test {}: its map is malformed (above)", t.id),
+                problems,
             );
         }
-        Ok(e) => {
-            for w in &e.warnings {
-                problems.warn(&t.map, None, w.clone());
-            }
-            match e.pressure_map(FrameChoice::Mean, &t.map) {
-                Err(err) => problems.0.push(err.into()),
-                Ok(m) => {
-                    let load = edge.orient(m).load();
-                    let off = (load - t.load).abs() / t.load;
-                    if off > meta.load_tolerance {
-                        let guesses = checks::likely_unit_slips(load / t.load, e.unit.name);
-                        let mut message = format!(
-                            "test {}: its map carries Σp·A = {load:.0} N, {} % off load_N = {} (load_tolerance {})",
-                            t.id,
-                            crate::format::percent(100.0 * off),
-                            t.load,
-                            meta.load_tolerance
-                        );
-                        if !guesses.is_empty() {
-                            message.push_str(&format!(
-                                "; likely a unit slip: {}",
-                                guesses.join(" or ")
-                            ));
-                        }
-                        if strict {
-                            message.push_str(
-                                "; a fit needs the map to carry the load: fix the unit, or set allow_load_mismatch = true (or a larger load_tolerance) in campaign.toml",
-                            );
-                            problems.error(tests_path, Some(t.line), message);
-                        } else {
-                            problems.warn(tests_path, Some(t.line), message);
-                        }
-                    }
-                }
-            }
-        }
+    }
+}
+
+/// A test's load_N against Σp·A of its map (`load`), within `load_tolerance`; with
+/// the likely unit slip named when the ratio matches one.
+fn check_load(
+    t: &TestPoint,
+    load: f64,
+    unit: &str,
+    meta: &CampaignMeta,
+    strict: bool,
+    tests_path: &Path,
+    problems: &mut Problems,
+) {
+    let off = (load - t.load).abs() / t.load;
+    if off <= meta.load_tolerance {
+        return;
+    }
+    let guesses = checks::likely_unit_slips(load / t.load, unit);
+    let mut message = format!(
+        "test {}: its map carries Σp·A = {load:.0} N, {} % off load_N = {} (load_tolerance {})",
+        t.id,
+        crate::format::percent(100.0 * off),
+        t.load,
+        meta.load_tolerance
+    );
+    if !guesses.is_empty() {
+        message.push_str(&format!("; likely a unit slip: {}", guesses.join(" or ")));
+    }
+    if strict {
+        message.push_str(
+            "; a fit needs the map to carry the load: fix the unit, or set allow_load_mismatch = true (or a larger load_tolerance) in campaign.toml",
+        );
+        problems.error(tests_path, Some(t.line), message);
+    } else {
+        problems.warn(tests_path, Some(t.line), message);
     }
 }
 
@@ -659,10 +704,15 @@ fn read_tests_header<'a>(
         .filter(|c| !col.contains_key(c))
         .collect();
     if !missing.is_empty() {
+        let delimiter = match names {
+            [one] if one.contains(';') => "; the header has semicolons and no commas: tests.csv is comma-separated (a spreadsheet's ';' export?), save it with ',' and '.' as the decimal point",
+            [one] if one.contains('\t') => "; the header has tabs and no commas: tests.csv is comma-separated, save it with ','",
+            _ => "",
+        };
         problems.error(
             path,
             Some(hline),
-            format!("missing column(s): {}", missing.join(", ")),
+            format!("missing column(s): {}{delimiter}", missing.join(", ")),
         );
         return None;
     }
@@ -935,8 +985,17 @@ impl<'a> RowReader<'a, '_> {
     fn check_slip(&mut self, slip: Option<f64>, convention: SlipConvention) -> Option<f64> {
         match slip {
             Some(s) if !(s > -1.0 && s <= 1.0) => {
+                let percent = if s.abs() > 1.0 && s.abs() <= 100.0 {
+                    format!(
+                        "; a percentage? slip is a fraction here: {} % is {}",
+                        self.raw_of("slip"),
+                        s.abs() / 100.0
+                    )
+                } else {
+                    String::new()
+                };
                 self.error(format!(
-                    "slip = `{}`: must be in (−1, 1] (≤ −1 is a locked or reversed wheel){}",
+                    "slip = `{}`: must be in (−1, 1] (≤ −1 is a locked or reversed wheel){}{percent}",
                     self.raw_of("slip"),
                     if convention == SlipConvention::BrakingPositive {
                         " as Eq. 30's s (the file's braking_positive value negated)"
