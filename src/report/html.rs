@@ -589,13 +589,7 @@ pub fn write_html(
     profiles: &[String],
 ) -> Result<Vec<PathBuf>, IoError> {
     let mut written = Vec::new();
-    let mut html =
-        String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
-    let _ = write!(
-        html,
-        "<title>Fit report: {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;vertical-align:top;text-align:left}}.warn{{background:#fff3cd;border:1px solid #e0b400;padding:0.5em 1em;margin:1em 0}}img{{max-width:100%;border:1px solid #eee}}figure{{margin:1em 0}}</style></head><body>\n",
-        esc(&f.name)
-    );
+    let mut html = super::page::head(&format!("Fit report: {}", f.name));
     let _ = writeln!(
         html,
         "<h1>Fit report: {}</h1>\n<p>Campaign <code>{}</code>{}; loss <code>{}</code>; film <code>{}</code>. {} (docs/model.md §9). The same results as tables: <a href=\"report.md\">report.md</a>, <a href=\"fit.json\">fit.json</a>, <a href=\"residuals.csv\">residuals.csv</a>, <a href=\"params.toml\">params.toml</a>.</p>",
@@ -650,8 +644,7 @@ pub fn write_html(
         );
         tire_section(f, tf, &pics, &mut html);
     }
-    html.push_str(RENDER_CHECK);
-    html.push_str("</body></html>\n");
+    html.push_str(&super::page::foot());
     let p = dir.join("report.html");
     write_atomic(&p, html.as_bytes())?;
     written.push(p);

@@ -1,5 +1,6 @@
-//! One page writer: a report's markdown as a self-contained HTML page (head, the
-//! shared style, the render check the browser test reads, `esc`). compare.html,
+//! One page writer: every report page's head and shared style ([`head`]), its end
+//! with the render check the browser test reads ([`foot`]), and `esc`. The fit's
+//! report.html and posterior.html are written between the two; compare.html,
 //! plan.html and the sensitivity study's summary.html come from their markdown
 //! through [`markdown_page`], so the three say the same as their .md files.
 //!
@@ -10,8 +11,21 @@
 use crate::format::esc;
 use std::fmt::Write as _;
 
-/// The style every report page shares.
-pub const STYLE: &str = "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px}img{max-width:100%;border:1px solid #eee}blockquote{background:#fff8e0;margin:0;padding:4px 1em}";
+/// The style every report page shares (`.warn`: a fit's or run's warnings).
+pub const STYLE: &str = "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;vertical-align:top;text-align:left}img{max-width:100%;border:1px solid #eee}figure{margin:1em 0}blockquote{background:#fff8e0;margin:0;padding:4px 1em}.warn{background:#fff3cd;border:1px solid #e0b400;padding:0.5em 1em;margin:1em 0}";
+
+/// A page's start: doctype, title (escaped), the shared style, `<body>`.
+pub fn head(title: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>{STYLE}</style></head><body>\n",
+        esc(title)
+    )
+}
+
+/// A page's end: the render check, then the closing tags.
+pub fn foot() -> String {
+    format!("{}</body></html>\n", super::html::RENDER_CHECK)
+}
 
 /// Escaped text with `**bold**` as <b> and `` `code` `` as <code>.
 pub fn inline(s: &str) -> String {
@@ -35,10 +49,7 @@ pub fn inline(s: &str) -> String {
 /// The page titled `title` holding `md` as HTML, then `footer` (raw HTML, e.g.
 /// links to the files), then the render check.
 pub fn markdown_page(title: &str, md: &str, footer: &str) -> String {
-    let mut html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>{STYLE}</style></head><body>\n",
-        esc(title)
-    );
+    let mut html = head(title);
     let mut in_table = false;
     for line in md.lines() {
         let t = line.trim();
@@ -91,8 +102,7 @@ pub fn markdown_page(title: &str, md: &str, footer: &str) -> String {
         html.push_str("</table>\n");
     }
     html.push_str(footer);
-    html.push_str(super::html::RENDER_CHECK);
-    html.push_str("</body></html>\n");
+    html.push_str(&foot());
     html
 }
 

@@ -652,13 +652,7 @@ pub fn write_posterior_report(
 fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String, String) {
     let f = &p.fit;
     let mut md = String::new();
-    let mut html =
-        String::from("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
-    let _ = write!(
-        html,
-        "<title>Posterior: {}</title>\n<style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse;margin:0.5em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;vertical-align:top;text-align:left}}.warn{{background:#fff3cd;border:1px solid #e0b400;padding:0.5em 1em;margin:1em 0}}img{{max-width:100%;border:1px solid #eee}}</style></head><body>\n",
-        esc(&f.name)
-    );
+    let mut html = super::page::head(&format!("Posterior: {}", f.name));
     let intro = format!(
         "Campaign `{}`{}; loss `{}`; film `{}`. The fit ran first (as `atiim fit` does); the walkers started around its optimum.",
         f.campaign,
@@ -792,8 +786,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             html.push_str("</section>\n");
         }
     }
-    html.push_str(super::html::RENDER_CHECK);
-    html.push_str("</body></html>\n");
+    html.push_str(&super::page::foot());
     (md, html)
 }
 
