@@ -69,6 +69,22 @@ fn the_shipped_posterior_and_comparisons_read_back_losing_nothing() {
     for f in &comps {
         round_trip::<CompareRecord>(f);
     }
+    // The shipped plan: 30 tests, 10 per tire (per-tire allocation), each input's
+    // stderr after them no larger than before (information only adds).
+    let plans = shipped("plan.json");
+    assert_eq!(plans.len(), 1);
+    round_trip::<atiim::plan::record::PlanRecord>(&plans[0]);
+    let plan =
+        atiim::plan::record::PlanRecord::from_json(&std::fs::read_to_string(&plans[0]).unwrap())
+            .unwrap();
+    assert_eq!(plan.settings.allocation, "per-tire");
+    for tire in ["B", "C", "G"] {
+        assert_eq!(plan.chosen.iter().filter(|c| c.tire == tire).count(), 10);
+    }
+    for (name, i) in &plan.inputs {
+        let (b, a) = (i.stderr_before.unwrap(), i.stderr_after.unwrap());
+        assert!(a <= b * (1.0 + 1e-12), "{name}: {a} > {b}");
+    }
 }
 
 #[test]

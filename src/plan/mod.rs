@@ -26,6 +26,7 @@
 
 pub mod candidates;
 pub mod optimal;
+pub mod record;
 pub mod settings;
 
 pub use settings::{Allocation, PlanSettings};

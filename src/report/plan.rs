@@ -333,6 +333,11 @@ pub fn write_plan_report(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>, IoErro
         )
     })?;
     written.extend(write_table(&mut df, dir, "plan")?);
+    let p = dir.join("plan.json");
+    let text = serde_json::to_string_pretty(&crate::plan::record::PlanRecord::new(plan))
+        .expect("a PlanRecord serialises");
+    write_atomic(&p, format!("{text}\n").as_bytes())?;
+    written.push(p);
     let mut design = plan.design.clone();
     design.compounds = crate::io::relative_path(&plan.compounds, dir)
         .to_string_lossy()
