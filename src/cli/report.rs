@@ -554,8 +554,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         html.push_str("</section>\n");
     }
     // the one render check every page carries (hidden; tests/browser reads it)
-    html.push_str(crate::report::html::RENDER_CHECK);
-    html.push_str("</body></html>\n");
+    html.push_str(&crate::report::page::foot());
     let mut wrote = false;
     for (name, bytes) in [("index.md", md.as_bytes()), ("index.html", html.as_bytes())] {
         let p = reports.join(name);

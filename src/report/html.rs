@@ -21,12 +21,6 @@ use std::path::{Path, PathBuf};
 
 type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
-/// The last lines of every HTML report: after the page has loaded, its own script
-/// counts the pictures, those with no rendered size and the tables into
-/// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium
-/// (the paragraph is `hidden`: in the DOM, not on the page).
-pub(crate) const RENDER_CHECK: &str = "<p id=\"render-check\" hidden>(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
-
 pub(crate) use crate::format::esc;
 
 /// One condition (load N, speed m/s, ice °C) and its force rows, sorted by slip.

@@ -14,6 +14,12 @@ use std::fmt::Write as _;
 /// The style every report page shares (`.warn`: a fit's or run's warnings).
 pub const STYLE: &str = "body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;vertical-align:top;text-align:left}img{max-width:100%;border:1px solid #eee}figure{margin:1em 0}blockquote{background:#fff8e0;margin:0;padding:4px 1em}.warn{background:#fff3cd;border:1px solid #e0b400;padding:0.5em 1em;margin:1em 0}";
 
+/// The last lines of every HTML report: after the page has loaded, its own script
+/// counts the pictures, those with no rendered size and the tables into
+/// `#render-check`, which `tests/browser/check-index.sh` reads in headless Chromium
+/// (the paragraph is `hidden`: in the DOM, not on the page).
+pub const RENDER_CHECK: &str = "<p id=\"render-check\" hidden>(pictures not checked: scripts are off)</p>\n<script>window.addEventListener('load',function(){var i=Array.prototype.slice.call(document.images);var z=i.filter(function(x){var r=x.getBoundingClientRect();return !(x.naturalWidth>0&&r.width>0&&r.height>0);});var t=document.getElementsByTagName('table').length;document.getElementById('render-check').textContent='images='+i.length+' zero='+z.length+' tables='+t;});</script>\n";
+
 /// A page's start: doctype, title (escaped), the shared style, `<body>`.
 pub fn head(title: &str) -> String {
     format!(
@@ -24,7 +30,7 @@ pub fn head(title: &str) -> String {
 
 /// A page's end: the render check, then the closing tags.
 pub fn foot() -> String {
-    format!("{}</body></html>\n", super::html::RENDER_CHECK)
+    format!("{RENDER_CHECK}</body></html>\n")
 }
 
 /// Escaped text with `**bold**` as <b> and `` `code` `` as <code>.
