@@ -12,7 +12,7 @@
 //! until_ess = 400     # extend in blocks until every input has this ESS, R̂ ≤ 1.01
 //!                     # and ≥ 10 τ of kept steps (the default)
 //! max_steps = 50000   # the cap: a run that reaches it says so
-//! noise = "scaled"    # or "stated": as the fit's scale_covar (docs/model.md §11)
+//! noise = "scaled"    # or "stated": as the fit's scale_covar (docs/formats.md, `[posterior]`)
 //! out = "../reports/outdoor-posterior"   # default: the experiment's `out` + "-posterior"
 //! ```
 //!
