@@ -48,6 +48,52 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     result.map_err(os("cannot write"))
 }
 
+/// Swaps the folders `a` and `b`: atomically on Linux (renameat2 with
+/// RENAME_EXCHANGE), else by two renames through a third name (`b` + `aside`), so
+/// that a folder written beside its target (a campaign by `synth` or `import`)
+/// replaces the last good one whole or not at all.
+pub fn exchange_dirs(a: &Path, b: &Path, aside: &str) -> Result<(), IoError> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::ffi::OsStrExt as _;
+        let c = |p: &Path| std::ffi::CString::new(p.as_os_str().as_bytes()).ok();
+        if let (Some(ca), Some(cb)) = (c(a), c(b)) {
+            // SAFETY: both are valid NUL-terminated paths, relative to the cwd.
+            let r = unsafe {
+                libc::syscall(
+                    libc::SYS_renameat2,
+                    libc::AT_FDCWD,
+                    ca.as_ptr(),
+                    libc::AT_FDCWD,
+                    cb.as_ptr(),
+                    libc::RENAME_EXCHANGE,
+                )
+            };
+            if r == 0 {
+                return Ok(());
+            }
+        }
+    }
+    let mut name = b.as_os_str().to_os_string();
+    name.push(aside);
+    let aside = PathBuf::from(name);
+    let os = |file: &Path| {
+        let file = file.to_path_buf();
+        move |source| IoError::Os {
+            file,
+            action: "cannot swap in the new campaign",
+            source,
+        }
+    };
+    std::fs::rename(b, &aside).map_err(os(b))?;
+    if let Err(e) = std::fs::rename(a, b) {
+        // The old campaign back under its name.
+        let _ = std::fs::rename(&aside, b);
+        return Err(os(b)(e));
+    }
+    std::fs::rename(&aside, a).map_err(os(a))
+}
+
 /// Removes temporary files of earlier, interrupted writes of `name` in `dir`.
 fn remove_stale(dir: &Path, name: &str) {
     let prefix = format!(".{name}.tmp-");

@@ -182,7 +182,7 @@ impl Staging {
                     .map_err(os(&self.out.join(f), "cannot move"))?;
                 moved.push(f);
             }
-            exchange(&self.dir, &self.out)
+            crate::io::atomic::exchange_dirs(&self.dir, &self.out, ".synth-old")
         })();
         if let Err(e) = result {
             for f in moved {
@@ -221,48 +221,4 @@ fn remove_empty_dirs(dir: &Path) {
         }
     }
     let _ = std::fs::remove_dir(dir);
-}
-
-/// Swaps the folders `a` and `b`: atomically on Linux (renameat2 with
-/// RENAME_EXCHANGE), else by two renames through a third name.
-fn exchange(a: &Path, b: &Path) -> Result<(), IoError> {
-    #[cfg(target_os = "linux")]
-    {
-        use std::os::unix::ffi::OsStrExt as _;
-        let c = |p: &Path| std::ffi::CString::new(p.as_os_str().as_bytes()).ok();
-        if let (Some(ca), Some(cb)) = (c(a), c(b)) {
-            // SAFETY: both are valid NUL-terminated paths, relative to the cwd.
-            let r = unsafe {
-                libc::syscall(
-                    libc::SYS_renameat2,
-                    libc::AT_FDCWD,
-                    ca.as_ptr(),
-                    libc::AT_FDCWD,
-                    cb.as_ptr(),
-                    libc::RENAME_EXCHANGE,
-                )
-            };
-            if r == 0 {
-                return Ok(());
-            }
-        }
-    }
-    let mut aside = b.as_os_str().to_os_string();
-    aside.push(".synth-old");
-    let aside = PathBuf::from(aside);
-    let os = |file: &Path| {
-        let file = file.to_path_buf();
-        move |source| IoError::Os {
-            file,
-            action: "cannot swap in the new campaign",
-            source,
-        }
-    };
-    std::fs::rename(b, &aside).map_err(os(b))?;
-    if let Err(e) = std::fs::rename(a, b) {
-        // The old campaign back under its name.
-        let _ = std::fs::rename(&aside, b);
-        return Err(os(b)(e));
-    }
-    std::fs::rename(&aside, a).map_err(os(a))
 }

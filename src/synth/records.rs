@@ -38,7 +38,6 @@ use crate::model::brush::signed_force;
 use crate::model::contact::ContactPatch;
 use crate::model::friction::FilmSolver;
 use crate::model::inputs::{defaults, Operation, Param};
-use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::evaluate;
 use crate::model::variant::{Observation, Variant};
 use crate::resolve::{Layers, Values};
@@ -243,7 +242,7 @@ impl Model<'_> {
         })?;
         let patch = ContactPatch::new(&c.map(t)?, 0.0).map_err(model_err)?;
         let tc = c.compounds.tire(&t.tire, &c.meta.compounds)?;
-        let (rubber, _) = tc.compound.at(t.tire_temp_c + ZERO_CELSIUS_K);
+        let (rubber, _) = tc.compound.at(crate::units::from_celsius(t.tire_temp_c));
         let mut experiment = Values::from([(Param::MuS, self.mu_s), (Param::Beta, self.beta)]);
         experiment.extend(truth.iter().map(|(&p, &v)| (p, v)));
         let layers = Layers {
@@ -488,7 +487,7 @@ pub fn record_text(
         };
         for tc in &x.thermocouples {
             let _ = match layout {
-                Layout::CsvOther => write!(out, "{sep}{:.2}", tc[i] + ZERO_CELSIUS_K),
+                Layout::CsvOther => write!(out, "{sep}{:.2}", crate::units::from_celsius(tc[i])),
                 _ => write!(out, "{sep}{:.2}", tc[i]),
             };
         }

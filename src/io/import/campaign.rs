@@ -709,7 +709,7 @@ impl Staging {
             self.committed = true;
             return Ok(());
         }
-        exchange(&self.dir, out)?;
+        crate::io::atomic::exchange_dirs(&self.dir, out, ".import-old")?;
         self.committed = true;
         // the hidden folder now holds the old campaign
         let _ = std::fs::remove_dir_all(&self.dir);
@@ -724,49 +724,6 @@ impl Drop for Staging {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
     }
-}
-
-/// Swaps the folders `a` and `b`: atomically on Linux (renameat2 with
-/// RENAME_EXCHANGE), else by two renames through a third name.
-fn exchange(a: &Path, b: &Path) -> Result<(), IoError> {
-    #[cfg(target_os = "linux")]
-    {
-        use std::os::unix::ffi::OsStrExt as _;
-        let c = |p: &Path| std::ffi::CString::new(p.as_os_str().as_bytes()).ok();
-        if let (Some(ca), Some(cb)) = (c(a), c(b)) {
-            // SAFETY: both are valid NUL-terminated paths, relative to the cwd.
-            let r = unsafe {
-                libc::syscall(
-                    libc::SYS_renameat2,
-                    libc::AT_FDCWD,
-                    ca.as_ptr(),
-                    libc::AT_FDCWD,
-                    cb.as_ptr(),
-                    libc::RENAME_EXCHANGE,
-                )
-            };
-            if r == 0 {
-                return Ok(());
-            }
-        }
-    }
-    let mut aside = b.as_os_str().to_os_string();
-    aside.push(".import-old");
-    let aside = PathBuf::from(aside);
-    let os = |file: &Path| {
-        let file = file.to_path_buf();
-        move |source| IoError::Os {
-            file,
-            action: "cannot swap in the new campaign",
-            source,
-        }
-    };
-    std::fs::rename(b, &aside).map_err(os(b))?;
-    if let Err(e) = std::fs::rename(a, b) {
-        let _ = std::fs::rename(&aside, b);
-        return Err(os(b)(e));
-    }
-    std::fs::rename(&aside, a).map_err(os(a))
 }
 
 #[cfg(test)]
