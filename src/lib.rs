@@ -21,6 +21,7 @@ pub mod posterior;
 pub mod report;
 pub mod resolve;
 pub mod sensitivity;
+pub mod simulate;
 pub mod synth;
 pub mod table2;
 pub mod units;

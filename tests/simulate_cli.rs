@@ -247,3 +247,47 @@ fn approx_film_warns_beyond_its_melting_index_range() {
         "I_m ∝ v_s² (κ_x moves a little with the wet cells): {ratio}"
     );
 }
+
+/// `simulate --json` is the typed record: it reads back into
+/// `atiim::simulate::SimulateRecord` and writes out as the same JSON value, and the
+/// library's `simulate::run` on the same map gives the same record (the Python
+/// module's path), bit for bit.
+#[test]
+fn json_is_the_typed_record_and_the_library_gives_the_same() {
+    use atiim::simulate::{Request, SimulateRecord};
+    let out = simulate(&["--f", "2.6e-3", "--d", "7.5e-3", "--json"]);
+    let v = json(&out);
+    let rec: SimulateRecord = serde_json::from_value(v.clone()).unwrap();
+    assert_eq!(serde_json::to_value(&rec).unwrap(), v);
+
+    let map_path = root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv");
+    let export = atiim::io::tekscan::read(&map_path).unwrap();
+    let map = export
+        .pressure_map(atiim::io::tekscan::FrameChoice::Mean, &map_path)
+        .unwrap();
+    let compounds_path = root().join("datasets/materials/compounds.toml");
+    let compounds = atiim::io::compounds::read(&compounds_path).unwrap();
+    let tc = compounds.tire("B", &compounds_path).unwrap();
+    let given = [
+        (atiim::model::inputs::Param::F, 2.6e-3),
+        (atiim::model::inputs::Param::D, 7.5e-3),
+    ]
+    .into_iter()
+    .collect();
+    let req = Request {
+        tire: "B",
+        speed_mps: 5.0,
+        slip: 0.1,
+        ice_temp_c: -1.0,
+        tire_temp_c: None,
+        threshold_pa: 0.0,
+        given,
+        params: None,
+        variant: Default::default(),
+        film: atiim::model::friction::FilmSolver::Approx,
+        fields: false,
+        context: "simulate map".into(),
+    };
+    let sim = atiim::simulate::run(&map, tc, &req, export.warnings.clone()).unwrap();
+    assert_eq!(sim.record, rec);
+}

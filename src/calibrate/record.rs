@@ -9,7 +9,7 @@ use super::fit::{ExperimentFit, SharedFit, TireFit};
 use super::result::ParamRow;
 use super::uncertainty::Uncertainty;
 use crate::model::inputs::Transform;
-use crate::model::variant::{HeatPartition, Variant};
+pub use crate::model::variant::{Beta, ModelRecord};
 use crate::parameters::Prior;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -53,37 +53,6 @@ impl Header {
             loss: f.loss.name().to_string(),
             film: f.film.name().to_string(),
             model: ModelRecord::new(&f.variant, f.beta),
-        }
-    }
-}
-
-/// The model variant a fit used (docs/model.md §3b, §10).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModelRecord {
-    pub thermal: String,
-    pub observation: String,
-    pub beta: Beta,
-    pub weighting: String,
-}
-
-/// The heat partition β: a number, or `"effusivity"` when it follows the materials.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Beta {
-    Number(f64),
-    Rule(String),
-}
-
-impl ModelRecord {
-    pub fn new(v: &Variant, beta: f64) -> Self {
-        ModelRecord {
-            thermal: v.thermal.name().to_string(),
-            observation: v.observation.name().to_string(),
-            beta: match v.beta {
-                HeatPartition::Number => Beta::Number(beta),
-                HeatPartition::Effusivity => Beta::Rule("effusivity".to_string()),
-            },
-            weighting: v.weighting.name().to_string(),
         }
     }
 }

@@ -7,19 +7,15 @@
 use super::CliError;
 use crate::io::tekscan::{self, FrameChoice};
 use crate::io::{compounds, params, IoError};
-use crate::model::brush::signed_force;
-use crate::model::contact::{ContactPatch, PressureMap};
-use crate::model::film::APPROX_I_M_LIMIT;
+use crate::model::contact::PressureMap;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::{ModelParams, Operation, Param};
-use crate::model::materials::ZERO_CELSIUS_K;
-use crate::model::pipeline::{evaluate, evaluate_fields, Outcome};
+use crate::model::inputs::Param;
 use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
 use crate::report::fields::write_fields;
-use crate::resolve::{Layers, Missing, Values, FLAG_INPUTS};
+use crate::resolve::{Values, FLAG_INPUTS};
+use crate::simulate::{self, Request, SimulateError, SimulateRecord};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, ValueEnum};
-use serde_json::json;
 use std::path::PathBuf;
 
 /// `--film NAME`: one of [`FilmSolver::NAMES`].
@@ -131,9 +127,6 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     let map = read_map(a, &mut warnings)?;
     let compounds = compounds::read(&a.compounds)?;
     let tire = compounds.tire(&a.tire, &a.compounds)?;
-    let tire_temp_c = a.tire_temp.unwrap_or(a.ice_temp);
-    let (rubber, w) = tire.compound.at(tire_temp_c + ZERO_CELSIUS_K);
-    warnings.extend(w);
     let from_params =
         match &a.params {
             None => None,
@@ -144,76 +137,46 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
                 })?)
             }
         };
-    let flags: Values = FLAG_INPUTS
+    let given: Values = FLAG_INPUTS
         .into_iter()
         .chain([Param::KT, Param::FRr])
         .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta, a.k_t, a.f_rr])
         .filter_map(|(p, v)| Some((p, v?)))
         .collect();
-    let layers = Layers {
-        flags,
+    let req = Request {
+        tire: &a.tire,
+        speed_mps: a.speed,
+        slip: a.slip,
+        ice_temp_c: a.ice_temp,
+        tire_temp_c: a.tire_temp,
+        threshold_pa: crate::units::from_kpa(a.threshold_kpa),
+        given,
         params: from_params.as_ref(),
         variant: variant(a),
-        ..Layers::default()
+        film: a.film,
+        fields: a.out.is_some(),
+        context: format!("simulate {}", a.map.display()),
     };
-    let resolved = layers.resolve(tire, rubber).map_err(|Missing(p)| {
-        CliError::Input(format!(
-            "input `{name}` is not given: pass --{flag} or put it in --params or the compound's [roughness]",
-            name = p.name(),
-            flag = p.name().replace('_', "-")
-        ))
+    let sim = simulate::run(&map, tire, &req, warnings).map_err(|e| match e {
+        SimulateError::Model { context, source } => CliError::Model { context, source },
+        other => CliError::Input(other.to_string()),
     })?;
-    let params = resolved.params;
-    check_flags(a)?;
-    let op = Operation::from_celsius(a.speed, a.slip, a.ice_temp);
-    let solver = a.film;
-    let model_err = |source| CliError::Model {
-        context: format!("simulate {} (tire {})", a.map.display(), a.tire),
-        source,
-    };
-    let patch =
-        ContactPatch::new(&map, crate::units::from_kpa(a.threshold_kpa)).map_err(model_err)?;
-    let (out, fields) = if a.out.is_some() {
-        let (o, f) = evaluate_fields(&patch, &op, &params, &solver).map_err(model_err)?;
-        (o, Some(f))
-    } else {
-        (
-            evaluate(&patch, &op, &params, &solver).map_err(model_err)?,
-            None,
-        )
-    };
-    if a.film == FilmSolver::Approx {
-        if let Some(m) = out.max_i_m.filter(|m| *m > APPROX_I_M_LIMIT) {
-            warnings.push(format!(
-                "wet cells reach I_m = {m:.3} > {APPROX_I_M_LIMIT}, beyond the range where the \
-                 closed-form film follows Eq. 10 closely (docs/model.md §5): --film ode is the reference"
-            ));
-        }
-    }
-    check_finite(a, &out, &params)?;
-    let sources: serde_json::Map<String, serde_json::Value> = resolved
-        .sources
-        .iter()
-        .map(|(p, s)| (p.name().to_string(), json!(s.name())))
-        .collect();
-    let sources = serde_json::Value::Object(sources);
-    let summary = summary_json(a, &out, &params, sources, &warnings);
-    let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
-    if let (Some(dir), Some(fields)) = (&a.out, &fields) {
+    let text = serde_json::to_string_pretty(&sim.record).expect("a record always serialises");
+    if let (Some(dir), Some(fields)) = (&a.out, &sim.fields) {
         let title = format!(
             "tire {}, V = {} m/s, s = {}, ice {} °C",
             a.tire, a.speed, a.slip, a.ice_temp
         );
-        let written = write_fields(dir, fields, patch.dx, patch.dy, &title, &text)?;
+        let written = write_fields(dir, fields, sim.dx, sim.dy, &title, &text)?;
         eprintln!("wrote {} files to {}", written.len(), dir.display());
     }
-    for w in &warnings {
+    for w in &sim.record.warnings {
         eprintln!("atiim: warning: {w}");
     }
     if a.json {
         println!("{text}");
     } else {
-        print_human(a, &out, &params);
+        print_human(a, &sim.record);
     }
     Ok(())
 }
@@ -266,86 +229,6 @@ fn read_map(a: &SimulateArgs, warnings: &mut Vec<String>) -> Result<PressureMap,
     Ok(map)
 }
 
-/// A number that is not finite never reaches the JSON (where it would be null) or
-/// the pictures: it is an error that names the output and the inputs.
-fn check_finite(a: &SimulateArgs, out: &Outcome, params: &ModelParams) -> Result<(), CliError> {
-    let outputs = [
-        ("mu_total", Some(out.mu_total)),
-        ("mu_visc", out.mu_visc),
-        ("mu_dry", out.mu_dry),
-        ("wet_fraction", Some(out.wet_fraction)),
-        ("dT_mean_C", Some(out.dt_mean)),
-        ("dT_wet_C", out.dt_wet),
-        ("dT_dry_C", out.dt_dry),
-    ];
-    if let Some((name, v)) = outputs
-        .iter()
-        .find_map(|&(n, v)| v.filter(|v| !v.is_finite()).map(|v| (n, v)))
-    {
-        return Err(CliError::Input(format!(
-            "simulate {} (tire {}): the model gives {name} = {v} at f = {:e}, d = {:e}, gradz = {:e}, l = {:e}, --speed {}, --slip {}: these inputs are outside the range where its numbers are finite",
-            a.map.display(),
-            a.tire,
-            params.f,
-            params.d,
-            params.gradz,
-            params.l,
-            a.speed,
-            a.slip
-        )));
-    }
-    Ok(())
-}
-
-/// Every numeric flag checked against its domain, the message naming the flag.
-fn check_flags(a: &SimulateArgs) -> Result<(), CliError> {
-    let bad =
-        |flag: &str, v: f64, why: String| Err(CliError::Input(format!("--{flag} {v}: {why}")));
-    if !(a.speed.is_finite() && a.speed > 0.0) {
-        return bad(
-            "speed",
-            a.speed,
-            "the speed must be finite and > 0 (m/s)".into(),
-        );
-    }
-    if !(a.slip.is_finite() && a.slip > -1.0 && a.slip <= 1.0) {
-        return bad("slip", a.slip, "the slip ratio must be in (−1, 1]".into());
-    }
-    for (flag, v) in [("ice-temp", Some(a.ice_temp)), ("tire-temp", a.tire_temp)] {
-        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > -ZERO_CELSIUS_K)) {
-            return bad(
-                flag,
-                v,
-                "must be a finite temperature above absolute zero (°C)".into(),
-            );
-        }
-    }
-    if !(a.threshold_kpa.is_finite() && a.threshold_kpa >= 0.0) {
-        return bad(
-            "threshold-kpa",
-            a.threshold_kpa,
-            "must be finite and ≥ 0".into(),
-        );
-    }
-    for (flag, p, v) in [
-        ("f", Param::F, a.f),
-        ("d", Param::D, a.d),
-        ("gradz", Param::Gradz, a.gradz),
-        ("l", Param::L, a.l),
-        ("mu-s", Param::MuS, a.mu_s),
-        ("beta", Param::Beta, a.beta),
-        ("k-t", Param::KT, a.k_t),
-        ("f-rr", Param::FRr, a.f_rr),
-    ] {
-        if let Some(v) = v {
-            if let Err(why) = crate::io::checks::value(p, v) {
-                return bad(flag, v, why);
-            }
-        }
-    }
-    Ok(())
-}
-
 /// The model variant of the flags (docs/model.md §10).
 fn variant(a: &SimulateArgs) -> Variant {
     Variant {
@@ -360,50 +243,7 @@ fn variant(a: &SimulateArgs) -> Variant {
     }
 }
 
-fn summary_json(
-    a: &SimulateArgs,
-    o: &Outcome,
-    p: &ModelParams,
-    sources: serde_json::Value,
-    warnings: &[String],
-) -> serde_json::Value {
-    json!({
-        "mu_visc": o.mu_visc,
-        "mu_dry": o.mu_dry,
-        "mu_total": o.mu_total,
-        "wet_fraction": o.wet_fraction,
-        "contact_area_m2": o.contact_area_m2,
-        "wet_area_m2": o.wet_area_m2,
-        "dT_wet_C": o.dt_wet,
-        "dT_dry_C": o.dt_dry,
-        "dT_mean_C": o.dt_mean,
-        "load_from_map_N": o.load_from_map_n,
-        "n_contact_cells": o.n_contact,
-        "n_wet_cells": o.n_wet,
-        "film_regime_counts": {"1": o.regime_counts[0], "2": o.regime_counts[1], "3": o.regime_counts[2]},
-        "max_melting_index": o.max_i_m,
-        "sliding_speed_mps": o.kinematics.v_s,
-        "tread_speed_mps": o.kinematics.v_t,
-        "film_solver": a.film.name(),
-        "model": p.variant.json(p.beta),
-        "beta_used": p.heat_partition(),
-        "brush_force_N": o.brush_force,
-        "fx_brush_N": o.brush_force.map(|f| signed_force(a.slip, f, false, p.f_rr, 0.0)),
-        "tire": a.tire,
-        "inputs": {
-            "f": p.f, "d": p.d, "gradz": p.gradz, "l": p.l, "mu_s": p.mu_s, "beta": p.beta,
-            "nu": p.rubber.poisson, "E": p.rubber.youngs_modulus, "c_p": p.rubber.specific_heat,
-            "rho_r": p.rubber.density, "k_r": p.rubber.conductivity,
-            "k_t": p.k_t, "f_rr": p.f_rr,
-            "speed_mps": a.speed, "slip": a.slip, "ice_temp_C": a.ice_temp,
-            "tire_temp_C": a.tire_temp.unwrap_or(a.ice_temp),
-        },
-        "input_sources": sources,
-        "warnings": warnings,
-    })
-}
-
-fn print_human(a: &SimulateArgs, o: &Outcome, p: &ModelParams) {
+fn print_human(a: &SimulateArgs, r: &SimulateRecord) {
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.4}"));
     println!(
         "ATIIM2.0 forward model: tire {}, {}",
@@ -412,32 +252,29 @@ fn print_human(a: &SimulateArgs, o: &Outcome, p: &ModelParams) {
     );
     println!(
         "  V = {} m/s, s = {}, ice {} °C: v_s = {:.4} m/s, V_t = {:.4} m/s",
-        a.speed, a.slip, a.ice_temp, o.kinematics.v_s, o.kinematics.v_t
+        a.speed, a.slip, a.ice_temp, r.sliding_speed_mps, r.tread_speed_mps
     );
     println!(
         "  contact      {} cells, {:.5} m², Σp·A = {:.1} N",
-        o.n_contact, o.contact_area_m2, o.load_from_map_n
+        r.n_contact_cells, r.contact_area_m2, r.load_from_map_n
     );
     println!(
         "  wet          {} cells, {:.5} m² ({:.1} % of contact)",
-        o.n_wet,
-        o.wet_area_m2,
-        100.0 * o.wet_fraction
+        r.n_wet_cells,
+        r.wet_area_m2,
+        100.0 * r.wet_fraction
     );
     println!(
         "  ΔT (K)       mean {:.4}, wet {}, dry {}",
-        o.dt_mean,
-        opt(o.dt_wet),
-        opt(o.dt_dry)
+        r.dt_mean_c,
+        opt(r.dt_wet_c),
+        opt(r.dt_dry_c)
     );
-    println!("  μ_visc       {}", opt(o.mu_visc));
-    println!("  μ_dry        {}", opt(o.mu_dry));
-    println!("  μ_total      {:.4}", o.mu_total);
-    if let Some(f) = o.brush_force {
-        println!(
-            "  F_x (brush)  {:.2} N (sign(s)·F_brush; a free-rolling test adds −f_rr·F_z)",
-            signed_force(a.slip, f, false, 0.0, 0.0)
-        );
+    println!("  μ_visc       {}", opt(r.mu_visc));
+    println!("  μ_dry        {}", opt(r.mu_dry));
+    println!("  μ_total      {:.4}", r.mu_total);
+    if let Some(f) = r.fx_brush_n {
+        println!("  F_x (brush)  {f:.2} N (sign(s)·F_brush; a free-rolling test adds −f_rr·F_z)");
     }
-    println!("  {}", p.variant.sentence(p.beta));
+    println!("  {}", variant(a).sentence(r.inputs.beta));
 }

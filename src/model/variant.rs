@@ -135,21 +135,6 @@ impl Variant {
 }
 
 impl Variant {
-    /// `{"thermal": …, "observation": …, "beta": number or "effusivity", "weighting": …}` as
-    /// `fit.json`, `simulate --json` and the sensitivity outputs write it (`beta` the
-    /// number the variant uses when it takes one).
-    pub fn json(&self, beta: f64) -> serde_json::Value {
-        serde_json::json!({
-            "thermal": self.thermal.name(),
-            "observation": self.observation.name(),
-            "beta": match self.beta {
-                HeatPartition::Number => serde_json::json!(beta),
-                HeatPartition::Effusivity => serde_json::json!("effusivity"),
-            },
-            "weighting": self.weighting.name(),
-        })
-    }
-
     /// The variant in a sentence for a report: "Model: thermal `point-source`
     /// (docs/model.md §3b), observation `direct`, β = 1, Eq. 27 weighting `area` (the
     /// paper's reading; docs/model.md §10)."
@@ -188,4 +173,38 @@ pub fn effusivity_partition(rubber: &Rubber, ice: &IceWater) -> f64 {
     let e_r = rubber.effusivity();
     let e_ice = ice.effusivity();
     e_r / (e_r + e_ice)
+}
+
+/// The model variant as `fit.json`, `simulate --json` and the sensitivity outputs
+/// write it: `{"thermal": …, "observation": …, "beta": number or "effusivity",
+/// "weighting": …}` (docs/model.md §3b, §10).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ModelRecord {
+    pub thermal: String,
+    pub observation: String,
+    pub beta: Beta,
+    pub weighting: String,
+}
+
+/// The heat partition β: a number, or `"effusivity"` when it follows the materials.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Beta {
+    Number(f64),
+    Rule(String),
+}
+
+impl ModelRecord {
+    /// The record of `v`, with `beta` the number it uses when it takes one.
+    pub fn new(v: &Variant, beta: f64) -> Self {
+        ModelRecord {
+            thermal: v.thermal.name().to_string(),
+            observation: v.observation.name().to_string(),
+            beta: match v.beta {
+                HeatPartition::Number => Beta::Number(beta),
+                HeatPartition::Effusivity => Beta::Rule("effusivity".to_string()),
+            },
+            weighting: v.weighting.name().to_string(),
+        }
+    }
 }
