@@ -290,6 +290,9 @@ pub fn fit_experiment(
             .collect();
         (fits, None, None)
     };
+    if super::interrupt::requested() {
+        return Err(CalibrationError::Interrupted);
+    }
     let speeds: Vec<f64> = camps
         .iter()
         .flat_map(|c| c.tests.iter())

@@ -307,6 +307,8 @@ pub enum LmStatus {
     /// No step lowers the cost any more, though the tolerances are not met
     Stalled(String),
     Failed(String),
+    /// Stopped between iterations at the user's request ([`super::interrupt`])
+    Interrupted,
 }
 
 impl LmStatus {
@@ -317,12 +319,14 @@ impl LmStatus {
             LmStatus::MaxIterations => "max_iterations",
             LmStatus::Stalled(_) => "stalled",
             LmStatus::Failed(_) => "failed",
+            LmStatus::Interrupted => "interrupted",
         }
     }
     pub fn reason(&self) -> Option<&str> {
         match self {
             LmStatus::Converged(s) | LmStatus::Stalled(s) | LmStatus::Failed(s) => Some(s),
             LmStatus::MaxIterations => Some("the iteration limit was reached"),
+            LmStatus::Interrupted => Some("interrupted by the user between iterations"),
             LmStatus::Running => None,
         }
     }
@@ -874,6 +878,9 @@ where
     fn terminate(&mut self, state: &LmState) -> TerminationStatus {
         if self.status == LmStatus::Running && state.get_iter() >= self.settings.max_iterations {
             self.status = LmStatus::MaxIterations;
+        }
+        if self.status == LmStatus::Running && super::interrupt::requested() {
+            self.status = LmStatus::Interrupted;
         }
         match &self.status {
             LmStatus::Running => TerminationStatus::NotTerminated,

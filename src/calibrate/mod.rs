@@ -27,6 +27,7 @@
 
 pub mod experiment;
 pub mod fit;
+pub mod interrupt;
 pub mod lm;
 pub mod multistart;
 pub mod problem;
@@ -59,4 +60,7 @@ pub enum CalibrationError {
     },
     #[error("{context}: {source}")]
     Model { context: String, source: ModelError },
+    /// The user asked the calibration to stop ([`interrupt`]).
+    #[error("the calibration was interrupted")]
+    Interrupted,
 }

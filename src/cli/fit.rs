@@ -106,7 +106,7 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
 /// A report folder is the fit's to overwrite: it may not hold one of the fit's own
 /// inputs (the experiment, its `fixed` parameters, its campaign), which a rewrite of
 /// `params.toml` or another report file could replace.
-fn refuse_out_holding_inputs(
+pub fn refuse_out_holding_inputs(
     exp: &experiment::Experiment,
     out: &std::path::Path,
 ) -> Result<(), CliError> {

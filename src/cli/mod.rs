@@ -71,14 +71,11 @@ pub enum Command {
     Validate(validate::ValidateArgs),
 }
 
-/// Runs the command line and returns the process exit code.
 /// Reads an experiment for a command: its common part and `[fit]`, then each
 /// analysis table by the module that owns it, so that every command (and `atiim
 /// report`) refuses a file with an error in any of its tables, as `validate` does,
 /// before any work.
-pub(crate) fn read_experiment(
-    path: &std::path::Path,
-) -> Result<crate::calibrate::Experiment, IoError> {
+pub fn read_experiment(path: &std::path::Path) -> Result<crate::calibrate::Experiment, IoError> {
     let e = crate::calibrate::experiment::read(path)?;
     match validate::analysis_table_errors(&e).into_iter().next() {
         Some(err) => Err(err),
@@ -86,9 +83,36 @@ pub(crate) fn read_experiment(
     }
 }
 
+/// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
-    let result = match cli.command {
+    match dispatch(cli.command) {
+        Ok(true) => 0,
+        Ok(false) => 1,
+        Err(e) => {
+            eprintln!("atiim: error: {e}");
+            1
+        }
+    }
+}
+
+/// A command line (without the program's name) run in-process, as `atiim` runs it:
+/// `Ok(false)` where the command exits 1 with its report written (a tire whose fit
+/// failed), the error where it prints one. A usage error is an error here (the
+/// binary prints clap's usage and exits 2). The Python module runs its commands so.
+pub fn run_args<I, T>(args: I) -> Result<bool, CliError>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let argv =
+        std::iter::once(std::ffi::OsString::from("atiim")).chain(args.into_iter().map(Into::into));
+    let cli = Cli::try_parse_from(argv).map_err(|e| CliError::Input(e.to_string()))?;
+    dispatch(cli.command)
+}
+
+fn dispatch(command: Command) -> Result<bool, CliError> {
+    match command {
         Command::Compare(args) => compare::run(&args),
         Command::Fit(args) => fit::run(&args),
         Command::Import(args) => import::run(&args),
@@ -101,13 +125,5 @@ pub fn main() -> i32 {
         Command::Synth(args) => synth::run(&args).map(|()| true),
         Command::SynthMap(args) => synth_map::run(&args).map(|()| true),
         Command::Validate(args) => validate::run(&args),
-    };
-    match result {
-        Ok(true) => 0,
-        Ok(false) => 1,
-        Err(e) => {
-            eprintln!("atiim: error: {e}");
-            1
-        }
     }
 }
