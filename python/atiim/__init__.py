@@ -49,6 +49,8 @@ __all__ = [
     "FitResult",
     "RunResult",
     "read_map",
+    "read_campaign",
+    "Campaign",
     "simulate",
     "fit",
     "posterior",
@@ -236,6 +238,30 @@ def simulate(
         fields=fields,
     )
     return Simulation(rec, flds)
+
+
+class Campaign(NamedTuple):
+    """A campaign folder as a fit reads it: ``tests`` one row per test (SI, the slip
+    in Eq. 30's sign, σ filled in where tests.csv leaves it blank, ``map`` the
+    resolved path, ``line`` in tests.csv), ``truth`` the true inputs per tire of
+    a synthetic campaign, ``compounds`` the resolved compounds.toml."""
+
+    name: str
+    synthetic: bool
+    leading_edge: str
+    compounds: str
+    truth: Dict[str, Dict[str, float]]
+    tests: Any
+
+
+def read_campaign(path: PathLike) -> Campaign:
+    """Read a campaign folder (campaign.toml, tests.csv, maps) as ``atiim fit``
+    reads it; its problems raise :class:`AtiimError` as ``atiim validate`` words
+    them."""
+    d = _atiim.read_campaign(os.fspath(path))
+    return Campaign(
+        d["name"], d["synthetic"], d["leading_edge"], d["compounds"], d["truth"], _frame(d["tests"])
+    )
 
 
 # ---------------------------------------------------------------- fits
