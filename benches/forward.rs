@@ -248,5 +248,48 @@ fn bench_ode(
     });
 }
 
-criterion_group!(benches, forward);
+/// `atiim simulate`'s whole library path ([`atiim::simulate::run`]: inputs resolved
+/// through the layers, the compound's spline at the tread temperature, the model,
+/// the typed record) on the shipped map at the rig: the per-call figure the Python
+/// module's `atiim.simulate` loop is measured against (python/benches/).
+fn simulate_run(c: &mut Criterion) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let map_path = root.join("datasets/maps/synthetic-4kN-144kPa-s010.csv");
+    let export = atiim::io::tekscan::read(&map_path).unwrap();
+    let map = export
+        .pressure_map(atiim::io::tekscan::FrameChoice::Mean, &map_path)
+        .unwrap();
+    let compounds_path = root.join("datasets/materials/compounds.toml");
+    let compounds = atiim::io::compounds::read(&compounds_path).unwrap();
+    let tc = compounds.tire("B", &compounds_path).unwrap();
+    let req = atiim::simulate::Request {
+        tire: "B",
+        speed_mps: 0.06,
+        slip: -0.1,
+        ice_temp_c: -1.0,
+        tire_temp_c: None,
+        threshold_pa: 0.0,
+        given: [
+            (atiim::model::inputs::Param::F, 2.6e-3),
+            (atiim::model::inputs::Param::D, 7.5e-3),
+        ]
+        .into_iter()
+        .collect(),
+        params: None,
+        variant: Variant::default(),
+        film: FilmSolver::Approx,
+        fields: false,
+        context: "bench".into(),
+    };
+    c.bench_function("simulate_run_shipped_map_rig", |b| {
+        b.iter(|| {
+            atiim::simulate::run(black_box(&map), tc, black_box(&req), Vec::new())
+                .unwrap()
+                .record
+                .mu_total
+        })
+    });
+}
+
+criterion_group!(benches, forward, simulate_run);
 criterion_main!(benches);
