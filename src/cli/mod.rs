@@ -10,6 +10,7 @@ pub mod plan;
 pub mod posterior;
 pub mod progress;
 pub mod report;
+pub mod report_import;
 pub mod sensitivity;
 pub mod simulate;
 pub mod synth;

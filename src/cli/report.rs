@@ -80,9 +80,21 @@ fn experiments(root: &Path) -> Result<Vec<Read>, CliError> {
 }
 
 pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
-    let exps = experiments(&a.root)?;
     let mut entries = Vec::new();
     let mut ok = true;
+    // Campaigns made from raw records first: a changed record makes its campaign,
+    // then every report on it, stale.
+    for i in super::report_import::import_pass(&a.root, a.force) {
+        ok &= i.ok;
+        entries.push(Entry {
+            experiment: i.name,
+            kind: "import",
+            dir: i.dir,
+            status: i.status,
+            done: i.done,
+        });
+    }
+    let exps = experiments(&a.root)?;
     let mut good: Vec<&Experiment> = Vec::new();
     for (file, e) in &exps {
         match e {
@@ -455,6 +467,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "compare" => "compare.md",
             "plan" => "plan.md",
             "posterior" => "posterior.md",
+            "import" => "tests.csv",
             _ => "summary.md",
         };
         let link = rel(reports, &e.dir.join(main));
