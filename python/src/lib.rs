@@ -419,8 +419,14 @@ fn simulate<'py>(
         fields,
         context: "simulate (a pressure grid from Python)".to_string(),
     };
+    // Inputs from a fit that does not describe its data carry its verdict.
+    let mut warnings = Vec::new();
+    if let Some(p) = &params {
+        let w = atiim::io::params::fit_warnings(p).map_err(|e| fail(py, CliError::Io(e)))?;
+        warnings.extend(w.into_iter().map(|w| format!("{}: {w}", p.display())));
+    }
     let sim = py
-        .detach(|| atiim::simulate::run(&map, tc, &req, Vec::new()))
+        .detach(|| atiim::simulate::run(&map, tc, &req, warnings))
         .map_err(|e| {
             fail(
                 py,

@@ -157,7 +157,18 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
         .zip(&all_rows)
         .map(|(s, y)| analyse(s, &spec, y))
         .collect();
-    let written = write_sensitivity(&out, &spec, &studies, &results)?;
+    // A study at the inputs of a fit that does not describe its data says so first.
+    let held = match &exp.fixed {
+        Some(f) => {
+            let w = crate::io::params::fit_warnings(f)?;
+            for line in &w {
+                eprintln!("warning: the held inputs of {}: {line}", f.display());
+            }
+            Some((f.display().to_string(), w))
+        }
+        None => None,
+    };
+    let written = write_sensitivity(&out, &spec, &studies, &results, &held)?;
     eprintln!(
         "wrote {} files to {} (computed on {} thread(s))",
         written.len(),

@@ -132,6 +132,12 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
             None => None,
             Some(p) => {
                 let sets = params::read(p)?;
+                // Inputs from a fit that does not describe its data carry its verdict.
+                warnings.extend(
+                    params::fit_warnings(p)?
+                        .into_iter()
+                        .map(|w| format!("{}: {w}", p.display())),
+                );
                 Some(sets.get(&a.tire).cloned().ok_or_else(|| {
                     IoError::in_file(p, format!("has no [tire.{}] table", a.tire))
                 })?)

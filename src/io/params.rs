@@ -34,6 +34,20 @@ pub fn read(path: &Path) -> Result<ParamSets, IoError> {
     read_marked(path).map(|(sets, _)| sets)
 }
 
+/// The warnings of the fit that wrote a params file: its header's `# WARNING, tire
+/// T: …` lines (a fit that does not describe its data says so there first), as
+/// "WARNING, tire T: …". Whoever takes inputs from the file repeats them.
+pub fn fit_warnings(path: &Path) -> Result<Vec<String>, IoError> {
+    let text = read_text(path)?;
+    Ok(text
+        .lines()
+        .take_while(|l| l.starts_with('#'))
+        .filter_map(|l| l.strip_prefix("# "))
+        .filter(|l| l.starts_with("WARNING, "))
+        .map(str::to_string)
+        .collect())
+}
+
 /// Reads a params file with its `not_identified` marks.
 pub fn read_marked(path: &Path) -> Result<(ParamSets, Unidentified), IoError> {
     let text = read_text(path)?;

@@ -391,8 +391,19 @@ fn summary_head(
     spec: &SensitivitySettings,
     studies: &[Study],
     results: &[StudyResult],
+    held: &HeldFrom,
 ) {
     let _ = writeln!(md, "# Sensitivity analysis\n");
+    if let Some((file, warnings)) = held.as_ref().filter(|(_, w)| !w.is_empty()) {
+        let _ = writeln!(
+            md,
+            "**The inputs held from `{file}` come from a fit that does not describe its data**; the study's base point inherits it:\n"
+        );
+        for w in warnings {
+            let _ = writeln!(md, "- {w}");
+        }
+        let _ = writeln!(md);
+    }
     let design = match spec.interval {
         SobolInterval::Replicates => format!(
             "R = {} independent Owen-scrambled Sobol' designs (randomised quasi-Monte Carlo), each a Saltelli design of N = {} base samples, seed {}. Indices are the means over the replicates; 95 % intervals mean ± t(R−1, 0.975) · sd/√R across the replicate estimates (t = {:.3})",
@@ -511,19 +522,24 @@ fn spec_title(studies: &[Study]) -> String {
     format!("tire {}", tires.join(", "))
 }
 
+/// The params file the study's held inputs come from (as the experiment names it)
+/// and the warnings of the fit that wrote it ([`crate::io::params::fit_warnings`]).
+pub type HeldFrom = Option<(String, Vec<String>)>;
+
 /// Writes the folder; returns the paths written.
 pub fn write_sensitivity(
     dir: &Path,
     spec: &SensitivitySettings,
     studies: &[Study],
     results: &[StudyResult],
+    held: &HeldFrom,
 ) -> Result<Vec<PathBuf>, IoError> {
     let label = interval_label(spec);
     let mut out = index_tables(dir, &label, studies, results)?;
     out.extend(curves_table(dir, studies, results)?);
     let pictures = pictures(dir, &label, studies, results)?;
     let mut md = String::new();
-    summary_head(&mut md, spec, studies, results);
+    summary_head(&mut md, spec, studies, results, held);
     summary_tires(&mut md, spec, studies, results, &pictures);
     let p = dir.join("summary.md");
     write_atomic(&p, md.as_bytes())?;
