@@ -202,9 +202,54 @@ pub fn line_of(text: &str, offset: usize) -> usize {
 /// file and line (the toml crate's messages carry line and column).
 pub fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, IoError> {
     toml::from_str(text).map_err(|e| match e.span() {
-        Some(span) => IoError::at_line(path, line_of(text, span.start), e.message().to_string()),
+        Some(span) => IoError::at_line(
+            path,
+            line_of(text, span.start),
+            type_hint(text, span.start, e.message()),
+        ),
         None => IoError::in_file(path, e.message().to_string()),
     })
+}
+
+/// A value of the wrong type, named by its key and told whether the key takes a
+/// list: "`speeds_mps`: invalid type: floating point `0.5`, expected a sequence: it
+/// takes a list, e.g. `speeds_mps = [0.5]`". Other messages pass unchanged.
+fn type_hint(text: &str, at: usize, message: &str) -> String {
+    if !message.starts_with("invalid type:") {
+        return message.to_string();
+    }
+    let at = at.min(text.len());
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let before = &text[line_start..at];
+    // The key is the name before the last `=` ahead of the value on its line
+    // (after a `{` or `,` in an inline table).
+    let Some(eq) = before.rfind('=') else {
+        return message.to_string();
+    };
+    let key = before[..eq]
+        .rsplit(['{', ','])
+        .next()
+        .unwrap_or("")
+        .trim()
+        .trim_matches('"');
+    if key.is_empty() || key.contains(char::is_whitespace) {
+        return message.to_string();
+    }
+    let line_end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    let value = text[at..line_end]
+        .split('#')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .trim_end_matches([',', '}'])
+        .trim();
+    if message.ends_with("expected a sequence") {
+        format!("`{key}`: {message}: it takes a list, e.g. `{key} = [{value}]`")
+    } else if message.starts_with("invalid type: sequence") {
+        format!("`{key}`: {message}: it takes one value, not a list")
+    } else {
+        format!("`{key}`: {message}")
+    }
 }
 
 /// `target` relative to the folder `base`, after making both absolute and
@@ -264,4 +309,56 @@ pub fn toml_key(key: &str) -> String {
 /// Whether `file` lies inside the folder `dir` (or is it).
 pub fn is_inside(file: &Path, dir: &Path) -> bool {
     comparable_path(file).starts_with(comparable_path(dir))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct T {
+        speeds_mps: Vec<f64>,
+        load_n: f64,
+        window: W,
+    }
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct W {
+        settling_s: f64,
+    }
+
+    fn err(text: &str) -> IoError {
+        parse_toml::<T>(Path::new("x.toml"), text).unwrap_err()
+    }
+
+    /// A wrong type names its key, its line, and whether the key takes a list
+    /// (issue 19: "a candidates key of the wrong type names the key").
+    #[test]
+    fn a_wrong_type_names_its_key_and_whether_a_list_is_allowed() {
+        let e = err("speeds_mps = 0.5  # one speed\nload_n = 2.0\nwindow = { settling_s = 1.0 }\n");
+        assert_eq!(e.line(), Some(1));
+        assert!(
+            e.to_string().ends_with(
+                "`speeds_mps`: invalid type: floating point `0.5`, expected a sequence: it takes a list, e.g. `speeds_mps = [0.5]`"
+            ),
+            "{e}"
+        );
+        let e = err("speeds_mps = [0.5]\nload_n = [2.0, 3.0]\nwindow = { settling_s = 1.0 }\n");
+        assert_eq!(e.line(), Some(2));
+        assert!(
+            e.to_string().ends_with("it takes one value, not a list"),
+            "{e}"
+        );
+        let e = err("speeds_mps = [0.5]\nload_n = 2.0\nwindow = { settling_s = \"two\" }\n");
+        assert_eq!(e.line(), Some(3));
+        assert!(
+            e.to_string()
+                .contains("`settling_s`: invalid type: string \"two\", expected f64"),
+            "{e}"
+        );
+        // other errors pass unchanged
+        let e = err("speeds_mps = [0.5]\nload_n = 2.0\n");
+        assert!(e.to_string().contains("missing field `window`"), "{e}");
+    }
 }
