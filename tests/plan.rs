@@ -527,3 +527,48 @@ fn per_tire_allocation_gives_every_tire_its_tests_and_joint_spends_n_in_all() {
         );
     }
 }
+
+/// `--target` refusals (issue 20, "checks that come too late"): an input that is
+/// not free is refused before any fit (no progress line of a fit on stderr), and a
+/// free input that no candidate informs — f at dry candidates (cold ice, slow free
+/// rolling: no cell melts, and f acts only through the film, docs/model.md §5) —
+/// is refused naming the candidates file, with exit 1 and no plan written.
+#[test]
+fn a_target_that_is_not_free_or_that_no_candidate_informs_is_refused() {
+    let t = Temp::new("target");
+    let out_dir = t.0.join("out");
+    let plan = |extra: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .arg("plan")
+            .arg(root().join("experiments/rig-table3.toml"))
+            .args(extra)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = plan(&["--target", "mu_s"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("--target mu_s: not a free input") && err.contains("(free: f, d, gradz, l)"),
+        "{err}"
+    );
+    assert!(!err.contains("fit, tire"), "refused before the fit: {err}");
+    let c = t.0.join("dry.toml");
+    std::fs::write(
+        &c,
+        "[[conditions]]\nlabel = \"cold-slow\"\ntires = [\"B\", \"C\", \"G\"]\nload_N = 4000.0\ninflation_kPa = 144.8\ntire_temp_C = -15.0\nice_temp_C = -15.0\nspeeds_mps = [0.06]\nslips = [0.0]\nmodes = [\"free_rolling\"]\nthermocouple = false\n",
+    )
+    .unwrap();
+    let (code, err) = plan(&["--target", "f", "--candidates", c.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("--target f: no candidate of") && err.contains("dry.toml informs it"),
+        "{err}"
+    );
+    assert!(!out_dir.exists());
+}

@@ -241,6 +241,22 @@ pub fn plan(
         }
     }
     let file = exp.file.display().to_string();
+    // A target that is no free input is refused before the fit, not after it.
+    if let Some(t) = settings.target {
+        let free: Vec<&str> = exp
+            .parameters
+            .iter()
+            .filter(|p| p.vary)
+            .map(|p| p.param.name())
+            .collect();
+        if !free.contains(&t.name()) {
+            return Err(PlanError::Input(format!(
+                "--target {}: not a free input of {file} (free: {})",
+                t.name(),
+                free.join(", ")
+            )));
+        }
+    }
     let camps = load_campaigns(exp)?;
     let fit = converged_fit(exp, &file, progress)?;
     let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
