@@ -65,3 +65,39 @@ mod tests {
         assert_eq!(percent(0.0), "0");
     }
 }
+
+/// `v` as a user would write it in a file: Rust's shortest round-trip form
+/// (`0.15`, `-10`, `2500`) where that is short, else its shortest scientific form
+/// (`1e300`, `1.5e-12`), so that a message quoting a value stays one line.
+pub fn written(v: f64) -> String {
+    let plain = format!("{v}");
+    if plain.len() <= 12 || !v.is_finite() {
+        plain
+    } else {
+        format!("{v:e}")
+    }
+}
+
+#[cfg(test)]
+mod written_tests {
+    use super::*;
+
+    /// Both forms read back to the same f64 (round trip), and stay short.
+    #[test]
+    fn written_is_short_and_round_trips() {
+        for (v, want) in [
+            (0.15, "0.15"),
+            (-10.0, "-10"),
+            (1e300, "1e300"),
+            (1.5e-12, "1.5e-12"),
+            (2500.0, "2500"),
+            (f64::INFINITY, "inf"),
+        ] {
+            let s = written(v);
+            assert_eq!(s, want);
+            if v.is_finite() {
+                assert_eq!(s.parse::<f64>().unwrap(), v);
+            }
+        }
+    }
+}

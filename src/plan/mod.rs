@@ -242,21 +242,7 @@ pub fn plan(
     }
     let file = exp.file.display().to_string();
     // A target that is no free input is refused before the fit, not after it.
-    if let Some(t) = settings.target {
-        let free: Vec<&str> = exp
-            .parameters
-            .iter()
-            .filter(|p| p.vary)
-            .map(|p| p.param.name())
-            .collect();
-        if !free.contains(&t.name()) {
-            return Err(PlanError::Input(format!(
-                "--target {}: not a free input of {file} (free: {})",
-                t.name(),
-                free.join(", ")
-            )));
-        }
-    }
+    target_is_free(exp, settings.target, &file)?;
     let camps = load_campaigns(exp)?;
     let fit = converged_fit(exp, &file, progress)?;
     let tires: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
@@ -659,6 +645,27 @@ fn ridge_sd(joint: &JointProblem) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// `target` among the experiment's free inputs, or the error naming them.
+fn target_is_free(exp: &Experiment, target: Option<Param>, file: &str) -> Result<(), PlanError> {
+    let Some(t) = target else {
+        return Ok(());
+    };
+    let free: Vec<&str> = exp
+        .parameters
+        .iter()
+        .filter(|p| p.vary)
+        .map(|p| p.param.name())
+        .collect();
+    if free.contains(&t.name()) {
+        return Ok(());
+    }
+    Err(PlanError::Input(format!(
+        "--target {}: not a free input of {file} (free: {})",
+        t.name(),
+        free.join(", ")
+    )))
 }
 
 /// D-optimality, or the variance of the `target` input's coordinates (weighted to

@@ -114,8 +114,9 @@ pub fn value(p: Param, v: f64) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!(
-            "{} = {v} is outside its physical domain ({} {})",
+            "{} = {} is outside its physical domain ({} {})",
             p.name(),
+            crate::format::written(v),
             p.name(),
             d.describe()
         ))
@@ -128,16 +129,20 @@ pub fn value(p: Param, v: f64) -> Result<f64, String> {
 pub fn range(p: Param, lo: f64, hi: f64) -> Result<(f64, f64), String> {
     if lo.is_nan() || hi.is_nan() || lo >= hi {
         return Err(format!(
-            "{}: the range [{lo}, {hi}] must be increasing",
-            p.name()
+            "{}: the range [{}, {}] must be increasing",
+            p.name(),
+            crate::format::written(lo),
+            crate::format::written(hi)
         ));
     }
     let d = domain(p);
     let hi_ok = d.contains(hi) || (hi == f64::INFINITY && d.hi == f64::INFINITY);
     if !d.contains(lo) || !hi_ok {
         return Err(format!(
-            "{}: the range [{lo}, {hi}] leaves its physical domain ({} {})",
+            "{}: the range [{}, {}] leaves its physical domain ({} {})",
             p.name(),
+            crate::format::written(lo),
+            crate::format::written(hi),
             p.name(),
             d.describe()
         ));
