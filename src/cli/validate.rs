@@ -161,15 +161,18 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                 }
                 // The fixed file, checked as fit checks it (tires it lacks, inputs it
                 // marks as not identified).
-                if exp.fixed.is_some() && camps.len() == exp.campaigns.len() {
+                let mut inputs_read = camps.len() == exp.campaigns.len();
+                if exp.fixed.is_some() && inputs_read {
                     let tires = exp
                         .tires
                         .clone()
                         .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
                     if let Err(e) = exp.fixed_sets_for(&tires) {
                         p.0.push(e.into());
+                        inputs_read = false;
                     }
                 }
+                command_checks(&exp, inputs_read, &mut p);
                 // Each output folder belongs to one report of the project (`report`
                 // refuses both): name the others that write one of this experiment's.
                 let reg = super::owners::registry(&crate::report::provenance::project_root(&file));
@@ -195,6 +198,38 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
             }
         },
     })
+}
+
+/// The checks `fit` and `sensitivity` make of an experiment after reading it and
+/// before any work, run by the code they run: `fit`'s refusal of an `out` that holds
+/// one of its inputs, and the studies as `sensitivity` builds them (each range on
+/// each test's own values, the tests it names). The studies read the campaigns and
+/// the fixed file again, so they run only when those read without error
+/// (`inputs_read`), whose errors are listed already.
+fn command_checks(exp: &experiment::Experiment, inputs_read: bool, p: &mut Problems) {
+    if exp.wants_fit {
+        if let Err(e) = super::fit::refuse_out_holding_inputs(exp, &exp.out) {
+            error_in(p, &exp.file, e.to_string());
+        }
+    }
+    let table = crate::sensitivity::settings::SensitivitySettings::read(exp);
+    if inputs_read && matches!(table, Ok(Some(_))) {
+        match crate::sensitivity::studies(exp) {
+            Err(crate::calibrate::CalibrationError::Io(e)) => p.0.push(e.into()),
+            Err(e) => error_in(p, &exp.file, e.to_string()),
+            Ok(_) => {}
+        }
+    }
+}
+
+/// A command's message about `file` as a problem of it: the message without the
+/// `FILE: ` it starts with, which the problem prints.
+fn error_in(p: &mut Problems, file: &Path, message: String) {
+    let message = match message.strip_prefix(&format!("{}: ", file.display())) {
+        Some(rest) => rest.to_string(),
+        None => message,
+    };
+    p.error(file, None, message);
 }
 
 /// The errors of an experiment's `[sensitivity]`, `[plan]` and `[posterior]` tables,
