@@ -18,6 +18,7 @@ pub mod model;
 pub mod parameters;
 pub mod plan;
 pub mod posterior;
+pub mod predict;
 pub mod report;
 pub mod resolve;
 pub mod sensitivity;

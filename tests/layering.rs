@@ -1,5 +1,5 @@
 //! The crate's layers point one way (issue 23, DEVELOPERS.md): model → parameters → io
-//! → resolve → {synth, calibrate, simulate} → {sensitivity, posterior, plan, compare, table2} →
+//! → resolve → {synth, calibrate, simulate} → {sensitivity, posterior, plan, compare, predict, table2} →
 //! report → cli, with `format` a leaf that any layer may use. This test reads every
 //! source file's code (comments left out) for `crate::X` and `super::…::X` paths and
 //! fails on any reference from a module to one of the same or a higher layer, naming
@@ -17,7 +17,7 @@ fn layer(module: &str) -> Option<u32> {
         "io" => 3,
         "resolve" => 4,
         "synth" | "calibrate" | "simulate" => 5,
-        "sensitivity" | "posterior" | "plan" | "compare" | "table2" => 6,
+        "sensitivity" | "posterior" | "plan" | "compare" | "predict" | "table2" => 6,
         "report" => 7,
         "cli" => 8,
         _ => return None,

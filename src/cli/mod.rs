@@ -8,6 +8,7 @@ pub mod owners;
 pub mod paper_table2;
 pub mod plan;
 pub mod posterior;
+pub mod predict;
 pub mod progress;
 pub mod report;
 pub mod sensitivity;
@@ -57,6 +58,8 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Sample each tire's posterior from the fit's optimum (an experiment's [posterior]).
     Posterior(posterior::PosteriorArgs),
+    /// The fitted model on a grid of slip, speed, load or ice temperature, with a 95 % band.
+    Predict(predict::PredictArgs),
     /// Rebuild every report whose inputs changed, and the index (reports/index.html).
     Report(report::ReportArgs),
     /// Sobol, Morris and local sensitivity of outputs to inputs (an experiment's [sensitivity]).
@@ -95,6 +98,7 @@ pub fn main() -> i32 {
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),
         Command::Plan(args) => plan::run(&args).map(|()| true),
         Command::Posterior(args) => posterior::run(&args),
+        Command::Predict(args) => predict::run(&args).map(|()| true),
         Command::Report(args) => report::run(&args),
         Command::Sensitivity(args) => sensitivity::run(&args).map(|()| true),
         Command::Simulate(args) => simulate::run(&args).map(|()| true),

@@ -8,6 +8,7 @@ pub mod page;
 pub mod plan;
 pub mod plot;
 pub mod posterior;
+pub mod predict;
 pub mod provenance;
 pub mod sensitivity;
 pub mod table;

@@ -508,8 +508,51 @@ pub fn xy_svg_with(
     hline: Option<f64>,
     style: &XyStyle,
 ) -> DrawResult<String> {
-    let ((x0, x1), (y0, y1)) = xy_ranges(series, hline);
-    let legend_w = if series.len() > 1 { 300 } else { 0 };
+    xy_band_svg(title, x_label, y_label, &[], series, hline, style)
+}
+
+/// A shaded band between two curves over the same x (a confidence band).
+#[derive(Debug, Clone)]
+pub struct Band {
+    pub name: String,
+    /// (x, lower, upper), x increasing
+    pub points: Vec<(f64, f64, f64)>,
+    /// Colour index into the palette of [`Series`]
+    pub colour: usize,
+}
+
+/// [`xy_svg_with`] with shaded `bands` under the series (each a translucent area
+/// of its colour, with a legend entry).
+pub fn xy_band_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    bands: &[Band],
+    series: &[Series],
+    hline: Option<f64>,
+    style: &XyStyle,
+) -> DrawResult<String> {
+    // The ranges hold the bands' edges too.
+    let edges: Vec<Series> = bands
+        .iter()
+        .map(|b| Series {
+            name: String::new(),
+            points: b
+                .points
+                .iter()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect(),
+            markers: false,
+            colour: b.colour,
+        })
+        .collect();
+    let ranged: Vec<Series> = series.iter().chain(&edges).cloned().collect();
+    let ((x0, x1), (y0, y1)) = xy_ranges(&ranged, hline);
+    let legend_w = if series.len() + bands.len() > 1 {
+        300
+    } else {
+        0
+    };
     let (w, h) = style.size;
     let small = w < 700;
     let mut svg = String::new();
@@ -548,6 +591,23 @@ pub fn xy_svg_with(
                 BLACK.stroke_width(1),
             ))?;
         }
+        for b in bands {
+            let c = PALETTE[b.colour % PALETTE.len()];
+            let pts: Vec<(f64, f64, f64)> = b
+                .points
+                .iter()
+                .copied()
+                .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+                .collect();
+            let outline: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|&(x, _, hi)| (x, hi))
+                .chain(pts.iter().rev().map(|&(x, lo, _)| (x, lo)))
+                .collect();
+            if outline.len() >= 3 {
+                chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.2).filled())))?;
+            }
+        }
         for s in series {
             let c = PALETTE[s.colour % PALETTE.len()];
             let pts: Vec<(f64, f64)> = s
@@ -570,6 +630,11 @@ pub fn xy_svg_with(
                     colour: PALETTE[s.colour % PALETTE.len()],
                     text: s.name.clone(),
                 })
+                .chain(bands.iter().map(|b| LegendEntry {
+                    mark: Mark::Square,
+                    colour: PALETTE[b.colour % PALETTE.len()],
+                    text: b.name.clone(),
+                }))
                 .collect();
             legend_column(&legend, &entries, (8, 50), 12)?;
         }

@@ -1,0 +1,679 @@
+//! `atiim predict`: the fitted model on a dense grid of one condition (slip, speed,
+//! load or ice temperature), the others held, with a 95 % band — as a value
+//! ([`Prediction`]) that the report layer writes out.
+//!
+//! Per tire, from the fit's own problem (`TireFit.problem`: its prepared tests, free
+//! inputs and film solver) and its estimate ẑ:
+//!
+//! - **Held conditions.** The tire's typical test: the one nearest the medians of
+//!   its tests' load, inflation, tire and ice temperature and speed (relative
+//!   differences in load, inflation and speed, kelvins in the temperatures; the
+//!   swept variable left out; a condition given on the command line replaces its
+//!   median). That test's conditions are held, each given one replacing its own;
+//!   its rubber (at its tire temperature) is the grid's. The slip, when not swept,
+//!   is held at the median slip of the tire's braking tests (of all its tests
+//!   without braking ones).
+//! - **Grid tests.** Each grid value is a test of the same problem on the tire's
+//!   measured map nearest in load and slip among those within the campaign's
+//!   `load_tolerance` of the held load and inflation, else on the synthetic patch
+//!   model at that load, inflation and slip ([`crate::synth::patch`], no noise) —
+//!   said per row. Mode: braking for s < 0, traction for s > 0, free rolling at 0.
+//! - **Prediction.** The force the fit's observation predicts, signed as Eq. 30
+//!   (braking < 0 < traction): under the direct observation μ_total F_z with the
+//!   sign of the slip (traction at s = 0); under the brush one the signed brush
+//!   force. The curve is μ = F_x/F_z.
+//! - **Band** ([`band`]): the delta method on the fit's covariance (inputs without
+//!   a standard error held at the estimate, and named), or the quantiles over
+//!   posterior draws handed in by the caller (fitted coordinates, one vector per
+//!   draw).
+//! - **Measured points**: the tire's tests whose held conditions match (load and
+//!   inflation within `load_tolerance`, speed within 1 %, temperatures within
+//!   0.5 K), at their signed F_x/F_z.
+//! - **Truth** (synthetic campaigns): the same grid at the campaign's true
+//!   parameters (an input without one at the estimate).
+//!
+//! The loss is taken as the fit took it only through its covariance; a robust
+//! loss's weights do not enter the prediction.
+
+pub mod band;
+pub mod record;
+pub mod settings;
+
+pub use settings::{BandMethod, HeldOverrides, PredictSettings, Sweep, Variable};
+
+use crate::calibrate::fit::ExperimentFit;
+use crate::calibrate::problem::TireProblem;
+use crate::calibrate::CalibrationError;
+use crate::io::campaign::{Campaign, Mode, TestPoint};
+use crate::io::IoError;
+use crate::model::contact::ContactPatch;
+use crate::model::inputs::Operation;
+use crate::model::variant::Observation;
+use crate::model::ModelError;
+use crate::resolve::PreparedTest;
+use crate::synth::patch::{synthetic_map, PatchSpec};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// What stops a prediction.
+#[derive(Debug, thiserror::Error)]
+pub enum PredictError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    #[error("{context}: {source}")]
+    Model { context: String, source: ModelError },
+    #[error("{0}")]
+    Input(String),
+}
+
+/// The conditions of one test (SI; temperatures in K).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Conditions {
+    pub slip: f64,
+    /// m/s
+    pub speed: f64,
+    /// N
+    pub load: f64,
+    /// K
+    pub ice_temp_k: f64,
+    /// Pa
+    pub inflation: f64,
+    /// K
+    pub tire_temp_k: f64,
+}
+
+impl Conditions {
+    fn of(t: &TestPoint) -> Conditions {
+        Conditions {
+            slip: t.slip,
+            speed: t.speed,
+            load: t.load,
+            ice_temp_k: crate::units::from_celsius(t.ice_temp_c),
+            inflation: t.inflation,
+            tire_temp_k: crate::units::from_celsius(t.tire_temp_c),
+        }
+    }
+    /// The swept variable's value.
+    pub fn get(&self, v: Variable) -> f64 {
+        match v {
+            Variable::Slip => self.slip,
+            Variable::Speed => self.speed,
+            Variable::Load => self.load,
+            Variable::IceTemp => self.ice_temp_k,
+        }
+    }
+    fn set(&mut self, v: Variable, x: f64) {
+        match v {
+            Variable::Slip => self.slip = x,
+            Variable::Speed => self.speed = x,
+            Variable::Load => self.load = x,
+            Variable::IceTemp => self.ice_temp_k = x,
+        }
+    }
+}
+
+/// Where a grid point's contact patch comes from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum MapSource {
+    /// A measured map of the campaign: its test and the map as tests.csv names it
+    Measured { test: String, map: String },
+    /// The synthetic patch model at the point's load, inflation and slip
+    Synthetic,
+}
+
+impl MapSource {
+    /// As the `map` column says it.
+    pub fn describe(&self) -> String {
+        match self {
+            MapSource::Measured { test, map } => format!("measured {map} (test {test})"),
+            MapSource::Synthetic => "synthetic patch model".into(),
+        }
+    }
+}
+
+/// One grid point of a curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurvePoint {
+    pub conditions: Conditions,
+    pub mode: Mode,
+    pub map: MapSource,
+    /// Signed F_x / F_z at the estimate
+    pub mu: f64,
+    /// Standard deviation of μ (delta method; the draws' spread with posterior bands)
+    pub sd: f64,
+    /// The 95 % band of μ
+    pub lo: f64,
+    pub hi: f64,
+    /// μ at the campaign's true parameters (synthetic campaigns)
+    pub truth: Option<f64>,
+}
+
+/// A measured test at the held conditions.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MeasuredPoint {
+    pub test_id: String,
+    /// The swept variable's value, SI
+    pub x: f64,
+    /// Signed F_x / F_z as measured
+    pub mu: f64,
+    /// σ of F_x / F_z
+    pub sigma: f64,
+}
+
+/// One tire's predicted curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TireCurve {
+    pub tire: String,
+    /// The held conditions (the swept one at the grid's start)
+    pub held: Conditions,
+    /// The typical test the held conditions come from
+    pub typical_test: String,
+    /// The held conditions given on the command line
+    pub given: Vec<Variable>,
+    pub points: Vec<CurvePoint>,
+    pub measured: Vec<MeasuredPoint>,
+    /// Free inputs held at the estimate in the band (no standard error)
+    pub left_out: Vec<String>,
+    /// Draws the posterior band is made of (None: delta method)
+    pub draws: Option<usize>,
+}
+
+/// The whole prediction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    pub experiment: String,
+    pub experiment_file: PathBuf,
+    pub campaign: String,
+    pub synthetic: bool,
+    /// The model variant, in a sentence
+    pub variant: String,
+    pub observation: Observation,
+    pub sweep: Sweep,
+    pub band: BandMethod,
+    pub curves: Vec<TireCurve>,
+    pub warnings: Vec<String>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The tire's typical test and the conditions held: see the module docs.
+fn held_conditions<'a>(
+    tests: &[&'a TestPoint],
+    sweep: Variable,
+    given: &HeldOverrides,
+) -> Option<(&'a TestPoint, Conditions)> {
+    let all: Vec<Conditions> = tests.iter().map(|t| Conditions::of(t)).collect();
+    let med = |g: fn(&Conditions) -> f64| median(all.iter().map(g).collect());
+    let target = Conditions {
+        slip: 0.0,
+        speed: given.speed.unwrap_or_else(|| med(|c| c.speed)),
+        load: given.load.unwrap_or_else(|| med(|c| c.load)),
+        ice_temp_k: given.ice_temp_k.unwrap_or_else(|| med(|c| c.ice_temp_k)),
+        inflation: med(|c| c.inflation),
+        tire_temp_k: med(|c| c.tire_temp_k),
+    };
+    let rel = |a: f64, b: f64| ((a - b) / b.abs().max(f64::MIN_POSITIVE)).abs();
+    let distance = |c: &Conditions| {
+        let mut d = rel(c.inflation, target.inflation) + (c.tire_temp_k - target.tire_temp_k).abs();
+        if sweep != Variable::Load {
+            d += rel(c.load, target.load);
+        }
+        if sweep != Variable::Speed {
+            d += rel(c.speed, target.speed);
+        }
+        if sweep != Variable::IceTemp {
+            d += (c.ice_temp_k - target.ice_temp_k).abs();
+        }
+        d
+    };
+    let k = (0..tests.len()).min_by(|&a, &b| distance(&all[a]).total_cmp(&distance(&all[b])))?;
+    let mut held = all[k];
+    let braking: Vec<f64> = tests
+        .iter()
+        .filter(|t| t.mode == Mode::Braking)
+        .map(|t| t.slip)
+        .collect();
+    held.slip = given.slip.unwrap_or_else(|| {
+        if braking.is_empty() {
+            med(|c| c.slip)
+        } else {
+            median(braking)
+        }
+    });
+    if let Some(v) = given.speed {
+        held.speed = v;
+    }
+    if let Some(v) = given.load {
+        held.load = v;
+    }
+    if let Some(v) = given.ice_temp_k {
+        held.ice_temp_k = v;
+    }
+    Some((tests[k], held))
+}
+
+/// The tire's tests as the campaigns list them, beside the fit problem's prepared
+/// test of the same id, with the campaign's load tolerance and folder.
+struct TireTests<'a> {
+    tests: Vec<(&'a TestPoint, &'a PreparedTest, f64, &'a Campaign)>,
+}
+
+impl<'a> TireTests<'a> {
+    fn new(camps: &'a [Campaign], problem: &'a TireProblem, tire: &str) -> TireTests<'a> {
+        let tests = camps
+            .iter()
+            .flat_map(|c| {
+                c.tests
+                    .iter()
+                    .filter(move |t| t.tire == tire)
+                    .map(move |t| (t, c))
+            })
+            .filter_map(|(t, c)| {
+                let pt = problem.tests.iter().find(|p| p.id == t.id)?;
+                Some((t, pt, c.meta.load_tolerance, c))
+            })
+            .collect();
+        TireTests { tests }
+    }
+
+    /// The measured map nearest in load and slip within the load tolerance of
+    /// `c`'s load and inflation.
+    fn nearest_map(&self, c: &Conditions) -> Option<(Arc<ContactPatch>, MapSource)> {
+        self.tests
+            .iter()
+            .filter(|(t, _, tol, _)| {
+                (t.load - c.load).abs() <= tol * c.load
+                    && (t.inflation - c.inflation).abs() <= tol * c.inflation
+            })
+            .min_by(|a, b| {
+                // (ties, e.g. two conditions on maps of the same load: the one
+                // nearer in tire and ice temperature)
+                let d = |t: &TestPoint| {
+                    (t.load - c.load).abs() / c.load
+                        + (t.slip - c.slip).abs()
+                        + 1e-6
+                            * ((t.tire_temp_c - crate::units::to_celsius(c.tire_temp_k)).abs()
+                                + (t.ice_temp_c - crate::units::to_celsius(c.ice_temp_k)).abs())
+                };
+                d(a.0).total_cmp(&d(b.0))
+            })
+            .map(|(t, pt, _, cm)| {
+                (
+                    pt.patch.clone(),
+                    MapSource::Measured {
+                        test: t.id.clone(),
+                        map: crate::io::relative_path(&t.map, &cm.dir)
+                            .to_string_lossy()
+                            .replace('\\', "/"),
+                    },
+                )
+            })
+    }
+
+    /// The tests at the held conditions (all but the swept one), signed F_x/F_z.
+    fn measured(&self, held: &Conditions, sweep: Variable) -> Vec<MeasuredPoint> {
+        let mut out: Vec<MeasuredPoint> = self
+            .tests
+            .iter()
+            .filter(|(t, _, tol, _)| {
+                let c = Conditions::of(t);
+                let same = |v: Variable| {
+                    sweep == v
+                        || match v {
+                            Variable::Slip => (c.slip - held.slip).abs() <= 1e-9,
+                            Variable::Speed => (c.speed - held.speed).abs() <= 0.01 * held.speed,
+                            Variable::Load => (c.load - held.load).abs() <= tol * held.load,
+                            Variable::IceTemp => (c.ice_temp_k - held.ice_temp_k).abs() <= 0.5,
+                        }
+                };
+                Variable::ALL.iter().all(|&v| same(v))
+                    && (c.inflation - held.inflation).abs() <= tol * held.inflation
+                    && (c.tire_temp_k - held.tire_temp_k).abs() <= 0.5
+            })
+            .map(|(t, _, _, _)| MeasuredPoint {
+                test_id: t.id.clone(),
+                x: Conditions::of(t).get(sweep),
+                mu: t.fx / t.load,
+                sigma: t.fx_sigma / t.load,
+            })
+            .collect();
+        out.sort_by(|a, b| a.x.total_cmp(&b.x));
+        out
+    }
+}
+
+/// The mode a grid point runs in: by the sign of its slip.
+fn mode_of(slip: f64) -> Mode {
+    if slip < 0.0 {
+        Mode::Braking
+    } else if slip > 0.0 {
+        Mode::Traction
+    } else {
+        Mode::FreeRolling
+    }
+}
+
+/// The grid's tests (from the typical test's prepared one) and each one's map.
+fn grid_tests(
+    tt: &TireTests,
+    template: &PreparedTest,
+    held: &Conditions,
+    sweep: &Sweep,
+    ctx: &str,
+) -> Result<(Vec<PreparedTest>, Vec<(Conditions, MapSource)>), PredictError> {
+    let mut synthetic: BTreeMap<(u64, u64, u64), Arc<ContactPatch>> = BTreeMap::new();
+    let mut tests = Vec::with_capacity(sweep.n);
+    let mut where_ = Vec::with_capacity(sweep.n);
+    for (i, x) in sweep.values().into_iter().enumerate() {
+        let mut c = *held;
+        c.set(sweep.variable, x);
+        let (patch, source) = match tt.nearest_map(&c) {
+            Some(m) => m,
+            None => {
+                let key = (c.load.to_bits(), c.inflation.to_bits(), c.slip.to_bits());
+                let patch = match synthetic.get(&key) {
+                    Some(p) => p.clone(),
+                    None => {
+                        let map = synthetic_map(&PatchSpec::clean(c.load, c.inflation, c.slip));
+                        let p = Arc::new(ContactPatch::new(&map, 0.0).map_err(|source| {
+                            PredictError::Model {
+                                context: format!("{ctx}: the synthetic patch of grid point {i}"),
+                                source,
+                            }
+                        })?);
+                        synthetic.insert(key, p.clone());
+                        p
+                    }
+                };
+                (patch, MapSource::Synthetic)
+            }
+        };
+        let ice_c = crate::units::to_celsius(c.ice_temp_k);
+        let mut t = template.clone();
+        t.id = format!("grid-{i}");
+        t.mode = mode_of(c.slip);
+        t.patch = patch;
+        t.op = Operation::from_celsius(c.speed, c.slip, ice_c);
+        t.ice_temp_c = ice_c;
+        t.load = c.load;
+        t.fx_abs = 0.0;
+        t.fx = 0.0;
+        t.fx_sigma = 1.0;
+        t.dt_meas = None;
+        t.thermal = None;
+        tests.push(t);
+        where_.push((c, source));
+    }
+    Ok((tests, where_))
+}
+
+/// The signed μ = F_x/F_z of every test of `grid` at z.
+pub fn signed_mu(grid: &TireProblem, z: &[f64]) -> Result<Vec<f64>, (String, ModelError)> {
+    let outcomes = grid.outcomes(z)?;
+    Ok(grid
+        .tests
+        .iter()
+        .zip(&outcomes)
+        .map(|(t, o)| {
+            let (predicted, _) = grid.force_pair(t, o, z);
+            let signed = match t.inputs.variant.observation {
+                Observation::Direct if t.op.slip < 0.0 => -predicted,
+                _ => predicted,
+            };
+            signed / t.load
+        })
+        .collect())
+}
+
+/// What a tire's prediction starts from: the fit's problem, estimate and
+/// covariance (fitted coordinates), and the posterior draws if any.
+pub struct TireInputs<'a> {
+    pub tire: &'a str,
+    pub problem: &'a TireProblem,
+    pub z: &'a [f64],
+    pub cov: nalgebra::DMatrix<f64>,
+    /// Inputs with a variance
+    pub active: Vec<bool>,
+    pub truth: Option<Vec<f64>>,
+}
+
+/// Each fitted tire's inputs to a prediction, from the fit (shared fits too: each
+/// tire's problem, its view of the joint estimate and covariance).
+pub fn tire_inputs<'a>(
+    fit: &'a ExperimentFit,
+    file: &str,
+) -> Result<Vec<TireInputs<'a>>, PredictError> {
+    fit.tires
+        .iter()
+        .map(|tf| {
+            let problem = tf.problem.as_deref().ok_or_else(|| {
+                PredictError::Input(format!("{file}: tire {}: the fit kept no problem", tf.tire))
+            })?;
+            if !tf.best_run().cost.is_finite() || tf.status.name() == "failed" {
+                return Err(PredictError::Input(format!(
+                    "{file}: tire {}: the fit failed ({}): no estimate to predict from",
+                    tf.tire,
+                    tf.status.reason().unwrap_or("failed")
+                )));
+            }
+            let u = tf.uncertainty.as_ref().ok_or_else(|| {
+                PredictError::Input(format!(
+                    "{file}: tire {}: the fit has no uncertainty: no band",
+                    tf.tire
+                ))
+            })?;
+            let (cov, active) = band::covariance_z(&problem.free.0, u);
+            let z = &tf.best_run().z;
+            let truth = fit.truth.get(&tf.tire).map(|set| {
+                problem
+                    .free
+                    .iter()
+                    .zip(z)
+                    .map(|(f, &zk)| match set.get(&f.param) {
+                        Some(&v) => f.transform.to_internal(v),
+                        None => zk,
+                    })
+                    .collect()
+            });
+            Ok(TireInputs {
+                tire: &tf.tire,
+                problem,
+                z,
+                cov,
+                active,
+                truth,
+            })
+        })
+        .collect()
+}
+
+/// Predicts the curves of `settings` for the fitted tires of `fit` (on the
+/// campaigns `camps` it was fitted on). `draws`: per tire, posterior draws in its
+/// fitted coordinates (required with a posterior band).
+pub fn predict(
+    exp: &crate::calibrate::Experiment,
+    camps: &[Campaign],
+    fit: &ExperimentFit,
+    settings: &PredictSettings,
+    draws: &BTreeMap<String, Vec<Vec<f64>>>,
+) -> Result<Prediction, PredictError> {
+    let file = exp.file.display().to_string();
+    let fitted: Vec<&str> = fit.tires.iter().map(|t| t.tire.as_str()).collect();
+    if let Some(t) = settings
+        .tires
+        .iter()
+        .find(|t| !fitted.contains(&t.as_str()))
+    {
+        return Err(PredictError::Input(format!(
+            "--tire {t}: not a tire fitted by {file} (tires: {})",
+            fitted.join(", ")
+        )));
+    }
+    let mut curves = Vec::new();
+    for ti in tire_inputs(fit, &file)? {
+        if !settings.tires.is_empty() && !settings.tires.iter().any(|t| t == ti.tire) {
+            continue;
+        }
+        let d = match settings.band {
+            BandMethod::Delta => None,
+            BandMethod::Posterior => Some(draws.get(ti.tire).ok_or_else(|| {
+                PredictError::Input(format!("tire {}: no posterior draws", ti.tire))
+            })?),
+        };
+        curves.push(tire_curve(exp, camps, &ti, settings, d.map(Vec::as_slice))?);
+    }
+    let mut warnings: Vec<String> = fit
+        .tires
+        .iter()
+        .filter(|t| curves.iter().any(|c| c.tire == t.tire))
+        .flat_map(|t| {
+            crate::calibrate::quality::warnings(t)
+                .into_iter()
+                .map(move |w| format!("the fit of tire {}: {w}", t.tire))
+        })
+        .collect();
+    for c in &curves {
+        if !c.left_out.is_empty() {
+            warnings.push(format!(
+                "tire {}: {} no standard error in the fit: held at the estimate, not in the band",
+                c.tire,
+                if c.left_out.len() == 1 {
+                    format!("{} has", c.left_out[0])
+                } else {
+                    format!("{} have", c.left_out.join(", "))
+                }
+            ));
+        }
+    }
+    Ok(Prediction {
+        experiment: exp.name.clone(),
+        experiment_file: exp.file.clone(),
+        campaign: fit.campaign.clone(),
+        synthetic: fit.synthetic,
+        variant: exp.variant.sentence(exp.beta),
+        observation: exp.variant.observation,
+        sweep: settings.sweep,
+        band: settings.band,
+        curves,
+        warnings,
+    })
+}
+
+/// One tire's curve (see the module docs).
+fn tire_curve(
+    exp: &crate::calibrate::Experiment,
+    camps: &[Campaign],
+    ti: &TireInputs,
+    settings: &PredictSettings,
+    draws: Option<&[Vec<f64>]>,
+) -> Result<TireCurve, PredictError> {
+    let ctx = format!("{}: tire {}", exp.file.display(), ti.tire);
+    let tt = TireTests::new(camps, ti.problem, ti.tire);
+    let of_tire: Vec<&TestPoint> = tt.tests.iter().map(|e| e.0).collect();
+    let sweep = settings.sweep;
+    let (typical, held) = held_conditions(&of_tire, sweep.variable, &settings.held)
+        .ok_or_else(|| PredictError::Input(format!("{ctx}: no test to hold conditions from")))?;
+    let template = tt
+        .tests
+        .iter()
+        .find(|e| e.0.id == typical.id)
+        .map(|e| e.1)
+        .ok_or_else(|| PredictError::Input(format!("{ctx}: no prepared test {}", typical.id)))?;
+    let (tests, where_) = grid_tests(&tt, template, &held, &sweep, &ctx)?;
+    let grid = TireProblem::new(tests, ti.problem.free.clone(), ti.problem.solver).map_err(
+        |(id, source)| PredictError::Model {
+            context: format!("{ctx}: {id}"),
+            source,
+        },
+    )?;
+    let model_err = |what: &str| {
+        let ctx = ctx.clone();
+        let what = what.to_string();
+        move |(id, source): (String, ModelError)| {
+            let i: usize = id.trim_start_matches("grid-").parse().unwrap_or(0);
+            PredictError::Model {
+                context: format!(
+                    "{ctx}: {what}, at {} = {}",
+                    sweep.variable,
+                    crate::format::sig(sweep.variable.from_si(sweep.values()[i]))
+                ),
+                source,
+            }
+        }
+    };
+    let f = |z: &[f64]| signed_mu(&grid, z);
+    let delta =
+        band::delta_band(&f, ti.z, &ti.cov, &ti.active).map_err(model_err("at the estimate"))?;
+    let bands: Vec<(f64, f64, f64)> = match draws {
+        None => delta.iter().map(|&(y, sd, h)| (y - h, y + h, sd)).collect(),
+        Some(ds) => {
+            let ys: Vec<Vec<f64>> = ds
+                .par_iter()
+                .map(|z| f(z))
+                .collect::<Result<_, _>>()
+                .map_err(model_err("at a posterior draw"))?;
+            band::draws_band(&ys, sweep.n)
+        }
+    };
+    let truth = match &ti.truth {
+        Some(zt) => Some(f(zt).map_err(model_err("at the true parameters"))?),
+        None => None,
+    };
+    let points = (0..sweep.n)
+        .map(|i| CurvePoint {
+            conditions: where_[i].0,
+            mode: grid.tests[i].mode,
+            map: where_[i].1.clone(),
+            mu: delta[i].0,
+            sd: bands[i].2,
+            lo: bands[i].0,
+            hi: bands[i].1,
+            truth: truth.as_ref().map(|t| t[i]),
+        })
+        .collect();
+    let mut held_at = held;
+    held_at.set(sweep.variable, sweep.lo);
+    let given = [
+        (Variable::Slip, settings.held.slip.is_some()),
+        (Variable::Speed, settings.held.speed.is_some()),
+        (Variable::Load, settings.held.load.is_some()),
+        (Variable::IceTemp, settings.held.ice_temp_k.is_some()),
+    ]
+    .into_iter()
+    .filter(|&(v, g)| g && v != sweep.variable)
+    .map(|(v, _)| v)
+    .collect();
+    Ok(TireCurve {
+        tire: ti.tire.to_string(),
+        held: held_at,
+        typical_test: typical.id.clone(),
+        given,
+        points,
+        measured: tt.measured(&held, sweep.variable),
+        left_out: ti
+            .problem
+            .free
+            .iter()
+            .zip(&ti.active)
+            .filter(|(_, a)| !**a)
+            .map(|(f, _)| f.param.name().to_string())
+            .collect(),
+        draws: draws.map(<[Vec<f64>]>::len),
+    })
+}

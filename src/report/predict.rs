@@ -1,0 +1,285 @@
+//! A prediction's folder: `curves.csv`/`.parquet` (one row per tire and grid point:
+//! conditions, map, μ and its 95 % band, the truth on a synthetic campaign),
+//! `predict.json` (the typed record), `predict.svg` (the curves with their bands and
+//! the measured points at the held conditions, one colour per tire) and
+//! `predict.md`/`.html`. Every file goes through the atomic writer.
+
+use super::plot::{xy_band_svg, Band, Series, XyStyle, SLIP_LABEL, SLIP_SCALE};
+use super::table::write_table;
+use super::text::short as sig;
+use crate::io::atomic::write_atomic;
+use crate::io::IoError;
+use crate::predict::record::{column, PredictRecord};
+use crate::predict::{Conditions, Prediction, TireCurve, Variable};
+use crate::units::{to_celsius, to_kn, to_kpa};
+use polars::prelude::{Column, DataFrame};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The picture's file name.
+pub const PICTURE: &str = "predict.svg";
+
+fn table(p: &Prediction) -> polars::prelude::PolarsResult<DataFrame> {
+    let rows: Vec<(&TireCurve, &crate::predict::CurvePoint)> = p
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(move |pt| (c, pt)))
+        .collect();
+    let n = |g: &dyn Fn(&crate::predict::CurvePoint) -> f64| -> Vec<f64> {
+        rows.iter().map(|r| g(r.1)).collect()
+    };
+    let s = |g: &dyn Fn(&TireCurve, &crate::predict::CurvePoint) -> String| -> Vec<String> {
+        rows.iter().map(|r| g(r.0, r.1)).collect()
+    };
+    DataFrame::new(
+        rows.len(),
+        vec![
+            Column::new("tire".into(), s(&|c, _| c.tire.clone())),
+            Column::new("slip".into(), n(&|q| q.conditions.slip)),
+            Column::new("speed_mps".into(), n(&|q| q.conditions.speed)),
+            Column::new("load_N".into(), n(&|q| q.conditions.load)),
+            Column::new(
+                "ice_temp_C".into(),
+                n(&|q| to_celsius(q.conditions.ice_temp_k)),
+            ),
+            Column::new(
+                "inflation_kPa".into(),
+                n(&|q| to_kpa(q.conditions.inflation)),
+            ),
+            Column::new(
+                "tire_temp_C".into(),
+                n(&|q| to_celsius(q.conditions.tire_temp_k)),
+            ),
+            Column::new("mode".into(), s(&|_, q| q.mode.name().to_string())),
+            Column::new("map".into(), s(&|_, q| q.map.describe())),
+            Column::new("mu".into(), n(&|q| q.mu)),
+            Column::new("mu_sd".into(), n(&|q| q.sd)),
+            Column::new("mu_lo95".into(), n(&|q| q.lo)),
+            Column::new("mu_hi95".into(), n(&|q| q.hi)),
+            Column::new("fx_N".into(), n(&|q| q.mu * q.conditions.load)),
+            Column::new("fx_lo95_N".into(), n(&|q| q.lo * q.conditions.load)),
+            Column::new("fx_hi95_N".into(), n(&|q| q.hi * q.conditions.load)),
+            Column::new(
+                "mu_truth".into(),
+                rows.iter().map(|r| r.1.truth).collect::<Vec<Option<f64>>>(),
+            ),
+            Column::new("band".into(), s(&|_, _| p.band.name().to_string())),
+        ],
+    )
+}
+
+/// The swept variable's SI value as the picture shows it (slip in %, load in kN,
+/// ice temperature in °C).
+fn display_x(v: Variable, si: f64) -> f64 {
+    match v {
+        Variable::Slip => SLIP_SCALE * si,
+        Variable::Speed => si,
+        Variable::Load => to_kn(si),
+        Variable::IceTemp => to_celsius(si),
+    }
+}
+
+/// The unit [`display_x`] shows a variable in.
+fn display_unit(v: Variable) -> &'static str {
+    match v {
+        Variable::Slip => "%",
+        Variable::Speed => "m/s",
+        Variable::Load => "kN",
+        Variable::IceTemp => "°C",
+    }
+}
+
+fn axis_label(v: Variable) -> String {
+    match v {
+        Variable::Slip => format!("{SLIP_LABEL}: braking < 0 < traction"),
+        Variable::Speed => "speed V (m/s)".into(),
+        Variable::Load => "load F_z (kN)".into(),
+        Variable::IceTemp => "ice temperature (°C)".into(),
+    }
+}
+
+/// The held conditions in display units, the swept one left out.
+pub fn held_text(c: &Conditions, swept: Variable) -> String {
+    let mut parts = Vec::new();
+    if swept != Variable::Slip {
+        parts.push(format!("slip {} %", sig(SLIP_SCALE * c.slip)));
+    }
+    if swept != Variable::Speed {
+        parts.push(format!("{} m/s", sig(c.speed)));
+    }
+    if swept != Variable::Load {
+        parts.push(format!("{} kN", sig(to_kn(c.load))));
+    }
+    if swept != Variable::IceTemp {
+        parts.push(format!("ice {} °C", sig(to_celsius(c.ice_temp_k))));
+    }
+    parts.push(format!("{} kPa", sig(to_kpa(c.inflation))));
+    parts.push(format!("tire {} °C", sig(to_celsius(c.tire_temp_k))));
+    parts.join(", ")
+}
+
+fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
+    let v = p.sweep.variable;
+    let mut bands = Vec::new();
+    let mut series = Vec::new();
+    for (k, c) in p.curves.iter().enumerate() {
+        bands.push(Band {
+            name: format!("tire {}: 95 % band ({})", c.tire, p.band.name()),
+            points: c
+                .points
+                .iter()
+                .map(|q| (display_x(v, q.conditions.get(v)), q.lo, q.hi))
+                .collect(),
+            colour: k,
+        });
+        series.push(Series {
+            name: format!("tire {}: model", c.tire),
+            points: c
+                .points
+                .iter()
+                .map(|q| (display_x(v, q.conditions.get(v)), q.mu))
+                .collect(),
+            markers: false,
+            colour: k,
+        });
+        if !c.measured.is_empty() {
+            series.push(Series {
+                name: format!("tire {}: measured ({})", c.tire, c.measured.len()),
+                points: c
+                    .measured
+                    .iter()
+                    .map(|m| (display_x(v, m.x), m.mu))
+                    .collect(),
+                markers: true,
+                colour: k,
+            });
+        }
+    }
+    let held: Vec<String> = p
+        .curves
+        .iter()
+        .map(|c| format!("{}: {}", c.tire, held_text(&c.held, v)))
+        .collect();
+    let title = if held.len() == 1 {
+        format!("{}: F_x/F_z, {}", p.experiment, held[0])
+    } else {
+        format!("{}: predicted F_x/F_z against {}", p.experiment, v.name())
+    };
+    xy_band_svg(
+        &title,
+        &axis_label(v),
+        "F_x / F_z (–): braking < 0 < traction",
+        &bands,
+        &series,
+        Some(0.0),
+        &XyStyle::default(),
+    )
+}
+
+fn markdown(p: &Prediction) -> String {
+    let v = p.sweep.variable;
+    let mut md = format!("# Prediction: {}\n\n", p.experiment);
+    let _ = writeln!(
+        md,
+        "{}Experiment `{}` on campaign {}; the fitted model swept over {} = {} … {} {} ({} points). {}\n",
+        if p.synthetic { "**SYNTHETIC campaign.** " } else { "" },
+        p.experiment_file.display(),
+        p.campaign,
+        v.name(),
+        sig(display_x(v, p.sweep.lo)),
+        sig(display_x(v, p.sweep.hi)),
+        display_unit(v),
+        p.sweep.n,
+        p.variant
+    );
+    let _ = writeln!(md, "**Band: {}** — {}.\n", p.band.name(), p.band.sentence());
+    let _ = writeln!(
+        md,
+        "The curve is F_x/F_z signed as Eq. 30 (braking < 0 < traction){}.\n",
+        match p.observation {
+            crate::model::variant::Observation::Direct =>
+                ": the direct observation predicts μ_total F_z, given the slip's sign (traction at s = 0)",
+            crate::model::variant::Observation::Brush => ": the brush observation's signed force",
+        }
+    );
+    for w in &p.warnings {
+        let _ = writeln!(md, "> {w}\n");
+    }
+    let _ = writeln!(md, "## Held conditions\n");
+    let _ = writeln!(
+        md,
+        "| tire | held | from | maps | measured points | band |\n|---|---|---|---|---|---|"
+    );
+    for c in &p.curves {
+        let measured = c
+            .points
+            .iter()
+            .filter(|q| q.map != crate::predict::MapSource::Synthetic)
+            .count();
+        let given: Vec<&str> = c.given.iter().map(|g| g.name()).collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | test {}{} | {} measured, {} synthetic | {} | {}{} |",
+            c.tire,
+            held_text(&c.held, v),
+            c.typical_test,
+            if given.is_empty() {
+                String::new()
+            } else {
+                format!("; given: {}", given.join(", "))
+            },
+            measured,
+            c.points.len() - measured,
+            c.measured.len(),
+            p.band.name(),
+            c.draws.map_or(String::new(), |n| format!(" ({n} draws)"))
+        );
+    }
+    let _ = writeln!(md, "\n![{PICTURE}]({PICTURE})\n");
+    let _ = writeln!(
+        md,
+        "## Files\n\n`curves.csv`/`curves.parquet`: one row per tire and grid point (`{}` the swept column; SI, ice and tire temperature in °C, inflation in kPa), the map it ran on, `mu` with `mu_sd`, `mu_lo95`, `mu_hi95`{}; `predict.json`: the same as a record.",
+        column(v),
+        if p.synthetic { ", and `mu_truth` at the campaign's true parameters" } else { "" }
+    );
+    md
+}
+
+/// Writes the prediction into `dir`; returns the paths written.
+pub fn write_predict_report(p: &Prediction, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+    std::fs::create_dir_all(dir).map_err(|source| IoError::Os {
+        file: dir.to_path_buf(),
+        action: "cannot create",
+        source,
+    })?;
+    let mut written = Vec::new();
+    let mut df = table(p).map_err(|e| {
+        IoError::in_file(
+            &dir.join("curves.csv"),
+            format!("cannot build the table: {e}"),
+        )
+    })?;
+    written.extend(write_table(&mut df, dir, "curves")?);
+    let path = dir.join("predict.json");
+    let text =
+        serde_json::to_string_pretty(&PredictRecord::new(p)).expect("a PredictRecord serialises");
+    write_atomic(&path, format!("{text}\n").as_bytes())?;
+    written.push(path);
+    let path = dir.join(PICTURE);
+    let svg = picture(p).map_err(|e| IoError::in_file(&path, format!("cannot draw: {e}")))?;
+    write_atomic(&path, svg.as_bytes())?;
+    written.push(path);
+    let md = markdown(p);
+    let path = dir.join("predict.md");
+    write_atomic(&path, md.as_bytes())?;
+    written.push(path);
+    let path = dir.join("predict.html");
+    let html = super::page::markdown_page(
+        &format!("Prediction: {}", p.experiment),
+        &md,
+        "<p>The same as tables: <a href=\"predict.md\">predict.md</a>, <a href=\"curves.csv\">curves.csv</a>, <a href=\"curves.parquet\">curves.parquet</a>, <a href=\"predict.json\">predict.json</a>.</p>\n",
+    );
+    write_atomic(&path, html.as_bytes())?;
+    written.push(path);
+    Ok(written)
+}
