@@ -5,8 +5,9 @@
 //!
 //! The experiment is fitted as `atiim fit` fits it (without profiles, which do not
 //! enter a prediction). A FIT_DIR (a fit report folder) names its experiment in
-//! inputs-fit.json: that experiment is read and fitted again, so the fit is the
-//! report's when its inputs are unchanged. With `--band posterior` the posterior
+//! fit.json; the experiment file of that name is found beside it
+//! ([`experiment_of_fit_dir`]), read and fitted again: the fit is the report's
+//! when its inputs are unchanged (the fit is deterministic). With `--band posterior` the posterior
 //! is sampled from the fit's optimum with the experiment's `[posterior]` settings
 //! (or their defaults), and its kept draws (at most [`MAX_DRAWS`], evenly spread)
 //! make the band.
@@ -117,47 +118,80 @@ fn settings_of(a: &PredictArgs) -> Result<PredictSettings, CliError> {
     })
 }
 
-/// The experiment a fit report folder was made from: the `.toml` input of its
-/// inputs-fit.json that reads as an experiment of the name fit.json gives.
+/// The experiment a fit report folder was made from. fit.json names it (not its
+/// path); the candidates are the `.toml` inputs of the folder's inputs-fit.json
+/// (written by `atiim report`), then the `.toml` files in the folder's parents and
+/// their `experiments/` folders. The one that reads as an experiment of that name
+/// whose `out` is this folder is taken, else the only one of that name.
 fn experiment_of_fit_dir(dir: &Path) -> Result<PathBuf, CliError> {
     let fit_json = dir.join("fit.json");
     let text = crate::io::read_text(&fit_json)?;
     let record: crate::calibrate::record::FitRecord = serde_json::from_str(&text)
         .map_err(|e| crate::io::IoError::in_file(&fit_json, format!("not a fit record: {e}")))?;
-    let inputs_json = dir.join("inputs-fit.json");
-    let prov: crate::report::provenance::Provenance =
-        serde_json::from_str(&crate::io::read_text(&inputs_json)?).map_err(|e| {
-            crate::io::IoError::in_file(&inputs_json, format!("not a provenance record: {e}"))
-        })?;
-    // The keys are relative to the project root: the folder above `experiments/`.
-    let roots: Vec<PathBuf> = dir
+    let name = &record.header.experiment;
+    let parents: Vec<PathBuf> = crate::io::comparable_path(dir)
         .ancestors()
+        .skip(1)
+        .take(4)
         .map(Path::to_path_buf)
-        .chain(std::iter::once(PathBuf::from(".")))
         .collect();
-    for key in prov.inputs.keys().filter(|k| k.ends_with(".toml")) {
-        for root in &roots {
-            let p = root.join(key);
-            if !p.is_file() {
-                continue;
-            }
-            if let Ok(e) = crate::calibrate::experiment::read(&p) {
-                if e.name == record.header.experiment {
-                    return Ok(p);
-                }
+    let mut candidates: Vec<PathBuf> = Vec::new();
+    let inputs_json = dir.join("inputs-fit.json");
+    if let Ok(t) = crate::io::read_text(&inputs_json) {
+        if let Ok(prov) = serde_json::from_str::<crate::report::provenance::Provenance>(&t) {
+            for key in prov.inputs.keys().filter(|k| k.ends_with(".toml")) {
+                candidates.extend(parents.iter().map(|r| r.join(key)));
             }
         }
     }
-    Err(CliError::Input(format!(
-        "{}: no input of the fit is the experiment {} (pass the experiment file instead)",
-        inputs_json.display(),
-        record.header.experiment
-    )))
+    for p in &parents {
+        for folder in [p.clone(), p.join("experiments")] {
+            let Ok(entries) = std::fs::read_dir(&folder) else {
+                continue;
+            };
+            let mut found: Vec<PathBuf> = entries
+                .flatten()
+                .map(|e| e.path())
+                .filter(|f| f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            found.sort();
+            candidates.extend(found);
+        }
+    }
+    let here = crate::io::comparable_path(dir);
+    let mut named: Vec<(PathBuf, bool)> = Vec::new();
+    for c in candidates.into_iter().filter(|c| c.is_file()) {
+        let Ok(e) = crate::calibrate::experiment::read(&c) else {
+            continue;
+        };
+        if &e.name == name && !named.iter().any(|(p, _)| *p == c) {
+            named.push((c, crate::io::comparable_path(&e.out) == here));
+        }
+    }
+    if let Some((p, _)) = named.iter().find(|(_, own)| *own) {
+        return Ok(p.clone());
+    }
+    match named.as_slice() {
+        [(p, _)] => Ok(p.clone()),
+        [] => Err(CliError::Input(format!(
+            "{}: fit of experiment {name}, but no experiment file of that name is found beside it: pass the experiment file instead",
+            dir.display()
+        ))),
+        more => Err(CliError::Input(format!(
+            "{}: fit of experiment {name}, and {} experiment files have that name ({}): pass the one meant",
+            dir.display(),
+            more.len(),
+            more.iter()
+                .map(|(p, _)| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+    }
 }
 
 /// The kept draws of a posterior, per tire in its own fitted coordinates (a joint
 /// vector's draws made each tire's view).
-fn draws_of(
+pub fn posterior_draws(
     fit: &ExperimentFit,
     groups: &[GroupPosterior],
 ) -> Result<BTreeMap<String, Vec<Vec<f64>>>, CliError> {
@@ -212,6 +246,21 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
             tires.join(", ")
         )));
     }
+    // Only the tires asked for are fitted (and sampled), unless an input is shared:
+    // a joint fit needs every tire.
+    let shared = exp
+        .parameters
+        .iter()
+        .any(|p| p.vary && p.scope == crate::parameters::Scope::Shared);
+    if !settings.tires.is_empty() && !shared {
+        exp.tires = Some(
+            tires
+                .iter()
+                .filter(|t| settings.tires.contains(t))
+                .cloned()
+                .collect(),
+        );
+    }
     let out = a
         .out
         .clone()
@@ -232,7 +281,7 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
             let post = posterior_experiment(&exp, &ps, &progress, &|_, _| {});
             match post {
                 Ok(post) => {
-                    let d = draws_of(&post.fit, &post.groups)?;
+                    let d = posterior_draws(&post.fit, &post.groups)?;
                     (Ok(post.fit), d)
                 }
                 Err(e) => {

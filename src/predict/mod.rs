@@ -666,14 +666,18 @@ fn tire_curve(
         given,
         points,
         measured: tt.measured(&held, sweep.variable),
-        left_out: ti
-            .problem
-            .free
-            .iter()
-            .zip(&ti.active)
-            .filter(|(_, a)| !**a)
-            .map(|(f, _)| f.param.name().to_string())
-            .collect(),
+        // (posterior draws sample every free input)
+        left_out: match draws {
+            Some(_) => Vec::new(),
+            None => ti
+                .problem
+                .free
+                .iter()
+                .zip(&ti.active)
+                .filter(|(_, a)| !**a)
+                .map(|(f, _)| f.param.name().to_string())
+                .collect(),
+        },
         draws: draws.map(<[Vec<f64>]>::len),
     })
 }
