@@ -19,6 +19,9 @@ use crate::model::inputs::Transform;
 use crate::parameters::Parameter;
 use nalgebra::DMatrix;
 
+/// A prediction of several outputs from the free inputs z (fitted coordinates).
+pub type Predictor<'a, E> = dyn Fn(&[f64]) -> Result<Vec<f64>, E> + Sync + 'a;
+
 /// The fit's covariance in the fitted coordinates (p × p) and, per input, whether
 /// it has a variance (false: held at the estimate in the band).
 pub fn covariance_z(free: &[Parameter], u: &Uncertainty) -> (DMatrix<f64>, Vec<bool>) {
@@ -55,7 +58,7 @@ pub fn covariance_z(free: &[Parameter], u: &Uncertainty) -> (DMatrix<f64>, Vec<b
 /// ∂y/∂z (rows: outputs, columns: inputs) by central differences; inputs with
 /// `active[k]` false get a zero column (no evaluation).
 pub fn jacobian<E>(
-    f: &(dyn Fn(&[f64]) -> Result<Vec<f64>, E> + Sync),
+    f: &Predictor<E>,
     z: &[f64],
     n_out: usize,
     active: &[bool],
@@ -79,7 +82,7 @@ pub fn jacobian<E>(
 
 /// Per output: (value at z, σ = √(J Σ Jᵀ)_ii, half-width 1.96 σ).
 pub fn delta_band<E>(
-    f: &(dyn Fn(&[f64]) -> Result<Vec<f64>, E> + Sync),
+    f: &Predictor<E>,
     z: &[f64],
     cov: &DMatrix<f64>,
     active: &[bool],

@@ -181,6 +181,8 @@ pub struct TireCurve {
     pub left_out: Vec<String>,
     /// Draws the posterior band is made of (None: delta method)
     pub draws: Option<usize>,
+    /// Where the curve leaves the conditions the tire was tested at, in words
+    pub extrapolates: Vec<String>,
 }
 
 /// The whole prediction.
@@ -369,6 +371,9 @@ fn mode_of(slip: f64) -> Mode {
     }
 }
 
+/// A grid's tests, and each one's conditions and map.
+type GridTests = (Vec<PreparedTest>, Vec<(Conditions, MapSource)>);
+
 /// The grid's tests (from the typical test's prepared one) and each one's map.
 fn grid_tests(
     tt: &TireTests,
@@ -376,7 +381,7 @@ fn grid_tests(
     held: &Conditions,
     sweep: &Sweep,
     ctx: &str,
-) -> Result<(Vec<PreparedTest>, Vec<(Conditions, MapSource)>), PredictError> {
+) -> Result<GridTests, PredictError> {
     let mut synthetic: BTreeMap<(u64, u64, u64), Arc<ContactPatch>> = BTreeMap::new();
     let mut tests = Vec::with_capacity(sweep.n);
     let mut where_ = Vec::with_capacity(sweep.n);
@@ -549,6 +554,7 @@ pub fn predict(
         })
         .collect();
     for c in &curves {
+        warnings.extend(c.extrapolates.iter().cloned());
         if !c.left_out.is_empty() {
             warnings.push(format!(
                 "tire {}: {} no standard error in the fit: held at the estimate, not in the band",
@@ -649,7 +655,7 @@ fn tire_curve(
         .collect();
     let mut held_at = held;
     held_at.set(sweep.variable, sweep.lo);
-    let given = [
+    let given: Vec<Variable> = [
         (Variable::Slip, settings.held.slip.is_some()),
         (Variable::Speed, settings.held.speed.is_some()),
         (Variable::Load, settings.held.load.is_some()),
@@ -659,11 +665,13 @@ fn tire_curve(
     .filter(|&(v, g)| g && v != sweep.variable)
     .map(|(v, _)| v)
     .collect();
+    let extrapolates = extrapolation(ti.tire, &of_tire, &held, &sweep, &given);
     Ok(TireCurve {
+        extrapolates,
         tire: ti.tire.to_string(),
         held: held_at,
         typical_test: typical.id.clone(),
-        given,
+        given: given.clone(),
         points,
         measured: tt.measured(&held, sweep.variable),
         // (posterior draws sample every free input)
@@ -680,4 +688,55 @@ fn tire_curve(
         },
         draws: draws.map(<[Vec<f64>]>::len),
     })
+}
+
+/// The swept range and the held values given on the command line that leave the
+/// range of the tire's tests, each as a warning.
+fn extrapolation(
+    tire: &str,
+    tests: &[&TestPoint],
+    held: &Conditions,
+    sweep: &Sweep,
+    given: &[Variable],
+) -> Vec<String> {
+    let range = |v: Variable| {
+        tests
+            .iter()
+            .map(|t| Conditions::of(t).get(v))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let r = |v: Variable, x: f64| (v.from_si(x) * 1e6).round() / 1e6;
+    let mut out = Vec::new();
+    let (lo, hi) = range(sweep.variable);
+    let tol = 1e-9 * lo.abs().max(hi.abs()).max(1.0);
+    if sweep.lo < lo - tol || sweep.hi > hi + tol {
+        let v = sweep.variable;
+        out.push(format!(
+            "tire {tire}: the sweep {v} = {}…{} {} reaches beyond the tested {}…{} {}: the curve there extrapolates",
+            r(v, sweep.lo),
+            r(v, sweep.hi),
+            v.flag_unit(),
+            r(v, lo),
+            r(v, hi),
+            v.flag_unit()
+        ));
+    }
+    for &v in given {
+        let (lo, hi) = range(v);
+        let x = held.get(v);
+        let tol = 1e-9 * lo.abs().max(hi.abs()).max(1.0);
+        if x < lo - tol || x > hi + tol {
+            out.push(format!(
+                "tire {tire}: the held {v} = {} {} is outside the tested {}…{} {}: the curve extrapolates",
+                r(v, x),
+                v.flag_unit(),
+                r(v, lo),
+                r(v, hi),
+                v.flag_unit()
+            ));
+        }
+    }
+    out
 }
