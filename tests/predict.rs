@@ -57,6 +57,14 @@ fn rig_experiment(dir: &Path, extra: &str, l_fixed: bool) -> PathBuf {
             "out = \"../reports/rig-table3\"",
             &format!("out = {:?}", dir.join("fit").display().to_string()),
         );
+    if extra.contains("[posterior]") {
+        // tire B alone: `atiim posterior` samples every fitted tire
+        text = text.replace(
+            "name = \"rig-table3\"\n",
+            "name = \"rig-table3\"\ntires = [\"B\"]\n",
+        );
+        assert!(text.contains("tires = [\"B\"]"));
+    }
     if l_fixed {
         // l at the truth of tire B, not fitted: f, d and ∇z are then well determined
         // (relative errors 0.3–8 %), and their posterior is near-Gaussian.
@@ -310,6 +318,35 @@ fn delta_and_posterior_bands_agree_where_the_posterior_is_near_gaussian() {
         .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
     eprintln!("posterior / delta band width: {lo:.3} … {hi:.3}");
     assert!(lo >= 0.9 && hi <= 1.1, "{lo} … {hi}");
+    assert!(rp.tires["B"]
+        .posterior_draws_from
+        .as_deref()
+        .unwrap()
+        .starts_with("sampled now"));
+    // Once `atiim posterior` has written the experiment's posterior folder, the band
+    // is made of its draws (sampled from the same fit), and agrees as well.
+    let o = atiim(&["posterior", e]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stored = dir.join("stored");
+    let o = atiim(&[
+        "predict",
+        e,
+        "--band",
+        "posterior",
+        "--out",
+        stored.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (rs, ws) = widths(&stored);
+    let from = rs.tires["B"].posterior_draws_from.clone().unwrap();
+    assert!(from.contains("chains_B.parquet"), "{from}");
+    let worst = ws
+        .iter()
+        .zip(&wd)
+        .map(|(s, d)| (s / d - 1.0).abs())
+        .fold(0.0, f64::max);
+    eprintln!("stored draws: largest |width ratio − 1| {worst:.3}");
+    assert!(worst <= 0.1, "{worst}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -10,7 +10,9 @@
 //! when its inputs are unchanged (the fit is deterministic). With `--band posterior` the posterior
 //! is sampled from the fit's optimum with the experiment's `[posterior]` settings
 //! (or their defaults), and its kept draws (at most [`MAX_DRAWS`], evenly spread)
-//! make the band.
+//! make the band — or, when the experiment's posterior folder holds draws sampled
+//! from this very fit (posterior.json records the same estimate) and no `--seed`
+//! is given, those draws ([`stored_draws`]).
 //!
 //! Every flag's value is checked before any work; a bad one is an error naming the
 //! flag (exit 1).
@@ -18,9 +20,11 @@
 use super::CliError;
 use crate::calibrate::fit::{fit_experiment, load_campaigns, ExperimentFit};
 use crate::calibrate::Experiment;
-use crate::posterior::experiment::{posterior_experiment, GroupPosterior};
+use crate::posterior::experiment::{posterior_of_fit, GroupPosterior};
 use crate::posterior::settings::posterior_settings;
-use crate::predict::{predict, BandMethod, HeldOverrides, PredictError, PredictSettings, Sweep};
+use crate::predict::{
+    predict, BandMethod, Draws, HeldOverrides, PredictError, PredictSettings, Sweep,
+};
 use crate::report::predict::write_predict_report;
 use clap::Args;
 use std::collections::BTreeMap;
@@ -200,12 +204,9 @@ pub fn posterior_draws(
         let ch = &g.sampled.chains;
         let first = g.sampled.burn_draws.min(ch.steps);
         let kept = (ch.steps - first) * ch.walkers;
-        let n = kept.min(MAX_DRAWS);
-        let draws: Vec<&[f64]> = (0..n)
-            .map(|i| {
-                let d = i * kept / n.max(1);
-                ch.at(first + d / ch.walkers, d % ch.walkers)
-            })
+        let draws: Vec<&[f64]> = spread(kept, MAX_DRAWS)
+            .into_iter()
+            .map(|d| ch.at(first + d / ch.walkers, d % ch.walkers))
             .collect();
         if g.name == "shared" {
             let joint = fit.joint.as_deref().ok_or_else(|| {
@@ -220,6 +221,113 @@ pub fn posterior_draws(
         } else {
             out.insert(g.name.clone(), draws.iter().map(|z| z.to_vec()).collect());
         }
+    }
+    Ok(out)
+}
+
+/// At most `n_max` indices evenly spread over 0..kept.
+fn spread(kept: usize, n_max: usize) -> Vec<usize> {
+    let n = kept.min(n_max);
+    (0..n).map(|i| i * kept / n.max(1)).collect()
+}
+
+/// The draws an experiment's posterior folder `dir` holds for this fit, per tire in
+/// its fitted coordinates: posterior.json must be of the same experiment and record
+/// the same estimate of every free input (relative 1e-6: the posterior was sampled
+/// from this fit), and chains_TIRE.parquet (chains_shared.parquet for a joint run)
+/// its draws in SI; burn-in rows are dropped. Err: why they cannot be used.
+fn stored_draws(fit: &ExperimentFit, dir: &Path) -> Result<BTreeMap<String, Draws>, String> {
+    use polars::prelude::SerReader as _;
+    let json = dir.join("posterior.json");
+    let text = std::fs::read_to_string(&json).map_err(|_| format!("no {}", json.display()))?;
+    let rec: crate::posterior::record::PosteriorRecord = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a posterior record: {e}", json.display()))?;
+    if rec.header.experiment != fit.name {
+        return Err(format!(
+            "{} is of experiment {}",
+            json.display(),
+            rec.header.experiment
+        ));
+    }
+    let mut out = BTreeMap::new();
+    for tf in &fit.tires {
+        let tr = rec
+            .tires
+            .get(&tf.tire)
+            .ok_or_else(|| format!("{} has no tire {}", json.display(), tf.tire))?;
+        let joint = tr.sampled_with.as_deref() == Some("shared");
+        for (f, &zk) in tf.free.iter().zip(&tf.best_run().z) {
+            let name = f.param.name();
+            let recorded = tr
+                .params
+                .get(name)
+                .or_else(|| rec.shared.as_ref().and_then(|s| s.params.get(name)))
+                .and_then(|p| p.fit.as_ref())
+                .map(|e| e.value);
+            let value = f.transform.to_param(zk);
+            match recorded {
+                Some(v) if (v - value).abs() <= 1e-6 * value.abs() => {}
+                Some(v) => return Err(format!(
+                    "{} was sampled from another fit (tire {}: {name} = {v}, this fit's {value})",
+                    json.display(),
+                    tf.tire
+                )),
+                None => {
+                    return Err(format!(
+                        "{} records no fit of tire {}'s {name}",
+                        json.display(),
+                        tf.tire
+                    ))
+                }
+            }
+        }
+        let set = if joint { "shared" } else { tf.tire.as_str() };
+        let path = dir.join(format!("chains_{set}.parquet"));
+        let file = std::fs::File::open(&path).map_err(|_| format!("no {}", path.display()))?;
+        let bad = |e: polars::prelude::PolarsError| format!("{}: {e}", path.display());
+        let df = polars::prelude::ParquetReader::new(file)
+            .finish()
+            .map_err(bad)?;
+        let burn: Vec<bool> = df
+            .column("burn_in")
+            .and_then(|c| c.as_materialized_series().bool().cloned())
+            .map_err(bad)?
+            .iter()
+            .map(|b| b.unwrap_or(true))
+            .collect();
+        let mut cols: Vec<Vec<f64>> = Vec::new();
+        for f in tf.free.iter() {
+            let own = format!("{}.{}", tf.tire, f.param.name());
+            let name = if joint && df.column(&own).is_ok() {
+                own
+            } else {
+                f.param.name().to_string()
+            };
+            let c = df
+                .column(&name)
+                .and_then(|c| c.as_materialized_series().f64().cloned())
+                .map_err(bad)?;
+            cols.push(
+                c.iter()
+                    .map(|v| f.transform.to_internal(v.unwrap_or(f64::NAN)))
+                    .collect(),
+            );
+        }
+        let kept: Vec<usize> = (0..burn.len()).filter(|&i| !burn[i]).collect();
+        if kept.is_empty() {
+            return Err(format!("{} has no draws after the burn-in", path.display()));
+        }
+        let z: Vec<Vec<f64>> = spread(kept.len(), MAX_DRAWS)
+            .into_iter()
+            .map(|i| cols.iter().map(|c| c[kept[i]]).collect())
+            .collect();
+        out.insert(
+            tf.tire.clone(),
+            Draws {
+                z,
+                source: format!("from {} ({} kept draws)", path.display(), kept.len()),
+            },
+        );
     }
     Ok(out)
 }
@@ -268,31 +376,65 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("predict {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("{tire}: {stage}"));
-    let (fit, draws) = match settings.band {
-        BandMethod::Delta => {
-            let fit = fit_experiment(&exp, &progress);
-            (fit, BTreeMap::new())
+    let fit = fit_experiment(&exp, &progress);
+    let fit = match fit {
+        Ok(f) => f,
+        Err(e) => {
+            bar.finish();
+            return Err(e.into());
         }
+    };
+    let (fit, draws) = match settings.band {
+        BandMethod::Delta => (fit, BTreeMap::new()),
         BandMethod::Posterior => {
             let mut ps = posterior_settings(&exp)?;
-            if let Some(s) = a.seed {
-                ps.seed = s;
-            }
-            let post = posterior_experiment(&exp, &ps, &progress, &|_, _| {});
-            match post {
-                Ok(post) => {
-                    let d = posterior_draws(&post.fit, &post.groups)?;
-                    (Ok(post.fit), d)
-                }
-                Err(e) => {
-                    bar.finish();
-                    return Err(e.into());
+            // Draws the experiment's posterior folder holds for this very fit, unless
+            // a seed asks for a run of its own.
+            let stored = match a.seed {
+                Some(_) => Err("--seed given".to_string()),
+                None => stored_draws(&fit, &ps.out),
+            };
+            match stored {
+                Ok(d) => (fit, d),
+                Err(why) => {
+                    if let Some(s) = a.seed {
+                        ps.seed = s;
+                    }
+                    bar.stage(&format!("sampling the posterior ({why})"));
+                    let post = posterior_of_fit(&exp, fit, &ps, &progress, &|_, _| {});
+                    let post = match post {
+                        Ok(p) => p,
+                        Err(e) => {
+                            bar.finish();
+                            return Err(e.into());
+                        }
+                    };
+                    let source = format!(
+                        "sampled now (seed {}, {} steps per walker; not from {}: {why})",
+                        ps.seed,
+                        post.groups
+                            .first()
+                            .map_or(0, |g| g.sampled.chains.steps_run),
+                        ps.out.display()
+                    );
+                    let d = posterior_draws(&post.fit, &post.groups)?
+                        .into_iter()
+                        .map(|(t, z)| {
+                            (
+                                t,
+                                Draws {
+                                    z,
+                                    source: source.clone(),
+                                },
+                            )
+                        })
+                        .collect();
+                    (post.fit, d)
                 }
             }
         }
     };
     bar.finish();
-    let fit = fit?;
     let p = predict(&exp, &camps, &fit, &settings, &draws)?;
     let written = write_predict_report(&p, &out)?;
     eprintln!(

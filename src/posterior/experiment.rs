@@ -64,8 +64,20 @@ pub fn posterior_experiment(
     progress: &(dyn Fn(&str, &str) + Sync),
     steps: &(dyn Fn(&str, usize) + Sync),
 ) -> Result<ExperimentPosterior, PosteriorError> {
-    let file = exp.file.display().to_string();
     let fit = fit_experiment(exp, progress)?;
+    posterior_of_fit(exp, fit, settings, progress, steps)
+}
+
+/// As [`posterior_experiment`], from a fit of `exp` already made (its problems
+/// kept): what builds on a fit of its own (`atiim predict`) samples that fit.
+pub fn posterior_of_fit(
+    exp: &Experiment,
+    fit: ExperimentFit,
+    settings: &PosteriorSettings,
+    progress: &(dyn Fn(&str, &str) + Sync),
+    steps: &(dyn Fn(&str, usize) + Sync),
+) -> Result<ExperimentPosterior, PosteriorError> {
+    let file = exp.file.display().to_string();
     // The problems the fit ran on (campaigns read and thermal stages computed once).
     let no_problem = |tire: &str| PosteriorError::Fit {
         file: file.clone(),

@@ -181,6 +181,8 @@ pub struct TireCurve {
     pub left_out: Vec<String>,
     /// Draws the posterior band is made of (None: delta method)
     pub draws: Option<usize>,
+    /// Where the draws come from (a posterior folder's chains, or sampled now)
+    pub draws_source: Option<String>,
     /// Where the curve leaves the conditions the tire was tested at, in words
     pub extrapolates: Vec<String>,
 }
@@ -446,6 +448,14 @@ pub fn signed_mu(grid: &TireProblem, z: &[f64]) -> Result<Vec<f64>, (String, Mod
         .collect())
 }
 
+/// Posterior draws of one tire, in its fitted coordinates (one vector per draw), and
+/// where they come from in words.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draws {
+    pub z: Vec<Vec<f64>>,
+    pub source: String,
+}
+
 /// What a tire's prediction starts from: the fit's problem, estimate and
 /// covariance (fitted coordinates), and the posterior draws if any.
 pub struct TireInputs<'a> {
@@ -516,7 +526,7 @@ pub fn predict(
     camps: &[Campaign],
     fit: &ExperimentFit,
     settings: &PredictSettings,
-    draws: &BTreeMap<String, Vec<Vec<f64>>>,
+    draws: &BTreeMap<String, Draws>,
 ) -> Result<Prediction, PredictError> {
     let file = exp.file.display().to_string();
     let fitted: Vec<&str> = fit.tires.iter().map(|t| t.tire.as_str()).collect();
@@ -541,7 +551,9 @@ pub fn predict(
                 PredictError::Input(format!("tire {}: no posterior draws", ti.tire))
             })?),
         };
-        curves.push(tire_curve(exp, camps, &ti, settings, d.map(Vec::as_slice))?);
+        let mut curve = tire_curve(exp, camps, &ti, settings, d.map(|d| d.z.as_slice()))?;
+        curve.draws_source = d.map(|d| d.source.clone());
+        curves.push(curve);
     }
     let mut warnings: Vec<String> = fit
         .tires
@@ -687,6 +699,7 @@ fn tire_curve(
                 .collect(),
         },
         draws: draws.map(<[Vec<f64>]>::len),
+        draws_source: None,
     })
 }
 

@@ -109,6 +109,9 @@ pub struct TireRecord {
     pub left_out_of_band: Vec<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub posterior_draws: Option<usize>,
+    /// Where the draws come from: a posterior folder's chains, or sampled now
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub posterior_draws_from: Option<String>,
     pub points: Vec<PointRecord>,
     pub measured: Vec<MeasuredRecord>,
 }
@@ -143,6 +146,7 @@ fn tire(c: &TireCurve, v: Variable) -> TireRecord {
         given: c.given.clone(),
         left_out_of_band: c.left_out.clone(),
         posterior_draws: c.draws,
+        posterior_draws_from: c.draws_source.clone(),
         points: c.points.iter().map(point).collect(),
         measured: c
             .measured

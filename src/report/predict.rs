@@ -232,7 +232,11 @@ fn markdown(p: &Prediction) -> String {
             c.points.len() - measured,
             c.measured.len(),
             p.band.name(),
-            c.draws.map_or(String::new(), |n| format!(" ({n} draws)"))
+            match (c.draws, &c.draws_source) {
+                (Some(n), Some(from)) => format!(" ({n} draws, {from})"),
+                (Some(n), None) => format!(" ({n} draws)"),
+                _ => String::new(),
+            }
         );
     }
     let _ = writeln!(md, "\n![{PICTURE}]({PICTURE})\n");
