@@ -267,11 +267,13 @@ fn stored_draws(fit: &ExperimentFit, dir: &Path) -> Result<BTreeMap<String, Draw
             let value = f.transform.to_param(zk);
             match recorded {
                 Some(v) if (v - value).abs() <= 1e-6 * value.abs() => {}
-                Some(v) => return Err(format!(
+                Some(v) => {
+                    return Err(format!(
                     "{} was sampled from another fit (tire {}: {name} = {v}, this fit's {value})",
                     json.display(),
                     tf.tire
-                )),
+                ))
+                }
                 None => {
                     return Err(format!(
                         "{} records no fit of tire {}'s {name}",

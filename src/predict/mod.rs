@@ -547,9 +547,17 @@ pub fn predict(
         }
         let d = match settings.band {
             BandMethod::Delta => None,
-            BandMethod::Posterior => Some(draws.get(ti.tire).ok_or_else(|| {
-                PredictError::Input(format!("tire {}: no posterior draws", ti.tire))
-            })?),
+            BandMethod::Posterior => Some(
+                draws
+                    .get(ti.tire)
+                    .filter(|d| !d.z.is_empty())
+                    .ok_or_else(|| {
+                        PredictError::Input(format!(
+                            "tire {}: no posterior draws (after the burn-in) to make a band of",
+                            ti.tire
+                        ))
+                    })?,
+            ),
         };
         let mut curve = tire_curve(exp, camps, &ti, settings, d.map(|d| d.z.as_slice()))?;
         curve.draws_source = d.map(|d| d.source.clone());
@@ -567,6 +575,12 @@ pub fn predict(
         .collect();
     for c in &curves {
         warnings.extend(c.extrapolates.iter().cloned());
+        if c.draws.is_none() && c.points.iter().all(|q| q.sd == 0.0) {
+            warnings.push(format!(
+                "tire {}: no free input with a standard error moves the prediction: the band has zero width",
+                c.tire
+            ));
+        }
         if !c.left_out.is_empty() {
             warnings.push(format!(
                 "tire {}: {} no standard error in the fit: held at the estimate, not in the band",
