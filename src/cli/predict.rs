@@ -35,7 +35,7 @@ pub const MAX_DRAWS: usize = 1000;
 
 #[derive(Debug, Args)]
 pub struct PredictArgs {
-    /// The experiment file, or a fit report folder (fit.json, inputs-fit.json)
+    /// The experiment file, or a fit report folder (its experiment, named in fit.json, found beside it)
     pub input: PathBuf,
     /// The swept condition and its grid: VAR=LO:HI:N, VAR one of slip (ratio),
     /// speed (m/s), load (N), ice-temp (°C)
@@ -59,7 +59,8 @@ pub struct PredictArgs {
     /// Where the band comes from: delta (the fit's covariance) or posterior (draws)
     #[arg(long, default_value = "delta")]
     pub band: String,
-    /// Seed of the posterior run (default: the [posterior] table's, or 1)
+    /// With --band posterior: sample now with this seed (default: the posterior folder's
+    /// draws of this fit, else a run with the [posterior] table's seed, or 1)
     #[arg(long)]
     pub seed: Option<u64>,
     /// Report folder (default: the experiment's `out` + `-predict`)
