@@ -76,3 +76,23 @@ def test_a_posterior_of_a_bad_experiment_raises(root, tmp_path):
     with pytest.raises(atiim.AtiimError) as e:
         atiim.posterior(str(bad))
     assert e.value.file == str(bad)
+
+
+def test_predict_equals_the_cli(root, atiim_bin, tmp_path):
+    # the fitted model on a slip grid with its delta-method band, as `atiim predict`
+    exp = os.path.join(root, "experiments", "rig-table3.toml")
+    args = ["--sweep", "slip=-0.3:0.3:21", "--tire", "B"]
+    cli(atiim_bin, root, ["predict", exp] + args + ["--out", str(tmp_path / "cli")])
+    with open(tmp_path / "cli" / "predict.json", encoding="utf-8") as fh:
+        want = json.load(fh)
+    atiim.set_frames("dict")
+    try:
+        r = atiim.predict(exp, sweep="slip=-0.3:0.3:21", tire=["B"])
+    finally:
+        atiim.set_frames(None)
+    assert r.ok
+    assert_same(r.record, want)
+    c = r.tables["curves"]
+    assert len(c["slip"]) == 21
+    # the band holds the prediction: lo ≤ μ ≤ hi at every grid point
+    assert np.all(c["mu_lo95"] <= c["mu"]) and np.all(c["mu"] <= c["mu_hi95"])
