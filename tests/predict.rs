@@ -238,7 +238,8 @@ fn the_band_holds_the_truth_curve_of_a_synthetic_campaign() {
             assert!(share >= 0.9, "{label}: tire {tire}: {share}");
         }
         let out = dir.join(label.replace([' ', '°'], "-"));
-        atiim::report::predict::write_predict_report(&p, &out).unwrap();
+        let record = atiim::calibrate::record::FitRecord::new(&fit);
+        atiim::report::predict::write_predict_report(&p, &record, &out).unwrap();
         let text = std::fs::read_to_string(out.join("predict.json")).unwrap();
         let back: PredictRecord = serde_json::from_str(&text).unwrap();
         assert_eq!(back.tires.len(), 3);

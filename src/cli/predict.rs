@@ -4,7 +4,8 @@
 //! as curves.csv/.parquet, predict.json, predict.svg and predict.md/.html.
 //!
 //! The experiment is fitted as `atiim fit` fits it (without profiles, which do not
-//! enter a prediction). A FIT_DIR (a fit report folder) names its experiment in
+//! enter a prediction; `atiim report`'s predict report keeps them, [`report_run`],
+//! so that its compounds table shows the fit report's profile intervals). A FIT_DIR (a fit report folder) names its experiment in
 //! fit.json; the experiment file of that name is found beside it
 //! ([`experiment_of_fit_dir`]), read and fitted again: the fit is the report's
 //! when its inputs are unchanged (the fit is deterministic). With `--band posterior` the posterior
@@ -33,13 +34,16 @@ use std::path::{Path, PathBuf};
 /// Most posterior draws a band is made of (evenly spread over the kept ones).
 pub const MAX_DRAWS: usize = 1000;
 
+/// The sweep `atiim predict` and `atiim report` take when none is given.
+pub const DEFAULT_SWEEP: &str = "slip=-0.3:0.3:121";
+
 #[derive(Debug, Args)]
 pub struct PredictArgs {
     /// The experiment file, or a fit report folder (its experiment, named in fit.json, found beside it)
     pub input: PathBuf,
     /// The swept condition and its grid: VAR=LO:HI:N, VAR one of slip (ratio),
     /// speed (m/s), load (N), ice-temp (°C)
-    #[arg(long, default_value = "slip=-0.3:0.3:121", allow_hyphen_values = true)]
+    #[arg(long, default_value = DEFAULT_SWEEP, allow_hyphen_values = true)]
     pub sweep: String,
     /// Hold the slip (ratio) instead of the median of the tire's braking tests
     #[arg(long, allow_hyphen_values = true)]
@@ -336,6 +340,34 @@ fn stored_draws(fit: &ExperimentFit, dir: &Path) -> Result<BTreeMap<String, Draw
 }
 
 pub fn run(a: &PredictArgs) -> Result<(), CliError> {
+    run_with(a, false).map(|_| ())
+}
+
+/// `atiim report`'s predict report of `experiment` into `out`: the default sweep,
+/// held conditions and band of `atiim predict`, the experiment fitted as `atiim fit`
+/// fits it, profiles included (the compounds table then holds the fit report's
+/// intervals). True when every fitted tire has its curve.
+pub(crate) fn report_run(experiment: &Path, out: &Path) -> Result<bool, CliError> {
+    run_with(
+        &PredictArgs {
+            input: experiment.to_path_buf(),
+            sweep: DEFAULT_SWEEP.to_string(),
+            slip: None,
+            speed: None,
+            load: None,
+            ice_temp: None,
+            tire: Vec::new(),
+            band: "delta".to_string(),
+            seed: None,
+            out: Some(out.to_path_buf()),
+        },
+        true,
+    )
+}
+
+/// [`run`], the fit with its profiles when `profiles` (and the experiment asks for
+/// them); true when every fitted tire has its curve.
+fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
     let settings = settings_of(a)?;
     let file = if a.input.is_dir() {
         experiment_of_fit_dir(&a.input)?
@@ -343,7 +375,7 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
         a.input.clone()
     };
     let mut exp: Experiment = super::read_experiment(&file)?;
-    exp.fit.profiles = false;
+    exp.fit.profiles &= profiles;
     let camps = load_campaigns(&exp)?;
     // Unknown tires are refused before any work.
     let tires = exp
@@ -439,7 +471,9 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
     };
     bar.finish();
     let p = predict(&exp, &camps, &fit, &settings, &draws)?;
-    let written = write_predict_report(&p, &out)?;
+    // The compounds table from the very fit the curves come from.
+    let record = crate::calibrate::record::FitRecord::new(&fit);
+    let written = write_predict_report(&p, &record, &out)?;
     eprintln!(
         "predict {}: {} tire{} × {} points ({}) in {:.2} s; band: {}; wrote {} files to {}",
         exp.name,
@@ -467,5 +501,5 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
             crate::format::sig(mean_w)
         );
     }
-    Ok(())
+    Ok(p.curves.len() == fit.tires.len())
 }

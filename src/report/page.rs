@@ -6,7 +6,8 @@
 //!
 //! The markdown is the subset the reports write: `#`/`##`/`###` headings, pipe
 //! tables (a row of dashes ends the header), `![alt](src)` pictures, `> ` quotes,
-//! paragraphs, `**bold**` and `` `code` `` inline.
+//! paragraphs, `**bold**` and `` `code` `` inline, and `<br>` (a line break inside a
+//! table cell, as the index's markdown writes it).
 
 use crate::format::esc;
 use std::fmt::Write as _;
@@ -33,10 +34,12 @@ pub fn foot() -> String {
     format!("{RENDER_CHECK}</body></html>\n")
 }
 
-/// Escaped text with `**bold**` as <b> and `` `code` `` as <code>.
+/// Escaped text with `**bold**` as <b>, `` `code` `` as <code> and `<br>` kept as
+/// a line break (the only tag markdown text may hold).
 pub fn inline(s: &str) -> String {
     let mut out = String::new();
-    for (i, part) in esc(s).split("**").enumerate() {
+    let escaped = esc(s).replace("&lt;br&gt;", "<br>");
+    for (i, part) in escaped.split("**").enumerate() {
         if i % 2 == 1 {
             let _ = write!(out, "<b>{part}</b>");
         } else {
@@ -118,11 +121,13 @@ mod tests {
 
     #[test]
     fn markdown_becomes_the_same_content_in_html() {
-        let md = "# T\n\n| a | b |\n|---|---|\n| 1 | **2** |\n\n![p](x.svg)\n\n> note `k`\n";
+        let md = "# T\n\n| a | b |\n|---|---|\n| 1 | **2**<br>x<y |\n\n![p](x.svg)\n\n> note `k`\n";
         let h = markdown_page("t<", md, "");
         assert!(h.contains("<title>t&lt;</title>"));
         assert!(h.contains("<h1>T</h1>"));
-        assert!(h.contains("<tr><th>a</th><th>b</th></tr>\n<tr><td>1</td><td><b>2</b></td></tr>"));
+        assert!(h.contains(
+            "<tr><th>a</th><th>b</th></tr>\n<tr><td>1</td><td><b>2</b><br>x&lt;y</td></tr>"
+        ));
         assert!(h.contains("<img src=\"x.svg\" alt=\"p\">"));
         assert!(h.contains("<blockquote>note <code>k</code></blockquote>"));
         assert!(h.contains("id=\"render-check\" hidden"));

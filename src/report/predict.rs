@@ -2,13 +2,21 @@
 //! conditions, map, μ and its 95 % band, the truth on a synthetic campaign),
 //! `predict.json` (the typed record), `predict.svg` (the curves with their bands and
 //! the measured points at the held conditions, one colour per tire) and
-//! `predict.md`/`.html`. Every file goes through the atomic writer.
+//! `predict.md`/`.html`: the compounds page — the fitted inputs of every tire side by
+//! side (value ± stderr in display units, 95 % intervals, identifiability, truth),
+//! then the curves and the held conditions. Every file goes through the atomic writer.
 
-use super::plot::{xy_band_svg, Band, Series, XyStyle, SLIP_LABEL, SLIP_SCALE};
+use super::plot::{
+    display_label, display_unit as input_unit, xy_band_svg, Band, Series, XyStyle, SLIP_LABEL,
+    SLIP_SCALE,
+};
 use super::table::write_table;
 use super::text::short as sig;
+use crate::calibrate::record::{FitRecord, ParamRecord};
+use crate::format::sig as full;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
+use crate::model::inputs::Param;
 use crate::predict::record::{column, PredictRecord};
 use crate::predict::{Conditions, Prediction, TireCurve, Variable};
 use crate::units::{to_celsius, to_kn, to_kpa};
@@ -176,9 +184,128 @@ fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
     )
 }
 
-fn markdown(p: &Prediction) -> String {
+/// The page's title.
+pub fn title(p: &Prediction) -> String {
+    format!("Compounds side by side: {}", p.experiment)
+}
+
+/// A value of `param` in SI as the compounds table shows it (d in mm, l in µm, the
+/// others as they are), with [`full`]'s significant digits.
+pub fn shown(param: Param, si: f64) -> String {
+    full(si * input_unit(param).0)
+}
+
+/// One cell of the compounds table: value ± stderr, the Wald and profile 95 %
+/// intervals, identifiability and (synthetic campaign) the truth, as lines.
+fn compound_cell(param: Param, r: &ParamRecord) -> String {
+    let v = |x: f64| shown(param, x);
+    if !r.vary {
+        return format!(
+            "{} (held{})",
+            v(r.value),
+            r.source
+                .as_deref()
+                .map(|s| format!(", from {s}"))
+                .unwrap_or_default()
+        );
+    }
+    let mut lines = vec![format!(
+        "**{}** ± {}{}",
+        v(r.value),
+        r.stderr.map_or("—".into(), v),
+        if r.shared { " (shared)" } else { "" }
+    )];
+    lines.push(format!(
+        "Wald {}",
+        r.ci95
+            .map_or("—".into(), |[a, b]| format!("[{}, {}]", v(a), v(b)))
+    ));
+    if let Some([lo, hi]) = r.profile_ci95 {
+        lines.push(format!(
+            "profile [{}, {}]",
+            lo.map_or("open below".into(), v),
+            hi.map_or("open above".into(), v)
+        ));
+    }
+    lines.push(match r.identifiable {
+        Some(false) => format!(
+            "not identified: {}",
+            r.not_identifiable_reason
+                .as_deref()
+                .unwrap_or(r.identifiability.as_str())
+        ),
+        _ => r.identifiability.clone(),
+    });
+    if let Some(side) = &r.bound_side {
+        lines.push(format!("at the {side} bound"));
+    }
+    if let Some(t) = r.truth {
+        lines.push(format!("truth {}", v(t)));
+    }
+    lines.join("<br>")
+}
+
+/// "Compounds side by side": a row per input free for some tire, a column per tire
+/// of the prediction, from the fit the prediction used.
+fn compounds_md(md: &mut String, p: &Prediction, fit: &FitRecord) {
+    let tires: Vec<(&str, Option<&crate::calibrate::record::TireRecord>)> = p
+        .curves
+        .iter()
+        .map(|c| (c.tire.as_str(), fit.tires.get(&c.tire)))
+        .collect();
+    let free: Vec<Param> = Param::ALL
+        .into_iter()
+        .filter(|q| {
+            tires.iter().any(|(_, t)| {
+                t.and_then(|t| t.params.get(q.name()))
+                    .is_some_and(|r| r.vary)
+            })
+        })
+        .collect();
+    let _ = writeln!(md, "## Compounds side by side\n");
+    let _ = writeln!(
+        md,
+        "Each tire's fitted inputs from the fit this prediction used (the same as its fit report's fit.json): the value ± standard error, d in mm and l in µm, the others as fit.json has them; the 95 % interval from the covariance (Wald) and, where the fit profiled it, the profile-likelihood interval (an end the profile did not reach is open); then whether the data identify the input{}.\n",
+        if p.synthetic { ", and the synthetic campaign's true value" } else { "" }
+    );
+    let _ = write!(md, "| input |");
+    for (t, _) in &tires {
+        let _ = write!(md, " tire {t} |");
+    }
+    let _ = writeln!(md, "\n|---|{}", "---|".repeat(tires.len()));
+    for q in &free {
+        let _ = write!(md, "| {} |", display_label(*q));
+        for (_, t) in &tires {
+            let cell = t
+                .and_then(|t| t.params.get(q.name()))
+                .map_or("—".into(), |r| compound_cell(*q, r));
+            let _ = write!(md, " {cell} |");
+        }
+        let _ = writeln!(md);
+    }
+    let _ = write!(md, "| status |");
+    for (_, t) in &tires {
+        let status = t.map_or("no fit".into(), |t| {
+            let chi = t
+                .statistics
+                .reduced_chi2
+                .map(|c| format!("<br>reduced χ² {}", full(c)))
+                .unwrap_or_default();
+            format!("{}{chi}", t.status)
+        });
+        let _ = write!(md, " {status} |");
+    }
+    let _ = writeln!(md, "\n");
+    for (t, r) in &tires {
+        for w in r.iter().flat_map(|r| &r.quality_warnings) {
+            let _ = writeln!(md, "> tire {t}: {w}\n");
+        }
+    }
+}
+
+fn markdown(p: &Prediction, fit: &FitRecord) -> String {
     let v = p.sweep.variable;
-    let mut md = format!("# Prediction: {}\n\n", p.experiment);
+    let mut md = format!("# {}\n\n", title(p));
     let _ = writeln!(
         md,
         "{}Experiment `{}` on campaign {}; the fitted model swept over {} = {} … {} {} ({} points). {}\n",
@@ -205,6 +332,8 @@ fn markdown(p: &Prediction) -> String {
     for w in &p.warnings {
         let _ = writeln!(md, "> {w}\n");
     }
+    compounds_md(&mut md, p, fit);
+    let _ = writeln!(md, "## Predicted curves\n\n![{PICTURE}]({PICTURE})\n");
     let _ = writeln!(md, "## Held conditions\n");
     let _ = writeln!(
         md,
@@ -239,18 +368,22 @@ fn markdown(p: &Prediction) -> String {
             }
         );
     }
-    let _ = writeln!(md, "\n![{PICTURE}]({PICTURE})\n");
     let _ = writeln!(
         md,
-        "## Files\n\n`curves.csv`/`curves.parquet`: one row per tire and grid point (`{}` the swept column; SI, ice and tire temperature in °C, inflation in kPa), the map it ran on, `mu` with `mu_sd`, `mu_lo95`, `mu_hi95`{}; `predict.json`: the same as a record.",
+        "\n## Files\n\n`curves.csv`/`curves.parquet`: one row per tire and grid point (`{}` the swept column; SI, ice and tire temperature in °C, inflation in kPa), the map it ran on, `mu` with `mu_sd`, `mu_lo95`, `mu_hi95`{}; `predict.json`: the same as a record.",
         column(v),
         if p.synthetic { ", and `mu_truth` at the campaign's true parameters" } else { "" }
     );
     md
 }
 
-/// Writes the prediction into `dir`; returns the paths written.
-pub fn write_predict_report(p: &Prediction, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+/// Writes the prediction into `dir`, its compounds table from `fit` (the record of
+/// the fit the prediction used); returns the paths written.
+pub fn write_predict_report(
+    p: &Prediction,
+    fit: &FitRecord,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, IoError> {
     std::fs::create_dir_all(dir).map_err(|source| IoError::Os {
         file: dir.to_path_buf(),
         action: "cannot create",
@@ -273,13 +406,13 @@ pub fn write_predict_report(p: &Prediction, dir: &Path) -> Result<Vec<PathBuf>, 
     let svg = picture(p).map_err(|e| IoError::in_file(&path, format!("cannot draw: {e}")))?;
     write_atomic(&path, svg.as_bytes())?;
     written.push(path);
-    let md = markdown(p);
+    let md = markdown(p, fit);
     let path = dir.join("predict.md");
     write_atomic(&path, md.as_bytes())?;
     written.push(path);
     let path = dir.join("predict.html");
     let html = super::page::markdown_page(
-        &format!("Prediction: {}", p.experiment),
+        &title(p),
         &md,
         "<p>The same as tables: <a href=\"predict.md\">predict.md</a>, <a href=\"curves.csv\">curves.csv</a>, <a href=\"curves.parquet\">curves.parquet</a>, <a href=\"predict.json\">predict.json</a>.</p>\n",
     );
