@@ -24,7 +24,22 @@ pub(crate) fn reports_of(e: &Experiment) -> Vec<(&'static str, PathBuf)> {
             v.push(("posterior", p.out));
         }
     }
+    // The compounds page (`atiim predict`'s report) of a fit of two tires or more,
+    // beside the fit's out.
+    if e.wants_fit && tire_count(e) >= 2 {
+        v.push(("predict", e.beside_out(None, "predict")));
+    }
     v
+}
+
+/// How many tires the experiment fits: its `tires`, else every tire of its campaigns
+/// (0 when a campaign has errors: its reports fail on them, not here).
+fn tire_count(e: &Experiment) -> usize {
+    if let Some(t) = &e.tires {
+        return t.len();
+    }
+    crate::report::provenance::campaigns_of(e)
+        .map_or(0, |c| crate::calibrate::fit::campaign_tires(&c).len())
 }
 
 /// One report folder of a project and the report that writes it.

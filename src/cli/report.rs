@@ -7,7 +7,9 @@
 //! With a [plan] table it also makes a test plan (`atiim plan`; its inputs include
 //! the candidates file), after the fits and studies.
 //! With a [posterior] table, a posterior report (`atiim posterior`), after the
-//! fits and studies.
+//! fits and studies. A fit of two tires or more also makes the compounds page (kind
+//! `predict`: `atiim predict`'s report with its default sweep, into `OUT-predict`
+//! beside the fit's out), last.
 //! A report is rebuilt when its `inputs-KIND.json` (hashes of the experiment, campaign,
 //! maps, compounds, fixed parameters and the program version) differs from the
 //! current inputs, or with `--force`. Then each comparison of
@@ -214,7 +216,7 @@ fn build_order<'a>(
     good: &[&'a Experiment],
 ) -> (Vec<Node<'a>>, Vec<(&'a Experiment, &'static str, String)>) {
     let mut nodes: Vec<Node<'a>> = Vec::new();
-    for pass in ["fit", "sensitivity", "posterior", "plan"] {
+    for pass in ["fit", "sensitivity", "posterior", "plan", "predict"] {
         for e in good {
             if let Some((kind, dir)) = reports_of(e).into_iter().find(|r| r.0 == pass) {
                 nodes.push(Node {
@@ -344,6 +346,7 @@ fn build(
             until_ess: None,
             seed: None,
         })?,
+        "predict" => super::predict::report_run(&e.file, dir)?,
         _ => {
             super::sensitivity::run(&SensitivityArgs {
                 experiment: e.file.clone(),
@@ -450,6 +453,14 @@ fn pictures(dir: &Path) -> Vec<String> {
     v
 }
 
+/// A kind as the index names it: the predict report is the compounds page.
+fn index_kind(kind: &str) -> &str {
+    match kind {
+        "predict" => "compounds",
+        k => k,
+    }
+}
+
 /// Writes index.md and index.html unless they already hold these bytes; true when
 /// either was written.
 fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
@@ -467,6 +478,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "compare" => "compare.md",
             "plan" => "plan.md",
             "posterior" => "posterior.md",
+            "predict" => "predict.md",
             "import" => "tests.csv",
             _ => "summary.md",
         };
@@ -490,6 +502,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "plan.html"
         } else if e.kind == "posterior" && e.dir.join("posterior.html").is_file() {
             "posterior.html"
+        } else if e.kind == "predict" && e.dir.join("predict.html").is_file() {
+            "predict.html"
         } else if e.kind == "sensitivity" && e.dir.join("summary.html").is_file() {
             "summary.html"
         } else {
@@ -513,7 +527,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             md,
             "| {} | {} | {} | {} | {} |",
             e.experiment,
-            e.kind,
+            index_kind(e.kind),
             e.status,
             ident.join("<br>"),
             if main.is_empty() {
@@ -526,7 +540,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             html,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&e.experiment),
-            e.kind,
+            index_kind(e.kind),
             esc(&e.status),
             ident
                 .iter()
@@ -553,7 +567,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             html,
             "<section><h2>{} — {}</h2>",
             esc(&e.experiment),
-            e.kind
+            index_kind(e.kind)
         );
         for p in pics {
             let src = rel(reports, &e.dir.join(&p));

@@ -32,7 +32,7 @@ pub fn hash_file(path: &Path) -> Result<String, IoError> {
 /// the rebuild wrote.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
-    /// `fit`, `sensitivity`, `plan`, `posterior` or `compare`
+    /// `fit`, `sensitivity`, `plan`, `posterior`, `predict` or `compare`
     pub kind: String,
     /// `atiim VERSION`
     pub program: String,
