@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Opens reports/index.html, every fit's report.html and every compare.html,
-# plan.html, posterior.html and sensitivity summary.html in headless Chromium (Debian's
+# plan.html, posterior.html, compounds page (predict.html) and sensitivity summary.html in headless Chromium (Debian's
 # package, installed here when missing) and checks that each page loads, every
 # picture on it has a non-zero rendered size, and a fit report has its tables. Each
 # page's own script writes "images=N zero=M [tables=T]" into #render-check after the
@@ -51,10 +51,28 @@ for fit in "$root"/reports/*/fit.json; do
     failed=$((failed + 1))
   fi
 done
-# Every comparison, test plan, posterior and sensitivity report (their tables and pictures).
+# Every comparison, test plan, posterior, compounds page and sensitivity report (their
+# tables and pictures).
 for page in "$root"/reports/*/compare.html "$root"/reports/*/plan.html "$root"/reports/*/posterior.html "$root"/reports/*/summary.html; do
   [ -e "$page" ] || continue
   check_page "$page" 1
 done
+# Every compounds page the index links (a fit of two tires or more): it must be
+# linked, and hold the compounds table and the held conditions (two tables).
+compounds=0
+for page in "$root"/reports/*/predict.html; do
+  [ -e "$page" ] || continue
+  compounds=$((compounds + 1))
+  rel=${page#$root/reports/}
+  if ! grep -q "href=\"$rel\"" "$index"; then
+    echo "browser: reports/index.html does not link $rel"
+    failed=$((failed + 1))
+  fi
+  check_page "$page" 2
+done
+if [ "$compounds" -eq 0 ]; then
+  echo "browser: no compounds page (reports/*/predict.html): run atiim report"
+  failed=$((failed + 1))
+fi
 echo "browser: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
