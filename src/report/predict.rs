@@ -295,12 +295,8 @@ fn compounds_md(md: &mut String, p: &Prediction, fit: &FitRecord) {
         });
         let _ = write!(md, " {status} |");
     }
+    // (the fits' quality warnings are among the prediction's, above the table)
     let _ = writeln!(md, "\n");
-    for (t, r) in &tires {
-        for w in r.iter().flat_map(|r| &r.quality_warnings) {
-            let _ = writeln!(md, "> tire {t}: {w}\n");
-        }
-    }
 }
 
 fn markdown(p: &Prediction, fit: &FitRecord) -> String {
