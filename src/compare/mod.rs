@@ -112,11 +112,27 @@ impl Comparison {
                             .unwrap_or(usize::MAX)
                     })
                     .collect();
-                (name, lowest(&vals, &n_free))
+                (name, rank(name, &vals, &n_free))
             })
             .collect()
     }
 }
+
+/// The experiment ranked first by criterion `name`, from each experiment's value
+/// (None where it has none) and its free-input count. A cross-validation score
+/// that only one experiment has ranks nothing: the others could not be
+/// cross-validated, so there is no second score to compare it with.
+pub fn rank(name: &str, values: &[Option<f64>], n_free: &[usize]) -> Option<usize> {
+    let scored = values
+        .iter()
+        .filter(|v| v.is_some_and(f64::is_finite))
+        .count();
+    if name == "cv_rms" && scored < 2 {
+        return None;
+    }
+    lowest(values, n_free)
+}
+
 
 /// The model variant of an experiment and its free inputs, in words.
 pub fn variant(exp: &Experiment) -> String {
@@ -456,5 +472,20 @@ fn independent_joint(
         criteria,
         cv,
         status,
+    }
+}
+
+#[cfg(test)]
+mod rank_tests {
+    use super::rank;
+
+    /// Issue 20: a joint comparison named a "CV" winner where only one experiment
+    /// had a CV score; the information criteria still rank what they have.
+    #[test]
+    fn a_cv_score_only_one_experiment_has_ranks_nothing() {
+        assert_eq!(rank("cv_rms", &[Some(1.2), None], &[2, 2]), None);
+        assert_eq!(rank("cv_rms", &[Some(1.2), Some(0.9)], &[2, 2]), Some(1));
+        assert_eq!(rank("cv_rms", &[Some(1.2), Some(f64::NAN)], &[2, 2]), None);
+        assert_eq!(rank("aic", &[Some(10.0), None], &[2, 2]), Some(0));
     }
 }
