@@ -133,7 +133,6 @@ pub fn rank(name: &str, values: &[Option<f64>], n_free: &[usize]) -> Option<usiz
     lowest(values, n_free)
 }
 
-
 /// The model variant of an experiment and its free inputs, in words.
 pub fn variant(exp: &Experiment) -> String {
     let free: Vec<String> = exp
