@@ -9,6 +9,8 @@
 //! same numbers and the same refusals.
 
 use crate::io::compounds::TireCompound;
+use crate::io::params::{self, ParamSets};
+use crate::io::IoError;
 use crate::model::brush::signed_force;
 use crate::model::contact::{ContactPatch, PressureMap};
 use crate::model::film::APPROX_I_M_LIMIT;
@@ -18,9 +20,66 @@ use crate::model::materials::ZERO_CELSIUS_K;
 use crate::model::pipeline::{evaluate, evaluate_fields, CellFields, Outcome};
 use crate::model::variant::{ModelRecord, Variant};
 use crate::model::ModelError;
-use crate::resolve::{Layers, Missing, Values};
+use crate::resolve::{Layers, Missing, Values, FLAG_INPUTS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A params file as an evaluation takes inputs from it: its sets, and the warnings
+/// of the fit that wrote it (inputs from a fit that does not describe its data
+/// carry its verdict), each naming the file. Read once; a loop of evaluations
+/// (the Python module's) keeps it.
+#[derive(Debug, Clone)]
+pub struct ParamsFile {
+    pub path: PathBuf,
+    pub sets: ParamSets,
+    pub warnings: Vec<String>,
+}
+
+impl ParamsFile {
+    pub fn read(path: &Path) -> Result<Self, IoError> {
+        let sets = params::read(path)?;
+        let warnings = params::fit_warnings(path)?
+            .into_iter()
+            .map(|w| format!("{}: {w}", path.display()))
+            .collect();
+        Ok(ParamsFile {
+            path: path.to_path_buf(),
+            sets,
+            warnings,
+        })
+    }
+
+    /// The tire's set, or the error naming the file.
+    pub fn tire(&self, tire: &str) -> Result<&Values, IoError> {
+        self.sets
+            .get(tire)
+            .ok_or_else(|| IoError::in_file(&self.path, format!("has no [tire.{tire}] table")))
+    }
+}
+
+/// The inputs a caller gives by name, in the order [`given`] takes them: f, d,
+/// gradz, l, mu_s, beta, then the brush observation's k_t and f_rr.
+pub const GIVEN: [Param; 8] = [
+    FLAG_INPUTS[0],
+    FLAG_INPUTS[1],
+    FLAG_INPUTS[2],
+    FLAG_INPUTS[3],
+    FLAG_INPUTS[4],
+    FLAG_INPUTS[5],
+    Param::KT,
+    Param::FRr,
+];
+
+/// The given inputs (flags, keyword arguments) in [`GIVEN`]'s order, the absent
+/// ones left out.
+pub fn given(values: [Option<f64>; 8]) -> Values {
+    GIVEN
+        .into_iter()
+        .zip(values)
+        .filter_map(|(p, v)| Some((p, v?)))
+        .collect()
+}
 
 /// What one evaluation needs besides the map and the compound.
 #[derive(Debug, Clone)]

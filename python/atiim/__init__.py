@@ -355,12 +355,6 @@ def fit(experiment: PathLike, out: Optional[PathLike] = None, threads: Optional[
     """
     d = _atiim.fit(os.fspath(experiment), None if out is None else os.fspath(out), threads)
     record = d["record"]
-    residual_cols: Dict[str, list] = {}
-    for tire, cols in d["residuals"].items():
-        n = len(cols["test_id"])
-        residual_cols.setdefault("tire", []).extend([tire] * n)
-        for k, v in cols.items():
-            residual_cols.setdefault(k, []).extend(list(v))
     warnings: List[str] = list(record.get("campaign_warnings", []))
     for tire, t in record["tires"].items():
         warnings += [f"tire {tire}: {w}" for w in t.get("quality_warnings", [])]
@@ -370,7 +364,7 @@ def fit(experiment: PathLike, out: Optional[PathLike] = None, threads: Optional[
     return FitResult(
         record=record,
         params=_frame(_param_rows(record["tires"])),
-        residuals=_frame(residual_cols),
+        residuals=_frame(d["residuals"]),
         covariance=cov,
         covariance_names=names,
         status={t: r["status"] for t, r in record["tires"].items()},

@@ -53,7 +53,7 @@ def simulate(
     """(the `simulate --json` record, the cell fields or None)"""
 
 def fit(experiment: str, out: Optional[str] = None, threads: Optional[int] = None) -> Dict[str, Any]:
-    """{"record": fit.json, "residuals": {tire: {column: values}}, "covariance": {tire: (names, matrix)}}"""
+    """{"record": fit.json, "residuals": {column: values} (residuals.csv), "covariance": {tire: (names, matrix)}}"""
 
 def run(args: List[str], threads: Optional[int] = None) -> bool:
     """One command line in-process: True for exit 0, False for exit 1 with a report."""

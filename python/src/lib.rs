@@ -15,19 +15,16 @@
 //! `threads` threads (rayon's default: one per core), and stop between solver
 //! iterations on Ctrl-C (`atiim::calibrate::interrupt`), raising `KeyboardInterrupt`.
 
-use atiim::calibrate::fit::{fit_experiment, ResidualRow};
+use atiim::calibrate::fit::fit_experiment;
 use atiim::calibrate::interrupt;
 use atiim::calibrate::record::FitRecord;
 use atiim::cli::CliError;
 use atiim::io::compounds::{self, Compounds};
-use atiim::io::params::{self, ParamSets};
 use atiim::io::tekscan::{self, FrameChoice};
 use atiim::model::contact::PressureMap;
 use atiim::model::friction::FilmSolver;
-use atiim::model::inputs::Param;
 use atiim::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
-use atiim::resolve::Values;
-use atiim::simulate::{Request, SimulateError};
+use atiim::simulate::{ParamsFile, Request, SimulateError};
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -218,7 +215,7 @@ fn cached<T>(
 }
 
 static COMPOUNDS: OnceLock<Cache<Compounds>> = OnceLock::new();
-static PARAMS: OnceLock<Cache<ParamSets>> = OnceLock::new();
+static PARAMS: OnceLock<Cache<ParamsFile>> = OnceLock::new();
 
 /// read_map(path, frame=None, leading_edge="first_row")
 /// --
@@ -383,28 +380,11 @@ fn simulate<'py>(
     let tc = table
         .tire(tire, &compounds)
         .map_err(|e| fail(py, CliError::Io(e)))?;
-    let sets = match &params {
+    let from_params = match &params {
         None => None,
-        Some(p) => Some(cached(&PARAMS, p, params::read).map_err(|e| e.into_py(py))?),
+        Some(p) => Some(cached(&PARAMS, p, ParamsFile::read).map_err(|e| e.into_py(py))?),
     };
-    let from_params = match (&sets, &params) {
-        (Some(s), Some(p)) => Some(s.get(tire).ok_or_else(|| {
-            fail(
-                py,
-                CliError::Io(atiim::io::IoError::in_file(
-                    p,
-                    format!("has no [tire.{tire}] table"),
-                )),
-            )
-        })?),
-        _ => None,
-    };
-    let given: Values = atiim::resolve::FLAG_INPUTS
-        .into_iter()
-        .chain([Param::KT, Param::FRr])
-        .zip([f, d, gradz, l, mu_s, beta, k_t, f_rr])
-        .filter_map(|(p, v)| Some((p, v?)))
-        .collect();
+    let given = atiim::simulate::given([f, d, gradz, l, mu_s, beta, k_t, f_rr]);
     let req = Request {
         tire,
         speed_mps: speed,
@@ -413,18 +393,19 @@ fn simulate<'py>(
         tire_temp_c: tire_temp,
         threshold_pa: atiim::units::from_kpa(threshold_kpa),
         given,
-        params: from_params,
+        params: match &from_params {
+            Some(pf) => Some(pf.tire(tire).map_err(|e| fail(py, CliError::Io(e)))?),
+            None => None,
+        },
         variant,
         film,
         fields,
         context: "simulate (a pressure grid from Python)".to_string(),
     };
     // Inputs from a fit that does not describe its data carry its verdict.
-    let mut warnings = Vec::new();
-    if let Some(p) = &params {
-        let w = atiim::io::params::fit_warnings(p).map_err(|e| fail(py, CliError::Io(e)))?;
-        warnings.extend(w.into_iter().map(|w| format!("{}: {w}", p.display())));
-    }
+    let warnings = from_params
+        .as_ref()
+        .map_or_else(Vec::new, |pf| pf.warnings.clone());
     let sim = py
         .detach(|| atiim::simulate::run(&map, tc, &req, warnings))
         .map_err(|e| {
@@ -472,46 +453,34 @@ fn fields_dict<'py>(
     Ok(d)
 }
 
-/// One residual row as the columns of `residuals.csv`.
-fn residual_columns<'py>(py: Python<'py>, rows: &[ResidualRow]) -> PyResult<Bound<'py, PyDict>> {
+/// A table of the crate (the one it writes as CSV and Parquet) as a dict of
+/// columns: numbers as float64 numpy arrays (null as NaN), everything else as lists
+/// of strings.
+fn columns<'py>(py: Python<'py>, df: &polars::prelude::DataFrame) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let col = |f: &dyn Fn(&ResidualRow) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };
-    d.set_item(
-        "test_id",
-        rows.iter().map(|r| r.test_id.clone()).collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "mode",
-        rows.iter()
-            .map(|r| r.mode.name().to_string())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "quantity",
-        rows.iter()
-            .map(|r| r.quantity.column().to_string())
-            .collect::<Vec<_>>(),
-    )?;
-    for (name, v) in [
-        ("speed_mps", col(&|r| r.speed)),
-        ("slip", col(&|r| r.slip)),
-        ("ice_temp_C", col(&|r| r.ice_temp_c)),
-        ("load_N", col(&|r| r.load)),
-        ("measured", col(&|r| r.measured)),
-        ("fx_signed_N", col(&|r| r.fx_signed.unwrap_or(f64::NAN))),
-        ("predicted", col(&|r| r.predicted)),
-        ("sigma", col(&|r| r.sigma)),
-        ("residual", col(&|r| r.residual)),
-        ("wet_fraction", col(&|r| r.wet_fraction)),
-    ] {
-        d.set_item(name, v.into_pyarray(py))?;
+    for c in df.columns() {
+        let s = c.as_materialized_series();
+        let name = s.name().as_str();
+        if s.dtype().is_primitive_numeric() {
+            let v: Vec<f64> = s
+                .cast(&polars::prelude::DataType::Float64)
+                .and_then(|f| {
+                    f.f64()
+                        .map(|a| a.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+                })
+                .map_err(|e| fail(py, format!("column {name}: {e}")))?;
+            d.set_item(name, v.into_pyarray(py))?;
+        } else {
+            let v: Vec<String> = s
+                .cast(&polars::prelude::DataType::String)
+                .and_then(|t| {
+                    t.str()
+                        .map(|a| a.iter().map(|x| x.unwrap_or("").to_string()).collect())
+                })
+                .map_err(|e| fail(py, format!("column {name}: {e}")))?;
+            d.set_item(name, v)?;
+        }
     }
-    d.set_item(
-        "film_regime",
-        rows.iter()
-            .map(|r| r.film_regime.clone())
-            .collect::<Vec<_>>(),
-    )?;
     Ok(d)
 }
 
@@ -519,7 +488,7 @@ fn residual_columns<'py>(py: Python<'py>, rows: &[ResidualRow]) -> PyResult<Boun
 /// --
 ///
 /// Calibrates the experiment as `atiim fit` does. Returns a dict: `record` (fit.json
-/// as a dict), `residuals` (per tire, columns), `covariance` (per tire: the names
+/// as a dict), `residuals` (the columns of residuals.csv), `covariance` (per tire: the names
 /// and the matrix of the free inputs in SI, first order in log-space inputs). With
 /// `out`, the report folder is written as `atiim fit --out` writes it.
 #[pyfunction]
@@ -547,10 +516,8 @@ fn fit<'py>(
         "record",
         pythonize::pythonize(py, &record).map_err(|e| fail(py, format!("fit.json: {e}")))?,
     )?;
-    let residuals = PyDict::new(py);
     let covariance = PyDict::new(py);
     for t in &fit.tires {
-        residuals.set_item(&t.tire, residual_columns(py, &t.residuals)?)?;
         let tr = &record.tires[&t.tire];
         let names: Vec<String> = tr
             .params
@@ -576,7 +543,9 @@ fn fit<'py>(
         }
         covariance.set_item(&t.tire, (names, m))?;
     }
-    d.set_item("residuals", residuals)?;
+    let table = atiim::report::fit::residual_table(&fit)
+        .map_err(|e| fail(py, format!("residuals: {e}")))?;
+    d.set_item("residuals", columns(py, &table)?)?;
     d.set_item("covariance", covariance)?;
     Ok(d)
 }

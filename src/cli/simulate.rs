@@ -5,15 +5,13 @@
 //! names it (one resolution for every command: [`crate::resolve`]).
 
 use super::CliError;
+use crate::io::compounds;
 use crate::io::tekscan::{self, FrameChoice};
-use crate::io::{compounds, params, IoError};
 use crate::model::contact::PressureMap;
 use crate::model::friction::FilmSolver;
-use crate::model::inputs::Param;
 use crate::model::variant::{HeatPartition, Observation, ThermalReading, Variant, Weighting};
 use crate::report::fields::write_fields;
-use crate::resolve::{Values, FLAG_INPUTS};
-use crate::simulate::{self, Request, SimulateError, SimulateRecord};
+use crate::simulate::{self, ParamsFile, Request, SimulateError, SimulateRecord};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -127,28 +125,14 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
     let map = read_map(a, &mut warnings)?;
     let compounds = compounds::read(&a.compounds)?;
     let tire = compounds.tire(&a.tire, &a.compounds)?;
-    let from_params =
-        match &a.params {
-            None => None,
-            Some(p) => {
-                let sets = params::read(p)?;
-                // Inputs from a fit that does not describe its data carry its verdict.
-                warnings.extend(
-                    params::fit_warnings(p)?
-                        .into_iter()
-                        .map(|w| format!("{}: {w}", p.display())),
-                );
-                Some(sets.get(&a.tire).cloned().ok_or_else(|| {
-                    IoError::in_file(p, format!("has no [tire.{}] table", a.tire))
-                })?)
-            }
-        };
-    let given: Values = FLAG_INPUTS
-        .into_iter()
-        .chain([Param::KT, Param::FRr])
-        .zip([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta, a.k_t, a.f_rr])
-        .filter_map(|(p, v)| Some((p, v?)))
-        .collect();
+    let from_params = match &a.params {
+        None => None,
+        Some(p) => Some(ParamsFile::read(p)?),
+    };
+    if let Some(pf) = &from_params {
+        warnings.extend(pf.warnings.iter().cloned());
+    }
+    let given = simulate::given([a.f, a.d, a.gradz, a.l, a.mu_s, a.beta, a.k_t, a.f_rr]);
     let req = Request {
         tire: &a.tire,
         speed_mps: a.speed,
@@ -157,7 +141,10 @@ pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
         tire_temp_c: a.tire_temp,
         threshold_pa: crate::units::from_kpa(a.threshold_kpa),
         given,
-        params: from_params.as_ref(),
+        params: match &from_params {
+            Some(pf) => Some(pf.tire(&a.tire)?),
+            None => None,
+        },
         variant: variant(a),
         film: a.film,
         fields: a.out.is_some(),

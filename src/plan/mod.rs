@@ -39,20 +39,19 @@ use crate::calibrate::Experiment;
 use crate::io::campaign::Campaign;
 use crate::io::params::ParamSets;
 use crate::io::IoError;
-use crate::model::contact::ContactPatch;
 use crate::model::inputs::{Operation, Param, Transform};
 use crate::model::ModelError;
 use crate::parameters::Scope;
-use crate::resolve::{PreparedTest, Source};
+use crate::resolve::Source;
 use crate::synth::campaign::{ConditionToml, NoiseToml};
 use crate::synth::design::Design;
-use crate::synth::patch::{synthetic_map, PatchSpec};
+pub use crate::synth::maps::MapSource;
+use crate::synth::maps::{TireMaps, Wanted};
 use candidates::Candidate;
 use nalgebra::DMatrix;
 use optimal::Criterion;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// What stops a plan.
 #[derive(Debug, thiserror::Error)]
@@ -80,26 +79,6 @@ pub struct Coordinate {
     pub transform: Transform,
     /// The fit's own standard error (scaled as the fit scales it), if it gave one
     pub fit_stderr: Option<f64>,
-}
-
-/// Where a candidate's contact patch comes from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MapSource {
-    /// A measured map of the campaign (its test id and the map's path as tests.csv
-    /// names it)
-    Measured { test: String, map: String },
-    /// The synthetic patch model at the candidate's load, inflation and slip
-    Synthetic,
-}
-
-impl MapSource {
-    /// As the `map` column says it.
-    pub fn describe(&self) -> String {
-        match self {
-            MapSource::Measured { test, map } => format!("measured {map} (test {test})"),
-            MapSource::Synthetic => "synthetic patch model".into(),
-        }
-    }
 }
 
 /// One chosen test.
@@ -796,24 +775,7 @@ fn candidate_rows(
 ) -> Result<(Vec<DMatrix<f64>>, Vec<MapSource>), PlanError> {
     let file = exp.file.display().to_string();
     // The tire's measured tests beside their prepared patches (same order as the fit's).
-    let measured: Vec<(
-        &crate::io::campaign::TestPoint,
-        &PreparedTest,
-        f64,
-        &Campaign,
-    )> = camps
-        .iter()
-        .flat_map(|c| {
-            c.tests
-                .iter()
-                .filter(|t| t.tire == tire)
-                .map(move |t| (t, c))
-        })
-        .filter_map(|(t, c)| {
-            let pt = problem.tests.iter().find(|p| p.id == t.id)?;
-            Some((t, pt, c.meta.load_tolerance, c))
-        })
-        .collect();
+    let mut maps = TireMaps::new(camps, &problem.tests, tire);
     let template = problem
         .tests
         .first()
@@ -824,57 +786,18 @@ fn candidate_rows(
         .ok_or_else(|| PlanError::Input(format!("{file}: tire {tire} is in no campaign")))?;
     let tc = camp.compounds.tire(tire, &camp.meta.compounds)?;
     let layers = fit_layers(exp, fixed_sets.get(tire));
-    let mut synthetic: BTreeMap<(u64, u64, u64), Arc<ContactPatch>> = BTreeMap::new();
     let mut tests = Vec::with_capacity(cands.len());
     let mut sources = Vec::with_capacity(cands.len());
     for c in cands {
         let ctx = format!("{file}: candidate {}", c.id);
-        let near = measured
-            .iter()
-            .filter(|(t, _, tol, _)| {
-                (t.load - c.load_n).abs() <= tol * c.load_n
-                    && (t.inflation - crate::units::from_kpa(c.inflation_kpa)).abs()
-                        <= tol * crate::units::from_kpa(c.inflation_kpa)
+        let (patch, source) = maps
+            .patch(&Wanted {
+                load: c.load_n,
+                inflation: crate::units::from_kpa(c.inflation_kpa),
+                slip: c.slip,
+                temperatures_c: None,
             })
-            .min_by(|a, b| {
-                let d = |t: &crate::io::campaign::TestPoint| {
-                    (t.load - c.load_n).abs() / c.load_n + (t.slip - c.slip).abs()
-                };
-                d(a.0).total_cmp(&d(b.0))
-            });
-        let (patch, source) = match near {
-            Some((t, pt, _, cm)) => (
-                pt.patch.clone(),
-                MapSource::Measured {
-                    test: t.id.clone(),
-                    map: crate::io::relative_path(&t.map, &cm.dir)
-                        .to_string_lossy()
-                        .replace('\\', "/"),
-                },
-            ),
-            None => {
-                let key = (
-                    c.load_n.to_bits(),
-                    c.inflation_kpa.to_bits(),
-                    c.slip.to_bits(),
-                );
-                let patch = match synthetic.get(&key) {
-                    Some(p) => p.clone(),
-                    None => {
-                        let map = synthetic_map(&PatchSpec::clean(
-                            c.load_n,
-                            crate::units::from_kpa(c.inflation_kpa),
-                            c.slip,
-                        ));
-                        let p =
-                            Arc::new(ContactPatch::new(&map, 0.0).map_err(model_err(ctx.clone()))?);
-                        synthetic.insert(key, p.clone());
-                        p
-                    }
-                };
-                (patch, MapSource::Synthetic)
-            }
-        };
+            .map_err(model_err(ctx.clone()))?;
         let (rubber, _) = tc.compound.at(crate::units::from_celsius(c.tire_temp_c));
         let inputs = layers
             .resolve(tc, rubber)

@@ -46,16 +46,15 @@ use crate::calibrate::problem::TireProblem;
 use crate::calibrate::CalibrationError;
 use crate::io::campaign::{Campaign, Mode, TestPoint};
 use crate::io::IoError;
-use crate::model::contact::ContactPatch;
 use crate::model::inputs::Operation;
 use crate::model::variant::Observation;
 use crate::model::ModelError;
 use crate::resolve::PreparedTest;
-use crate::synth::patch::{synthetic_map, PatchSpec};
+pub use crate::synth::maps::MapSource;
+use crate::synth::maps::{TireMaps, Wanted};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Arc;
 
 /// What stops a prediction.
 #[derive(Debug, thiserror::Error)]
@@ -112,26 +111,6 @@ impl Conditions {
             Variable::Speed => self.speed = x,
             Variable::Load => self.load = x,
             Variable::IceTemp => self.ice_temp_k = x,
-        }
-    }
-}
-
-/// Where a grid point's contact patch comes from.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum MapSource {
-    /// A measured map of the campaign: its test and the map as tests.csv names it
-    Measured { test: String, map: String },
-    /// The synthetic patch model at the point's load, inflation and slip
-    Synthetic,
-}
-
-impl MapSource {
-    /// As the `map` column says it.
-    pub fn describe(&self) -> String {
-        match self {
-            MapSource::Measured { test, map } => format!("measured {map} (test {test})"),
-            MapSource::Synthetic => "synthetic patch model".into(),
         }
     }
 }
@@ -272,94 +251,50 @@ fn held_conditions<'a>(
     Some((tests[k], held))
 }
 
-/// The tire's tests as the campaigns list them, beside the fit problem's prepared
-/// test of the same id, with the campaign's load tolerance and folder.
-struct TireTests<'a> {
-    tests: Vec<(&'a TestPoint, &'a PreparedTest, f64, &'a Campaign)>,
+impl Conditions {
+    /// What a grid point at these conditions asks [`TireMaps`] for.
+    fn wanted(&self) -> Wanted {
+        Wanted {
+            load: self.load,
+            inflation: self.inflation,
+            slip: self.slip,
+            temperatures_c: Some((
+                crate::units::to_celsius(self.tire_temp_k),
+                crate::units::to_celsius(self.ice_temp_k),
+            )),
+        }
+    }
 }
 
-impl<'a> TireTests<'a> {
-    fn new(camps: &'a [Campaign], problem: &'a TireProblem, tire: &str) -> TireTests<'a> {
-        let tests = camps
-            .iter()
-            .flat_map(|c| {
-                c.tests
-                    .iter()
-                    .filter(move |t| t.tire == tire)
-                    .map(move |t| (t, c))
-            })
-            .filter_map(|(t, c)| {
-                let pt = problem.tests.iter().find(|p| p.id == t.id)?;
-                Some((t, pt, c.meta.load_tolerance, c))
-            })
-            .collect();
-        TireTests { tests }
-    }
-
-    /// The measured map nearest in load and slip within the load tolerance of
-    /// `c`'s load and inflation.
-    fn nearest_map(&self, c: &Conditions) -> Option<(Arc<ContactPatch>, MapSource)> {
-        self.tests
-            .iter()
-            .filter(|(t, _, tol, _)| {
-                (t.load - c.load).abs() <= tol * c.load
-                    && (t.inflation - c.inflation).abs() <= tol * c.inflation
-            })
-            .min_by(|a, b| {
-                // (ties, e.g. two conditions on maps of the same load: the one
-                // nearer in tire and ice temperature)
-                let d = |t: &TestPoint| {
-                    (t.load - c.load).abs() / c.load
-                        + (t.slip - c.slip).abs()
-                        + 1e-6
-                            * ((t.tire_temp_c - crate::units::to_celsius(c.tire_temp_k)).abs()
-                                + (t.ice_temp_c - crate::units::to_celsius(c.ice_temp_k)).abs())
-                };
-                d(a.0).total_cmp(&d(b.0))
-            })
-            .map(|(t, pt, _, cm)| {
-                (
-                    pt.patch.clone(),
-                    MapSource::Measured {
-                        test: t.id.clone(),
-                        map: crate::io::relative_path(&t.map, &cm.dir)
-                            .to_string_lossy()
-                            .replace('\\', "/"),
-                    },
-                )
-            })
-    }
-
-    /// The tests at the held conditions (all but the swept one), signed F_x/F_z.
-    fn measured(&self, held: &Conditions, sweep: Variable) -> Vec<MeasuredPoint> {
-        let mut out: Vec<MeasuredPoint> = self
-            .tests
-            .iter()
-            .filter(|(t, _, tol, _)| {
-                let c = Conditions::of(t);
-                let same = |v: Variable| {
-                    sweep == v
-                        || match v {
-                            Variable::Slip => (c.slip - held.slip).abs() <= 1e-9,
-                            Variable::Speed => (c.speed - held.speed).abs() <= 0.01 * held.speed,
-                            Variable::Load => (c.load - held.load).abs() <= tol * held.load,
-                            Variable::IceTemp => (c.ice_temp_k - held.ice_temp_k).abs() <= 0.5,
-                        }
-                };
-                Variable::ALL.iter().all(|&v| same(v))
-                    && (c.inflation - held.inflation).abs() <= tol * held.inflation
-                    && (c.tire_temp_k - held.tire_temp_k).abs() <= 0.5
-            })
-            .map(|(t, _, _, _)| MeasuredPoint {
-                test_id: t.id.clone(),
-                x: Conditions::of(t).get(sweep),
-                mu: t.fx / t.load,
-                sigma: t.fx_sigma / t.load,
-            })
-            .collect();
-        out.sort_by(|a, b| a.x.total_cmp(&b.x));
-        out
-    }
+/// The tests at the held conditions (all but the swept one), signed F_x/F_z.
+fn measured_at(maps: &TireMaps, held: &Conditions, sweep: Variable) -> Vec<MeasuredPoint> {
+    let mut out: Vec<MeasuredPoint> = maps
+        .measured
+        .iter()
+        .filter(|(t, _, tol, _)| {
+            let c = Conditions::of(t);
+            let same = |v: Variable| {
+                sweep == v
+                    || match v {
+                        Variable::Slip => (c.slip - held.slip).abs() <= 1e-9,
+                        Variable::Speed => (c.speed - held.speed).abs() <= 0.01 * held.speed,
+                        Variable::Load => (c.load - held.load).abs() <= tol * held.load,
+                        Variable::IceTemp => (c.ice_temp_k - held.ice_temp_k).abs() <= 0.5,
+                    }
+            };
+            Variable::ALL.iter().all(|&v| same(v))
+                && (c.inflation - held.inflation).abs() <= tol * held.inflation
+                && (c.tire_temp_k - held.tire_temp_k).abs() <= 0.5
+        })
+        .map(|(t, _, _, _)| MeasuredPoint {
+            test_id: t.id.clone(),
+            x: Conditions::of(t).get(sweep),
+            mu: t.fx / t.load,
+            sigma: t.fx_sigma / t.load,
+        })
+        .collect();
+    out.sort_by(|a, b| a.x.total_cmp(&b.x));
+    out
 }
 
 /// The mode a grid point runs in: by the sign of its slip.
@@ -378,39 +313,23 @@ type GridTests = (Vec<PreparedTest>, Vec<(Conditions, MapSource)>);
 
 /// The grid's tests (from the typical test's prepared one) and each one's map.
 fn grid_tests(
-    tt: &TireTests,
+    maps: &mut TireMaps,
     template: &PreparedTest,
     held: &Conditions,
     sweep: &Sweep,
     ctx: &str,
 ) -> Result<GridTests, PredictError> {
-    let mut synthetic: BTreeMap<(u64, u64, u64), Arc<ContactPatch>> = BTreeMap::new();
     let mut tests = Vec::with_capacity(sweep.n);
     let mut where_ = Vec::with_capacity(sweep.n);
     for (i, x) in sweep.values().into_iter().enumerate() {
         let mut c = *held;
         c.set(sweep.variable, x);
-        let (patch, source) = match tt.nearest_map(&c) {
-            Some(m) => m,
-            None => {
-                let key = (c.load.to_bits(), c.inflation.to_bits(), c.slip.to_bits());
-                let patch = match synthetic.get(&key) {
-                    Some(p) => p.clone(),
-                    None => {
-                        let map = synthetic_map(&PatchSpec::clean(c.load, c.inflation, c.slip));
-                        let p = Arc::new(ContactPatch::new(&map, 0.0).map_err(|source| {
-                            PredictError::Model {
-                                context: format!("{ctx}: the synthetic patch of grid point {i}"),
-                                source,
-                            }
-                        })?);
-                        synthetic.insert(key, p.clone());
-                        p
-                    }
-                };
-                (patch, MapSource::Synthetic)
-            }
-        };
+        let (patch, source) = maps
+            .patch(&c.wanted())
+            .map_err(|source| PredictError::Model {
+                context: format!("{ctx}: the synthetic patch of grid point {i}"),
+                source,
+            })?;
         let ice_c = crate::units::to_celsius(c.ice_temp_k);
         let mut t = template.clone();
         t.id = format!("grid-{i}");
@@ -616,18 +535,19 @@ fn tire_curve(
     draws: Option<&[Vec<f64>]>,
 ) -> Result<TireCurve, PredictError> {
     let ctx = format!("{}: tire {}", exp.file.display(), ti.tire);
-    let tt = TireTests::new(camps, ti.problem, ti.tire);
-    let of_tire: Vec<&TestPoint> = tt.tests.iter().map(|e| e.0).collect();
+    let mut maps = TireMaps::new(camps, &ti.problem.tests, ti.tire);
+    let of_tire: Vec<&TestPoint> = maps.measured.iter().map(|e| e.0).collect();
     let sweep = settings.sweep;
     let (typical, held) = held_conditions(&of_tire, sweep.variable, &settings.held)
         .ok_or_else(|| PredictError::Input(format!("{ctx}: no test to hold conditions from")))?;
-    let template = tt
-        .tests
+    let template = maps
+        .measured
         .iter()
         .find(|e| e.0.id == typical.id)
         .map(|e| e.1)
         .ok_or_else(|| PredictError::Input(format!("{ctx}: no prepared test {}", typical.id)))?;
-    let (tests, where_) = grid_tests(&tt, template, &held, &sweep, &ctx)?;
+    let template = template.clone();
+    let (tests, where_) = grid_tests(&mut maps, &template, &held, &sweep, &ctx)?;
     let grid = TireProblem::new(tests, ti.problem.free.clone(), ti.problem.solver).map_err(
         |(id, source)| PredictError::Model {
             context: format!("{ctx}: {id}"),
@@ -699,7 +619,7 @@ fn tire_curve(
         typical_test: typical.id.clone(),
         given: given.clone(),
         points,
-        measured: tt.measured(&held, sweep.variable),
+        measured: measured_at(&maps, &held, sweep.variable),
         // (posterior draws sample every free input)
         left_out: match draws {
             Some(_) => Vec::new(),

@@ -25,7 +25,9 @@ pub fn fit_json(f: &ExperimentFit) -> Value {
     serde_json::to_value(FitRecord::new(f)).expect("a FitRecord serialises")
 }
 
-fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame> {
+/// residuals.csv as a table: one row per datum of every tire (also handed to the
+/// Python module's `fit().residuals`).
+pub fn residual_table(f: &ExperimentFit) -> polars::prelude::PolarsResult<DataFrame> {
     let rows: Vec<(&str, &crate::calibrate::fit::ResidualRow)> = f
         .tires
         .iter()

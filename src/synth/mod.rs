@@ -4,6 +4,7 @@
 
 pub mod campaign;
 pub mod design;
+pub mod maps;
 pub mod output;
 pub mod patch;
 pub mod records;
