@@ -20,6 +20,17 @@ pub fn sig(v: f64) -> String {
     }
 }
 
+/// A statistic as [`sig`] writes it, or "—" where there is none to compute (NaN:
+/// the reduced χ² of rows without degrees of freedom, the condition number with no
+/// input left to judge), so no report prints NaN.
+pub fn stat(v: f64) -> String {
+    if v.is_nan() {
+        "—".to_string()
+    } else {
+        sig(v)
+    }
+}
+
 /// `s` with the four characters HTML gives meaning to escaped (`&`, `<`, `>`, `"`).
 pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;")

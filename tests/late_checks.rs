@@ -2,7 +2,9 @@
 //! far, each through the release binary: a `fixed` file that holds only some of the
 //! fitted tires (the others were silently unfixed), and a params file that lists an
 //! input as not identified yet gives it a value (it was silently held), a candidate on
-//! ice at 0 °C, and what validate says of a fixed file.
+//! ice at 0 °C, what validate says of a fixed file, `[posterior]` keys that cannot
+//! sample, `plan --truth-from` and `--target`, a one-test tire made well posed by
+//! priors, and a posterior run that does not extend.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -281,5 +283,127 @@ fn plan_truth_from_and_target_are_checked_before_any_work() {
         err.contains("(free: f, d, gradz, l)"),
         "each input once:\n{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A tire of one test (2 data: F_x and ΔT) with four free inputs, two of them with
+/// a prior: the prior rows are residual rows of the fit, so it is well posed (it was
+/// refused as "2 data for 4 free inputs"). With rows = free inputs there are no
+/// degrees of freedom: the reduced χ² is none (null, "—", never NaN), the covariance
+/// is not scaled by it (fit.json says why), the verdict says χ² cannot test the
+/// model, and f, which a dry −10 °C test does not move, returns its prior sd (the
+/// unscaled posterior of a flat direction). With one prior (3 rows for 4 inputs) the
+/// fit is refused, the message counting the prior rows.
+#[test]
+fn a_one_test_tire_with_priors_is_fitted_without_degrees_of_freedom() {
+    let dir = scratch("one-test");
+    let src = root().join("datasets/campaigns/rig-table3");
+    let camp = dir.join("c");
+    std::fs::create_dir_all(camp.join("maps")).unwrap();
+    let toml = std::fs::read_to_string(src.join("campaign.toml"))
+        .unwrap()
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            &format!(
+                "compounds = {:?}",
+                root()
+                    .join("datasets/materials/compounds.toml")
+                    .display()
+                    .to_string()
+            ),
+        );
+    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
+    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let id = "B-c1-v0.06-br080";
+    let row = csv.lines().find(|l| l.starts_with(id)).unwrap();
+    std::fs::write(
+        camp.join("tests.csv"),
+        format!("{}\n{row}\n", csv.lines().next().unwrap()),
+    )
+    .unwrap();
+    let map = format!("maps/{id}.csv");
+    std::fs::copy(src.join(&map), camp.join(&map)).unwrap();
+    let exp = |priors: &str| {
+        let p = dir.join("e.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "name = \"e\"\ncampaign = \"c\"\ntires = [\"B\"]\nout = \"out\"\n\
+                 [parameters.f]\ninit = 0.01\nmin = 1e-4\nmax = 1.0\n{}\
+                 [parameters.d]\ninit = 3e-3\nmin = 1e-5\nmax = 5e-2\n\
+                 [parameters.gradz]\ninit = 0.6\nmin = 0.05\nmax = 1.5\n\
+                 [parameters.l]\ninit = 2e-5\nmin = 5e-7\nmax = 5e-5\n{}\
+                 [fit]\nmultistart = 1\nprofiles = false\n",
+                if priors.contains('f') {
+                    "prior = { mean = 0.01, sd = 0.005 }\n"
+                } else {
+                    ""
+                },
+                if priors.contains('l') {
+                    "prior = { mean = 1e-5, sd = 5e-6 }\n"
+                } else {
+                    ""
+                },
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let p = exp("f");
+    let (code, err) = atiim(&["fit", p.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("tire B: 2 data and 1 prior rows for 4 free inputs"),
+        "{err}"
+    );
+    let p = exp("fl");
+    let (code, err) = atiim(&["fit", p.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let out = dir.join("out");
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    let t = &fit["tires"]["B"];
+    assert!(t["reduced_chi2"].is_null(), "{t}");
+    assert_eq!(
+        t["covariance_scale_rows"],
+        "unscaled (no degrees of freedom)"
+    );
+    assert_eq!(t["covariance_scale"], 1.0);
+    let sd = t["params"]["f"]["stderr"].as_f64().unwrap();
+    assert!(
+        (sd / 0.005 - 1.0).abs() < 0.01,
+        "f's stderr {sd} is its prior sd"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(!md.contains("NaN"), "{md}");
+    assert!(md.contains("| reduced χ² | — |"), "{md}");
+    assert!(md.contains("leave χ² no degrees of freedom"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A posterior with `max_steps = steps` is one run that does not extend: short of
+/// the targets it is "not converged", not "stopped at max_steps", and the warning
+/// says how to let it extend instead of citing a cap it never reached for.
+#[test]
+fn a_run_that_does_not_extend_does_not_cite_max_steps() {
+    let dir = scratch("one-run");
+    let p = dir.join("p.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "name = \"p\"\ncampaign = {:?}\ntires = [\"B\"]\nout = \"out\"\n\
+             [parameters.f]\ninit = 0.01\nmin = 1e-4\nmax = 1.0\n[parameters.gradz]\ninit = 0.6\nmin = 0.05\nmax = 1.5\n\
+             [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n\
+             [posterior]\nsteps = 60\nmax_steps = 60\n",
+            root().join("datasets/campaigns/rig-table3").display().to_string()
+        ),
+    )
+    .unwrap();
+    let (code, err) = atiim(&["posterior", p.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let md = std::fs::read_to_string(dir.join("out-posterior/posterior.md")).unwrap();
+    assert!(md.contains("\nnot converged: "), "{md}");
+    assert!(!md.contains("stopped at max_steps"), "{md}");
+    assert!(md.contains("a larger max_steps lets it extend"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -105,6 +105,7 @@ fn delta_band_is_exact_on_a_prediction_linear_in_the_inputs() {
         bic: 0.0,
         with_prior: None,
         scale_covar: true,
+        unscaled_no_dof: false,
         params: (0..3)
             .map(|k| ParamUncertainty {
                 value: values[k],

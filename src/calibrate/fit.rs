@@ -460,10 +460,18 @@ pub fn prepare(
             }
         }
     }
+    // A prior is a residual row of the fit: with its rows a tire of few tests is
+    // well posed (docs/model.md §8, priors).
     let n_data = tests.len() + tests.iter().filter(|t| t.dt_meas.is_some()).count();
-    if n_data < free.len() {
+    let n_prior = free.iter().filter(|p| p.prior.is_some()).count();
+    if n_data + n_prior < free.len() {
         return Err(design(format!(
-            "{n_data} data for {} free inputs: a fit needs at least as many data",
+            "{n_data} data{} for {} free inputs: a fit needs at least as many rows (data, and a prior per input that has one)",
+            if n_prior > 0 {
+                format!(" and {n_prior} prior rows")
+            } else {
+                String::new()
+            },
             free.len()
         )));
     }

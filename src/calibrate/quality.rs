@@ -155,18 +155,23 @@ pub fn chi2_z(chi2: f64, dof: f64) -> f64 {
     ((chi2 / dof).cbrt() - (1.0 - v)) / v.sqrt()
 }
 
-/// Whether χ² on `n_data` rows with `n_free` inputs fails the test above.
+/// Whether χ² on `n_data` rows with `n_free` inputs fails the test above (it cannot
+/// fail without degrees of freedom: see [`describes_data`]).
 pub fn fails_chi2(chi2: f64, n_data: usize, n_free: usize) -> bool {
-    let dof = n_data.saturating_sub(n_free).max(1) as f64;
+    if n_data <= n_free {
+        return false;
+    }
+    let dof = (n_data - n_free) as f64;
     chi2 / dof > MAX_REDUCED_CHI2 && chi2_z(chi2, dof) > Z_TAIL
 }
 
 /// Whether the fit of one tire passes the χ² test above (a fit without an
-/// uncertainty analysis has no test and is not said to describe its data).
+/// uncertainty analysis, or whose data have no degrees of freedom — a one-test tire
+/// made well posed by priors — has no test and is not said to describe its data).
 pub fn describes_data(tf: &TireFit) -> bool {
     tf.uncertainty
         .as_ref()
-        .is_some_and(|u| !fails_chi2(u.chi2, u.n_data, u.n_free))
+        .is_some_and(|u| u.n_data > u.n_free && !fails_chi2(u.chi2, u.n_data, u.n_free))
 }
 
 /// The fit-quality warnings of one tire (empty when the fit describes its data).
@@ -175,7 +180,22 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
     let Some(u) = &tf.uncertainty else {
         return out;
     };
-    let dof = u.n_data.saturating_sub(u.n_free).max(1) as f64;
+    let dof = u.n_data.saturating_sub(u.n_free);
+    if dof == 0 {
+        out.push(format!(
+            "{} data for {} free inputs leave χ² no degrees of freedom: it cannot tell \
+             whether the model describes the data{}",
+            u.n_data,
+            u.n_free,
+            if u.unscaled_no_dof {
+                ", and the covariance is not scaled by a reduced χ² (the stderrs are those of the stated σ)"
+            } else if u.with_prior.is_some() {
+                " (the prior rows make the fit well posed)"
+            } else {
+                ""
+            }
+        ));
+    }
     if fails_chi2(u.chi2, u.n_data, u.n_free) {
         out.push(format!(
             "the fit does not describe the data: reduced χ² = {} on {} degrees of freedom \

@@ -94,6 +94,7 @@ impl Statistics {
             covariance_scale: finite(u.covariance_scale()),
             covariance_scale_rows: Some(
                 match (u.scale_covar, &u.with_prior) {
+                    _ if u.unscaled_no_dof => "unscaled (no degrees of freedom)",
                     (false, _) => "unscaled",
                     (true, Some(_)) => "data and prior rows",
                     (true, None) => "data rows",

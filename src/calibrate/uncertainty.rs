@@ -97,7 +97,13 @@ pub struct Uncertainty {
     pub bic: f64,
     /// The same with the prior rows (None without priors)
     pub with_prior: Option<WithPrior>,
+    /// Whether the covariance is scaled by the reduced χ² of the rows the fit
+    /// minimised: asked for (`[fit] scale_covar`) and those rows have degrees of
+    /// freedom (else [`Uncertainty::unscaled_no_dof`] and s² = 1)
     pub scale_covar: bool,
+    /// Scaling was asked for, but the rows the fit minimised are no more than its
+    /// free inputs: the covariance is the stated σ's, unscaled
+    pub unscaled_no_dof: bool,
     pub params: Vec<ParamUncertainty>,
     /// Correlations among the inputs with a standard error (None elsewhere)
     pub correlation: Vec<Vec<Option<f64>>>,
@@ -171,6 +177,7 @@ impl Uncertainty {
             bic,
             with_prior,
             scale_covar: self.scale_covar,
+            unscaled_no_dof: self.unscaled_no_dof,
             params,
             correlation: cols
                 .iter()
@@ -239,11 +246,18 @@ pub fn covariance(j: &DMatrix<f64>, s2: f64) -> Covariance {
     Covariance { matrix, rank }
 }
 
-/// χ², reduced χ², AIC and BIC of n rows with p free inputs (lmfit's definitions).
+/// χ², reduced χ², AIC and BIC of n rows with p free inputs (lmfit's definitions,
+/// except that with no degrees of freedom, n ≤ p, the reduced χ² is NaN where lmfit
+/// divides by 1: χ²/1 of a fit that can pass through its data says nothing of the
+/// noise, and scaling a covariance by it gave stderrs of zero).
 fn statistics(rows: &[f64], p: usize) -> (f64, f64, f64, f64) {
     let n = rows.len();
     let chi2: f64 = rows.iter().map(|v| v * v).sum();
-    let reduced = chi2 / n.saturating_sub(p).max(1) as f64;
+    let reduced = if n > p {
+        chi2 / (n - p) as f64
+    } else {
+        f64::NAN
+    };
     let nf = n as f64;
     let ll = nf * (chi2 / nf).max(1e-300).ln();
     (chi2, reduced, ll + 2.0 * p as f64, ll + p as f64 * nf.ln())
@@ -339,6 +353,9 @@ pub fn analyse_with_priors(
             bic,
         }
     });
+    // No degrees of freedom in the rows the fit minimised: nothing to scale by.
+    let unscaled_no_dof = scale_covar && n <= p;
+    let scale_covar = scale_covar && !unscaled_no_dof;
     let at_bound = at_bounds(free, z);
     let j_data = j.rows(0, n_data).into_owned();
     let (why_data, singular_values, condition_number) = classify(&j_data, &at_bound);
@@ -353,7 +370,13 @@ pub fn analyse_with_priors(
     // is then not identified by the data (the prior may still determine it).
     let why_data: Vec<Option<NotIdentifiable>> = if n > n_data {
         let keep: Vec<usize> = (0..p).filter(|&k| why_data[k].is_none()).collect();
-        let s2 = if scale_covar { reduced } else { 1.0 };
+        // (the data alone may have no degrees of freedom where the prior rows give
+        // the fit some: their precision is then the stated σ's)
+        let s2 = if scale_covar && reduced.is_finite() {
+            reduced
+        } else {
+            1.0
+        };
         let cov = covariance(
             &DMatrix::from_fn(n_data, keep.len(), |i, c| j[(i, keep[c])]),
             s2,
@@ -468,6 +491,7 @@ pub fn analyse_with_priors(
         bic,
         with_prior,
         scale_covar,
+        unscaled_no_dof,
         params,
         correlation,
         condition_number,

@@ -71,7 +71,7 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 .reason()
                 .map(|r| format!(" ({r})"))
                 .unwrap_or_default(),
-            u.map_or("—".into(), |u| format!("{:.3}", u.reduced_chi2))
+            u.map_or("—".into(), |u| crate::format::stat(u.reduced_chi2))
         );
         for w in crate::calibrate::quality::warnings(t) {
             println!("  warning: {w}");

@@ -159,7 +159,8 @@ pub enum Convergence {
     /// Short of the targets after the steps asked for; about `more_steps` more
     /// would reach them
     NotConverged { more_steps: usize },
-    /// `--until-ess` reached `max_steps` short of the targets
+    /// A run that extends (`until_ess`, `max_steps` above `steps`) reached
+    /// `max_steps` short of the targets
     StoppedAtMaxSteps { more_steps: usize },
 }
 
@@ -482,14 +483,20 @@ fn ensemble_settings(
         },
         e => e,
     })?;
-    let memory = walkers as f64 * (settings.max_steps / settings.thin) as f64 * dim as f64;
+    // The most steps this run can take: max_steps only when it extends.
+    let (key, cap) = if settings.extends() {
+        ("max_steps", settings.max_steps)
+    } else {
+        ("steps", settings.steps)
+    };
+    let memory = walkers as f64 * (cap / settings.thin) as f64 * dim as f64;
     if memory > 2e8 {
         return Err(PosteriorError::Setting {
-            key: "max_steps",
-            value: settings.max_steps.to_string(),
+            key,
+            value: cap.to_string(),
             message: format!(
-                "{walkers} walkers × {} kept draws × {dim} parameters would hold more than 2·10⁸ numbers: raise thin or lower max_steps",
-                settings.max_steps / settings.thin
+                "{walkers} walkers × {} kept draws × {dim} parameters would hold more than 2·10⁸ numbers: raise thin or lower {key}",
+                cap / settings.thin
             ),
         });
     }
@@ -536,7 +543,7 @@ fn run_to_targets<T: LogDensity>(
         let done = ens.chains.steps_run;
         convergence = if more == 0 {
             Convergence::Converged
-        } else if settings.until_ess.is_none() {
+        } else if !settings.extends() {
             Convergence::NotConverged { more_steps: more }
         } else if done >= settings.max_steps {
             Convergence::StoppedAtMaxSteps { more_steps: more }
@@ -663,6 +670,8 @@ fn warnings_of(s: &Sampled, names: &[String], settings: &PosteriorSettings) -> V
             why.join("; "),
             if settings.until_ess.is_none() {
                 "; --until-ess N extends the run"
+            } else if !settings.extends() {
+                "; max_steps = steps asked for one run: a larger max_steps lets it extend"
             } else {
                 ""
             }

@@ -84,6 +84,14 @@ pub struct PosteriorSettings {
     pub walkers_line: usize,
 }
 
+impl PosteriorSettings {
+    /// Whether the run may go on past its first block: it has an ESS target and
+    /// room above `steps` (`max_steps = steps` asks for one run of `steps`).
+    pub fn extends(&self) -> bool {
+        self.until_ess.is_some() && self.max_steps > self.steps
+    }
+}
+
 /// The noise the posterior's likelihood assumes for the data rows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Noise {

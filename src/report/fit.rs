@@ -273,7 +273,7 @@ fn profile_svg(
 }
 
 fn fmt(v: f64) -> String {
-    sig(v)
+    crate::format::stat(v)
 }
 
 pub use crate::format::{sig, SIGNIFICANT};
@@ -412,6 +412,8 @@ fn statistics_md(
         "\nCovariance {} (lmfit's default is scaled).{}\n",
         if u.scale_covar {
             "scaled by the reduced χ²"
+        } else if u.unscaled_no_dof {
+            "not scaled: the rows the fit minimised are no more than its free inputs, so there is no reduced χ² to scale by"
         } else {
             "not scaled"
         },

@@ -348,7 +348,7 @@ fn statistics_table(
         ("free inputs (n_free)", u.n_free.to_string()),
         ("degrees of freedom", dof.to_string()),
         ("χ²", sig(u.chi2)),
-        ("reduced χ²", sig(u.reduced_chi2)),
+        ("reduced χ²", crate::format::stat(u.reduced_chi2)),
         ("cost of the best start (½ Σ ρ(r²))", sig(best.cost)),
         (
             "optimality (largest |∂C/∂z| not held by a bound)",
@@ -357,7 +357,7 @@ fn statistics_table(
         ("AIC / BIC", format!("{} / {}", sig(u.aic), sig(u.bic))),
         (
             "condition number (column-normalised J)",
-            sig(u.condition_number),
+            crate::format::stat(u.condition_number),
         ),
         (
             "best start: iterations, nfev, njev",

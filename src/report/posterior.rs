@@ -742,7 +742,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
                 };
                 let note = format!(
                     "The fit's χ²_red = {}{}",
-                    sig(u.reduced_chi2),
+                    crate::format::stat(u.reduced_chi2),
                     if u.scale_covar {
                         format!(": its intervals are scaled by √χ²_red, {posterior}.")
                     } else {
