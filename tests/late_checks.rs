@@ -147,15 +147,22 @@ fn plan_n_from_the_command_line_passes_the_files_check() {
     }
 }
 
-/// A candidate at ice_temp_C = 0 (the model needs ice below its melting point) is
-/// refused at its line by `validate` and by `plan` before any fit, not later in
-/// the model naming the experiment.
+/// A candidate at ice_temp_C = 0 (the model needs ice below its melting point) or
+/// −41 °C (Eq. 18 gives no quasi-liquid layer there) is refused at its line by
+/// `validate` and by `plan` before any fit, not later in the model naming the
+/// experiment.
 #[test]
 fn a_candidate_on_ice_at_zero_is_refused_at_its_line() {
-    let dir = scratch("ice0");
+    for ice in ["0.0", "-41.0"] {
+        candidate_on_ice_refused(ice);
+    }
+}
+
+fn candidate_on_ice_refused(ice: &str) {
+    let dir = scratch(&format!("ice{ice}"));
     let text = std::fs::read_to_string(root().join("datasets/candidates/rig-table3.toml"))
         .unwrap()
-        .replacen("ice_temp_C = -10.0", "ice_temp_C = 0.0", 1);
+        .replacen("ice_temp_C = -10.0", &format!("ice_temp_C = {ice}"), 1);
     // the line of the block that holds it
     let line = text.lines().position(|l| l == "[[conditions]]").unwrap() + 1;
     let cand = dir.join("cand.toml");
@@ -405,5 +412,54 @@ fn a_run_that_does_not_extend_does_not_cite_max_steps() {
     assert!(md.contains("\nnot converged: "), "{md}");
     assert!(!md.contains("stopped at max_steps"), "{md}");
     assert!(md.contains("a larger max_steps lets it extend"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `[plan] target` of an input that is not free is refused at its key by `validate`
+/// and `plan` (it named a `--target` flag the user never gave); and a plan in which
+/// no candidate adds information on the target (l at its bound, candidates at −5 °C
+/// ice where the film barely enters) is an error, not exit 0 with 0 tests and a
+/// design synth cannot read.
+#[test]
+fn a_plan_target_is_checked_at_its_key_and_a_plan_of_no_tests_is_refused() {
+    let dir = scratch("plan-target");
+    let base = format!(
+        "name = \"b\"\ncampaign = {:?}\ntires = [\"B\"]\nout = \"out\"\n\
+         [model]\nthermal = \"point-source\"\n[fit]\nmultistart = 1\nprofiles = false\n\
+         [plan]\ncandidates = \"cand.toml\"\n",
+        root()
+            .join("datasets/campaigns/rig-table3")
+            .display()
+            .to_string()
+    );
+    std::fs::write(
+        dir.join("cand.toml"),
+        "[[conditions]]\nlabel = \"c1\"\ntires = [\"B\"]\nload_N = 4000.0\ninflation_kPa = 144.8\n\
+         tire_temp_C = -1.0\nice_temp_C = -5\nspeeds_mps = [0.06, 1.0]\nslips = [0.0, 0.05, 0.1]\n\
+         modes = [\"free_rolling\", \"braking\"]\nthermocouple = true\n",
+    )
+    .unwrap();
+    let e = dir.join("b.toml");
+    std::fs::write(&e, format!("{base}target = \"mu_s\"\n")).unwrap();
+    let line = base.lines().count() + 1;
+    for cmd in ["validate", "plan"] {
+        let (code, err) = atiim(&[cmd, e.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{cmd}: {err}");
+        assert!(
+            err.contains(&format!(
+                "b.toml:{line}: plan.target = \"mu_s\": not a free input of this experiment (free: f, d, gradz, l)"
+            )),
+            "{cmd}: {err}"
+        );
+        assert!(!err.contains("starts"), "refused before the fit:\n{err}");
+    }
+    std::fs::write(&e, format!("{base}target = \"l\"\n")).unwrap();
+    let (code, err) = atiim(&["plan", e.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("adds information on --target l: nothing to plan"),
+        "{err}"
+    );
+    assert!(!dir.join("out-plan/plan-design.toml").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -214,3 +214,92 @@ fn a_prior_mean_outside_the_bounds_is_refused_and_fit_json_names_the_scaled_rows
     assert!((s - t["reduced_chi2"].as_f64().unwrap()).abs() <= 1e-12 * s);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// What a `fixed` file leaves free counts too: a fixed file that holds every input
+/// the experiment frees is "nothing to fit" for `fit` and `validate` (it said
+/// `converged` over zero inputs). An input written free under [parameters] is
+/// fitted although the fixed file holds it (from the file's value); the default-free
+/// inputs the file holds stay held.
+#[test]
+fn a_fixed_file_that_holds_every_free_input_is_nothing_to_fit() {
+    let dir = scratch("fixed-all");
+    std::fs::write(
+        dir.join("held-all.toml"),
+        "[tire.B]\nf = 4.4e-3\nd = 7.5e-3\ngradz = 0.377\nl = 6.5e-6\n",
+    )
+    .unwrap();
+    let e = experiment(&dir, "all", "fixed = \"held-all.toml\"\n", "");
+    for cmd in ["fit", "validate"] {
+        let (code, err) = atiim(&[cmd, e.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{cmd}: {err}");
+        assert!(
+            err.contains("nothing to fit for tire B: the fixed file")
+                && err.contains("holds every input this experiment frees (f, d, gradz, l)"),
+            "{cmd}: {err}"
+        );
+    }
+    let e = experiment(
+        &dir,
+        "free-f",
+        "fixed = \"held-all.toml\"\n[parameters.f]\nmin = 1e-4\nmax = 1.0\n",
+        "",
+    );
+    let (code, err) = atiim(&["fit", e.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let t = &fit_json(&dir.join("out-free-f"))["tires"]["B"];
+    assert_eq!(t["params"]["f"]["vary"], true, "{t}");
+    assert_eq!(
+        t["params"]["f"]["start"], 4.4e-3,
+        "from the fixed file: {t}"
+    );
+    for held in ["d", "gradz", "l"] {
+        assert_eq!(t["params"][held]["vary"], false, "{held}: {t}");
+        assert_eq!(t["params"][held]["source"], "fixed", "{held}: {t}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A fit stopped by its iteration limit is no optimum: it says so first among its
+/// quality warnings, on stdout, in report.md and in params.toml's header; a fit that
+/// takes inputs from that params.toml as `fixed` repeats the warning.
+#[test]
+fn a_fit_that_did_not_converge_says_so_wherever_its_values_go() {
+    let dir = scratch("max-iter");
+    let e = experiment(&dir, "short", FREE, "max_iterations = 2\n");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["fit", e.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("tire B: max_iterations"), "{stdout}");
+    let said = "the fit did not converge (max_iterations: the iteration limit was reached)";
+    assert!(stdout.contains(&format!("  warning: {said}")), "{stdout}");
+    let out = dir.join("out-short");
+    let params = std::fs::read_to_string(out.join("params.toml")).unwrap();
+    assert!(
+        params.starts_with(&format!("# WARNING, tire B: {said}")),
+        "{params}"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert_eq!(md.matches(said).count(), 1, "said once: {md}");
+    let user = experiment(
+        &dir,
+        "user",
+        &format!(
+            "fixed = {:?}\nfixed_allow_unidentified = true\n[parameters.f]\nvary = false\ninit = 0.005\n[parameters.gradz]\nvary = false\ninit = 0.35\n[parameters.l]\nvary = false\ninit = 6.5e-6\n[parameters.mu_s]\ninit = 0.1\nmin = 0.01\nmax = 0.5\n",
+            out.join("params.toml").display().to_string()
+        ),
+        "",
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["fit", user.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("comes from a fit that warned: the fit did not converge (max_iterations"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

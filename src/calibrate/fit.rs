@@ -250,6 +250,7 @@ pub fn fit_experiment(
         tires = want.clone();
     }
     let fixed_sets = exp.fixed_sets_for(&tires)?;
+    let held_warnings = exp.free_after_fixed(&fixed_sets, &tires)?;
     let mut problems = Vec::new();
     for tire in &tires {
         problems.push(build_problem(
@@ -292,6 +293,12 @@ pub fn fit_experiment(
     };
     if super::interrupt::requested() {
         return Err(CalibrationError::Interrupted);
+    }
+    let mut fits = fits;
+    for (tire, line, w) in held_warnings {
+        if let Some(f) = fits.iter_mut().find(|f| f.tire == tire) {
+            f.warnings.push(exp.located(line, &w));
+        }
     }
     let speeds: Vec<f64> = camps
         .iter()
@@ -428,7 +435,7 @@ pub fn prepare(
     for spec in &exp.parameters {
         let p = spec.param;
         let value = p.get(&first);
-        let held = fixed_file.is_some_and(|s| s.contains_key(&p));
+        let held = exp.held_by_fixed(fixed_file, p);
         if spec.vary && !held {
             if value < spec.min || value > spec.max {
                 return Err(design(format!(

@@ -174,9 +174,23 @@ pub fn describes_data(tf: &TireFit) -> bool {
         .is_some_and(|u| u.n_data > u.n_free && !fails_chi2(u.chi2, u.n_data, u.n_free))
 }
 
-/// The fit-quality warnings of one tire (empty when the fit describes its data).
+/// The fit-quality warnings of one tire (empty when it converged and describes its
+/// data).
 pub fn warnings(tf: &TireFit) -> Vec<String> {
     let mut out = Vec::new();
+    // A solver that stopped short of a convergence test left values that are not an
+    // optimum: whoever takes them (params.toml, `fixed =`, a plan) is told first.
+    if !tf.status.is_success() {
+        out.push(format!(
+            "the fit did not converge ({}{}): its values are where the solver stopped, not an \
+             optimum, and its errors are not their uncertainty",
+            tf.status.name(),
+            tf.status
+                .reason()
+                .map(|r| format!(": {r}"))
+                .unwrap_or_default()
+        ));
+    }
     let Some(u) = &tf.uncertainty else {
         return out;
     };

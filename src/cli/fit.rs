@@ -73,7 +73,11 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                 .unwrap_or_default(),
             u.map_or("—".into(), |u| crate::format::stat(u.reduced_chi2))
         );
-        for w in crate::calibrate::quality::warnings(t) {
+        // (a fit that did not converge says so first, among the quality warnings)
+        for w in crate::calibrate::quality::warnings(t)
+            .iter()
+            .chain(&t.warnings)
+        {
             println!("  warning: {w}");
         }
         if u.is_some() {
@@ -90,13 +94,6 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                     }
                 );
             }
-        }
-        if !t.status.is_success() {
-            eprintln!(
-                "warning: tire {}: the best start did not converge ({}): its values are not an optimum",
-                t.tire,
-                t.status.name()
-            );
         }
         ok &= t.status.name() != "failed";
     }

@@ -167,9 +167,20 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                         .tires
                         .clone()
                         .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
-                    if let Err(e) = exp.fixed_sets_for(&tires) {
-                        p.0.push(e.into());
-                        inputs_read = false;
+                    match exp.fixed_sets_for(&tires) {
+                        Err(e) => {
+                            p.0.push(e.into());
+                            inputs_read = false;
+                        }
+                        Ok(sets) if exp.wants_fit => match exp.free_after_fixed(&sets, &tires) {
+                            Err(e) => p.0.push(e.into()),
+                            Ok(ws) => {
+                                for (_, line, w) in ws {
+                                    p.warn(&file, line, w);
+                                }
+                            }
+                        },
+                        Ok(_) => {}
                     }
                 }
                 command_checks(&exp, inputs_read, &mut p);

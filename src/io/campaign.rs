@@ -969,7 +969,10 @@ impl<'a> RowReader<'a, '_> {
     /// The ice temperature below melting and above −41 °C (Eq. 18).
     fn check_ice_temp(&mut self, ice_temp: Option<f64>) -> Option<f64> {
         match ice_temp {
-            Some(v) if !(v < 0.0 && v > -41.0) => {
+            Some(v)
+                if !(v > super::checks::plausibility::ICE_TEMP_DOMAIN_C.0
+                    && v < super::checks::plausibility::ICE_TEMP_DOMAIN_C.1) =>
+            {
                 self.error(format!(
                     "ice_temp_C = `{}`: ice must be below its melting point 0 °C (and above −41 °C, Eq. 18){}",
                     self.raw_of("ice_temp_C"),

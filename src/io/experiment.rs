@@ -141,6 +141,10 @@ pub struct Setup {
     pub variant: Variant,
     /// Every input named under [parameters], plus f, d, gradz, l free by default
     pub parameters: Vec<Parameter>,
+    /// The inputs with a `[parameters.NAME]` table of their own: one written free is
+    /// fitted even where the `fixed` file holds it (from the file's value), where a
+    /// default-free input the file holds is held
+    pub written: Vec<Param>,
     /// Whether `atiim report` makes a fit report: the file has [fit] or
     /// [parameters], or no [sensitivity] table
     pub wants_fit: bool,
@@ -303,6 +307,11 @@ pub fn read(path: &Path) -> Result<Setup, IoError> {
         beta,
         variant,
         parameters: specs.into_values().collect(),
+        written: e
+            .parameters
+            .keys()
+            .filter_map(|n| Param::from_name(n))
+            .collect(),
         wants_fit,
         tables,
         source,
@@ -715,6 +724,71 @@ impl Setup {
             }
         }
         Ok(sets)
+    }
+
+    /// Whether the `fixed` file's `set` holds input `p` in this experiment: it holds
+    /// what it gives, except an input written free under `[parameters]` (fitted,
+    /// from the file's value as its start: hold d from one fit, free k_t of the same
+    /// file in the next).
+    pub fn held_by_fixed(&self, set: Option<&BTreeMap<Param, f64>>, p: Param) -> bool {
+        set.is_some_and(|s| s.contains_key(&p))
+            && !(self.written.contains(&p)
+                && self.parameters.iter().any(|q| q.param == p && q.vary))
+    }
+
+    /// What a `fixed` file leaves of the experiment's free inputs, per tire of
+    /// `tires`: a tire with none left is refused (a "converged" over nothing), naming
+    /// the file; and each warning the fit that wrote the fixed file put in its
+    /// header (a fit that did not converge or describe its data) is a warning for
+    /// that tire. Returns (tire, line of this file, warning); [`Experiment::located`]
+    /// writes one as fit prints it.
+    pub fn free_after_fixed(
+        &self,
+        sets: &super::params::ParamSets,
+        tires: &[String],
+    ) -> Result<Vec<(String, Option<usize>, String)>, IoError> {
+        let Some(f) = &self.fixed else {
+            return Ok(Vec::new());
+        };
+        let header = super::params::fit_warnings(f)?;
+        let mut warnings = Vec::new();
+        for tire in tires {
+            let set = sets.get(tire);
+            let free: Vec<&Parameter> = self.parameters.iter().filter(|p| p.vary).collect();
+            if !free.is_empty() && free.iter().all(|p| self.held_by_fixed(set, p.param)) {
+                let names: Vec<&str> = free.iter().map(|p| p.param.name()).collect();
+                return Err(IoError::in_file(
+                    &self.file,
+                    format!(
+                        "nothing to fit for tire {tire}: the fixed file {} holds every input this \
+                         experiment frees ({}); free one under [parameters] (an input written free \
+                         there is fitted, from the file's value), or drop it from the fixed file",
+                        f.display(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+            let prefix = format!("WARNING, tire {tire}: ");
+            for w in header.iter().filter_map(|w| w.strip_prefix(&prefix)) {
+                warnings.push((
+                    tire.clone(),
+                    None,
+                    format!(
+                        "the fixed file {} comes from a fit that warned: {w}",
+                        f.display()
+                    ),
+                ));
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// A warning of this file at `line` ("FILE:LINE: message"), or as it is.
+    pub fn located(&self, line: Option<usize>, message: &str) -> String {
+        match line {
+            Some(l) => format!("{}:{l}: {message}", self.file.display()),
+            None => message.to_string(),
+        }
     }
 
     /// The inputs held per tire by the `fixed` file (empty without one). A file that

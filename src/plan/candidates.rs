@@ -5,7 +5,7 @@
 
 use super::PlanError;
 use crate::io::campaign::Mode;
-use crate::io::checks::plausibility::{MAX_SPEED_MPS, TIRE_TEMP_LIMITS_C};
+use crate::io::checks::plausibility::{ICE_TEMP_DOMAIN_C, MAX_SPEED_MPS, TIRE_TEMP_LIMITS_C};
 use crate::io::{line_of, parse_toml, read_text, IoError};
 use crate::synth::campaign::{test_id, ConditionToml};
 use std::collections::BTreeMap;
@@ -220,13 +220,14 @@ fn check_block(c: &ConditionToml) -> Result<(), String> {
             c.tire_temp_C
         ));
     }
-    // The model needs ice below its melting point: at 0 °C the melt temperature
-    // rise T_m − T_ice is zero and every contact cell is wet from the start (the
-    // model refuses it, later and naming the experiment, not this line).
-    if !(c.ice_temp_C.is_finite() && c.ice_temp_C < 0.0 && c.ice_temp_C > -273.15) {
+    // The model's ice (ICE_TEMP_DOMAIN_C): at 0 °C every contact cell is wet from the
+    // start, at −41 °C Eq. 18 gives no quasi-liquid layer (the model refuses both,
+    // later and naming the experiment, not this line).
+    let (lo, hi) = ICE_TEMP_DOMAIN_C;
+    if !(c.ice_temp_C > lo && c.ice_temp_C < hi) {
         return Err(format!(
-            "ice_temp_C = {}: the model needs ice below 0 °C",
-            c.ice_temp_C
+            "ice_temp_C = {}: the model needs ice below 0 °C and above −41 °C (Eq. 18)",
+            crate::format::written(c.ice_temp_C)
         ));
     }
     if let Some(v) = c

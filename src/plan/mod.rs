@@ -295,6 +295,7 @@ pub fn plan(
             "{file}: the information at the estimate cannot be inverted even with the ridge"
         ))
     })?;
+    refuse_no_tests(&sel, &file, candidates_path, settings.target)?;
     let settings = &PlanSettings {
         allocation: Some(allocation),
         ..settings.clone()
@@ -624,6 +625,31 @@ fn ridge_sd(joint: &JointProblem) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// No test adds information (a target at a bound, where its column barely moves):
+/// a plan of no tests is no plan, and its design no campaign synth can write.
+fn refuse_no_tests(
+    sel: &optimal::Selection,
+    file: &str,
+    candidates_path: &Path,
+    target: Option<Param>,
+) -> Result<(), PlanError> {
+    if !sel.order.is_empty() {
+        return Ok(());
+    }
+    Err(PlanError::Input(format!(
+        "{file}: no candidate of {} adds information{}: nothing to plan; choose other candidates{}",
+        candidates_path.display(),
+        target
+            .map(|t| format!(" on --target {}", t.name()))
+            .unwrap_or_default(),
+        if target.is_some() {
+            " or another target"
+        } else {
+            ""
+        }
+    )))
 }
 
 /// `target` among the experiment's free inputs, or the error naming them.

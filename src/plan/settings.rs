@@ -133,12 +133,32 @@ impl PlanTable {
         };
         let target = match &t.target {
             None => None,
-            Some(s) => Some(Param::from_name(s.get_ref()).ok_or_else(|| {
-                src.at_key(
-                    s,
-                    format!("plan.target = \"{}\": unknown model input", s.get_ref()),
-                )
-            })?),
+            Some(s) => {
+                let p = Param::from_name(s.get_ref()).ok_or_else(|| {
+                    src.at_key(
+                        s,
+                        format!("plan.target = \"{}\": unknown model input", s.get_ref()),
+                    )
+                })?;
+                // The target's variance is a free input's: said at the key, before any fit.
+                let free: Vec<&str> = setup
+                    .parameters
+                    .iter()
+                    .filter(|q| q.vary)
+                    .map(|q| q.param.name())
+                    .collect();
+                if !free.contains(&p.name()) {
+                    return Err(src.at_key(
+                        s,
+                        format!(
+                            "plan.target = \"{}\": not a free input of this experiment (free: {})",
+                            s.get_ref(),
+                            free.join(", ")
+                        ),
+                    ));
+                }
+                Some(p)
+            }
         };
         let allocation = match &t.allocation {
             None => None,

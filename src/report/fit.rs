@@ -534,12 +534,6 @@ fn tire_md(md: &mut String, tf: &crate::calibrate::fit::TireFit, pictures: &[Str
             .map(|r| format!(" ({r})"))
             .unwrap_or_default()
     );
-    if !tf.status.is_success() {
-        let _ = writeln!(
-            md,
-            "> **Warning**: the best start did not converge; its values are where the solver stopped, not an optimum.\n"
-        );
-    }
     let _ = writeln!(
         md,
         "Solver: bounded Levenberg–Marquardt, {}.\n",

@@ -15,6 +15,11 @@ pub const DEFAULT_LOAD_TOLERANCE: f64 = 0.10;
 pub const KELVIN_SUSPECT_C: f64 = 100.0;
 /// Tread temperatures accepted, °C (outside: an error).
 pub const TIRE_TEMP_LIMITS_C: (f64, f64) = (-60.0, 100.0);
+
+/// The ice temperatures the model takes, °C, both ends open: below the melting point
+/// (at 0 °C every contact cell is wet from the start) and above −41 °C, where Eq. 18
+/// gives no positive quasi-liquid layer (T_m − T_ice < 41 K).
+pub const ICE_TEMP_DOMAIN_C: (f64, f64) = (-41.0, 0.0);
 /// Tread temperatures usual on ice, °C (outside: a warning).
 pub const TIRE_TEMP_USUAL_C: (f64, f64) = (-50.0, 50.0);
 /// Largest carriage speed accepted, m/s (360 km/h).
