@@ -114,10 +114,11 @@ pub struct Request<'a> {
 pub enum SimulateError {
     #[error("input `{name}` is not given: pass --{flag} or put it in --params or the compound's [roughness]", name = .0.name(), flag = .0.name().replace('_', "-"))]
     Missing(Param),
+    /// `value` as the user would write it ([`crate::format::written`]: one line)
     #[error("--{flag} {value}: {why}")]
     Domain {
         flag: String,
-        value: f64,
+        value: String,
         why: String,
     },
     #[error("{context}: {source}")]
@@ -384,7 +385,7 @@ fn check_domains(req: &Request) -> Result<(), SimulateError> {
     let bad = |flag: &str, value: f64, why: &str| {
         Err(SimulateError::Domain {
             flag: flag.to_string(),
-            value,
+            value: crate::format::written(value),
             why: why.to_string(),
         })
     };
@@ -398,17 +399,22 @@ fn check_domains(req: &Request) -> Result<(), SimulateError> {
     if !(req.slip.is_finite() && req.slip > -1.0 && req.slip <= 1.0) {
         return bad("slip", req.slip, "the slip ratio must be in (−1, 1]");
     }
-    for (flag, v) in [
-        ("ice-temp", Some(req.ice_temp_c)),
-        ("tire-temp", req.tire_temp_c),
-    ] {
-        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > -ZERO_CELSIUS_K)) {
-            return bad(
-                flag,
-                v,
-                "must be a finite temperature above absolute zero (°C)",
-            );
-        }
+    // The temperatures campaigns and candidates take (io::checks::plausibility).
+    let (lo, hi) = crate::io::checks::plausibility::ICE_TEMP_DOMAIN_C;
+    if !(req.ice_temp_c > lo && req.ice_temp_c < hi) {
+        return bad(
+            "ice-temp",
+            req.ice_temp_c,
+            "the model needs ice below 0 °C and above −41 °C (Eq. 18)",
+        );
+    }
+    let (lo, hi) = crate::io::checks::plausibility::TIRE_TEMP_LIMITS_C;
+    if let Some(v) = req.tire_temp_c.filter(|v| !(*v >= lo && *v <= hi)) {
+        return bad(
+            "tire-temp",
+            v,
+            &format!("a tread temperature must lie in [{lo}, {hi}] °C"),
+        );
     }
     if !(req.threshold_pa.is_finite() && req.threshold_pa >= 0.0) {
         return bad(

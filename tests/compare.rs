@@ -542,3 +542,69 @@ fn shared_inputs_are_scored_as_one_joint_fit_beside_the_per_tire_fits() {
     assert!(j["ranked_first"]["joint"]["aicc"].is_string());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A cross-validation refit whose training rows cannot determine its free inputs (a
+/// joint fit of f shared, d and ∇z per tire: 5 inputs, and 2 tests — 4 rows — left
+/// when the 4 kN group is held out) has no prediction, as the same problem fitted
+/// alone is refused: it scored the solver's start before. The other experiment's CV
+/// stands, and with one CV score the comparison names no CV winner.
+#[test]
+fn a_refit_with_fewer_training_rows_than_free_inputs_scores_nothing() {
+    let dir = scratch("cv-rows");
+    let keep = [
+        "B-c1-v0.06-br150",
+        "C-c1-v0.06-br150",
+        "B-c3-v0.06-br150",
+        "B-c3-v0.06-br200",
+        "C-c3-v0.06-br150",
+        "C-c3-v0.06-br200",
+    ];
+    let camp = campaign_subset("rig-table3", &dir.join("c"), |row| keep.contains(&row[0]));
+    let write = |name: &str, body: &str| {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "name = \"{name}\"\ncampaign = \"{}\"\nout = \"out-{name}\"\n{body}\
+                 [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n",
+                camp.display()
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let a = write(
+        "cvA",
+        "[parameters.f]\ninit = 0.005\nmin = 1e-4\nmax = 1.0\nshared = true\n",
+    );
+    let b = write(
+        "cvB",
+        "[parameters.f]\ninit = 0.005\nvary = false\n[parameters.gradz]\ninit = 0.35\nvary = false\n",
+    );
+    let c = run_ok(&["compare"], &[&a, &b], &dir.join("cmp"), "compare");
+    for tire in ["B", "C"] {
+        let t = &c["tires"][tire];
+        assert!(t["cvA"]["cv_rms"].is_null(), "{tire}: {}", t["cvA"]);
+        let held = t["cvA"]["cv_held_out"].as_array().unwrap();
+        let g = held
+            .iter()
+            .find(|h| h["load_N"] == 4000.0)
+            .expect("the 4 kN group");
+        assert_eq!(
+            g["failure"],
+            "4 training rows (data and prior rows) for 5 free inputs: a refit needs at least as many"
+        );
+        assert!(g["sum_sq"].is_null());
+        assert!(
+            t["cvB"]["cv_rms"].as_f64().is_some_and(f64::is_finite),
+            "{}",
+            t["cvB"]
+        );
+    }
+    let firsts = &c["ranked_first"];
+    for t in ["B", "C"] {
+        assert!(firsts["tires"][t]["cv_rms"].is_null(), "{firsts}");
+    }
+    assert!(firsts["joint"]["cv_rms"].is_null(), "{firsts}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -176,10 +176,31 @@ fn bad_compounds_and_unknown_tire_are_named() {
     let out = simulate_on("Z", "-1", &["--f", "0.1", "--d", "2e-3"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unknown tire `Z` (known: B, C, G)"), "{err}");
-    // Ice at the melting point is outside the model: named, exit 1.
-    let out = simulate_on("B", "0", &["--f", "0.1", "--d", "2e-3"]);
+    // Ice at the melting point, or at −41 °C where Eq. 18 gives no quasi-liquid
+    // layer, is outside the model: the flag named, before any evaluation, exit 1.
+    for ice in ["0", "-41"] {
+        let out = simulate_on("B", ice, &["--f", "0.1", "--d", "2e-3"]);
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!(
+                "--ice-temp {ice}: the model needs ice below 0 °C and above −41 °C"
+            )),
+            "{err}"
+        );
+    }
+    // A value at the edge of f64 is quoted as written, on one line.
+    let out = simulate_on(
+        "B",
+        "-1",
+        &["--f", "0.1", "--d", "2e-3", "--tire-temp", "1e300"],
+    );
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("ice_temp_C"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--tire-temp 1e300: a tread temperature must lie in [-60, 100] °C"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -110,7 +110,11 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
             .into_iter()
             .map(|i| {
                 let c = &p.coordinates[i];
-                format!("{} {:.1} %", c.name, 100.0 * p.relative(i, ch.stderr[i]))
+                format!(
+                    "{} {} %",
+                    c.name,
+                    crate::format::percent(100.0 * p.relative(i, ch.stderr[i]))
+                )
             })
             .collect();
         println!("{:>3}  {:<28} {}", k + 1, ch.candidate.id, rel.join(", "));

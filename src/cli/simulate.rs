@@ -189,7 +189,8 @@ fn read_map(a: &SimulateArgs, warnings: &mut Vec<String>) -> Result<PressureMap,
     if let Some(fz) = a.load {
         if !(fz.is_finite() && fz > 0.0) {
             return Err(CliError::Input(format!(
-                "--load {fz}: must be finite and > 0"
+                "--load {}: must be finite and > 0",
+                crate::format::written(fz)
             )));
         }
         let mismatch = (load_raw - fz).abs() / fz;
@@ -200,9 +201,11 @@ fn read_map(a: &SimulateArgs, warnings: &mut Vec<String>) -> Result<PressureMap,
                     .map(|g| g.replace("load_N", "--load"))
                     .collect::<Vec<_>>();
             warnings.push(format!(
-                "{}: the map carries Σp·A = {load_raw:.1} N, {:.1} % off --load {fz} N{}{}",
+                "{}: the map carries Σp·A = {} N, {} % off --load {} N{}{}",
                 a.map.display(),
-                100.0 * mismatch,
+                crate::format::sig(load_raw),
+                crate::format::percent(100.0 * mismatch),
+                crate::format::written(fz),
                 if guesses.is_empty() {
                     String::new()
                 } else {
@@ -237,37 +240,49 @@ fn variant(a: &SimulateArgs) -> Variant {
 }
 
 fn print_human(a: &SimulateArgs, r: &SimulateRecord) {
-    let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.4}"));
+    // Five significant digits, positional or scientific (format::sig), so that no
+    // input at the edge of its domain prints a line of hundreds of digits.
+    use crate::format::{percent, sig, written};
+    let opt = |v: Option<f64>| v.map_or("—".to_string(), sig);
     println!(
         "ATIIM2.0 forward model: tire {}, {}",
         a.tire,
         a.map.display()
     );
     println!(
-        "  V = {} m/s, s = {}, ice {} °C: v_s = {:.4} m/s, V_t = {:.4} m/s",
-        a.speed, a.slip, a.ice_temp, r.sliding_speed_mps, r.tread_speed_mps
+        "  V = {} m/s, s = {}, ice {} °C: v_s = {} m/s, V_t = {} m/s",
+        written(a.speed),
+        written(a.slip),
+        written(a.ice_temp),
+        sig(r.sliding_speed_mps),
+        sig(r.tread_speed_mps)
     );
     println!(
-        "  contact      {} cells, {:.5} m², Σp·A = {:.1} N",
-        r.n_contact_cells, r.contact_area_m2, r.load_from_map_n
+        "  contact      {} cells, {} m², Σp·A = {} N",
+        r.n_contact_cells,
+        sig(r.contact_area_m2),
+        sig(r.load_from_map_n)
     );
     println!(
-        "  wet          {} cells, {:.5} m² ({:.1} % of contact)",
+        "  wet          {} cells, {} m² ({} % of contact)",
         r.n_wet_cells,
-        r.wet_area_m2,
-        100.0 * r.wet_fraction
+        sig(r.wet_area_m2),
+        percent(100.0 * r.wet_fraction)
     );
     println!(
-        "  ΔT (K)       mean {:.4}, wet {}, dry {}",
-        r.dt_mean_c,
+        "  ΔT (K)       mean {}, wet {}, dry {}",
+        sig(r.dt_mean_c),
         opt(r.dt_wet_c),
         opt(r.dt_dry_c)
     );
     println!("  μ_visc       {}", opt(r.mu_visc));
     println!("  μ_dry        {}", opt(r.mu_dry));
-    println!("  μ_total      {:.4}", r.mu_total);
+    println!("  μ_total      {}", sig(r.mu_total));
     if let Some(f) = r.fx_brush_n {
-        println!("  F_x (brush)  {f:.2} N (sign(s)·F_brush; a free-rolling test adds −f_rr·F_z)");
+        println!(
+            "  F_x (brush)  {} N (sign(s)·F_brush; a free-rolling test adds −f_rr·F_z)",
+            sig(f)
+        );
     }
     println!("  {}", variant(a).sentence(r.inputs.beta));
 }

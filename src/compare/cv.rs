@@ -157,6 +157,16 @@ fn refit<R: Residuals>(
     free: &crate::calibrate::problem::ParameterSet,
     settings: &LmSettings,
 ) -> Result<Vec<f64>, String> {
+    // The training rows (data and prior rows) must be able to determine the refit,
+    // as a fit's must: with fewer, the solver stays at its start and the "prediction"
+    // is the start's.
+    if p.n_residuals() < p.n_params() {
+        return Err(format!(
+            "{} training rows (data and prior rows) for {} free inputs: a refit needs at least as many",
+            p.n_residuals(),
+            p.n_params()
+        ));
+    }
     let (runs, best) = crate::calibrate::fit::starts(exp, p, free, settings);
     let run = &runs[best];
     if !run.cost.is_finite() {
@@ -165,6 +175,17 @@ fn refit<R: Residuals>(
             .reason()
             .unwrap_or("no start gave finite residuals")
             .to_string());
+    }
+    // A refit that stopped short of convergence predicts from no optimum.
+    if !run.status.is_success() {
+        return Err(format!(
+            "the refit did not converge ({}{})",
+            run.status.name(),
+            run.status
+                .reason()
+                .map(|r| format!(": {r}"))
+                .unwrap_or_default()
+        ));
     }
     Ok(run.z.clone())
 }

@@ -671,6 +671,15 @@ pub fn tidy(p: &Path) -> PathBuf {
 }
 
 impl Setup {
+    /// The names of the inputs `vary = true` (free unless a `fixed` file holds them).
+    pub fn free_names(&self) -> Vec<&'static str> {
+        self.parameters
+            .iter()
+            .filter(|p| p.vary)
+            .map(|p| p.param.name())
+            .collect()
+    }
+
     /// A report folder of one of the experiment's analyses: `out = "…"` as written in
     /// its table (relative to the file), or beside the fit's: `OUT-SUFFIX` (so a
     /// posterior or plan of an experiment whose `out` is elsewhere lands beside it,

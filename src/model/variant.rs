@@ -145,7 +145,7 @@ impl Variant {
             self.thermal.section(),
             self.observation.name(),
             match self.beta {
-                HeatPartition::Number => format!("= {beta}"),
+                HeatPartition::Number => format!("= {}", crate::format::written(beta)),
                 HeatPartition::Effusivity => "by effusivity (e_r/(e_r + e_ice))".to_string(),
             },
             self.weighting.name(),

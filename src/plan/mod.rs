@@ -657,12 +657,7 @@ fn target_is_free(exp: &Experiment, target: Option<Param>, file: &str) -> Result
     let Some(t) = target else {
         return Ok(());
     };
-    let free: Vec<&str> = exp
-        .parameters
-        .iter()
-        .filter(|p| p.vary)
-        .map(|p| p.param.name())
-        .collect();
+    let free = exp.free_names();
     if free.contains(&t.name()) {
         return Ok(());
     }

@@ -141,12 +141,7 @@ impl PlanTable {
                     )
                 })?;
                 // The target's variance is a free input's: said at the key, before any fit.
-                let free: Vec<&str> = setup
-                    .parameters
-                    .iter()
-                    .filter(|q| q.vary)
-                    .map(|q| q.param.name())
-                    .collect();
+                let free = setup.free_names();
                 if !free.contains(&p.name()) {
                     return Err(src.at_key(
                         s,

@@ -285,8 +285,9 @@ fn value_cells(r: &ParamRow) -> String {
         "{} | {} | {} | {}",
         with_display(r.param, r.value),
         r.stderr.map_or("—".into(), fmt),
-        r.rel_stderr()
-            .map_or("—".into(), |s| format!("{:.1} %", 100.0 * s)),
+        r.rel_stderr().map_or("—".into(), |s| {
+            format!("{} %", crate::format::percent(100.0 * s))
+        }),
         r.ci95
             .map_or("—".into(), |(a, b)| format!("[{}, {}]", fmt(a), fmt(b)))
     )
