@@ -206,3 +206,74 @@ fn an_out_another_report_owns_is_refused_by_report_and_validate() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 20 (F9): an `out` that is the reports folder itself (the run wrote fit.json
+/// and report.md beside index.md), or a folder inside another report's folder, was
+/// accepted. `report` and `validate` refuse both, naming both owners; the rest of
+/// the project is built.
+#[test]
+fn an_out_that_is_the_reports_folder_or_nested_in_another_is_refused() {
+    let dir = scratch("nested");
+    experiment(&dir, "zz-src", 0.1, "", SOURCE);
+    experiment(&dir, "other", 0.12, "", SOURCE);
+    experiment(&dir, "root-out", 0.1, "", SOURCE);
+    experiment(&dir, "inner", 0.1, "", SOURCE);
+    let set_out = |name: &str, out: &str| {
+        let p = dir.join(format!("experiments/{name}.toml"));
+        let t = std::fs::read_to_string(&p).unwrap();
+        let t = t.replace(
+            &format!("out = \"../reports/{name}\""),
+            &format!("out = \"{out}\""),
+        );
+        assert!(t.contains(out));
+        std::fs::write(p, t).unwrap();
+    };
+    set_out("root-out", "../reports");
+    set_out("inner", "../reports/zz-src/sub");
+    let r = dir.to_str().unwrap();
+    let (code, out, err) = atiim_in(&dir, &["report", "--root", r]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    for name in ["root-out", "inner", "zz-src"] {
+        assert_eq!(done(&out, name), ["failed"], "{name}:\n{out}");
+    }
+    assert_eq!(
+        done(&out, "other"),
+        ["rebuilt"],
+        "the rest is built:\n{out}"
+    );
+    assert!(
+        err.contains("report root-out: fit: out")
+            && err.contains("is the project's reports folder"),
+        "{err}"
+    );
+    assert!(
+        err.contains("lies inside") && err.contains("the folder of zz-src (fit"),
+        "the inner report names its container's owner:\n{err}"
+    );
+    assert!(
+        err.contains("holds") && err.contains("the folder of inner (fit"),
+        "the outer report names the inner one's owner:\n{err}"
+    );
+    assert!(
+        !dir.join("reports/fit.json").exists() && !dir.join("reports/report.md").exists(),
+        "nothing of a report is written beside the index"
+    );
+    assert!(!dir.join("reports/zz-src/sub").exists());
+    for (name, owner) in [
+        ("root-out", "reports folder"),
+        ("inner", "zz-src (fit"),
+        ("zz-src", "inner (fit"),
+    ] {
+        let e = dir.join(format!("experiments/{name}.toml"));
+        let (code, out, err) = atiim_in(&dir, &["validate", e.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "validate {name}:\n{out}\n{err}");
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(owner),
+            "validate {name} names {owner}:\n{err}"
+        );
+    }
+    let e = dir.join("experiments/other.toml");
+    let (code, out, err) = atiim_in(&dir, &["validate", e.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "a folder of its own is valid:\n{out}\n{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

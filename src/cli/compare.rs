@@ -151,7 +151,7 @@ pub(crate) struct Reported {
 pub(crate) fn report_pass(
     root: &Path,
     force: bool,
-    registry: &[super::owners::Owner],
+    registry: &super::owners::Registry,
 ) -> Vec<Reported> {
     let files = super::owners::toml_files(&root.join("comparisons"));
     files

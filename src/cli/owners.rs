@@ -67,10 +67,20 @@ pub(crate) fn toml_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Every report folder of a project with its owner, and the project's reports
+/// folder (where `atiim report` writes index.md and index.html).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Registry {
+    /// The project's `reports` folder, as a comparable path: None when the root is
+    /// no project (a file outside any `experiments/` or `comparisons/` folder)
+    pub reports: Option<PathBuf>,
+    pub owners: Vec<Owner>,
+}
+
 /// Every report folder of the project at `root` (its experiments/*.toml and
 /// comparisons/*.toml that read), with its owner: the one registry `atiim report`
 /// and `atiim validate` check outputs against.
-pub(crate) fn registry(root: &Path) -> Vec<Owner> {
+pub(crate) fn registry(root: &Path) -> Registry {
     let list = |sub: &str| toml_files(&root.join(sub));
     let mut out = Vec::new();
     for f in list("experiments") {
@@ -95,24 +105,49 @@ pub(crate) fn registry(root: &Path) -> Vec<Owner> {
             });
         }
     }
-    out
+    let project = root.join("experiments").is_dir() || root.join("comparisons").is_dir();
+    Registry {
+        reports: project.then(|| crate::io::comparable_path(&root.join("reports"))),
+        owners: out,
+    }
 }
 
-/// Why the `kind` report of `file` may not write `dir`: another report of the
-/// registry owns that folder. A fit and a sensitivity study of the same experiment
-/// may share one (their files and records have distinct names); nothing else may.
+/// Why the `kind` report of `file` may not write `dir`: it is (or holds) the
+/// project's reports folder (index.md, index.html and every report's folder), or another report of
+/// the registry owns that folder, one inside it or one holding it. A fit and a
+/// sensitivity study of the same experiment may share one folder (their files and
+/// records have distinct names); nothing else may share or nest.
 pub(crate) fn owned_by_another(
-    reg: &[Owner],
+    reg: &Registry,
     file: &Path,
     kind: &str,
     dir: &Path,
 ) -> Option<String> {
     let me = crate::io::comparable_path(file);
     let dir_c = crate::io::comparable_path(dir);
-    let others: Vec<String> = reg
-        .iter()
+    if let Some(reports) = reg.reports.as_ref().filter(|r| r.starts_with(&dir_c)) {
+        let what = if *reports == dir_c {
+            "is the project's reports folder".to_string()
+        } else {
+            format!("holds the project's reports folder {}", reports.display())
+        };
+        return Some(format!(
+            "out {} {what}, where index.md, index.html and every report's folder go: give the report a folder of its own inside it (e.g. {})",
+            dir.display(),
+            Path::new("../reports/NAME").display()
+        ));
+    }
+    let label = |o: &Owner| format!("{} ({}, {})", o.name, o.kind, o.file.display());
+    // (a report whose out is the reports folder, or holds it, is refused above: it
+    // owns no folder that another's could lie inside)
+    let others = || {
+        reg.owners
+            .iter()
+            .filter(|o| !(crate::io::comparable_path(&o.file) == me && o.kind == kind))
+            .filter(|o| !reg.reports.as_ref().is_some_and(|r| r.starts_with(&o.dir)))
+    };
+    let same: Vec<String> = others()
         .filter(|o| o.dir == dir_c)
-        .filter(|o| !(crate::io::comparable_path(&o.file) == me && o.kind == kind))
         .filter(|o| {
             let same_exp = crate::io::comparable_path(&o.file) == me;
             let pair = matches!(
@@ -121,13 +156,42 @@ pub(crate) fn owned_by_another(
             );
             !(same_exp && pair)
         })
-        .map(|o| format!("{} ({}, {})", o.name, o.kind, o.file.display()))
+        .map(label)
         .collect();
-    (!others.is_empty()).then(|| {
-        format!(
+    if !same.is_empty() {
+        return Some(format!(
             "out {} is also the folder of {}: each report needs a folder of its own (their files would overwrite each other)",
             dir.display(),
-            others.join(", ")
+            same.join(", ")
+        ));
+    }
+    // A folder inside another's: each rebuild would take the other's files for its
+    // own outputs (or lose them with its folder).
+    let nested: Vec<String> = others()
+        .filter(|o| o.dir != dir_c)
+        .filter_map(|o| {
+            if dir_c.starts_with(&o.dir) {
+                Some(format!(
+                    "lies inside {}, the folder of {}",
+                    o.dir.display(),
+                    label(o)
+                ))
+            } else if o.dir.starts_with(&dir_c) {
+                Some(format!(
+                    "holds {}, the folder of {}",
+                    o.dir.display(),
+                    label(o)
+                ))
+            } else {
+                None
+            }
+        })
+        .collect();
+    (!nested.is_empty()).then(|| {
+        format!(
+            "out {} {}: each report needs a folder of its own, apart from the others' (one report's rebuild would take the other's files for its own)",
+            dir.display(),
+            nested.join("; ")
         )
     })
 }
