@@ -277,3 +277,65 @@ fn an_out_that_is_the_reports_folder_or_nested_in_another_is_refused() {
     assert_eq!(code, Some(0), "a folder of its own is valid:\n{out}\n{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 20 (F10): `validate` of a comparison file said "not a campaign folder, …
+/// or experiment". It checks what `report` checks for it: the experiments it names
+/// exist and read, and its out is no other report's.
+#[test]
+fn validate_checks_a_comparison_file() {
+    let dir = scratch("cmp-validate");
+    experiment(&dir, "a", 0.1, "", SOURCE);
+    experiment(&dir, "b", 0.12, "", SOURCE);
+    std::fs::create_dir_all(dir.join("comparisons")).unwrap();
+    let cmp = |name: &str, body: &str| {
+        let p = dir.join(format!("comparisons/{name}.toml"));
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+    let good = cmp(
+        "cmp",
+        "name = \"cmp\"\nexperiments = [\"../experiments/a.toml\", \"../experiments/b.toml\"]\nout = \"../reports/cmp\"\n",
+    );
+    let (code, out, err) = atiim_in(&dir, &["validate", good.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert!(out.contains("cmp.toml: valid"), "{out}\n{err}");
+    // An experiment that is not there: named, with the comparison's line.
+    let missing = cmp(
+        "missing",
+        "name = \"missing\"\nexperiments = [\n  \"../experiments/a.toml\",\n  \"../experiments/gone.toml\",\n]\n",
+    );
+    let (code, out, err) = atiim_in(&dir, &["validate", missing.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("missing.toml:4") && err.contains("gone.toml"),
+        "names the file, its line and the missing experiment:\n{err}"
+    );
+    // An out that a fit owns, and one inside a fit's folder.
+    for (name, out_dir, owner) in [
+        ("onto-a", "../reports/a", "a (fit"),
+        ("inside-b", "../reports/b/cmp", "b (fit"),
+    ] {
+        let f = cmp(
+            name,
+            &format!("experiments = [\"../experiments/a.toml\", \"../experiments/b.toml\"]\nout = \"{out_dir}\"\n"),
+        );
+        let (code, out, err) = atiim_in(&dir, &["validate", f.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{name}:\n{out}\n{err}");
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(owner),
+            "{name}: names the other owner {owner}:\n{err}"
+        );
+    }
+    // A key the comparison does not know: the file, line and key.
+    let bad = cmp(
+        "bad-key",
+        "experiments = [\"../experiments/a.toml\", \"../experiments/b.toml\"]\nouts = \"x\"\n",
+    );
+    let (code, out, err) = atiim_in(&dir, &["validate", bad.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("bad-key.toml") && err.contains("outs"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -42,19 +42,15 @@ pub fn default_out(exps: &[Experiment]) -> PathBuf {
     base.join(format!("compare-{}", names.join("-vs-")))
 }
 
-pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
-    let exps: Vec<Experiment> = a
-        .experiments
-        .iter()
-        .map(|f| super::read_experiment(f))
-        .collect::<Result<_, _>>()?;
-    let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
-    for e in &exps {
+/// Refuses a report folder `out` that holds an input of a compared experiment (its
+/// file, fixed file or a campaign): `compare` and `validate` on a comparison.
+pub(crate) fn refuse_out_holding_inputs(exps: &[Experiment], out: &Path) -> Result<(), CliError> {
+    for e in exps {
         let held: Vec<String> = [Some(&e.file), e.fixed.as_ref()]
             .into_iter()
             .flatten()
             .chain(&e.campaigns)
-            .filter(|input| crate::io::is_inside(input, &out))
+            .filter(|input| crate::io::is_inside(input, out))
             .map(|input| input.display().to_string())
             .collect();
         if !held.is_empty() {
@@ -66,6 +62,17 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
             )));
         }
     }
+    Ok(())
+}
+
+pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
+    let exps: Vec<Experiment> = a
+        .experiments
+        .iter()
+        .map(|f| super::read_experiment(f))
+        .collect::<Result<_, _>>()?;
+    let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
+    refuse_out_holding_inputs(&exps, &out)?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new("compare", n_refits(&exps));
     let stage = |m: &str| bar.stage(m);

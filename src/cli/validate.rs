@@ -1,6 +1,7 @@
 //! `atiim validate PATH`: checks a campaign (its folder, `campaign.toml` or
-//! `tests.csv`), a compounds file, or an experiment (and the campaign it names) and
-//! lists every problem with file and line.
+//! `tests.csv`), a compounds file, an experiment (and the campaign it names) or a
+//! comparison (and the experiments it names) and lists every problem with file and
+//! line.
 //! Exit 1 if any is an error; warnings alone exit 0.
 
 use super::CliError;
@@ -12,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
-    /// A campaign folder, its campaign.toml or tests.csv, a compounds file, a params file, a plan's candidates file, or an experiment
+    /// A campaign folder, its campaign.toml or tests.csv, a compounds file, a params file, a plan's candidates file, an experiment, or a comparison
     pub path: PathBuf,
 }
 
@@ -25,6 +26,8 @@ enum Target {
     /// A plan's candidates file (`[[conditions]]` blocks, no `out`)
     Candidates(PathBuf),
     Experiment(PathBuf),
+    /// A comparison file (`experiments = [...]`, as `atiim report` reads comparisons/*.toml)
+    Comparison(PathBuf),
 }
 
 fn classify(path: &Path) -> Result<Target, CliError> {
@@ -74,12 +77,16 @@ fn classify(path: &Path) -> Result<Target, CliError> {
         if text.lines().any(|l| l.trim() == "[[conditions]]") && !has("out") {
             return Ok(Target::Candidates(path.to_path_buf()));
         }
+        // A comparison names experiments, not a campaign.
+        if has("experiments") {
+            return Ok(Target::Comparison(path.to_path_buf()));
+        }
         if text.lines().any(|l| l.trim_start().starts_with("campaign")) {
             return Ok(Target::Experiment(path.to_path_buf()));
         }
     }
     Err(CliError::Input(format!(
-        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file, params file, candidates file or experiment",
+        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file, params file, candidates file, experiment or comparison",
         path.display()
     )))
 }
@@ -134,44 +141,7 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
         Target::Experiment(file) => match experiment::read(&file) {
             Err(e) => Problems(vec![e.into()]),
             Ok(exp) => {
-                // every campaign it names, each with its maps
-                let mut p = Problems::default();
-                let mut camps = Vec::new();
-                for c in &exp.campaigns {
-                    let (camp, q) = campaign::load_for(c, campaign::Purpose::Fit);
-                    p.0.extend(q.0);
-                    camps.extend(camp);
-                }
-                // Each analysis table, checked by the module that reads it.
-                for e in analysis_table_errors(&exp) {
-                    p.0.push(e.into());
-                }
-                // Something to fit, and the solver keys of [fit], checked as the fit will
-                // check them.
-                if exp.wants_fit {
-                    if let Err(e) = exp.check_something_to_fit() {
-                        p.0.push(e.into());
-                    }
-                }
-                let free: Vec<_> = exp.parameters.iter().filter(|s| s.vary).copied().collect();
-                if let Err(crate::calibrate::CalibrationError::Io(e)) =
-                    crate::calibrate::settings::lm_settings(&exp, &free)
-                {
-                    p.0.push(e.into());
-                }
-                // The fixed file, checked as fit checks it (tires it lacks, inputs it
-                // marks as not identified).
-                let mut inputs_read = camps.len() == exp.campaigns.len();
-                if exp.fixed.is_some() && inputs_read {
-                    let tires = exp
-                        .tires
-                        .clone()
-                        .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
-                    if let Err(e) = exp.fixed_sets_for(&tires) {
-                        p.0.push(e.into());
-                        inputs_read = false;
-                    }
-                }
+                let (mut p, inputs_read) = experiment_problems(&exp);
                 command_checks(&exp, inputs_read, &mut p);
                 // Each output folder belongs to one report of the project (`report`
                 // refuses both): name the others that write one of this experiment's.
@@ -181,23 +151,131 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
                         p.error(&file, None, format!("{kind}: {why}"));
                     }
                 }
-                if let (true, Some(tires)) = (camps.len() == exp.campaigns.len(), &exp.tires) {
-                    for t in tires
-                        .iter()
-                        .filter(|t| !camps.iter().any(|c| c.tests.iter().any(|x| &x.tire == *t)))
-                    {
-                        let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
-                        p.error(
-                            &file,
-                            None,
-                            format!("tires: `{t}` has no test in campaign {}", names.join(" + ")),
-                        );
-                    }
-                }
                 p
             }
         },
+        Target::Comparison(file) => comparison_problems(&file),
     })
+}
+
+/// What an experiment's fit reads and checks before any work: the campaigns it
+/// names (with their maps), its analysis tables, something to fit, the solver keys
+/// of [fit], the fixed file, the tires it names. Also whether its inputs read
+/// without error (the campaigns and the fixed file).
+fn experiment_problems(exp: &experiment::Experiment) -> (Problems, bool) {
+    let file = &exp.file;
+    let mut p = Problems::default();
+    let mut camps = Vec::new();
+    for c in &exp.campaigns {
+        let (camp, q) = campaign::load_for(c, campaign::Purpose::Fit);
+        p.0.extend(q.0);
+        camps.extend(camp);
+    }
+    // Each analysis table, checked by the module that reads it.
+    for e in analysis_table_errors(exp) {
+        p.0.push(e.into());
+    }
+    // Something to fit, and the solver keys of [fit], checked as the fit will
+    // check them.
+    if exp.wants_fit {
+        if let Err(e) = exp.check_something_to_fit() {
+            p.0.push(e.into());
+        }
+    }
+    let free: Vec<_> = exp.parameters.iter().filter(|s| s.vary).copied().collect();
+    if let Err(crate::calibrate::CalibrationError::Io(e)) =
+        crate::calibrate::settings::lm_settings(exp, &free)
+    {
+        p.0.push(e.into());
+    }
+    // The fixed file, checked as fit checks it (tires it lacks, inputs it
+    // marks as not identified).
+    let mut inputs_read = camps.len() == exp.campaigns.len();
+    if exp.fixed.is_some() && inputs_read {
+        let tires = exp
+            .tires
+            .clone()
+            .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
+        if let Err(e) = exp.fixed_sets_for(&tires) {
+            p.0.push(e.into());
+            inputs_read = false;
+        }
+    }
+    if let (true, Some(tires)) = (camps.len() == exp.campaigns.len(), &exp.tires) {
+        for t in tires
+            .iter()
+            .filter(|t| !camps.iter().any(|c| c.tests.iter().any(|x| &x.tire == *t)))
+        {
+            let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
+            p.error(
+                file,
+                None,
+                format!("tires: `{t}` has no test in campaign {}", names.join(" + ")),
+            );
+        }
+    }
+    (p, inputs_read)
+}
+
+/// A comparison file as `atiim report` and `atiim compare` take it: the file
+/// itself, each experiment it names (read, and what its fit checks first), the
+/// comparison's own checks (one campaign, distinct names, a tire every experiment
+/// fits), an `out` holding none of its inputs, and an `out` no other report of the
+/// project owns.
+fn comparison_problems(file: &Path) -> Problems {
+    let spec = match crate::compare::spec::read(file) {
+        Ok(s) => s,
+        Err(e) => return Problems(vec![e.into()]),
+    };
+    let text = crate::io::read_text(file).unwrap_or_default();
+    let mut p = Problems::default();
+    let mut exps = Vec::new();
+    for f in &spec.experiments {
+        match super::read_experiment(f) {
+            Err(e) => {
+                // the line naming it in the comparison, and the experiment's own error
+                let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
+                let line = name
+                    .and_then(|n| text.find(&n))
+                    .or_else(|| text.find("experiments"))
+                    .map(|at| crate::io::line_of(&text, at));
+                p.error(
+                    &spec.file,
+                    line,
+                    format!("experiments: {} cannot be compared: {e}", f.display()),
+                );
+            }
+            Ok(exp) => {
+                let (q, _) = experiment_problems(&exp);
+                // experiments on one campaign report its problems once
+                for x in q.0 {
+                    if !p.0.iter().any(|y| y.to_string() == x.to_string()) {
+                        p.0.push(x);
+                    }
+                }
+                exps.push(exp);
+            }
+        }
+    }
+    if exps.len() == spec.experiments.len() && p.errors().next().is_none() {
+        match crate::compare::check(&exps) {
+            Err(crate::compare::CompareError::Io(e)) => p.0.push(e.into()),
+            Err(e) => error_in(&mut p, &spec.file, e.to_string()),
+            Ok((_, warnings)) => {
+                for w in warnings {
+                    p.warn(&spec.file, None, w);
+                }
+            }
+        }
+    }
+    if let Err(e) = super::compare::refuse_out_holding_inputs(&exps, &spec.out) {
+        error_in(&mut p, &spec.file, e.to_string());
+    }
+    let reg = super::owners::registry(&crate::report::provenance::project_root(file));
+    if let Some(why) = super::owners::owned_by_another(&reg, file, "compare", &spec.out) {
+        p.error(&spec.file, None, format!("compare: {why}"));
+    }
+    p
 }
 
 /// The checks `fit` and `sensitivity` make of an experiment after reading it and

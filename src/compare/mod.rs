@@ -164,8 +164,9 @@ pub fn variant(exp: &Experiment) -> String {
 }
 
 /// Checks that the experiments can be compared: two or more, distinct names, the
-/// same campaigns. Returns the tires every one of them fits.
-fn check(exps: &[Experiment]) -> Result<(Vec<String>, Vec<String>), CompareError> {
+/// same campaigns, a tire they all fit — before any fit (`compare` runs it first,
+/// `atiim validate` on a comparison file). Returns those tires and the warnings.
+pub fn check(exps: &[Experiment]) -> Result<(Vec<String>, Vec<String>), CompareError> {
     let Some(first) = exps.first() else {
         return Err(CompareError::Refused(
             "compare needs two or more experiments".into(),
