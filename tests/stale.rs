@@ -5,6 +5,8 @@
 //! inputs relative to the project so another working directory finds everything up
 //! to date, and a sensitivity shard edited after it was written is refused.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -205,6 +207,141 @@ fn an_out_another_report_owns_is_refused_by_report_and_validate() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 20 (F3): an input edited while `atiim report` builds a report. The report
+/// was made from what the file held before; the run used to list it as rebuilt and
+/// the index as up to date. Now the run hashes each report's recorded inputs again
+/// after building and calls it stale (exit 1), and the next run rebuilds it.
+#[test]
+fn an_input_changed_during_the_run_is_not_called_up_to_date() {
+    use std::io::BufRead;
+    let dir = scratch("mid-run");
+    // The outdoor campaign copied into the project (its compounds named absolutely),
+    // so that the test can edit its tests.csv.
+    common::copy_dir(
+        &root().join("datasets/campaigns/outdoor"),
+        &dir.join("camp"),
+    );
+    let meta = std::fs::read_to_string(dir.join("camp/campaign.toml")).unwrap();
+    let compounds = format!(
+        "compounds = {:?}",
+        root()
+            .join("datasets/materials/compounds.toml")
+            .display()
+            .to_string()
+    );
+    std::fs::write(
+        dir.join("camp/campaign.toml"),
+        meta.replace("compounds = \"../../materials/compounds.toml\"", &compounds),
+    )
+    .unwrap();
+    let tests_csv = dir.join("camp/tests.csv");
+    let original = std::fs::read_to_string(&tests_csv).unwrap();
+    let (old_fx, new_fx) = ("-206.4383955542946", "-206.4383955542947");
+    assert!(original.contains(old_fx), "the campaign's first force");
+    let r = dir.to_str().unwrap().to_string();
+    // A fit slow enough to edit its data while it runs: many starts on one tire,
+    // more on each try when the fit finished before the edit.
+    for (attempt, starts) in [200, 800, 3200].into_iter().enumerate() {
+        std::fs::write(&tests_csv, &original).unwrap();
+        let _ = std::fs::remove_dir_all(dir.join("reports"));
+        let exp = std::fs::read_to_string(root().join("experiments/outdoor.toml"))
+            .unwrap()
+            .replace("name = \"outdoor\"", "name = \"slow\"")
+            .replace(
+                "campaign = \"../datasets/campaigns/outdoor\"",
+                "campaign = \"../camp\"",
+            )
+            .replace("tires = [\"B\", \"C\", \"G\"]", "tires = [\"B\"]")
+            .replace("out = \"../reports/outdoor\"", "out = \"../reports/slow\"")
+            .replace("multistart = 8", &format!("multistart = {starts}"))
+            .replace("profiles = true", "profiles = false");
+        let exp = exp.split("[posterior]").next().unwrap().to_string();
+        assert!(exp.contains("campaign = \"../camp\"") && exp.contains("tires = [\"B\"]"));
+        std::fs::write(dir.join("experiments/slow.toml"), exp).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(["report", "--root", &r])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let out_reader = std::thread::spawn(move || std::io::read_to_string(stdout).unwrap());
+        // A second thread reads the progress on stderr and, once the fit has started
+        // (its inputs hashed), edits one force of tests.csv.
+        let stderr = child.stderr.take().unwrap();
+        let (csv, text) = (tests_csv.clone(), original.clone());
+        let editor = std::thread::spawn(move || {
+            let mut err = String::new();
+            let mut edited = None;
+            for line in std::io::BufReader::new(stderr).lines() {
+                let line = line.unwrap();
+                if edited.is_none()
+                    && line.starts_with("report slow: fit:")
+                    && line.contains("rebuilding")
+                {
+                    // (whole, by a rename: the fit may be reading it)
+                    let tmp = csv.with_extension("csv.new");
+                    std::fs::write(&tmp, text.replacen(old_fx, new_fx, 1)).unwrap();
+                    std::fs::rename(&tmp, &csv).unwrap();
+                    edited = Some(std::fs::metadata(&csv).unwrap().modified().unwrap());
+                }
+                err.push_str(&line);
+                err.push('\n');
+            }
+            (err, edited)
+        });
+        let code = child.wait().unwrap().code();
+        let out = out_reader.join().unwrap();
+        let (err, edited) = editor.join().unwrap();
+        let edited = edited.unwrap_or_else(|| panic!("the fit never started:\n{out}\n{err}"));
+        // The record is written when the fit is done: an edit after it would test
+        // nothing about a fit built from old data.
+        let recorded = std::fs::metadata(dir.join("reports/slow/inputs-fit.json"))
+            .and_then(|m| m.modified())
+            .unwrap_or_else(|e| panic!("no record ({e}):\n{out}\n{err}"));
+        if edited >= recorded {
+            eprintln!("attempt {attempt}: {starts} starts finished before the edit; slower");
+            continue;
+        }
+        assert_eq!(
+            code,
+            Some(1),
+            "a stale report is not a finished run:\n{out}\n{err}"
+        );
+        let line = out
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some("slow"))
+            .unwrap_or_else(|| panic!("no line for slow:\n{out}"));
+        assert!(
+            line.contains("stale: inputs changed during this run: camp/tests.csv")
+                && !line.contains("rebuilt")
+                && !line.contains("up to date"),
+            "the listing names the changed input, not rebuilt or up to date: {line}"
+        );
+        assert!(
+            err.contains("report slow: fit: stale: inputs changed during this run: camp/tests.csv; run atiim report again"),
+            "{err}"
+        );
+        let index = std::fs::read_to_string(dir.join("reports/index.md")).unwrap();
+        let row = index
+            .lines()
+            .find(|l| l.starts_with("| slow | fit |"))
+            .unwrap_or_else(|| panic!("no row for slow:\n{index}"));
+        assert!(
+            row.contains("| stale: inputs changed during this run") && !row.contains("up to date"),
+            "the index does not call it current: {row}"
+        );
+        // The record keeps the hashes the fit started from: the next run rebuilds.
+        let (code, out, err) = atiim_in(&dir, &["report", "--root", &r]);
+        assert_eq!(code, Some(0), "{out}\n{err}");
+        assert_eq!(done(&out, "slow"), ["rebuilt"], "{out}");
+        assert!(err.contains("changed: camp/tests.csv"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    panic!("even 3200 starts finished before tests.csv was edited: the test cannot make an edit during the fit on this machine");
 }
 
 /// Issue 20 (F9): an `out` that is the reports folder itself (the run wrote fit.json

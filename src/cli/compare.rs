@@ -149,6 +149,8 @@ pub(crate) struct Reported {
     /// What this run did
     pub done: String,
     pub ok: bool,
+    /// The folder its record names inputs relative to (the comparison's project)
+    pub root: PathBuf,
 }
 
 /// The comparisons of `root/comparisons/*.toml` (none without that folder), each
@@ -188,6 +190,7 @@ pub(crate) fn report_pass(
                     status: "up to date".into(),
                     done: if rebuilt { "rebuilt" } else { "up to date" }.into(),
                     ok: true,
+                    root: crate::report::provenance::project_root(&spec.file),
                 },
                 Err(e) => {
                     eprintln!("report {}: compare: {e}", spec.name);
@@ -205,6 +208,7 @@ fn failed(name: String, dir: PathBuf, why: &str) -> Reported {
         status: format!("failed: {why}"),
         done: "failed".into(),
         ok: false,
+        root: PathBuf::new(),
     }
 }
 

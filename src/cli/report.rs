@@ -25,7 +25,7 @@ use crate::format::esc;
 use crate::io::atomic::write_atomic;
 use crate::posterior::record::{PosteriorParamRecord, PosteriorRecord};
 use crate::report::provenance::{
-    campaigns_of, invalidate, provenance, record, recorded, snapshot, stale_because,
+    campaigns_of, hash_file, invalidate, provenance, record, recorded, snapshot, stale_because,
 };
 use clap::Args;
 use std::collections::BTreeMap;
@@ -51,6 +51,8 @@ struct Entry {
     status: String,
     /// What this run did (printed)
     done: String,
+    /// The folder its record names inputs relative to (the project, as its pass saw it)
+    root: PathBuf,
 }
 
 /// Every experiment file of `root/experiments`, each read or with the error that
@@ -94,6 +96,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             dir: i.dir,
             status: i.status,
             done: i.done,
+            root: a.root.clone(),
         });
     }
     let exps = experiments(&a.root)?;
@@ -112,6 +115,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
                     dir: PathBuf::new(),
                     status: format!("failed: {err}"),
                     done: "failed".into(),
+                    root: PathBuf::new(),
                 });
                 ok = false;
             }
@@ -136,6 +140,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             dir: PathBuf::new(),
             status: format!("failed: {why}"),
             done: "failed".into(),
+            root: PathBuf::new(),
         });
     }
     let mut failed_dirs: Vec<PathBuf> = Vec::new();
@@ -175,6 +180,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             dir,
             status,
             done,
+            root: crate::report::provenance::project_root(&e.file),
         });
     }
     // Comparisons (comparisons/*.toml, docs/formats.md), after the fits.
@@ -186,7 +192,28 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             dir: c.dir,
             status: c.status,
             done: c.done,
+            root: c.root,
         });
+    }
+    // An input changed while this run built or checked a report: the report was made
+    // from what the file held before (its record says so, and the next run rebuilds
+    // it), so this run calls it stale, not current.
+    for en in entries
+        .iter_mut()
+        .filter(|en| !en.status.starts_with("failed"))
+    {
+        let changed = changed_since_record(&en.dir, en.kind, &en.root);
+        if changed.is_empty() {
+            continue;
+        }
+        let why = format!(
+            "stale: inputs changed during this run: {}; run atiim report again",
+            changed.join(", ")
+        );
+        eprintln!("report {}: {}: {why}", en.experiment, en.kind);
+        ok = false;
+        en.status = why.clone();
+        en.done = why;
     }
     let reports = a.root.join("reports");
     if write_index(&reports, &entries)? {
@@ -196,6 +223,28 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
         println!("{:<24} {:<12} {}", en.experiment, en.kind, en.done);
     }
     Ok(ok)
+}
+
+/// The inputs of the `kind` report in `dir` whose bytes no longer match its record
+/// (changed or gone), as the record names them (relative to `root`); none without
+/// a record. The same hashes the up-to-date test compares.
+fn changed_since_record(dir: &Path, kind: &str, root: &Path) -> Vec<String> {
+    if dir.as_os_str().is_empty() {
+        return Vec::new();
+    }
+    let Some(rec) = recorded(dir, kind) else {
+        return Vec::new();
+    };
+    let slash = Path::new("/");
+    rec.inputs
+        .iter()
+        .filter(|(key, hash)| {
+            // the key under its root, `..` taken as written (as the key was made)
+            let file = slash.join(crate::io::relative_path(&root.join(key), slash));
+            hash_file(&file).ok().as_ref() != Some(*hash)
+        })
+        .map(|(key, _)| key.clone())
+        .collect()
 }
 
 /// One report to build, with the report folders whose outputs it reads.
