@@ -271,12 +271,35 @@ fn plan_truth_from_and_target_are_checked_before_any_work() {
     assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains(&format!(
-            "{}: tire.B.d = -0.001 is outside its physical domain",
+            "{}:2: tire.B.d = -0.001 is outside its physical domain",
             truth.display()
         )),
         "{err}"
     );
     assert!(!err.contains("starts"), "refused before the fit:\n{err}");
+    // the same file as [plan] truth_from: validate reads it as plan does
+    let e2 = dir.join("e2.toml");
+    let text = std::fs::read_to_string(&e)
+        .unwrap()
+        .replace(
+            "../datasets",
+            &root().join("datasets").display().to_string(),
+        )
+        .replace(
+            "../reports/rig-table3",
+            &dir.join("out2").display().to_string(),
+        );
+    std::fs::write(
+        &e2,
+        format!("{text}truth_from = {:?}\n", truth.display().to_string()),
+    )
+    .unwrap();
+    let (code, err) = atiim(&["validate", e2.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&format!("{}:2: tire.B.d = -0.001", truth.display())),
+        "{err}"
+    );
     let (code, err) = atiim(&[
         "plan",
         e.to_str().unwrap(),

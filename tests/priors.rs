@@ -107,8 +107,12 @@ fn a_bad_prior_names_its_key_and_line() {
         )
         .unwrap();
         let err = experiment::read(&p).unwrap_err().to_string();
+        // at the `prior` key's line (the table's header is line 3)
+        let line = 4 + body.lines().position(|l| l.starts_with("prior")).unwrap();
         assert!(
-            err.contains("parameters.gradz.prior") && err.contains(want) && err.contains(":3"),
+            err.contains("parameters.gradz.prior")
+                && err.contains(want)
+                && err.contains(&format!(":{line}:")),
             "{body}: {err}"
         );
     }

@@ -189,7 +189,11 @@ fn a_prior_mean_outside_the_bounds_is_refused_and_fit_json_names_the_scaled_rows
     let (code, err) = atiim(&["fit", e.to_str().unwrap()]);
     assert_eq!(code, Some(1), "{err}");
     let text = std::fs::read_to_string(&e).unwrap();
-    let line = text.lines().position(|l| l == "[parameters.d]").unwrap() + 1;
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("prior = "))
+        .unwrap()
+        + 1;
     assert!(
         err.contains(&format!("bad.toml:{line}:"))
             && err.contains(

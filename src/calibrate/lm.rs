@@ -721,7 +721,9 @@ where
         // gtol: the cosine of the angle between r and the range of J's free columns,
         // ‖P r‖ / ‖r‖. It bounds MINPACK's column cosines |J_kᵀr| / (‖J_k‖ ‖r‖) from
         // above and, unlike them, does not vanish where two columns nearly cancel.
-        let cosine = (2.0 * gn_reduction).sqrt() / rnorm;
+        // (+ 0.0 turns the −0 of sqrt(−0), printed "-0.000e0", into 0; NaN stays NaN
+        // and fails the test)
+        let cosine = (2.0 * gn_reduction).sqrt() / rnorm + 0.0;
         if fresh && cosine <= self.settings.gtol {
             self.status = self.converged_or_plateau(
                 format!(

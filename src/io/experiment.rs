@@ -104,7 +104,7 @@ struct ParamToml {
     max: Option<f64>,
     vary: Option<bool>,
     shared: Option<bool>,
-    prior: Option<PriorToml>,
+    prior: Option<Spanned<PriorToml>>,
 }
 
 #[derive(serde::Deserialize)]
@@ -390,7 +390,8 @@ fn read_parameter(
     check_parameter_bounds(name, p, &spec, off, src)?;
     let prior = match &t.prior {
         None => None,
-        Some(pr) => Some(read_prior(name, pr, &spec, off, src)?),
+        // (its errors at the `prior` key's line)
+        Some(pr) => Some(read_prior(name, pr.get_ref(), &spec, pr.span().start, src)?),
     };
     let scope = if t.shared.unwrap_or(false) {
         if !spec.vary {

@@ -113,6 +113,11 @@ pub fn read_marked(path: &Path) -> Result<(ParamSets, Unidentified), IoError> {
                     format!("tire.{tire}.{key}: not a finite number"),
                 ));
             }
+            // Every value a params file gives is physical (a fit's lies within its
+            // bounds): a truth, a fixed value or a simulation input outside its domain
+            // is refused here, at its line, before anything uses it.
+            super::checks::value(param, v)
+                .map_err(|why| IoError::at_line(path, line, format!("tire.{tire}.{why}")))?;
             set.insert(param, v);
         }
         // An input both listed as not identified and given a value would be held at

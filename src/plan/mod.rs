@@ -206,18 +206,10 @@ pub fn plan(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> Result<Plan, PlanError> {
     let mut cands = candidates::read(candidates_path)?;
-    // The truth a dry run would be made at: physical, or refused before any work.
+    // The truth a dry run would be made at: read (each value checked against its
+    // physical domain, at its line) before any work.
     if let Some(path) = &settings.truth_from {
-        for (tire, set) in crate::io::params::read(path)? {
-            for (p, v) in set {
-                crate::io::checks::value(p, v).map_err(|e| {
-                    IoError::in_file(
-                        path,
-                        format!("tire.{tire}.{e}: the plan's dry run needs physical inputs"),
-                    )
-                })?;
-            }
-        }
+        crate::io::params::read(path)?;
     }
     let file = exp.file.display().to_string();
     // A target that is no free input is refused before the fit, not after it.

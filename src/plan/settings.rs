@@ -167,13 +167,18 @@ impl PlanTable {
                 )
             })?),
         };
+        // The truth file is read as plan reads it, so validate finds its errors.
+        let truth_from = t.truth_from.map(|f| src.resolve(f));
+        if let Some(f) = &truth_from {
+            crate::io::params::read(f)?;
+        }
         Ok(Some(PlanTable {
             candidates: src.resolve(&t.candidates),
             settings: PlanSettings {
                 n,
                 allocation,
                 target,
-                truth_from: t.truth_from.map(|f| src.resolve(f)),
+                truth_from,
                 seed: t.seed.unwrap_or(d.seed),
             },
             out: setup.beside_out(t.out.as_ref(), "plan"),
