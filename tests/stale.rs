@@ -476,3 +476,51 @@ fn validate_checks_a_comparison_file() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The registry holds for commands run by hand too: `compare --out` onto a fit's
+/// folder (it would overwrite the fit's compare_B.svg) and `posterior --out` onto a
+/// fit's folder are refused before any work, naming the owner; nothing is written.
+/// (The shipped project: refused runs write nothing into it.)
+#[test]
+fn a_command_run_by_hand_may_not_write_another_reports_folder() {
+    let r = root();
+    let before = std::fs::read(r.join("reports/rig-table3/compare_B.svg")).unwrap();
+    for (args, owner) in [
+        (
+            vec![
+                "compare",
+                "experiments/rig-table3.toml",
+                "experiments/rig-table3-plane.toml",
+                "--out",
+                "reports/rig-table3",
+            ],
+            "is also the folder of rig-table3 (fit,",
+        ),
+        (
+            vec![
+                "posterior",
+                "experiments/outdoor.toml",
+                "--out",
+                "reports/outdoor",
+            ],
+            "is also the folder of outdoor (fit,",
+        ),
+        (
+            vec![
+                "fit",
+                "experiments/outdoor.toml",
+                "--out",
+                "reports/rig-table3/sub",
+            ],
+            "lies inside",
+        ),
+    ] {
+        let (code, _, err) = atiim_in(&r, &args);
+        assert_eq!(code, Some(1), "{args:?}: {err}");
+        assert!(err.contains(owner), "{args:?}: {err}");
+        assert!(!err.contains("starts"), "refused before any work: {err}");
+    }
+    assert!(!r.join("reports/rig-table3/sub").exists());
+    let after = std::fs::read(r.join("reports/rig-table3/compare_B.svg")).unwrap();
+    assert_eq!(before, after);
+}

@@ -73,6 +73,8 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
         .collect::<Result<_, _>>()?;
     let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
     refuse_out_holding_inputs(&exps, &out)?;
+    let files: Vec<std::path::PathBuf> = exps.iter().map(|e| e.file.clone()).collect();
+    super::owners::refuse_foreign_out(&files[0], "compare", &out, Some(&files))?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new("compare", n_refits(&exps));
     let stage = |m: &str| bar.stage(m);

@@ -34,6 +34,7 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let exp = super::read_experiment(&a.experiment)?;
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
     refuse_out_holding_inputs(&exp, &out)?;
+    super::owners::refuse_foreign_out(&exp.file, "fit", &out, None)?;
     let started = std::time::Instant::now();
     let n_tires = exp.tires.as_ref().map_or(0, Vec::len) as u64;
     let bar = super::progress::Progress::new(format!("fit {}", exp.name), n_tires);

@@ -195,3 +195,55 @@ pub(crate) fn owned_by_another(
         )
     })
 }
+
+/// A command run by hand (`fit`, `posterior`, `sensitivity`, `plan`, `compare`,
+/// `predict` with or without `--out`) writes only a folder no other report of the
+/// project owns: the check `report` and `validate` make, against the registry of
+/// the project that holds `file` (the experiment; for `compare`, the first
+/// experiment). `same_comparison` accepts a registered comparison's folder when it
+/// compares these experiments (its report run by hand).
+pub(crate) fn refuse_foreign_out(
+    file: &Path,
+    kind: &str,
+    out: &Path,
+    same_comparison: Option<&[PathBuf]>,
+) -> Result<(), super::CliError> {
+    let reg = registry(&crate::report::provenance::project_root(file));
+    let reg = match same_comparison {
+        None => reg,
+        Some(exps) => {
+            let ours: Vec<PathBuf> = exps.iter().map(|e| crate::io::comparable_path(e)).collect();
+            Registry {
+                owners: reg
+                    .owners
+                    .into_iter()
+                    .filter(|o| {
+                        o.kind != "compare"
+                            || !crate::compare::spec::read(&o.file).is_ok_and(|c| {
+                                let theirs: Vec<PathBuf> = c
+                                    .experiments
+                                    .iter()
+                                    .map(|e| crate::io::comparable_path(e))
+                                    .collect();
+                                theirs == ours
+                            })
+                    })
+                    .collect(),
+                ..reg
+            }
+        }
+    };
+    // (a comparison run by hand has no file of its own: it is nobody in the registry)
+    let me = if same_comparison.is_some() {
+        Path::new("")
+    } else {
+        file
+    };
+    match owned_by_another(&reg, me, kind, out) {
+        None => Ok(()),
+        Some(why) => Err(super::CliError::Input(format!(
+            "{}: {kind}: {why}",
+            file.display()
+        ))),
+    }
+}

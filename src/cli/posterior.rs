@@ -47,6 +47,7 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
         settings.seed = s;
     }
     let out = a.out.clone().unwrap_or_else(|| settings.out.clone());
+    super::owners::refuse_foreign_out(&exp.file, "posterior", &out, None)?;
     let held: Vec<String> = [exp.fixed.as_ref(), Some(&exp.campaign), Some(&exp.file)]
         .into_iter()
         .flatten()

@@ -408,6 +408,7 @@ fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| exp.beside_out(None, "predict"));
+    super::owners::refuse_foreign_out(&exp.file, "predict", &out, None)?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("predict {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("{tire}: {stage}"));
