@@ -415,3 +415,38 @@ fn a_fit_report_folder_predicts_as_its_experiment() {
     assert_eq!(r.tires.keys().collect::<Vec<_>>(), vec!["B"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// predict.svg of a synthetic campaign under the direct observation: each tire's
+/// model curve is drawn in two pieces, braking and traction, not through the jump of
+/// F_x/F_z's sign at s = 0 (the grid runs from −0.3 to 0.3, 61 points, so each
+/// side holds more than 20 of them), and the campaign's truth curve is drawn
+/// (dashed) beside it, named in the legend.
+#[test]
+fn the_picture_breaks_at_the_jump_and_draws_the_truth() {
+    let dir = scratch("picture");
+    let exp = rig_experiment(&dir, "", false);
+    let out = dir.join("p");
+    let o = atiim(&[
+        "predict",
+        exp.to_str().unwrap(),
+        "--sweep",
+        "slip=-0.3:0.3:61",
+        "--tire",
+        "B",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(out.join("predict.svg")).unwrap();
+    assert!(svg.contains("tire B: truth (synthetic campaign)"), "legend");
+    // the first palette colour's solid lines of width 2, by their number of points
+    let long: Vec<usize> = svg
+        .split("<polyline ")
+        .filter(|p| p.contains("stroke=\"#1F77B4\" stroke-width=\"2\""))
+        .filter_map(|p| p.split("points=\"").nth(1)?.split('"').next())
+        .map(|pts| pts.split_whitespace().count())
+        .filter(|&n| n > 20)
+        .collect();
+    assert_eq!(long.len(), 2, "braking and traction apart: {long:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -141,6 +141,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                     .map(|r| (SLIP_SCALE * r.slip, r.measured / r.load))
                     .collect(),
                 markers: true,
+                dashed: false,
                 colour: ci,
             });
             series.push(Series {
@@ -150,6 +151,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                     .map(|r| (SLIP_SCALE * r.slip, r.predicted / r.load))
                     .collect(),
                 markers: false,
+                dashed: false,
                 colour: ci,
             });
         }
@@ -188,6 +190,7 @@ fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
                     .map(|r| (SLIP_SCALE * r.slip, r.residual))
                     .collect(),
                 markers: true,
+                dashed: false,
                 colour: i,
             })
             .collect();
@@ -235,6 +238,7 @@ fn profile_svg(
             .map(|&(v, c)| (scale * v, c - chi_min))
             .collect(),
         markers: false,
+        dashed: false,
         colour: 0,
     }];
     let flat = tf

@@ -108,6 +108,7 @@ fn picture(plan: &Plan) -> Result<String, String> {
                 .map(|(n, r)| (n as f64, r.log10()))
                 .collect(),
             markers: false,
+            dashed: false,
             colour: k,
         })
         .collect();

@@ -373,6 +373,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw markers (measurements) or a line (predictions)
     pub markers: bool,
+    /// A line drawn dashed (a reference: the truth of a synthetic campaign)
+    pub dashed: bool,
     /// Colour index into a fixed palette (the same index, the same colour)
     pub colour: usize,
 }
@@ -543,6 +545,7 @@ pub fn xy_band_svg(
                 .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
                 .collect(),
             markers: false,
+            dashed: false,
             colour: b.colour,
         })
         .collect();
@@ -591,42 +594,54 @@ pub fn xy_band_svg(
                 BLACK.stroke_width(1),
             ))?;
         }
+        // A non-finite point is a gap: the band and the line stop there and start
+        // again after it (a curve that jumps, as the direct observation's F_x/F_z at
+        // s = 0, is not drawn through the jump).
         for b in bands {
             let c = PALETTE[b.colour % PALETTE.len()];
-            let pts: Vec<(f64, f64, f64)> = b
+            for pts in b
                 .points
-                .iter()
-                .copied()
-                .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
-                .collect();
-            let outline: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|&(x, _, hi)| (x, hi))
-                .chain(pts.iter().rev().map(|&(x, lo, _)| (x, lo)))
-                .collect();
-            if outline.len() >= 3 {
-                chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.2).filled())))?;
+                .split(|p| !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()))
+            {
+                let outline: Vec<(f64, f64)> = pts
+                    .iter()
+                    .map(|&(x, _, hi)| (x, hi))
+                    .chain(pts.iter().rev().map(|&(x, lo, _)| (x, lo)))
+                    .collect();
+                if outline.len() >= 3 {
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(outline, c.mix(0.2).filled())))?;
+                }
             }
         }
         for s in series {
             let c = PALETTE[s.colour % PALETTE.len()];
-            let pts: Vec<(f64, f64)> = s
-                .points
-                .iter()
-                .copied()
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .collect();
-            if s.markers {
-                chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
-            } else {
-                chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?;
+            for pts in s.points.split(|p| !(p.0.is_finite() && p.1.is_finite())) {
+                if s.markers {
+                    chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
+                } else if s.dashed {
+                    chart.draw_series(DashedLineSeries::new(
+                        pts.to_vec(),
+                        8,
+                        5,
+                        c.stroke_width(2),
+                    ))?;
+                } else {
+                    chart.draw_series(LineSeries::new(pts.to_vec(), c.stroke_width(2)))?;
+                }
             }
         }
         if legend_w > 0 {
             let entries: Vec<LegendEntry> = series
                 .iter()
                 .map(|s| LegendEntry {
-                    mark: if s.markers { Mark::Dot } else { Mark::Line },
+                    mark: if s.markers {
+                        Mark::Dot
+                    } else if s.dashed {
+                        Mark::Dashed
+                    } else {
+                        Mark::Line
+                    },
                     colour: PALETTE[s.colour % PALETTE.len()],
                     text: s.name.clone(),
                 })

@@ -17,8 +17,9 @@ use crate::format::sig as full;
 use crate::io::atomic::write_atomic;
 use crate::io::IoError;
 use crate::model::inputs::Param;
+use crate::model::variant::Observation;
 use crate::predict::record::{column, PredictRecord};
-use crate::predict::{Conditions, Prediction, TireCurve, Variable};
+use crate::predict::{Conditions, CurvePoint, Prediction, TireCurve, Variable};
 use crate::units::{to_celsius, to_kn, to_kpa};
 use polars::prelude::{Column, DataFrame};
 use std::fmt::Write as _;
@@ -126,30 +127,60 @@ pub fn held_text(c: &Conditions, swept: Variable) -> String {
     parts.join(", ")
 }
 
+/// `f` of each grid point, with a gap (a NaN point, which the plot leaves open)
+/// where the direct observation's curve jumps: between points of different modes
+/// (braking, free rolling, traction), whose F_x/F_z flips sign at s = 0.
+fn with_gaps<T: Copy>(
+    p: &Prediction,
+    c: &TireCurve,
+    f: impl Fn(&CurvePoint) -> T,
+    gap: T,
+) -> Vec<T> {
+    let jumps = p.observation == Observation::Direct;
+    let mut out = Vec::with_capacity(c.points.len());
+    for (i, q) in c.points.iter().enumerate() {
+        if jumps && i > 0 && c.points[i - 1].mode != q.mode {
+            out.push(gap);
+        }
+        out.push(f(q));
+    }
+    out
+}
+
 fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
     let v = p.sweep.variable;
     let mut bands = Vec::new();
     let mut series = Vec::new();
     for (k, c) in p.curves.iter().enumerate() {
+        let x = |q: &CurvePoint| display_x(v, q.conditions.get(v));
         bands.push(Band {
             name: format!("tire {}: 95 % band ({})", c.tire, p.band.name()),
-            points: c
-                .points
-                .iter()
-                .map(|q| (display_x(v, q.conditions.get(v)), q.lo, q.hi))
-                .collect(),
+            points: with_gaps(p, c, |q| (x(q), q.lo, q.hi), (f64::NAN, f64::NAN, f64::NAN)),
             colour: k,
         });
         series.push(Series {
             name: format!("tire {}: model", c.tire),
-            points: c
-                .points
-                .iter()
-                .map(|q| (display_x(v, q.conditions.get(v)), q.mu))
-                .collect(),
+            points: with_gaps(p, c, |q| (x(q), q.mu), (f64::NAN, f64::NAN)),
             markers: false,
+            dashed: false,
             colour: k,
         });
+        // A synthetic campaign's truth: the model at the true inputs, dashed, so the
+        // picture shows how far the fitted curve is from the one the data came from.
+        if c.points.iter().all(|q| q.truth.is_some()) && !c.points.is_empty() {
+            series.push(Series {
+                name: format!("tire {}: truth (synthetic campaign)", c.tire),
+                points: with_gaps(
+                    p,
+                    c,
+                    |q| (x(q), q.truth.unwrap_or(f64::NAN)),
+                    (f64::NAN, f64::NAN),
+                ),
+                markers: false,
+                dashed: true,
+                colour: k,
+            });
+        }
         if !c.measured.is_empty() {
             series.push(Series {
                 name: format!("tire {}: measured ({})", c.tire, c.measured.len()),
@@ -159,6 +190,7 @@ fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
                     .map(|m| (display_x(v, m.x), m.mu))
                     .collect(),
                 markers: true,
+                dashed: false,
                 colour: k,
             });
         }

@@ -351,6 +351,7 @@ pub fn write_table2_report(fits: &[Table2Fit; 2], dir: &Path) -> Result<Vec<Path
                 .filter_map(|(s, c)| c.map(|c| (100.0 * s, (c / f.n_data as f64).log10())))
                 .collect(),
             markers: false,
+            dashed: false,
             colour: k,
         })
         .collect();
