@@ -176,6 +176,55 @@ fn braking_slips_positive(dir: &Path) {
     write_rows(dir, &r);
 }
 
+/// The brush observation on a campaign that records |F_x| (braking forces
+/// positive): fit refuses it while preparing the tire's problem (tests/variants.rs).
+fn brush_unsigned_fx(dir: &Path) {
+    camp(dir);
+    let mut r = rows(dir);
+    for row in r.iter_mut().skip(1).filter(|r| r[2] == "braking") {
+        row[9] = row[9].trim_start_matches('-').to_string();
+    }
+    write_rows(dir, &r);
+    let p = dir.join("experiment.toml");
+    let t = std::fs::read_to_string(&p).unwrap();
+    std::fs::write(&p, t + "[model]\nobservation = \"brush\"\n").unwrap();
+}
+
+/// A fixed file holding the one input the experiment frees, d, free by default (an
+/// input written free under [parameters] would be fitted from the file's value;
+/// tests/status.rs).
+fn fixed_holds_every_free_input(dir: &Path) {
+    camp(dir);
+    std::fs::write(dir.join("held.toml"), "[tire.B]\nd = 3e-3\n").unwrap();
+    let p = dir.join("experiment.toml");
+    let t = std::fs::read_to_string(&p)
+        .unwrap()
+        .replacen(
+            "out = \"out\"\n",
+            "out = \"out\"\nfixed = \"held.toml\"\n",
+            1,
+        )
+        .replacen("[parameters.d]\ninit = 3e-3\n", "", 1);
+    std::fs::write(&p, t).unwrap();
+}
+
+/// One test (2 data) for three free inputs, no prior (tests/late_checks.rs).
+fn one_test_three_inputs(dir: &Path) {
+    camp(dir);
+    let r = rows(dir);
+    write_rows(dir, &r[..2]);
+    let p = dir.join("experiment.toml");
+    let t = std::fs::read_to_string(&p)
+        .unwrap()
+        .replacen("[parameters.f]\nvary = false\n", "[parameters.f]\n", 1)
+        .replacen(
+            "[parameters.gradz]\nvary = false\n",
+            "[parameters.gradz]\n",
+            1,
+        );
+    std::fs::write(&p, t).unwrap();
+}
+
 fn load_in_kn(dir: &Path) {
     camp(dir);
     set(dir, 3, LOAD, scaled(1e-3));
@@ -346,6 +395,11 @@ const CASES: &[Case] = &[
     Case { name: "maps-in-psi-and-kgf", build: maps_in_other_units, argv: FIT_CAMP, validate: CAMP },
     Case { name: "kelvin-and-kmh", build: kelvin_and_kmh, argv: FIT_CAMP, validate: CAMP },
     Case { name: "fixed-unidentified", build: fixed_unidentified, argv: &["fit", "held.toml"], validate: &["held.toml"] },
+    // this refusals made while the fit prepares a tire (tests/status.rs,
+    // tests/late_checks.rs, tests/variants.rs)
+    Case { name: "brush-unsigned-fx", build: brush_unsigned_fx, argv: FIT_CAMP, validate: &["experiment.toml"] },
+    Case { name: "fixed-holds-every-free-input", build: fixed_holds_every_free_input, argv: FIT_CAMP, validate: &["experiment.toml"] },
+    Case { name: "one-test-three-inputs", build: one_test_three_inputs, argv: FIT_CAMP, validate: &["experiment.toml"] },
     // tests/hostile.rs
     Case { name: "fit-huge-samples", build: huge_samples, argv: FIT, validate: EXP },
     Case { name: "sens-huge-samples", build: huge_samples, argv: SENS, validate: EXP },

@@ -226,7 +226,33 @@ fn experiment_problems(exp: &experiment::Experiment) -> (Problems, bool) {
             );
         }
     }
+    // With everything above clean, each tire's problem prepared as the fit prepares
+    // it (its inputs resolved, free and held split), so that validate says what fit
+    // says before its first evaluation: a brush observation's force of the wrong
+    // sign, fewer rows than free inputs, a start outside its bounds.
+    if exp.wants_fit && inputs_read && p.errors().next().is_none() {
+        prepare_problems(exp, &camps, &mut p);
+    }
     (p, inputs_read)
+}
+
+/// [`crate::calibrate::fit::prepare`] for every tire the experiment fits, each error
+/// a problem of the experiment.
+fn prepare_problems(exp: &experiment::Experiment, camps: &[campaign::Campaign], p: &mut Problems) {
+    let tires = exp
+        .tires
+        .clone()
+        .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(camps));
+    let Ok(sets) = exp.fixed_sets_for(&tires) else {
+        return;
+    };
+    for t in &tires {
+        match crate::calibrate::fit::prepare(exp, camps, t, sets.get(t)) {
+            Ok(_) => {}
+            Err(crate::calibrate::CalibrationError::Io(e)) => p.0.push(e.into()),
+            Err(e) => error_in(p, &exp.file, e.to_string()),
+        }
+    }
 }
 
 /// A comparison file as `atiim report` and `atiim compare` take it: the file
