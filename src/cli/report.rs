@@ -435,6 +435,10 @@ fn fit_summary(dir: &Path) -> Vec<String> {
                 .filter(|(_, p)| p.vary)
                 .map(|(name, p)| match (p.identifiable, p.stderr) {
                     (Some(true), Some(se)) => format!("{name} = {:.4e} ± {se:.2e}", p.value),
+                    // as the fit's own report says it: the prior, not the data, gives it
+                    (_, Some(se)) if p.identifiability == "prior-determined" => {
+                        format!("{name} = {:.4e} ± {se:.2e} (prior-determined)", p.value)
+                    }
                     _ => format!("{name}: not identifiable"),
                 })
                 .collect();
