@@ -98,10 +98,19 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
         }
     }
     eprintln!(
-        "posterior {}: {} set{} in {:.2} s on {} thread(s); wrote {} files to {}",
+        "posterior {}: {} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,
-        post.groups.len(),
-        if post.groups.len() == 1 { "" } else { "s" },
+        {
+            // each sampled set: a tire, or the joint vector of a fit with shared inputs
+            let tires = post.groups.iter().filter(|g| g.name != "shared").count();
+            let joint = post.groups.len() > tires;
+            match (tires, joint) {
+                (0, _) => "the joint vector".to_string(),
+                (1, false) => "1 tire".to_string(),
+                (n, false) => format!("{n} tires"),
+                (n, true) => format!("{n} tire(s) and the joint vector"),
+            }
+        },
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
         written.len(),
