@@ -18,7 +18,8 @@ pub struct PlanArgs {
     /// (default: the experiment's [plan] candidates)
     #[arg(long)]
     pub candidates: Option<PathBuf>,
-    /// Tests to choose, over all tires (default: [plan] n, else 10)
+    /// Tests to choose: for each tire (allocation per-tire, the default), or over all
+    /// tires (joint) (default: [plan] n, else 10)
     #[arg(long)]
     pub n: Option<usize>,
     /// Minimise this input's variance (e.g. gradz) instead of D-optimality
