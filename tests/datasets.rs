@@ -54,12 +54,14 @@ fn shipped_campaigns_load_clean_and_match_their_designs() {
     // −10 °C ice, which would need a 10 K rise.
     let (rig, p) = campaign::load(&root().join("datasets/campaigns/rig-table3"), true);
     // Its tests are at −10, −5 and −1 °C while each shipped compound has one property
-    // row: one warning per tire that the tread temperature has no effect, nothing else.
+    // row (all at −1 °C): one warning for the three tires that the tread temperature
+    // has no effect, nothing else.
     assert!(!p.has_errors(), "{:?}", p.0);
-    assert_eq!(p.warnings().count(), 3, "{:?}", p.0);
+    assert_eq!(p.warnings().count(), 1, "{:?}", p.0);
     assert!(
-        p.warnings()
-            .all(|w| w.message.contains("has one property row")),
+        p.warnings().all(|w| w.message.contains(
+            "tires B, C, G: 30 of 45 tests each are at tire_temp_C -10…-5 (first at lines 2, 17, 32), but compounds B, C, G"
+        ) && w.message.contains("each have one property row (at -1 °C)")),
         "{:?}",
         p.0
     );

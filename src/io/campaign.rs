@@ -442,7 +442,9 @@ fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaig
 
 /// Tests at tread temperatures the compound table cannot tell apart: a one-row table
 /// (constant properties) under tests at other temperatures, or tests outside the
-/// table's range (its end values are used). One warning per tire.
+/// table's range (its end values are used). One warning per tire, except that the
+/// tires whose one-row tables sit at one temperature share one warning (a campaign of
+/// three such compounds said the same 270 characters three times).
 fn check_compound_temperatures(
     tests: &[TestPoint],
     compounds: &Compounds,
@@ -450,6 +452,9 @@ fn check_compound_temperatures(
     tests_path: &Path,
     problems: &mut Problems,
 ) {
+    // (tire, tests off the table, tests of the tire, first line, lowest, highest)
+    type Off<'a> = (&'a str, usize, usize, usize, f64, f64);
+    let mut one_row: Vec<(f64, Vec<Off>)> = Vec::new();
     for (tire, c) in &compounds.tires {
         let temps: Vec<(f64, usize)> = tests
             .iter()
@@ -470,20 +475,51 @@ fn check_compound_temperatures(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| {
                 (a.min(*t), b.max(*t))
             });
-        let message = if lo == hi {
-            format!(
-                "tire {tire}: {} of {} tests are at tire_temp_C {tmin}…{tmax} (first at line {}), but compound {tire} in {} has one property row (at {lo} °C): its properties are constant, so the tread temperature has no effect",
-                off.len(),
-                temps.len(),
-                first.1,
-                compounds_file.display()
-            )
-        } else {
+        if lo == hi {
+            let o = (tire.as_str(), off.len(), temps.len(), first.1, tmin, tmax);
+            match one_row.iter_mut().find(|(at, _)| *at == lo) {
+                Some((_, v)) => v.push(o),
+                None => one_row.push((lo, vec![o])),
+            }
+            continue;
+        }
+        problems.warn(
+            tests_path,
+            None,
             format!(
                 "tire {tire}: {} of {} tests are at tire_temp_C {tmin}…{tmax} (first at line {}), outside compound {tire}'s table [{lo}, {hi}] °C in {}: its end values are used",
                 off.len(),
                 temps.len(),
                 first.1,
+                compounds_file.display()
+            ),
+        );
+    }
+    for (at, group) in one_row {
+        let message = if let [(tire, n, of, line, tmin, tmax)] = group[..] {
+            format!(
+                "tire {tire}: {n} of {of} tests are at tire_temp_C {tmin}…{tmax} (first at line {line}), but compound {tire} in {} has one property row (at {at} °C): its properties are constant, so the tread temperature has no effect",
+                compounds_file.display()
+            )
+        } else {
+            let names: Vec<&str> = group.iter().map(|g| g.0).collect();
+            let counts: Vec<String> = group
+                .iter()
+                .map(|g| format!("{} of {}", g.1, g.2))
+                .collect();
+            let lines: Vec<String> = group.iter().map(|g| g.3.to_string()).collect();
+            let tmin = group.iter().map(|g| g.4).fold(f64::INFINITY, f64::min);
+            let tmax = group.iter().map(|g| g.5).fold(f64::NEG_INFINITY, f64::max);
+            let counts = if counts.iter().all(|c| *c == counts[0]) {
+                format!("{} tests each", counts[0])
+            } else {
+                format!("{} tests", counts.join(", "))
+            };
+            format!(
+                "tires {}: {counts} are at tire_temp_C {tmin}…{tmax} (first at lines {}), but compounds {} in {} each have one property row (at {at} °C): their properties are constant, so the tread temperature has no effect",
+                names.join(", "),
+                lines.join(", "),
+                names.join(", "),
                 compounds_file.display()
             )
         };
