@@ -83,8 +83,13 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
         }
         if u.is_some() {
             for r in t.rows.iter().filter(|r| r.vary) {
-                println!(
-                    "  {:<6} = {:<12.5e} ± {:<10} {}",
+                // the SI unit after the error (none for a ratio), as fit.json has it
+                let unit = match r.param.unit() {
+                    "-" => "",
+                    u => u,
+                };
+                let line = format!(
+                    "  {:<6} = {:<12.5e} ± {:<10} {unit:<4} {}",
                     r.name(),
                     r.value,
                     r.stderr.map_or("—".into(), |s| format!("{s:.2e}")),
@@ -94,6 +99,7 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
                         _ => "not identifiable",
                     }
                 );
+                println!("{}", line.trim_end());
             }
         }
         ok &= t.status.name() != "failed";
