@@ -330,6 +330,14 @@ impl LmStatus {
             LmStatus::Running => None,
         }
     }
+    /// The name with its reason, as a message quotes it: "max_iterations: the
+    /// iteration limit was reached".
+    pub fn described(&self) -> String {
+        match self.reason() {
+            Some(r) => format!("{}: {r}", self.name()),
+            None => self.name().to_string(),
+        }
+    }
     /// Only `converged` is success.
     pub fn is_success(&self) -> bool {
         matches!(self, LmStatus::Converged(_))

@@ -182,13 +182,9 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
     // optimum: whoever takes them (params.toml, `fixed =`, a plan) is told first.
     if !tf.status.is_success() {
         out.push(format!(
-            "the fit did not converge ({}{}): its values are where the solver stopped, not an \
+            "the fit did not converge ({}): its values are where the solver stopped, not an \
              optimum, and its errors are not their uncertainty",
-            tf.status.name(),
-            tf.status
-                .reason()
-                .map(|r| format!(": {r}"))
-                .unwrap_or_default()
+            tf.status.described()
         ));
     }
     let Some(u) = &tf.uncertainty else {

@@ -208,31 +208,18 @@ pub(crate) fn refuse_foreign_out(
     out: &Path,
     same_comparison: Option<&[PathBuf]>,
 ) -> Result<(), super::CliError> {
-    let reg = registry(&crate::report::provenance::project_root(file));
-    let reg = match same_comparison {
-        None => reg,
-        Some(exps) => {
-            let ours: Vec<PathBuf> = exps.iter().map(|e| crate::io::comparable_path(e)).collect();
-            Registry {
-                owners: reg
-                    .owners
-                    .into_iter()
-                    .filter(|o| {
-                        o.kind != "compare"
-                            || !crate::compare::spec::read(&o.file).is_ok_and(|c| {
-                                let theirs: Vec<PathBuf> = c
-                                    .experiments
-                                    .iter()
-                                    .map(|e| crate::io::comparable_path(e))
-                                    .collect();
-                                theirs == ours
-                            })
-                    })
-                    .collect(),
-                ..reg
-            }
-        }
-    };
+    let mut reg = registry(&crate::report::provenance::project_root(file));
+    if let Some(exps) = same_comparison {
+        // a registered comparison of these experiments is this run's own
+        let paths = |v: &[PathBuf]| -> Vec<PathBuf> {
+            v.iter().map(|e| crate::io::comparable_path(e)).collect()
+        };
+        let ours = paths(exps);
+        reg.owners.retain(|o| {
+            o.kind != "compare"
+                || !crate::compare::spec::read(&o.file).is_ok_and(|c| paths(&c.experiments) == ours)
+        });
+    }
     // (a comparison run by hand has no file of its own: it is nobody in the registry)
     let me = if same_comparison.is_some() {
         Path::new("")

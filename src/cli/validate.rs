@@ -191,26 +191,31 @@ fn experiment_problems(exp: &experiment::Experiment) -> (Problems, bool) {
     // The fixed file, checked as fit checks it (tires it lacks, inputs it
     // marks as not identified).
     let mut inputs_read = camps.len() == exp.campaigns.len();
+    let tires = exp
+        .tires
+        .clone()
+        .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
+    let mut sets = crate::io::params::ParamSets::new();
     if exp.fixed.is_some() && inputs_read {
-        let tires = exp
-            .tires
-            .clone()
-            .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(&camps));
         match exp.fixed_sets_for(&tires) {
             Err(e) => {
                 p.0.push(e.into());
                 inputs_read = false;
             }
-            // what the fixed file leaves free, and the warnings of the fit that wrote it
-            Ok(sets) if exp.wants_fit => match exp.free_after_fixed(&sets, &tires) {
-                Err(e) => p.0.push(e.into()),
-                Ok(ws) => {
-                    for (_, line, w) in ws {
-                        p.warn(file, line, w);
+            Ok(held) => {
+                // what the fixed file leaves free, and the warnings of the fit that wrote it
+                if exp.wants_fit {
+                    match exp.free_after_fixed(&held, &tires) {
+                        Err(e) => p.0.push(e.into()),
+                        Ok(ws) => {
+                            for (_, line, w) in ws {
+                                p.warn(file, line, w);
+                            }
+                        }
                     }
                 }
-            },
-            Ok(_) => {}
+                sets = held;
+            }
         }
     }
     if let (true, Some(tires)) = (camps.len() == exp.campaigns.len(), &exp.tires) {
@@ -231,22 +236,22 @@ fn experiment_problems(exp: &experiment::Experiment) -> (Problems, bool) {
     // says before its first evaluation: a brush observation's force of the wrong
     // sign, fewer rows than free inputs, a start outside its bounds.
     if exp.wants_fit && inputs_read && p.errors().next().is_none() {
-        prepare_problems(exp, &camps, &mut p);
+        prepare_problems(exp, &camps, &tires, &sets, &mut p);
     }
     (p, inputs_read)
 }
 
-/// [`crate::calibrate::fit::prepare`] for every tire the experiment fits, each error
-/// a problem of the experiment.
-fn prepare_problems(exp: &experiment::Experiment, camps: &[campaign::Campaign], p: &mut Problems) {
-    let tires = exp
-        .tires
-        .clone()
-        .unwrap_or_else(|| crate::calibrate::fit::campaign_tires(camps));
-    let Ok(sets) = exp.fixed_sets_for(&tires) else {
-        return;
-    };
-    for t in &tires {
+/// [`crate::calibrate::fit::prepare`] for every tire the experiment fits (`tires`,
+/// held per the fixed file's `sets` already read), each error a problem of the
+/// experiment.
+fn prepare_problems(
+    exp: &experiment::Experiment,
+    camps: &[campaign::Campaign],
+    tires: &[String],
+    sets: &crate::io::params::ParamSets,
+    p: &mut Problems,
+) {
+    for t in tires {
         match crate::calibrate::fit::prepare(exp, camps, t, sets.get(t)) {
             Ok(_) => {}
             Err(crate::calibrate::CalibrationError::Io(e)) => p.0.push(e.into()),

@@ -179,12 +179,8 @@ fn refit<R: Residuals>(
     // A refit that stopped short of convergence predicts from no optimum.
     if !run.status.is_success() {
         return Err(format!(
-            "the refit did not converge ({}{})",
-            run.status.name(),
-            run.status
-                .reason()
-                .map(|r| format!(": {r}"))
-                .unwrap_or_default()
+            "the refit did not converge ({})",
+            run.status.described()
         ));
     }
     Ok(run.z.clone())

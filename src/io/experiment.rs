@@ -761,10 +761,10 @@ impl Setup {
             return Ok(Vec::new());
         };
         let header = super::params::fit_warnings(f)?;
+        let free: Vec<&Parameter> = self.parameters.iter().filter(|p| p.vary).collect();
         let mut warnings = Vec::new();
         for tire in tires {
             let set = sets.get(tire);
-            let free: Vec<&Parameter> = self.parameters.iter().filter(|p| p.vary).collect();
             if !free.is_empty() && free.iter().all(|p| self.held_by_fixed(set, p.param)) {
                 let names: Vec<&str> = free.iter().map(|p| p.param.name()).collect();
                 return Err(IoError::in_file(
