@@ -14,7 +14,9 @@
 //!   theoretical slip σ = s / (1 + s) (Pacejka's σ_x = κ / (1 + κ), with s of Eq. 30).
 //! - A cell at distance ξ = (i − i_lead + ½) Δx from its leading edge carries the
 //!   longitudinal stress τ = min(k_t |σ| ξ, μ_cell p): elastic until its friction
-//!   limit, then sliding. μ_cell is the model's friction for that cell (viscous for a
+//!   limit, then sliding; a contact cell carries the mean of τ over its length (a
+//!   cell the adhesion–sliding boundary cuts is partly elastic, partly sliding), so
+//!   the force has a continuous derivative in every input. μ_cell is the model's friction for that cell (viscous for a
 //!   wet cell, the patch's dry value for a dry one).
 //! - F_brush = Σ τ ΔA over the contact cells; the signed force is sign(s)·F_brush for
 //!   traction and braking, and sign(s)·F_brush − f_rr F_z for free rolling (rolling
@@ -48,26 +50,42 @@ pub fn theoretical_slip(s: f64) -> Result<f64, ModelError> {
     Ok(s / (1.0 + s))
 }
 
-/// F_brush = Σ min(k_t |σ| ξ, μ_cell p) ΔA, N, with `mu_cell[c]` the friction of
-/// `patch.cells[c]`.
+/// F_brush = Σ τ̄ ΔA, N (τ̄ the mean over each cell of min(k_t |σ| ξ, μ_cell p), see
+/// [`brush_force_parts`]), with `mu_cell[c]` the friction of `patch.cells[c]`.
 pub fn brush_force(
     patch: &ContactPatch,
     mu_cell: &[f64],
     k_t: f64,
     sigma: f64,
 ) -> Result<f64, ModelError> {
-    Ok(brush_force_parts(patch, mu_cell, k_t, sigma, |_| {})?.0)
+    Ok(brush_force_parts(patch, mu_cell, k_t, sigma, |_, _| {})?.0)
 }
 
-/// F_brush and the part of it carried by elastic cells, Σ_elastic k_t |σ| ξ ΔA (N,
-/// which is ∂F_brush/∂ln k_t); `sliding(c)` is called for each cell `c` at its
-/// friction limit (μ_cell p < k_t |σ| ξ), whose stress moves with μ_cell instead.
+/// F_brush and ∂F_brush/∂ln k_t (N); `sliding(c, w)` is called for each cell `c` a
+/// part `w` ∈ (0, 1] of whose length is at its friction limit, where the stress moves
+/// with μ_cell instead (∂F_brush/∂μ_cell = w p ΔA).
+///
+/// A cell's stress is its mean over its own length (docs/model.md §10), not its
+/// value at the centre: over ξ ∈ [a, b] = [(i − i0)Δx, (i − i0 + 1)Δx] the elastic
+/// stress g ξ (g = k_t |σ|) meets the limit L = μ_cell p at ξ* = L/g, and
+///
+///     τ̄ = g (a + b)/2                              L ≥ g b   (elastic)
+///     τ̄ = L                                         L ≤ g a   (sliding)
+///     τ̄ = [g (ξ*² − a²)/2 + L (b − ξ*)] / Δx        otherwise
+///
+/// which is continuous with a continuous derivative in g and L: ∂τ̄/∂L = (b − ξ*)/Δx
+/// (the sliding part of the cell) and g ∂τ̄/∂g = g (ξ*² − a²)/(2Δx). Evaluated at the
+/// centre, as min(g ξ_c, L), the force is continuous but its derivative jumps by a
+/// whole cell's share each time a cell changes between elastic and sliding; a
+/// least-squares fit then stalls at those kinks. The mean over the cell is the
+/// integral the midpoint rule approximates, and where no cell is cut by ξ* the two
+/// are the same.
 pub fn brush_force_parts(
     patch: &ContactPatch,
     mu_cell: &[f64],
     k_t: f64,
     sigma: f64,
-    mut sliding: impl FnMut(usize),
+    mut sliding: impl FnMut(usize, f64),
 ) -> Result<(f64, f64), ModelError> {
     if finite("k_t", k_t)? <= 0.0 {
         return Err(ModelError::invalid("k_t", k_t, "must be > 0 (N/m³)"));
@@ -80,17 +98,26 @@ pub fn brush_force_parts(
             format!("needs one value per contact cell ({})", patch.cells.len()),
         ));
     }
+    // In units of Δx: ξ/Δx = u ∈ [n, n + 1] with n = i − i0, elastic stress shear·u
     let shear = k_t * sigma.abs() * patch.dx;
     let (mut sum, mut sum_elastic) = (0.0, 0.0);
     for (c, (cell, &mu)) in patch.cells.iter().zip(mu_cell).enumerate() {
-        let elastic = shear * (cell.steps as f64 + 0.5);
+        let (lo, hi) = (cell.steps as f64, cell.steps as f64 + 1.0);
         let limit = mu * cell.pressure;
-        if limit < elastic {
-            sum += limit;
-            sliding(c);
-        } else {
+        if limit >= shear * hi {
+            let elastic = shear * (lo + 0.5);
             sum += elastic;
             sum_elastic += elastic;
+        } else if limit <= shear * lo {
+            sum += limit;
+            sliding(c, 1.0);
+        } else {
+            // shear > 0 here: limit < shear·hi with limit ≥ 0
+            let u_star = limit / shear;
+            let elastic = 0.5 * shear * (u_star * u_star - lo * lo);
+            sum += elastic + limit * (hi - u_star);
+            sum_elastic += elastic;
+            sliding(c, hi - u_star);
         }
     }
     let area = patch.cell_area();
@@ -157,10 +184,42 @@ mod tests {
             let closed = mu * f_z * (1.0 - (1.0 - psi).powi(3));
             assert!((f / closed - 1.0).abs() < 5e-3, "ψ {psi}: {f} vs {closed}");
         }
-        // full sliding: every cell at its limit, Σ μ p ΔA = μ F_z (to rounding)
+        // full sliding: every cell at its limit, Σ μ p ΔA = μ F_z, but for the
+        // leading cell of each column, whose stress averaged over its length is
+        // elastic over the first third or so of its length: a deficit of order
+        // (Δx/a)² = 1e-6 (1.25e-7 here), never an excess
         let f = brush_force(&patch, &mu_cell, k_t, 1.5 * sigma_sl).unwrap();
-        assert!((f / (mu * patch.load) - 1.0).abs() < 1e-12, "{f}");
+        assert!((f / (mu * patch.load) - 1.0).abs() < 1e-6, "{f}");
+        assert!(f <= mu * patch.load * (1.0 + 1e-12), "{f}");
         assert!((patch.load / f_z - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_cell_mean_has_a_continuous_derivative_that_the_parts_give() {
+        // F(k_t) and F(μ) are C¹: the central difference over a step h agrees with
+        // the parts' derivative (∂F/∂ln k_t, and Σ w p ΔA for ∂F/∂μ of a uniform μ)
+        // to O(h²), at slips where the adhesion–sliding boundary cuts cells; a
+        // derivative that jumped by a cell's share would miss by ~1/rows.
+        let (a, w, f_z, mu, k_t) = (0.06, 0.15, 4000.0, 0.2, 3e7);
+        let patch = parabolic(40, a, w, f_z);
+        let c_kappa = 2.0 * k_t * w * a * a;
+        let sigma_sl = 3.0 * mu * f_z / c_kappa;
+        for psi in [0.13, 0.37, 0.61, 0.88] {
+            let sigma = psi * sigma_sl;
+            let mut dmu = 0.0;
+            let mu_cell = vec![mu; patch.cells.len()];
+            let (_, dlnk) = brush_force_parts(&patch, &mu_cell, k_t, sigma, |c, wgt| {
+                dmu += wgt * patch.cells[c].pressure * patch.cell_area();
+            })
+            .unwrap();
+            let h = 1e-5;
+            let fk = |lnk: f64| brush_force(&patch, &mu_cell, lnk.exp(), sigma).unwrap();
+            let fd_k = (fk(k_t.ln() + h) - fk(k_t.ln() - h)) / (2.0 * h);
+            assert!((fd_k / dlnk - 1.0).abs() < 1e-6, "ψ {psi}: {fd_k} vs {dlnk}");
+            let fm = |m: f64| brush_force(&patch, &vec![m; patch.cells.len()], k_t, sigma).unwrap();
+            let fd_mu = (fm(mu + h * mu) - fm(mu - h * mu)) / (2.0 * h * mu);
+            assert!((fd_mu / dmu - 1.0).abs() < 1e-6, "ψ {psi}: {fd_mu} vs {dmu}");
+        }
     }
 
     #[test]

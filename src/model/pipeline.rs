@@ -92,7 +92,7 @@ pub struct Outcome {
     /// Largest melting index over wet cells
     pub max_i_m: Option<f64>,
     pub kinematics: Kinematics,
-    /// F_brush = Σ min(k_t |σ| ξ, μ_cell p) ΔA, N, under the brush observation
+    /// F_brush = Σ τ̄ ΔA, N (τ̄ the mean of min(k_t |σ| ξ, μ_cell p) over each cell), under the brush observation
     /// (docs/model.md §10; None under the direct one)
     pub brush_force: Option<f64>,
 }
@@ -126,11 +126,11 @@ pub struct FrictionGradient {
 /// limit move with the friction, only the elastic ones with k_t.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BrushGradient {
-    /// Along (ln f, ln ∇z, ln l, ln E*): Σ_sliding wet p ΔA ∂μ_cell
+    /// Along (ln f, ln ∇z, ln l, ln E*): Σ_sliding wet w p ΔA ∂μ_cell (w: the sliding part of the cell)
     pub film: [f64; FILM_COORDINATES],
-    /// Along ln d: −Σ_sliding dry μ_dry p ΔA
+    /// Along ln d: −Σ_sliding dry w μ_dry p ΔA
     pub ln_d: f64,
-    /// Along ln k_t: Σ_elastic k_t |σ| ξ ΔA
+    /// Along ln k_t: Σ k_t |σ| ΔA ∫_elastic ξ dξ / Δx
     pub ln_k_t: f64,
 }
 
@@ -287,8 +287,9 @@ fn combine_cells(
         let sigma = kin.v_s / kin.v_t;
         let mut bg = BrushGradient::default();
         let area = patch.cell_area();
-        let (force, elastic) = brush_force_parts(patch, &cells.mu, params.k_t, sigma, |c| {
-            let p = patch.cells[c].pressure;
+        let (force, elastic) = brush_force_parts(patch, &cells.mu, params.k_t, sigma, |c, w| {
+            // w of the cell's length slides: its stress moves with μ_cell there
+            let p = w * patch.cells[c].pressure;
             if !wet[c] {
                 bg.ln_d -= mu_dry * p * area;
             } else if with_grad {
