@@ -582,7 +582,7 @@ pub fn fit(
     check(s)?;
     let variant = Variant {
         thermal: reading,
-        ..Variant::default()
+        ..Variant::PAPER
     };
     let free = [
         Parameter::free(Param::F, s.f_bounds.0, s.f_bounds.1),
@@ -623,6 +623,8 @@ pub fn fit(
             StartPlan {
                 n: s.multistart,
                 seed: s.seed,
+                // the paper's Table 2 fit as it always ran: no extra rounds
+                max_n: s.multistart,
             },
             Loss::Linear,
             &settings,

@@ -274,7 +274,8 @@ pub fn read(path: &Path) -> Result<Setup, IoError> {
     let e: ExperimentToml = source.parse()?;
     let src = &source;
     let film = read_film(e.model.as_ref(), src)?;
-    let specs = read_parameters(&e.parameters, src)?;
+    let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, src)?;
+    let specs = read_parameters(&e.parameters, variant, src)?;
     let campaigns = read_campaigns(&e.campaign, src)?;
     if e.tires.as_ref().is_some_and(Vec::is_empty) {
         return Err(src.whole("tires = []: name at least one tire, or leave the key out for all"));
@@ -289,7 +290,6 @@ pub fn read(path: &Path) -> Result<Setup, IoError> {
     .into_iter()
     .filter_map(|(k, has)| has.then_some(k))
     .collect();
-    let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, src)?;
     Ok(Setup {
         file: path.to_path_buf(),
         name: e.name,
@@ -340,14 +340,28 @@ fn read_film(model: Option<&ModelToml>, src: &Source) -> Result<FilmSolver, IoEr
     Ok(film)
 }
 
-/// The `[parameters]` tables over the defaults (f, d, gradz, l free), each checked.
+/// The `[parameters]` tables over the defaults (f, d, gradz, l free; under the brush
+/// observation k_t and f_rr too, since they enter every force it predicts), each
+/// checked.
 fn read_parameters(
     parameters: &BTreeMap<String, Spanned<ParamToml>>,
+    variant: Variant,
     src: &Source,
 ) -> Result<BTreeMap<Param, Parameter>, IoError> {
     let mut specs: BTreeMap<Param, Parameter> = BTreeMap::new();
     for p in [Param::F, Param::D, Param::Gradz, Param::L] {
         specs.insert(p, default_parameter(p));
+    }
+    if variant.observation == Observation::Brush {
+        for p in [Param::KT, Param::FRr] {
+            specs.insert(
+                p,
+                Parameter {
+                    vary: true,
+                    ..default_parameter(p)
+                },
+            );
+        }
     }
     for (name, sp) in parameters {
         let (p, spec) = read_parameter(name, sp, &specs, src)?;

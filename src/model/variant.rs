@@ -50,11 +50,13 @@ impl ThermalReading {
 /// How a rig test's longitudinal force is predicted (docs/model.md §7, §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Observation {
-    /// |F_x| = μ_total F_z, compared with the measured |F_x| (the paper's Eq. 31)
-    #[default]
+    /// |F_x| = μ_total F_z, compared with the measured |F_x|: the paper's literal
+    /// reading of Eq. 31, μ at every slip (highest at free rolling)
     Direct,
     /// The brush model on the measured map ([`super::brush`]), signed F_x compared
-    /// with the measured signed F_x
+    /// with the measured signed F_x: what a rig measures (−f_rr F_z at free rolling,
+    /// rising with slip), the default of experiments and synthetic designs
+    #[default]
     Brush,
 }
 
@@ -128,9 +130,19 @@ impl Variant {
         self.observation == Observation::Brush || self.weighting == Weighting::Load
     }
 
+    /// The paper's reading on every choice: the point source, the direct
+    /// observation, β a number, Eq. 27 by area. Not the default since the brush
+    /// observation became the default observation (a rig's force, docs/model.md §10).
+    pub const PAPER: Variant = Variant {
+        thermal: ThermalReading::PointSource,
+        observation: Observation::Direct,
+        beta: HeatPartition::Number,
+        weighting: Weighting::Area,
+    };
+
     /// Whether this is the paper's reading on every choice.
     pub fn is_paper(&self) -> bool {
-        *self == Variant::default()
+        *self == Variant::PAPER
     }
 }
 
@@ -151,6 +163,8 @@ impl Variant {
             self.weighting.name(),
             if self.is_paper() {
                 "the paper's reading"
+            } else if *self == Variant::default() {
+                "the default: the paper's friction, observed as a rig's force"
             } else {
                 "a variant beyond the paper's reading"
             }
