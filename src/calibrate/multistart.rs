@@ -6,6 +6,13 @@
 //! final cost wins; near-ties (1e-6 relative, the same optimum to the solver's
 //! tolerance) go to the lower start index, so
 //! results do not depend on the thread count.
+//!
+//! More starts when the first ones do not settle it: while the best run did not
+//! converge, or it is the only one of several at its cost (the starts disagree),
+//! another round runs, up to `max_n` starts in all: a restart from the best point
+//! (fresh damping, which moves a run that stalled at a kink of the cost) and a new
+//! Latin hypercube as large as all the starts so far (seeded by the round), so the
+//! count doubles each round. A round that cannot add a start ends it.
 
 use super::lm::{BoundedLm, LmSettings, LmState, LmStatus};
 use super::problem::Residuals;
@@ -157,14 +164,45 @@ pub fn starts(z0: &[f64], lower: &[f64], upper: &[f64], n: usize, seed: u64) -> 
     out
 }
 
-/// How many starts, from which seed.
+/// How many starts, from which seed, and how many at most when the first `n` do not
+/// settle the optimum (module docs; `max_n = n`: never more).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StartPlan {
     pub n: usize,
     pub seed: u64,
+    pub max_n: usize,
 }
 
-/// All runs, and the index of the best.
+/// The first run within 1e-6 (relative) of the lowest cost: equal optima go to the
+/// earliest start, so inputs the data do not move keep the experiment's init.
+fn best_of(runs: &[RunResult]) -> usize {
+    let lowest = runs
+        .iter()
+        .map(|r| r.cost)
+        .filter(|c| c.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    runs.iter()
+        .position(|r| r.cost.is_finite() && r.cost <= lowest + 1e-6 * lowest.abs())
+        .unwrap_or(0)
+}
+
+/// Whether the runs leave the optimum open: the best did not converge, or it alone
+/// of several reached its cost. An interrupted or failed best ends the search.
+pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
+    let b = &runs[best];
+    let at_best = runs
+        .iter()
+        .filter(|r| r.cost.is_finite() && r.cost <= b.cost + 1e-6 * b.cost.abs())
+        .count();
+    match b.status {
+        LmStatus::Interrupted | LmStatus::Failed(_) => false,
+        LmStatus::Converged(_) => runs.len() > 1 && at_best < 2,
+        _ => true,
+    }
+}
+
+/// All runs, and the index of the best (more rounds while [`unsettled`], module
+/// docs).
 pub fn multistart<R: Residuals>(
     problem: &R,
     z0: &[f64],
@@ -174,20 +212,35 @@ pub fn multistart<R: Residuals>(
     loss: Loss,
     settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
-    let runs: Vec<RunResult> = starts(z0, lower, upper, plan.n, plan.seed)
+    let mut runs: Vec<RunResult> = starts(z0, lower, upper, plan.n, plan.seed)
         .par_iter()
         .map(|s| run_lm(problem, s, lower, upper, loss, settings))
         .collect();
-    // The first start within 1e-6 (relative) of the lowest cost: equal optima go to
-    // the earliest start, so inputs the data do not move keep the experiment's init.
-    let lowest = runs
-        .iter()
-        .map(|r| r.cost)
-        .filter(|c| c.is_finite())
-        .fold(f64::INFINITY, f64::min);
-    let best = runs
-        .iter()
-        .position(|r| r.cost.is_finite() && r.cost <= lowest + 1e-6 * lowest.abs())
-        .unwrap_or(0);
+    let mut best = best_of(&runs);
+    let mut round = 0u64;
+    while unsettled(&runs, best) && runs.len() < plan.max_n {
+        round += 1;
+        let room = plan.max_n - runs.len();
+        let mut next = vec![runs[best].z.clone()];
+        if room > 1 {
+            let fresh = starts(
+                z0,
+                lower,
+                upper,
+                runs.len().min(room - 1) + 1,
+                plan.seed.wrapping_add(round.wrapping_mul(0x9E37_79B9)),
+            );
+            next.extend(fresh.into_iter().skip(1));
+        }
+        let more: Vec<RunResult> = next
+            .par_iter()
+            .map(|s| run_lm(problem, s, lower, upper, loss, settings))
+            .collect();
+        if more.is_empty() {
+            break;
+        }
+        runs.extend(more);
+        best = best_of(&runs);
+    }
     (runs, best)
 }

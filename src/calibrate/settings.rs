@@ -7,6 +7,8 @@
 //! [fit]
 //! per_tire = true                   # false: every fitted input shared
 //! multistart = 8                    # starts over the bounds, the first at init
+//! multistart_max = 64               # more starts, up to this many, while the best
+//!                                   # did not converge or no other start agrees
 //! seed = 1
 //! loss = "linear"                   # or "soft_l1", "huber"
 //! max_iterations = 200              # trial steps per start
@@ -17,6 +19,7 @@
 //! x_scale = "jac"                   # or a number, or { f = 1.0, d = 0.5 }
 //! scale_covar = true                # covariance scaled by the reduced χ²
 //! profiles = true                   # profile-likelihood intervals
+//! repeatability = "auto"            # or "off": run-to-run scatter from replicates
 //! ```
 
 use super::lm::{LmSettings, XScale};
@@ -30,6 +33,9 @@ use toml::Spanned;
 
 /// Starts a fit may make per tire.
 pub const MULTISTART: Count = Count::new("fit.multistart", 1, 10_000);
+/// Starts a fit may make per tire in all, with the rounds added when the first
+/// starts do not settle the optimum.
+pub const MULTISTART_MAX: Count = Count::new("fit.multistart_max", 1, 10_000);
 
 /// The file's one key this module reads.
 #[derive(serde::Deserialize)]
@@ -42,6 +48,7 @@ struct WithFit {
 struct FitToml {
     per_tire: Option<bool>,
     multistart: Option<usize>,
+    multistart_max: Option<usize>,
     seed: Option<u64>,
     loss: Option<Spanned<String>>,
     max_iterations: Option<Spanned<i64>>,
@@ -52,6 +59,18 @@ struct FitToml {
     x_scale: Option<Spanned<XScaleToml>>,
     scale_covar: Option<bool>,
     profiles: Option<bool>,
+    repeatability: Option<Spanned<String>>,
+}
+
+/// Whether a fit estimates run-to-run scatter from replicate runs and combines it
+/// into the force σ (calibrate::repeatability).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Repeatability {
+    /// Where the tire has replicates and their residuals spread beyond the tests' σ
+    #[default]
+    Auto,
+    /// The tests' σ as the campaign gives them
+    Off,
 }
 
 #[derive(serde::Deserialize)]
@@ -91,6 +110,9 @@ pub struct FitSettings {
     pub per_tire: bool,
     /// Starts over the bounds, the first at `init` [8]
     pub multistart: usize,
+    /// Starts at most when the first do not settle the optimum (the best did not
+    /// converge, or no other start reached its cost) [max(64, multistart)]
+    pub multistart_max: usize,
     /// Seed of the starts [1]
     pub seed: u64,
     /// The robust loss [linear]
@@ -101,6 +123,8 @@ pub struct FitSettings {
     pub scale_covar: bool,
     /// Profile-likelihood intervals [true]
     pub profiles: bool,
+    /// Run-to-run scatter from replicates ["auto"]
+    pub repeatability: Repeatability,
 }
 
 impl FitSettings {
@@ -123,9 +147,22 @@ impl FitSettings {
                 }
             },
         };
+        let multistart = src.count(MULTISTART, fit.and_then(|f| f.multistart), 8)?;
+        let multistart_max = src.count(
+            MULTISTART_MAX,
+            fit.and_then(|f| f.multistart_max),
+            multistart.max(64),
+        )?;
+        if multistart_max < multistart {
+            return Err(src.whole(format!(
+                "fit.multistart_max = {multistart_max} is below fit.multistart = {multistart}: \
+                 the most starts cannot be fewer than the first round"
+            )));
+        }
         Ok(FitSettings {
             per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),
-            multistart: src.count(MULTISTART, fit.and_then(|f| f.multistart), 8)?,
+            multistart,
+            multistart_max,
             seed: fit.and_then(|f| f.seed).unwrap_or(1),
             loss,
             solver: match fit {
@@ -134,6 +171,19 @@ impl FitSettings {
             },
             scale_covar: fit.and_then(|f| f.scale_covar).unwrap_or(true),
             profiles: fit.and_then(|f| f.profiles).unwrap_or(true),
+            repeatability: match fit.and_then(|f| f.repeatability.as_ref()) {
+                None => Repeatability::Auto,
+                Some(s) => match s.get_ref().as_str() {
+                    "auto" => Repeatability::Auto,
+                    "off" => Repeatability::Off,
+                    other => {
+                        return Err(src.at_key(
+                            s,
+                            format!("fit.repeatability = \"{other}\": auto or off"),
+                        ))
+                    }
+                },
+            },
         })
     }
 }
