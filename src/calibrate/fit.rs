@@ -8,6 +8,7 @@ use super::problem::{Held, JointEntry, JointProblem, ParameterSet, Residuals, Ti
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
 use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
+use super::settings::Repeatability;
 use super::Experiment;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::model::film::Regime;
@@ -104,6 +105,9 @@ pub struct TireFit {
     /// One row per input, free then fixed: what every report renders
     pub rows: Vec<ParamRow>,
     pub warnings: Vec<String>,
+    /// The run-to-run scatter its replicates showed (`[fit] repeatability = "auto"`),
+    /// None without replicates
+    pub repeatability: Option<super::repeatability::Repeatability>,
     /// The problem this tire was fitted on, with its priors (in a joint fit, its
     /// part of the experiment's `joint` problem, which holds the priors once)
     pub problem: Option<Held<TireProblem>>,
@@ -132,6 +136,7 @@ impl TireFit {
             profiles: Vec::new(),
             rows: Vec::new(),
             warnings: Vec::new(),
+            repeatability: None,
             problem: None,
         }
     }
@@ -510,12 +515,28 @@ fn fit_tire_values(
     progress: &(dyn Fn(&str, &str) + Sync),
 ) -> TireFit {
     let Built { problem, fixed } = built;
-    let problem = Held::new(problem);
     let free = problem.free.clone();
     let (lower, upper) = free.bounds();
     progress(tire, &format!("{} starts", exp.fit.multistart));
-    let (runs, best) = starts(exp, &*problem, &free, &settings);
+    let (mut runs, mut best) = starts(exp, &problem, &free, &settings);
+    // Replicates: their scatter around the model, beyond the tests' σ, is combined into
+    // every σ and the tire fitted again (calibrate::repeatability).
+    let (problem, repeatability) = match exp.fit.repeatability {
+        Repeatability::Off => (problem, None),
+        Repeatability::Auto => match scatter(&problem, &runs[best].z) {
+            Some((rep, predicted)) if rep.applied => {
+                let mut again = problem.clone();
+                super::repeatability::combine(&mut again.tests, &predicted, rep.between_rel);
+                progress(tire, "again with the replicates' scatter");
+                (runs, best) = starts(exp, &again, &free, &settings);
+                (again, Some(rep))
+            }
+            other => (problem, other.map(|(rep, _)| rep)),
+        },
+    };
+    let problem = Held::new(problem);
     let mut fit = TireFit::new(tire, free, fixed, runs, best, settings.clone());
+    fit.repeatability = repeatability;
     fit.problem = Some(problem.clone());
     if !fit.best_run().cost.is_finite() {
         fit.status = LmStatus::Failed(
@@ -561,9 +582,26 @@ fn fit_tire_values(
             &settings,
         );
     }
-    starts_warning(&mut fit);
+    starts_warning(&mut fit, exp.fit.multistart, exp.fit.multistart_max);
     fit.uncertainty = Some(unc);
     fit
+}
+
+/// The replicates' scatter at z and each test's predicted force (N), where the
+/// tire has replicates and the model evaluates.
+fn scatter(
+    problem: &TireProblem,
+    z: &[f64],
+) -> Option<(super::repeatability::Repeatability, Vec<f64>)> {
+    let outcomes = problem.outcomes(z).ok()?;
+    let (predicted, measured): (Vec<f64>, Vec<f64>) = problem
+        .tests
+        .iter()
+        .zip(&outcomes)
+        .map(|(t, o)| problem.force_pair(t, o, z))
+        .unzip();
+    let rep = super::repeatability::estimate(&problem.tests, &predicted, &measured)?;
+    Some((rep, predicted))
 }
 
 /// The experiment's multistart on `problem` from the start and within the bounds of
@@ -583,6 +621,7 @@ pub(crate) fn starts<R: Residuals>(
         StartPlan {
             n: exp.fit.multistart,
             seed: exp.fit.seed,
+            max_n: exp.fit.multistart_max,
         },
         exp.fit.loss,
         settings,
@@ -624,13 +663,33 @@ fn tire_outcome(
     }
 }
 
-fn starts_warning(fit: &mut TireFit) {
+fn starts_warning(fit: &mut TireFit, first: usize, most: usize) {
     let converged = fit.starts_at_best();
-    if converged < fit.runs.len() {
+    let n = fit.runs.len();
+    if n > first {
         fit.warnings.push(format!(
-            "{} of {} starts reached the best cost (within 1e-6); the others stopped elsewhere",
-            converged,
-            fit.runs.len()
+            "{first} starts did not settle the optimum (the best {}), so {} more were run \
+             (fit.multistart_max = {most})",
+            if fit.runs.iter().take(first).any(|r| r.status.is_success()) {
+                "was the only start at its cost"
+            } else {
+                "did not converge"
+            },
+            n - first
+        ));
+    }
+    if converged < n {
+        fit.warnings.push(format!(
+            "{converged} of {n} starts reached the best cost (within 1e-6); the others stopped elsewhere{}",
+            if !fit.status.is_success() {
+                format!(
+                    ": the best stopped {}; raise fit.multistart_max, hold inputs the data do not \
+                     determine (`vary = false` or a `fixed` file) or give them priors",
+                    fit.status.name()
+                )
+            } else {
+                String::new()
+            }
         ));
     }
 }
@@ -758,7 +817,7 @@ fn fit_joint(
                 .filter_map(|&g| joint_profiles.get(g).cloned())
                 .collect();
         }
-        starts_warning(&mut fit);
+        starts_warning(&mut fit, exp.fit.multistart, exp.fit.multistart_max);
         fit.rows = param_rows(&fit, truth.get(&tires[k]));
         fits.push(fit);
     }

@@ -34,6 +34,7 @@ pub mod problem;
 pub mod qp;
 pub mod quality;
 pub mod record;
+pub mod repeatability;
 pub mod result;
 pub mod settings;
 pub mod uncertainty;

@@ -298,6 +298,10 @@ pub struct TireRecord {
     /// First-order optimality at the solution (the projected gradient's norm).
     pub optimality: Option<f64>,
     pub warnings: Vec<String>,
+    /// The run-to-run scatter estimated from replicates (`[fit] repeatability`), where
+    /// the tire has replicate runs
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub repeatability: Option<super::repeatability::Repeatability>,
     /// Whether the model describes the data (calibrate::quality), in the words every
     /// report repeats.
     pub quality_warnings: Vec<String>,
@@ -336,6 +340,7 @@ impl TireRecord {
             cost: best.cost,
             optimality: unc.and_then(|u| finite(u.optimality)),
             warnings: tf.warnings.clone(),
+            repeatability: tf.repeatability.clone(),
             quality_warnings: super::quality::warnings(tf),
             statistics: Statistics::new(unc),
             solver: tf

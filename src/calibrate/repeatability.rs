@@ -1,0 +1,163 @@
+//! Run-to-run scatter estimated from replicate runs (docs/model.md §7; the `[fit]
+//! repeatability` key in docs/formats.md).
+//!
+//! A rig run's window mean has a small σ (the within-run noise averaged over
+//! thousands of samples), but runs repeated at one set-point scatter by a few percent
+//! (ice preparation, wear, the ice's temperature). A fit weighted by the within-run σ
+//! alone reads that scatter as model error: χ² is far above its degrees of freedom
+//! and every interval is scaled by how wrong the σ model is, not by the physics.
+//!
+//! The estimate. Replicates are tests of one tire at one operating point: the same
+//! mode, loads and speeds within 5 %, ice temperatures within 0.5 K, slips within
+//! max(0.002, 10 % of |s|) of each other (the set-point tolerances of the report's
+//! conditions). Their raw spread mixes the scatter with the model's response to each
+//! run's own set-point (a replicate at 0.2 K warmer ice melts more), so the scatter is
+//! taken from the residuals around the model at each run's actual set-point, after a
+//! first fit: ρ_i = (F_pred,i − F_meas,i)/S_i with the scale S_i = max(|F_pred,i|,
+//! 0.01 F_z,i) (relative to the force, floored near free rolling). Within each group g
+//! the deviations from the group's mean residual are pooled,
+//!
+//!     s² = Σ_g Σ_{i∈g} (ρ_i − ρ̄_g)² / Σ_g (n_g − 1),   w² = mean over the same tests of (σ_i/S_i)²
+//!
+//! (w² what the stated σ already explain), and the relative scatter beyond them is
+//! rel = √(s² − w²). It is used only when s²/w² exceeds the 95 % point of χ²_ν/ν
+//! (ν = Σ (n_g − 1), Wilson–Hilferty), so that a campaign whose σ already hold its
+//! repeatability is left as it is. Each force σ then becomes √(σ_i² + (rel·S_i)²)
+//! (GUM: independent contributions in quadrature) and the tire is fitted again.
+
+use crate::resolve::PreparedTest;
+
+/// What the replicates said.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Repeatability {
+    /// Replicate groups (two runs or more) and their degrees of freedom Σ (n_g − 1)
+    pub groups: usize,
+    pub dof: usize,
+    /// √s²: the pooled relative spread of the residuals within groups
+    pub spread_rel: f64,
+    /// √w²: the part the tests' own σ explain
+    pub stated_rel: f64,
+    /// The scatter beyond the stated σ, relative (0 when not significant)
+    pub between_rel: f64,
+    /// Whether it was significant and combined into the σ
+    pub applied: bool,
+}
+
+impl Repeatability {
+    /// One line for the report.
+    pub fn sentence(&self) -> String {
+        let pc = |v: f64| crate::format::percent(v);
+        if self.applied {
+            format!(
+                "run-to-run scatter from {} replicate groups ({} degrees of freedom): the residuals of \
+                 replicates spread by {} of the force where the tests' σ explain {}, so each force σ \
+                 combines a between-run {} in quadrature (the fit ran again with them)",
+                self.groups,
+                self.dof,
+                pc(self.spread_rel),
+                pc(self.stated_rel),
+                pc(self.between_rel)
+            )
+        } else {
+            format!(
+                "run-to-run scatter from {} replicate groups ({} degrees of freedom): the residuals of \
+                 replicates spread by {} of the force, within what the tests' σ explain ({}): σ kept",
+                self.groups,
+                self.dof,
+                pc(self.spread_rel),
+                pc(self.stated_rel)
+            )
+        }
+    }
+}
+
+/// Whether two tests are runs at one operating point (module docs).
+fn same_point(a: &PreparedTest, b: &PreparedTest) -> bool {
+    let rel = |x: f64, y: f64| (x - y).abs() <= 0.05 * x.abs().max(y.abs());
+    let (sa, sb) = (a.op.slip, b.op.slip);
+    a.mode == b.mode
+        && rel(a.load, b.load)
+        && rel(a.op.speed, b.op.speed)
+        && (a.ice_temp_c - b.ice_temp_c).abs() <= 0.5
+        && (sa - sb).abs() <= (0.1 * sa.abs().max(sb.abs())).max(0.002)
+}
+
+/// The replicate groups of a tire's tests (index lists of two or more), each test
+/// joining the first group whose first test it matches.
+pub fn replicate_groups(tests: &[PreparedTest]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, t) in tests.iter().enumerate() {
+        match groups.iter_mut().find(|g| same_point(&tests[g[0]], t)) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups.retain(|g| g.len() > 1);
+    groups
+}
+
+/// The 95 % point of χ²_ν/ν (Wilson–Hilferty: within 1 % for ν ≥ 3).
+fn chi2_95_over_dof(nu: usize) -> f64 {
+    let k = nu as f64;
+    let a = 2.0 / (9.0 * k);
+    (1.0 - a + 1.6448536269514722 * a.sqrt()).powi(3)
+}
+
+/// The estimate from the tests and their predicted forces (N, signed as the
+/// residual compares them), or None without two replicate groups' worth of degrees
+/// of freedom (ν < 2).
+pub fn estimate(tests: &[PreparedTest], predicted: &[f64], measured: &[f64]) -> Option<Repeatability> {
+    let groups = replicate_groups(tests);
+    let dof: usize = groups.iter().map(|g| g.len() - 1).sum();
+    if dof < 2 {
+        return None;
+    }
+    let scale = |i: usize| predicted[i].abs().max(0.01 * tests[i].load);
+    let (mut ss, mut ww, mut n) = (0.0, 0.0, 0usize);
+    for g in &groups {
+        let rho: Vec<f64> = g
+            .iter()
+            .map(|&i| (predicted[i] - measured[i]) / scale(i))
+            .collect();
+        let mean = rho.iter().sum::<f64>() / rho.len() as f64;
+        ss += rho.iter().map(|r| (r - mean).powi(2)).sum::<f64>();
+        for &i in g {
+            ww += (tests[i].fx_sigma / scale(i)).powi(2);
+            n += 1;
+        }
+    }
+    let s2 = ss / dof as f64;
+    let w2 = ww / n as f64;
+    if !(s2.is_finite() && w2.is_finite()) {
+        return None;
+    }
+    let applied = s2 > w2 * chi2_95_over_dof(dof);
+    Some(Repeatability {
+        groups: groups.len(),
+        dof,
+        spread_rel: s2.sqrt(),
+        stated_rel: w2.sqrt(),
+        between_rel: if applied { (s2 - w2).sqrt() } else { 0.0 },
+        applied,
+    })
+}
+
+/// The tests' force σ with the between-run scatter combined (module docs).
+pub fn combine(tests: &mut [PreparedTest], predicted: &[f64], rel: f64) {
+    for (t, &p) in tests.iter_mut().zip(predicted) {
+        let s = p.abs().max(0.01 * t.load);
+        t.fx_sigma = (t.fx_sigma * t.fx_sigma + (rel * s).powi(2)).sqrt();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chi2_point_is_wilson_hilferty() {
+        // χ²_{0.95}(10)/10 = 18.307/10 and χ²_{0.95}(30)/30 = 43.773/30 (tables)
+        assert!((chi2_95_over_dof(10) - 1.8307).abs() < 2e-3);
+        assert!((chi2_95_over_dof(30) - 1.45910).abs() < 1e-3);
+    }
+}
