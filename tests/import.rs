@@ -90,7 +90,11 @@ fn imported() -> &'static Path {
             t0.elapsed().as_secs_f64()
         );
         assert_eq!(code, 0, "{stdout}\n{stderr}");
-        assert!(stdout.contains("imported 135 runs"), "{stdout}");
+        let runs = std::fs::read_to_string(shipped().join("recipe.toml"))
+            .unwrap()
+            .matches("[[run]]")
+            .count();
+        assert!(stdout.contains(&format!("imported {runs} runs")), "{stdout}");
         out
     })
 }
@@ -112,7 +116,9 @@ fn imported_means_agree_with_the_true_steady_values() {
     let (mut within, mut worst) = (0usize, 0.0f64);
     for r in &got {
         let t = &truth[&r["test_id"]];
-        let z = (num(r, "fx_N") - num(t, "fx_N")) / num(r, "fx_sigma_N");
+        // the run's own steady force (the model's, off by its between-run draw): what
+        // the record's window mean estimates, within its σ of the mean
+        let z = (num(r, "fx_N") - num(t, "fx_run_N")) / num(r, "fx_sigma_N");
         worst = worst.max(z.abs());
         if z.abs() <= 3.0 {
             within += 1;
@@ -142,7 +148,7 @@ fn imported_means_agree_with_the_true_steady_values() {
         100.0 * share,
         t0.elapsed().as_secs_f64()
     );
-    // a correct σ puts 99.7 % of Gaussian means within 3σ; ≥ 99 % allows one of 135
+    // a correct σ puts 99.7 % of Gaussian means within 3σ; ≥ 99 % allows one of 180
     assert!(share >= 0.99, "{within} of {} within 3 SE", got.len());
 }
 

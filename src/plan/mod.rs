@@ -1005,6 +1005,7 @@ fn design_of(
                 slips: vec![c.slip_written],
                 modes: vec![c.mode.name().to_string()],
                 thermocouple: c.thermocouple,
+                replicates: None,
             }
         })
         .collect();

@@ -56,6 +56,9 @@ struct DesignToml {
     free_rolling_slip: Option<f64>,
     model: Option<ModelToml>,
     noise: NoiseToml,
+    /// What makes a real rig's data real (inexact set-points, run-to-run scatter);
+    /// absent: exact set-points and within-run noise only
+    rig: Option<RigToml>,
     truth: BTreeMap<String, BTreeMap<String, f64>>,
     conditions: Vec<ConditionToml>,
 }
@@ -83,6 +86,45 @@ pub struct NoiseToml {
     pub saturation_kPa: f64,
 }
 
+/// A design's `[rig]` table: how far a real rig's runs stray from their set-points
+/// and from each other (σ of normal draws, one set per run; each 0 when absent).
+///
+/// A rig holds a set-point only roughly: the run's actual load, speed, temperatures
+/// and slip are recorded in tests.csv (as an import would take them from the
+/// record's means), and the model is evaluated there. Repeated runs at one
+/// set-point scatter by more than their within-run noise (ice preparation, wear,
+/// the ice's temperature): F_x of run k is the model's times (1 + ε_k), ε_k of σ
+/// `between_run_rel`, plus a normal offset of σ `between_run_abs_N`. The tests.csv
+/// σ is the within-run one unless `sigma_includes_between_run = true`, which
+/// combines both in quadrature (GUM), as a recipe that states its repeatability does.
+#[derive(Debug, Clone, PartialEq, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct RigToml {
+    pub setpoint_load_rel: Option<f64>,
+    pub setpoint_speed_rel: Option<f64>,
+    pub setpoint_temp_K: Option<f64>,
+    pub setpoint_slip_abs: Option<f64>,
+    pub between_run_rel: Option<f64>,
+    pub between_run_abs_N: Option<f64>,
+    pub sigma_includes_between_run: Option<bool>,
+}
+
+impl RigToml {
+    /// The σ's in order (load, speed, temperature, slip, between-run rel and abs),
+    /// 0 where absent, with their keys.
+    fn sigmas(&self) -> [(&'static str, f64); 6] {
+        [
+            ("rig.setpoint_load_rel", self.setpoint_load_rel.unwrap_or(0.0)),
+            ("rig.setpoint_speed_rel", self.setpoint_speed_rel.unwrap_or(0.0)),
+            ("rig.setpoint_temp_K", self.setpoint_temp_K.unwrap_or(0.0)),
+            ("rig.setpoint_slip_abs", self.setpoint_slip_abs.unwrap_or(0.0)),
+            ("rig.between_run_rel", self.between_run_rel.unwrap_or(0.0)),
+            ("rig.between_run_abs_N", self.between_run_abs_N.unwrap_or(0.0)),
+        ]
+    }
+}
+
 /// One `[[conditions]]` block of a design: a grid of tests (tires × speeds × modes ×
 /// slips). `atiim plan` reads its candidates with the same struct.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
@@ -99,6 +141,8 @@ pub struct ConditionToml {
     pub slips: Vec<f64>,
     pub modes: Vec<String>,
     pub thermocouple: bool,
+    /// Runs per test point (default 1): replicates get ids ending `-r1`, `-r2`, …
+    pub replicates: Option<usize>,
 }
 
 /// One test of a condition block: (tire, speed m/s, mode, signed slip).
@@ -194,6 +238,16 @@ pub fn synthesize(
             .ok_or_else(|| bad(format!("leading_edge = \"{s}\": first_row or last_row")))?,
     };
     check_noise(&d.noise, &bad)?;
+    if let Some(rig) = &d.rig {
+        for (k, v) in rig.sigmas() {
+            if !(v.is_finite() && v >= 0.0) || (k.ends_with("_rel") && v >= 0.5) {
+                return Err(bad(format!(
+                    "{k} = {v}: expected a σ ≥ 0{}",
+                    if k.ends_with("_rel") { " and below 0.5 (a fraction)" } else { "" }
+                )));
+            }
+        }
+    }
     let compounds_path = base.join(&d.compounds);
     let compounds = compounds::read(&compounds_path)?;
     let out_dir = base.join(&d.out);
@@ -231,8 +285,14 @@ pub fn synthesize(
         normal: Normal::new(0.0, 1.0).expect("unit normal"),
     };
     let mut rows = String::from(
-        "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C\n",
+        "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C",
     );
+    // A rig's runs are off their set-points: each row says which it aimed at
+    rows.push_str(if d.rig.is_some() {
+        ",condition,nominal_load_N,nominal_speed_mps,nominal_inflation_kPa,nominal_tire_temp_C,nominal_ice_temp_C\n"
+    } else {
+        "\n"
+    });
     let mut wet_tests = Vec::new();
     let mut stage = super::output::Staging::begin(&out_dir, force)?;
     for (k, t) in plan.iter().enumerate() {
@@ -294,13 +354,15 @@ fn read_truth(
     Ok(truth)
 }
 
-/// One planned test: its condition block, tire, speed (m/s), mode and signed slip.
+/// One planned test: its condition block, tire, speed (m/s), mode and signed slip
+/// (the set-points), and its replicate number (None for a block of one run each).
 struct Planned<'a> {
     c: &'a ConditionToml,
     tire: String,
     speed: f64,
     mode: Mode,
     slip: f64,
+    replicate: Option<usize>,
 }
 
 /// The test list, in a fixed order; every tire of a condition needs its truth.
@@ -318,14 +380,24 @@ fn plan_tests<'a>(
                 c.label
             )));
         }
+        let n = c.replicates.unwrap_or(1);
+        if n == 0 || n > 100 {
+            return Err(bad(format!(
+                "condition {}: replicates = {n}: expected 1 to 100 runs per test point",
+                c.label
+            )));
+        }
         for (tire, speed, mode, slip) in c.tests(free_slip).map_err(bad)? {
-            plan.push(Planned {
-                c,
-                tire,
-                speed,
-                mode,
-                slip,
-            });
+            for r in 1..=n {
+                plan.push(Planned {
+                    c,
+                    tire: tire.clone(),
+                    speed,
+                    mode,
+                    slip,
+                    replicate: (n > 1).then_some(r),
+                });
+            }
         }
     }
     Ok(plan)
@@ -348,7 +420,50 @@ struct Synth<'a> {
     normal: Normal<f64>,
 }
 
+/// A run's actual operating point (where a `[rig]` table moves it off the set-point).
+struct Actual {
+    /// N
+    load: f64,
+    /// m/s
+    speed: f64,
+    slip: f64,
+    tire_temp_c: f64,
+    ice_temp_c: f64,
+}
+
 impl Synth<'_> {
+    /// The run's actual load, speed, slip and temperatures: the set-points, each moved
+    /// by a normal draw of the `[rig]` σ (no draw without the table, so a design
+    /// without it writes the bytes it always wrote). The slip keeps the mode's sign
+    /// and the ice stays below 0 °C (−0.05 °C at most), as on a rig that holds them.
+    fn actual(&self, t: &Planned, rng: &mut ChaCha8Rng) -> Actual {
+        let c = t.c;
+        let exact = Actual {
+            load: c.load_N,
+            speed: t.speed,
+            slip: t.slip,
+            tire_temp_c: c.tire_temp_C,
+            ice_temp_c: c.ice_temp_C,
+        };
+        let Some(rig) = &self.d.rig else {
+            return exact;
+        };
+        let [(_, load), (_, speed), (_, temp), (_, slip), _, _] = rig.sigmas();
+        let mut z = || -> f64 { self.normal.sample(rng) };
+        let moved_slip = t.slip + slip * z();
+        Actual {
+            load: c.load_N * (1.0 + load * z()),
+            speed: t.speed * (1.0 + speed * z()),
+            slip: match t.mode {
+                Mode::Braking => moved_slip.min(-1e-4),
+                Mode::Traction => moved_slip.max(1e-4),
+                Mode::FreeRolling => moved_slip,
+            },
+            tire_temp_c: c.tire_temp_C + temp * z(),
+            ice_temp_c: (c.ice_temp_C + temp * z()).min(-0.05),
+        }
+    }
+
     /// An error in the design file.
     fn bad(&self, msg: String) -> SynthError {
         SynthError::Io(IoError::in_file(self.design_path, msg))
@@ -366,16 +481,20 @@ impl Synth<'_> {
     ) -> Result<(), SynthError> {
         let (d, n, leading_edge) = (self.d, &self.d.noise, self.leading_edge);
         let c = t.c;
-        let id = test_id(&t.tire, &c.label, t.speed, t.mode, t.slip);
+        let id = match t.replicate {
+            None => test_id(&t.tire, &c.label, t.speed, t.mode, t.slip),
+            Some(r) => format!("{}-r{r}", test_id(&t.tire, &c.label, t.speed, t.mode, t.slip)),
+        };
         // The id names the map file: a label with `/` or `..` may not move it.
         crate::io::checks::name(&id)
             .map_err(|why| self.bad(format!("condition {}: test id: {why}", c.label)))?;
         let mut rng =
             ChaCha8Rng::seed_from_u64(d.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
+        let actual = self.actual(t, &mut rng);
         let spec = PatchSpec {
-            load: c.load_N,
+            load: actual.load,
             inflation: crate::units::from_kpa(c.inflation_kPa),
-            slip: t.slip,
+            slip: actual.slip,
             grid: TEKSCAN_3150,
             noise_rel: n.map_noise_rel,
             threshold: crate::units::from_kpa(n.map_threshold_kPa),
@@ -403,7 +522,7 @@ impl Synth<'_> {
         };
         let patch = ContactPatch::new(&read_back, 0.0).map_err(model_err)?;
         let tc = self.compounds.tire(&t.tire, self.compounds_path)?;
-        let (rubber, _) = tc.compound.at(c.tire_temp_C + ZERO_CELSIUS_K);
+        let (rubber, _) = tc.compound.at(actual.tire_temp_c + ZERO_CELSIUS_K);
         let set = &self.truth[&t.tire];
         for p in [Param::F, Param::D] {
             if !set.contains_key(&p) {
@@ -422,16 +541,18 @@ impl Synth<'_> {
             .resolve(tc, rubber)
             .map_err(|e| self.bad(format!("truth.{}: {e}", t.tire)))?
             .params;
-        let op = Operation::from_celsius(t.speed, t.slip, c.ice_temp_C);
+        let op = Operation::from_celsius(actual.speed, actual.slip, actual.ice_temp_c);
         let o = evaluate(&patch, &op, &params, &FilmSolver::Approx).map_err(model_err)?;
         if o.n_wet > 0 {
             wet_tests.push(id.clone());
         }
-        let sigma = n.fx_sigma_rel * c.load_N;
+        let load = actual.load;
+        let sigma = n.fx_sigma_rel * load;
         let noise = sigma * self.normal.sample(&mut rng);
-        let fx = match self.variant.observation {
+        // the run's own force: the model's, off by this run's between-run draw
+        let model_fx = match self.variant.observation {
             Observation::Direct => {
-                let magnitude = o.mu_total * c.load_N + noise;
+                let magnitude = o.mu_total * load;
                 if t.mode == Mode::Traction {
                     magnitude
                 } else {
@@ -441,7 +562,27 @@ impl Synth<'_> {
             Observation::Brush => {
                 let f_brush = o.brush_force.unwrap_or(f64::NAN);
                 let free = t.mode == Mode::FreeRolling;
-                signed_force(t.slip, f_brush, free, params.f_rr, c.load_N) + noise
+                signed_force(actual.slip, f_brush, free, params.f_rr, load)
+            }
+        };
+        // the direct observation's noise is on the magnitude, with the test's sign
+        let sign = match self.variant.observation {
+            Observation::Direct if t.mode != Mode::Traction => -1.0,
+            _ => 1.0,
+        };
+        let (fx, sigma) = match &d.rig {
+            None => (model_fx + sign * noise, sigma),
+            Some(rig) => {
+                let [_, _, _, _, (_, rel), (_, abs)] = rig.sigmas();
+                let eps = rel * self.normal.sample(&mut rng);
+                let off = abs * self.normal.sample(&mut rng);
+                let fx = model_fx * (1.0 + eps) + sign * (off + noise);
+                let sigma = if rig.sigma_includes_between_run == Some(true) {
+                    (sigma * sigma + (rel * model_fx).powi(2) + abs * abs).sqrt()
+                } else {
+                    sigma
+                };
+                (fx, sigma)
             }
         };
         let (dt_meas, dt_sigma) = if c.thermocouple && n.dT_sigma_C > 0.0 {
@@ -450,24 +591,37 @@ impl Synth<'_> {
         } else {
             (String::new(), String::new())
         };
-        let _ = writeln!(
+        let _ = write!(
             rows,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             quote(&id),
             quote(&t.tire),
             t.mode.name(),
-            fmt_num(c.load_N),
+            fmt_num(load),
             fmt_num(c.inflation_kPa),
-            fmt_num(c.tire_temp_C),
-            fmt_num(c.ice_temp_C),
-            fmt_num(t.speed),
-            fmt_num(t.slip),
+            fmt_num(actual.tire_temp_c),
+            fmt_num(actual.ice_temp_c),
+            fmt_num(actual.speed),
+            fmt_num(actual.slip),
             fmt_num(fx),
             fmt_num(sigma),
             map_name,
             dt_meas,
             dt_sigma
         );
+        if d.rig.is_some() {
+            let _ = write!(
+                rows,
+                ",{},{},{},{},{},{}",
+                quote(&c.label),
+                fmt_num(c.load_N),
+                fmt_num(t.speed),
+                fmt_num(c.inflation_kPa),
+                fmt_num(c.tire_temp_C),
+                fmt_num(c.ice_temp_C)
+            );
+        }
+        rows.push('\n');
         stage.write(&map_name, map_text.as_bytes())?;
         Ok(())
     }
@@ -533,6 +687,16 @@ impl Synth<'_> {
         let _ = writeln!(meta, "map_noise_rel = {}", fmt_num(n.map_noise_rel));
         let _ = writeln!(meta, "map_threshold_kPa = {}", fmt_num(n.map_threshold_kPa));
         let _ = writeln!(meta, "saturation_kPa = {}", fmt_num(n.saturation_kPa));
+        if let Some(rig) = &d.rig {
+            for (k, v) in rig.sigmas() {
+                let _ = writeln!(meta, "{} = {}", k.replace('.', "_"), fmt_num(v));
+            }
+            let _ = writeln!(
+                meta,
+                "rig_sigma_includes_between_run = {}",
+                rig.sigma_includes_between_run == Some(true)
+            );
+        }
         for (tire, set) in self.truth {
             let _ = writeln!(meta, "\n[truth.{}]", crate::io::toml_key(tire));
             for (p, v) in set {

@@ -78,12 +78,17 @@ pub struct RecordSettings {
     pub thermocouple_noise_c: f64,
     /// thermocouples per run
     pub thermocouples: usize,
+    /// σ of the run-to-run scatter of the steady F_x, relative (a real rig's
+    /// repeatability: ice preparation, wear; 0 for none): run k's steady force is
+    /// the model's times (1 + ε_k), ε_k drawn from its own stream (seed, k), so the
+    /// other draws stay as they were
+    pub between_run_rel: f64,
 }
 
 impl Default for RecordSettings {
-    /// The shipped set's (datasets/raw/rig-table3): 50 Hz over 40 s keeps its 135
-    /// records near 14 MB (100 Hz would double that); the seed is the source
-    /// campaign's.
+    /// The shipped set's (datasets/raw/rig-table3): 50 Hz over 40 s keeps its 180
+    /// records near 19 MB (100 Hz would double that); the seed is the source
+    /// campaign's; runs scatter by 2 % (a rig's repeatability).
     fn default() -> Self {
         RecordSettings {
             seed: 20_200_602,
@@ -99,6 +104,7 @@ impl Default for RecordSettings {
             drift_rel: 0.004,
             thermocouple_noise_c: 0.05,
             thermocouples: 2,
+            between_run_rel: 0.02,
         }
     }
 }
@@ -335,8 +341,20 @@ pub struct Samples {
     pub thermocouples: Vec<Vec<f64>>,
 }
 
+/// Run `k`'s steady F_x, N: the model's off by the run's between-run draw.
+pub fn run_fx(run: &TrueRun, s: &RecordSettings, k: usize) -> f64 {
+    if s.between_run_rel == 0.0 {
+        return run.fx;
+    }
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(s.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (k as u64 + 1));
+    let z: f64 = StandardNormal.sample(&mut rng);
+    run.fx * (1.0 + s.between_run_rel * z)
+}
+
 /// Draws run `k`'s samples (module rule).
 pub fn samples(run: &TrueRun, s: &RecordSettings, k: usize) -> Samples {
+    let fx_run = run_fx(run, s, k);
     let mut rng = ChaCha8Rng::seed_from_u64(s.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ k as u64);
     let mut z = || -> f64 { StandardNormal.sample(&mut rng) };
     let n = (s.rate_hz * s.duration_s).round() as usize;
@@ -366,7 +384,7 @@ pub fn samples(run: &TrueRun, s: &RecordSettings, k: usize) -> Samples {
         let d = s.drift_rel * (t - t_c) / s.duration_s;
         let v_true = run.speed * (1.0 - 0.1 * e) * (1.0 - d);
         out.t.push(t);
-        out.fx.push(run.fx * (1.0 - e) + a);
+        out.fx.push(fx_run * (1.0 - e) + a);
         out.fz
             .push(run.load * ((1.0 - 0.05 * e) * (1.0 + d) + s.fz_noise_rel * z()));
         out.v.push(v_true * (1.0 + s.v_noise_rel * z()));
@@ -542,14 +560,16 @@ pub fn write_raw_set(
 fn truth_csv(runs: &[TrueRun], s: &RecordSettings, source: &str) -> String {
     let mut t = format!(
         "# SYNTHETIC: the true steady values of the records in records/ (atiim synth::records, seed {}):\n\
-         # the set-points of {source} and the noise-free forward model at its [truth] on its maps.\n\
-         test_id,tire,mode,load_N,speed_mps,slip,fx_N,dT_C\n",
-        s.seed
+         # the set-points of {source} and the noise-free forward model at its [truth] on its maps\n\
+         # (fx_N); fx_run_N is the run's own steady force, fx_N off by its between-run draw\n\
+         # (relative σ {}).\n\
+         test_id,tire,mode,load_N,speed_mps,slip,fx_N,fx_run_N,dT_C\n",
+        s.seed, s.between_run_rel
     );
-    for r in runs {
+    for (k, r) in runs.iter().enumerate() {
         let _ = writeln!(
             t,
-            "{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             quote(&r.test_id),
             quote(&r.tire),
             r.mode.name(),
@@ -557,6 +577,7 @@ fn truth_csv(runs: &[TrueRun], s: &RecordSettings, source: &str) -> String {
             r.speed,
             r.slip,
             r.fx,
+            run_fx(r, s, k),
             r.dt.map_or(String::new(), |d| d.to_string())
         );
     }
@@ -597,12 +618,14 @@ fn recipe_toml(
     let description = format!(
         "SYNTHETIC. Raw rig records of the synthetic campaign `{}` ({source}), one per test, {} s at {} Hz: \
          the true steady values are that campaign's set-points and the noise-free forward model at its [truth] \
-         on its maps (truth.csv), not its tests.csv forces; F_x with AR(1) noise (φ = {}, σ = {} % of F_z), \
+         on its maps (truth.csv), not its tests.csv forces; each run's steady F_x off the model's by a \
+         run-to-run scatter of {} % (truth.csv fx_run_N); F_x with AR(1) noise (φ = {}, σ = {} % of F_z), \
          F_z and V with small white noise and a slow linear drift, ω from V and slip by Eq. 30 with R_e = {} m, \
          {} thermocouples; a settling transient over the first {} s. Maps are the campaign's.",
         meta.name,
         s.duration_s,
         s.rate_hz,
+        100.0 * s.between_run_rel,
         s.fx_phi,
         100.0 * s.fx_noise_rel,
         s.r_e,
@@ -674,6 +697,7 @@ fn recipe_toml(
         ("records_omega_noise_rel", toml::Value::Float(s.omega_noise_rel)),
         ("records_drift_rel", toml::Value::Float(s.drift_rel)),
         ("records_thermocouple_noise_C", toml::Value::Float(s.thermocouple_noise_c)),
+        ("records_between_run_rel", toml::Value::Float(s.between_run_rel)),
     ] {
         syn.insert(k.into(), v);
     }
