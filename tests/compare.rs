@@ -554,10 +554,10 @@ fn a_refit_with_fewer_training_rows_than_free_inputs_scores_nothing() {
     let keep = [
         "B-c1-v0.06-br150",
         "C-c1-v0.06-br150",
-        "B-c3-v0.06-br150",
-        "B-c3-v0.06-br200",
-        "C-c3-v0.06-br150",
-        "C-c3-v0.06-br200",
+        "B-c3-v0.06-br150-r1",
+        "B-c3-v0.06-br200-r1",
+        "C-c3-v0.06-br150-r1",
+        "C-c3-v0.06-br200-r1",
     ];
     let camp = campaign_subset("rig-table3", &dir.join("c"), |row| keep.contains(&row[0]));
     let write = |name: &str, body: &str| {
@@ -566,7 +566,8 @@ fn a_refit_with_fewer_training_rows_than_free_inputs_scores_nothing() {
             &p,
             format!(
                 "name = \"{name}\"\ncampaign = \"{}\"\nout = \"out-{name}\"\n{body}\
-                 [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n",
+                 [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n\
+                 [model]\nobservation = \"direct\"\n",
                 camp.display()
             ),
         )

@@ -47,8 +47,10 @@ fn variant(dir: &Path, f_init: f64) -> PathBuf {
             ),
         )
         .replace("mu_s = 0.1", &format!("mu_s = {f_init}"))
-        // no profiles: the run is mostly writing, so kills land mid-write often
-        .replace("[fit]\n", "[fit]\nprofiles = false\n");
+        // no profiles and no extra rounds of starts (μ_s = 0.2 is not the campaign's
+        // model, so its fit would add starts): the run is mostly writing, so kills
+        // land mid-write often
+        .replace("[fit]\n", "[fit]\nprofiles = false\nmultistart_max = 4\n");
     let p = dir.join(format!("exp-{f_init}.toml"));
     std::fs::write(&p, text).unwrap();
     p
