@@ -163,6 +163,27 @@ pub struct TestPoint {
     pub dt_meas: Option<(f64, f64)>,
     /// Line in tests.csv
     pub line: usize,
+    /// The `condition` label (tests of one tire with one label share a condition
+    /// group, src/io/conditions.rs)
+    pub condition: Option<String>,
+    /// The set-point as recorded (`nominal_*` columns), where given
+    pub nominal: Nominal,
+}
+
+/// A test's set-point as tests.csv records it (`nominal_load_N`,
+/// `nominal_speed_mps`, `nominal_inflation_kPa`, `nominal_tire_temp_C`,
+/// `nominal_ice_temp_C`), SI (temperatures in °C); None where not given. The
+/// condition groups are made of these values where present.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Nominal {
+    /// N
+    pub load: Option<f64>,
+    /// m/s
+    pub speed: Option<f64>,
+    /// Pa
+    pub inflation: Option<f64>,
+    pub tire_temp_c: Option<f64>,
+    pub ice_temp_c: Option<f64>,
 }
 
 /// `campaign.toml`.
@@ -251,8 +272,10 @@ pub const REQUIRED: [&str; 11] = [
     "map",
 ];
 /// (`source_file`, `window_start_s`, `window_end_s` and `frames` are the provenance
-/// `atiim import` writes: known, so not warned about, and not read.)
-pub const OPTIONAL: [&str; 7] = [
+/// `atiim import` writes: known, so not warned about, and not read. `condition` and
+/// the `nominal_*` set-point columns, which `atiim import` writes too, are read:
+/// they decide the condition groups, src/io/conditions.rs.)
+pub const OPTIONAL: [&str; 13] = [
     "fx_sigma_N",
     "dT_meas_C",
     "dT_sigma_C",
@@ -260,6 +283,12 @@ pub const OPTIONAL: [&str; 7] = [
     "window_start_s",
     "window_end_s",
     "frames",
+    "condition",
+    "nominal_load_N",
+    "nominal_speed_mps",
+    "nominal_inflation_kPa",
+    "nominal_tire_temp_C",
+    "nominal_ice_temp_C",
 ];
 
 /// Reads `campaign.toml` of `dir`, adding its problems.
@@ -788,6 +817,8 @@ struct RowNumbers {
     fx_sigma: Option<f64>,
     dt_meas: Option<f64>,
     dt_sigma: Option<f64>,
+    /// The `nominal_*` cells (inflation in kPa, as in the file)
+    nominal: Nominal,
 }
 
 impl TestsFile<'_> {
@@ -877,6 +908,15 @@ impl TestsFile<'_> {
             map,
             dt_meas: n.dt_meas.zip(n.dt_sigma),
             line,
+            condition: row
+                .cell("condition")
+                .map(str::trim)
+                .filter(|c| !c.is_empty())
+                .map(str::to_string),
+            nominal: Nominal {
+                inflation: n.nominal.inflation.map(crate::units::from_kpa),
+                ..n.nominal
+            },
         })
     }
 }
@@ -952,6 +992,25 @@ impl<'a> RowReader<'a, '_> {
         let fx_sigma = self.number("fx_sigma_N", |v| v > 0.0, "must be > 0");
         let dt_meas = self.number("dT_meas_C", |_| true, "");
         let dt_sigma = self.number("dT_sigma_C", |v| v > 0.0, "must be > 0");
+        let nominal = Nominal {
+            load: self.number("nominal_load_N", |v| v > 0.0, "must be > 0"),
+            speed: self.number(
+                "nominal_speed_mps",
+                |v| v > 0.0 && v <= checks::MAX_SPEED_MPS,
+                "must be > 0 and at most 100 m/s (360 km/h): the column is in m/s (km/h ÷ 3.6)",
+            ),
+            inflation: self.number("nominal_inflation_kPa", |v| v > 0.0, "must be > 0"),
+            tire_temp_c: self.number(
+                "nominal_tire_temp_C",
+                |v| (checks::TIRE_TEMP_LIMITS_C.0..=checks::TIRE_TEMP_LIMITS_C.1).contains(&v),
+                "a tread temperature must be in [−60, 100] °C",
+            ),
+            ice_temp_c: self.number(
+                "nominal_ice_temp_C",
+                |v| v > checks::ICE_TEMP_DOMAIN_C.0 && v < checks::ICE_TEMP_DOMAIN_C.1,
+                "ice must be below its melting point 0 °C (and above −41 °C, Eq. 18)",
+            ),
+        };
         let tire_temp = self.check_tire_temp(tire_temp);
         let ice_temp = self.check_ice_temp(ice_temp);
         let slip = self.check_slip(slip, convention);
@@ -967,6 +1026,7 @@ impl<'a> RowReader<'a, '_> {
             fx_sigma,
             dt_meas,
             dt_sigma,
+            nominal,
         }
     }
 

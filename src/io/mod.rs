@@ -8,6 +8,7 @@ pub mod atomic;
 pub mod campaign;
 pub mod checks;
 pub mod compounds;
+pub mod conditions;
 pub mod csv;
 pub mod experiment;
 pub mod import;
