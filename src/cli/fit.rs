@@ -7,7 +7,7 @@ use crate::calibrate::experiment;
 use crate::calibrate::fit::fit_experiment;
 use crate::calibrate::result::Identifiability;
 use crate::calibrate::CalibrationError;
-use crate::report::fit::write_fit_report;
+use crate::report::fit::write_fit_report_of;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -50,7 +50,7 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     for w in &fit.campaign_warnings {
         eprintln!("{w}");
     }
-    let written = write_fit_report(&fit, &out)?;
+    let written = write_fit_report_of(&exp, &fit, &out)?;
     eprintln!(
         "fit {}: {} tire{} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,

@@ -372,7 +372,7 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
                 .map(|r| (SLIP_SCALE * r.slip, measured(r) / r.load, r.sigma / r.load))
                 .collect();
             let (mut chart, h) =
-                condition_panel(panel, *key, (xlo, xhi), (ylo, yhi), y_label, &points)?;
+                condition_panel(panel, key, (xlo, xhi), (ylo, yhi), y_label, &points)?;
             hidden += h;
             total += points.len();
             for (i, (e, tf)) in fits.iter().enumerate() {

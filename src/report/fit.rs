@@ -11,6 +11,7 @@ use crate::calibrate::fit::{ExperimentFit, Observed};
 use crate::calibrate::record::FitRecord;
 use crate::calibrate::result::{Identifiability, ParamRow};
 use crate::io::atomic::write_atomic;
+use crate::io::conditions::ConditionGroups;
 use crate::io::params::{self, ParamSets};
 use crate::io::IoError;
 use crate::parameters::Prior;
@@ -100,40 +101,95 @@ pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     (sets, left_out)
 }
 
-fn plots(f: &ExperimentFit, dir: &Path) -> Result<Vec<String>, IoError> {
+/// How many rows the "largest residuals" table of a fit report lists.
+pub const LARGEST: usize = 10;
+
+/// The `n` data rows of every tire with the largest |z| = |(predicted −
+/// measured)/σ|, largest first (ties in the order of residuals.csv), with their
+/// tire.
+pub fn largest_residuals(
+    f: &ExperimentFit,
+    n: usize,
+) -> Vec<(&str, &crate::calibrate::fit::ResidualRow)> {
+    let mut rows: Vec<(&str, &crate::calibrate::fit::ResidualRow)> = f
+        .tires
+        .iter()
+        .flat_map(|t| t.residuals.iter().map(move |r| (t.tire.as_str(), r)))
+        .filter(|(_, r)| r.residual.is_finite())
+        .collect();
+    rows.sort_by(|a, b| b.1.residual.abs().total_cmp(&a.1.residual.abs()));
+    rows.truncate(n);
+    rows
+}
+
+/// The cells of the largest-residuals table (header, rows): test, tire, mode,
+/// quantity, slip, measured, predicted, σ, z — the numbers of residuals.csv.
+pub fn largest_residual_cells(f: &ExperimentFit) -> (Vec<&'static str>, Vec<Vec<String>>) {
+    let head = vec![
+        "test_id",
+        "tire",
+        "mode",
+        "quantity",
+        "slip",
+        "measured",
+        "predicted",
+        "sigma",
+        "z",
+    ];
+    let rows = largest_residuals(f, LARGEST)
+        .into_iter()
+        .map(|(tire, r)| {
+            vec![
+                r.test_id.clone(),
+                tire.to_string(),
+                r.mode.name().to_string(),
+                r.quantity.to_string(),
+                sig(r.slip),
+                sig(r.measured),
+                sig(r.predicted),
+                sig(r.sigma),
+                format!("{:+.3}", r.residual),
+            ]
+        })
+        .collect();
+    (head, rows)
+}
+
+/// report.md's "Largest residuals" section.
+fn largest_md(md: &mut String, f: &ExperimentFit) {
+    let (head, rows) = largest_residual_cells(f);
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Largest residuals
+
+The {} data rows with the largest |z| = |(predicted − measured)/σ| over every tire (the rows of residuals.csv; measured and predicted in N for `fx_N`, K for `dT_C`):
+",
+        rows.len()
+    );
+    let _ = writeln!(
+        md,
+        "| {} |\n|{}",
+        head.join(" | "),
+        "---|".repeat(head.len())
+    );
+    for r in rows {
+        let _ = writeln!(md, "| {} |", r.join(" | "));
+    }
+    let _ = writeln!(md);
+}
+
+fn plots(f: &ExperimentFit, groups: &ConditionGroups, dir: &Path) -> Result<Vec<String>, IoError> {
     let mut names = Vec::new();
     let draw = |r: Result<String, Box<dyn std::error::Error>>, p: &Path| {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
     };
     for tf in &f.tires {
-        // Friction coefficient |F_x|/F_z against slip, per condition (load, speed, ice).
-        let key_of = |r: &crate::calibrate::fit::ResidualRow| {
-            (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits())
-        };
-        let mut conds: Vec<&crate::calibrate::fit::ResidualRow> = Vec::new();
-        for r in tf
-            .residuals
-            .iter()
-            .filter(|r| r.quantity == Observed::Force)
-        {
-            if !conds.iter().any(|c| key_of(c) == key_of(r)) {
-                conds.push(r);
-            }
-        }
+        // Friction coefficient |F_x|/F_z against slip, per condition group.
         let mut series = Vec::new();
-        for (ci, c) in conds.iter().enumerate() {
-            let key = format!(
-                "{} kN, {} m/s, ice {} °C",
-                crate::units::to_kn(c.load),
-                c.speed,
-                c.ice_temp_c
-            );
-            let mut rows: Vec<_> = tf
-                .residuals
-                .iter()
-                .filter(|r| r.quantity == Observed::Force && key_of(r) == key_of(c))
-                .collect();
-            rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
+        for (ci, (key, rows)) in super::html::conditions_in(tf, groups).iter().enumerate() {
             series.push(Series {
                 name: format!("measured, {key}"),
                 points: rows
@@ -579,6 +635,7 @@ fn tire_md(md: &mut String, tf: &crate::calibrate::fit::TireFit, pictures: &[Str
 fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     let mut md = String::new();
     header_md(&mut md, f);
+    largest_md(&mut md, f);
     shared_md(&mut md, f);
     for tf in &f.tires {
         tire_md(&mut md, tf, pictures);
@@ -586,8 +643,42 @@ fn report_md(f: &ExperimentFit, pictures: &[String]) -> String {
     md
 }
 
-/// Writes the whole folder; returns the paths written.
+/// Writes the whole folder, its tests grouped by their residual rows' conditions
+/// alone ([`super::html::groups_of_rows`]: no campaign at hand); returns the paths
+/// written.
 pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
+    write_fit_report_grouped(f, &super::html::groups_of_rows(f), dir)
+}
+
+/// The condition groups of the tests of `exp`'s campaigns (default tolerances), or
+/// of the fit's rows alone when a campaign does not load.
+pub fn condition_groups(exp: &crate::calibrate::Experiment, f: &ExperimentFit) -> ConditionGroups {
+    match super::provenance::campaigns_of(exp) {
+        Some(camps) => {
+            ConditionGroups::of_campaigns(&camps, &crate::io::conditions::GroupSettings::DEFAULT)
+        }
+        None => super::html::groups_of_rows(f),
+    }
+}
+
+/// Writes the whole folder of the fit of `exp`, its tests grouped as
+/// [`condition_groups`] groups them; returns the paths written.
+pub fn write_fit_report_of(
+    exp: &crate::calibrate::Experiment,
+    f: &ExperimentFit,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, IoError> {
+    write_fit_report_grouped(f, &condition_groups(exp, f), dir)
+}
+
+/// Writes the whole folder, the pictures' panels and series one per condition group
+/// of `groups` (the campaigns' tests, [`crate::io::conditions`]); returns the paths
+/// written.
+pub fn write_fit_report_grouped(
+    f: &ExperimentFit,
+    groups: &ConditionGroups,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, IoError> {
     let mut out = Vec::new();
     let json = serde_json::to_string_pretty(&FitRecord::new(f)).expect("a FitRecord serialises");
     let p = dir.join("fit.json");
@@ -621,12 +712,12 @@ pub fn write_fit_report(f: &ExperimentFit, dir: &Path) -> Result<Vec<PathBuf>, I
         )
     })?;
     out.extend(write_table(&mut df, dir, "residuals")?);
-    let pictures = plots(f, dir)?;
+    let pictures = plots(f, groups, dir)?;
     let md = report_md(f, &pictures);
     let p = dir.join("report.md");
     write_atomic(&p, md.as_bytes())?;
     out.push(p);
     out.extend(pictures.iter().map(|n| dir.join(n)));
-    out.extend(super::html::write_html(f, dir, &pictures)?);
+    out.extend(super::html::write_html(f, groups, dir, &pictures)?);
     Ok(out)
 }

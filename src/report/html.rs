@@ -14,6 +14,8 @@ use crate::calibrate::quality;
 use crate::calibrate::result::Identifiability;
 use crate::format::sig;
 use crate::io::atomic::write_atomic;
+use crate::io::campaign::Nominal;
+use crate::io::conditions::{ConditionGroups, GroupSettings, Item, SetPoint};
 use crate::io::IoError;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -23,32 +25,98 @@ type DrawResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 pub(crate) use crate::format::esc;
 
-/// One condition (load N, speed m/s, ice °C) and its force rows, sorted by slip.
-pub(crate) type Condition<'a> = ((f64, f64, f64), Vec<&'a ResidualRow>);
+/// One condition group (its title) and its force rows, sorted by slip.
+pub(crate) type Condition<'a> = (String, Vec<&'a ResidualRow>);
 
-/// The conditions of a tire's force tests.
-pub(crate) fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
-    let mut out: Vec<Condition<'_>> = Vec::new();
-    for r in tf
+/// The condition groups of a fit's tests from its residual rows alone (no
+/// campaign at hand: the rows' load, speed and ice temperature, grouped within the
+/// default tolerances of [`crate::io::conditions`]; no labels, no recorded
+/// nominal values).
+pub fn groups_of_rows(f: &ExperimentFit) -> ConditionGroups {
+    let mut items: Vec<Item> = Vec::new();
+    for tf in &f.tires {
+        row_items(tf, &mut items);
+    }
+    ConditionGroups::new(&items, &GroupSettings::DEFAULT)
+}
+
+/// One item per test of a tire's residual rows, added to `items`.
+fn row_items(tf: &TireFit, items: &mut Vec<Item>) {
+    for r in &tf.residuals {
+        if items.iter().any(|i| i.id == r.test_id) {
+            continue;
+        }
+        items.push(Item {
+            id: r.test_id.clone(),
+            tire: tf.tire.clone(),
+            label: None,
+            measured: SetPoint {
+                load: r.load,
+                speed: r.speed,
+                // not in the rows: the same for every test
+                inflation: 1.0,
+                tire_temp_c: 0.0,
+                ice_temp_c: r.ice_temp_c,
+            },
+            nominal: Nominal::default(),
+        });
+    }
+}
+
+/// The condition groups of a tire's force tests (`groups`: of its campaign's tests;
+/// a row whose test it does not know is grouped by [`groups_of_rows`]), sorted by
+/// the groups' nominal speed, load, ice and tread temperature.
+pub(crate) fn conditions_in<'a>(tf: &'a TireFit, groups: &ConditionGroups) -> Vec<Condition<'a>> {
+    let rows: Vec<&ResidualRow> = tf
         .residuals
         .iter()
         .filter(|r| r.quantity == Observed::Force)
-    {
-        let key = (r.load, r.speed, r.ice_temp_c);
-        match out.iter_mut().find(|(k, _)| *k == key) {
+        .collect();
+    let own;
+    let groups = if rows.iter().all(|r| groups.index_of(&r.test_id).is_some()) {
+        groups
+    } else {
+        own = groups_of_tire_rows(tf);
+        &own
+    };
+    let mut out: Vec<(usize, Vec<&ResidualRow>)> = Vec::new();
+    for r in rows {
+        let k = groups
+            .index_of(&r.test_id)
+            .expect("every row's test is grouped");
+        match out.iter_mut().find(|(g, _)| *g == k) {
             Some((_, rows)) => rows.push(r),
-            None => out.push((key, vec![r])),
+            None => out.push((k, vec![r])),
         }
     }
     for (_, rows) in &mut out {
         rows.sort_by(|a, b| a.slip.total_cmp(&b.slip));
     }
+    let key = |k: usize| {
+        let n = &groups.groups[k].nominal;
+        (n.speed, n.load, n.ice_temp_c, n.tire_temp_c)
+    };
     out.sort_by(|a, b| {
-        (a.0 .1, a.0 .0, a.0 .2)
-            .partial_cmp(&(b.0 .1, b.0 .0, b.0 .2))
+        key(a.0)
+            .partial_cmp(&key(b.0))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    out
+    out.into_iter()
+        .map(|(k, rows)| (groups.groups[k].title.clone(), rows))
+        .collect()
+}
+
+/// The condition groups of a tire's force tests from its rows alone
+/// ([`groups_of_rows`]).
+pub(crate) fn conditions(tf: &TireFit) -> Vec<Condition<'_>> {
+    conditions_in(tf, &ConditionGroups::default())
+}
+
+/// [`groups_of_rows`] of one tire.
+fn groups_of_tire_rows(tf: &TireFit) -> ConditionGroups {
+    let mut items = Vec::new();
+    row_items(tf, &mut items);
+    ConditionGroups::new(&items, &GroupSettings::DEFAULT)
 }
 
 /// A range with 6 % of its span added on each side (a unit span when it is empty).
@@ -67,31 +135,23 @@ pub(crate) type Panel<'a, 'b> = ChartContext<
 /// The radius of a measured point's marker in the condition panels, px.
 const MARKER: i32 = 3;
 
-/// One condition's panel of a fit-and-compare grid: its caption (load kN, speed
-/// m/s, ice °C as the campaign states them), axes over `x` (slip in %) and `y`, and
+/// One condition group's panel of a fit-and-compare grid: its caption (the group's
+/// title, [`crate::io::conditions`]), axes over `x` (slip in %) and `y`, and
 /// the measured points `(slip %, F_x/F_z, σ/F_z)` with their ±σ bars; the caller
 /// draws the model curves on the chart it returns, with the number of points whose
 /// ±σ bar is shorter than the marker (hidden under it). No legend inside: the
 /// grid draws one beside the panels ([`measured_entry`]).
 pub(crate) fn condition_panel<'a, 'b>(
     panel: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
-    key: (f64, f64, f64),
+    title: &str,
     x: (f64, f64),
     y: (f64, f64),
     y_label: &str,
     points: &[(f64, f64, f64)],
 ) -> DrawResult<(Panel<'a, 'b>, usize)> {
     let mut chart = ChartBuilder::on(panel)
-        .caption(
-            // The condition as the campaign states it (no padding digits).
-            format!(
-                "{} kN, {} m/s, ice {} °C",
-                crate::units::to_kn(key.0),
-                key.1,
-                key.2
-            ),
-            ("sans-serif", 14),
-        )
+        // The condition group's nominal values (at most four significant digits).
+        .caption(title, ("sans-serif", 14))
         .margin(8)
         .margin_right(16)
         .x_label_area_size(32)
@@ -149,8 +209,8 @@ const LEGEND_STRIP: u32 = 30;
 
 /// One panel per condition: measured |F_x|/F_z ± σ/F_z and the model at each test,
 /// the legend in a strip above the panels.
-fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
-    let conds = conditions(tf);
+fn compare_grid_svg(tf: &TireFit, groups: &ConditionGroups, force: &str) -> DrawResult<String> {
+    let conds = conditions_in(tf, groups);
     let n = conds.len().max(1);
     let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
     let rows = n.div_ceil(cols);
@@ -188,7 +248,7 @@ fn compare_grid_svg(tf: &TireFit, force: &str) -> DrawResult<String> {
                 .collect();
             let (mut chart, h) = condition_panel(
                 panel,
-                *key,
+                key,
                 (xlo, xhi),
                 (ylo, yhi),
                 &format!("{force} / F_z"),
@@ -576,9 +636,11 @@ fn tire_section(f: &ExperimentFit, tf: &TireFit, pictures: &[String], html: &mut
 }
 
 /// Writes `report.html` and its two grids per tire into `dir`; `profiles` are the
-/// profile pictures already there. Returns the paths written.
+/// profile pictures already there, `groups` the condition groups of the fit's tests.
+/// Returns the paths written.
 pub fn write_html(
     f: &ExperimentFit,
+    groups: &ConditionGroups,
     dir: &Path,
     profiles: &[String],
 ) -> Result<Vec<PathBuf>, IoError> {
@@ -608,6 +670,20 @@ pub fn write_html(
         .collect();
     let _ = writeln!(html, "<p>{sentence}</p>");
     warnings(&mut html, "Campaign warnings", &f.campaign_warnings);
+    let (head, rows) = super::fit::largest_residual_cells(f);
+    if !rows.is_empty() {
+        let _ = writeln!(
+            html,
+            "<section><h2>Largest residuals</h2><p>The {} data rows with the largest |z| = |(predicted − measured)/σ| over every tire (rows of <a href=\"residuals.csv\">residuals.csv</a>; N for <code>fx_N</code>, K for <code>dT_C</code>).</p>",
+            rows.len()
+        );
+        let rows: Vec<Vec<String>> = rows
+            .iter()
+            .map(|r| r.iter().map(|c| esc(c)).collect())
+            .collect();
+        table(&mut html, &head, &rows);
+        html.push_str("</section>\n");
+    }
     let draw = |r: DrawResult<String>, p: &Path| {
         r.map_err(|e| IoError::in_file(p, format!("cannot draw: {e}")))
     };
@@ -617,7 +693,7 @@ pub fn write_html(
             for (name, svg) in [
                 (
                     format!("compare_{}.svg", tf.tire),
-                    compare_grid_svg(tf, f.variant.force_symbol()),
+                    compare_grid_svg(tf, groups, f.variant.force_symbol()),
                 ),
                 (
                     format!("residual_grid_{}.svg", tf.tire),
