@@ -1,7 +1,8 @@
 //! Leave-one-condition-out cross-validation.
 //!
-//! A condition group is the tests of one speed × load × ice temperature (the values
-//! as the campaign gives them; the fit report's panels group the same way). For each
+//! A condition group is the tests at one set-point ([`crate::io::conditions`]: load,
+//! speed, inflation and temperatures within the default tolerances, or one
+//! `condition` label; the fit report's panels group the same way). For each
 //! group the fit is made again without it — the experiment's own starts, bounds,
 //! loss and solver settings, so no value learnt from the held-out group enters its
 //! refit — and predicts the held-out tests: their weighted errors
@@ -19,35 +20,36 @@
 use crate::calibrate::lm::LmSettings;
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
 use crate::calibrate::Experiment;
+use crate::io::conditions::{ConditionGroups, GroupSettings, Item, SetPoint};
 use crate::resolve::PreparedTest;
 use rayon::prelude::*;
 
-/// One condition: (F_z N, speed m/s, ice temperature °C), exactly as the campaign
-/// states them.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One condition group ([`crate::io::conditions`]: the tests at one set-point,
+/// within the default tolerances, or sharing a `condition` label), by its nominal
+/// values.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Group {
+    /// F_z, N (nominal)
     pub load: f64,
+    /// m/s (nominal)
     pub speed: f64,
+    /// °C (nominal)
     pub ice_temp_c: f64,
+    /// As the reports caption it: "4 kN, 0.06 m/s, −0.2 °C ice"
+    pub title: String,
+    /// Its tests' ids
+    pub tests: Vec<String>,
 }
 
 impl Group {
-    pub fn of(t: &PreparedTest) -> Group {
-        Group {
-            load: t.load,
-            speed: t.op.speed,
-            ice_temp_c: t.ice_temp_c,
-        }
+    /// Whether `t` is one of its tests.
+    pub fn holds(&self, t: &PreparedTest) -> bool {
+        self.tests.contains(&t.id)
     }
 
-    /// As the reports caption it: "4 kN, 0.06 m/s, ice −0.2 °C".
+    /// As the reports caption it: "4 kN, 0.06 m/s, −0.2 °C ice".
     pub fn label(&self) -> String {
-        format!(
-            "{} kN, {} m/s, ice {} °C",
-            crate::units::to_kn(self.load),
-            self.speed,
-            self.ice_temp_c
-        )
+        self.title.clone()
     }
 
     /// Sort key: speed, then load, then ice temperature.
@@ -58,15 +60,72 @@ impl Group {
     }
 }
 
-/// The groups of these tests, sorted by speed, load, ice temperature.
-pub fn groups<'a>(tests: impl IntoIterator<Item = &'a PreparedTest>) -> Vec<Group> {
-    let mut out: Vec<Group> = Vec::new();
-    for t in tests {
-        let g = Group::of(t);
-        if !out.contains(&g) {
-            out.push(g);
+/// The condition groups of these tests (of `exp`'s campaigns), sorted by nominal
+/// speed, load, ice temperature. `across_tires`: one group holds the tests of every
+/// tire at one set-point (a joint fit's hold-out), else groups are per tire. Where
+/// the campaigns do not load (or lack a test), the tests are grouped by their own
+/// load, speed and ice temperature within the default tolerances.
+pub fn groups<'a>(
+    exp: &Experiment,
+    tests: impl IntoIterator<Item = &'a PreparedTest>,
+    across_tires: bool,
+) -> Vec<Group> {
+    let tests: Vec<&PreparedTest> = tests.into_iter().collect();
+    let camps: Option<Vec<crate::io::campaign::Campaign>> = exp
+        .campaigns
+        .iter()
+        .map(|c| crate::io::campaign::load(c, false).0)
+        .collect();
+    let from_campaigns: Option<Vec<Item>> = camps.and_then(|camps| {
+        let by_id: std::collections::HashMap<&str, &crate::io::campaign::TestPoint> = camps
+            .iter()
+            .flat_map(|c| c.tests.iter())
+            .map(|t| (t.id.as_str(), t))
+            .collect();
+        tests
+            .iter()
+            .map(|t| by_id.get(t.id.as_str()).map(|tp| Item::of(tp)))
+            .collect()
+    });
+    let mut items = from_campaigns.unwrap_or_else(|| {
+        tests
+            .iter()
+            .map(|t| Item {
+                id: t.id.clone(),
+                tire: String::new(),
+                label: None,
+                measured: SetPoint {
+                    load: t.load,
+                    speed: t.op.speed,
+                    // not known here: the same for every test
+                    inflation: 1.0,
+                    tire_temp_c: 0.0,
+                    ice_temp_c: t.ice_temp_c,
+                },
+                nominal: Default::default(),
+            })
+            .collect()
+    });
+    if across_tires {
+        for it in &mut items {
+            it.tire.clear();
         }
     }
+    // (a prepared test may come twice, as in a joint problem's tires: once each)
+    let mut seen = std::collections::HashSet::new();
+    items.retain(|it| seen.insert(it.id.clone()));
+    let cg = ConditionGroups::new(&items, &GroupSettings::DEFAULT);
+    let mut out: Vec<Group> = cg
+        .groups
+        .into_iter()
+        .map(|g| Group {
+            load: g.nominal.load,
+            speed: g.nominal.speed,
+            ice_temp_c: g.nominal.ice_temp_c,
+            title: g.title,
+            tests: g.tests,
+        })
+        .collect();
     out.sort_by(|a, b| a.order(b));
     out
 }
@@ -207,7 +266,7 @@ pub fn tire(
     settings: &LmSettings,
     tick: &(dyn Fn() + Sync),
 ) -> CrossValidation {
-    let gs = groups(&problem.tests);
+    let gs = groups(exp, &problem.tests, false);
     if gs.len() < 2 {
         return CrossValidation::from_held(Vec::new());
     }
@@ -220,7 +279,7 @@ pub fn tire(
                 .map(|f| f.param.name().to_string())
                 .collect();
             let one = || -> Result<(HeldError, Vec<(String, f64)>), String> {
-                let train = subset(problem, |t| Group::of(t) != *g)?;
+                let train = subset(problem, |t| !g.holds(t))?;
                 if train.n_data() < train.free.len() {
                     return Err(format!(
                         "{} data left for {} free inputs",
@@ -229,7 +288,7 @@ pub fn tire(
                     ));
                 }
                 let z = refit(exp, &train, &train.free, settings)?;
-                let e = held_error(&subset(problem, |t| Group::of(t) == *g)?, &z)?;
+                let e = held_error(&subset(problem, |t| g.holds(t))?, &z)?;
                 Ok((e, named(&problem.free, &names, &z)))
             };
             let out = one();
@@ -237,9 +296,9 @@ pub fn tire(
             match out {
                 Ok((e, values)) => Held {
                     refit: values,
-                    ..held_from(*g, problem, Ok(e))
+                    ..held_from(g.clone(), problem, Ok(e))
                 },
-                Err(e) => held_from(*g, problem, Err(e)),
+                Err(e) => held_from(g.clone(), problem, Err(e)),
             }
         })
         .collect();
@@ -256,13 +315,13 @@ fn held_from(group: Group, problem: &TireProblem, out: Result<(usize, f64), Stri
             refit: Vec::new(),
         },
         Err(e) => Held {
-            group,
             n_rows: problem
                 .tests
                 .iter()
-                .filter(|t| Group::of(t) == group)
+                .filter(|t| group.holds(t))
                 .map(|t| 1 + usize::from(t.dt_meas.is_some()))
                 .sum(),
+            group,
             sum_sq: None,
             failure: Some(e),
             refit: Vec::new(),
@@ -280,7 +339,7 @@ pub fn joint(
     settings: &LmSettings,
     tick: &(dyn Fn() + Sync),
 ) -> (CrossValidation, Vec<CrossValidation>) {
-    let gs = groups(problems.iter().flat_map(|p| p.tests.iter()));
+    let gs = groups(exp, problems.iter().flat_map(|p| p.tests.iter()), true);
     if gs.len() < 2 {
         let none = || CrossValidation::from_held(Vec::new());
         return (none(), problems.iter().map(|_| none()).collect());
@@ -293,7 +352,7 @@ pub fn joint(
             let mut one = || -> Result<Vec<Option<(usize, f64)>>, String> {
                 let train: Vec<TireProblem> = problems
                     .iter()
-                    .map(|p| subset(p, |t| Group::of(t) != *g))
+                    .map(|p| subset(p, |t| !g.holds(t)))
                     .collect::<Result<_, _>>()?;
                 let joint = JointProblem::new(train);
                 let z = refit(exp, &joint, &joint.free, settings)?;
@@ -302,7 +361,7 @@ pub fn joint(
                     .iter()
                     .enumerate()
                     .map(|(k, p)| {
-                        let held = subset(p, |t| Group::of(t) == *g)?;
+                        let held = subset(p, |t| g.holds(t))?;
                         if held.tests.is_empty() {
                             return Ok(None);
                         }
@@ -317,15 +376,15 @@ pub fn joint(
                 .iter()
                 .enumerate()
                 .map(|(k, p)| {
-                    if !p.tests.iter().any(|t| Group::of(t) == *g) {
+                    if !p.tests.iter().any(|t| g.holds(t)) {
                         return None;
                     }
                     Some(match &out {
                         Ok(v) => Held {
                             refit: values.clone(),
-                            ..held_from(*g, p, v[k].ok_or_else(|| "no test".to_string()))
+                            ..held_from(g.clone(), p, v[k].ok_or_else(|| "no test".to_string()))
                         },
-                        Err(e) => held_from(*g, p, Err(e.clone())),
+                        Err(e) => held_from(g.clone(), p, Err(e.clone())),
                     })
                 })
                 .collect()
@@ -343,7 +402,7 @@ pub fn joint(
         .map(|(g, hs)| {
             let hs: Vec<&Held> = hs.iter().flatten().collect();
             Held {
-                group: *g,
+                group: g.clone(),
                 n_rows: hs.iter().map(|h| h.n_rows).sum(),
                 sum_sq: hs.iter().map(|h| h.sum_sq).sum(),
                 failure: hs.iter().find_map(|h| h.failure.clone()),

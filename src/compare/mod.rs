@@ -260,15 +260,22 @@ pub fn n_refits(exps: &[Experiment]) -> u64 {
         return 0;
     };
     let tests = camps.iter().flat_map(|c| c.tests.iter());
+    // the condition groups cv.rs holds out (across the tires of a joint fit)
     let groups = |tires: &[String]| {
-        let mut gs: Vec<(u64, u64, u64)> = Vec::new();
-        for t in tests.clone().filter(|t| tires.contains(&t.tire)) {
-            let g = (t.load.to_bits(), t.speed.to_bits(), t.ice_temp_c.to_bits());
-            if !gs.contains(&g) {
-                gs.push(g);
-            }
-        }
-        gs.len() as u64
+        let items: Vec<crate::io::conditions::Item> = tests
+            .clone()
+            .filter(|t| tires.contains(&t.tire))
+            .map(|t| crate::io::conditions::Item {
+                tire: String::new(),
+                ..crate::io::conditions::Item::of(t)
+            })
+            .collect();
+        crate::io::conditions::ConditionGroups::new(
+            &items,
+            &crate::io::conditions::GroupSettings::DEFAULT,
+        )
+        .groups
+        .len() as u64
     };
     let all = campaign_tires(&camps);
     exps.iter()

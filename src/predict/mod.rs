@@ -9,8 +9,9 @@
 //!   its tests' load, inflation, tire and ice temperature and speed (relative
 //!   differences in load, inflation and speed, kelvins in the temperatures; the
 //!   swept variable left out; a condition given on the command line replaces its
-//!   median). That test's conditions are held, each given one replacing its own;
-//!   its rubber (at its tire temperature) is the grid's. The slip, when not swept,
+//!   median). The nominal values of that test's condition group
+//!   ([`crate::io::conditions`]) are held, each given one replacing its own; its
+//!   rubber (at its tire temperature) is the grid's. The slip, when not swept,
 //!   is held at the median slip of the tire's braking tests (of all its tests
 //!   without braking ones).
 //! - **Grid tests.** Each grid value is a test of the same problem on the tire's
@@ -26,9 +27,10 @@
 //!   a standard error held at the estimate, and named), or the quantiles over
 //!   posterior draws handed in by the caller (fitted coordinates, one vector per
 //!   draw).
-//! - **Measured points**: the tire's tests whose held conditions match (load and
-//!   inflation within `load_tolerance`, speed within 1 %, temperatures within
-//!   0.5 K), at their signed F_x/F_z.
+//! - **Measured points**: the tire's tests whose condition group's nominal values
+//!   match the held ones within the grouping tolerances (5 % load, speed and
+//!   inflation, 0.5 K), at the held slip within 5 % unless slip is swept, at their
+//!   signed F_x/F_z.
 //! - **Truth** (synthetic campaigns): the same grid at the campaign's true
 //!   parameters (an input without one at the estimate).
 //!
@@ -45,6 +47,7 @@ use crate::calibrate::fit::ExperimentFit;
 use crate::calibrate::problem::TireProblem;
 use crate::calibrate::CalibrationError;
 use crate::io::campaign::{Campaign, Mode, TestPoint};
+use crate::io::conditions::{ConditionGroups, GroupSettings, SetPoint};
 use crate::io::IoError;
 use crate::model::inputs::Operation;
 use crate::model::variant::Observation;
@@ -94,6 +97,17 @@ impl Conditions {
             ice_temp_k: crate::units::from_celsius(t.ice_temp_c),
             inflation: t.inflation,
             tire_temp_k: crate::units::from_celsius(t.tire_temp_c),
+        }
+    }
+    /// A condition group's nominal values (slip 0).
+    fn nominal(n: &SetPoint) -> Conditions {
+        Conditions {
+            slip: 0.0,
+            speed: n.speed,
+            load: n.load,
+            ice_temp_k: crate::units::from_celsius(n.ice_temp_c),
+            inflation: n.inflation,
+            tire_temp_k: crate::units::from_celsius(n.tire_temp_c),
         }
     }
     /// The swept variable's value.
@@ -198,6 +212,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The tire's typical test and the conditions held: see the module docs.
 fn held_conditions<'a>(
     tests: &[&'a TestPoint],
+    groups: &ConditionGroups,
     sweep: Variable,
     given: &HeldOverrides,
 ) -> Option<(&'a TestPoint, Conditions)> {
@@ -226,7 +241,11 @@ fn held_conditions<'a>(
         d
     };
     let k = (0..tests.len()).min_by(|&a, &b| distance(&all[a]).total_cmp(&distance(&all[b])))?;
-    let mut held = all[k];
+    // The typical test's condition group's nominal values, not its run's jitter.
+    let mut held = match groups.group_of(&tests[k].id) {
+        Some(g) => Conditions::nominal(&g.nominal),
+        None => all[k],
+    };
     let braking: Vec<f64> = tests
         .iter()
         .filter(|t| t.mode == Mode::Braking)
@@ -266,25 +285,43 @@ impl Conditions {
     }
 }
 
-/// The tests at the held conditions (all but the swept one), signed F_x/F_z.
-fn measured_at(maps: &TireMaps, held: &Conditions, sweep: Variable) -> Vec<MeasuredPoint> {
+/// The tests at the held conditions (all but the swept one), signed F_x/F_z: those
+/// whose condition group's nominal values are within the grouping tolerances of the
+/// held ones ([`GroupSettings::DEFAULT`]), at the held slip (within 5 %) unless slip
+/// is swept.
+fn measured_at(
+    maps: &TireMaps,
+    groups: &ConditionGroups,
+    held: &Conditions,
+    sweep: Variable,
+) -> Vec<MeasuredPoint> {
+    let s = GroupSettings::DEFAULT;
+    let rel = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * b.abs();
     let mut out: Vec<MeasuredPoint> = maps
         .measured
         .iter()
-        .filter(|(t, _, tol, _)| {
-            let c = Conditions::of(t);
+        .filter(|(t, _, _, _)| {
+            let c = match groups.group_of(&t.id) {
+                Some(g) => Conditions {
+                    slip: t.slip,
+                    ..Conditions::nominal(&g.nominal)
+                },
+                None => Conditions::of(t),
+            };
             let same = |v: Variable| {
                 sweep == v
                     || match v {
-                        Variable::Slip => (c.slip - held.slip).abs() <= 1e-9,
-                        Variable::Speed => (c.speed - held.speed).abs() <= 0.01 * held.speed,
-                        Variable::Load => (c.load - held.load).abs() <= tol * held.load,
-                        Variable::IceTemp => (c.ice_temp_k - held.ice_temp_k).abs() <= 0.5,
+                        Variable::Slip => {
+                            (c.slip - held.slip).abs() <= (0.05 * held.slip.abs()).max(1e-9)
+                        }
+                        Variable::Speed => rel(c.speed, held.speed, s.speed_rel),
+                        Variable::Load => rel(c.load, held.load, s.load_rel),
+                        Variable::IceTemp => (c.ice_temp_k - held.ice_temp_k).abs() <= s.temp_k,
                     }
             };
             Variable::ALL.iter().all(|&v| same(v))
-                && (c.inflation - held.inflation).abs() <= tol * held.inflation
-                && (c.tire_temp_k - held.tire_temp_k).abs() <= 0.5
+                && rel(c.inflation, held.inflation, s.inflation_rel)
+                && (c.tire_temp_k - held.tire_temp_k).abs() <= s.temp_k
         })
         .map(|(t, _, _, _)| MeasuredPoint {
             test_id: t.id.clone(),
@@ -537,8 +574,9 @@ fn tire_curve(
     let ctx = format!("{}: tire {}", exp.file.display(), ti.tire);
     let mut maps = TireMaps::new(camps, &ti.problem.tests, ti.tire);
     let of_tire: Vec<&TestPoint> = maps.measured.iter().map(|e| e.0).collect();
+    let groups = ConditionGroups::of_tests(of_tire.iter().copied(), &GroupSettings::DEFAULT);
     let sweep = settings.sweep;
-    let (typical, held) = held_conditions(&of_tire, sweep.variable, &settings.held)
+    let (typical, held) = held_conditions(&of_tire, &groups, sweep.variable, &settings.held)
         .ok_or_else(|| PredictError::Input(format!("{ctx}: no test to hold conditions from")))?;
     let template = maps
         .measured
@@ -619,7 +657,7 @@ fn tire_curve(
         typical_test: typical.id.clone(),
         given: given.clone(),
         points,
-        measured: measured_at(&maps, &held, sweep.variable),
+        measured: measured_at(&maps, &groups, &held, sweep.variable),
         // (posterior draws sample every free input)
         left_out: match draws {
             Some(_) => Vec::new(),
