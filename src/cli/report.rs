@@ -24,6 +24,7 @@ use crate::calibrate::Experiment;
 use crate::format::esc;
 use crate::io::atomic::write_atomic;
 use crate::posterior::record::{PosteriorParamRecord, PosteriorRecord};
+use crate::report::changes;
 use crate::report::provenance::{
     campaigns_of, hash_file, invalidate, provenance, record, recorded, snapshot, stale_because,
 };
@@ -371,13 +372,32 @@ fn build(
         e.name,
         dir.display()
     );
+    // The previous build's fit, read before the rebuild replaces it.
+    let old_fit = (kind == "fit").then(|| changes::previous(dir)).flatten();
     invalidate(dir, kind)?;
     let files_before = snapshot(dir);
     let good = match kind {
-        "fit" => super::fit::run(&FitArgs {
-            experiment: e.file.clone(),
-            out: Some(dir.to_path_buf()),
-        })?,
+        "fit" => {
+            let good = super::fit::run(&FitArgs {
+                experiment: e.file.clone(),
+                out: Some(dir.to_path_buf()),
+            })?;
+            let c = changes::changes(&e.name, old_fit.as_ref(), dir)?;
+            changes::write(&c, dir)?;
+            println!(
+                "changes in {} (fit){}:",
+                e.name,
+                if c.previous {
+                    ", against the previous build"
+                } else {
+                    ""
+                }
+            );
+            for line in changes::summary(&c) {
+                println!("  {line}");
+            }
+            good
+        }
         "plan" => {
             super::plan::run(&super::plan::PlanArgs {
                 experiment: e.file.clone(),
@@ -520,10 +540,10 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
     let mut md = String::from("# atiim reports\n\nMade by `atiim report`; each report is rebuilt when its inputs (`inputs-KIND.json`) change.\n\n");
     let _ = writeln!(
         md,
-        "| experiment | kind | status | identified inputs | report |\n|---|---|---|---|---|"
+        "| experiment | kind | status | built (UTC) | identified inputs | report |\n|---|---|---|---|---|---|"
     );
     let mut html = String::from(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>atiim reports</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top}img{width:360px;border:1px solid #eee;margin:4px}section{margin-top:2em}</style></head><body>\n<h1>atiim reports</h1>\n<p>Made by <code>atiim report</code>; each report is rebuilt when its inputs change.</p>\n<table><tr><th>experiment</th><th>kind</th><th>status</th><th>identified inputs</th><th>report</th></tr>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>atiim reports</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top}img{width:360px;border:1px solid #eee;margin:4px}section{margin-top:2em}</style></head><body>\n<h1>atiim reports</h1>\n<p>Made by <code>atiim report</code>; each report is rebuilt when its inputs change.</p>\n<table><tr><th>experiment</th><th>kind</th><th>status</th><th>built (UTC)</th><th>identified inputs</th><th>report</th></tr>\n",
     );
     for e in entries {
         let main = match e.kind {
@@ -576,9 +596,17 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         } else {
             Vec::new()
         };
+        // When the report in the folder was built, as its record says: a report not
+        // rebuilt keeps its time (and the index its bytes).
+        let built = if e.dir.as_os_str().is_empty() || failed {
+            None
+        } else {
+            crate::report::provenance::built(&e.dir, e.kind)
+        }
+        .map_or("—".to_string(), |t| t.replace('T', " ").replace('Z', ""));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {built} | {} | {} |",
             e.experiment,
             index_kind(e.kind),
             e.status,
@@ -591,10 +619,11 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         );
         let _ = writeln!(
             html,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             esc(&e.experiment),
             index_kind(e.kind),
             esc(&e.status),
+            esc(&built),
             ident
                 .iter()
                 .map(|s| esc(s))

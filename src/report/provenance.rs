@@ -6,6 +6,9 @@
 //! relative to the project (the folder holding `experiments/`), so that the record
 //! does not depend on the working directory `atiim report` runs from.
 //!
+//! The record also says when the report was built (`built`, UTC), which the index
+//! shows; a report that is not rebuilt keeps its record and so its time.
+//!
 //! `atiim report` rebuilds a report exactly when these differ, or when a file the
 //! report wrote is gone. The record is removed before a rebuild starts and written
 //! only after the rebuild succeeded, so a rebuild that was killed or failed is
@@ -237,16 +240,72 @@ pub fn record(
         .map(|f| f.0)
         .filter(|f| !f.starts_with("inputs-") && !f.starts_with('.'))
         .collect();
-    let v = Provenance {
-        ok: Some(ok),
-        outputs,
-        ..now.clone()
+    let v = Built {
+        provenance: Provenance {
+            ok: Some(ok),
+            outputs,
+            ..now.clone()
+        },
+        built: Some(utc_now()),
     };
     write_atomic(
         &own,
         serde_json::to_string_pretty(&v)
             .expect("a Provenance serialises")
             .as_bytes(),
+    )
+}
+
+/// A record as written: the provenance and when the report was built (`built`, UTC,
+/// `2026-12-22T06:30:12Z`; the time `record` runs, or `SOURCE_DATE_EPOCH` where set,
+/// for reproducible builds). A report not rebuilt keeps its record, so its time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Built {
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub built: Option<String>,
+}
+
+/// When the `kind` report in `dir` was built, as its record says (None: no record,
+/// or one written before records had a time).
+pub fn built(dir: &Path, kind: &str) -> Option<String> {
+    let text = crate::io::read_text(&record_path(dir, kind)).ok()?;
+    serde_json::from_str::<Built>(&text).ok()?.built
+}
+
+/// Now (or `SOURCE_DATE_EPOCH`), UTC, to the second: `2026-12-22T06:30:12Z`.
+pub fn utc_now() -> String {
+    let secs = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|v| v.trim().parse::<i64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs() as i64)
+        });
+    utc_text(secs)
+}
+
+/// Seconds since 1970-01-01 UTC as `YYYY-MM-DDTHH:MM:SSZ` (the proleptic Gregorian
+/// calendar; H. Hinnant's days-to-civil algorithm).
+pub fn utc_text(secs: i64) -> String {
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
     )
 }
 
@@ -257,4 +316,15 @@ pub fn campaigns_of(exp: &Experiment) -> Option<Vec<Campaign>> {
         .iter()
         .map(|c| campaign::load(c, false).0)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn utc_text_of_known_instants() {
+        // 0, the leap day 2000-02-29 12:00:00 and 2026-12-22 06:30:12 (from `date -d … +%s`)
+        assert_eq!(super::utc_text(0), "1970-01-01T00:00:00Z");
+        assert_eq!(super::utc_text(951_825_600), "2000-02-29T12:00:00Z");
+        assert_eq!(super::utc_text(1_797_921_012), "2026-12-22T06:30:12Z");
+    }
 }
