@@ -19,8 +19,9 @@
 //! - A group's **nominal value** of each quantity is the mean of its tests' recorded
 //!   nominal values where any test records one, else the mean of their measured
 //!   values. Titles round it to at most four significant digits: "5.6 kN, 0.06 m/s,
-//!   −10 °C ice" (the inflation and the tread temperature are added where they
-//!   differ between the tire's groups; a label leads: "C3: 5.6 kN, …").
+//!   −10 °C ice" (the inflation and the tread temperature are added where the
+//!   tire's groups differ in them by more than their tolerance; a label leads:
+//!   "C3: 5.6 kN, …").
 //!
 //! A tolerance is relative for load, speed and inflation (|x − x_ref| ≤ tol·|x_ref|)
 //! and absolute (kelvins) for the temperatures.
@@ -200,12 +201,17 @@ impl ConditionGroups {
         for tire in tires {
             let of_tire: Vec<&Open> = open.iter().filter(|g| g.tire == tire).collect();
             let nominals: Vec<SetPoint> = of_tire.iter().map(|g| nominal_of(&g.members)).collect();
-            let varies = |f: fn(&SetPoint) -> f64| {
+            // (beyond the grouping tolerance from the first group's: a run's jitter
+            // in a quantity the design holds is not worth a title's words)
+            let first = nominals[0];
+            let show = (
+                nominals.iter().any(|n| {
+                    (n.inflation - first.inflation).abs() > s.inflation_rel * first.inflation.abs()
+                }),
                 nominals
                     .iter()
-                    .any(|n| rounded(f(n)) != rounded(f(&nominals[0])))
-            };
-            let show = (varies(|n| n.inflation), varies(|n| n.tire_temp_c));
+                    .any(|n| (n.tire_temp_c - first.tire_temp_c).abs() > s.temp_k),
+            );
             for (k, (g, nominal)) in of_tire.iter().zip(nominals).enumerate() {
                 groups.push(ConditionGroup {
                     tire: tire.to_string(),
