@@ -75,7 +75,7 @@ fn u(k: usize, salt: f64) -> f64 {
 }
 
 /// Load ±1 %, speed ±0.5 %, tread and ice temperature ±0.2 K.
-fn jitter(k: usize, c: &mut Vec<String>) {
+fn jitter(k: usize, c: &mut [String]) {
     let f = |s: &str| s.parse::<f64>().unwrap();
     c[LOAD] = format!("{}", f(&c[LOAD]) * (1.0 + 0.01 * u(k, 0.0)));
     c[SPEED] = format!("{}", f(&c[SPEED]) * (1.0 + 0.005 * u(k, 1.0)));
@@ -125,7 +125,7 @@ fn load(dir: &Path) -> atiim::io::campaign::Campaign {
 #[test]
 fn jittered_set_points_group_into_the_design_s_conditions() {
     let dir = scratch("jitter");
-    let c = load(&campaign(&dir, &[], jitter));
+    let c = load(&campaign(&dir, &[], |k, c| jitter(k, c)));
     let g = ConditionGroups::of_campaigns(std::slice::from_ref(&c), &GroupSettings::DEFAULT);
     // The design: 2 loads × 2 speeds × 2 ice temperatures, one inflation per load.
     assert_eq!(g.groups.len(), 8, "{:#?}", g.groups);
@@ -294,7 +294,7 @@ fn svg_texts(svg: &str) -> Vec<String> {
 #[test]
 fn the_fit_report_draws_one_panel_per_group_and_lists_the_largest_residuals() {
     let dir = scratch("report");
-    let camp = campaign(&dir, &[], jitter);
+    let camp = campaign(&dir, &[], |k, c| jitter(k, c));
     let report = fit(&dir, &camp);
     let c = load(&camp);
     let g = ConditionGroups::of_campaigns(std::slice::from_ref(&c), &GroupSettings::DEFAULT);
