@@ -101,63 +101,9 @@ pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     (sets, left_out)
 }
 
-/// How many rows the "largest residuals" table of a fit report lists.
-pub const LARGEST: usize = 10;
-
-/// The `n` data rows of every tire with the largest |z| = |(predicted −
-/// measured)/σ|, largest first (ties in the order of residuals.csv), with their
-/// tire.
-pub fn largest_residuals(
-    f: &ExperimentFit,
-    n: usize,
-) -> Vec<(&str, &crate::calibrate::fit::ResidualRow)> {
-    let mut rows: Vec<(&str, &crate::calibrate::fit::ResidualRow)> = f
-        .tires
-        .iter()
-        .flat_map(|t| t.residuals.iter().map(move |r| (t.tire.as_str(), r)))
-        .filter(|(_, r)| r.residual.is_finite())
-        .collect();
-    rows.sort_by(|a, b| b.1.residual.abs().total_cmp(&a.1.residual.abs()));
-    rows.truncate(n);
-    rows
-}
-
-/// The cells of the largest-residuals table (header, rows): test, tire, mode,
-/// quantity, slip, measured, predicted, σ, z — the numbers of residuals.csv.
-pub fn largest_residual_cells(f: &ExperimentFit) -> (Vec<&'static str>, Vec<Vec<String>>) {
-    let head = vec![
-        "test_id",
-        "tire",
-        "mode",
-        "quantity",
-        "slip",
-        "measured",
-        "predicted",
-        "sigma",
-        "z",
-    ];
-    let rows = largest_residuals(f, LARGEST)
-        .into_iter()
-        .map(|(tire, r)| {
-            vec![
-                r.test_id.clone(),
-                tire.to_string(),
-                r.mode.name().to_string(),
-                r.quantity.to_string(),
-                sig(r.slip),
-                sig(r.measured),
-                sig(r.predicted),
-                sig(r.sigma),
-                format!("{:+.3}", r.residual),
-            ]
-        })
-        .collect();
-    (head, rows)
-}
-
 /// report.md's "Largest residuals" section.
 fn largest_md(md: &mut String, f: &ExperimentFit) {
-    let (head, rows) = largest_residual_cells(f);
+    let (head, rows) = super::html::largest_residual_cells(f);
     if rows.is_empty() {
         return;
     }
