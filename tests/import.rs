@@ -94,7 +94,10 @@ fn imported() -> &'static Path {
             .unwrap()
             .matches("[[run]]")
             .count();
-        assert!(stdout.contains(&format!("imported {runs} runs")), "{stdout}");
+        assert!(
+            stdout.contains(&format!("imported {runs} runs")),
+            "{stdout}"
+        );
         out
     })
 }
@@ -522,7 +525,7 @@ fn the_shipped_raw_set_is_what_the_generator_writes() {
     }
     let dir = data.join("raw/rig-table3");
     let src = Source::read(&data.join("campaigns/rig-table3")).unwrap();
-    write_raw_set(&src, &src.runs, &dir, &RecordSettings::default()).unwrap();
+    write_raw_set(&src, &src.runs, &dir, &shipped_settings()).unwrap();
     let (new, old) = (snapshot(&dir), snapshot(&shipped()));
     assert_eq!(
         new.keys().collect::<Vec<_>>(),
@@ -546,13 +549,22 @@ fn the_shipped_raw_set_is_what_the_generator_writes() {
     let _ = std::fs::remove_dir_all(&top);
 }
 
+/// The shipped set's settings: the defaults, and the campaign `atiim report` imports
+/// it into.
+fn shipped_settings() -> RecordSettings {
+    RecordSettings {
+        recipe_out: Some("../../campaigns/rig-table3-imported".into()),
+        ..RecordSettings::default()
+    }
+}
+
 /// Rewrites datasets/raw/rig-table3 (run by hand: `-- --ignored`).
 #[test]
 #[ignore]
 fn write_shipped_raw_set() {
     let src = source();
     let _ = std::fs::remove_dir_all(shipped().join("records"));
-    write_raw_set(src, &src.runs, &shipped(), &RecordSettings::default()).unwrap();
+    write_raw_set(src, &src.runs, &shipped(), &shipped_settings()).unwrap();
 }
 
 #[test]

@@ -6,9 +6,9 @@ use super::lm::{LmSettings, LmStatus, XScale};
 use super::multistart::{multistart, run_lm, RunResult, StartPlan};
 use super::problem::{Held, JointEntry, JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
+use super::settings::Repeatability;
 use super::uncertainty::{analyse_with_priors, Uncertainty};
 use super::CalibrationError;
-use super::settings::Repeatability;
 use super::Experiment;
 use crate::io::campaign::{self, Campaign, Mode};
 use crate::model::film::Regime;
@@ -125,7 +125,7 @@ impl TireFit {
     ) -> TireFit {
         TireFit {
             tire: tire.to_string(),
-            status: runs[best].status.clone(),
+            status: super::multistart::agreed_stall(&runs, best),
             settings,
             free,
             fixed,
@@ -742,7 +742,7 @@ fn fit_joint(
         &format!("{} starts (joint: shared inputs)", exp.fit.multistart),
     );
     let (runs, best) = starts(exp, &*joint, &joint.free, &settings);
-    let mut status = runs[best].status.clone();
+    let mut status = super::multistart::agreed_stall(&runs, best);
     let z = runs[best].z.clone();
     let mut r = vec![0.0; joint.n_residuals()];
     let mut j = DMatrix::zeros(joint.n_residuals(), joint.n_params());

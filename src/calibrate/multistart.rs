@@ -197,7 +197,32 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
     match b.status {
         LmStatus::Interrupted | LmStatus::Failed(_) => false,
         LmStatus::Converged(_) => runs.len() > 1 && at_best < 2,
+        // a stall that other starts share settles the cost (see `agreed_stall`)
+        LmStatus::Stalled(_) => at_best < 2,
         _ => true,
+    }
+}
+
+/// The status a multistart reports for its best run: a stall in which two starts or
+/// more, from different points, reached the same lowest cost (within 1e-6) is the
+/// optimum of the cost, on a plateau or at the floor of a valley along inputs the data
+/// do not determine (a non-identified l at the rig): the identified inputs are at
+/// their optimum, and the uncertainty analysis flags the others. A lone stall stays
+/// a stall: one run cannot tell a plateau of the optimum from one on the way to it.
+pub fn agreed_stall(runs: &[RunResult], best: usize) -> LmStatus {
+    let b = &runs[best];
+    let at_best = runs
+        .iter()
+        .filter(|r| r.cost.is_finite() && r.cost <= b.cost + 1e-6 * b.cost.abs())
+        .count();
+    match &b.status {
+        LmStatus::Stalled(why) if at_best >= 2 => LmStatus::Converged(format!(
+            "{at_best} of {} starts reached this lowest cost (within 1e-6), each stopping where no \
+             step lowers it: the optimum, flat along inputs the data do not determine (the best \
+             start: {why})",
+            runs.len()
+        )),
+        s => s.clone(),
     }
 }
 

@@ -106,7 +106,11 @@ fn chi2_95_over_dof(nu: usize) -> f64 {
 /// The estimate from the tests and their predicted forces (N, signed as the
 /// residual compares them), or None without two replicate groups' worth of degrees
 /// of freedom (ν < 2).
-pub fn estimate(tests: &[PreparedTest], predicted: &[f64], measured: &[f64]) -> Option<Repeatability> {
+pub fn estimate(
+    tests: &[PreparedTest],
+    predicted: &[f64],
+    measured: &[f64],
+) -> Option<Repeatability> {
     let groups = replicate_groups(tests);
     let dof: usize = groups.iter().map(|g| g.len() - 1).sum();
     if dof < 2 {

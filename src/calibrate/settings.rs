@@ -177,10 +177,9 @@ impl FitSettings {
                     "auto" => Repeatability::Auto,
                     "off" => Repeatability::Off,
                     other => {
-                        return Err(src.at_key(
-                            s,
-                            format!("fit.repeatability = \"{other}\": auto or off"),
-                        ))
+                        return Err(
+                            src.at_key(s, format!("fit.repeatability = \"{other}\": auto or off"))
+                        )
                     }
                 },
             },

@@ -236,10 +236,11 @@ fn refit<R: Residuals>(
             .to_string());
     }
     // A refit that stopped short of convergence predicts from no optimum.
-    if !run.status.is_success() {
+    let status = crate::calibrate::multistart::agreed_stall(&runs, best);
+    if !status.is_success() {
         return Err(format!(
             "the refit did not converge ({})",
-            run.status.described()
+            status.described()
         ));
     }
     Ok(run.z.clone())

@@ -215,10 +215,16 @@ mod tests {
             let h = 1e-5;
             let fk = |lnk: f64| brush_force(&patch, &mu_cell, lnk.exp(), sigma).unwrap();
             let fd_k = (fk(k_t.ln() + h) - fk(k_t.ln() - h)) / (2.0 * h);
-            assert!((fd_k / dlnk - 1.0).abs() < 1e-6, "ψ {psi}: {fd_k} vs {dlnk}");
+            assert!(
+                (fd_k / dlnk - 1.0).abs() < 1e-6,
+                "ψ {psi}: {fd_k} vs {dlnk}"
+            );
             let fm = |m: f64| brush_force(&patch, &vec![m; patch.cells.len()], k_t, sigma).unwrap();
             let fd_mu = (fm(mu + h * mu) - fm(mu - h * mu)) / (2.0 * h * mu);
-            assert!((fd_mu / dmu - 1.0).abs() < 1e-6, "ψ {psi}: {fd_mu} vs {dmu}");
+            assert!(
+                (fd_mu / dmu - 1.0).abs() < 1e-6,
+                "ψ {psi}: {fd_mu} vs {dmu}"
+            );
         }
     }
 

@@ -115,12 +115,24 @@ impl RigToml {
     /// 0 where absent, with their keys.
     fn sigmas(&self) -> [(&'static str, f64); 6] {
         [
-            ("rig.setpoint_load_rel", self.setpoint_load_rel.unwrap_or(0.0)),
-            ("rig.setpoint_speed_rel", self.setpoint_speed_rel.unwrap_or(0.0)),
+            (
+                "rig.setpoint_load_rel",
+                self.setpoint_load_rel.unwrap_or(0.0),
+            ),
+            (
+                "rig.setpoint_speed_rel",
+                self.setpoint_speed_rel.unwrap_or(0.0),
+            ),
             ("rig.setpoint_temp_K", self.setpoint_temp_K.unwrap_or(0.0)),
-            ("rig.setpoint_slip_abs", self.setpoint_slip_abs.unwrap_or(0.0)),
+            (
+                "rig.setpoint_slip_abs",
+                self.setpoint_slip_abs.unwrap_or(0.0),
+            ),
             ("rig.between_run_rel", self.between_run_rel.unwrap_or(0.0)),
-            ("rig.between_run_abs_N", self.between_run_abs_N.unwrap_or(0.0)),
+            (
+                "rig.between_run_abs_N",
+                self.between_run_abs_N.unwrap_or(0.0),
+            ),
         ]
     }
 }
@@ -243,7 +255,11 @@ pub fn synthesize(
             if !(v.is_finite() && v >= 0.0) || (k.ends_with("_rel") && v >= 0.5) {
                 return Err(bad(format!(
                     "{k} = {v}: expected a σ ≥ 0{}",
-                    if k.ends_with("_rel") { " and below 0.5 (a fraction)" } else { "" }
+                    if k.ends_with("_rel") {
+                        " and below 0.5 (a fraction)"
+                    } else {
+                        ""
+                    }
                 )));
             }
         }
@@ -483,7 +499,10 @@ impl Synth<'_> {
         let c = t.c;
         let id = match t.replicate {
             None => test_id(&t.tire, &c.label, t.speed, t.mode, t.slip),
-            Some(r) => format!("{}-r{r}", test_id(&t.tire, &c.label, t.speed, t.mode, t.slip)),
+            Some(r) => format!(
+                "{}-r{r}",
+                test_id(&t.tire, &c.label, t.speed, t.mode, t.slip)
+            ),
         };
         // The id names the map file: a label with `/` or `..` may not move it.
         crate::io::checks::name(&id)

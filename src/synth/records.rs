@@ -83,6 +83,9 @@ pub struct RecordSettings {
     /// the model's times (1 + ε_k), ε_k drawn from its own stream (seed, k), so the
     /// other draws stay as they were
     pub between_run_rel: f64,
+    /// The recipe's `out` (the campaign folder `atiim report` imports it into,
+    /// relative to the recipe), or None
+    pub recipe_out: Option<String>,
 }
 
 impl Default for RecordSettings {
@@ -105,6 +108,7 @@ impl Default for RecordSettings {
             thermocouple_noise_c: 0.05,
             thermocouples: 2,
             between_run_rel: 0.02,
+            recipe_out: None,
         }
     }
 }
@@ -610,11 +614,15 @@ fn recipe_toml(
         "#   cargo test --release --test import -- --ignored write_shipped_raw_set"
     );
     let _ = writeln!(r, "# and import with");
-    let _ = writeln!(
-        r,
-        "#   atiim import datasets/raw/rig-table3/recipe.toml --out DIR"
-    );
+    let _ = writeln!(r, "#   atiim import datasets/raw/rig-table3/recipe.toml");
     let _ = writeln!(r, "name = {}", toml_str(&format!("{}-raw", meta.name)));
+    if let Some(out) = &s.recipe_out {
+        let _ = writeln!(
+            r,
+            "# the campaign `atiim report` imports these records into (again when they change)"
+        );
+        let _ = writeln!(r, "out = {}", toml_str(out));
+    }
     let description = format!(
         "SYNTHETIC. Raw rig records of the synthetic campaign `{}` ({source}), one per test, {} s at {} Hz: \
          the true steady values are that campaign's set-points and the noise-free forward model at its [truth] \
