@@ -62,6 +62,9 @@ pub fn run(a: &ImportArgs) -> Result<bool, CliError> {
             for w in &done.warnings {
                 eprintln!("{w}");
             }
+            for line in &done.summary {
+                println!("{line}");
+            }
             println!(
                 "imported {} run{} into {} ({} warning{})",
                 done.rows.len(),

@@ -1,7 +1,8 @@
 //! `atiim validate PATH`: checks a campaign (its folder, `campaign.toml` or
-//! `tests.csv`), a compounds file, an experiment (and the campaign it names) or a
-//! comparison (and the experiments it names) and lists every problem with file and
-//! line.
+//! `tests.csv`), a compounds file, an experiment (and the campaign it names), a
+//! comparison (and the experiments it names) or an import recipe (every check
+//! `atiim import` makes before it reads a record) and lists every problem with file
+//! and line.
 //! Exit 1 if any is an error; warnings alone exit 0.
 
 use super::CliError;
@@ -28,6 +29,8 @@ enum Target {
     Experiment(PathBuf),
     /// A comparison file (`experiments = [...]`, as `atiim report` reads comparisons/*.toml)
     Comparison(PathBuf),
+    /// An import recipe (`[[run]]` tables, as `atiim import` reads it)
+    Recipe(PathBuf),
 }
 
 fn classify(path: &Path) -> Result<Target, CliError> {
@@ -48,6 +51,15 @@ fn classify(path: &Path) -> Result<Target, CliError> {
     }
     if name.ends_with(".toml") {
         let text = crate::io::read_text(path)?;
+        // An import recipe: one `[[run]]` table per test (no other file has them).
+        if text.lines().any(|l| {
+            l.trim_start()
+                .strip_prefix("[[")
+                .and_then(|r| r.split_once("]]"))
+                .is_some_and(|(n, _)| n.trim() == "run")
+        }) {
+            return Ok(Target::Recipe(path.to_path_buf()));
+        }
         if text.lines().any(|l| l.trim_start().starts_with("[tire.")) {
             // A compounds file describes materials ([tire.T.props] rows, densities);
             // a params file holds model inputs (f = …, d = …, not_identified).
@@ -86,7 +98,7 @@ fn classify(path: &Path) -> Result<Target, CliError> {
         }
     }
     Err(CliError::Input(format!(
-        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file, params file, candidates file, experiment or comparison",
+        "{}: not a campaign folder, campaign.toml, tests.csv, compounds file, params file, candidates file, experiment, comparison or import recipe",
         path.display()
     )))
 }
@@ -96,7 +108,14 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
     Ok(match classify(path)? {
         // As a fit loads it: what `fit` would refuse (a load in kN against its map, …)
         // is an error here too, not a warning that lets `valid` through.
-        Target::Campaign(dir) => campaign::load_for(&dir, campaign::Purpose::Fit).1,
+        Target::Campaign(dir) => {
+            let (camp, mut p) = campaign::load_for(&dir, campaign::Purpose::Fit);
+            if let Some(c) = &camp {
+                free_rolling_problems(c, &mut p);
+            }
+            p
+        }
+        Target::Recipe(file) => recipe_problems(&file),
         // A params file as `fixed =` and `simulate --params` read it; inputs it marks
         // as not identified are named (an experiment then needs
         // fixed_allow_unidentified = true to use it as `fixed`).
@@ -156,6 +175,75 @@ pub fn check(path: &Path) -> Result<Problems, CliError> {
         },
         Target::Comparison(file) => comparison_problems(&file),
     })
+}
+
+/// Free-rolling tests whose |F_x|/F_z is above
+/// [`crate::io::checks::plausibility::FREE_ROLLING_FX_FZ_MAX`]: an error each in a
+/// measured campaign; one warning in a synthetic one, whose forces are the model's
+/// (its direct observation gives a free-rolling test μ_total·F_z, docs/model.md §7).
+fn free_rolling_problems(c: &campaign::Campaign, p: &mut Problems) {
+    use crate::io::checks::plausibility::{free_rolling_force, FREE_ROLLING_FX_FZ_MAX};
+    let file = c.dir.join("tests.csv");
+    let found: Vec<(usize, String)> = c
+        .tests
+        .iter()
+        .filter_map(|t| {
+            free_rolling_force(t.mode, t.fx, t.load, FREE_ROLLING_FX_FZ_MAX)
+                .map(|m| (t.line, format!("test {}: {m}", t.id)))
+        })
+        .collect();
+    if !c.meta.synthetic {
+        for (line, m) in found {
+            p.error(&file, Some(line), m);
+        }
+    } else if let Some((line, m)) = found.first() {
+        let more = match found.len() {
+            1 => String::new(),
+            n => format!(" (and {} more free-rolling tests)", n - 1),
+        };
+        p.warn(
+            &file,
+            Some(*line),
+            format!(
+                "{m}{more}; a warning only: the campaign is synthetic, its forces are the model's"
+            ),
+        );
+    }
+}
+
+/// An import recipe: every check `atiim import` makes before it reads a record
+/// (the recipe's keys and values, its files, the output folder), and the warning
+/// the import gives when no repeatability is stated.
+fn recipe_problems(file: &Path) -> Problems {
+    let mut p = Problems::default();
+    let r = match crate::io::import::recipe::read(file) {
+        Ok(r) => r,
+        Err(errors) => {
+            p.0.extend(errors.into_iter().map(Into::into));
+            return p;
+        }
+    };
+    if let Some(out) = &r.out {
+        if let Err(e) = crate::io::import::campaign::check_out(&r, out) {
+            p.0.push(e.into());
+        }
+    }
+    let without = r
+        .runs
+        .iter()
+        .filter(|run| run.repeatability.is_none())
+        .count();
+    if without > 0 {
+        p.warn(
+            file,
+            None,
+            format!(
+                "{without} of {} runs state no `repeatability`: their fx_sigma_N will hold the within-run noise only",
+                r.runs.len()
+            ),
+        );
+    }
+    p
 }
 
 /// What an experiment's fit reads and checks before any work: the campaigns it

@@ -9,6 +9,10 @@ use crate::io::tekscan::UNITS;
 /// Largest |s| of a free-rolling test: a free-rolling wheel slips by its rolling
 /// resistance only (a few per mille); 5 % is a driven or braked wheel.
 pub const FREE_ROLLING_MAX_SLIP: f64 = 0.05;
+/// Largest |F_x|/F_z of a free-rolling test: a free-rolling wheel is neither driven
+/// nor braked, so its F_x is the rolling resistance, one or two per cent of the load;
+/// 5 % is a driven or braked wheel, or a mode written wrong.
+pub const FREE_ROLLING_FX_FZ_MAX: f64 = 0.05;
 /// Default relative tolerance between a map's Σp·A and the test's load_N.
 pub const DEFAULT_LOAD_TOLERANCE: f64 = 0.10;
 /// A temperature in °C above this is probably in Kelvin (273.15 K = 0 °C).
@@ -120,6 +124,20 @@ pub fn slip_against_mode(
     }
 }
 
+/// What is wrong with a free-rolling test's force `fx` (N) under load `fz` (N), if
+/// anything: |F_x|/F_z above `max` ([`FREE_ROLLING_FX_FZ_MAX`] unless a recipe sets
+/// it).
+pub fn free_rolling_force(mode: Mode, fx: f64, fz: f64, max: f64) -> Option<String> {
+    let r = fx.abs() / fz;
+    (mode == Mode::FreeRolling && r.is_finite() && r > max).then(|| {
+        format!(
+            "|F_x|/F_z = {r:.4} ({fx} N / {fz} N) in a free_rolling test, above {max}: a \
+             free-rolling wheel's F_x is its rolling resistance (one or two per cent of the \
+             load); a larger one is a driven or braked wheel (mode traction or braking?)"
+        )
+    })
+}
+
 /// The unit mix-ups that would explain Σp·A / load_N = `ratio` for a map whose
 /// header says `map_unit`: a load in kN, kgf or lbf, or the map's values in another
 /// pressure unit than its UNITS. Empty when none fits within 20 %.
@@ -199,5 +217,14 @@ mod tests {
         let b = SlipConvention::BrakingPositive;
         assert_eq!(b.to_eq30(0.1), -0.1);
         assert!(slip_against_mode(Mode::Braking, b.to_eq30(0.1), 0.1, b).is_none());
+    }
+
+    #[test]
+    fn a_free_rolling_force_above_the_bound_is_named() {
+        let max = FREE_ROLLING_FX_FZ_MAX;
+        // 0.06·F_z is above 0.05; 0.04·F_z and a braking test are not checked
+        assert!(free_rolling_force(Mode::FreeRolling, -300.0, 5000.0, max).is_some());
+        assert!(free_rolling_force(Mode::FreeRolling, -200.0, 5000.0, max).is_none());
+        assert!(free_rolling_force(Mode::Braking, -3000.0, 5000.0, max).is_none());
     }
 }

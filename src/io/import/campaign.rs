@@ -22,8 +22,9 @@
 //! hidden folder a crash left. An existing target must be a campaign (it holds
 //! `campaign.toml`) or empty, and must not hold any of the recipe's inputs.
 
+use super::plausible;
 use super::recipe::{
-    Base, Format, MapFrames, Recipe, RollingRadius, Run, SlipSource, WindowChoice,
+    Base, Format, MapFrames, Nominal, Recipe, RollingRadius, Run, SlipSource, WindowChoice,
 };
 use super::stats::{self, WindowMean};
 use super::window::Window;
@@ -68,8 +69,16 @@ pub struct TestRow {
     pub speed: f64,
     /// as written: in the recipe's slip convention
     pub slip: f64,
-    /// F_x's window mean and σ, N
+    /// F_x's window mean and its within-run σ, N
     pub fx: WindowMean,
+    /// `fx_sigma_N`: the within-run σ combined with the stated repeatability in
+    /// quadrature, √(σ² + σ_rep²); the within-run σ alone without one, N
+    pub fx_sigma: f64,
+    /// the stated repeatability at this load, σ_rep = √((rel·F_z)² + abs²), N
+    pub repeatability: Option<f64>,
+    /// the run's nominal set-points and condition label
+    pub nominal: Nominal,
+    pub condition: Option<String>,
     /// ΔT's window mean and σ, K
     pub dt: Option<WindowMean>,
     pub window: Window,
@@ -84,6 +93,8 @@ struct Imported1 {
     row: TestRow,
     map: Vec<u8>,
     notes: Vec<String>,
+    /// plausibility warnings, as printed
+    warnings: Vec<String>,
 }
 
 /// What an import wrote.
@@ -95,6 +106,8 @@ pub struct Imported {
     pub warnings: Vec<String>,
     /// notes on the records (channels skipped, windows too short for τ)
     pub notes: Vec<String>,
+    /// how fx_sigma_N was made, with its numbers (printed and kept in campaign.toml)
+    pub summary: Vec<String>,
 }
 
 /// Why an import wrote nothing: every error (as printed), and the warnings seen
@@ -237,13 +250,212 @@ fn run_error(recipe: &Recipe, run: &Run, key: &str, e: impl std::fmt::Display) -
     )
 }
 
-/// Reads one run into its row and its map.
-fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
-    let err = |key: &'static str| move |e: IoError| run_error(recipe, run, key, e);
+/// A plausibility error of run `run`: at the recipe line of `key`, naming the
+/// record's file and `line` and the file's channel.
+fn implausible(
+    recipe: &Recipe,
+    run: &Run,
+    key: &str,
+    record: &Record,
+    line: usize,
+    channel: &str,
+    message: impl std::fmt::Display,
+) -> IoError {
+    IoError::at_line(
+        &recipe.file,
+        run.line_of(key),
+        format!(
+            "run {} (`{}`), {key}: {}:{line}: channel `{channel}`: {message}",
+            run.index,
+            run.test_id,
+            record.file.display()
+        ),
+    )
+}
+
+/// How a run's slip is named in messages: the slip channel's name, or what it is
+/// computed from.
+fn slip_label(run: &Run) -> String {
+    match &run.slip {
+        SlipSource::Channel(c) => c.clone(),
+        SlipSource::Omega { channel, .. } => format!("slip (Eq. 30 from {channel})"),
+    }
+}
+
+/// A series tested for settling: its recipe key, the file's name, its unit, an
+/// absolute bound (else relative) and its values over the window.
+type Tested<'a> = (&'a str, String, &'a str, Option<f64>, Vec<f64>);
+
+/// The import's plausibility checks of one run ([`plausible`]) over its window:
+/// every problem found.
+fn plausibility_errors(
+    recipe: &Recipe,
+    run: &Run,
+    record: &Record,
+    w: &Window,
+    means: (&WindowMean, &WindowMean, f64),
+    slip: &[f64],
+    warnings: &mut Vec<String>,
+) -> Vec<IoError> {
+    let b = &recipe.plausibility;
+    let (fx, fz, s_eq30) = means;
+    let mut out = Vec::new();
+    let first_row = record.line_of_row(w.start_index);
+    let fx_ch = record.channel(FX).ok();
+    let fx_name = record.label(FX);
+    let fx_declared = fx_ch.map_or(first_row, |c| c.declared_line);
+    if let Some(m) = plausible::force_ratio(fx.mean, fz.mean, s_eq30, b) {
+        out.push(implausible(
+            recipe,
+            run,
+            "channels.fx",
+            record,
+            fx_declared,
+            &fx_name,
+            format!("{m} (F_z is channel `{}`)", record.label(FZ)),
+        ));
+    }
+    if let Some(m) = plausible::fx_sign(run.mode, fx.mean) {
+        out.push(implausible(
+            recipe, run, "mode", record, first_row, &fx_name, m,
+        ));
+    }
+    if let Some(m) = crate::io::checks::plausibility::free_rolling_force(
+        run.mode,
+        fx.mean,
+        fz.mean,
+        b.free_rolling_fx_fz_max,
+    ) {
+        let e = implausible(recipe, run, "mode", record, first_row, &fx_name, m);
+        if recipe.synthetic {
+            // A synthetic set's forces are the model's, whose direct observation
+            // gives a free-rolling test μ_total·F_z (docs/model.md §7): a warning,
+            // one for the import (`import` counts the others).
+            warnings.push(e.to_string());
+        } else {
+            out.push(e);
+        }
+    }
+    // thermocouples, one by one against the base
+    if let Some(th) = &run.thermocouples {
+        let base = match &th.base {
+            Base::Celsius(c) => Some(*c),
+            Base::Channel(_) => record.window_mean(T_BASE, w, 0.0).ok().map(|m| m.mean),
+        };
+        for k in 0..th.channels.len() {
+            let name = thermocouple(k);
+            let (Some(base), Ok(c), Ok(m)) = (
+                base,
+                record.channel(&name),
+                record.window_mean(&name, w, 0.0),
+            ) else {
+                continue;
+            };
+            if let Some(msg) = plausible::thermocouple_rise(m.mean, base, b) {
+                out.push(implausible(
+                    recipe,
+                    run,
+                    "channels.thermocouples",
+                    record,
+                    c.declared_line,
+                    &c.file_name,
+                    msg,
+                ));
+            }
+        }
+    }
+    // settling: F_x always; F_z, V and slip where the window is given by its times
+    let Ok(t) = record.time() else {
+        return out;
+    };
+    let t = &t.values[w.start_index..=w.end_index];
+    let given = matches!(run.window, WindowChoice::Given { .. });
+    let key_of_window = if given {
+        "t_start_s"
+    } else {
+        "window.settling_s"
+    };
+    let mut series: Vec<Tested> = Vec::new();
+    if let Ok(c) = record.channel(FX) {
+        series.push((
+            "channels.fx",
+            c.file_name.clone(),
+            " N",
+            None,
+            c.values[w.start_index..=w.end_index].to_vec(),
+        ));
+    }
+    if given {
+        for (key, ours, unit) in [("channels.fz", FZ, " N"), ("channels.v", V, " m/s")] {
+            if let Ok(c) = record.channel(ours) {
+                series.push((
+                    key,
+                    c.file_name.clone(),
+                    unit,
+                    None,
+                    c.values[w.start_index..=w.end_index].to_vec(),
+                ));
+            }
+        }
+        let key = match run.slip {
+            SlipSource::Channel(_) => "channels.slip",
+            SlipSource::Omega { .. } => "channels.omega",
+        };
+        series.push((
+            key,
+            slip_label(run),
+            "",
+            Some(b.slip_trend_abs),
+            slip[w.start_index..=w.end_index].to_vec(),
+        ));
+    }
+    for (key, name, unit, abs, x) in series {
+        let Ok(tr) = super::window::trend(t, &x) else {
+            continue;
+        };
+        if !plausible::settling(&tr, abs, b) {
+            continue;
+        }
+        let share = if abs.is_none() && tr.mean != 0.0 {
+            format!(
+                " ({:.2} % of its mean {:.6}{unit}, beyond {} %)",
+                100.0 * tr.drift.abs() / tr.mean.abs(),
+                tr.mean,
+                100.0 * b.trend_rel
+            )
+        } else {
+            format!(" (beyond {})", abs.unwrap_or(0.0))
+        };
+        let how = if given {
+            "the window is given by its times (t_start_s, t_end_s), which are not searched for steadiness: start it later"
+        } else {
+            "start the window later (a longer window.settling_s) or let the run settle"
+        };
+        out.push(implausible(
+            recipe,
+            run,
+            if key == "channels.fx" { key } else { key_of_window },
+            record,
+            first_row,
+            &name,
+            format!(
+                "still settling over the window t = {} … {} s: its least-squares trend changes it by {:+.6}{unit}{share}, {:.1} σ of the trend (bound {} σ), so the window mean is no steady value; {how}",
+                w.t_start, w.t_end, tr.drift, tr.z(), b.trend_sigmas
+            ),
+        ));
+    }
+    out
+}
+
+/// Reads one run into its row and its map: Err holds every problem found.
+fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, Vec<IoError>> {
+    let err = |key: &'static str| move |e: IoError| vec![run_error(recipe, run, key, e)];
     let (record, mut notes) = read_record(run).map_err(err("record"))?;
     let slip = slip_of(&record, run).map_err(err("channels"))?;
     let w = match run.window {
-        WindowChoice::Detect(rule) => record.steady_window(FZ, V, &slip, &rule),
+        WindowChoice::Detect(rule) => {
+            record.steady_window_as(FZ, V, &slip, &slip_label(run), &rule)
+        }
         WindowChoice::Given { t_start, t_end } => record.given_window(t_start, t_end),
     }
     .map_err(err("window"))?;
@@ -254,17 +466,36 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
     let fx = record
         .window_mean(FX, &w, run.fx_resolution)
         .map_err(err("channels.fx"))?;
-    let s = series_mean(&record, "slip", &slip, &w, 0.0).map_err(err("slip"))?;
+    let s = series_mean(&record, &slip_label(run), &slip, &w, 0.0).map_err(err("slip"))?;
     if fx.sigma <= 0.0 {
-        return Err(run_error(
+        return Err(vec![run_error(
             recipe,
             run,
             "fx_resolution_N",
             format!(
-                "F_x is constant over the window t = {} … {} s, so its σ is 0: give the sensor's resolution fx_resolution_N",
-                w.t_start, w.t_end
+                "{} is constant over the window t = {} … {} s, so its σ is 0: give the sensor's resolution fx_resolution_N",
+                record.label(FX),
+                w.t_start,
+                w.t_end
             ),
-        ));
+        )]);
+    }
+    let s_eq30 = match run.slip {
+        SlipSource::Omega { .. } => s.mean,
+        SlipSource::Channel(_) => recipe.slip_convention.to_eq30(s.mean),
+    };
+    let mut warnings = Vec::new();
+    let problems = plausibility_errors(
+        recipe,
+        run,
+        &record,
+        &w,
+        (&fx, &load, s_eq30),
+        &slip,
+        &mut warnings,
+    );
+    if !problems.is_empty() {
+        return Err(problems);
     }
     let dt = match dt_series(&record, run).map_err(err("channels.thermocouples"))? {
         None => None,
@@ -273,17 +504,18 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
             let m =
                 series_mean(&record, "ΔT", &x, &w, res).map_err(err("channels.thermocouples"))?;
             if m.sigma <= 0.0 {
-                return Err(run_error(
+                return Err(vec![run_error(
                     recipe,
                     run,
                     "thermocouple_resolution_C",
                     "the thermocouples' ΔT is constant over the window, so its σ is 0: give thermocouple_resolution_C",
-                ));
+                )]);
             }
             Some(m)
         }
     };
-    for (name, m) in [("F_x", Some(&fx)), ("ΔT", dt.as_ref())] {
+    let fx_name = record.label(FX);
+    for (name, m) in [(fx_name.as_str(), Some(&fx)), ("ΔT", dt.as_ref())] {
         if let Some(m) = m.filter(|m| !m.tau.converged) {
             notes.push(format!(
                 "{}:{}: run `{}`: the window ({} samples) is short for {name}'s autocorrelation (τ ≈ {:.1} samples, not converged): its σ is rough",
@@ -300,6 +532,7 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
         SlipSource::Omega { .. } => stats::slip_in(recipe.slip_convention, s.mean),
         SlipSource::Channel(_) => s.mean,
     };
+    let repeatability = run.repeatability.map(|r| r.sigma(load.mean));
     Ok(Imported1 {
         row: TestRow {
             test_id: run.test_id.clone(),
@@ -311,7 +544,11 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
             ice_temp_c: run.ice_temp_c,
             speed: speed.mean,
             slip: slip_written,
+            fx_sigma: repeatability.map_or(fx.sigma, |r| fx.sigma.hypot(r)),
             fx,
+            repeatability,
+            nominal: run.nominal,
+            condition: run.condition.clone(),
             dt,
             window: w,
             source: run.record.clone(),
@@ -319,6 +556,7 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, IoError> {
         },
         map,
         notes,
+        warnings,
     })
 }
 
@@ -449,15 +687,35 @@ fn rel(p: &Path, out: &Path) -> String {
         .replace('\\', "/")
 }
 
+/// The optional columns of the rows: `condition` and the `nominal_*` ones, each
+/// only when a row gives it (a campaign without them keeps the header it had).
+fn optional_columns(rows: &[TestRow]) -> Vec<&'static str> {
+    let mut cols = Vec::new();
+    if rows.iter().any(|r| r.condition.is_some()) {
+        cols.push("condition");
+    }
+    for (k, (name, _)) in Nominal::default().columns().iter().enumerate() {
+        if rows.iter().any(|r| r.nominal.columns()[k].1.is_some()) {
+            cols.push(*name);
+        }
+    }
+    cols
+}
+
 /// `tests.csv` of the rows (numbers in Rust's shortest round-trip form).
 pub fn tests_csv(rows: &[TestRow], out: &Path) -> String {
+    let optional = optional_columns(rows);
     let mut s = String::from(TESTS_HEADER);
+    for c in &optional {
+        s.push(',');
+        s.push_str(c);
+    }
     s.push('\n');
     for r in rows {
         let (dt, dts) = r.dt.map_or((String::new(), String::new()), |d| {
             (d.mean.to_string(), d.sigma.to_string())
         });
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{},{},{},{},{},{},{},{},{},{},{},{},{dt},{dts},{},{},{},{}",
             quote(&r.test_id),
@@ -470,23 +728,84 @@ pub fn tests_csv(rows: &[TestRow], out: &Path) -> String {
             r.speed,
             r.slip,
             r.fx.mean,
-            r.fx.sigma,
+            r.fx_sigma,
             quote(&format!("maps/{}.csv", r.test_id)),
             quote(&rel(&r.source, out)),
             r.window.t_start,
             r.window.t_end,
             quote(&r.frames),
         );
+        let nominal = r.nominal.columns();
+        for c in &optional {
+            let cell = match *c {
+                "condition" => r.condition.as_deref().map(quote).unwrap_or_default(),
+                name => nominal
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .and_then(|(_, v)| *v)
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+            };
+            s.push(',');
+            s.push_str(&cell);
+        }
+        s.push('\n');
     }
     s
+}
+
+/// The median of `x` (NaN for none).
+fn median(x: &mut [f64]) -> f64 {
+    if x.is_empty() {
+        return f64::NAN;
+    }
+    x.sort_by(f64::total_cmp);
+    let n = x.len();
+    if n % 2 == 1 {
+        x[n / 2]
+    } else {
+        0.5 * (x[n / 2 - 1] + x[n / 2])
+    }
+}
+
+/// How `fx_sigma_N` was made, with its numbers: the lines the import prints and
+/// keeps in campaign.toml, and the one warning when some run states no
+/// repeatability.
+pub fn sigma_summary(rows: &[TestRow]) -> (Vec<String>, Option<String>) {
+    let mut within: Vec<f64> = rows.iter().map(|r| r.fx.sigma).collect();
+    let mut lines = vec![format!(
+        "fx_sigma_N: the within-run σ of each window's mean F_x (autocorrelation time, fx_resolution_N floor): median {:.4} N over {} runs",
+        median(&mut within),
+        rows.len()
+    )];
+    let stated: Vec<&TestRow> = rows.iter().filter(|r| r.repeatability.is_some()).collect();
+    if !stated.is_empty() {
+        let mut rep: Vec<f64> = stated.iter().filter_map(|r| r.repeatability).collect();
+        let mut combined: Vec<f64> = stated.iter().map(|r| r.fx_sigma).collect();
+        lines.push(format!(
+            "fx_sigma_N: combined with the stated repeatability in quadrature (GUM): σ² = σ_mean² + (rel·F_z)² + abs_N², for {} of {} runs: repeatability term median {:.4} N, combined σ median {:.4} N",
+            stated.len(),
+            rows.len(),
+            median(&mut rep),
+            median(&mut combined)
+        ));
+    }
+    let without = rows.len() - stated.len();
+    let warning = (without > 0).then(|| {
+        format!(
+            "fx_sigma_N of {without} of {} runs holds the within-run noise only (no `repeatability` in the recipe): the scatter between repeated runs is usually larger; state it as repeatability = {{ rel = …, abs_N = … }} in [defaults] or the run",
+            rows.len()
+        )
+    });
+    (lines, warning)
 }
 
 fn toml_str(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
-/// `campaign.toml` of an imported campaign at `out`.
-pub fn campaign_toml(recipe: &Recipe, out: &Path) -> Result<String, IoError> {
+/// `campaign.toml` of an imported campaign at `out`, `notes` as comments.
+pub fn campaign_toml(recipe: &Recipe, out: &Path, notes: &[String]) -> Result<String, IoError> {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -500,6 +819,9 @@ pub fn campaign_toml(recipe: &Recipe, out: &Path) -> Result<String, IoError> {
     );
     if recipe.synthetic {
         let _ = writeln!(s, "# SYNTHETIC: the records were generated, not measured.");
+    }
+    for n in notes {
+        let _ = writeln!(s, "# {n}");
     }
     let _ = writeln!(s, "name = {}", toml_str(&recipe.name));
     let _ = writeln!(s, "description = {}", toml_str(&recipe.description));
@@ -548,18 +870,18 @@ pub fn campaign_toml(recipe: &Recipe, out: &Path) -> Result<String, IoError> {
     Ok(s)
 }
 
-/// Imports a recipe into the campaign folder `out` (module rule: written beside it,
-/// checked, swapped in whole). `progress(k, n)` after each run read.
+/// Imports a recipe into the campaign folder `out` (module rule: every run read and
+/// checked first, then written beside it, checked, swapped in whole).
+/// `progress(k, n)` after each run read.
 pub fn import(
     recipe: &Recipe,
     out: &Path,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Imported, Failed> {
-    check_inputs_outside(recipe, out)?;
-    let stage = Staging::begin(out)?;
+    check_out(recipe, out)?;
     let n = recipe.runs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<Result<Imported1, IoError>> = recipe
+    let results: Vec<Result<Imported1, Vec<IoError>>> = recipe
         .runs
         .par_iter()
         .map(|run| {
@@ -571,25 +893,43 @@ pub fn import(
             r
         })
         .collect();
-    let (mut rows, mut notes, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut read, mut notes, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut warnings, mut free_rolling) = (Vec::new(), Vec::<String>::new());
     for r in results {
         match r {
             Ok(one) => {
-                write_atomic(
-                    &stage.dir.join(format!("maps/{}.csv", one.row.test_id)),
-                    &one.map,
-                )?;
-                rows.push(one.row);
-                notes.extend(one.notes);
+                notes.extend(one.notes.iter().cloned());
+                free_rolling.extend(one.warnings.iter().cloned());
+                read.push(one);
             }
-            Err(e) => errors.push(e.to_string()),
+            Err(e) => errors.extend(e.iter().map(ToString::to_string)),
         }
     }
     if !errors.is_empty() {
-        return Err(Failed {
-            errors,
-            warnings: notes,
-        });
+        warnings.extend(notes.into_iter().map(|n| format!("note: {n}")));
+        return Err(Failed { errors, warnings });
+    }
+    if let Some(first) = free_rolling.first() {
+        let more = match free_rolling.len() {
+            1 => String::new(),
+            n => format!(" (and {} more free-rolling runs)", n - 1),
+        };
+        warnings.push(format!(
+            "warning: {first}{more}; a warning only: the recipe is synthetic, its forces are the model's"
+        ));
+    }
+    let rows: Vec<TestRow> = read.iter().map(|one| one.row.clone()).collect();
+    let (summary, sigma_warning) = sigma_summary(&rows);
+    if let Some(w) = sigma_warning {
+        warnings.push(format!("warning: {}: {w}", recipe.file.display()));
+    }
+    // Nothing is written before every run has been read and checked.
+    let stage = Staging::begin(out)?;
+    for one in &read {
+        write_atomic(
+            &stage.dir.join(format!("maps/{}.csv", one.row.test_id)),
+            &one.map,
+        )?;
     }
     write_atomic(
         &stage.dir.join("tests.csv"),
@@ -597,18 +937,12 @@ pub fn import(
     )?;
     write_atomic(
         &stage.dir.join("campaign.toml"),
-        campaign_toml(recipe, out)?.as_bytes(),
+        campaign_toml(recipe, out, &summary)?.as_bytes(),
     )?;
     // As a fit loads it (and `atiim validate` checks it), before it replaces anything.
     let (_, problems) = loader::load_for(&stage.dir, Purpose::Fit);
-    let shown = |p: &loader::Problem| {
-        let mut p = p.clone();
-        if let Ok(tail) = p.file.strip_prefix(&stage.dir) {
-            p.file = out.join(tail);
-        }
-        p.to_string()
-    };
-    let warnings: Vec<String> = problems.warnings().map(shown).collect();
+    let shown = |p: &loader::Problem| in_recipe_terms(p, &stage.dir, recipe, &rows);
+    warnings.extend(problems.warnings().map(shown));
     if problems.has_errors() {
         return Err(Failed {
             errors: problems.errors().map(shown).collect(),
@@ -621,7 +955,99 @@ pub fn import(
         rows,
         warnings,
         notes,
+        summary,
     })
+}
+
+/// A problem of the campaign written in the hidden folder, in the user's terms: a
+/// row of `tests.csv` becomes its run's recipe line and record, a map its run's
+/// map, `campaign.toml` the recipe (whose keys set it); hints to edit
+/// `campaign.toml` point at the recipe. Never a path in the hidden folder.
+fn in_recipe_terms(p: &loader::Problem, stage: &Path, recipe: &Recipe, rows: &[TestRow]) -> String {
+    let tag = match p.severity {
+        loader::Severity::Error => "error",
+        loader::Severity::Warning => "warning",
+    };
+    let recipe_name = recipe
+        .file
+        .file_name()
+        .map_or("the recipe".to_string(), |n| {
+            n.to_string_lossy().into_owned()
+        });
+    let message = p
+        .message
+        .replace(
+            "in campaign.toml",
+            &format!("in the recipe ({recipe_name})"),
+        )
+        .replace("campaign.toml", &format!("the recipe ({recipe_name})"));
+    let run_of = |id: &str| recipe.runs.iter().find(|r| r.test_id == id);
+    let tail = p.file.strip_prefix(stage).ok().map(Path::to_path_buf);
+    let at_run = |run: &Run, what: String| {
+        format!(
+            "{tag}: {}:{}: run {} (`{}`), {what}: {message}",
+            recipe.file.display(),
+            run.line,
+            run.index,
+            run.test_id
+        )
+    };
+    match tail.as_ref().and_then(|t| t.to_str()) {
+        Some("tests.csv") => {
+            // line 1 is the header; row k (from 0) is at line k + 2
+            let run = p
+                .line
+                .and_then(|l| l.checked_sub(2))
+                .and_then(|k| rows.get(k))
+                .and_then(|r| run_of(&r.test_id));
+            match run {
+                Some(run) => at_run(run, format!("record {}", run.record.display())),
+                None => format!("{tag}: {}: {message}", recipe.file.display()),
+            }
+        }
+        Some(t) if t.starts_with("maps/") || t.starts_with("maps\\") => {
+            let id = Path::new(t)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            match run_of(&id) {
+                Some(run) => at_run(run, format!("map {}", run.map.display())),
+                None => format!("{tag}: {}: {message}", recipe.file.display()),
+            }
+        }
+        Some(_) => format!("{tag}: {}: {message}", recipe.file.display()),
+        // a file outside the campaign (the compounds): as it is
+        None => {
+            let mut q = p.clone();
+            q.message = message;
+            q.to_string()
+        }
+    }
+}
+
+/// The checks of `out` an import makes before reading any record: it must not
+/// hold one of the recipe's inputs, and must be a campaign folder, an empty folder
+/// or nothing yet.
+pub fn check_out(recipe: &Recipe, out: &Path) -> Result<(), IoError> {
+    check_inputs_outside(recipe, out)?;
+    if out.file_name().is_none() {
+        return Err(IoError::in_file(out, "the output must name a folder"));
+    }
+    if out.exists() {
+        if !out.is_dir() {
+            return Err(IoError::in_file(out, "exists and is not a folder"));
+        }
+        let empty = std::fs::read_dir(out)
+            .map(|mut d| d.next().is_none())
+            .unwrap_or(false);
+        if !empty && !out.join("campaign.toml").is_file() {
+            return Err(IoError::in_file(
+                out,
+                "exists and is not a campaign (no campaign.toml) nor empty: import replaces only a campaign folder",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Refuses an `out` that holds one of the recipe's inputs (replacing it would

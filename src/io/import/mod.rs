@@ -18,6 +18,7 @@
 //! lists the channels the file has.
 
 pub mod campaign;
+pub mod plausible;
 pub mod recipe;
 pub mod series;
 pub mod stats;
@@ -45,6 +46,10 @@ pub type ChannelMap = BTreeMap<String, (String, Quantity)>;
 pub struct Channel {
     /// our name (the channel map's, else the file's)
     pub name: String,
+    /// the file's own name of the channel, for messages
+    pub file_name: String,
+    /// the file line that declares it (its unit's line)
+    pub declared_line: usize,
     /// the unit the file gives
     pub unit_as_written: String,
     pub quantity: Quantity,
@@ -61,6 +66,9 @@ pub struct Record {
     pub channels: Vec<Channel>,
     /// the file line of each sample, for messages
     pub row_lines: Vec<usize>,
+    /// our name → the file's name, from the channel map (for channels the file
+    /// lacks, so that a message names what the user wrote)
+    pub mapped: BTreeMap<String, String>,
 }
 
 impl Record {
@@ -71,14 +79,27 @@ impl Record {
             .iter()
             .find(|c| c.name == name)
             .ok_or_else(|| {
+                let names: Vec<&str> = self.channels.iter().map(|c| c.file_name.as_str()).collect();
                 IoError::in_file(
                     &self.file,
                     format!(
-                        "no channel `{name}` (channels: {})",
-                        self.names().join(", ")
+                        "no channel `{}` (channels in the file: {})",
+                        self.label(name),
+                        names.join(", ")
                     ),
                 )
             })
+    }
+
+    /// The file's name of our channel `name`: the channel's own, else the one the
+    /// channel map gives, else `name`.
+    pub fn label(&self, name: &str) -> String {
+        self.channels
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.file_name.clone())
+            .or_else(|| self.mapped.get(name).cloned())
+            .unwrap_or_else(|| name.to_string())
     }
 
     /// The time channel, s.
@@ -126,9 +147,23 @@ impl Record {
         slip: &[f64],
         rule: &SteadyRule,
     ) -> Result<Window, IoError> {
+        self.steady_window_as(fz, v, slip, "slip", rule)
+    }
+
+    /// [`Record::steady_window`], the slip named `slip_label` in messages (F_z and V
+    /// by the file's names).
+    pub fn steady_window_as(
+        &self,
+        fz: &str,
+        v: &str,
+        slip: &[f64],
+        slip_label: &str,
+        rule: &SteadyRule,
+    ) -> Result<Window, IoError> {
         let t = &self.time()?.values;
+        let labels = [self.label(fz), self.label(v), slip_label.to_string()];
         let (fz, v) = (&self.channel(fz)?.values, &self.channel(v)?.values);
-        window::steady_window(t, fz, v, slip, rule).map_err(|e| self.locate(e))
+        window::steady_window_labelled(t, fz, v, slip, rule, &labels).map_err(|e| self.locate(e))
     }
 
     /// A window given by its times, s ([`window::given_window`]).
@@ -160,7 +195,7 @@ impl Record {
             IoError::at_line(
                 &self.file,
                 self.line_of_row(w.start_index),
-                format!("channel `{name}`: {m}"),
+                format!("channel `{}`: {m}", c.file_name),
             )
         })
     }
@@ -180,6 +215,8 @@ struct Declared<'a> {
 /// A column kept: our name, its unit and its conversion.
 struct Kept {
     name: String,
+    file_name: String,
+    declared_line: usize,
     unit: String,
     quantity: Quantity,
     factor: f64,
@@ -193,6 +230,7 @@ struct Columns {
     kept: Vec<Option<Kept>>,
     values: Vec<Vec<f64>>,
     row_lines: Vec<usize>,
+    mapped: BTreeMap<String, String>,
 }
 
 /// What becomes of each declared column: mapped ones are converted by their
@@ -257,6 +295,8 @@ fn plan_columns(
         };
         kept.push(k.map(|(name, unit, quantity, conversion)| Kept {
             name,
+            file_name: d.name.to_string(),
+            declared_line: d.line,
             unit: unit.to_string(),
             quantity,
             factor: d.factor,
@@ -276,11 +316,12 @@ fn plan_columns(
         }
     }
     let in_file: BTreeSet<&str> = declared.iter().map(|d| d.name).collect();
-    for (name, (our, _)) in map {
+    for name in map.keys() {
         if !in_file.contains(name.as_str()) {
             notes.push(format!(
-                "{}: the channel map names `{name}` (for `{our}`), which the file does not have",
-                file.display()
+                "{}: the recipe names channel `{name}`, which the file does not have (channels in the file: {})",
+                file.display(),
+                declared.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
             ));
         }
     }
@@ -301,6 +342,10 @@ fn plan_columns(
         kept,
         values: vec![Vec::new(); n],
         row_lines: Vec::new(),
+        mapped: map
+            .iter()
+            .map(|(file, (our, _))| (our.clone(), file.clone()))
+            .collect(),
     })
 }
 
@@ -362,6 +407,8 @@ impl Columns {
             .filter_map(|(k, values)| {
                 k.map(|k| Channel {
                     name: k.name,
+                    file_name: k.file_name,
+                    declared_line: k.declared_line,
                     unit_as_written: k.unit,
                     quantity: k.quantity,
                     values,
@@ -373,6 +420,7 @@ impl Columns {
             file: file.to_path_buf(),
             channels,
             row_lines: self.row_lines,
+            mapped: self.mapped,
         };
         let t = &record.time()?.values;
         // every value is finite (`number` refuses others), so `<=` is the negation of `>`

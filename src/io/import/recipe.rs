@@ -20,6 +20,7 @@
 
 use crate::io::campaign::{LeadingEdge, Mode};
 use crate::io::checks::plausibility::SlipConvention;
+use crate::io::import::plausible::Bounds;
 use crate::io::import::window::SteadyRule;
 use crate::io::{parse_toml, read_text, IoError, LineIndex};
 use crate::model::inputs::Param;
@@ -156,6 +157,64 @@ pub struct Run {
     pub window: WindowChoice,
     /// a delimited file's units by its channel names (None: a units row)
     pub units: Option<BTreeMap<String, String>>,
+    /// the between-run scatter the recipe states, if it does
+    pub repeatability: Option<Repeatability>,
+    /// the run's nominal set-points, as written (any subset)
+    pub nominal: Nominal,
+    /// the run's condition label
+    pub condition: Option<String>,
+    /// the recipe line of each key the run took (from the run or `[defaults]`), for
+    /// messages: `channels.fx`, `mode`, `record`, …
+    pub lines: BTreeMap<String, usize>,
+}
+
+impl Run {
+    /// The recipe line of `key` as the run took it, else the run's header.
+    pub fn line_of(&self, key: &str) -> usize {
+        self.lines.get(key).copied().unwrap_or(self.line)
+    }
+}
+
+/// Between-run scatter (repeatability) a recipe states: σ_rep² = (rel·F_z)² + abs².
+/// Relative to F_z, not to |F_x|: near free rolling |F_x| → 0 while a rig's
+/// run-to-run scatter does not vanish, and the campaign's default σ (0.01·load_N)
+/// is relative to the load too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Repeatability {
+    /// relative to F_z
+    pub rel: f64,
+    /// N
+    pub abs: f64,
+}
+
+impl Repeatability {
+    /// σ_rep at load `fz` (N).
+    pub fn sigma(&self, fz: f64) -> f64 {
+        (self.rel * fz).hypot(self.abs)
+    }
+}
+
+/// A run's nominal set-points, as the recipe writes them (N, m/s, kPa, °C).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Nominal {
+    pub load_n: Option<f64>,
+    pub speed_mps: Option<f64>,
+    pub inflation_kpa: Option<f64>,
+    pub tire_temp_c: Option<f64>,
+    pub ice_temp_c: Option<f64>,
+}
+
+impl Nominal {
+    /// The tests.csv column names, in order, with the values.
+    pub fn columns(&self) -> [(&'static str, Option<f64>); 5] {
+        [
+            ("nominal_load_N", self.load_n),
+            ("nominal_speed_mps", self.speed_mps),
+            ("nominal_inflation_kPa", self.inflation_kpa),
+            ("nominal_tire_temp_C", self.tire_temp_c),
+            ("nominal_ice_temp_C", self.ice_temp_c),
+        ]
+    }
 }
 
 /// A checked recipe.
@@ -177,11 +236,14 @@ pub struct Recipe {
     pub truth: BTreeMap<String, BTreeMap<String, f64>>,
     /// `[synthesis]`, copied to the campaign as written
     pub synthesis: Option<toml::Table>,
+    /// the import's plausibility bounds (`[plausibility]` over the constants)
+    pub plausibility: Bounds,
+    /// the recipe line of each `[plausibility]` key given
+    pub plausibility_lines: BTreeMap<String, usize>,
     pub runs: Vec<Run>,
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct RecipeToml {
     name: String,
     description: String,
@@ -198,6 +260,7 @@ struct RecipeToml {
     run: Vec<RunToml>,
     truth: Option<BTreeMap<String, BTreeMap<String, Spanned<f64>>>>,
     synthesis: Option<Spanned<toml::Table>>,
+    plausibility: Option<BTreeMap<String, Spanned<f64>>>,
 }
 
 type S<T> = Option<Spanned<T>>;
@@ -205,7 +268,6 @@ type S<T> = Option<Spanned<T>>;
 /// `[defaults]` and each `[[run]]`: every key optional here, required after the
 /// merge.
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 struct RunToml {
     test_id: S<String>,
@@ -229,10 +291,29 @@ struct RunToml {
     window: Option<WindowToml>,
     channels: Option<ChannelsToml>,
     units: Option<BTreeMap<String, Spanned<String>>>,
+    repeatability: Option<RepeatabilityToml>,
+    nominal: Option<NominalToml>,
+    condition: S<String>,
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+struct RepeatabilityToml {
+    rel: S<f64>,
+    abs_N: S<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[allow(non_snake_case)]
+struct NominalToml {
+    load_N: S<f64>,
+    speed_mps: S<f64>,
+    inflation_kPa: S<f64>,
+    tire_temp_C: S<f64>,
+    ice_temp_C: S<f64>,
+}
+
+#[derive(Deserialize, Default)]
 struct WindowToml {
     settling_s: S<f64>,
     fz_rel: S<f64>,
@@ -242,7 +323,6 @@ struct WindowToml {
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
 struct ChannelsToml {
     time: S<String>,
     fx: S<String>,
@@ -319,6 +399,10 @@ pub fn read(path: &Path) -> Result<Recipe, Vec<IoError>> {
         index: LineIndex::new(&text),
         errors: Vec::new(),
     };
+    for (line, m) in unknown_keys(&text) {
+        cx.error(line, m);
+    }
+    let (plausibility, plausibility_lines) = read_plausibility(&r, &mut cx);
     let leading_edge = match &r.leading_edge {
         None => LeadingEdge::FirstRow,
         Some(s) => LeadingEdge::parse(s.get_ref()).unwrap_or_else(|| {
@@ -389,6 +473,7 @@ pub fn read(path: &Path) -> Result<Recipe, Vec<IoError>> {
             run,
             defaults: &r.defaults,
             tires: tires.as_ref(),
+            lines: Default::default(),
         }
         .check(&mut cx);
         if let Some(run) = resolved {
@@ -421,8 +506,47 @@ pub fn read(path: &Path) -> Result<Recipe, Vec<IoError>> {
         out: r.out.map(|o| base.join(o.get_ref())),
         truth,
         synthesis: r.synthesis.map(Spanned::into_inner),
+        plausibility,
+        plausibility_lines,
         runs,
     })
+}
+
+/// `[plausibility]` over the constants: each key finite and in its range.
+fn read_plausibility(r: &RecipeToml, cx: &mut Ctx) -> (Bounds, BTreeMap<String, usize>) {
+    let mut b = Bounds::default();
+    let mut lines = BTreeMap::new();
+    for (k, v) in r.plausibility.iter().flatten() {
+        let (slot, ok, need): (&mut f64, fn(f64) -> bool, &str) = match k.as_str() {
+            "fx_fz_min" => (&mut b.fx_fz_min, |x| x >= 0.0, "≥ 0"),
+            "fx_fz_min_slip" => (&mut b.fx_fz_min_slip, |x| x >= 0.0, "≥ 0"),
+            "fx_fz_max" => (&mut b.fx_fz_max, |x| x > 0.0, "> 0"),
+            "thermocouple_rise_max_K" => (&mut b.thermocouple_rise_max_k, |x| x > 0.0, "> 0 K"),
+            "trend_rel" => (&mut b.trend_rel, |x| x >= 0.0, "≥ 0"),
+            "trend_sigmas" => (&mut b.trend_sigmas, |x| x >= 0.0, "≥ 0"),
+            "slip_trend_abs" => (&mut b.slip_trend_abs, |x| x >= 0.0, "≥ 0"),
+            "free_rolling_fx_fz_max" => (&mut b.free_rolling_fx_fz_max, |x| x > 0.0, "> 0"),
+            _ => continue, // reported by the key pass
+        };
+        let value = cx.number("", &format!("plausibility.{k}"), v, ok(*v.get_ref()), need);
+        *slot = value;
+        lines.insert(k.clone(), cx.line(v));
+    }
+    if b.fx_fz_min > b.fx_fz_max {
+        let l = lines
+            .get("fx_fz_min")
+            .or(lines.get("fx_fz_max"))
+            .copied()
+            .unwrap_or(1);
+        cx.error(
+            l,
+            format!(
+                "plausibility: fx_fz_min = {} is above fx_fz_max = {}",
+                b.fx_fz_min, b.fx_fz_max
+            ),
+        );
+    }
+    (b, lines)
 }
 
 /// The lines of the `[[run]]` headers, in order.
@@ -477,6 +601,8 @@ struct RunCheck<'a> {
     run: &'a RunToml,
     defaults: &'a RunToml,
     tires: Option<&'a BTreeSet<String>>,
+    /// the line of each key taken
+    lines: std::cell::RefCell<BTreeMap<String, usize>>,
 }
 
 /// A run's files: format, record, map, its frames, the record's units.
@@ -503,6 +629,13 @@ impl RunCheck<'_> {
         match self.run.test_id.as_ref() {
             Some(id) => format!("run {} (`{}`): ", self.index, id.get_ref()),
             None => format!("run {}: ", self.index),
+        }
+    }
+
+    /// Notes the line of `key` as the run takes it.
+    fn took<T>(&self, cx: &Ctx, key: &str, v: Option<&Spanned<T>>) {
+        if let Some(v) = v {
+            self.lines.borrow_mut().insert(key.to_string(), cx.line(v));
         }
     }
 
@@ -558,6 +691,12 @@ impl RunCheck<'_> {
             }
             Some(t.get_ref().clone())
         });
+        self.took(cx, "mode", pick(&r.mode, &d.mode));
+        self.took(
+            cx,
+            "fx_resolution_N",
+            pick(&r.fx_resolution_N, &d.fx_resolution_N),
+        );
         let mode = self.need(cx, "mode", pick(&r.mode, &d.mode)).and_then(|m| {
             let mode = Mode::parse(m.get_ref());
             if mode.is_none() {
@@ -582,6 +721,19 @@ impl RunCheck<'_> {
             window: self.window(cx),
             fx_resolution,
         };
+        let repeatability = self.repeatability(cx);
+        let nominal = self.nominal(cx);
+        let condition = pick(&r.condition, &d.condition).and_then(|c| {
+            let ok = !c.get_ref().trim().is_empty() && !c.get_ref().chars().any(char::is_control);
+            if !ok {
+                let l = cx.line(c);
+                cx.error(
+                    l,
+                    format!("{what}condition = {:?}: a label, not empty", c.get_ref()),
+                );
+            }
+            ok.then(|| c.get_ref().clone())
+        });
         let (Some(test_id), Some(tire), Some(mode)) = (test_id, tire, mode) else {
             return None;
         };
@@ -613,7 +765,85 @@ impl RunCheck<'_> {
             thermocouples,
             window,
             units,
+            repeatability: repeatability?,
+            nominal: nominal?,
+            condition,
+            lines: self.lines.take(),
         })
+    }
+
+    /// `repeatability = { rel, abs_N }`, merged key by key: Some(None) when not
+    /// stated, None on an error.
+    fn repeatability(&self, cx: &mut Ctx) -> Option<Option<Repeatability>> {
+        let (r, d) = (self.run, self.defaults);
+        if r.repeatability.is_none() && d.repeatability.is_none() {
+            return Some(None);
+        }
+        let what = self.what();
+        let empty = RepeatabilityToml::default();
+        let (rr, dr) = (
+            r.repeatability.as_ref().unwrap_or(&empty),
+            d.repeatability.as_ref().unwrap_or(&empty),
+        );
+        let mut bad = false;
+        let mut key = |k: &str, v: Option<&Spanned<f64>>| {
+            v.map_or(0.0, |s| {
+                self.took(cx, "repeatability", Some(s));
+                let x = *s.get_ref();
+                let ok = x.is_finite() && x >= 0.0;
+                bad |= !ok;
+                cx.number(
+                    &what,
+                    &format!("repeatability.{k}"),
+                    s,
+                    ok,
+                    "finite and ≥ 0",
+                )
+            })
+        };
+        let rel = key("rel", pick(&rr.rel, &dr.rel));
+        let abs = key("abs_N", pick(&rr.abs_N, &dr.abs_N));
+        if rel >= 1.0 && !bad {
+            let l = pick(&rr.rel, &dr.rel).map_or(self.line, |s| cx.line(s));
+            cx.error(
+                l,
+                format!(
+                    "{what}repeatability.rel = {rel}: a fraction of F_z, below 1 (0.02 is 2 %)"
+                ),
+            );
+            return None;
+        }
+        (!bad).then_some(Some(Repeatability { rel, abs }))
+    }
+
+    /// `nominal = { load_N, speed_mps, inflation_kPa, tire_temp_C, ice_temp_C }`,
+    /// merged key by key; None on an error.
+    fn nominal(&self, cx: &mut Ctx) -> Option<Nominal> {
+        let (r, d) = (self.run, self.defaults);
+        let what = self.what();
+        let empty = NominalToml::default();
+        let (rn, dn) = (
+            r.nominal.as_ref().unwrap_or(&empty),
+            d.nominal.as_ref().unwrap_or(&empty),
+        );
+        let mut bad = false;
+        let mut key = |k: &str, run: &S<f64>, def: &S<f64>, positive: bool| {
+            pick(run, def).map(|s| {
+                let x = *s.get_ref();
+                let ok = x.is_finite() && (!positive || x > 0.0);
+                bad |= !ok;
+                let need = if positive { "finite and > 0" } else { "finite" };
+                cx.number(&what, &format!("nominal.{k}"), s, ok, need)
+            })
+        };
+        let n = Nominal {
+            load_n: key("load_N", &rn.load_N, &dn.load_N, true),
+            speed_mps: key("speed_mps", &rn.speed_mps, &dn.speed_mps, true),
+            inflation_kpa: key("inflation_kPa", &rn.inflation_kPa, &dn.inflation_kPa, true),
+            tire_temp_c: key("tire_temp_C", &rn.tire_temp_C, &dn.tire_temp_C, false),
+            ice_temp_c: key("ice_temp_C", &rn.ice_temp_C, &dn.ice_temp_C, false),
+        };
+        (!bad).then_some(n)
     }
 
     /// The record, its format and units, the map and its frames.
@@ -621,6 +851,8 @@ impl RunCheck<'_> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
         let record_key = self.need(cx, "record", pick(&r.record, &d.record));
+        self.took(cx, "record", record_key);
+        self.took(cx, "map", pick(&r.map, &d.map));
         let record = record_key.and_then(|s| cx.file("record", s, &what));
         let map = self
             .need(cx, "map", pick(&r.map, &d.map))
@@ -726,7 +958,43 @@ impl RunCheck<'_> {
         let fz = need("fz", pick(&rc.fz, &dc.fz));
         let v = need("v", pick(&rc.v, &dc.v));
         let time = pick(&rc.time, &dc.time).map(name);
-        let r_e = match (pick(&r.r_e_m, &d.r_e_m), pick(&rc.r_e, &dc.r_e)) {
+        for (k, v) in [
+            ("fx", pick(&rc.fx, &dc.fx)),
+            ("fz", pick(&rc.fz, &dc.fz)),
+            ("v", pick(&rc.v, &dc.v)),
+            ("time", pick(&rc.time, &dc.time)),
+            ("omega", pick(&rc.omega, &dc.omega)),
+            ("slip", pick(&rc.slip, &dc.slip)),
+            ("r_e", pick(&rc.r_e, &dc.r_e)),
+            (
+                "thermocouple_base",
+                pick(&rc.thermocouple_base, &dc.thermocouple_base),
+            ),
+        ] {
+            self.took(cx, &format!("channels.{k}"), v);
+        }
+        self.took(
+            cx,
+            "channels.thermocouples",
+            pick(&rc.thermocouples, &dc.thermocouples),
+        );
+        self.took(cx, "r_e_m", pick(&r.r_e_m, &d.r_e_m));
+        // Two keys that say one thing (R_e in m or a channel; ω or a slip channel):
+        // the run's own choice wins over [defaults]' whole, so a run can override a
+        // default r_e_m with its channels.r_e.
+        let run_r_e = r.r_e_m.is_some() || rc.r_e.is_some();
+        let (r_e_m, r_e_ch) = if run_r_e {
+            (r.r_e_m.as_ref(), rc.r_e.as_ref())
+        } else {
+            (d.r_e_m.as_ref(), dc.r_e.as_ref())
+        };
+        let run_slip = rc.omega.is_some() || rc.slip.is_some();
+        let (omega_ch, slip_ch) = if run_slip {
+            (rc.omega.as_ref(), rc.slip.as_ref())
+        } else {
+            (dc.omega.as_ref(), dc.slip.as_ref())
+        };
+        let r_e = match (r_e_m, r_e_ch) {
             (Some(m), Some(_)) => {
                 let l = cx.line(m);
                 cx.error(l, format!("{what}give `r_e_m` or `channels.r_e`, not both"));
@@ -742,7 +1010,7 @@ impl RunCheck<'_> {
             (None, Some(c)) => Some(RollingRadius::Channel(name(c))),
             (None, None) => None,
         };
-        let slip = match (pick(&rc.omega, &dc.omega), pick(&rc.slip, &dc.slip)) {
+        let slip = match (omega_ch, slip_ch) {
             (Some(o), Some(_)) => {
                 let l = cx.line(o);
                 cx.error(
@@ -798,8 +1066,19 @@ impl RunCheck<'_> {
     ) -> Option<Option<Thermocouples>> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
-        let base_c = pick(&r.thermocouple_base_C, &d.thermocouple_base_C);
-        let base_ch = pick(&rc.thermocouple_base, &dc.thermocouple_base);
+        let run_base = r.thermocouple_base_C.is_some() || rc.thermocouple_base.is_some();
+        let (base_c, base_ch) = if run_base {
+            (
+                r.thermocouple_base_C.as_ref(),
+                rc.thermocouple_base.as_ref(),
+            )
+        } else {
+            (
+                d.thermocouple_base_C.as_ref(),
+                dc.thermocouple_base.as_ref(),
+            )
+        };
+        self.took(cx, "thermocouple_base_C", base_c);
         let Some(list) = pick(&rc.thermocouples, &dc.thermocouples) else {
             if let Some(b) = base_c {
                 let l = cx.line(b);
@@ -858,10 +1137,18 @@ impl RunCheck<'_> {
     fn window(&self, cx: &mut Ctx) -> Option<WindowChoice> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
-        match (
-            pick(&r.t_start_s, &d.t_start_s),
-            pick(&r.t_end_s, &d.t_end_s),
-        ) {
+        // The run's own choice wins: its times, else its `window`, else [defaults]'.
+        let own_times = r.t_start_s.is_some() || r.t_end_s.is_some();
+        let times = if own_times {
+            (r.t_start_s.as_ref(), r.t_end_s.as_ref())
+        } else if r.window.is_some() {
+            (None, None)
+        } else {
+            (d.t_start_s.as_ref(), d.t_end_s.as_ref())
+        };
+        self.took(cx, "t_start_s", times.0);
+        self.took(cx, "t_end_s", times.1);
+        match times {
             (Some(a), Some(b)) => {
                 let (t_start, t_end) = (*a.get_ref(), *b.get_ref());
                 if !(t_start.is_finite() && t_end.is_finite() && t_start < t_end) {
@@ -891,6 +1178,7 @@ impl RunCheck<'_> {
         );
         let mut key = |k: &str, run: &S<f64>, def: &S<f64>, ok: fn(f64) -> bool, need: &str| {
             let v = self.need(cx, &format!("window.{k}"), pick(run, def));
+            self.took(cx, &format!("window.{k}"), v);
             v.map(|s| cx.number(&what, &format!("window.{k}"), s, ok(*s.get_ref()), need))
         };
         let frac = |v: f64| (0.0..1.0).contains(&v);
@@ -930,6 +1218,227 @@ fn units_of(r: &RunToml, d: &RunToml) -> Option<BTreeMap<String, Spanned<String>
     let mut u = d.units.clone().unwrap_or_default();
     u.extend(r.units.clone().unwrap_or_default());
     Some(u)
+}
+
+/// The recipe's keys, each table's list: every key not listed is reported, all of
+/// them, with its line (serde's `deny_unknown_fields` stops at the first).
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "compounds",
+    "synthetic",
+    "leading_edge",
+    "slip_convention",
+    "load_tolerance",
+    "allow_load_mismatch",
+    "out",
+    "defaults",
+    "run",
+    "truth",
+    "synthesis",
+    "plausibility",
+];
+const RUN_KEYS: &[&str] = &[
+    "test_id",
+    "tire",
+    "mode",
+    "format",
+    "record",
+    "map",
+    "frame",
+    "frames",
+    "map_t0_s",
+    "inflation_kPa",
+    "tire_temp_C",
+    "ice_temp_C",
+    "r_e_m",
+    "fx_resolution_N",
+    "thermocouple_base_C",
+    "thermocouple_resolution_C",
+    "t_start_s",
+    "t_end_s",
+    "window",
+    "channels",
+    "units",
+    "repeatability",
+    "nominal",
+    "condition",
+];
+const WINDOW_KEYS: &[&str] = &[
+    "settling_s",
+    "fz_rel",
+    "v_rel",
+    "slip_abs",
+    "min_duration_s",
+];
+const CHANNEL_KEYS: &[&str] = &[
+    "time",
+    "fx",
+    "fz",
+    "v",
+    "omega",
+    "slip",
+    "r_e",
+    "thermocouples",
+    "thermocouple_base",
+];
+const REPEATABILITY_KEYS: &[&str] = &["rel", "abs_N"];
+const NOMINAL_KEYS: &[&str] = &[
+    "load_N",
+    "speed_mps",
+    "inflation_kPa",
+    "tire_temp_C",
+    "ice_temp_C",
+];
+/// `[plausibility]`'s keys (src/io/import/plausible.rs).
+pub const PLAUSIBILITY_KEYS: &[&str] = &[
+    "fx_fz_min",
+    "fx_fz_min_slip",
+    "fx_fz_max",
+    "thermocouple_rise_max_K",
+    "trend_rel",
+    "trend_sigmas",
+    "slip_trend_abs",
+    "free_rolling_fx_fz_max",
+];
+
+/// A table's keys (with their positions) and values.
+type Entries = Vec<(Spanned<String>, Node)>;
+
+/// A TOML document's tables with the position of each key, for the key pass.
+enum Node {
+    Table(Entries),
+    Array(Vec<Node>),
+    Leaf,
+}
+
+impl<'de> Deserialize<'de> for Node {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(NodeVisitor)
+    }
+}
+
+struct NodeVisitor;
+
+impl<'de> serde::de::Visitor<'de> for NodeVisitor {
+    type Value = Node;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a TOML value")
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<Node, E> {
+        Ok(Node::Leaf)
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<Node, E> {
+        Ok(Node::Leaf)
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<Node, E> {
+        Ok(Node::Leaf)
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<Node, E> {
+        Ok(Node::Leaf)
+    }
+    fn visit_str<E>(self, _: &str) -> Result<Node, E> {
+        Ok(Node::Leaf)
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Node, A::Error> {
+        let mut v = Vec::new();
+        while let Some(n) = a.next_element::<Node>()? {
+            v.push(n);
+        }
+        Ok(Node::Array(v))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<Node, A::Error> {
+        let mut v = Vec::new();
+        while let Some(k) = a.next_key::<Spanned<String>>()? {
+            let n = a.next_value::<Node>()?;
+            v.push((k, n));
+        }
+        Ok(Node::Table(v))
+    }
+}
+
+/// The closest known key to `key` (at most two edits away), for a hint.
+fn closest<'k>(key: &str, known: &[&'k str]) -> Option<&'k str> {
+    let d = |a: &str, b: &str| {
+        let (a, b): (Vec<char>, Vec<char>) = (
+            a.to_lowercase().chars().collect(),
+            b.to_lowercase().chars().collect(),
+        );
+        let mut row: Vec<usize> = (0..=b.len()).collect();
+        for (i, ca) in a.iter().enumerate() {
+            let mut prev = row[0];
+            row[0] = i + 1;
+            for (j, cb) in b.iter().enumerate() {
+                let cur = row[j + 1];
+                row[j + 1] = (prev + usize::from(ca != cb))
+                    .min(row[j] + 1)
+                    .min(row[j + 1] + 1);
+                prev = cur;
+            }
+        }
+        row[b.len()]
+    };
+    known
+        .iter()
+        .map(|k| (d(key, k), *k))
+        .filter(|(n, _)| *n <= 2)
+        .min()
+        .map(|(_, k)| k)
+}
+
+/// Every key of the recipe not in its table's list: (line, message), in file order.
+/// A document the pass cannot read (which the typed read then reports) gives none.
+fn unknown_keys(text: &str) -> Vec<(usize, String)> {
+    let Ok(Node::Table(top)) = toml::from_str::<Node>(text) else {
+        return Vec::new();
+    };
+    let index = LineIndex::new(text);
+    let mut out = Vec::new();
+    let mut check = |entries: &[(Spanned<String>, Node)], known: &[&str], at: &str| {
+        for (k, _) in entries {
+            if !known.contains(&k.get_ref().as_str()) {
+                let hint = closest(k.get_ref(), known)
+                    .map_or(String::new(), |c| format!("; did you mean `{c}`?"));
+                out.push((
+                    index.line(k.span().start),
+                    format!("unknown key `{}` in {at}{hint}", k.get_ref()),
+                ));
+            }
+        }
+    };
+    check(&top, TOP_KEYS, "the recipe");
+    let mut runs: Vec<(String, &Entries)> = Vec::new();
+    for (k, n) in &top {
+        match (k.get_ref().as_str(), n) {
+            ("defaults", Node::Table(t)) => runs.push(("[defaults]".into(), t)),
+            ("run", Node::Array(a)) => {
+                for (i, r) in a.iter().enumerate() {
+                    if let Node::Table(t) = r {
+                        runs.push((format!("[[run]] {}", i + 1), t));
+                    }
+                }
+            }
+            ("plausibility", Node::Table(t)) => check(t, PLAUSIBILITY_KEYS, "[plausibility]"),
+            _ => {}
+        }
+    }
+    for (at, t) in runs {
+        check(t, RUN_KEYS, &at);
+        for (k, n) in t {
+            let known = match k.get_ref().as_str() {
+                "window" => WINDOW_KEYS,
+                "channels" => CHANNEL_KEYS,
+                "repeatability" => REPEATABILITY_KEYS,
+                "nominal" => NOMINAL_KEYS,
+                _ => continue,
+            };
+            if let Node::Table(inner) = n {
+                check(inner, known, &format!("{at}'s `{}`", k.get_ref()));
+            }
+        }
+    }
+    out.sort_by_key(|(l, _)| *l);
+    out
 }
 
 #[cfg(test)]

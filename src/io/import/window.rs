@@ -94,7 +94,7 @@ impl WindowError {
 
 /// One channel of the rule: its values, name, unit and tolerance.
 struct Band<'a> {
-    name: &'static str,
+    name: &'a str,
     unit: &'static str,
     x: &'a [f64],
     /// Some(r): relative r; None: absolute `abs`
@@ -105,13 +105,7 @@ struct Band<'a> {
 }
 
 impl<'a> Band<'a> {
-    fn new(
-        name: &'static str,
-        unit: &'static str,
-        x: &'a [f64],
-        rel: Option<f64>,
-        abs: f64,
-    ) -> Self {
+    fn new(name: &'a str, unit: &'static str, x: &'a [f64], rel: Option<f64>, abs: f64) -> Self {
         Band {
             name,
             unit,
@@ -239,6 +233,20 @@ pub fn steady_window(
     slip: &[f64],
     rule: &SteadyRule,
 ) -> Result<Window, WindowError> {
+    let labels = ["F_z".to_string(), "V".to_string(), "slip".to_string()];
+    steady_window_labelled(t, fz, v, slip, rule, &labels)
+}
+
+/// [`steady_window`] with the names messages give F_z, V and slip (the record
+/// file's own channel names).
+pub fn steady_window_labelled(
+    t: &[f64],
+    fz: &[f64],
+    v: &[f64],
+    slip: &[f64],
+    rule: &SteadyRule,
+    labels: &[String; 3],
+) -> Result<Window, WindowError> {
     check_rule(rule)?;
     let n = t.len();
     if fz.len() != n || v.len() != n || slip.len() != n {
@@ -268,9 +276,9 @@ pub fn steady_window(
         ));
     };
     let mut bands = [
-        Band::new("F_z", " N", fz, Some(rule.fz_rel), 0.0),
-        Band::new("V", " m/s", v, Some(rule.v_rel), 0.0),
-        Band::new("slip", "", slip, None, rule.slip_abs),
+        Band::new(&labels[0], " N", fz, Some(rule.fz_rel), 0.0),
+        Band::new(&labels[1], " m/s", v, Some(rule.v_rel), 0.0),
+        Band::new(&labels[2], "", slip, None, rule.slip_abs),
     ];
     let mut best: Option<(usize, usize)> = None;
     let mut i = first;
@@ -293,8 +301,8 @@ pub fn steady_window(
     let Some((a, b)) = best else {
         return Err(WindowError::new(
             format!(
-                "no sample after the settling time ({} s) has finite F_z, V and slip",
-                rule.settling
+                "no sample after the settling time ({} s) has finite {}, {} and {}",
+                rule.settling, labels[0], labels[1], labels[2]
             ),
             Some(first),
         ));
@@ -372,6 +380,87 @@ pub fn given_window(t: &[f64], t_start: f64, t_end: f64) -> Result<Window, Windo
         end_index: after - 1,
         t_start: t[start],
         t_end: t[after - 1],
+    })
+}
+
+/// A channel's linear trend over a window: the least-squares line x ≈ a + b·t
+/// through the window's samples, its change `drift` = b·(t_end − t_start) over the
+/// window, and the standard uncertainty of that change.
+///
+/// The rule. With Sxx = Σ(t − t̄)², b = Σ(t − t̄)(x − x̄)/Sxx. The noise is taken
+/// from the samples about the means of [`TREND_BLOCKS`] consecutive blocks of the
+/// window (fewer for a window under three samples a block): their standard
+/// deviation s_e (divisor n − blocks) and integrated autocorrelation time τ_e
+/// ([`super::stats::integrated_time`]). Then σ_b = s_e·√(τ_e/Sxx) and
+/// σ_drift = (t_end − t_start)·σ_b; for evenly spaced samples that is
+/// ≈ √12·s_e·√(τ_e/n), √12 times the σ of the mean. The block means take out what
+/// changes slowly, so a transient's shape (a ramp, an exponential) does not pass
+/// for correlated noise and hide itself; only the noise sets the σ.
+/// The blocks whose means [`trend`] takes out before it measures the noise.
+pub const TREND_BLOCKS: usize = 10;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trend {
+    pub mean: f64,
+    /// b·(t_end − t_start), in the channel's unit
+    pub drift: f64,
+    /// the standard uncertainty of `drift`
+    pub sigma: f64,
+}
+
+impl Trend {
+    /// |drift| in units of its σ (∞ for a noise-free drift).
+    pub fn z(&self) -> f64 {
+        if self.sigma > 0.0 {
+            self.drift.abs() / self.sigma
+        } else if self.drift == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The trend of `x` over the samples `t` (module doc of [`Trend`]). Err: fewer than
+/// three samples, lengths that differ, or a value that is not finite.
+pub fn trend(t: &[f64], x: &[f64]) -> Result<Trend, String> {
+    let n = x.len();
+    if t.len() != n {
+        return Err(format!("{} times and {n} values", t.len()));
+    }
+    if n < 3 {
+        return Err(format!(
+            "a window of {n} samples has no trend to test: at least 3 are needed"
+        ));
+    }
+    if let Some(k) = x.iter().chain(t).position(|v| !v.is_finite()) {
+        return Err(format!(
+            "sample {} of the window is not a finite number",
+            k % n
+        ));
+    }
+    let nf = n as f64;
+    let (tm, xm) = (t.iter().sum::<f64>() / nf, x.iter().sum::<f64>() / nf);
+    let sxx: f64 = t.iter().map(|ti| (ti - tm) * (ti - tm)).sum();
+    let sxy: f64 = t.iter().zip(x).map(|(ti, xi)| (ti - tm) * (xi - xm)).sum();
+    if sxx <= 0.0 {
+        return Err("the window's samples share one time".into());
+    }
+    let b = sxy / sxx;
+    let blocks = TREND_BLOCKS.min(n / 3).max(1);
+    let mut e = Vec::with_capacity(n);
+    for k in 0..blocks {
+        let part = &x[k * n / blocks..(k + 1) * n / blocks];
+        let m = part.iter().sum::<f64>() / part.len() as f64;
+        e.extend(part.iter().map(|v| v - m));
+    }
+    let se = (e.iter().map(|v| v * v).sum::<f64>() / (n - blocks).max(1) as f64).sqrt();
+    let tau = super::stats::integrated_time(&e).tau;
+    let span = t[n - 1] - t[0];
+    Ok(Trend {
+        mean: xm,
+        drift: b * span,
+        sigma: span * se * (tau / sxx).sqrt(),
     })
 }
 
@@ -476,6 +565,31 @@ mod tests {
             .unwrap_err()
             .message
             .contains("settling"));
+    }
+
+    #[test]
+    fn a_trend_is_exact_on_a_line_and_tells_a_transient_from_noise() {
+        // x = 3 + 2t over t = 0 … 9: drift 2·9 = 18, no noise
+        let t = times(19);
+        let x: Vec<f64> = t.iter().map(|t| 3.0 + 2.0 * t).collect();
+        let tr = trend(&t, &x).unwrap();
+        assert!((tr.drift - 18.0).abs() < 1e-12 && (tr.mean - 12.0).abs() < 1e-12);
+        assert!(tr.sigma < 1e-12 && tr.z() > 1e6);
+        // 1000 samples of ±1 noise (a fixed pseudo-random sequence): its drift is
+        // within a few σ; the same noise over a ramp from 0 to 100 in the first 15 %
+        // then flat is a drift of ≈ 50 σ and more
+        let t = times(1000);
+        let noise: Vec<f64> = (0..1000u64)
+            .map(|k| ((k.wrapping_mul(2654435761) >> 7) % 1000) as f64 / 500.0 - 1.0)
+            .collect();
+        let tr = trend(&t, &noise).unwrap();
+        assert!(tr.z() < 5.0, "{tr:?}");
+        let ramp: Vec<f64> = (0..1000)
+            .map(|k| 100.0 * (k as f64 / 150.0).min(1.0) + noise[k])
+            .collect();
+        let tr = trend(&t, &ramp).unwrap();
+        assert!(tr.z() > 50.0 && tr.drift > 10.0, "{tr:?}");
+        assert!(trend(&t[..2], &noise[..2]).is_err());
     }
 
     #[test]
