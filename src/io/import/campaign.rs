@@ -6,13 +6,19 @@
 //! window `load_N` is the mean of F_z, `speed_mps` the mean of V, `slip` the mean
 //! of the per-sample slip (Eq. 30 from ω, R_e and V, or a slip channel), `fx_N`
 //! the mean of F_x with `fx_sigma_N` its σ (autocorrelation time, resolution floor:
-//! [`super::stats`]), and `dT_meas_C`/`dT_sigma_C` the mean and σ of
+//! [`super::stats`]; combined in quadrature with the recipe's stated repeatability,
+//! σ² = σ_mean² + (rel·F_z)² + abs²), and `dT_meas_C`/`dT_sigma_C` the mean and σ of
 //! mean(thermocouples) − base where the run has thermocouples. The provenance
 //! columns `source_file` (the record, relative to the campaign folder),
 //! `window_start_s`, `window_end_s` and `frames` (the map's frame numbers) follow.
 //! The map is copied into `maps/TEST_ID.csv`: byte for byte when the run takes the
 //! export as it is, else the chosen frame or the mean of the frames inside the
 //! window, written as a one-frame Tekscan export.
+//!
+//! The optional columns `condition` and `nominal_*` follow where a run gives them.
+//! Every run is read and checked ([`super::plausible`]) before anything is
+//! written; every problem is reported in the user's terms (the recipe's line, the
+//! record, the file's channel names; never the hidden folder).
 //!
 //! Crash safety: the campaign is written into a hidden folder beside the target
 //! (`.NAME.import-new`), checked there as a fit loads it, and only then swapped in

@@ -12,10 +12,13 @@
 //! 3. the steady window ([`window`]): found from F_z, V and slip after a settling
 //!    time, or given by its times;
 //! 4. each channel's mean over the window and its σ with the window's
-//!    autocorrelation ([`stats`]), slip from ω, V and R_e by Eq. 30.
+//!    autocorrelation ([`stats`]), slip from ω, V and R_e by Eq. 30;
+//! 5. the means checked for the slips of a lab's log ([`plausible`]: a unit, a
+//!    sign, a channel still settling) before anything is written.
 //!
-//! Every error names the file, and the line where there is one; the channel lookup
-//! lists the channels the file has.
+//! Every error names the file, and the line where there is one, and each channel
+//! by the file's own name ([`Channel::file_name`], [`Record::label`]); the channel
+//! lookup lists the channels the file has.
 
 pub mod campaign;
 pub mod plausible;
@@ -83,7 +86,7 @@ impl Record {
                 IoError::in_file(
                     &self.file,
                     format!(
-                        "no channel `{}` (channels in the file: {})",
+                        "no channel `{}` (channels: {})",
                         self.label(name),
                         names.join(", ")
                     ),
@@ -147,11 +150,13 @@ impl Record {
         slip: &[f64],
         rule: &SteadyRule,
     ) -> Result<Window, IoError> {
-        self.steady_window_as(fz, v, slip, "slip", rule)
+        let t = &self.time()?.values;
+        let (fz, v) = (&self.channel(fz)?.values, &self.channel(v)?.values);
+        window::steady_window(t, fz, v, slip, rule).map_err(|e| self.locate(e))
     }
 
-    /// [`Record::steady_window`], the slip named `slip_label` in messages (F_z and V
-    /// by the file's names).
+    /// [`Record::steady_window`] with messages in the file's terms: F_z and V by the
+    /// file's channel names, the slip as `slip_label`.
     pub fn steady_window_as(
         &self,
         fz: &str,

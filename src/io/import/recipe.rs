@@ -11,7 +11,16 @@
 //! record or map file that does not exist, an unknown tire or mode, two runs with
 //! one `test_id` — each an error naming the recipe, the line and the key (a value
 //! taken from `[defaults]` is reported at its line there). All errors are
-//! collected, not only the first.
+//! collected, not only the first: unknown keys by a pass of their own over the
+//! document's keys and positions (`unknown_keys`), so that every one is named.
+//! Keys that say one thing two ways (`r_e_m` or `channels.r_e`, `channels.omega`
+//! or `channels.slip`, a thermocouple base in °C or as a channel, a window by its
+//! times or by its rule) are taken as a pair: the run's when it gives either,
+//! else `[defaults]`'.
+//!
+//! A run may state its between-run scatter (`repeatability`, [`Repeatability`]),
+//! its nominal set-points (`nominal`) and a `condition` label; `[plausibility]`
+//! sets the bounds of the import's checks ([`crate::io::import::plausible`]).
 //!
 //! `slip_convention` is applied once: it says how a record's slip channel is
 //! signed and how `tests.csv` records slip (it is copied to `campaign.toml`, whose

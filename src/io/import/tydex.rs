@@ -341,7 +341,7 @@ anything
             t.notes
         );
         let e = t.record.channel("fz").unwrap_err().to_string();
-        assert_eq!(e, "a.tdx: no channel `fz` (channels: time, FX)");
+        assert_eq!(e, "a.tdx: no channel `fz` (channels: TIME, FX)");
     }
 
     #[test]

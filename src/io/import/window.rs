@@ -388,8 +388,9 @@ pub fn given_window(t: &[f64], t_start: f64, t_end: f64) -> Result<Window, Windo
 /// window, and the standard uncertainty of that change.
 ///
 /// The rule. With Sxx = Σ(t − t̄)², b = Σ(t − t̄)(x − x̄)/Sxx. The noise is taken
-/// from the samples about the means of [`TREND_BLOCKS`] consecutive blocks of the
-/// window (fewer for a window under three samples a block): their standard
+/// from the residuals about the line, less their mean in each of [`TREND_BLOCKS`]
+/// consecutive blocks of the window (fewer for a window under three samples a
+/// block): their standard
 /// deviation s_e (divisor n − blocks) and integrated autocorrelation time τ_e
 /// ([`super::stats::integrated_time`]). Then σ_b = s_e·√(τ_e/Sxx) and
 /// σ_drift = (t_end − t_start)·σ_b; for evenly spaced samples that is
@@ -448,9 +449,15 @@ pub fn trend(t: &[f64], x: &[f64]) -> Result<Trend, String> {
     }
     let b = sxy / sxx;
     let blocks = TREND_BLOCKS.min(n / 3).max(1);
+    // about the line, then about each block's mean of what is left
+    let line: Vec<f64> = t
+        .iter()
+        .zip(x)
+        .map(|(ti, xi)| xi - xm - b * (ti - tm))
+        .collect();
     let mut e = Vec::with_capacity(n);
     for k in 0..blocks {
-        let part = &x[k * n / blocks..(k + 1) * n / blocks];
+        let part = &line[k * n / blocks..(k + 1) * n / blocks];
         let m = part.iter().sum::<f64>() / part.len() as f64;
         e.extend(part.iter().map(|v| v - m));
     }
@@ -577,7 +584,8 @@ mod tests {
         assert!(tr.sigma < 1e-12 && tr.z() > 1e6);
         // 1000 samples of ±1 noise (a fixed pseudo-random sequence): its drift is
         // within a few σ; the same noise over a ramp from 0 to 100 in the first 15 %
-        // then flat is a drift of ≈ 50 σ and more
+        // then flat drifts by ≈ 40 (≈ 17 σ: the ramp inside the first two blocks
+        // still counts as noise), far beyond the import's bound of 5 σ
         let t = times(1000);
         let noise: Vec<f64> = (0..1000u64)
             .map(|k| ((k.wrapping_mul(2654435761) >> 7) % 1000) as f64 / 500.0 - 1.0)
@@ -588,7 +596,7 @@ mod tests {
             .map(|k| 100.0 * (k as f64 / 150.0).min(1.0) + noise[k])
             .collect();
         let tr = trend(&t, &ramp).unwrap();
-        assert!(tr.z() > 50.0 && tr.drift > 10.0, "{tr:?}");
+        assert!(tr.z() > 10.0 && tr.drift > 30.0, "{tr:?}");
         assert!(trend(&t[..2], &noise[..2]).is_err());
     }
 
