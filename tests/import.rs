@@ -650,7 +650,12 @@ frame = 15
         toml.contains("slip_convention = \"braking_positive\""),
         "{toml}"
     );
-    assert!(done.warnings.is_empty(), "{:?}", done.warnings);
+    // the one warning: no repeatability stated, so σ is the within-run noise only
+    assert!(
+        done.warnings.len() == 1 && done.warnings[0].contains("within-run noise only"),
+        "{:?}",
+        done.warnings
+    );
     let (camp, problems) = atiim::io::campaign::load_for(&out, atiim::io::campaign::Purpose::Fit);
     assert!(!problems.has_errors(), "{problems:?}");
     // the loader reads brake slip back as Eq. 30's s

@@ -1455,6 +1455,36 @@ mod tests {
     use super::*;
 
     #[test]
+    fn every_unknown_key_is_found_at_its_line_with_a_hint() {
+        let text = "name = \"x\"\nnmae = 1\n[defaults]\nchannels = { fx = \"A\", fzz = \"B\" }\n\
+                    [[run]]\ntest_id = \"a\"\n[[run]]\nrepeatability = { rel = 0.1, abs = 2 }\n\
+                    [plausibility]\nfx_fz_max = 2.0\nbogus = 1\n";
+        let found = unknown_keys(text);
+        let lines: Vec<usize> = found.iter().map(|(l, _)| *l).collect();
+        assert_eq!(lines, [2, 4, 8, 11], "{found:?}");
+        assert!(found[0]
+            .1
+            .contains("`nmae` in the recipe; did you mean `name`?"));
+        assert!(found[1]
+            .1
+            .contains("`fzz` in [defaults]'s `channels`; did you mean `fz`?"));
+        assert!(found[2].1.contains("`abs` in [[run]] 2's `repeatability`"));
+        assert!(found[3].1.contains("`bogus` in [plausibility]"));
+        assert_eq!(closest("tyre", RUN_KEYS), Some("tire"));
+        assert_eq!(closest("zzzzzz", RUN_KEYS), None);
+    }
+
+    #[test]
+    fn repeatability_is_relative_to_the_load() {
+        // σ_rep = √((0.02·5000)² + 5²) = √(10000 + 25)
+        let r = Repeatability {
+            rel: 0.02,
+            abs: 5.0,
+        };
+        assert!((r.sigma(5000.0) - 10025f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
     fn run_headers_are_found_with_comments_and_spaces() {
         let text = "name = 1\n[[run]]\na = 1\n  [[ run ]] # two\n[[runs]]\n";
         assert_eq!(run_headers(text), [2, 4]);
