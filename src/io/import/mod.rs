@@ -329,28 +329,7 @@ fn clip(s: &str) -> String {
 }
 
 impl Columns {
-    /// One data row at `line`, already checked to have one field per column.
-    fn push<'f>(
-        &mut self,
-        fields: impl Iterator<Item = &'f str>,
-        line: usize,
-        file: &Path,
-    ) -> Result<(), IoError> {
-        for (c, field) in fields.enumerate() {
-            let x = number(field).map_err(|m| {
-                IoError::at_line(
-                    file,
-                    line,
-                    format!("column {} (`{}`): {m}", c + 1, self.names[c]),
-                )
-            })?;
-            if let Some(k) = &self.kept[c] {
-                self.values[c].push(k.conversion.apply(x * k.factor));
-            }
-        }
-        self.row_lines.push(line);
-        Ok(())
-    }
+    // (data rows are pushed by `series::Rows`, which handles dropouts)
 
     /// The record, after checking that time increases strictly.
     fn finish(self, file: &Path) -> Result<Record, IoError> {

@@ -14,11 +14,34 @@
 //!
 //! Channels are mapped and converted as in [`super::tydex`]; refused with file and
 //! line: a row with too few or too many fields (naming the expected count and the
-//! delimiter), a field that is not a number (naming line and column), no time
-//! channel, time not strictly increasing, no data row.
+//! delimiter), a decimal comma, no time channel, time not strictly increasing, no
+//! data row, and dropouts beyond the rule below.
+//!
+//! Shared with the TYDEX reader (docs/formats.md "Raw rig records", "Encoding",
+//! "Dropouts"):
+//!
+//! - **Encoding** ([`read_record_text`]): a record is UTF-8 (a leading byte-order
+//!   mark dropped); a file that is not valid UTF-8 is decoded as Latin-1 (ISO
+//!   8859-1, one byte one character, so `°C` written with byte 0xB0 reads as
+//!   `°C`), with a warning naming the file and the line of the first such byte.
+//! - **Dropouts** ([`Rows`]): a field of a kept channel that is not a finite
+//!   number — `NOTAVAIL`, `NaN`, an empty field, any other text — is a dropout,
+//!   not an error. A sample (row) with a dropout in a channel the caller maps (or a
+//!   TYDEX standard name) is dropped whole, so every channel keeps the same
+//!   samples; the count per channel reaches the caller's warnings. Refused, naming
+//!   the file, the line and the file's channel name: a dropout in the time channel
+//!   (the sample cannot be placed); more than [`MAX_DROPOUT_FRACTION`] (1 %) of
+//!   the record's samples missing in one channel; two consecutive samples missing
+//!   in one channel (a gap, not an isolated dropout). A channel kept without being
+//!   mapped (nothing uses it) that has a dropout is skipped whole, with a note. A
+//!   decimal comma stays an error (it is the whole file's format, not a dropout),
+//!   and the fields of skipped channels are not read. The steady window and the
+//!   σ of the mean (its autocorrelation) then see the remaining samples as
+//!   consecutive: with isolated dropouts at ≤ 1 % this moves a lag by one sample
+//!   at ≤ 1 % of the places, well inside the σ's own uncertainty.
 
-use super::{plan_columns, ChannelMap, Declared, Record};
-use crate::io::{csv::split_line, read_text, IoError};
+use super::{clip, plan_columns, ChannelMap, Columns, Declared, Record, TIME};
+use crate::io::{csv::split_line, IoError};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -40,11 +63,58 @@ pub struct Series {
     pub delimiter: char,
     /// channels skipped, names of the maps not in the file
     pub notes: Vec<String>,
+    /// each `warning: FILE…` line: read as Latin-1, samples dropped for dropouts
+    pub warnings: Vec<String>,
+    /// per channel (the file's name) the samples missing in it, in file order
+    pub dropouts: Vec<(String, usize)>,
 }
 
-/// Reads and parses a delimited time series.
+impl Series {
+    /// The warnings, then the notes: what a caller prints, each a line.
+    pub fn messages(&self) -> Vec<String> {
+        self.warnings.iter().chain(&self.notes).cloned().collect()
+    }
+}
+
+/// Reads and parses a delimited time series (UTF-8, else Latin-1 with a warning).
 pub fn read(path: &Path, map: &ChannelMap, units: Units) -> Result<Series, IoError> {
-    parse(&read_text(path)?, path, map, units)
+    let (text, latin1) = read_record_text(path)?;
+    let mut s = parse(&text, path, map, units)?;
+    s.warnings.splice(0..0, latin1);
+    Ok(s)
+}
+
+/// Whether a reader's message is a warning (it starts `warning: `), not a note.
+pub fn is_warning(message: &str) -> bool {
+    message.starts_with("warning: ")
+}
+
+/// A record file's text (module rule "Encoding"): UTF-8 with a leading byte-order
+/// mark dropped, else Latin-1 with a warning naming the file and the line of the
+/// first byte that is not UTF-8.
+pub fn read_record_text(path: &Path) -> Result<(String, Option<String>), IoError> {
+    let bytes = crate::io::read_bytes(path)?;
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok((
+            text.strip_prefix('\u{feff}')
+                .map_or_else(|| text.clone(), str::to_string),
+            None,
+        )),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let bytes = e.into_bytes();
+            let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            let b = bytes[at];
+            let text: String = bytes.iter().map(|&b| char::from(b)).collect();
+            let warning = format!(
+                "warning: {}:{line}: not UTF-8 (byte 0x{b:02x}): read as Latin-1 (ISO 8859-1), \
+                 where that byte is `{}`; save the file as UTF-8 if it is in another encoding",
+                path.display(),
+                char::from(b)
+            );
+            Ok((text, Some(warning)))
+        }
+    }
 }
 
 /// The name of a delimiter in messages.
@@ -193,7 +263,9 @@ pub fn parse(text: &str, file: &Path, map: &ChannelMap, units: Units) -> Result<
             line: units_at,
         })
         .collect();
-    let mut columns = plan_columns(&declared, map, file, header_at, &mut notes)?;
+    let columns = plan_columns(&declared, map, file, header_at, &mut notes)?;
+    let used: Vec<bool> = names.iter().map(|n| map.contains_key(n)).collect();
+    let mut columns = Rows::new(columns, vec![Scale::ONE; n], used);
     for (no, line) in lines {
         let fields = split_at(no, line)?;
         if fields.len() != n {
@@ -208,18 +280,256 @@ pub fn parse(text: &str, file: &Path, map: &ChannelMap, units: Units) -> Result<
         }
         columns.push(fields.iter().map(String::as_str), no, file)?;
     }
-    if columns.row_lines.is_empty() {
+    if columns.is_empty() {
         return Err(IoError::at_line(
             file,
             last_line,
             "no data row after the header",
         ));
     }
+    let mut warnings = Vec::new();
+    let (record, dropouts) = columns.finish(file, &mut notes, &mut warnings)?;
     Ok(Series {
-        record: columns.finish(file)?,
+        record,
         delimiter,
         notes,
+        warnings,
+        dropouts,
     })
+}
+
+/// The most of a record's samples one used channel may miss (module rule
+/// "Dropouts"): 1 %.
+pub const MAX_DROPOUT_FRACTION: f64 = 0.01;
+
+/// The offsets of a column: its numbers `raw` are
+/// (raw − `meas_offset`)·FACTOR + `phys_offset` in its unit (TYDEX's MEASOFFSET
+/// and PHYSOFFSET, the FACTOR being the column's declared factor; 0 and 0 for a
+/// delimited file).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Scale {
+    pub meas_offset: f64,
+    pub phys_offset: f64,
+}
+
+impl Scale {
+    pub const ONE: Scale = Scale {
+        meas_offset: 0.0,
+        phys_offset: 0.0,
+    };
+
+    fn apply(&self, raw: f64, factor: f64) -> f64 {
+        (raw - self.meas_offset) * factor + self.phys_offset
+    }
+}
+
+/// Whether a field is a number with a decimal comma (`1,5`).
+fn decimal_comma(field: &str) -> bool {
+    field.contains(',') && field.replacen(',', ".", 1).parse::<f64>().is_ok()
+}
+
+/// Data rows on their way to a [`Record`], with their dropouts (module rule
+/// "Dropouts").
+pub(super) struct Rows {
+    columns: Columns,
+    scale: Vec<Scale>,
+    /// the column is one the caller uses (mapped): its dropouts drop samples
+    used: Vec<bool>,
+    /// the time column
+    time: usize,
+    /// per column, per row: the value in SI, None for a dropout
+    cells: Vec<Vec<Option<f64>>>,
+    /// per column: (row, the field as written) of each dropout
+    missing: Vec<Vec<(usize, String)>>,
+    lines: Vec<usize>,
+}
+
+impl Rows {
+    /// `columns` as planned, each column's scale and whether it is used.
+    pub(super) fn new(columns: Columns, scale: Vec<Scale>, used: Vec<bool>) -> Rows {
+        let n = columns.kept.len();
+        let time = columns
+            .kept
+            .iter()
+            .position(|k| k.as_ref().is_some_and(|k| k.name == TIME))
+            .unwrap_or(0);
+        Rows {
+            columns,
+            scale,
+            used,
+            time,
+            cells: vec![Vec::new(); n],
+            missing: vec![Vec::new(); n],
+            lines: Vec::new(),
+        }
+    }
+
+    pub(super) fn is_empty(&self) -> bool {
+        self.lines.is_empty()
+    }
+
+    /// One data row at `line`, already checked to have one field per column.
+    pub(super) fn push<'f>(
+        &mut self,
+        fields: impl Iterator<Item = &'f str>,
+        line: usize,
+        file: &Path,
+    ) -> Result<(), IoError> {
+        let row = self.lines.len();
+        for (c, field) in fields.enumerate() {
+            let Some(k) = &self.columns.kept[c] else {
+                continue;
+            };
+            let at = |m: String| {
+                IoError::at_line(
+                    file,
+                    line,
+                    format!("column {} (`{}`): {m}", c + 1, self.columns.names[c]),
+                )
+            };
+            match super::number(field) {
+                Ok(x) => self.cells[c].push(Some(
+                    k.conversion.apply(self.scale[c].apply(x, k.factor)),
+                )),
+                Err(m) if decimal_comma(field) => return Err(at(m)),
+                Err(m) if c == self.time => {
+                    return Err(at(format!(
+                        "{m}: the time channel may not miss a sample (a sample without its time cannot be placed)"
+                    )))
+                }
+                Err(_) => {
+                    self.cells[c].push(None);
+                    self.missing[c].push((row, field.to_string()));
+                }
+            }
+        }
+        self.lines.push(line);
+        Ok(())
+    }
+
+    /// The record, after the dropout rule (module doc), and the dropouts per
+    /// channel (the file's names).
+    pub(super) fn finish(
+        mut self,
+        file: &Path,
+        notes: &mut Vec<String>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(Record, Vec<(String, usize)>), IoError> {
+        let n = self.lines.len();
+        let mut counts = Vec::new();
+        for c in 0..self.missing.len() {
+            let missing = &self.missing[c];
+            let Some((first_row, first_field)) = missing.first() else {
+                continue;
+            };
+            let name = &self.columns.names[c];
+            let shown = |f: &str| {
+                if f.is_empty() {
+                    "an empty field".to_string()
+                } else {
+                    format!("`{}`", clip(f))
+                }
+            };
+            if !self.used[c] {
+                notes.push(format!(
+                    "{}:{}: channel `{name}` skipped: {} of its {n} samples are not numbers (first {}) \
+                     and nothing maps it; map it to keep it (its dropouts then drop their samples)",
+                    file.display(),
+                    self.lines[*first_row],
+                    missing.len(),
+                    shown(first_field)
+                ));
+                self.columns.kept[c] = None;
+                continue;
+            }
+            let k = missing.len();
+            if k as f64 > MAX_DROPOUT_FRACTION * n as f64 {
+                return Err(IoError::at_line(
+                    file,
+                    self.lines[*first_row],
+                    format!(
+                        "column {} (`{name}`): {} is not a number; {k} of the channel's {n} samples are \
+                         missing (NOTAVAIL, empty or not a number), more than the {} % dropped as \
+                         isolated dropouts",
+                        c + 1,
+                        shown(first_field),
+                        MAX_DROPOUT_FRACTION * 100.0
+                    ),
+                ));
+            }
+            if let Some(w) = missing.windows(2).find(|w| w[1].0 == w[0].0 + 1) {
+                return Err(IoError::at_line(
+                    file,
+                    self.lines[w[1].0],
+                    format!(
+                        "column {} (`{name}`): {} here and {} at line {} are two consecutive samples \
+                         missing: a gap, not an isolated dropout (only single samples are dropped)",
+                        c + 1,
+                        shown(&w[1].1),
+                        shown(&w[0].1),
+                        self.lines[w[0].0]
+                    ),
+                ));
+            }
+            counts.push((c, k));
+        }
+        let keep: Vec<bool> = (0..n)
+            .map(|i| {
+                !self
+                    .cells
+                    .iter()
+                    .zip(&self.columns.kept)
+                    .any(|(col, k)| k.is_some() && col.get(i).is_some_and(Option::is_none))
+            })
+            .collect();
+        let dropped = keep.iter().filter(|&&k| !k).count();
+        if dropped > 0 {
+            let per: Vec<String> = counts
+                .iter()
+                .map(|&(c, k)| {
+                    let lines: Vec<String> = self.missing[c]
+                        .iter()
+                        .take(5)
+                        .map(|(r, _)| self.lines[*r].to_string())
+                        .collect();
+                    let more = if k > 5 { ", …" } else { "" };
+                    format!(
+                        "`{}` {k} (line{} {}{more})",
+                        self.columns.names[c],
+                        if k == 1 { "" } else { "s" },
+                        lines.join(", ")
+                    )
+                })
+                .collect();
+            warnings.push(format!(
+                "warning: {}: {dropped} of {n} samples dropped for dropouts (NOTAVAIL, empty or not a number): {}",
+                file.display(),
+                per.join(", ")
+            ));
+        }
+        for (c, cells) in self.cells.iter().enumerate() {
+            if self.columns.kept[c].is_some() {
+                self.columns.values[c] = cells
+                    .iter()
+                    .zip(&keep)
+                    .filter(|(_, &k)| k)
+                    .filter_map(|(v, _)| *v)
+                    .collect();
+            }
+        }
+        self.columns.row_lines = self
+            .lines
+            .iter()
+            .zip(&keep)
+            .filter(|(_, &k)| k)
+            .map(|(l, _)| *l)
+            .collect();
+        let counts = counts
+            .into_iter()
+            .map(|(c, k)| (self.columns.names[c].clone(), k))
+            .collect();
+        Ok((self.columns.finish(file)?, counts))
+    }
 }
 
 #[cfg(test)]
@@ -262,6 +572,50 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "g.csv:1: channel `w` (mapped to `omega`): no unit given"
+        );
+    }
+
+    #[test]
+    fn empty_and_nan_fields_are_dropouts() {
+        let text = |bad: &[usize]| {
+            let mut text = String::from("t;Fx;Fz\ns;N;N\n");
+            for k in 0..250 {
+                let fx = match k {
+                    _ if !bad.contains(&k) => "-1500",
+                    40 => "",
+                    _ => "NaN",
+                };
+                let fz = if k == 7 { "n/a" } else { "4000" };
+                text.push_str(&format!("{};{fx};{fz}\n", k as f64 / 10.0));
+            }
+            text
+        };
+        let mut map = ChannelMap::new();
+        map.insert("Fx".into(), ("F_x".into(), Quantity::Force));
+        // 2 of 250 samples (0.8 % ≤ 1 %): dropped; the unmapped Fz is skipped instead
+        let s = parse(&text(&[40, 90]), Path::new("d.csv"), &map, Units::Row).unwrap();
+        assert_eq!(s.record.len(), 248);
+        assert_eq!(s.record.names(), ["time", "F_x"]);
+        assert_eq!(s.dropouts, [("Fx".to_string(), 2)]);
+        assert!(
+            s.warnings[0] == "warning: d.csv: 2 of 250 samples dropped for dropouts (NOTAVAIL, empty or not a number): `Fx` 2 (lines 43, 93)",
+            "{:?}",
+            s.warnings
+        );
+        assert!(
+            s.notes
+                .iter()
+                .any(|n| n.starts_with("d.csv:10: channel `Fz` skipped")),
+            "{:?}",
+            s.notes
+        );
+        // 3 of 250 = 1.2 %: refused, naming the file, the line and the channel
+        let e = parse(&text(&[40, 90, 140]), Path::new("d.csv"), &map, Units::Row)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("d.csv:43: column 2 (`Fx`): an empty field is not a number; 3 of the channel's 250 samples are missing"),
+            "{e}"
         );
     }
 }

@@ -12,6 +12,11 @@
 //! another case names another unit (Mm, S for siemens, Ms, mPa for millipascal).
 //! An unknown unit is an error naming the unit and listing the accepted ones for
 //! the quantity; the caller adds the channel and the file.
+//!
+//! [`is_angle`] knows the angle spellings (`rad`, `deg`, `°`): no quantity converts
+//! them (the importer has no use for an angle channel: slip and camber angles are
+//! skipped with a note), but they are units, which the TYDEX reader needs to tell
+//! a unit field from a description's last word.
 
 /// What a channel measures, which fixes the unit its values are converted to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -181,6 +186,8 @@ const LENGTH: &[Unit] = &[
     exact(&["m"], 1.0),
     unit(&["cm"], 1e-2),
     exact(&["mm"], 1e-3),
+    // 1 in = 25.4 mm exactly
+    unit(&["in", "inch"], 0.0254),
 ];
 const TIME: &[Unit] = &[
     exact(&["s"], 1.0),
@@ -266,6 +273,21 @@ pub fn quantity_of(unit: &str) -> Option<Quantity> {
     }
 }
 
+/// A plane-angle unit (`rad`, `deg`, `°`, `grad`…): a unit, though no [`Quantity`]
+/// converts it.
+pub fn is_angle(unit: &str) -> bool {
+    let u = normalise(unit);
+    ["rad", "deg", "°", "degree", "degrees", "mrad"]
+        .iter()
+        .any(|s| s.eq_ignore_ascii_case(u))
+}
+
+/// Whether `unit` is a unit the importer knows: one of a [`Quantity`]'s, or an
+/// angle ([`is_angle`]).
+pub fn is_known(unit: &str) -> bool {
+    quantity_of(unit).is_some() || is_angle(unit)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -295,6 +317,8 @@ mod tests {
         assert_eq!(si(0.25, "MPa", Quantity::Pressure), 2.5e5);
         assert_eq!(si(12.0, "ms", Quantity::Time), 0.012);
         assert_eq!(si(12.0, "mm", Quantity::Length), 0.012);
+        assert!(close(si(10.0, "in", Quantity::Length), 0.254));
+        assert!(close(si(1.0, "Inch", Quantity::Length), 0.0254));
         assert_eq!(si(12.5, "%", Quantity::Ratio), 0.125);
         assert_eq!(si(-0.1, "-", Quantity::Ratio), -0.1);
     }
@@ -334,6 +358,8 @@ mod tests {
         assert_eq!(quantity_of("[degC]"), Some(Quantity::Temperature));
         assert_eq!(quantity_of("%"), Some(Quantity::Ratio));
         assert_eq!(quantity_of("deg"), None);
+        assert!(is_angle("[deg]") && is_angle("°") && is_known("deg") && is_known("kN"));
+        assert!(!is_known("force") && !is_known("Slip"));
         // no spelling belongs to two quantities
         for q in Quantity::ALL {
             for s in q.accepted() {
