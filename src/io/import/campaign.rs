@@ -152,17 +152,22 @@ pub fn thermocouple(k: usize) -> String {
     format!("T_{}", k + 1)
 }
 
-/// Reads a run's record: the record and the reader's notes.
+/// Reads a run's record: the record and the reader's messages (its warnings,
+/// `warning: …` lines, then its notes).
 pub fn read_record(run: &Run) -> Result<(Record, Vec<String>), IoError> {
     let map = channel_map(run);
     match run.format {
-        Format::Tydex => tydex::read(&run.record, &map).map(|t| (t.record, t.notes)),
+        Format::Tydex => tydex::read_with_units(&run.record, &map, run.units.as_ref())
+            .map(|t| (t.messages(), t.record))
+            .map(|(m, r)| (r, m)),
         Format::Csv => {
             let units = match &run.units {
                 Some(u) => series::Units::Given(u),
                 None => series::Units::Row,
             };
-            series::read(&run.record, &map, units).map(|s| (s.record, s.notes))
+            series::read(&run.record, &map, units)
+                .map(|s| (s.messages(), s.record))
+                .map(|(m, r)| (r, m))
         }
     }
 }
@@ -608,7 +613,10 @@ pub fn import(
         }
         p.to_string()
     };
-    let warnings: Vec<String> = problems.warnings().map(shown).collect();
+    // tydex/series: the readers' warnings (Latin-1, dropouts) join the campaign's
+    let (mut warnings, notes): (Vec<String>, Vec<String>) =
+        notes.into_iter().partition(|n| series::is_warning(n));
+    warnings.extend(problems.warnings().map(shown));
     if problems.has_errors() {
         return Err(Failed {
             errors: problems.errors().map(shown).collect(),

@@ -20,6 +20,7 @@
 
 use crate::io::campaign::{LeadingEdge, Mode};
 use crate::io::checks::plausibility::SlipConvention;
+use crate::io::import::tydex::{self, Role};
 use crate::io::import::window::SteadyRule;
 use crate::io::{parse_toml, read_text, IoError, LineIndex};
 use crate::model::inputs::Param;
@@ -575,10 +576,18 @@ impl RunCheck<'_> {
         let fx_resolution = pick(&r.fx_resolution_N, &d.fx_resolution_N).map_or(0.0, |s| {
             cx.number(&what, "fx_resolution_N", s, *s.get_ref() >= 0.0, "≥ 0 N")
         });
+        let files = self.files(cx);
+        // tydex: a TYDEX record's standard channels and constants fill the keys
+        // the run leaves out, and its constants are cross-checked (tydex.rs)
+        let record = files
+            .as_ref()
+            .filter(|f| f.0 == Format::Tydex)
+            .and_then(|f| tydex::declarations(&f.1).ok());
+        let record = record.as_ref();
         let parts = Parts {
-            files: self.files(cx),
-            conditions: self.conditions(cx),
-            channels: self.channels(cx),
+            files,
+            conditions: self.conditions(cx, record),
+            channels: self.channels(cx, record),
             window: self.window(cx),
             fx_resolution,
         };
@@ -652,13 +661,6 @@ impl RunCheck<'_> {
             }),
         };
         let units = units_of(r, d);
-        if let (Some(Format::Tydex), Some(u)) = (format, units.as_ref()) {
-            let l = u.values().next().map_or(self.line, |s| cx.line(s));
-            cx.error(
-                l,
-                format!("{what}units: only a delimited (csv) record takes `units`; a TYDEX file declares its own"),
-            );
-        }
         let frames = match (pick(&r.frame, &d.frame), pick(&r.frames, &d.frames)) {
             (Some(f), Some(_)) => {
                 let l = cx.line(f);
@@ -689,28 +691,61 @@ impl RunCheck<'_> {
         Some((format?, record?, map?, frames?, units))
     }
 
+    /// tydex: a key the run may leave to its TYDEX record ([`tydex::value_for`]):
+    /// the run's value (SI) cross-checked against the record's constant, else the
+    /// constant; else the key is missing. Errors at the key's line (or the run's).
+    fn or_record(
+        &self,
+        cx: &mut Ctx,
+        record: Option<&tydex::Declarations>,
+        role: Role,
+        key: &str,
+        given: Option<(&Spanned<f64>, f64)>,
+    ) -> Option<f64> {
+        let line = given.map_or(self.line, |(s, _)| cx.line(s));
+        let written = given.map(|(s, _)| format!("{key} = {}", s.get_ref()));
+        let given = given.zip(written.as_deref()).map(|((_, v), w)| (v, w));
+        match tydex::value_for(record, role, given) {
+            Ok(Some(v)) => Some(v),
+            Ok(None) => {
+                self.need::<f64>(cx, key, None);
+                None
+            }
+            Err(m) => {
+                cx.error(line, format!("{}{m}", self.what()));
+                None
+            }
+        }
+    }
+
     /// Inflation (Pa), tread and ice temperatures (°C).
-    fn conditions(&self, cx: &mut Ctx) -> Option<(f64, f64, f64)> {
+    fn conditions(
+        &self,
+        cx: &mut Ctx,
+        record: Option<&tydex::Declarations>,
+    ) -> Option<(f64, f64, f64)> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
-        let inflation = self
-            .need(
-                cx,
-                "inflation_kPa",
-                pick(&r.inflation_kPa, &d.inflation_kPa),
-            )
-            .map(|s| cx.number(&what, "inflation_kPa", s, *s.get_ref() > 0.0, "> 0 kPa"));
+        let given = pick(&r.inflation_kPa, &d.inflation_kPa).map(|s| {
+            let v = cx.number(&what, "inflation_kPa", s, *s.get_ref() > 0.0, "> 0 kPa");
+            (s, crate::units::from_kpa(v))
+        });
+        let inflation = self.or_record(cx, record, Role::Inflation, "inflation_kPa", given);
         let tire = self
             .need(cx, "tire_temp_C", pick(&r.tire_temp_C, &d.tire_temp_C))
             .map(|s| cx.number(&what, "tire_temp_C", s, true, "a finite °C"));
         let ice = self
             .need(cx, "ice_temp_C", pick(&r.ice_temp_C, &d.ice_temp_C))
             .map(|s| cx.number(&what, "ice_temp_C", s, true, "a finite °C"));
-        Some((crate::units::from_kpa(inflation?), tire?, ice?))
+        Some((inflation?, tire?, ice?))
     }
 
     /// The channel names, the slip's source and the thermocouples.
-    fn channels(&self, cx: &mut Ctx) -> Option<(ChannelNames, SlipSource, Option<Thermocouples>)> {
+    fn channels(
+        &self,
+        cx: &mut Ctx,
+        record: Option<&tydex::Declarations>,
+    ) -> Option<(ChannelNames, SlipSource, Option<Thermocouples>)> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
         let empty = ChannelsToml::default();
@@ -719,32 +754,53 @@ impl RunCheck<'_> {
             d.channels.as_ref().unwrap_or(&empty),
         );
         let name = |s: &Spanned<String>| s.get_ref().clone();
-        let mut need = |key: &str, v: Option<&Spanned<String>>| {
-            self.need(cx, &format!("channels.{key}"), v).map(name)
+        // tydex: the record's channel of a standard name, for a key left out
+        let standard = |role| {
+            record
+                .and_then(|t| t.standard_channel(role))
+                .map(|c| c.name.clone())
         };
-        let fx = need("fx", pick(&rc.fx, &dc.fx));
-        let fz = need("fz", pick(&rc.fz, &dc.fz));
-        let v = need("v", pick(&rc.v, &dc.v));
-        let time = pick(&rc.time, &dc.time).map(name);
+        let mut need = |key: &str, v: Option<&Spanned<String>>, role| match v {
+            None if standard(role).is_some() => standard(role),
+            _ => self.need(cx, &format!("channels.{key}"), v).map(name),
+        };
+        let fx = need("fx", pick(&rc.fx, &dc.fx), Role::Fx);
+        let fz = need("fz", pick(&rc.fz, &dc.fz), Role::Fz);
+        let v = need("v", pick(&rc.v, &dc.v), Role::V);
+        let time = pick(&rc.time, &dc.time)
+            .map(name)
+            .or_else(|| standard(Role::Time));
         let r_e = match (pick(&r.r_e_m, &d.r_e_m), pick(&rc.r_e, &dc.r_e)) {
             (Some(m), Some(_)) => {
                 let l = cx.line(m);
                 cx.error(l, format!("{what}give `r_e_m` or `channels.r_e`, not both"));
                 None
             }
-            (Some(m), None) => Some(RollingRadius::Metres(cx.number(
-                &what,
-                "r_e_m",
-                m,
-                *m.get_ref() > 0.0,
-                "> 0 m",
-            ))),
+            (Some(m), None) => {
+                let v = cx.number(&what, "r_e_m", m, *m.get_ref() > 0.0, "> 0 m");
+                // tydex: cross-checked against the record's R_e constant
+                self.or_record(cx, record, Role::RollingRadius, "r_e_m", Some((m, v)))
+                    .map(RollingRadius::Metres)
+            }
             (None, Some(c)) => Some(RollingRadius::Channel(name(c))),
-            (None, None) => None,
+            // tydex: the record's R_e constant, else its R_e channel
+            (None, None) => match tydex::value_for(record, Role::RollingRadius, None) {
+                Ok(Some(m)) => Some(RollingRadius::Metres(m)),
+                Ok(None) => standard(Role::RollingRadius).map(RollingRadius::Channel),
+                Err(m) => {
+                    cx.error(self.line, format!("{what}{m}"));
+                    None
+                }
+            },
         };
-        let slip = match (pick(&rc.omega, &dc.omega), pick(&rc.slip, &dc.slip)) {
-            (Some(o), Some(_)) => {
-                let l = cx.line(o);
+        let omega = pick(&rc.omega, &dc.omega).map(|o| (cx.line(o), name(o)));
+        // tydex: the record's ω of a standard name when the run gives neither
+        let omega = match (omega, pick(&rc.slip, &dc.slip)) {
+            (None, None) => standard(Role::Omega).map(|o| (self.line, o)),
+            (o, _) => o,
+        };
+        let slip = match (omega, pick(&rc.slip, &dc.slip)) {
+            (Some((l, _)), Some(_)) => {
                 cx.error(
                     l,
                     format!(
@@ -753,11 +809,8 @@ impl RunCheck<'_> {
                 );
                 None
             }
-            (Some(o), None) => match r_e {
-                Some(r_e) => Some(SlipSource::Omega {
-                    channel: name(o),
-                    r_e,
-                }),
+            (Some((_, o)), None) => match r_e {
+                Some(r_e) => Some(SlipSource::Omega { channel: o, r_e }),
                 None => {
                     cx.error(
                         self.line,
@@ -775,7 +828,7 @@ impl RunCheck<'_> {
                 None
             }
         };
-        let thermocouples = self.thermocouples(cx, rc, dc);
+        let thermocouples = self.thermocouples(cx, rc, dc, record);
         Some((
             ChannelNames {
                 time,
@@ -795,27 +848,38 @@ impl RunCheck<'_> {
         cx: &mut Ctx,
         rc: &ChannelsToml,
         dc: &ChannelsToml,
+        record: Option<&tydex::Declarations>,
     ) -> Option<Option<Thermocouples>> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
         let base_c = pick(&r.thermocouple_base_C, &d.thermocouple_base_C);
         let base_ch = pick(&rc.thermocouple_base, &dc.thermocouple_base);
-        let Some(list) = pick(&rc.thermocouples, &dc.thermocouples) else {
-            if let Some(b) = base_c {
-                let l = cx.line(b);
-                cx.error(
-                    l,
-                    format!("{what}thermocouple_base_C without channels.thermocouples"),
-                );
-                return None;
+        // tydex: with a base but no list, the record's thermocouples by standard name
+        let standard = record.map(tydex::Declarations::thermocouples);
+        let standard =
+            standard.filter(|s| !s.is_empty() && (base_c.is_some() || base_ch.is_some()));
+        let list = match (pick(&rc.thermocouples, &dc.thermocouples), standard) {
+            (Some(list), _) => {
+                if list.get_ref().is_empty() {
+                    let l = cx.line(list);
+                    cx.error(l, format!("{what}channels.thermocouples is empty"));
+                    return None;
+                }
+                list.get_ref().clone()
             }
-            return Some(None);
+            (None, Some(standard)) => standard,
+            (None, None) => {
+                if let Some(b) = base_c {
+                    let l = cx.line(b);
+                    cx.error(
+                        l,
+                        format!("{what}thermocouple_base_C without channels.thermocouples"),
+                    );
+                    return None;
+                }
+                return Some(None);
+            }
         };
-        if list.get_ref().is_empty() {
-            let l = cx.line(list);
-            cx.error(l, format!("{what}channels.thermocouples is empty"));
-            return None;
-        }
         let base = match (base_c, base_ch) {
             (Some(b), Some(_)) => {
                 let l = cx.line(b);
@@ -848,7 +912,7 @@ impl RunCheck<'_> {
                 )
             });
         Some(Some(Thermocouples {
-            channels: list.get_ref().clone(),
+            channels: list,
             base,
             resolution,
         }))
