@@ -205,7 +205,7 @@ type S<T> = Option<Spanned<T>>;
 
 /// `[defaults]` and each `[[run]]`: every key optional here, required after the
 /// merge.
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[serde(deny_unknown_fields)]
 #[allow(non_snake_case)]
 struct RunToml {
@@ -232,7 +232,7 @@ struct RunToml {
     units: Option<BTreeMap<String, Spanned<String>>>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[serde(deny_unknown_fields)]
 struct WindowToml {
     settling_s: S<f64>,
@@ -242,7 +242,7 @@ struct WindowToml {
     min_duration_s: S<f64>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[serde(deny_unknown_fields)]
 struct ChannelsToml {
     time: S<String>,
@@ -384,11 +384,13 @@ pub fn read(path: &Path) -> Result<Recipe, Vec<IoError>> {
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
     for (k, run) in r.run.iter().enumerate() {
         let line = headers.get(k).copied().unwrap_or(1);
+        // tydex: a TYDEX record fills what the run and [defaults] leave out
+        let layered = with_record(&mut cx, k + 1, run, &r.defaults);
         let resolved = RunCheck {
             index: k + 1,
             line,
             run,
-            defaults: &r.defaults,
+            defaults: layered.as_ref().unwrap_or(&r.defaults),
             tires: tires.as_ref(),
         }
         .check(&mut cx);
@@ -576,18 +578,10 @@ impl RunCheck<'_> {
         let fx_resolution = pick(&r.fx_resolution_N, &d.fx_resolution_N).map_or(0.0, |s| {
             cx.number(&what, "fx_resolution_N", s, *s.get_ref() >= 0.0, "≥ 0 N")
         });
-        let files = self.files(cx);
-        // tydex: a TYDEX record's standard channels and constants fill the keys
-        // the run leaves out, and its constants are cross-checked (tydex.rs)
-        let record = files
-            .as_ref()
-            .filter(|f| f.0 == Format::Tydex)
-            .and_then(|f| tydex::declarations(&f.1).ok());
-        let record = record.as_ref();
         let parts = Parts {
-            files,
-            conditions: self.conditions(cx, record),
-            channels: self.channels(cx, record),
+            files: self.files(cx),
+            conditions: self.conditions(cx),
+            channels: self.channels(cx),
             window: self.window(cx),
             fx_resolution,
         };
@@ -691,61 +685,28 @@ impl RunCheck<'_> {
         Some((format?, record?, map?, frames?, units))
     }
 
-    /// tydex: a key the run may leave to its TYDEX record ([`tydex::value_for`]):
-    /// the run's value (SI) cross-checked against the record's constant, else the
-    /// constant; else the key is missing. Errors at the key's line (or the run's).
-    fn or_record(
-        &self,
-        cx: &mut Ctx,
-        record: Option<&tydex::Declarations>,
-        role: Role,
-        key: &str,
-        given: Option<(&Spanned<f64>, f64)>,
-    ) -> Option<f64> {
-        let line = given.map_or(self.line, |(s, _)| cx.line(s));
-        let written = given.map(|(s, _)| format!("{key} = {}", s.get_ref()));
-        let given = given.zip(written.as_deref()).map(|((_, v), w)| (v, w));
-        match tydex::value_for(record, role, given) {
-            Ok(Some(v)) => Some(v),
-            Ok(None) => {
-                self.need::<f64>(cx, key, None);
-                None
-            }
-            Err(m) => {
-                cx.error(line, format!("{}{m}", self.what()));
-                None
-            }
-        }
-    }
-
     /// Inflation (Pa), tread and ice temperatures (°C).
-    fn conditions(
-        &self,
-        cx: &mut Ctx,
-        record: Option<&tydex::Declarations>,
-    ) -> Option<(f64, f64, f64)> {
+    fn conditions(&self, cx: &mut Ctx) -> Option<(f64, f64, f64)> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
-        let given = pick(&r.inflation_kPa, &d.inflation_kPa).map(|s| {
-            let v = cx.number(&what, "inflation_kPa", s, *s.get_ref() > 0.0, "> 0 kPa");
-            (s, crate::units::from_kpa(v))
-        });
-        let inflation = self.or_record(cx, record, Role::Inflation, "inflation_kPa", given);
+        let inflation = self
+            .need(
+                cx,
+                "inflation_kPa",
+                pick(&r.inflation_kPa, &d.inflation_kPa),
+            )
+            .map(|s| cx.number(&what, "inflation_kPa", s, *s.get_ref() > 0.0, "> 0 kPa"));
         let tire = self
             .need(cx, "tire_temp_C", pick(&r.tire_temp_C, &d.tire_temp_C))
             .map(|s| cx.number(&what, "tire_temp_C", s, true, "a finite °C"));
         let ice = self
             .need(cx, "ice_temp_C", pick(&r.ice_temp_C, &d.ice_temp_C))
             .map(|s| cx.number(&what, "ice_temp_C", s, true, "a finite °C"));
-        Some((inflation?, tire?, ice?))
+        Some((crate::units::from_kpa(inflation?), tire?, ice?))
     }
 
     /// The channel names, the slip's source and the thermocouples.
-    fn channels(
-        &self,
-        cx: &mut Ctx,
-        record: Option<&tydex::Declarations>,
-    ) -> Option<(ChannelNames, SlipSource, Option<Thermocouples>)> {
+    fn channels(&self, cx: &mut Ctx) -> Option<(ChannelNames, SlipSource, Option<Thermocouples>)> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
         let empty = ChannelsToml::default();
@@ -754,53 +715,32 @@ impl RunCheck<'_> {
             d.channels.as_ref().unwrap_or(&empty),
         );
         let name = |s: &Spanned<String>| s.get_ref().clone();
-        // tydex: the record's channel of a standard name, for a key left out
-        let standard = |role| {
-            record
-                .and_then(|t| t.standard_channel(role))
-                .map(|c| c.name.clone())
+        let mut need = |key: &str, v: Option<&Spanned<String>>| {
+            self.need(cx, &format!("channels.{key}"), v).map(name)
         };
-        let mut need = |key: &str, v: Option<&Spanned<String>>, role| match v {
-            None if standard(role).is_some() => standard(role),
-            _ => self.need(cx, &format!("channels.{key}"), v).map(name),
-        };
-        let fx = need("fx", pick(&rc.fx, &dc.fx), Role::Fx);
-        let fz = need("fz", pick(&rc.fz, &dc.fz), Role::Fz);
-        let v = need("v", pick(&rc.v, &dc.v), Role::V);
-        let time = pick(&rc.time, &dc.time)
-            .map(name)
-            .or_else(|| standard(Role::Time));
+        let fx = need("fx", pick(&rc.fx, &dc.fx));
+        let fz = need("fz", pick(&rc.fz, &dc.fz));
+        let v = need("v", pick(&rc.v, &dc.v));
+        let time = pick(&rc.time, &dc.time).map(name);
         let r_e = match (pick(&r.r_e_m, &d.r_e_m), pick(&rc.r_e, &dc.r_e)) {
             (Some(m), Some(_)) => {
                 let l = cx.line(m);
                 cx.error(l, format!("{what}give `r_e_m` or `channels.r_e`, not both"));
                 None
             }
-            (Some(m), None) => {
-                let v = cx.number(&what, "r_e_m", m, *m.get_ref() > 0.0, "> 0 m");
-                // tydex: cross-checked against the record's R_e constant
-                self.or_record(cx, record, Role::RollingRadius, "r_e_m", Some((m, v)))
-                    .map(RollingRadius::Metres)
-            }
+            (Some(m), None) => Some(RollingRadius::Metres(cx.number(
+                &what,
+                "r_e_m",
+                m,
+                *m.get_ref() > 0.0,
+                "> 0 m",
+            ))),
             (None, Some(c)) => Some(RollingRadius::Channel(name(c))),
-            // tydex: the record's R_e constant, else its R_e channel
-            (None, None) => match tydex::value_for(record, Role::RollingRadius, None) {
-                Ok(Some(m)) => Some(RollingRadius::Metres(m)),
-                Ok(None) => standard(Role::RollingRadius).map(RollingRadius::Channel),
-                Err(m) => {
-                    cx.error(self.line, format!("{what}{m}"));
-                    None
-                }
-            },
+            (None, None) => None,
         };
-        let omega = pick(&rc.omega, &dc.omega).map(|o| (cx.line(o), name(o)));
-        // tydex: the record's ω of a standard name when the run gives neither
-        let omega = match (omega, pick(&rc.slip, &dc.slip)) {
-            (None, None) => standard(Role::Omega).map(|o| (self.line, o)),
-            (o, _) => o,
-        };
-        let slip = match (omega, pick(&rc.slip, &dc.slip)) {
-            (Some((l, _)), Some(_)) => {
+        let slip = match (pick(&rc.omega, &dc.omega), pick(&rc.slip, &dc.slip)) {
+            (Some(o), Some(_)) => {
+                let l = cx.line(o);
                 cx.error(
                     l,
                     format!(
@@ -809,8 +749,11 @@ impl RunCheck<'_> {
                 );
                 None
             }
-            (Some((_, o)), None) => match r_e {
-                Some(r_e) => Some(SlipSource::Omega { channel: o, r_e }),
+            (Some(o), None) => match r_e {
+                Some(r_e) => Some(SlipSource::Omega {
+                    channel: name(o),
+                    r_e,
+                }),
                 None => {
                     cx.error(
                         self.line,
@@ -828,7 +771,7 @@ impl RunCheck<'_> {
                 None
             }
         };
-        let thermocouples = self.thermocouples(cx, rc, dc, record);
+        let thermocouples = self.thermocouples(cx, rc, dc);
         Some((
             ChannelNames {
                 time,
@@ -848,38 +791,27 @@ impl RunCheck<'_> {
         cx: &mut Ctx,
         rc: &ChannelsToml,
         dc: &ChannelsToml,
-        record: Option<&tydex::Declarations>,
     ) -> Option<Option<Thermocouples>> {
         let (r, d) = (self.run, self.defaults);
         let what = self.what();
         let base_c = pick(&r.thermocouple_base_C, &d.thermocouple_base_C);
         let base_ch = pick(&rc.thermocouple_base, &dc.thermocouple_base);
-        // tydex: with a base but no list, the record's thermocouples by standard name
-        let standard = record.map(tydex::Declarations::thermocouples);
-        let standard =
-            standard.filter(|s| !s.is_empty() && (base_c.is_some() || base_ch.is_some()));
-        let list = match (pick(&rc.thermocouples, &dc.thermocouples), standard) {
-            (Some(list), _) => {
-                if list.get_ref().is_empty() {
-                    let l = cx.line(list);
-                    cx.error(l, format!("{what}channels.thermocouples is empty"));
-                    return None;
-                }
-                list.get_ref().clone()
+        let Some(list) = pick(&rc.thermocouples, &dc.thermocouples) else {
+            if let Some(b) = base_c {
+                let l = cx.line(b);
+                cx.error(
+                    l,
+                    format!("{what}thermocouple_base_C without channels.thermocouples"),
+                );
+                return None;
             }
-            (None, Some(standard)) => standard,
-            (None, None) => {
-                if let Some(b) = base_c {
-                    let l = cx.line(b);
-                    cx.error(
-                        l,
-                        format!("{what}thermocouple_base_C without channels.thermocouples"),
-                    );
-                    return None;
-                }
-                return Some(None);
-            }
+            return Some(None);
         };
+        if list.get_ref().is_empty() {
+            let l = cx.line(list);
+            cx.error(l, format!("{what}channels.thermocouples is empty"));
+            return None;
+        }
         let base = match (base_c, base_ch) {
             (Some(b), Some(_)) => {
                 let l = cx.line(b);
@@ -912,7 +844,7 @@ impl RunCheck<'_> {
                 )
             });
         Some(Some(Thermocouples {
-            channels: list,
+            channels: list.get_ref().clone(),
             base,
             resolution,
         }))
@@ -984,6 +916,103 @@ impl RunCheck<'_> {
             min_duration: min_duration?,
         }))
     }
+}
+
+/// tydex: `[defaults]` with, below it, what the run's TYDEX record gives
+/// (docs/formats.md "TYDEX", `tydex::Declarations`): the channels of standard
+/// names, the thermocouples (when a base is given), R_e (its constant, else its
+/// channel) and the inflation pressure (its constant). The run's `inflation_kPa`
+/// and `r_e_m` (or `[defaults]`') are checked against the record's constants
+/// here ([`tydex::value_for`], errors at their lines). A value taken from the
+/// record is reported at the run's `record` key. None: not a TYDEX run, or its
+/// record does not read (the import reports why).
+fn with_record(cx: &mut Ctx, index: usize, run: &RunToml, d: &RunToml) -> Option<RunToml> {
+    let record = pick(&run.record, &d.record)?;
+    let format = match pick(&run.format, &d.format) {
+        Some(f) => Format::parse(f.get_ref()),
+        None => Format::of_extension(Path::new(record.get_ref())),
+    };
+    if format != Some(Format::Tydex) {
+        return None;
+    }
+    let t = tydex::declarations(&cx.base.join(record.get_ref())).ok()?;
+    let what = match &run.test_id {
+        Some(id) => format!("run {index} (`{}`): ", id.get_ref()),
+        None => format!("run {index}: "),
+    };
+    let inflation = pick(&run.inflation_kPa, &d.inflation_kPa);
+    let r_e_m = pick(&run.r_e_m, &d.r_e_m);
+    for (key, role, given, si) in [
+        (
+            "inflation_kPa",
+            Role::Inflation,
+            inflation,
+            crate::units::PA_PER_KPA,
+        ),
+        ("r_e_m", Role::RollingRadius, r_e_m, 1.0),
+    ] {
+        let Some(s) = given else { continue };
+        let written = format!("{key} = {}", s.get_ref());
+        if let Err(m) = tydex::value_for(Some(&t), role, Some((s.get_ref() * si, &written))) {
+            let l = cx.line(s);
+            cx.error(l, format!("{what}{m}"));
+        }
+    }
+    let at = record.span();
+    let here = |v| Some(Spanned::new(at.clone(), v));
+    let standard = |role| t.standard_channel(role).map(|c| c.name.clone());
+    let empty = ChannelsToml::default();
+    let rc = run.channels.as_ref().unwrap_or(&empty);
+    let mut c = d.channels.clone().unwrap_or_default();
+    for (mine, run_has, role) in [
+        (&mut c.fx, rc.fx.is_some(), Role::Fx),
+        (&mut c.fz, rc.fz.is_some(), Role::Fz),
+        (&mut c.v, rc.v.is_some(), Role::V),
+        (&mut c.time, rc.time.is_some(), Role::Time),
+    ] {
+        if mine.is_none() && !run_has {
+            *mine = standard(role).and_then(here);
+        }
+    }
+    let slip_channel = rc.slip.is_some() || c.slip.is_some();
+    if rc.omega.is_none() && c.omega.is_none() && !slip_channel {
+        c.omega = standard(Role::Omega).and_then(here);
+    }
+    let base = pick(&run.thermocouple_base_C, &d.thermocouple_base_C).is_some()
+        || rc.thermocouple_base.is_some()
+        || c.thermocouple_base.is_some();
+    let thermocouples = t.thermocouples();
+    if rc.thermocouples.is_none() && c.thermocouples.is_none() && base && !thermocouples.is_empty()
+    {
+        c.thermocouples = Some(Spanned::new(at.clone(), thermocouples));
+    }
+    let mut out = RunToml {
+        channels: None,
+        ..d.clone()
+    };
+    if r_e_m.is_none() && rc.r_e.is_none() && c.r_e.is_none() && !slip_channel {
+        match tydex::value_for(Some(&t), Role::RollingRadius, None) {
+            Ok(Some(m)) => out.r_e_m = Some(Spanned::new(at.clone(), m)),
+            Ok(None) => c.r_e = standard(Role::RollingRadius).and_then(here),
+            Err(m) => {
+                let l = cx.line(record);
+                cx.error(l, format!("{what}r_e_m: {m}"));
+            }
+        }
+    }
+    if inflation.is_none() {
+        match tydex::value_for(Some(&t), Role::Inflation, None) {
+            Ok(v) => {
+                out.inflation_kPa = v.map(|p| Spanned::new(at.clone(), crate::units::to_kpa(p)))
+            }
+            Err(m) => {
+                let l = cx.line(record);
+                cx.error(l, format!("{what}inflation_kPa: {m}"));
+            }
+        }
+    }
+    out.channels = Some(c);
+    Some(out)
 }
 
 /// A delimited record's units: `[defaults]`' merged with the run's, key by key.
