@@ -618,4 +618,27 @@ mod tests {
             "{e}"
         );
     }
+
+    #[test]
+    fn a_latin1_series_is_read_with_a_warning() {
+        let dir = std::env::temp_dir().join(format!("atiim-series-l1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("l.csv");
+        std::fs::write(&p, b"time;T\ns;\xb0C\n0;-5\n1;-4\n").unwrap();
+        let s = read(&p, &ChannelMap::new(), Units::Row).unwrap();
+        assert_eq!(s.record.channel("T").unwrap().values, [-5.0, -4.0]);
+        assert!(
+            s.warnings[0].starts_with(&format!(
+                "warning: {}:2: not UTF-8 (byte 0xb0): read as Latin-1",
+                p.display()
+            )),
+            "{:?}",
+            s.warnings
+        );
+        // UTF-8 with a byte-order mark: no warning
+        std::fs::write(&p, "\u{feff}time;T\ns;°C\n0;-5\n".as_bytes()).unwrap();
+        let s = read(&p, &ChannelMap::new(), Units::Row).unwrap();
+        assert!(s.warnings.is_empty() && s.record.names() == ["time", "T"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -1078,6 +1078,17 @@ anything
         let units: BTreeMap<String, String> = [("T3".to_string(), "K".to_string())].into();
         let t = parse_with_units(&text, Path::new("b.tdx"), &map, Some(&units)).unwrap();
         assert!((t.record.channel("T_1").unwrap().values[0] + 269.15).abs() < 1e-12);
+        // a unit from the caller for a channel that has its own is refused
+        let units: BTreeMap<String, String> = [("FX".to_string(), "kN".to_string())].into();
+        let e = parse_with_units(&text, Path::new("b.tdx"), &map, Some(&units))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(
+                "b.tdx:5: channel `FX`: the file gives the unit `N` and the recipe's units `kN`"
+            ),
+            "{e}"
+        );
         // without a unit column (nothing aligned), the field before the factor is the unit
         let ragged = file(&["TIME Time s 1", "FX Long force kN 1"], &["0 1", "1 2"]);
         let t = parse(&ragged, Path::new("r.tdx"), &ChannelMap::new()).unwrap();
