@@ -37,8 +37,8 @@
 //!   decimal comma stays an error (it is the whole file's format, not a dropout),
 //!   and the fields of skipped channels are not read. The steady window and the
 //!   σ of the mean (its autocorrelation) then see the remaining samples as
-//!   consecutive: with isolated dropouts at ≤ 1 % this moves a lag by one sample
-//!   at ≤ 1 % of the places, well inside the σ's own uncertainty.
+//!   consecutive, without a correction: with isolated dropouts in ≤ 1 % of the
+//!   samples a lag is off by one sample in ≤ 1 % of the places.
 
 use super::{clip, plan_columns, ChannelMap, Columns, Declared, Record, TIME};
 use crate::io::{csv::split_line, IoError};
