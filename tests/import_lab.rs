@@ -13,7 +13,6 @@ mod common;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -27,18 +26,9 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// Runs the release binary: (exit code, stdout, stderr).
+/// The CLI, through the shared harness.
 fn atiim(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_atiim"))
-        .args(args)
-        .env("ATIIM_PROGRESS", "plain")
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    common::atiim_cli(args)
 }
 
 /// 40 s at 50 Hz.

@@ -54,3 +54,19 @@ pub fn synth_rig(dir: &Path, thermal: &str, truth: &[(&str, &str, &str)]) -> std
     atiim::synth::campaign::synthesize(&p, false, &mut |_, _| {}).unwrap();
     dir.join("campaign")
 }
+
+/// Runs the release binary with `args` (plain progress): (exit code, stdout,
+/// stderr); -1 for a run killed by a signal.
+#[allow(dead_code)] // (not every test crate that includes this module uses it)
+pub fn atiim_cli(args: &[&str]) -> (i32, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(args)
+        .env("ATIIM_PROGRESS", "plain")
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
