@@ -364,7 +364,7 @@ fn bad_recipes_are_refused_with_their_line_and_key() {
         ),
         (
             "missing record file",
-            Box::new(|t| t.replacen("records/B-c1-v0.06-fr005.tdx", "records/nope.tdx", 1)),
+            Box::new(|t| t.replacen("records/B-c1-v0.06-fr002.tdx", "records/nope.tdx", 1)),
             "record",
             Box::new(|t| line_of(t, "records/nope.tdx", 0)),
         ),

@@ -298,7 +298,7 @@ fn free_rolling_fx_above_the_bound_is_refused_by_import_and_validate() {
         ..Rec::braking()
     };
     write_record(&dir, "r1", &rec);
-    let r = recipe(&dir, "free_rolling", "B-c1-v0.06-fr005.csv", "", "", "");
+    let r = recipe(&dir, "free_rolling", "B-c1-v0.06-fr002.csv", "", "", "");
     let line = line_of(&r, "mode = \"free_rolling\"");
     refused(&dir, &r, line, "FXW", &["free_rolling test", "above 0.05"]);
     // a bound set in the recipe lets it through; `atiim validate` of the campaign
@@ -306,7 +306,7 @@ fn free_rolling_fx_above_the_bound_is_refused_by_import_and_validate() {
     let r = recipe(
         &dir,
         "free_rolling",
-        "B-c1-v0.06-fr005.csv",
+        "B-c1-v0.06-fr002.csv",
         "[plausibility]\nfree_rolling_fx_fz_max = 0.5",
         "",
         "",
