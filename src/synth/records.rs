@@ -134,6 +134,9 @@ pub struct TrueRun {
     pub dt: Option<f64>,
     /// the campaign's map, resolved
     pub map: PathBuf,
+    /// the campaign's condition label and nominal set-points, where it records them
+    pub condition: Option<String>,
+    pub nominal: loader::Nominal,
 }
 
 /// A synthetic campaign read for its records: the campaign, its `[synthesis]`
@@ -301,6 +304,8 @@ impl Model<'_> {
             fx,
             dt: t.dt_meas.map(|_| o.dt_mean),
             map: t.map.clone(),
+            condition: t.condition.clone(),
+            nominal: t.nominal,
         })
     }
 }
@@ -680,6 +685,23 @@ fn recipe_toml(
         let _ = writeln!(r, "inflation_kPa = {:?}", run.inflation_kpa);
         let _ = writeln!(r, "tire_temp_C = {:?}", run.tire_temp_c);
         let _ = writeln!(r, "ice_temp_C = {:?}", run.ice_temp_c);
+        if let Some(c) = &run.condition {
+            let _ = writeln!(r, "condition = {}", toml_str(c));
+        }
+        let n = &run.nominal;
+        let nominal: Vec<String> = [
+            ("load_N", n.load),
+            ("speed_mps", n.speed),
+            ("inflation_kPa", n.inflation.map(crate::units::to_kpa)),
+            ("tire_temp_C", n.tire_temp_c),
+            ("ice_temp_C", n.ice_temp_c),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| v.map(|v| format!("{k} = {v:?}")))
+        .collect();
+        if !nominal.is_empty() {
+            let _ = writeln!(r, "nominal = {{ {} }}", nominal.join(", "));
+        }
         if run.dt.is_some() {
             let _ = writeln!(r, "thermocouple_base_C = {:?}", run.ice_temp_c);
             if !all_dt {
