@@ -164,10 +164,12 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
         // Cross-validation: every data row held out once; RMS² = Σ sum_sq / rows.
         assert_eq!(s["cv_rows"].as_f64().unwrap(), n, "{name}");
         let held = s["cv_held_out"].as_array().unwrap();
+        // 4 kN at −1 °C, and 5.6 kN at −10 °C ice with the tread at −10 °C and at
+        // −5 °C (5 K apart: beyond the 0.5 K grouping tolerance)
         assert_eq!(
             held.len(),
-            2,
-            "rig-table3 has two condition groups per tire"
+            3,
+            "rig-table3 has three condition groups per tire"
         );
         let ss: f64 = held.iter().map(|h| h["sum_sq"].as_f64().unwrap()).sum();
         let rms = s["cv_rms"].as_f64().unwrap();
@@ -218,16 +220,20 @@ fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
         .unwrap()
         .clone();
     for h in &held {
-        let (load, ice) = (
-            h["load_N"].as_f64().unwrap(),
-            h["ice_temp_C"].as_f64().unwrap(),
-        );
+        let ids: Vec<String> = h["test_ids"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect();
+        assert!(!ids.is_empty(), "{}", h["group"]);
+        let k = ids[0].clone();
         // The campaign without that group's tests, fitted by `atiim fit`.
-        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{load}")), |cells| {
-            !(cells[3].parse::<f64>().unwrap() == load && cells[6].parse::<f64>().unwrap() == ice)
+        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{k}")), |cells| {
+            !ids.iter().any(|i| i == cells[0])
         });
-        let exp = experiment_file(&dir, &format!("train-{load}"), &camp, "B", &["d"], 4);
-        let fit_dir = dir.join(format!("fit-{load}"));
+        let exp = experiment_file(&dir, &format!("train-{k}"), &camp, "B", &["d"], 4);
+        let fit_dir = dir.join(format!("fit-{k}"));
         let d = run_ok(&["fit"], &[&exp], &fit_dir, "fit")["tires"]["B"]["params"]["d"]["value"]
             .as_f64()
             .unwrap();

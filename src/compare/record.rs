@@ -59,6 +59,9 @@ pub struct HeldRecord {
     pub sum_sq: Option<f64>,
     pub failure: Option<String>,
     pub refit: BTreeMap<String, f64>,
+    /// The held-out tests (of every tire, when a joint fit holds a group out of all)
+    #[serde(default)]
+    pub test_ids: Vec<String>,
 }
 
 /// One fitted input as the comparison shows it.
@@ -119,6 +122,7 @@ impl ScoreRecord {
                     sum_sq: finite(h.sum_sq),
                     failure: h.failure.clone(),
                     refit: h.refit.iter().cloned().collect(),
+                    test_ids: h.group.tests.clone(),
                 })
                 .collect(),
             params: tf.map(|tf| {
