@@ -506,7 +506,7 @@ fn fit<'py>(
         }
         let fit = fit_experiment(&exp, &|_, _| {}).map_err(CliError::from)?;
         if let Some(out) = &out {
-            atiim::report::fit::write_fit_report(&fit, out).map_err(CliError::Io)?;
+            atiim::report::fit::write_fit_report_of(&exp, &fit, out).map_err(CliError::Io)?;
         }
         Ok(fit)
     })?;

@@ -107,8 +107,10 @@ fn axis_label(v: Variable) -> String {
     }
 }
 
-/// The held conditions in display units, the swept one left out.
+/// The held conditions in display units, the swept one left out, each at four
+/// significant digits as a condition group is titled ([`crate::io::conditions`]).
 pub fn held_text(c: &Conditions, swept: Variable) -> String {
+    let sig = |v: f64| sig(crate::io::conditions::rounded(v));
     let mut parts = Vec::new();
     if swept != Variable::Slip {
         parts.push(format!("slip {} %", sig(SLIP_SCALE * c.slip)));
