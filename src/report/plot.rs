@@ -551,7 +551,7 @@ pub fn xy_band_svg(
         .collect();
     let ranged: Vec<Series> = series.iter().chain(&edges).cloned().collect();
     let ((x0, x1), (y0, y1)) = xy_ranges(&ranged, hline);
-    // Wide enough for the longest entry (12 px sans-serif: about 7 px a character,
+    // Wide enough for the longest entry (12 px sans-serif: under 6 px a character,
     // after the 28 px mark), from 300 to 560 px.
     let longest = series
         .iter()
@@ -560,7 +560,7 @@ pub fn xy_band_svg(
         .max()
         .unwrap_or(0);
     let legend_w = if series.len() + bands.len() > 1 {
-        (40 + 7 * longest as u32).clamp(300, 560)
+        (40 + 6 * longest as u32).clamp(300, 560)
     } else {
         0
     };
