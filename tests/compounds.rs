@@ -159,9 +159,13 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
 
     // the index links the page, the kind called compounds
     let index = std::fs::read_to_string(dir.join("reports/index.md")).unwrap();
+    // (the built (UTC) cell between status and identified inputs)
+    let row = index
+        .lines()
+        .find(|l| l.starts_with("| two | compounds | up to date | "))
+        .unwrap_or_else(|| panic!("{index}"));
     assert!(
-        index
-            .contains("| two | compounds | up to date |  | [predict.md](two-predict/predict.md) |"),
+        row.ends_with(" |  | [predict.md](two-predict/predict.md) |"),
         "{index}"
     );
     let index = std::fs::read_to_string(dir.join("reports/index.html")).unwrap();

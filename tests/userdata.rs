@@ -730,17 +730,26 @@ fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
         html.contains("<td>degrees of freedom</td><td>86</td>"),
         "{html}"
     );
-    // One panel per (load, speed, ice temperature) condition of tire B's forces.
-    let mut conds: Vec<(String, String, String)> = c
+    // One panel per condition group of tire B's forces: rig-table3 holds its
+    // set-points exactly, so one per (load, speed, ice, tread temperature), each
+    // captioned "… kN, … m/s, … °C ice, …".
+    let mut conds: Vec<(String, String, String, String)> = c
         .rows()
         .into_iter()
         .skip(1)
-        .map(|r| (r[LOAD].clone(), r[SPEED].clone(), r[ICE_TEMP].clone()))
+        .map(|r| {
+            (
+                r[LOAD].clone(),
+                r[SPEED].clone(),
+                r[ICE_TEMP].clone(),
+                r[TIRE_TEMP].clone(),
+            )
+        })
         .collect();
     conds.sort();
     conds.dedup();
     let svg = std::fs::read_to_string(dir.join("compare_B.svg")).unwrap();
-    assert_eq!(svg.matches(" m/s, ice ").count(), conds.len(), "{conds:?}");
+    assert_eq!(svg.matches(" °C ice").count(), conds.len(), "{conds:?}");
     // The raw residual beside the weighted one: raw = predicted − measured, in N or K.
     let csv = std::fs::read_to_string(dir.join("residuals.csv")).unwrap();
     let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
