@@ -14,6 +14,12 @@
 //! maps, compounds, fixed parameters and the program version) differs from the
 //! current inputs, or with `--force`. Then each comparison of
 //! `DIR/comparisons/*.toml` (see `atiim compare`), rebuilt the same way.
+//!
+//! A rebuilt fit is compared with the fit.json it replaces (read before the
+//! rebuild): each tire's input shifts in combined standard errors and its tests
+//! beyond 4σ go to `changes.json`/`changes.md` and a short block on stdout
+//! ([`crate::report::changes`]). The index shows when each report was built, as its
+//! record says.
 
 use super::fit::FitArgs;
 use super::owners::{owned_by_another, registry, reports_of};

@@ -5,7 +5,7 @@
 //! through a temporary file and a rename.
 
 use super::fit::sig;
-use super::html::{condition_panel, conditions, measured_entry, padded};
+use super::html::{condition_panel, conditions, conditions_in, measured_entry, padded};
 use super::plot::{legend_column, LegendEntry, Mark, PALETTE, SLIP_SCALE};
 use crate::calibrate::fit::{Observed, ResidualRow, TireFit};
 use crate::compare::record::CompareRecord;
@@ -290,10 +290,15 @@ fn grid_svg(c: &Comparison, tire: &str) -> DrawResult<Option<String>> {
         .iter()
         .filter_map(|e| Some((e, tire_fit(e, tire).filter(|t| !t.residuals.is_empty())?)))
         .collect();
-    let Some(&(_, data)) = fits.first() else {
+    let Some(&(first, data)) = fits.first() else {
         return Ok(None);
     };
-    let conds = conditions(data);
+    // The campaign's condition groups, as the cross-validation holds them out (the
+    // fit's rows alone where the experiment no longer reads).
+    let conds = match crate::calibrate::experiment::read(&first.file) {
+        Ok(exp) => conditions_in(data, &super::fit::condition_groups(&exp, &first.fit)),
+        Err(_) => conditions(data),
+    };
     let n = conds.len().max(1);
     let cols = (n as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
     let rows = n.div_ceil(cols);
