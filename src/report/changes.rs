@@ -192,6 +192,9 @@ fn signed(v: f64) -> String {
     format!("{v:+.2}")
 }
 
+/// Outliers a tire's line of the printed block names (changes.json has them all).
+const SHOWN: usize = 5;
+
 /// The short block `atiim report` prints: one line per tire.
 pub fn summary(c: &ChangesRecord) -> Vec<String> {
     let mut out = Vec::new();
@@ -213,11 +216,16 @@ pub fn summary(c: &ChangesRecord) -> Vec<String> {
         let outliers = if t.outliers.is_empty() {
             format!("no test beyond {}σ", c.outlier_z)
         } else {
-            let ids: Vec<String> = t
+            // the five largest on stdout; every one in the files
+            let mut ids: Vec<String> = t
                 .outliers
                 .iter()
+                .take(SHOWN)
                 .map(|o| format!("{} (z = {})", o.test_id, signed(o.z)))
                 .collect();
+            if t.outliers.len() > SHOWN {
+                ids.push(format!("and {} more in {MD}", t.outliers.len() - SHOWN));
+            }
             format!("beyond {}σ: {}", c.outlier_z, ids.join(", "))
         };
         out.push(format!("tire {tire}: {shifts}; {outliers}"));
