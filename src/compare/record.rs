@@ -60,7 +60,7 @@ pub struct HeldRecord {
     pub failure: Option<String>,
     pub refit: BTreeMap<String, f64>,
     /// The held-out tests (of every tire, when a joint fit holds a group out of all)
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub test_ids: Vec<String>,
 }
 
