@@ -159,15 +159,20 @@ fn imported_means_agree_with_the_true_steady_values() {
 fn the_sigma_of_fx_matches_the_spread_over_noise_redraws() {
     let t0 = Instant::now();
     let src = source();
-    // every 9th test: 15 runs over the three tires and modes, all three layouts
+    // every 9th test: 20 runs over the three tires and modes, all three layouts
     let runs: Vec<_> = src.runs.iter().step_by(9).cloned().collect();
     let dir = tmp("redraws");
     let mut means: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut sigmas: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     for seed in 1..=20u64 {
         let set = dir.join(format!("seed-{seed}"));
+        // No run-to-run scatter: each seed would redraw every run's steady force by
+        // its 2 %, which a run's own σ (its within-run noise) does not and cannot
+        // see; only replicates measure it (`repeatability`, tested elsewhere). This
+        // test is of the within-run σ.
         let s = RecordSettings {
             seed,
+            between_run_rel: 0.0,
             ..RecordSettings::default()
         };
         write_raw_set(src, &runs, &set, &s).unwrap();
@@ -210,8 +215,8 @@ fn the_sigma_of_fx_matches_the_spread_over_noise_redraws() {
         means.len(),
         t0.elapsed().as_secs_f64()
     );
-    // Pooled over 15 tests × 19 degrees of freedom the spread's relative standard
-    // error is ≈ 1/√570 = 4 %, and τ's estimate adds a few percent: ×1.5 is many
+    // Pooled over 20 tests × 19 degrees of freedom the spread's relative standard
+    // error is ≈ 1/√760 = 4 %, and τ's estimate adds a few percent: ×1.5 is many
     // times both. (One test's spread from 20 draws has ≈ 16 %: per test ×2.)
     assert!((1.0 / 1.5..=1.5).contains(&pooled), "pooled ratio {pooled}");
     assert!(lo > 0.5 && hi < 2.0, "per-test ratios {lo} … {hi}");
@@ -461,10 +466,16 @@ fn a_failed_import_leaves_the_previous_campaign_byte_for_byte() {
             )
         )
     };
-    // (b) every record is good but one map carries 4 kN under a 5.6 kN run: the
-    // campaign written in the hidden folder fails its checks
-    let mismatched =
-        |t: String| t.replacen("maps/B-c1-v0.06-br020.csv", "maps/B-c3-v0.06-br020.csv", 1);
+    // (b) every record is good but one map carries 4 kN under a 5.6 kN run (c3's
+    // first run, `-r1`: the campaign runs c3 twice): the campaign written in the
+    // hidden folder fails its checks
+    let mismatched = |t: String| {
+        t.replacen(
+            "maps/B-c1-v0.06-br020.csv",
+            "maps/B-c3-v0.06-br020-r1.csv",
+            1,
+        )
+    };
     for (name, edit) in [
         (
             "a run that fails mid-way",

@@ -226,12 +226,15 @@ fn posterior_keys_that_cannot_sample_are_refused_at_their_line() {
     let base = format!(
         "name = \"p\"\ncampaign = {:?}\ntires = [\"B\"]\nout = \"out\"\n\
          [parameters.f]\ninit = 0.3\nmin = 1e-3\nmax = 1.0\n[parameters.gradz]\ninit = 0.35\nvary = false\n\
-         [parameters.l]\ninit = 6.5e-6\nvary = false\n[fit]\nmultistart = 1\nprofiles = false\n[posterior]\n",
+         [parameters.l]\ninit = 6.5e-6\nvary = false\n[model]\nobservation = \"direct\"\n\
+         [fit]\nmultistart = 1\nprofiles = false\n[posterior]\n",
         root().join("datasets/campaigns/outdoor").display().to_string()
     );
     let line = base.lines().count() + 1;
     for (keys, words) in [
-        // f and d free: 2 inputs need 2 × 2 × 4 = 16 walkers
+        // f and d free (the direct observation of the direct campaign `outdoor`: k_t
+        // and f_rr, free under the default brush, enter nothing): 2 inputs need
+        // 2 × 2 × 4 = 16 walkers
         ("walkers = 8\n", "posterior.walkers = 8: 2 sampled input(s) need at least 2 × 2 walkers in each of the 4 ensembles: 16 or more"),
         ("steps = 1\n", "posterior.steps = 1: must be between 20"),
         ("steps = 30\nburn_in = 25\n", "posterior.burn_in = 25: must be at least 0 and keep 10 of steps = 30"),
@@ -309,8 +312,10 @@ fn plan_truth_from_and_target_are_checked_before_any_work() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(1), "{err}");
+    // the shipped rig experiment is under the default brush observation: k_t and
+    // f_rr are free too
     assert!(
-        err.contains("(free: f, d, gradz, l)"),
+        err.contains("(free: f, d, gradz, l, k_t, f_rr)"),
         "each input once:\n{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
@@ -323,7 +328,9 @@ fn plan_truth_from_and_target_are_checked_before_any_work() {
 /// is not scaled by it (fit.json says why), the verdict says χ² cannot test the
 /// model, and f, which a dry −10 °C test does not move, returns its prior sd (the
 /// unscaled posterior of a flat direction). With one prior (3 rows for 4 inputs) the
-/// fit is refused, the message counting the prior rows.
+/// fit is refused, the message counting the prior rows. The direct observation keeps
+/// the four inputs of the friction the only free ones (the default brush frees k_t
+/// and f_rr too).
 #[test]
 fn a_one_test_tire_with_priors_is_fitted_without_degrees_of_freedom() {
     let dir = scratch("one-test");
@@ -363,6 +370,7 @@ fn a_one_test_tire_with_priors_is_fitted_without_degrees_of_freedom() {
                  [parameters.d]\ninit = 3e-3\nmin = 1e-5\nmax = 5e-2\n\
                  [parameters.gradz]\ninit = 0.6\nmin = 0.05\nmax = 1.5\n\
                  [parameters.l]\ninit = 2e-5\nmin = 5e-7\nmax = 5e-5\n{}\
+                 [model]\nobservation = \"direct\"\n\
                  [fit]\nmultistart = 1\nprofiles = false\n",
                 if priors.contains('f') {
                     "prior = { mean = 0.01, sd = 0.005 }\n"
@@ -442,7 +450,9 @@ fn a_run_that_does_not_extend_does_not_cite_max_steps() {
 /// and `plan` (it named a `--target` flag the user never gave); and a plan in which
 /// no candidate adds information on the target (l at its bound, candidates at −5 °C
 /// ice where the film barely enters) is an error, not exit 0 with 0 tests and a
-/// design synth cannot read.
+/// design synth cannot read. Under the default brush observation (the one rig-table3's
+/// forces come from; under the direct reading the fit of the re-synthesized data no
+/// longer puts l at its bound) k_t and f_rr are free inputs too.
 #[test]
 fn a_plan_target_is_checked_at_its_key_and_a_plan_of_no_tests_is_refused() {
     let dir = scratch("plan-target");
@@ -470,7 +480,7 @@ fn a_plan_target_is_checked_at_its_key_and_a_plan_of_no_tests_is_refused() {
         assert_eq!(code, Some(1), "{cmd}: {err}");
         assert!(
             err.contains(&format!(
-                "b.toml:{line}: plan.target = \"mu_s\": not a free input of this experiment (free: f, d, gradz, l)"
+                "b.toml:{line}: plan.target = \"mu_s\": not a free input of this experiment (free: f, d, gradz, l, k_t, f_rr)"
             )),
             "{cmd}: {err}"
         );

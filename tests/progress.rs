@@ -8,7 +8,11 @@ fn experiment(dir: &Path) -> std::path::PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("experiments/compound-sensitivity.toml"))
         .unwrap()
-        .replace("../", &format!("{}/", root.display()));
+        .replace("../", &format!("{}/", root.display()))
+        // rig-table3 runs its c3 condition twice now (ids `…-r1`, `…-r2`): the study's
+        // tests are the first runs (a no-op once the shipped study names them so).
+        .replace("-c3-v0.06-br120\"", "-c3-v0.06-br120-r1\"")
+        .replace("-c3-v0.06-tr120\"", "-c3-v0.06-tr120-r1\"");
     // A design of 2 replicates × 512 × (4 + 2) = 6144 rows per tire, whatever the
     // shipped study's size.
     let text: String = text
