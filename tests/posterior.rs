@@ -313,13 +313,18 @@ fn until_ess_reaches_its_target_or_says_it_stopped_at_max_steps() {
     );
 }
 
+/// `outdoor` is a direct campaign: its experiments say so (under the default brush
+/// k_t and f_rr would be sampled too, 3 inputs instead of d alone). Appended after
+/// the `[posterior]` keys, so their line numbers stay as the tests state them.
+const DIRECT: &str = "[model]\nobservation = \"direct\"\n";
+
 fn write_experiment(dir: &Path, posterior: &str) -> PathBuf {
     let camp = root().join("datasets/campaigns/outdoor");
     let p = dir.join("exp.toml");
     std::fs::write(
         &p,
         format!(
-            "name = \"small\"\ncampaign = \"{}\"\ntires = [\"B\"]\n[parameters.f]\nvary = false\ninit = 0.3\n[parameters.gradz]\nvary = false\ninit = 0.35\n[parameters.l]\nvary = false\ninit = 6.5e-6\n[fit]\nmultistart = 1\nprofiles = false\n[posterior]\n{posterior}",
+            "name = \"small\"\ncampaign = \"{}\"\ntires = [\"B\"]\n[parameters.f]\nvary = false\ninit = 0.3\n[parameters.gradz]\nvary = false\ninit = 0.35\n[parameters.l]\nvary = false\ninit = 6.5e-6\n[fit]\nmultistart = 1\nprofiles = false\n[posterior]\n{posterior}{DIRECT}",
             camp.display()
         ),
     )
@@ -549,7 +554,8 @@ fn atiim_report_makes_the_posterior_after_the_fit_and_links_it() {
         t.join("experiments/small.toml"),
         "name = \"small\"\ncampaign = \"../datasets/campaigns/outdoor\"\ntires = [\"B\"]\n\
          [parameters.f]\nvary = false\ninit = 0.3\n[parameters.gradz]\nvary = false\ninit = 0.35\n\
-         [parameters.l]\nvary = false\ninit = 6.5e-6\n[fit]\nmultistart = 1\nprofiles = false\n\
+         [parameters.l]\nvary = false\ninit = 6.5e-6\n[model]\nobservation = \"direct\"\n\
+         [fit]\nmultistart = 1\nprofiles = false\n\
          [posterior]\nwalkers = 8\nsteps = 40\nburn_in = 10\n",
     )
     .unwrap();
