@@ -146,6 +146,23 @@ fn truth_file(dir: &Path) -> PathBuf {
     p
 }
 
+/// A campaign's tests.csv rows by column name.
+fn campaign_rows(camp: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(camp.join("tests.csv")).unwrap();
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.is_empty());
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 fn the_plan(dir: &Path) -> Plan {
     let settings = PlanSettings {
         n: 10,
@@ -169,14 +186,39 @@ fn the_top_ten_tests_make_f_gradz_and_l_identifiable_within_30_percent() {
         );
     }
     assert!(row(&p.fit, Param::D).0);
-    // Planned with the campaign's noise (σ_F = 0.005 F_z, σ_T = 0.02 K: the design's).
+    // Planned with the campaign's noise: σ_F/F_z the median over tire B's tests of
+    // their stated fx_sigma_N / load_N (the design's 0.005 F_z within-run noise with
+    // its 2 % run-to-run scatter in quadrature, so no longer 0.005 exactly), σ_T =
+    // 0.02 K (the design's).
     let n = p.noise["B"];
-    assert!((n.fx_sigma_rel - 0.005).abs() < 1e-12 && n.dt_sigma == Some(0.02));
+    let mut rel: Vec<f64> = campaign_rows(&dry_rig().0)
+        .iter()
+        .filter(|r| r["tire"] == "B")
+        .map(|r| r["fx_sigma_N"].parse::<f64>().unwrap() / r["load_N"].parse::<f64>().unwrap())
+        .collect();
+    rel.sort_by(f64::total_cmp);
+    let m = rel.len();
+    let median = if m % 2 == 1 {
+        rel[m / 2]
+    } else {
+        0.5 * (rel[m / 2 - 1] + rel[m / 2])
+    };
+    assert!(
+        median > 0.005,
+        "the scatter adds to the within-run 0.005: {median}"
+    );
+    assert!(
+        (n.fx_sigma_rel / median - 1.0).abs() < 1e-9 && n.dt_sigma == Some(0.02),
+        "{n:?} vs median {median}"
+    );
     // at the fit's estimate: its f is the start 0.1 (no data depends on it)
     let f = p.coordinates.iter().find(|c| c.param == Param::F).unwrap();
     assert!((f.value - 0.1).abs() < 1e-9);
     // The predicted stderr of d with nothing added is the fit's without its χ²
-    // scaling (the ridge changes it by < 1e-9 relative).
+    // scaling, up to the ridge: < 1e-9 relative with the friction's four inputs;
+    // with the brush's k_t and f_rr free as well (the default observation) the ridge
+    // on the flat f, ∇z, l reaches d a little more: 2.0e-6 measured, 1e-5 allowed
+    // (still far below any effect of data).
     let u = p.fit.tires[0].uncertainty.as_ref().unwrap();
     let kd = p
         .coordinates
@@ -185,7 +227,7 @@ fn the_top_ten_tests_make_f_gradz_and_l_identifiable_within_30_percent() {
         .unwrap();
     let fit_d = p.coordinates[kd].fit_stderr.unwrap() / u.reduced_chi2.sqrt();
     assert!(
-        (p.base_stderr[kd] / fit_d - 1.0).abs() < 1e-6,
+        (p.base_stderr[kd] / fit_d - 1.0).abs() < 1e-5,
         "{} vs {fit_d}",
         p.base_stderr[kd]
     );
@@ -210,7 +252,12 @@ fn the_top_ten_tests_make_f_gradz_and_l_identifiable_within_30_percent() {
         assert!(t.0.join(f).is_file(), "{f}");
     }
     let csv = std::fs::read_to_string(t.0.join("plan.csv")).unwrap();
-    assert!(csv.starts_with("rank,tire,test_id,label,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,thermocouple,map,gain,stderr_f,stderr_d,stderr_gradz,stderr_l\n"));
+    // a column per free input: the default brush adds k_t and f_rr
+    assert!(
+        csv.starts_with("rank,tire,test_id,label,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,thermocouple,map,gain,stderr_f,stderr_d,stderr_gradz,stderr_l,stderr_k_t,stderr_f_rr\n"),
+        "{}",
+        csv.lines().next().unwrap_or("")
+    );
     assert_eq!(csv.lines().count(), 11);
     // The design keeps the campaign's truth; the refit identifies all four inputs.
     let fit = refit(&t.0);
@@ -554,7 +601,9 @@ fn a_target_that_is_not_free_or_that_no_candidate_informs_is_refused() {
     let (code, err) = plan(&["--target", "mu_s"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(
-        err.contains("--target mu_s: not a free input") && err.contains("(free: f, d, gradz, l)"),
+        // the shipped rig experiment is under the default brush: k_t and f_rr free too
+        err.contains("--target mu_s: not a free input")
+            && err.contains("(free: f, d, gradz, l, k_t, f_rr)"),
         "{err}"
     );
     assert!(!err.contains("fit, tire"), "refused before the fit: {err}");
