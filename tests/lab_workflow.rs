@@ -168,7 +168,9 @@ fn generate() -> Option<Lab> {
         );
         return None;
     };
-    let dir = std::env::temp_dir().join(format!("atiim-lab-workflow-{}", std::process::id()));
+    // (under target/: a folder of /tmp may be cleaned by another test run meanwhile)
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("lab-workflow-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let lab = dir.join("lab");
     let bin = env!("CARGO_BIN_EXE_atiim");
