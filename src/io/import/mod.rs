@@ -12,12 +12,16 @@
 //! 3. the steady window ([`window`]): found from F_z, V and slip after a settling
 //!    time, or given by its times;
 //! 4. each channel's mean over the window and its σ with the window's
-//!    autocorrelation ([`stats`]), slip from ω, V and R_e by Eq. 30.
+//!    autocorrelation ([`stats`]), slip from ω, V and R_e by Eq. 30;
+//! 5. the means checked for the slips of a lab's log ([`plausible`]: a unit, a
+//!    sign, a channel still settling) before anything is written.
 //!
-//! Every error names the file, and the line where there is one; the channel lookup
-//! lists the channels the file has.
+//! Every error names the file, and the line where there is one, and each channel
+//! by the file's own name ([`Channel::file_name`], [`Record::label`]); the channel
+//! lookup lists the channels the file has.
 
 pub mod campaign;
+pub mod plausible;
 pub mod recipe;
 pub mod series;
 pub mod stats;
@@ -45,6 +49,10 @@ pub type ChannelMap = BTreeMap<String, (String, Quantity)>;
 pub struct Channel {
     /// our name (the channel map's, else the file's)
     pub name: String,
+    /// the file's own name of the channel, for messages
+    pub file_name: String,
+    /// the file line that declares it (its unit's line)
+    pub declared_line: usize,
     /// the unit the file gives
     pub unit_as_written: String,
     pub quantity: Quantity,
@@ -61,6 +69,9 @@ pub struct Record {
     pub channels: Vec<Channel>,
     /// the file line of each sample, for messages
     pub row_lines: Vec<usize>,
+    /// our name → the file's name, from the channel map (for channels the file
+    /// lacks, so that a message names what the user wrote)
+    pub mapped: BTreeMap<String, String>,
 }
 
 impl Record {
@@ -71,14 +82,27 @@ impl Record {
             .iter()
             .find(|c| c.name == name)
             .ok_or_else(|| {
+                let names: Vec<&str> = self.channels.iter().map(|c| c.file_name.as_str()).collect();
                 IoError::in_file(
                     &self.file,
                     format!(
-                        "no channel `{name}` (channels: {})",
-                        self.names().join(", ")
+                        "no channel `{}` (channels: {})",
+                        self.label(name),
+                        names.join(", ")
                     ),
                 )
             })
+    }
+
+    /// The file's name of our channel `name`: the channel's own, else the one the
+    /// channel map gives, else `name`.
+    pub fn label(&self, name: &str) -> String {
+        self.channels
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.file_name.clone())
+            .or_else(|| self.mapped.get(name).cloned())
+            .unwrap_or_else(|| name.to_string())
     }
 
     /// The time channel, s.
@@ -131,6 +155,22 @@ impl Record {
         window::steady_window(t, fz, v, slip, rule).map_err(|e| self.locate(e))
     }
 
+    /// [`Record::steady_window`] with messages in the file's terms: F_z and V by the
+    /// file's channel names, the slip as `slip_label`.
+    pub fn steady_window_as(
+        &self,
+        fz: &str,
+        v: &str,
+        slip: &[f64],
+        slip_label: &str,
+        rule: &SteadyRule,
+    ) -> Result<Window, IoError> {
+        let t = &self.time()?.values;
+        let labels = [self.label(fz), self.label(v), slip_label.to_string()];
+        let (fz, v) = (&self.channel(fz)?.values, &self.channel(v)?.values);
+        window::steady_window_labelled(t, fz, v, slip, rule, &labels).map_err(|e| self.locate(e))
+    }
+
     /// A window given by its times, s ([`window::given_window`]).
     pub fn given_window(&self, t_start: f64, t_end: f64) -> Result<Window, IoError> {
         window::given_window(&self.time()?.values, t_start, t_end).map_err(|e| self.locate(e))
@@ -160,7 +200,7 @@ impl Record {
             IoError::at_line(
                 &self.file,
                 self.line_of_row(w.start_index),
-                format!("channel `{name}`: {m}"),
+                format!("channel `{}`: {m}", c.file_name),
             )
         })
     }
@@ -180,6 +220,8 @@ struct Declared<'a> {
 /// A column kept: our name, its unit and its conversion.
 struct Kept {
     name: String,
+    file_name: String,
+    declared_line: usize,
     unit: String,
     quantity: Quantity,
     factor: f64,
@@ -193,6 +235,7 @@ struct Columns {
     kept: Vec<Option<Kept>>,
     values: Vec<Vec<f64>>,
     row_lines: Vec<usize>,
+    mapped: BTreeMap<String, String>,
 }
 
 /// What becomes of each declared column: mapped ones are converted by their
@@ -257,6 +300,8 @@ fn plan_columns(
         };
         kept.push(k.map(|(name, unit, quantity, conversion)| Kept {
             name,
+            file_name: d.name.to_string(),
+            declared_line: d.line,
             unit: unit.to_string(),
             quantity,
             factor: d.factor,
@@ -276,11 +321,12 @@ fn plan_columns(
         }
     }
     let in_file: BTreeSet<&str> = declared.iter().map(|d| d.name).collect();
-    for (name, (our, _)) in map {
+    for name in map.keys() {
         if !in_file.contains(name.as_str()) {
             notes.push(format!(
-                "{}: the channel map names `{name}` (for `{our}`), which the file does not have",
-                file.display()
+                "{}: the recipe names channel `{name}`, which the file does not have (channels in the file: {})",
+                file.display(),
+                declared.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
             ));
         }
     }
@@ -301,6 +347,10 @@ fn plan_columns(
         kept,
         values: vec![Vec::new(); n],
         row_lines: Vec::new(),
+        mapped: map
+            .iter()
+            .map(|(file, (our, _))| (our.clone(), file.clone()))
+            .collect(),
     })
 }
 
@@ -362,6 +412,8 @@ impl Columns {
             .filter_map(|(k, values)| {
                 k.map(|k| Channel {
                     name: k.name,
+                    file_name: k.file_name,
+                    declared_line: k.declared_line,
                     unit_as_written: k.unit,
                     quantity: k.quantity,
                     values,
@@ -373,6 +425,7 @@ impl Columns {
             file: file.to_path_buf(),
             channels,
             row_lines: self.row_lines,
+            mapped: self.mapped,
         };
         let t = &record.time()?.values;
         // every value is finite (`number` refuses others), so `<=` is the negation of `>`
