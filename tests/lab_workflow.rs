@@ -9,6 +9,7 @@
 //! settles slowly (τ = 6 s) and one extra record has F_x in kN under an "N" header.
 //!
 //! The criteria, each with its tolerance and reason:
+//! - `atiim validate` finds the recipes valid;
 //! - the unit-slip record is refused, naming its file; the slow run is refused or
 //!   flagged, naming its file;
 //! - every tire fits to `converged` with χ²_red ≤ 2 under the default settings (the
@@ -200,6 +201,7 @@ fn lab_records_import_fit_and_compare() {
         return;
     };
     let mut findings: Vec<String> = Vec::new();
+    recipe_valid(&lab, &mut findings);
     unit_slip_refused(&lab, &mut findings);
     let imported = import_campaign(&lab, &mut findings);
     assert!(imported, "no campaign imported:\n{}", findings.join("\n\n"));
@@ -218,6 +220,20 @@ fn lab_records_import_fit_and_compare() {
         findings.join("\n\n")
     );
     let _ = std::fs::remove_dir_all(&lab.dir);
+}
+
+/// `atiim validate RECIPE`: valid, as the README's workflow checks it first (the
+/// records are not read: the unit slip is found by the import).
+fn recipe_valid(l: &Lab, findings: &mut Vec<String>) {
+    for name in ["recipe.toml", "recipe-unitslip.toml"] {
+        let (code, out, err) = atiim(&["validate", l.lab.join(name).to_str().unwrap()]);
+        if code != 0 {
+            findings.push(format!(
+                "validate {name}: exit {code}:\n{}",
+                head(&format!("{out}{err}"), 12)
+            ));
+        }
+    }
 }
 
 /// The unit-slip record: refused, naming its file.

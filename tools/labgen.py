@@ -425,8 +425,9 @@ def main():
     ap.add_argument("--seed", type=int, default=20261222)
     ap.add_argument("--hz", type=float, default=50.0)
     ap.add_argument("--duration", type=float, default=36.0)
-    ap.add_argument("--recipe-keys", default="",
-                    help="comma-separated recipe keys to write if the import knows them: nominal, condition, repeatability")
+    ap.add_argument("--recipe-keys", default="nominal,condition,repeatability",
+                    help="the recipe's optional run keys to write, of nominal, condition, repeatability "
+                         "(default all three; empty for an importer without them)")
     ap.add_argument("--conditions", default="c1,c3,c4",
                     help="the conditions to run, of c1, c3 (run twice), c4 (default all three)")
     ap.add_argument("--between-run-rel", type=float, default=BETWEEN_RUN_REL,
