@@ -30,6 +30,7 @@
 use crate::io::campaign::{LeadingEdge, Mode};
 use crate::io::checks::plausibility::SlipConvention;
 use crate::io::import::plausible::Bounds;
+use crate::io::import::tydex::{self, Role};
 use crate::io::import::window::SteadyRule;
 use crate::io::{parse_toml, read_text, IoError, LineIndex};
 use crate::model::inputs::Param;
@@ -276,7 +277,7 @@ type S<T> = Option<Spanned<T>>;
 
 /// `[defaults]` and each `[[run]]`: every key optional here, required after the
 /// merge.
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[allow(non_snake_case)]
 struct RunToml {
     test_id: S<String>,
@@ -305,14 +306,14 @@ struct RunToml {
     condition: S<String>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[allow(non_snake_case)]
 struct RepeatabilityToml {
     rel: S<f64>,
     abs_N: S<f64>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 #[allow(non_snake_case)]
 struct NominalToml {
     load_N: S<f64>,
@@ -322,7 +323,7 @@ struct NominalToml {
     ice_temp_C: S<f64>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 struct WindowToml {
     settling_s: S<f64>,
     fz_rel: S<f64>,
@@ -331,7 +332,7 @@ struct WindowToml {
     min_duration_s: S<f64>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Deserialize, Default, Clone)]
 struct ChannelsToml {
     time: S<String>,
     fx: S<String>,
@@ -476,11 +477,13 @@ pub fn read(path: &Path) -> Result<Recipe, Vec<IoError>> {
     let mut seen: BTreeMap<String, usize> = BTreeMap::new();
     for (k, run) in r.run.iter().enumerate() {
         let line = headers.get(k).copied().unwrap_or(1);
+        // tydex: a TYDEX record fills what the run and [defaults] leave out
+        let layered = with_record(&mut cx, k + 1, run, &r.defaults);
         let resolved = RunCheck {
             index: k + 1,
             line,
             run,
-            defaults: &r.defaults,
+            defaults: layered.as_ref().unwrap_or(&r.defaults),
             tires: tires.as_ref(),
             lines: Default::default(),
         }
@@ -893,13 +896,6 @@ impl RunCheck<'_> {
             }),
         };
         let units = units_of(r, d);
-        if let (Some(Format::Tydex), Some(u)) = (format, units.as_ref()) {
-            let l = u.values().next().map_or(self.line, |s| cx.line(s));
-            cx.error(
-                l,
-                format!("{what}units: only a delimited (csv) record takes `units`; a TYDEX file declares its own"),
-            );
-        }
         let frames = match (pick(&r.frame, &d.frame), pick(&r.frames, &d.frames)) {
             (Some(f), Some(_)) => {
                 let l = cx.line(f);
@@ -1217,6 +1213,103 @@ impl RunCheck<'_> {
             min_duration: min_duration?,
         }))
     }
+}
+
+/// tydex: `[defaults]` with, below it, what the run's TYDEX record gives
+/// (docs/formats.md "TYDEX", `tydex::Declarations`): the channels of standard
+/// names, the thermocouples (when a base is given), R_e (its constant, else its
+/// channel) and the inflation pressure (its constant). The run's `inflation_kPa`
+/// and `r_e_m` (or `[defaults]`') are checked against the record's constants
+/// here ([`tydex::value_for`], errors at their lines). A value taken from the
+/// record is reported at the run's `record` key. None: not a TYDEX run, or its
+/// record does not read (the import reports why).
+fn with_record(cx: &mut Ctx, index: usize, run: &RunToml, d: &RunToml) -> Option<RunToml> {
+    let record = pick(&run.record, &d.record)?;
+    let format = match pick(&run.format, &d.format) {
+        Some(f) => Format::parse(f.get_ref()),
+        None => Format::of_extension(Path::new(record.get_ref())),
+    };
+    if format != Some(Format::Tydex) {
+        return None;
+    }
+    let t = tydex::declarations(&cx.base.join(record.get_ref())).ok()?;
+    let what = match &run.test_id {
+        Some(id) => format!("run {index} (`{}`): ", id.get_ref()),
+        None => format!("run {index}: "),
+    };
+    let inflation = pick(&run.inflation_kPa, &d.inflation_kPa);
+    let r_e_m = pick(&run.r_e_m, &d.r_e_m);
+    for (key, role, given, si) in [
+        (
+            "inflation_kPa",
+            Role::Inflation,
+            inflation,
+            crate::units::PA_PER_KPA,
+        ),
+        ("r_e_m", Role::RollingRadius, r_e_m, 1.0),
+    ] {
+        let Some(s) = given else { continue };
+        let written = format!("{key} = {}", s.get_ref());
+        if let Err(m) = tydex::value_for(Some(&t), role, Some((s.get_ref() * si, &written))) {
+            let l = cx.line(s);
+            cx.error(l, format!("{what}{m}"));
+        }
+    }
+    let at = record.span();
+    let here = |v| Some(Spanned::new(at.clone(), v));
+    let standard = |role| t.standard_channel(role).map(|c| c.name.clone());
+    let empty = ChannelsToml::default();
+    let rc = run.channels.as_ref().unwrap_or(&empty);
+    let mut c = d.channels.clone().unwrap_or_default();
+    for (mine, run_has, role) in [
+        (&mut c.fx, rc.fx.is_some(), Role::Fx),
+        (&mut c.fz, rc.fz.is_some(), Role::Fz),
+        (&mut c.v, rc.v.is_some(), Role::V),
+        (&mut c.time, rc.time.is_some(), Role::Time),
+    ] {
+        if mine.is_none() && !run_has {
+            *mine = standard(role).and_then(here);
+        }
+    }
+    let slip_channel = rc.slip.is_some() || c.slip.is_some();
+    if rc.omega.is_none() && c.omega.is_none() && !slip_channel {
+        c.omega = standard(Role::Omega).and_then(here);
+    }
+    let base = pick(&run.thermocouple_base_C, &d.thermocouple_base_C).is_some()
+        || rc.thermocouple_base.is_some()
+        || c.thermocouple_base.is_some();
+    let thermocouples = t.thermocouples();
+    if rc.thermocouples.is_none() && c.thermocouples.is_none() && base && !thermocouples.is_empty()
+    {
+        c.thermocouples = Some(Spanned::new(at.clone(), thermocouples));
+    }
+    let mut out = RunToml {
+        channels: None,
+        ..d.clone()
+    };
+    if r_e_m.is_none() && rc.r_e.is_none() && c.r_e.is_none() && !slip_channel {
+        match tydex::value_for(Some(&t), Role::RollingRadius, None) {
+            Ok(Some(m)) => out.r_e_m = Some(Spanned::new(at.clone(), m)),
+            Ok(None) => c.r_e = standard(Role::RollingRadius).and_then(here),
+            Err(m) => {
+                let l = cx.line(record);
+                cx.error(l, format!("{what}r_e_m: {m}"));
+            }
+        }
+    }
+    if inflation.is_none() {
+        match tydex::value_for(Some(&t), Role::Inflation, None) {
+            Ok(v) => {
+                out.inflation_kPa = v.map(|p| Spanned::new(at.clone(), crate::units::to_kpa(p)))
+            }
+            Err(m) => {
+                let l = cx.line(record);
+                cx.error(l, format!("{what}inflation_kPa: {m}"));
+            }
+        }
+    }
+    out.channels = Some(c);
+    Some(out)
 }
 
 /// A delimited record's units: `[defaults]`' merged with the run's, key by key.
