@@ -14,11 +14,12 @@
 //!   flagged, naming its file;
 //! - every tire fits to `converged` with χ²_red ≤ 2 under the default settings (the
 //!   σ the import and the replicates give describe the data: at the truth χ²_red
-//!   is about 1, and 2 is far outside what 60 degrees of freedom allow by chance);
+//!   is about 1, and 2 is far outside what 80 degrees of freedom allow by chance);
 //! - f, d and ∇z within 3 stderr of the truth (a 99.7 % interval of a correctly
 //!   stated stderr) at a relative stderr ≤ 30 % (identified, as the plan calls it);
-//! - the fit report's pictures have one panel per nominal condition (c1, c3: the
-//!   replicates of c3 are one condition) with titles of at most 4 significant digits;
+//! - the fit report's pictures have one panel per nominal condition (c1, c3, c4:
+//!   the replicates of c3 are one condition) with titles of at most 4 significant
+//!   digits;
 //! - free rolling is predicted at |F_x|/F_z ≤ 0.05 (a rolling wheel's force is its
 //!   rolling resistance, 1–2 % of the load; validate's bound);
 //! - `atiim compare` ranks the brush observation first against its direct twin by

@@ -21,7 +21,8 @@ What it writes into OUT (every file says it is synthetic):
   records/runNNN.txt      tab-delimited, English names and a units row (N, m/s,
                           rad/s, K)
   recipe.toml             the import recipe (docs/formats.md "An import recipe")
-                          for every run but the unit-slip record
+                          for every run but the unit-slip record; its TYDEX runs
+                          give no channel map (the standard names are the map)
   recipe-unitslip.toml    the same plus the unit-slip record
   truth.json              the true inputs per tire and every run's actual
                           set-point, model force, scatter draw and file
@@ -311,7 +312,7 @@ def toml_str(s):
     return json.dumps(s, ensure_ascii=False)
 
 
-def run_block(run, keys):
+def run_block(run, keys, tydex_channels):
     kind = run["kind"]
     lines = [
         "[[run]]",
@@ -325,9 +326,10 @@ def run_block(run, keys):
         f"ice_temp_C = {run['ice_temp_C']:.2f}",
         f"thermocouple_base_C = {run['ice_temp_C']:.2f}",
     ]
-    if kind == "tydex":
-        lines.append('channels = { time = "RUNTIME", fx = "FX", fz = "FZW", v = "VX", '
-                     'omega = "WHROTSPD", thermocouples = ["TC1", "TC2"] }')
+    if kind == "tydex":  # the standard names are the map, unless told otherwise
+        if tydex_channels:
+            lines.append('channels = { time = "RUNTIME", fx = "FX", fz = "FZW", v = "VX", '
+                         'omega = "WHROTSPD", thermocouples = ["TC1", "TC2"] }')
     elif kind == "semicolon":
         cols = UNITSLIP_COLS if run["unit_slip"] else SEMI_COLS
         units = UNITSLIP_UNITS if run["unit_slip"] else SEMI_UNITS
@@ -349,7 +351,7 @@ def run_block(run, keys):
     return "\n".join(lines)
 
 
-def write_recipe(path, runs, keys, seed, hz, duration, between):
+def write_recipe(path, runs, keys, seed, hz, duration, between, tydex_channels):
     words = {"c1": "c1 (5.6 kN, 193 kPa, tire and ice at -10 °C)",
              "c3": "c3 (4 kN, 144.8 kPa, -1 °C, run twice)",
              "c4": "c4 (5.6 kN, 193 kPa, -1 °C)"}
@@ -386,7 +388,7 @@ window = {{ settling_s = 3.0, fz_rel = 0.02, v_rel = 0.02, slip_abs = 0.005, min
         f"between_run_rel = {between}\nfx_noise_rel_fz = {FX_NOISE_REL_FZ}\n"
         'observation = "brush"\n'
     )
-    body = "\n\n".join(run_block(r, keys) for r in runs)
+    body = "\n\n".join(run_block(r, keys, tydex_channels) for r in runs)
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(head + "\n" + truth + "\n\n" + synthesis + "\n" + body + "\n")
 
@@ -433,7 +435,8 @@ def main():
     ap.add_argument("--between-run-rel", type=float, default=BETWEEN_RUN_REL,
                     help="σ of the run-to-run scatter ε, relative to the force (default 0.025)")
     ap.add_argument("--tydex-factor-only", action="store_true",
-                    help="TYDEX channel lines without MEASOFFSET PHYSOFFSET (for an importer that reads only FACTOR)")
+                    help="TYDEX channel lines without MEASOFFSET PHYSOFFSET, and a channel map for the TYDEX runs "
+                         "(for an importer that reads only FACTOR and knows no standard names)")
     a = ap.parse_args()
     keys = {k for k in a.recipe_keys.split(",") if k}
     unknown = keys - {"nominal", "condition", "repeatability"}
@@ -512,8 +515,10 @@ def main():
             write_tab(path, r, cols, a.seed)
 
     good = [r for r in runs if not r["unit_slip"]]
-    write_recipe(os.path.join(out, "recipe.toml"), good, keys, a.seed, a.hz, a.duration, a.between_run_rel)
-    write_recipe(os.path.join(out, "recipe-unitslip.toml"), runs, keys, a.seed, a.hz, a.duration, a.between_run_rel)
+    write_recipe(os.path.join(out, "recipe.toml"), good, keys, a.seed, a.hz, a.duration, a.between_run_rel,
+                 a.tydex_factor_only)
+    write_recipe(os.path.join(out, "recipe-unitslip.toml"), runs, keys, a.seed, a.hz, a.duration, a.between_run_rel,
+                 a.tydex_factor_only)
 
     fields = ["name", "number", "tire", "condition", "replicate", "mode", "kind", "record", "map",
               "nominal_slip", "nominal_load_N", "nominal_tire_temp_C", "nominal_ice_temp_C",
