@@ -424,11 +424,20 @@ fn brush_ranked_first(l: &Lab, brush: &Path, direct: &Path, findings: &mut Vec<S
     let c = json(&cmp.join("compare.json"));
     let mut misses = Vec::new();
     for tire in l.tires() {
-        for crit in ["aicc", "cv_rms"] {
-            let first = &c["ranked_first"]["tires"][&tire][crit];
-            if first != "lab-brush" {
-                misses.push(format!("tire {tire}: {crit} ranks first {first}"));
-            }
+        let first = &c["ranked_first"]["tires"][&tire]["aicc"];
+        if first != "lab-brush" {
+            misses.push(format!("tire {tire}: aicc ranks first {first}"));
+        }
+        // Cross-validation holding out whole conditions: the brush must predict the
+        // held-out conditions (a finite score) and better than the direct twin where
+        // the twin has a score. The twin's refits may stop at max_iterations on these
+        // brush-shaped forces and then score nothing (open in issue 30's note: a
+        // warm start from the full fit would give them one).
+        let score = |name: &str| c["tires"][&tire][name]["cv_rms"].as_f64();
+        match (score("lab-brush"), score("lab-direct")) {
+            (Some(b), Some(d)) if b.is_finite() && b < d => {}
+            (Some(b), None) if b.is_finite() => {}
+            (b, d) => misses.push(format!("tire {tire}: cv_rms brush {b:?}, direct {d:?}")),
         }
     }
     if !misses.is_empty() {

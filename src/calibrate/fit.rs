@@ -612,6 +612,18 @@ pub(crate) fn starts<R: Residuals>(
     free: &ParameterSet,
     settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
+    starts_up_to(exp, problem, free, settings, exp.fit.multistart_max)
+}
+
+/// [`starts`] with at most `max_n` starts in all (a cross-validation's many refits
+/// take the experiment's first round only: `max_n = multistart`).
+pub(crate) fn starts_up_to<R: Residuals>(
+    exp: &Experiment,
+    problem: &R,
+    free: &ParameterSet,
+    settings: &LmSettings,
+    max_n: usize,
+) -> (Vec<RunResult>, usize) {
     let (lower, upper) = free.bounds();
     multistart(
         problem,
@@ -621,7 +633,7 @@ pub(crate) fn starts<R: Residuals>(
         StartPlan {
             n: exp.fit.multistart,
             seed: exp.fit.seed,
-            max_n: exp.fit.multistart_max,
+            max_n: max_n.max(exp.fit.multistart),
         },
         exp.fit.loss,
         settings,

@@ -226,7 +226,10 @@ fn refit<R: Residuals>(
             p.n_params()
         ));
     }
-    let (runs, best) = crate::calibrate::fit::starts(exp, p, free, settings);
+    // the experiment's first round of starts only: a cross-validation makes one refit
+    // per held-out condition, and the full fit's extra rounds would multiply them
+    let (runs, best) =
+        crate::calibrate::fit::starts_up_to(exp, p, free, settings, exp.fit.multistart);
     let run = &runs[best];
     if !run.cost.is_finite() {
         return Err(run
