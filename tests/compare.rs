@@ -78,7 +78,10 @@ fn campaign_subset(name: &str, dst: &Path, keep: impl Fn(&[&str]) -> bool) -> Pa
 /// An experiment file on `campaign` fitting tire `tire` with the inputs of `free`
 /// free (the others of f, d, ∇z, l fixed at their start), under the plane source
 /// (docs/model.md §3): at the rig's 0.06 m/s it melts no cell, so on rig-table3 f, ∇z
-/// and l enter no prediction and the criteria differ by their penalties alone.
+/// and l enter no prediction and the criteria differ by their penalties alone. The
+/// observation is the default brush (rig-table3 was made with it) with its k_t and
+/// f_rr held at tire B's rig-table3 truth, so that the free inputs are those of
+/// `free` alone, as the tests below count them.
 fn experiment_file(
     dir: &Path,
     name: &str,
@@ -103,6 +106,7 @@ fn experiment_file(
             t += &format!("[parameters.{p}]\ninit = {init}\nvary = false\n");
         }
     }
+    t += "[parameters.k_t]\ninit = 2.5e7\nvary = false\n[parameters.f_rr]\ninit = 0.012\nvary = false\n";
     t += &format!("\n[fit]\nmultistart = {multistart}\nseed = 1\nprofiles = false\n");
     let p = dir.join(format!("{name}.toml"));
     std::fs::write(&p, t).unwrap();
@@ -166,8 +170,8 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
         let held = s["cv_held_out"].as_array().unwrap();
         assert_eq!(
             held.len(),
-            2,
-            "rig-table3 has two condition groups per tire"
+            3,
+            "rig-table3 has three condition groups per tire (c1, c2, c3)"
         );
         let ss: f64 = held.iter().map(|h| h["sum_sq"].as_f64().unwrap()).sum();
         let rms = s["cv_rms"].as_f64().unwrap();
@@ -180,8 +184,10 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
     }
     // No test of rig-table3 has wet contact under the plane source: f, ∇z and l do not enter, both fits
     // reach the same χ², and the criteria differ by their penalties alone:
-    // ΔAIC = 2·3, ΔBIC = 3 ln n.
+    // ΔAIC = 2·3, ΔBIC = 3 ln n (n: tire B's data rows, forces and thermocouples).
     let (a, b) = (&c["tires"]["B"]["four"], &c["tires"]["B"]["d-only"]);
+    let n = b["n_data"].as_f64().unwrap();
+    assert_eq!(n, 120.0, "60 tests of tire B, each a force and a ΔT");
     let d = |k: &str| a[k].as_f64().unwrap() - b[k].as_f64().unwrap();
     assert!(
         d("chi2").abs() < 1e-6 * b["chi2"].as_f64().unwrap(),
@@ -189,7 +195,7 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
         d("chi2")
     );
     assert!((d("aic") - 6.0).abs() < 1e-5, "{}", d("aic"));
-    assert!((d("bic") - 3.0 * 90f64.ln()).abs() < 1e-5, "{}", d("bic"));
+    assert!((d("bic") - 3.0 * n.ln()).abs() < 1e-5, "{}", d("bic"));
     for crit in ["aic", "aicc", "bic", "reduced_chi2"] {
         assert_eq!(c["ranked_first"]["tires"]["B"][crit], "d-only", "{crit}");
     }
@@ -209,25 +215,55 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
 fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
     let dir = scratch("refit");
     let full = root().join("datasets/campaigns/rig-table3");
-    let d_only = experiment_file(&dir, "d-only", &full, "B", &["d"], 4);
-    let four = experiment_file(&dir, "four", &full, "B", &["f", "d", "gradz", "l"], 2);
+    // `repeatability = "off"` in all three: under "auto" a CV refit's σ holds the run-to-
+    // run scatter estimated from the whole campaign, while `atiim fit` on the subset
+    // estimates it from the subset's own data, and the two d's differ by ~0.5 %
+    // (reported to the lead). This test is about the refit's problem and starts, so
+    // the σ is the file's in both.
+    let off = |p: PathBuf| {
+        let t = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, t + "repeatability = \"off\"\n").unwrap();
+        p
+    };
+    let d_only = off(experiment_file(&dir, "d-only", &full, "B", &["d"], 4));
+    let four = off(experiment_file(
+        &dir,
+        "four",
+        &full,
+        "B",
+        &["f", "d", "gradz", "l"],
+        2,
+    ));
     let out = dir.join("cmp");
     let c = run_ok(&["compare"], &[&d_only, &four], &out, "compare");
     let held = c["tires"]["B"]["d-only"]["cv_held_out"]
         .as_array()
         .unwrap()
         .clone();
+    assert_eq!(held.len(), 3, "c1, c2, c3");
     for h in &held {
-        let (load, ice) = (
-            h["load_N"].as_f64().unwrap(),
-            h["ice_temp_C"].as_f64().unwrap(),
-        );
+        // The group by its `condition` label ("c1: 5.6 kN, …"): rig-table3's tests are
+        // at their actual set-points, and c1 and c2 share load and ice temperature.
+        let label = h["group"].as_str().unwrap().split(':').next().unwrap();
         // The campaign without that group's tests, fitted by `atiim fit`.
-        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{load}")), |cells| {
-            !(cells[3].parse::<f64>().unwrap() == load && cells[6].parse::<f64>().unwrap() == ice)
+        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{label}")), |cells| {
+            cells[14] != label
         });
-        let exp = experiment_file(&dir, &format!("train-{load}"), &camp, "B", &["d"], 4);
-        let fit_dir = dir.join(format!("fit-{load}"));
+        let csv = std::fs::read_to_string(camp.join("tests.csv")).unwrap();
+        assert!(csv.lines().next().unwrap().split(',').nth(14) == Some("condition"));
+        assert!(csv
+            .lines()
+            .skip(1)
+            .all(|l| !l.contains(&format!(",{label},"))));
+        let exp = off(experiment_file(
+            &dir,
+            &format!("train-{label}"),
+            &camp,
+            "B",
+            &["d"],
+            4,
+        ));
+        let fit_dir = dir.join(format!("fit-{label}"));
         let d = run_ok(&["fit"], &[&exp], &fit_dir, "fit")["tires"]["B"]["params"]["d"]["value"]
             .as_f64()
             .unwrap();
@@ -427,6 +463,12 @@ fn brush_pair(dir: &Path, campaign: &str) -> [PathBuf; 2] {
             text.contains(&camp.display().to_string()),
             "{name}: campaign key"
         );
+        // Under the brush, the direct campaign's forces sit at a large k_t (the brush
+        // tends to the direct reading as k_t grows), where a cross-validation refit
+        // from the default 200 steps can stop at the iteration limit and leave the
+        // comparison with no CV score to rank: more steps for every fit here.
+        assert!(text.contains("seed = 1\n"), "{name}: [fit] seed");
+        let text = text.replace("seed = 1\n", "seed = 1\nmax_iterations = 1000\n");
         let p = dir.join(format!("{name}.toml"));
         std::fs::write(&p, text).unwrap();
         p
@@ -439,7 +481,23 @@ fn first_by(c: &Comparison, crit: &str) -> String {
         .into_iter()
         .find(|(k, _)| *k == crit)
         .unwrap();
-    c.experiments[i.expect("ranked")].name.clone()
+    let i = i.unwrap_or_else(|| {
+        let scores: Vec<_> = c
+            .experiments
+            .iter()
+            .map(|e| {
+                let s = &e.scores[0];
+                let failures: Vec<_> =
+                    s.cv.held
+                        .iter()
+                        .filter_map(|h| h.failure.as_ref())
+                        .collect();
+                (&e.name, s.criteria, s.cv.rms, failures)
+            })
+            .collect();
+        panic!("{crit}: no experiment ranked: {scores:?}")
+    });
+    c.experiments[i].name.clone()
 }
 
 #[test]

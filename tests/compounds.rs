@@ -3,8 +3,9 @@
 //! holds each tire's fitted value, standard error and intervals as fit.json has
 //! them (to the digits shown), the index links it, a second run calls it up to date
 //! and a changed experiment rebuilds it. A small project in a temporary folder: tires
-//! B and C of the shipped synthetic rig-table3 campaign, l held; and a one-tire
-//! experiment, which gets no compounds page.
+//! B and C of the shipped synthetic rig-table3 campaign, l held (under the default
+//! brush observation, as the campaign was made, k_t and f_rr are fitted too); and a
+//! one-tire experiment, which gets no compounds page.
 
 use atiim::calibrate::record::FitRecord;
 use atiim::model::inputs::Param;
@@ -123,8 +124,13 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     let (tires, rows) = compounds_table(&md);
     assert_eq!(tires, vec!["B", "C"]);
     let labels: Vec<&str> = rows.iter().map(|r| r.0.as_str()).collect();
-    assert_eq!(labels, vec!["f", "d (mm)", "gradz", "status"], "{md}");
-    for (param, (label, cells)) in [Param::F, Param::D, Param::Gradz].into_iter().zip(&rows) {
+    assert_eq!(
+        labels,
+        vec!["f", "d (mm)", "gradz", "k_t (N/m3)", "f_rr", "status"],
+        "{md}"
+    );
+    let free = [Param::F, Param::D, Param::Gradz, Param::KT, Param::FRr];
+    for (param, (label, cells)) in free.into_iter().zip(&rows) {
         for (tire, cell) in tires.iter().zip(cells) {
             let r = &fit.tires[tire].params[param.name()];
             let v = |x: f64| shown(param, x);
@@ -159,9 +165,12 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
 
     // the index links the page, the kind called compounds
     let index = std::fs::read_to_string(dir.join("reports/index.md")).unwrap();
+    // (the index's "built (UTC)" column holds the time of the run: not compared)
     assert!(
         index
-            .contains("| two | compounds | up to date |  | [predict.md](two-predict/predict.md) |"),
+            .lines()
+            .any(|l| l.starts_with("| two | compounds | up to date | ")
+                && l.ends_with(" |  | [predict.md](two-predict/predict.md) |")),
         "{index}"
     );
     let index = std::fs::read_to_string(dir.join("reports/index.html")).unwrap();

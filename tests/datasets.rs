@@ -48,40 +48,69 @@ fn table2_is_as_printed() {
 #[test]
 fn shipped_campaigns_load_clean_and_match_their_designs() {
     // rig-table3: Table 3 — 3 tires × 3 conditions × (1 free rolling + 7 slips × 2
-    // modes) = 135 tests, all at 0.06 m/s, synthesized under the point source
-    // (docs/model.md §3b): wet only on the −1 °C ice and from 8 % slip on (the rise is
+    // modes), the −1 °C condition run twice (replicates r1, r2) = 180 tests, all set
+    // to 0.06 m/s, synthesized as a rig's data under the point source (docs/model.md
+    // §3b) and the brush observation: each run at its actual set-point (load ±1 %,
+    // speed ±0.5 %, temperatures ±0.2 K, slip ±0.1 %) with the set-point in the
+    // `nominal_*` columns. Wet only on the −1 °C ice and from 8 % slip on (the rise is
     // linear in |s|: 2 of 3 tires' worth of 1 K needs several percent), never on the
     // −10 °C ice, which would need a 10 K rise.
     let (rig, p) = campaign::load(&root().join("datasets/campaigns/rig-table3"), true);
-    // Its tests are at −10, −5 and −1 °C while each shipped compound has one property
-    // row (all at −1 °C): one warning for the three tires that the tread temperature
-    // has no effect, nothing else.
+    // Its tests are at −10, −5 and about −1 °C while each shipped compound has one
+    // property row (at −1 °C): one warning for the three tires that the tread
+    // temperature has no effect, nothing else. How many tests per tire are off −1 °C
+    // depends on the drawn set-point scatter (a −1 °C run is off by up to 0.2 K), so
+    // the counts are checked as "at least the 40 tests of the two cold conditions, of
+    // 60".
     assert!(!p.has_errors(), "{:?}", p.0);
     assert_eq!(p.warnings().count(), 1, "{:?}", p.0);
+    let w = &p.warnings().next().unwrap().message;
     assert!(
-        p.warnings().all(|w| w.message.contains(
-            "tires B, C, G: 30 of 45 tests each are at tire_temp_C -10…-5 (first at lines 2, 17, 32), but compounds B, C, G"
-        ) && w.message.contains("each have one property row (at -1 °C)")),
-        "{:?}",
-        p.0
+        w.starts_with("tires B, C, G: ")
+            && w.contains("tests are at tire_temp_C -10.")
+            && w.contains("(first at lines 2, 17, 32), but compounds B, C, G")
+            && w.contains("each have one property row (at -1 °C)"),
+        "{w}"
     );
+    let counts: Vec<usize> = w["tires B, C, G: ".len()..]
+        .split(" tests are")
+        .next()
+        .unwrap()
+        .split(", ")
+        .map(|c| {
+            let (n, of) = c.split_once(" of ").unwrap();
+            assert_eq!(of, "60", "{w}");
+            n.parse().unwrap()
+        })
+        .collect();
+    assert_eq!(counts.len(), 3, "{w}");
+    assert!(counts.iter().all(|&n| (40..=60).contains(&n)), "{w}");
     let rig = rig.unwrap();
     assert!(rig.meta.synthetic);
-    assert_eq!(rig.tests.len(), 135);
-    assert!(rig
-        .tests
-        .iter()
-        .all(|t| t.speed == 0.06 && t.dt_meas.is_some()));
+    assert_eq!(rig.tests.len(), 180);
+    assert!(rig.tests.iter().all(|t| t.nominal.speed == Some(0.06)
+        // the speed's scatter is Gaussian with σ 0.5 %: within 4 σ
+        && (t.speed / 0.06 - 1.0).abs() <= 4.0 * 0.005
+        && t.dt_meas.is_some()));
+    let replicates = rig.tests.iter().filter(|t| t.id.ends_with("-r2")).count();
+    assert_eq!(replicates, 45, "the c3 condition of each tire twice");
     let d = &rig.meta.description;
     let wet = d
-        .split("Wet contact at the true parameters in 30 of 135 tests: ")
+        .split("Wet contact at the true parameters in ")
         .nth(1)
         .unwrap_or_else(|| panic!("{d}"));
+    let (count, wet) = wet
+        .split_once(" of 180 tests: ")
+        .unwrap_or_else(|| panic!("{d}"));
     let ids: Vec<&str> = wet.trim_end_matches('.').split(", ").collect();
-    assert_eq!(ids.len(), 30, "{d}");
+    assert_eq!(ids.len(), count.parse::<usize>().unwrap(), "{d}");
+    assert!(!ids.is_empty(), "{d}");
     for id in &ids {
         let t = rig.tests.iter().find(|t| t.id == *id).unwrap();
-        assert!(t.ice_temp_c == -1.0 && t.slip.abs() >= 0.08, "{id}");
+        // the set-points (the nominal ice temperature and the id's slip in ‰), not
+        // the drawn actual values (slip σ 0.1 % about 8 %)
+        let set_slip: u32 = id.split('-').nth(3).unwrap()[2..5].parse().unwrap();
+        assert!(t.nominal.ice_temp_c == Some(-1.0) && set_slip >= 80, "{id}");
     }
     let toml = std::fs::read_to_string(root().join("datasets/campaigns/rig-table3/campaign.toml"))
         .unwrap();

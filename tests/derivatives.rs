@@ -178,10 +178,16 @@ fn exact_columns_under_the_point_source_match_central_differences() {
     // rig-table3 is synthesized and fitted under the paper's point source (docs/model.md
     // §3b): its −1 °C tests melt part of the patch, so f, ∇z and l have columns. The
     // film and friction stage is the same under either reading; this checks that the
-    // thermal stage it sits on is the one the residuals use, with the direct and the
-    // brush observation. l's column nearly vanishes here (regime 3 is rare at the rig):
-    // columns are compared to 1e-6 of the largest.
+    // thermal stage it sits on is the one the residuals use, with the brush observation
+    // (the experiment's, k_t and f_rr free) and the direct one (k_t and f_rr, which
+    // it does not use, held). l's column nearly vanishes here (regime 3 is rare at the
+    // rig): columns are compared to 1e-6 of the largest.
     let p = problem_of("experiments/rig-table3.toml", &[]);
+    let names: Vec<&str> = p.free.iter().map(|x| x.param.name()).collect();
+    assert!(
+        names.contains(&"k_t") && names.contains(&"f_rr"),
+        "{names:?}"
+    );
     assert!(p
         .outcomes(&p.free.start())
         .unwrap()
@@ -191,16 +197,17 @@ fn exact_columns_under_the_point_source_match_central_differences() {
     let (lo, hi) = p.free.bounds();
     let mid: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
     check_with(&p, &mid, true);
-    let brush = Variant {
-        observation: Observation::Brush,
-        ..Variant::default()
-    };
-    let p = with_variant(
-        problem_of(
-            "experiments/rig-table3.toml",
-            &[Parameter::free(Param::KT, 1e6, 1e9)],
-        ),
-        brush,
+    let held = ParameterSet(
+        p.free
+            .0
+            .iter()
+            .filter(|x| !matches!(x.param, Param::KT | Param::FRr))
+            .cloned()
+            .collect(),
     );
-    check_with(&p, &p.free.start(), true);
+    let direct = with_variant(
+        TireProblem::new(p.tests, held, FilmSolver::Approx).unwrap(),
+        Variant::PAPER,
+    );
+    check_with(&direct, &direct.free.start(), true);
 }

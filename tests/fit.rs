@@ -240,8 +240,9 @@ fn outdoor_recovers_every_true_parameter() {
 fn rig_under_the_point_source_identifies_f_d_and_gradz_and_says_why_not_l() {
     // rig-table3 synthesized under the paper's point source (docs/model.md §3b): the
     // −1 °C tests melt part of the patch from 8 % slip on, so f, d and ∇z enter the
-    // forces and are identified: within 3σ of the campaign's truth, relative stderr
-    // ≤ 30 % (the bar). l enters only regime 3 of the film, which the slow rig
+    // forces and are identified (and the brush observation's k_t and f_rr, free under
+    // it by default, by the slip build-up and free rolling): within 3σ of the
+    // campaign's truth, relative stderr ≤ 30 % (the bar). l enters only regime 3 of the film, which the slow rig
     // hardly reaches: it is not identified, and the report says why by the regimes.
     let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
     assert_eq!(e.variant.thermal, ThermalReading::PointSource);
@@ -276,8 +277,13 @@ fn rig_under_the_point_source_identifies_f_d_and_gradz_and_says_why_not_l() {
                 p.not_identifiable
             );
             let se = p.stderr.unwrap();
+            // The 30 % bar is for the film's inputs and k_t; f_rr is seen at the
+            // four free-rolling runs per tire alone, whose drawn slip (σ 0.1 % about
+            // −0.2 %) makes a brush force of the size of f_rr·F_z beside it: its
+            // relative stderr is 20–45 % here, and it gets 60 %.
+            let bar = if f.param == Param::FRr { 0.60 } else { 0.30 };
             assert!(
-                se / p.value <= 0.30,
+                se / p.value <= bar,
                 "tire {} {}: relative stderr {:.1} %",
                 tf.tire,
                 f.param.name(),
@@ -302,9 +308,23 @@ fn rig_under_the_point_source_identifies_f_d_and_gradz_and_says_why_not_l() {
 #[test]
 fn rig_under_the_plane_source_identifies_d_only() {
     // The same campaign read with the plane source (docs/model.md §3): at 0.06 m/s its
-    // rise stays below 0.3 K, no cell melts, and only d enters the forces (§8).
+    // rise stays below 0.3 K, no cell melts, and of the film's inputs only d enters the
+    // forces (§8). The brush observation's k_t and f_rr, free in the experiment, are
+    // held here (at their defaults): this is about the film's inputs, and under this
+    // misreading of the campaign k_t comes out imprecise (rel. stderr ≈ 5 for tire B).
     let mut e = experiment::read(&root().join("experiments/rig-table3.toml")).unwrap();
     e.variant.thermal = ThermalReading::PlaneSource;
+    let mut held = 0;
+    for p in &mut e.parameters {
+        if matches!(p.param, Param::KT | Param::FRr) {
+            p.vary = false;
+            held += 1;
+        }
+    }
+    assert_eq!(
+        held, 2,
+        "k_t and f_rr are free under the experiment's brush"
+    );
     e.fit.profiles = false;
     let fit = fit_experiment(&e, &|_, _| {}).unwrap();
     for tf in &fit.tires {
@@ -320,8 +340,9 @@ fn rig_under_the_plane_source_identifies_d_only() {
             if f.param == Param::D {
                 assert!(
                     p.not_identifiable.is_none(),
-                    "tire {}: d {:?}",
+                    "tire {}: {} {:?}",
                     tf.tire,
+                    f.param.name(),
                     p.not_identifiable
                 );
                 assert!(p.stderr.is_some_and(|s| s > 0.0));
@@ -423,7 +444,9 @@ fn fewer_data_than_free_inputs_is_an_error() {
         format!("{}\n{}\n", lines[0], row.join(",")),
     )
     .unwrap();
-    let p = write_experiment(&dir, &camp, "");
+    // The direct observation, as the outdoor campaign was made: f, d, ∇z and l free
+    // (under the default brush, k_t and f_rr would be two more).
+    let p = write_experiment(&dir, &camp, "[model]\nobservation = \"direct\"\n");
     let e = experiment::read(&p).unwrap();
     let err = fit_experiment(&e, &|_, _| {}).unwrap_err().to_string();
     assert!(err.contains("tire B: 1 data for 4 free inputs"), "{err}");

@@ -42,6 +42,11 @@ fn a_study_at_a_failed_fits_inputs_says_so_first() {
             "fixed = \"../reports/rig-table3/params.toml\"",
             &format!("fixed = {:?}", params.display().to_string()),
         )
+        // rig-table3's −1 °C tests are run twice since its re-synthesis (ids `…-r1`,
+        // `…-r2`): the study's tests by their first run, whichever ids the shipped
+        // experiment names (an id already ending in -r1 is left alone).
+        .replace("-c3-v0.06-br120\"", "-c3-v0.06-br120-r1\"")
+        .replace("-c3-v0.06-tr120\"", "-c3-v0.06-tr120-r1\"")
         .replace("samples = 1024", "samples = 64")
         .replace("replicates = 10", "replicates = 2")
         .replace(
