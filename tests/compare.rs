@@ -168,10 +168,12 @@ fn criteria_are_the_closed_forms_of_the_fit_json_numbers() {
         // Cross-validation: every data row held out once; RMS² = Σ sum_sq / rows.
         assert_eq!(s["cv_rows"].as_f64().unwrap(), n, "{name}");
         let held = s["cv_held_out"].as_array().unwrap();
+        // 4 kN at −1 °C, and 5.6 kN at −10 °C ice with the tread at −10 °C and at
+        // −5 °C (5 K apart: beyond the 0.5 K grouping tolerance)
         assert_eq!(
             held.len(),
             3,
-            "rig-table3 has three condition groups per tire (c1, c2, c3)"
+            "rig-table3 has three condition groups per tire"
         );
         let ss: f64 = held.iter().map(|h| h["sum_sq"].as_f64().unwrap()).sum();
         let rms = s["cv_rms"].as_f64().unwrap();
@@ -242,28 +244,27 @@ fn a_cross_validation_refit_is_the_fit_of_the_campaign_without_that_group() {
         .clone();
     assert_eq!(held.len(), 3, "c1, c2, c3");
     for h in &held {
-        // The group by its `condition` label ("c1: 5.6 kN, …"): rig-table3's tests are
-        // at their actual set-points, and c1 and c2 share load and ice temperature.
-        let label = h["group"].as_str().unwrap().split(':').next().unwrap();
+        let ids: Vec<String> = h["test_ids"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect();
+        assert!(!ids.is_empty(), "{}", h["group"]);
+        let k = ids[0].clone();
         // The campaign without that group's tests, fitted by `atiim fit`.
-        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{label}")), |cells| {
-            cells[14] != label
+        let camp = campaign_subset("rig-table3", &dir.join(format!("camp-{k}")), |cells| {
+            !ids.iter().any(|i| i == cells[0])
         });
-        let csv = std::fs::read_to_string(camp.join("tests.csv")).unwrap();
-        assert!(csv.lines().next().unwrap().split(',').nth(14) == Some("condition"));
-        assert!(csv
-            .lines()
-            .skip(1)
-            .all(|l| !l.contains(&format!(",{label},"))));
         let exp = off(experiment_file(
             &dir,
-            &format!("train-{label}"),
+            &format!("train-{k}"),
             &camp,
             "B",
             &["d"],
             4,
         ));
-        let fit_dir = dir.join(format!("fit-{label}"));
+        let fit_dir = dir.join(format!("fit-{k}"));
         let d = run_ok(&["fit"], &[&exp], &fit_dir, "fit")["tires"]["B"]["params"]["d"]["value"]
             .as_f64()
             .unwrap();
