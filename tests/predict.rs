@@ -416,37 +416,55 @@ fn a_fit_report_folder_predicts_as_its_experiment() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// predict.svg of a synthetic campaign under the direct observation: each tire's
-/// model curve is drawn in two pieces, braking and traction, not through the jump of
-/// F_x/F_z's sign at s = 0 (the grid runs from −0.3 to 0.3, 61 points, so each
-/// side holds more than 20 of them), and the campaign's truth curve is drawn
-/// (dashed) beside it, named in the legend.
+/// predict.svg of a synthetic campaign under the direct observation (set here: the
+/// shipped experiment now reads the rig's force with the default brush observation):
+/// each tire's model curve is drawn in two pieces, braking and traction, not through
+/// the jump of F_x/F_z's sign at s = 0 (the grid runs from −0.3 to 0.3, 61 points, so
+/// each side holds more than 20 of them), and the campaign's truth curve is drawn
+/// (dashed) beside it, named in the legend. Under the brush observation the signed
+/// force is continuous through s = 0 (it builds up from −f_rr F_z with slip), so the
+/// same sweep is drawn as one piece of all 61 points.
 #[test]
 fn the_picture_breaks_at_the_jump_and_draws_the_truth() {
     let dir = scratch("picture");
-    let exp = rig_experiment(&dir, "", false);
-    let out = dir.join("p");
-    let o = atiim(&[
-        "predict",
-        exp.to_str().unwrap(),
-        "--sweep",
-        "slip=-0.3:0.3:61",
-        "--tire",
-        "B",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let svg = std::fs::read_to_string(out.join("predict.svg")).unwrap();
-    assert!(svg.contains("tire B: truth (synthetic campaign)"), "legend");
-    // the first palette colour's solid lines of width 2, by their number of points
-    let long: Vec<usize> = svg
-        .split("<polyline ")
-        .filter(|p| p.contains("stroke=\"#1F77B4\" stroke-width=\"2\""))
-        .filter_map(|p| p.split("points=\"").nth(1)?.split('"').next())
-        .map(|pts| pts.split_whitespace().count())
-        .filter(|&n| n > 20)
-        .collect();
-    assert_eq!(long.len(), 2, "braking and traction apart: {long:?}");
+    let brush = rig_experiment(&dir, "", false);
+    let text = std::fs::read_to_string(&brush).unwrap();
+    let head = "observation = \"brush\"";
+    assert!(text.contains(head));
+    let direct = dir.join("exp-direct.toml");
+    std::fs::write(&direct, text.replace(head, "observation = \"direct\"")).unwrap();
+    for (exp, pieces) in [(&direct, vec![true, true]), (&brush, vec![true])] {
+        let out = dir.join(format!("p-{}", pieces.len()));
+        let o = atiim(&[
+            "predict",
+            exp.to_str().unwrap(),
+            "--sweep",
+            "slip=-0.3:0.3:61",
+            "--tire",
+            "B",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let svg = std::fs::read_to_string(out.join("predict.svg")).unwrap();
+        assert!(svg.contains("tire B: truth (synthetic campaign)"), "legend");
+        // the first palette colour's solid lines of width 2, by their number of points
+        let long: Vec<usize> = svg
+            .split("<polyline ")
+            .filter(|p| p.contains("stroke=\"#1F77B4\" stroke-width=\"2\""))
+            .filter_map(|p| p.split("points=\"").nth(1)?.split('"').next())
+            .map(|pts| pts.split_whitespace().count())
+            .filter(|&n| n > 20)
+            .collect();
+        if pieces.len() == 2 {
+            assert_eq!(
+                long.len(),
+                2,
+                "direct: braking and traction apart: {long:?}"
+            );
+        } else {
+            assert_eq!(long, vec![61], "brush: one piece through s = 0: {long:?}");
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -506,7 +506,7 @@ fn temperature_table_experiment(dir: &Path) -> PathBuf {
         &p,
         "name = \"rel\"\ncampaign = \"campaign\"\ntires = [\"B\"]\n\
          [parameters.f]\ninit = 0.3\n[parameters.d]\ninit = 1.3e-3\n\
-         [sensitivity]\ntests = [\"B-c1-v0.06-br200\", \"B-c3-v0.06-br200\"]\n\
+         [sensitivity]\ntests = [\"B-c1-v0.06-br200\", \"B-c3-v0.06-br200-r1\"]\n\
          samples = 8\nreplicates = 2\nout = \"sens\"\n\
          [sensitivity.inputs.c_p]\nrel = [0.7, 1.3]\n",
     )
@@ -537,9 +537,33 @@ fn a_relative_range_scales_each_tests_own_value() {
         .position(|i| i.param == Param::SpecificHeat)
         .unwrap();
     let own: Vec<f64> = s.own.iter().map(|o| o[j]).collect();
+    // The campaign holds each run's ACTUAL tread temperature (a rig's set-points are
+    // inexact: −9.63 and −1.12 °C, not −10 and −1), so each test's c_p is the table's
+    // linear interpolation at that temperature, between the rows (−10 °C, 1500) and
+    // (−1 °C, 1871); computed here from tests.csv, to 1e-9.
+    let csv = std::fs::read_to_string(dir.join("campaign/tests.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "tire_temp_C").unwrap();
+    let want_own: Vec<f64> = s
+        .test_ids
+        .iter()
+        .map(|id| {
+            let row = csv
+                .lines()
+                .find(|l| l.split(',').next() == Some(id.as_str()))
+                .unwrap();
+            let t: f64 = row.split(',').nth(col).unwrap().parse().unwrap();
+            assert!((-10.5..=-0.5).contains(&t), "{id}: {t} °C");
+            1500.0 + (1871.0 - 1500.0) * (t + 10.0) / 9.0
+        })
+        .collect();
     assert!(
-        (own[0] - 1500.0).abs() < 1e-9 && (own[1] - 1871.0).abs() < 1e-9,
-        "each test's c_p from its row of the table: {own:?}"
+        (own[0] - want_own[0]).abs() < 1e-9 && (own[1] - want_own[1]).abs() < 1e-9,
+        "each test's c_p interpolated in the table at its own temperature: {own:?} vs {want_own:?}"
+    );
+    assert!(
+        own[1] - own[0] > 300.0,
+        "the two tests' c_p differ: {own:?}"
     );
     let camps = load_campaigns(&e).unwrap();
     let tests: Vec<_> = prepare(&e, &camps, "B", None)
@@ -586,10 +610,12 @@ fn a_relative_range_scales_each_tests_own_value() {
     // The command runs on it and states each test's own values in the summary.
     run_into(&dir.join("exp.toml"), &dir.join("sens"));
     let md = std::fs::read_to_string(dir.join("sens/summary.md")).unwrap();
-    assert!(
-        md.contains("×[0.7, 1.3] of each test's 1.5000e3 … 1.8710e3"),
-        "{md}"
+    let range = format!(
+        "×[0.7, 1.3] of each test's {:.4e} … {:.4e}",
+        own[0].min(own[1]),
+        own[0].max(own[1])
     );
+    assert!(md.contains(&range), "{range}: {md}");
 }
 
 /// `atiim sensitivity EXP --out DIR`, which must succeed.

@@ -304,7 +304,10 @@ fn json_is_the_typed_record_and_the_library_gives_the_same() {
         threshold_pa: 0.0,
         given,
         params: None,
-        variant: Default::default(),
+        // the CLI's flag defaults (`--observation direct`, point source, β a number,
+        // area weighting) are the paper's reading, no longer `Variant::default()`
+        // (whose observation is the brush since the brush became the default)
+        variant: atiim::model::variant::Variant::PAPER,
         film: atiim::model::friction::FilmSolver::Approx,
         fields: false,
         context: "simulate map".into(),

@@ -352,7 +352,9 @@ fn the_solver_settings_are_echoed_in_fit_json() {
     let s = &json["tires"]["B"]["solver"];
     assert_eq!(s["ftol"], "1e-10");
     assert_eq!(s["xtol"], "1e-8");
-    assert_eq!(s["x_scale"], "[1.0, 1.0, 1.0, 1.0]");
+    // one entry per free input: f, d, gradz, l and, under the default brush
+    // observation, k_t and f_rr
+    assert_eq!(s["x_scale"], "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]");
     let md = std::fs::read_to_string(dir.path().join("out/report.md")).unwrap();
     assert!(
         md.contains("ftol = 1e-10"),

@@ -71,7 +71,10 @@ fn nothing_to_fit_is_an_error_for_fit_posterior_and_validate() {
     let held = "[parameters.f]\ninit = 0.005\nvary = false\n\
                 [parameters.d]\ninit = 7.5e-3\nvary = false\n\
                 [parameters.gradz]\ninit = 0.35\nvary = false\n\
-                [parameters.l]\ninit = 6.5e-6\nvary = false\n";
+                [parameters.l]\ninit = 6.5e-6\nvary = false\n\
+                [parameters.k_t]\ninit = 2.5e7\nvary = false\n\
+                [parameters.f_rr]\ninit = 1.2e-2\nvary = false\n";
+    // k_t and f_rr held too: under the default brush observation they are free
     let e = experiment(&dir, "held", held, "");
     let e = e.to_str().unwrap();
     let out = dir.join("out");
@@ -229,16 +232,19 @@ fn a_fixed_file_that_holds_every_free_input_is_nothing_to_fit() {
     let dir = scratch("fixed-all");
     std::fs::write(
         dir.join("held-all.toml"),
-        "[tire.B]\nf = 4.4e-3\nd = 7.5e-3\ngradz = 0.377\nl = 6.5e-6\n",
+        "[tire.B]\nf = 4.4e-3\nd = 7.5e-3\ngradz = 0.377\nl = 6.5e-6\nk_t = 2.5e7\nf_rr = 1.2e-2\n",
     )
     .unwrap();
+    // the default brush observation frees k_t and f_rr as well: the file holds them
     let e = experiment(&dir, "all", "fixed = \"held-all.toml\"\n", "");
     for cmd in ["fit", "validate"] {
         let (code, err) = atiim(&[cmd, e.to_str().unwrap()]);
         assert_eq!(code, Some(1), "{cmd}: {err}");
         assert!(
             err.contains("nothing to fit for tire B: the fixed file")
-                && err.contains("holds every input this experiment frees (f, d, gradz, l)"),
+                && err.contains(
+                    "holds every input this experiment frees (f, d, gradz, l, k_t, f_rr)"
+                ),
             "{cmd}: {err}"
         );
     }
@@ -256,7 +262,7 @@ fn a_fixed_file_that_holds_every_free_input_is_nothing_to_fit() {
         t["params"]["f"]["start"], 4.4e-3,
         "from the fixed file: {t}"
     );
-    for held in ["d", "gradz", "l"] {
+    for held in ["d", "gradz", "l", "k_t", "f_rr"] {
         assert_eq!(t["params"][held]["vary"], false, "{held}: {t}");
         assert_eq!(t["params"][held]["source"], "fixed", "{held}: {t}");
     }

@@ -195,7 +195,12 @@ fn brush_unsigned_fx(dir: &Path) {
 /// tests/status.rs).
 fn fixed_holds_every_free_input(dir: &Path) {
     camp(dir);
-    std::fs::write(dir.join("held.toml"), "[tire.B]\nd = 3e-3\n").unwrap();
+    // the default brush observation frees k_t and f_rr besides d: the file holds all three
+    std::fs::write(
+        dir.join("held.toml"),
+        "[tire.B]\nd = 3e-3\nk_t = 2.5e7\nf_rr = 1.2e-2\n",
+    )
+    .unwrap();
     let p = dir.join("experiment.toml");
     let t = std::fs::read_to_string(&p)
         .unwrap()

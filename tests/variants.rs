@@ -75,6 +75,36 @@ fn parabolic(rows: usize, a: f64, w: f64, f_z: f64) -> ContactPatch {
     ContactPatch::new(&map, 0.0).unwrap()
 }
 
+/// The brush force on `patch` (rows along rolling, the first row leading) with the
+/// stress of each cell the MEAN over the cell of min(k_t |σ| ξ, μ p) (the C¹ brush,
+/// docs/model.md §10), ξ from the leading edge, μ uniform: per row, the mean of
+/// min(c ξ, P) over [ξ0, ξ1] in closed form. In full sliding this is μ F_z less the
+/// leading row's adhering part: the map's pressure is constant over a cell while the
+/// deflection builds from 0, a deficit ≈ (3/16)(dx/a)²/ψ on a parabolic patch
+/// (1e-7 at 2000 rows) where the point-wise Pacejka form has none.
+fn cell_mean_brush(rows: usize, a: f64, w: f64, f_z: f64, k_t: f64, sigma: f64, mu: f64) -> f64 {
+    // the pressure rows of `parabolic(rows, a, w, f_z)`
+    let dx = 2.0 * a / rows as f64;
+    let p_max = 3.0 * f_z / (4.0 * a * w);
+    let c = k_t * sigma.abs();
+    (0..rows)
+        .map(|i| {
+            let t = (i as f64 + 0.5) * dx / a;
+            let big = mu * p_max * t * (2.0 - t);
+            let (x0, x1) = (i as f64 * dx, (i + 1) as f64 * dx);
+            let mean = if c * x1 <= big {
+                c * (x0 + x1) / 2.0
+            } else if c * x0 >= big {
+                big
+            } else {
+                let xs = big / c;
+                (c / 2.0 * (xs * xs - x0 * x0) + big * (x1 - xs)) / dx
+            };
+            mean * dx * w
+        })
+        .sum()
+}
+
 /// A test on `patch` at slip s whose measured force is 0 with σ = 1 N, so that its
 /// residual is the predicted force in N.
 fn probe(patch: &Arc<ContactPatch>, s: f64, mode: Mode, q: ModelParams) -> PreparedTest {
@@ -135,7 +165,15 @@ fn the_wired_brush_observation_matches_pacejkas_closed_form_on_a_parabolic_patch
         } else {
             mu * patch.load
         };
-        let tol = if psi < 1.0 { 5e-3 } else { 1e-12 };
+        // the cell means, exactly (the sums differ only by rounding); Pacejka's
+        // point-wise form to 0.5 % in partial sliding, and in full sliding to the
+        // leading row's deficit (3/16)(dx/a)²/ψ ≈ 1e-7 (at most 2e-7 here)
+        let discrete = cell_mean_brush(2000, a, w, f_z, k_t, sigma, mu);
+        assert!(
+            (f / discrete - 1.0).abs() < 1e-9,
+            "s = {s} (ψ = {psi:.3}): {f} vs the cell means {discrete}"
+        );
+        let tol = if psi < 1.0 { 5e-3 } else { 2e-7 };
         assert!(
             (f / closed - 1.0).abs() < tol,
             "s = {s} (ψ = {psi:.3}): {f} vs {closed}"
@@ -161,14 +199,29 @@ fn the_wired_brush_observation_matches_pacejkas_closed_form_on_a_parabolic_patch
         let (f, mu) = forces(&patch, &[s], Mode::Traction);
         let ratio = f[0] / (mu[0] * patch.load);
         if full {
-            assert!((ratio - 1.0).abs() < 1e-12, "ψ {psi}: {ratio}");
+            // all of it slides but the leading rows' cell means (see cell_mean_brush:
+            // just above the onset a few leading rows partly adhere, 1.3e-6 here,
+            // still well apart from the ≥ 4e-6 just below it)
+            let discrete = cell_mean_brush(2000, a, w, f_z, k_t, s / (1.0 + s), mu[0]);
+            assert!(
+                (f[0] / discrete - 1.0).abs() < 1e-9,
+                "ψ {psi}: {} vs {discrete}",
+                f[0]
+            );
+            assert!(ratio <= 1.0 && ratio > 1.0 - 2e-6, "ψ {psi}: {ratio}");
         } else {
             assert!(ratio < 1.0 - 4e-6 && ratio > 1.0 - 2e-5, "ψ {psi}: {ratio}");
         }
     }
     // Braking is the mirror image (its μ_dry differs: the tread dwells longer).
     let (fb, mub) = forces(&patch, &[-0.3], Mode::Braking);
-    assert!((fb[0] + mub[0] * patch.load).abs() < 1e-9 * patch.load);
+    let want = -cell_mean_brush(2000, a, w, f_z, k_t, -0.3 / 0.7, mub[0]);
+    assert!(
+        (fb[0] - want).abs() < 1e-9 * patch.load,
+        "{} vs {want}",
+        fb[0]
+    );
+    assert!((fb[0] + mub[0] * patch.load).abs() < 1e-7 * patch.load);
     // Free rolling adds the rolling resistance −f_rr F_z to the brush force.
     let (ff, _) = forces(&patch, &[-0.005], Mode::FreeRolling);
     let (fbr, _) = forces(&patch, &[-0.005], Mode::Braking);
