@@ -87,15 +87,32 @@ fn fit_pictures_and_pages_read_in_display_units() {
     assert!(l.contains("l (µm)") && l.contains("flat: the data do not determine l"));
     assert!(l.starts_with("<svg width=\"560\""), "{}", &l[..60]);
     let md = read(&out.join("report.md"));
-    assert!(md.contains("Fitted speed 0.06 m/s"), "report.md");
+    // The campaign holds each run's actual speed (a rig's set-point scatter, ±0.5 %
+    // at 1σ), so the fitted speeds are a range about the nominal 0.06 m/s.
+    let range = md
+        .split_once("Fitted speeds ")
+        .and_then(|(_, r)| r.split_once(" m/s:"))
+        .map(|(r, _)| r.to_string())
+        .expect("report.md names the fitted speeds");
+    let (lo, hi) = range.split_once('–').expect("a range");
+    let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
+    assert!(
+        0.057 < lo && lo < 0.06 && 0.06 < hi && hi < 0.063,
+        "{range}"
+    );
     assert!(md.contains("[open below, open above]") && !md.contains("[…, …]"));
-    assert!(md.contains("(7.5010 mm)"), "report.md");
+    // tire B's d (the re-synthesized campaign's fit; truth 7.5 mm) in mm, 5 digits
+    assert!(md.contains("0.0075199 (7.5199 mm)"), "report.md");
     let html = read(&out.join("report.html"));
     assert!(
         html.contains("<p id=\"render-check\" hidden>"),
         "report.html"
     );
-    assert!(html.contains("Fitted speed 0.06 m/s") && !html.contains("0.060000–"));
+    // the same short range as report.md (not six digits of a padded value)
+    assert!(
+        html.contains(&format!("Fitted speeds {range} m/s")) && !html.contains("0.060000"),
+        "report.html: fitted speeds {range}"
+    );
     assert!(html.contains("force tests have wet contact at the fitted inputs"));
     assert!(html.contains("Not identified: l"), "report.html");
     let _ = std::fs::remove_dir_all(&out);
@@ -141,12 +158,16 @@ fn one_group_campaign(dst: &Path) -> PathBuf {
     std::fs::write(dst.join("campaign.toml"), toml + "\n").unwrap();
     let csv = read(&src.join("tests.csv"));
     let mut lines = csv.lines();
-    let mut out = vec![lines.next().unwrap().to_string()];
+    let header = lines.next().unwrap();
+    assert_eq!(header.split(',').nth(14), Some("condition"), "{header}");
+    let mut out = vec![header.to_string()];
     out.extend(
         lines
             .filter(|l| {
                 let c: Vec<&str> = l.split(',').collect();
-                c[1] == "B" && c[3] == "4000" && c[6] == "-1"
+                // by condition group, not by load and ice temperature: the campaign
+                // holds each run's actual set-points (4003.6 N, −1.07 °C, …)
+                c[1] == "B" && c[14] == "c3"
             })
             .map(str::to_string),
     );

@@ -189,9 +189,15 @@ fn reduced_chi2(c: &Camp) -> f64 {
 fn braking_rows_with_positive_slip_are_refused_with_the_convention_to_declare() {
     let c = Camp::new("slip-sign");
     let mut rows = c.rows();
-    // Line 3 is B-c1-v0.06-br020 at slip −0.02: record every braking slip as brake
-    // slip (V − ωR)/V, positive, as many rigs do.
+    // Line 3 is B-c1-v0.06-br020 at slip ≈ −0.02 (the run's actual slip: a rig's
+    // set-points are inexact): record every braking slip as brake slip (V − ωR)/V,
+    // positive, as many rigs do.
     assert_eq!(rows[2][2], "braking");
+    let said = format!(
+        "slip = {} in a braking test has the traction sign",
+        rows[2][SLIP].trim_start_matches('-')
+    );
+    assert!(said.starts_with("slip = 0.02"), "{said}");
     for r in rows.iter_mut().skip(1).filter(|r| r[2] == "braking") {
         r[SLIP] = r[SLIP].trim_start_matches('-').to_string();
     }
@@ -200,9 +206,7 @@ fn braking_rows_with_positive_slip_are_refused_with_the_convention_to_declare() 
         assert_eq!(run.code, Some(1), "{}", run.stderr);
         assert!(
             run.stderr.contains(&at(&c, 3))
-                && run
-                    .stderr
-                    .contains("slip = 0.02 in a braking test has the traction sign")
+                && run.stderr.contains(&said)
                 && run
                     .stderr
                     .contains("slip_convention = \"braking_positive\""),
@@ -490,7 +494,8 @@ fn a_one_row_compound_table_under_other_tire_temperatures_is_a_warning_in_the_fi
 
 /// An experiment over `c` with f, d, gradz and l all free (their defaults), and
 /// `extra` top-level lines.
-/// An experiment fitting f, d, ∇z and l on the user's campaign, read with the plane
+/// An experiment fitting f, d, ∇z and l on the user's campaign under the direct observation
+/// (these tests are about user data, written for it: the brush would free k_t, f_rr too), read with the plane
 /// source (docs/model.md §3): at 0.06 m/s no cell is then wet, so only d can be
 /// identified, which these tests of the reports rely on.
 fn experiment_all_free(c: &Camp, name: &str, extra: &str) -> PathBuf {
@@ -499,7 +504,7 @@ fn experiment_all_free(c: &Camp, name: &str, extra: &str) -> PathBuf {
         &p,
         format!(
             "name = \"{name}\"\ncampaign = {:?}\nout = \"{name}\"\n{extra}\n\
-             [model]\nthermal = \"plane-source\"\n\
+             [model]\nthermal = \"plane-source\"\nobservation = \"direct\"\n\
              [fit]\nmultistart = 1\nprofiles = false\n",
             c.dir.display().to_string()
         ),
@@ -724,23 +729,24 @@ fn report_html_has_the_statistics_the_tables_and_one_panel_per_condition() {
     ] {
         assert!(html.contains(words), "`{words}` missing from report.html");
     }
-    // 45 forces and 45 thermocouple readings: 90 data, 4 free inputs, 86 degrees of
-    // freedom.
+    // 60 forces and 60 thermocouple readings (tire B: 15 tests at each of c1 and c2,
+    // 30 at c3, run twice): 120 data, 4 free inputs (the direct observation), 116
+    // degrees of freedom.
     assert!(
-        html.contains("<td>degrees of freedom</td><td>86</td>"),
+        html.contains("<td>degrees of freedom</td><td>116</td>"),
         "{html}"
     );
-    // One panel per (load, speed, ice temperature) condition of tire B's forces.
-    let mut conds: Vec<(String, String, String)> = c
-        .rows()
-        .into_iter()
-        .skip(1)
-        .map(|r| (r[LOAD].clone(), r[SPEED].clone(), r[ICE_TEMP].clone()))
-        .collect();
+    // One panel per condition group of tire B's forces: by set-point (the campaign's
+    // `condition` column, c1, c2, c3), not by each run's actual load, speed and ice
+    // temperature, which all differ a little on a rig.
+    let rows = c.rows();
+    let cond = rows[0].iter().position(|h| h == "condition").unwrap();
+    let mut conds: Vec<String> = rows.iter().skip(1).map(|r| r[cond].clone()).collect();
     conds.sort();
     conds.dedup();
+    assert_eq!(conds, ["c1", "c2", "c3"]);
     let svg = std::fs::read_to_string(dir.join("compare_B.svg")).unwrap();
-    assert_eq!(svg.matches(" m/s, ice ").count(), conds.len(), "{conds:?}");
+    assert_eq!(svg.matches(" °C ice, ").count(), conds.len(), "{conds:?}");
     // The raw residual beside the weighted one: raw = predicted − measured, in N or K.
     let csv = std::fs::read_to_string(dir.join("residuals.csv")).unwrap();
     let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();

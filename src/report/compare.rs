@@ -34,15 +34,50 @@ fn opt(v: Option<f64>) -> String {
 }
 
 /// The condition groups (load × speed × ice temperature) of a tire's data rows.
-fn tire_groups(tf: &TireFit) -> usize {
-    let mut keys: Vec<(u64, u64, u64)> = Vec::new();
-    for r in &tf.residuals {
-        let k = (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits());
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
+fn tire_groups(tf: &TireFit, cg: &crate::io::conditions::ConditionGroups) -> usize {
+    let ids: std::collections::HashSet<&str> =
+        tf.residuals.iter().map(|r| r.test_id.as_str()).collect();
+    cg.groups
+        .iter()
+        .filter(|g| g.tire == tf.tire && g.tests.iter().any(|t| ids.contains(t.as_str())))
+        .count()
+}
+
+/// The condition groups of the compared experiment's campaigns (by set-point, as
+/// cv.rs groups them), or of its fit's rows when the experiment does not read.
+fn experiment_groups(e: &Compared) -> crate::io::conditions::ConditionGroups {
+    match crate::calibrate::experiment::read(&e.file) {
+        Ok(x) => super::fit::condition_groups(&x, &e.fit),
+        Err(_) => super::html::groups_of_rows(&e.fit),
     }
-    keys.len()
+}
+
+/// The condition groups of residual rows' tests, by set-point within the default
+/// tolerances (io::conditions, as cv.rs groups tests whose campaign it cannot read):
+/// a rig's runs at one set-point differ a little in load, speed and ice temperature,
+/// so exact values would make each run a group of its own.
+fn residual_groups<'a>(rows: impl Iterator<Item = &'a ResidualRow>) -> usize {
+    use crate::io::conditions::{ConditionGroups, GroupSettings, Item, SetPoint};
+    let mut seen = std::collections::HashSet::new();
+    let items: Vec<Item> = rows
+        .filter(|r| seen.insert(r.test_id.clone()))
+        .map(|r| Item {
+            id: r.test_id.clone(),
+            tire: String::new(),
+            label: None,
+            measured: SetPoint {
+                load: r.load,
+                speed: r.speed,
+                inflation: 1.0,
+                tire_temp_c: 0.0,
+                ice_temp_c: r.ice_temp_c,
+            },
+            nominal: Default::default(),
+        })
+        .collect();
+    ConditionGroups::new(&items, &GroupSettings::DEFAULT)
+        .groups
+        .len()
 }
 
 /// "no condition group", "one condition group", "3 condition groups".
@@ -69,22 +104,15 @@ fn cv_cell(s: &Score, e: &Compared, tire: Option<&str>) -> String {
         return format!("— ({note})");
     };
     let text = match tire {
-        Some(t) => tire_fit(e, t).map(|tf| groups_text(tire_groups(tf))),
-        None if e.fit.shared.is_some() => {
-            let mut keys: Vec<(u64, u64, u64)> = Vec::new();
-            for r in e.fit.tires.iter().flat_map(|t| &t.residuals) {
-                let k = (r.load.to_bits(), r.speed.to_bits(), r.ice_temp_c.to_bits());
-                if !keys.contains(&k) {
-                    keys.push(k);
-                }
-            }
-            Some(groups_text(keys.len()))
-        }
+        Some(t) => tire_fit(e, t).map(|tf| groups_text(tire_groups(tf, &experiment_groups(e)))),
+        None if e.fit.shared.is_some() => Some(groups_text(residual_groups(
+            e.fit.tires.iter().flat_map(|t| &t.residuals),
+        ))),
         None => e
             .fit
             .tires
             .iter()
-            .map(|tf| (tf, tire_groups(tf)))
+            .map(|tf| (tf, tire_groups(tf, &experiment_groups(e))))
             .find(|(_, n)| *n < 2)
             .map(|(tf, n)| format!("tire {} has {}", tf.tire, groups_text(n))),
     };
