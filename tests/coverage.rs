@@ -46,6 +46,8 @@ free_rolling_slip = -0.005
 thermal = "point-source"
 mu_s = 0.1
 beta = 1.0
+# the direct observation this study of f, d and ∇z's intervals was calibrated on
+observation = "direct"
 [noise]
 fx_sigma_rel = 0.005
 dT_sigma_C = 0.02
@@ -93,6 +95,8 @@ fn experiment_text(noise: &str) -> String {
         r#"name = "coverage"
 campaign = "campaign"
 out = "out"
+[model]
+observation = "direct"
 [parameters.f]
 init = 0.01
 min = 1e-4
