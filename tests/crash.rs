@@ -50,7 +50,15 @@ fn variant(dir: &Path, f_init: f64) -> PathBuf {
         // no profiles and no extra rounds of starts (μ_s = 0.2 is not the campaign's
         // model, so its fit would add starts): the run is mostly writing, so kills
         // land mid-write often
-        .replace("[fit]\n", "[fit]\nprofiles = false\nmultistart_max = 4\n");
+        .replace(
+            "[fit]\n",
+            "[fit]\nprofiles = false\nmultistart_max = 4\nrepeatability = \"off\"\n",
+        )
+        // one tire: the fit is short beside its writes
+        .replace(
+            "name = \"rig-table3\"\n",
+            "name = \"rig-table3\"\ntires = [\"B\"]\n",
+        );
     let p = dir.join(format!("exp-{f_init}.toml"));
     std::fs::write(&p, text).unwrap();
     p
