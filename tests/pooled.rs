@@ -102,7 +102,8 @@ fn report_and_validate_watch_every_campaign_of_an_experiment() {
     std::fs::create_dir_all(t.join("experiments")).unwrap();
     std::fs::write(
         t.join("experiments/pooled.toml"),
-        "name = \"pooled\"\ncampaign = [\"../datasets/campaigns/rig-table3\", \"../datasets/campaigns/outdoor\"]\ntires = [\"B\"]\nout = \"../reports/pooled\"\n[fit]\nmultistart = 1\nprofiles = false\n",
+        "name = \"pooled\"\ncampaign = [\"../datasets/campaigns/rig-table3\", \"../datasets/campaigns/outdoor\"]\ntires = [\"B\"]\nout = \"../reports/pooled\"\n[fit]\nmultistart = 1\nprofiles = false\n\
+         [model]\nobservation = \"direct\"  # outdoor records |F_x| = μ_total F_z\n",
     )
     .unwrap();
     let atiim = |args: &[&str]| {
