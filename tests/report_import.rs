@@ -31,7 +31,9 @@ fn project(name: &str) -> PathBuf {
                 compounds
             ),
         )
-        .replace("name = \"rig-table3-raw\"", "name = \"small-raw\"");
+        .replace("name = \"rig-table3-raw\"", "name = \"small-raw\"")
+        // the shipped recipe's own campaign: this one writes `small` instead
+        .replace("out = \"../../campaigns/rig-table3-imported\"\n", "");
     for r in &runs {
         let rec = r
             .lines()

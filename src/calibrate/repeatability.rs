@@ -17,7 +17,9 @@
 //! 0.01 F_z,i) (relative to the force, floored near free rolling). Within each group g
 //! the deviations from the group's mean residual are pooled,
 //!
-//!     s² = Σ_g Σ_{i∈g} (ρ_i − ρ̄_g)² / Σ_g (n_g − 1),   w² = mean over the same tests of (σ_i/S_i)²
+//! ```text
+//! s² = Σ_g Σ_{i∈g} (ρ_i − ρ̄_g)² / Σ_g (n_g − 1),   w² = mean over the same tests of (σ_i/S_i)²
+//! ```
 //!
 //! (w² what the stated σ already explain), and the relative scatter beyond them is
 //! rel = √(s² − w²). It is used only when s²/w² exceeds the 95 % point of χ²_ν/ν

@@ -226,10 +226,9 @@ fn refit<R: Residuals>(
             p.n_params()
         ));
     }
-    // the experiment's first round of starts only: a cross-validation makes one refit
-    // per held-out condition, and the full fit's extra rounds would multiply them
-    let (runs, best) =
-        crate::calibrate::fit::starts_up_to(exp, p, free, settings, exp.fit.multistart);
+    // as many rounds of starts as the fit takes: a refit judged on one round alone
+    // may stop short where the fit went on, and then score nothing
+    let (runs, best) = crate::calibrate::fit::starts(exp, p, free, settings);
     let run = &runs[best];
     if !run.cost.is_finite() {
         return Err(run

@@ -69,9 +69,11 @@ pub fn brush_force(
 /// value at the centre: over ξ ∈ [a, b] = [(i − i0)Δx, (i − i0 + 1)Δx] the elastic
 /// stress g ξ (g = k_t |σ|) meets the limit L = μ_cell p at ξ* = L/g, and
 ///
-///     τ̄ = g (a + b)/2                              L ≥ g b   (elastic)
-///     τ̄ = L                                         L ≤ g a   (sliding)
-///     τ̄ = [g (ξ*² − a²)/2 + L (b − ξ*)] / Δx        otherwise
+/// ```text
+/// τ̄ = g (a + b)/2                              L ≥ g b   (elastic)
+/// τ̄ = L                                         L ≤ g a   (sliding)
+/// τ̄ = [g (ξ*² − a²)/2 + L (b − ξ*)] / Δx        otherwise
+/// ```
 ///
 /// which is continuous with a continuous derivative in g and L: ∂τ̄/∂L = (b − ξ*)/Δx
 /// (the sliding part of the cell) and g ∂τ̄/∂g = g (ξ*² − a²)/(2Δx). Evaluated at the
