@@ -612,18 +612,6 @@ pub(crate) fn starts<R: Residuals>(
     free: &ParameterSet,
     settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
-    starts_up_to(exp, problem, free, settings, exp.fit.multistart_max)
-}
-
-/// [`starts`] with at most `max_n` starts in all (a cross-validation's many refits
-/// take the experiment's first round only: `max_n = multistart`).
-pub(crate) fn starts_up_to<R: Residuals>(
-    exp: &Experiment,
-    problem: &R,
-    free: &ParameterSet,
-    settings: &LmSettings,
-    max_n: usize,
-) -> (Vec<RunResult>, usize) {
     let (lower, upper) = free.bounds();
     multistart(
         problem,
@@ -633,7 +621,7 @@ pub(crate) fn starts_up_to<R: Residuals>(
         StartPlan {
             n: exp.fit.multistart,
             seed: exp.fit.seed,
-            max_n: max_n.max(exp.fit.multistart),
+            max_n: exp.fit.multistart_max,
         },
         exp.fit.loss,
         settings,

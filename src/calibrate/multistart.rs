@@ -186,14 +186,19 @@ fn best_of(runs: &[RunResult]) -> usize {
         .unwrap_or(0)
 }
 
+/// How many runs reached the best run's cost (within 1e-6 relative), the best included.
+pub fn at_best(runs: &[RunResult], best: usize) -> usize {
+    let c = runs[best].cost;
+    runs.iter()
+        .filter(|r| r.cost.is_finite() && r.cost <= c + 1e-6 * c.abs())
+        .count()
+}
+
 /// Whether the runs leave the optimum open: the best did not converge, or it alone
 /// of several reached its cost. An interrupted or failed best ends the search.
 pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
     let b = &runs[best];
-    let at_best = runs
-        .iter()
-        .filter(|r| r.cost.is_finite() && r.cost <= b.cost + 1e-6 * b.cost.abs())
-        .count();
+    let at_best = at_best(runs, best);
     match b.status {
         LmStatus::Interrupted | LmStatus::Failed(_) => false,
         LmStatus::Converged(_) => runs.len() > 1 && at_best < 2,
@@ -211,10 +216,7 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
 /// a stall: one run cannot tell a plateau of the optimum from one on the way to it.
 pub fn agreed_stall(runs: &[RunResult], best: usize) -> LmStatus {
     let b = &runs[best];
-    let at_best = runs
-        .iter()
-        .filter(|r| r.cost.is_finite() && r.cost <= b.cost + 1e-6 * b.cost.abs())
-        .count();
+    let at_best = at_best(runs, best);
     match &b.status {
         LmStatus::Stalled(why) if at_best >= 2 => LmStatus::Converged(format!(
             "{at_best} of {} starts reached this lowest cost (within 1e-6), each stopping where no \
