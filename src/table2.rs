@@ -618,6 +618,7 @@ pub fn fit(
         let (runs, at) = multistart(
             &problem,
             &z0,
+            &[],
             &lower,
             &upper,
             StartPlan {

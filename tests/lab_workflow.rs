@@ -428,15 +428,15 @@ fn brush_ranked_first(l: &Lab, brush: &Path, direct: &Path, findings: &mut Vec<S
         if first != "lab-brush" {
             misses.push(format!("tire {tire}: aicc ranks first {first}"));
         }
-        // Cross-validation holding out whole conditions: the brush must predict the
-        // held-out conditions (a finite score) and better than the direct twin where
-        // the twin has a score. The twin's refits may stop at max_iterations on these
-        // brush-shaped forces and then score nothing (open in issue 30's note: a
-        // warm start from the full fit would give them one).
+        // Cross-validation holding out whole conditions: both observations predict
+        // every held-out condition (a finite score: the refits start from the full
+        // fit's optimum too, so the misfitting twin's refits converge), and the brush
+        // predicts them better (the records' forces are brush-shaped).
         let score = |name: &str| c["tires"][&tire][name]["cv_rms"].as_f64();
         match (score("lab-brush"), score("lab-direct")) {
-            (Some(b), Some(d)) if b.is_finite() && b < d => {}
-            (Some(b), None) if b.is_finite() => {}
+            (Some(b), Some(d)) if b.is_finite() && b < d => {
+                eprintln!("tire {tire}: cv_rms brush {b:.4}, direct {d:.4}")
+            }
             (b, d) => misses.push(format!("tire {tire}: cv_rms brush {b:?}, direct {d:?}")),
         }
     }

@@ -374,8 +374,8 @@ thermocouple_resolution_C = 0.01
 window = {{ settling_s = 3.0, fz_rel = 0.02, v_rel = 0.02, slip_abs = 0.005, min_duration_s = 10.0 }}
 """
     if "repeatability" in keys:
-        # stated relative to F_z: |F_x|/F_z is about 0.25 over most of the slips
-        head += f"repeatability = {{ rel = {sig(between * 0.25, 3)} }}\n"
+        # stated relative to the force, as the scatter was drawn (docs/formats.md)
+        head += f"repeatability = {{ rel = {sig(between, 3)} }}\n"
     truth = "\n".join(
         f"[truth.{tire}]\n" + "\n".join(f"{k} = {v!r}" for k, v in vals.items())
         for tire, vals in TRUTH.items()

@@ -3,7 +3,7 @@
 //! layer writes out.
 
 use super::lm::{LmSettings, LmStatus, XScale};
-use super::multistart::{multistart, run_lm, RunResult, StartPlan};
+use super::multistart::{run_lm, RunResult, StartPlan};
 use super::problem::{Held, JointEntry, JointProblem, ParameterSet, Residuals, TireProblem};
 use super::result::{reason_text, BoundSide, Identifiability, ParamRow};
 use super::settings::Repeatability;
@@ -612,10 +612,23 @@ pub(crate) fn starts<R: Residuals>(
     free: &ParameterSet,
     settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
+    starts_with(exp, problem, free, &[], settings)
+}
+
+/// [`starts`] with `warm` starts besides the experiment's
+/// ([`crate::calibrate::multistart::multistart`]).
+pub(crate) fn starts_with<R: Residuals>(
+    exp: &Experiment,
+    problem: &R,
+    free: &ParameterSet,
+    warm: &[Vec<f64>],
+    settings: &LmSettings,
+) -> (Vec<RunResult>, usize) {
     let (lower, upper) = free.bounds();
-    multistart(
+    super::multistart::multistart(
         problem,
         &free.start(),
+        warm,
         &lower,
         &upper,
         StartPlan {

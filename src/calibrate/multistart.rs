@@ -202,8 +202,9 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
     match b.status {
         LmStatus::Interrupted | LmStatus::Failed(_) => false,
         LmStatus::Converged(_) => runs.len() > 1 && at_best < 2,
-        // a stall that other starts share settles the cost (see `agreed_stall`)
-        LmStatus::Stalled(_) => at_best < 2,
+        // a stall or an iteration limit that other starts share settles the cost (see
+        // `agreed_stall`)
+        LmStatus::Stalled(_) | LmStatus::MaxIterations => at_best < 2,
         _ => true,
     }
 }
@@ -214,32 +215,55 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
 /// do not determine (a non-identified l at the rig): the identified inputs are at
 /// their optimum, and the uncertainty analysis flags the others. A lone stall stays
 /// a stall: one run cannot tell a plateau of the optimum from one on the way to it.
+///
+/// The same holds where the best start ran out of iterations: on such a plateau the
+/// solver's steps go along the flat inputs (or against a bound one of them sits at)
+/// without lowering the cost, and the iteration limit stops it where a stall test
+/// would have. Two starts or more at the same lowest cost settle it either way.
 pub fn agreed_stall(runs: &[RunResult], best: usize) -> LmStatus {
     let b = &runs[best];
     let at_best = at_best(runs, best);
-    match &b.status {
-        LmStatus::Stalled(why) if at_best >= 2 => LmStatus::Converged(format!(
-            "{at_best} of {} starts reached this lowest cost (within 1e-6), each stopping where no \
-             step lowers it: the optimum, flat along inputs the data do not determine (the best \
-             start: {why})",
+    let agreed = |why: &str| {
+        LmStatus::Converged(format!(
+            "{at_best} of {} starts (a restart from the best point counts) reached this lowest \
+             cost (within 1e-6), none going lower: the optimum, flat along inputs the data do \
+             not determine (the best start: {why})",
             runs.len()
-        )),
+        ))
+    };
+    match &b.status {
+        LmStatus::Stalled(why) if at_best >= 2 => agreed(why),
+        LmStatus::MaxIterations if at_best >= 2 => agreed("it ran out of iterations there"),
         s => s.clone(),
     }
 }
 
 /// All runs, and the index of the best (more rounds while [`unsettled`], module
-/// docs).
+/// docs). `warm`: starts besides the plan's (clamped into the bounds), run in the
+/// first round after them — a cross-validation refit starts from the full fit's
+/// optimum too, which lies near the refit's. They come last, so that at equal cost
+/// the plan's own starts stay the best (ties go to the earliest run).
+#[allow(clippy::too_many_arguments)]
 pub fn multistart<R: Residuals>(
     problem: &R,
     z0: &[f64],
+    warm: &[Vec<f64>],
     lower: &[f64],
     upper: &[f64],
     plan: StartPlan,
     loss: Loss,
     settings: &LmSettings,
 ) -> (Vec<RunResult>, usize) {
-    let mut runs: Vec<RunResult> = starts(z0, lower, upper, plan.n, plan.seed)
+    let mut first = starts(z0, lower, upper, plan.n, plan.seed);
+    for w in warm.iter().filter(|w| w.len() == z0.len()) {
+        let clamped = w
+            .iter()
+            .zip(lower.iter().zip(upper))
+            .map(|(&x, (&lo, &hi))| x.clamp(lo, hi))
+            .collect();
+        first.push(clamped);
+    }
+    let mut runs: Vec<RunResult> = first
         .par_iter()
         .map(|s| run_lm(problem, s, lower, upper, loss, settings))
         .collect();

@@ -16,6 +16,19 @@
 //! so that each data row is predicted exactly once, by a fit that did not see it.
 //! The refits run in parallel (rayon); each is the deterministic multistart of the
 //! fit, so the numbers do not depend on the thread count.
+//!
+//! Each refit also starts from the full fit's optimum (a warm start, after the
+//! experiment's own starts). The refit's optimum is the training data's alone — the
+//! start only helps the solver reach it: a misfitting model (the direct observation
+//! on a rig's brush-shaped forces) crawls from the experiment's starts and stops at
+//! `max_iterations`, and a refit that does not converge predicts nothing. Where the
+//! training cost has several minima the warm start may pick the one nearest the full
+//! fit's; the experiment's starts still compete, and the lowest cost wins.
+//!
+//! The σ of each row is the fit's: under `[fit] repeatability = "auto"` it holds the
+//! between-run scatter estimated from the replicates of every group, the held-out
+//! one included (one group of many; re-estimating it per refit would double the
+//! refits' cost).
 
 use crate::calibrate::lm::LmSettings;
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
@@ -214,6 +227,7 @@ fn refit<R: Residuals>(
     exp: &Experiment,
     p: &R,
     free: &crate::calibrate::problem::ParameterSet,
+    warm: &[Vec<f64>],
     settings: &LmSettings,
 ) -> Result<Vec<f64>, String> {
     // The training rows (data and prior rows) must be able to determine the refit,
@@ -228,7 +242,7 @@ fn refit<R: Residuals>(
     }
     // as many rounds of starts as the fit takes: a refit judged on one round alone
     // may stop short where the fit went on, and then score nothing
-    let (runs, best) = crate::calibrate::fit::starts(exp, p, free, settings);
+    let (runs, best) = crate::calibrate::fit::starts_with(exp, p, free, warm, settings);
     let run = &runs[best];
     if !run.cost.is_finite() {
         return Err(run
@@ -261,11 +275,13 @@ fn named(
         .collect()
 }
 
-/// One tire fitted on its own: every group held out in turn. `tick` is called
-/// after each refit.
+/// One tire fitted on its own: every group held out in turn, each refit also
+/// started from `warm` (the full fit's internal vector, module docs). `tick` is
+/// called after each refit.
 pub fn tire(
     exp: &Experiment,
     problem: &TireProblem,
+    warm: &[Vec<f64>],
     settings: &LmSettings,
     tick: &(dyn Fn() + Sync),
 ) -> CrossValidation {
@@ -290,7 +306,7 @@ pub fn tire(
                         train.free.len()
                     ));
                 }
-                let z = refit(exp, &train, &train.free, settings)?;
+                let z = refit(exp, &train, &train.free, warm, settings)?;
                 let e = held_error(&subset(problem, |t| g.holds(t))?, &z)?;
                 Ok((e, named(&problem.free, &names, &z)))
             };
@@ -333,12 +349,14 @@ fn held_from(group: Group, problem: &TireProblem, out: Result<(usize, f64), Stri
 }
 
 /// Tires fitted together (shared inputs): each group, over all tires at once, held
-/// out of the joint fit in turn. Returns the joint cross-validation and each tire's
-/// share of it (its own held-out rows).
+/// out of the joint fit in turn, each refit also started from `warm` (the joint
+/// fit's internal vector). Returns the joint cross-validation and each tire's share
+/// of it (its own held-out rows).
 pub fn joint(
     exp: &Experiment,
     problems: &[TireProblem],
     names: &[String],
+    warm: &[Vec<f64>],
     settings: &LmSettings,
     tick: &(dyn Fn() + Sync),
 ) -> (CrossValidation, Vec<CrossValidation>) {
@@ -358,7 +376,7 @@ pub fn joint(
                     .map(|p| subset(p, |t| !g.holds(t)))
                     .collect::<Result<_, _>>()?;
                 let joint = JointProblem::new(train);
-                let z = refit(exp, &joint, &joint.free, settings)?;
+                let z = refit(exp, &joint, &joint.free, warm, settings)?;
                 values = named(&joint.free, names, &z);
                 problems
                     .iter()

@@ -396,7 +396,10 @@ fn score(
         let settings = lm_settings(exp, &free.0)?;
         let sh = fit.shared.as_ref();
         let names = sh.map_or(Vec::new(), |s| s.names.clone());
-        let (joint_cv, per_tire) = cv::joint(exp, &problems, &names, &settings, progress.tick);
+        // the joint fit's optimum as a warm start of every refit (cv module docs)
+        let warm: Vec<Vec<f64>> = sh.map(|s| s.runs[s.best].z.clone()).into_iter().collect();
+        let (joint_cv, per_tire) =
+            cv::joint(exp, &problems, &names, &warm, &settings, progress.tick);
         let joint = Score {
             criteria: sh
                 .and_then(|s| s.uncertainty.as_ref())
@@ -411,10 +414,17 @@ fn score(
             settings.push(lm_settings(exp, &p.free.0)?);
         }
         use rayon::prelude::*;
+        // each tire's optimum as a warm start of its refits (cv module docs)
+        let warm: Vec<Vec<Vec<f64>>> = fit
+            .tires
+            .iter()
+            .map(|t| vec![t.best_run().z.clone()])
+            .collect();
         let cvs: Vec<CrossValidation> = problems
             .par_iter()
             .zip(&settings)
-            .map(|(p, s)| cv::tire(exp, p, s, progress.tick))
+            .zip(&warm)
+            .map(|((p, s), w)| cv::tire(exp, p, w, s, progress.tick))
             .collect();
         (cvs, None)
     };

@@ -7,7 +7,7 @@
 //! of the per-sample slip (Eq. 30 from ω, R_e and V, or a slip channel), `fx_N`
 //! the mean of F_x with `fx_sigma_N` its σ (autocorrelation time, resolution floor:
 //! [`super::stats`]; combined in quadrature with the recipe's stated repeatability,
-//! σ² = σ_mean² + (rel·F_z)² + abs²), and `dT_meas_C`/`dT_sigma_C` the mean and σ of
+//! σ² = σ_mean² + (rel·max(|F_x|, 0.01·F_z))² + abs²), and `dT_meas_C`/`dT_sigma_C` the mean and σ of
 //! mean(thermocouples) − base where the run has thermocouples. The provenance
 //! columns `source_file` (the record, relative to the campaign folder),
 //! `window_start_s`, `window_end_s` and `frames` (the map's frame numbers) follow.
@@ -80,7 +80,7 @@ pub struct TestRow {
     /// `fx_sigma_N`: the within-run σ combined with the stated repeatability in
     /// quadrature, √(σ² + σ_rep²); the within-run σ alone without one, N
     pub fx_sigma: f64,
-    /// the stated repeatability at this load, σ_rep = √((rel·F_z)² + abs²), N
+    /// the stated repeatability of this run, σ_rep = √((rel·max(|F_x|, 0.01·F_z))² + abs²), N
     pub repeatability: Option<f64>,
     /// the run's nominal set-points and condition label
     pub nominal: Nominal,
@@ -543,7 +543,7 @@ fn import_run(recipe: &Recipe, run: &Run) -> Result<Imported1, Vec<IoError>> {
         SlipSource::Omega { .. } => stats::slip_in(recipe.slip_convention, s.mean),
         SlipSource::Channel(_) => s.mean,
     };
-    let repeatability = run.repeatability.map(|r| r.sigma(load.mean));
+    let repeatability = run.repeatability.map(|r| r.sigma(fx.mean, load.mean));
     Ok(Imported1 {
         row: TestRow {
             test_id: run.test_id.clone(),
@@ -794,7 +794,7 @@ pub fn sigma_summary(rows: &[TestRow]) -> (Vec<String>, Option<String>) {
         let mut rep: Vec<f64> = stated.iter().filter_map(|r| r.repeatability).collect();
         let mut combined: Vec<f64> = stated.iter().map(|r| r.fx_sigma).collect();
         lines.push(format!(
-            "fx_sigma_N: combined with the stated repeatability in quadrature (GUM): σ² = σ_mean² + (rel·F_z)² + abs_N², for {} of {} runs: repeatability term median {:.4} N, combined σ median {:.4} N",
+            "fx_sigma_N: combined with the stated repeatability in quadrature (GUM): σ² = σ_mean² + (rel·max(|F_x|, 0.01·F_z))² + abs_N², for {} of {} runs: repeatability term median {:.4} N, combined σ median {:.4} N",
             stated.len(),
             rows.len(),
             median(&mut rep),

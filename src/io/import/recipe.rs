@@ -185,22 +185,31 @@ impl Run {
     }
 }
 
-/// Between-run scatter (repeatability) a recipe states: σ_rep² = (rel·F_z)² + abs².
-/// Relative to F_z, not to |F_x|: near free rolling |F_x| → 0 while a rig's
-/// run-to-run scatter does not vanish, and the campaign's default σ (0.01·load_N)
-/// is relative to the load too.
+/// Between-run scatter (repeatability) a recipe states:
+/// σ_rep² = (rel·max(|F_x|, 0.01·F_z))² + abs².
+///
+/// Relative to the force, as a rig's repeatability is (the friction of a run on
+/// fresh ice differs by a few percent from the next run's), and as the synthetic
+/// designs' `between_run_rel` and the fit's estimate from replicates
+/// (`calibrate::repeatability`) are: the one number means the same everywhere.
+/// Floored at 1 % of F_z, where free rolling takes |F_x| towards 0 while the
+/// scatter between runs does not vanish.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Repeatability {
-    /// relative to F_z
+    /// relative to |F_x| (floored at 0.01·F_z)
     pub rel: f64,
     /// N
     pub abs: f64,
 }
 
+/// The force scale a relative repeatability multiplies: |F_x|, floored at 1 % of F_z
+/// (free rolling). The same floor as the fit's estimate from replicates.
+pub const REPEATABILITY_FLOOR_REL_FZ: f64 = 0.01;
+
 impl Repeatability {
-    /// σ_rep at load `fz` (N).
-    pub fn sigma(&self, fz: f64) -> f64 {
-        (self.rel * fz).hypot(self.abs)
+    /// σ_rep of a run whose window mean is `fx` (N) at load `fz` (N).
+    pub fn sigma(&self, fx: f64, fz: f64) -> f64 {
+        (self.rel * fx.abs().max(REPEATABILITY_FLOOR_REL_FZ * fz)).hypot(self.abs)
     }
 }
 
@@ -820,7 +829,7 @@ impl RunCheck<'_> {
             cx.error(
                 l,
                 format!(
-                    "{what}repeatability.rel = {rel}: a fraction of F_z, below 1 (0.02 is 2 %)"
+                    "{what}repeatability.rel = {rel}: a fraction of |F_x|, below 1 (0.02 is 2 %)"
                 ),
             );
             return None;
@@ -1568,13 +1577,15 @@ mod tests {
     }
 
     #[test]
-    fn repeatability_is_relative_to_the_load() {
-        // σ_rep = √((0.02·5000)² + 5²) = √(10000 + 25)
+    fn repeatability_is_relative_to_the_force_floored_at_the_load() {
         let r = Repeatability {
             rel: 0.02,
             abs: 5.0,
         };
-        assert!((r.sigma(5000.0) - 10025f64.sqrt()).abs() < 1e-12);
+        // braking at |F_x| = 1500 N: σ_rep = √((0.02·1500)² + 5²) = √(900 + 25)
+        assert!((r.sigma(-1500.0, 5000.0) - 925f64.sqrt()).abs() < 1e-12);
+        // free rolling (F_x = −40 N < 1 % of 5000 N): the floor, √((0.02·50)² + 5²)
+        assert!((r.sigma(-40.0, 5000.0) - 26f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]
