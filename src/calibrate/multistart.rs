@@ -194,6 +194,17 @@ pub fn at_best(runs: &[RunResult], best: usize) -> usize {
         .count()
 }
 
+/// How many runs reached the best run's cost from a start of their own: not a
+/// restart from where another run ended (a restart that cannot go lower ties with
+/// the run it restarts, whatever the solver's reason for stopping there).
+fn independent_at_best(runs: &[RunResult], best: usize) -> usize {
+    let c = runs[best].cost;
+    runs.iter()
+        .filter(|r| r.cost.is_finite() && r.cost <= c + 1e-6 * c.abs())
+        .filter(|r| !runs.iter().any(|o| o.z == r.start))
+        .count()
+}
+
 /// Whether the runs leave the optimum open: the best did not converge, or it alone
 /// of several reached its cost. An interrupted or failed best ends the search.
 pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
@@ -204,7 +215,8 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
         LmStatus::Converged(_) => runs.len() > 1 && at_best < 2,
         // a stall or an iteration limit that other starts share settles the cost (see
         // `agreed_stall`)
-        LmStatus::Stalled(_) | LmStatus::MaxIterations => at_best < 2,
+        LmStatus::Stalled(_) => at_best < 2,
+        LmStatus::MaxIterations => independent_at_best(runs, best) < 2,
         _ => true,
     }
 }
@@ -219,7 +231,9 @@ pub fn unsettled(runs: &[RunResult], best: usize) -> bool {
 /// The same holds where the best start ran out of iterations: on such a plateau the
 /// solver's steps go along the flat inputs (or against a bound one of them sits at)
 /// without lowering the cost, and the iteration limit stops it where a stall test
-/// would have. Two starts or more at the same lowest cost settle it either way.
+/// would have. Here the runs must come from starts of their own: a restart from the
+/// best point that runs out of iterations too ties with it without showing anything
+/// (with `max_iterations = 1`, every run does).
 pub fn agreed_stall(runs: &[RunResult], best: usize) -> LmStatus {
     let b = &runs[best];
     let at_best = at_best(runs, best);
@@ -233,7 +247,9 @@ pub fn agreed_stall(runs: &[RunResult], best: usize) -> LmStatus {
     };
     match &b.status {
         LmStatus::Stalled(why) if at_best >= 2 => agreed(why),
-        LmStatus::MaxIterations if at_best >= 2 => agreed("it ran out of iterations there"),
+        LmStatus::MaxIterations if independent_at_best(runs, best) >= 2 => {
+            agreed("it ran out of iterations there")
+        }
         s => s.clone(),
     }
 }
