@@ -359,7 +359,14 @@ fn bad_input_is_refused_with_the_flag_named() {
     let dir = scratch("bad");
     let exp = rig_experiment(&dir, "", false);
     let e = exp.to_str().unwrap();
-    let cases: [(&[&str], &str); 8] = [
+    // (the speed and ice-temperature domains are tests.csv's and simulate's:
+    // 1e20 m/s wrote NaN rows and 1e4 m/s μ = −1.04 behind exit 0, issue 31)
+    let cases: [(&[&str], &str); 13] = [
+        (&["--speed", "1e20"], "--speed 1e20"),
+        (&["--speed", "1e4"], "at most 100 m/s"),
+        (&["--sweep", "speed=1:1e4:5"], "--sweep"),
+        (&["--ice-temp", "-45"], "above −41 °C"),
+        (&["--sweep", "ice-temp=-50:-1:5"], "--sweep"),
         (&["--sweep", "slip=0.3:-0.3:0"], "--sweep slip=0.3:-0.3:0"),
         (&["--sweep", "slip=0.3:-0.3:11"], "is not below"),
         (&["--sweep", "grip=0:1:3"], "unknown variable `grip`"),

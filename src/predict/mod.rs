@@ -516,6 +516,7 @@ pub fn predict(
             ),
         };
         let mut curve = tire_curve(exp, camps, &ti, settings, d.map(|d| d.z.as_slice()))?;
+        check_curve(&curve, settings.sweep.variable)?;
         curve.draws_source = d.map(|d| d.source.clone());
         curves.push(curve);
     }
@@ -561,6 +562,56 @@ pub fn predict(
         curves,
         warnings,
     })
+}
+
+/// Largest |F_x|/F_z a prediction may give: the import's plausibility bound
+/// ([`crate::io::checks::plausibility`]); a tire on ice past it is no longer the
+/// model's physics but its arithmetic far outside the tested conditions.
+pub const MU_LIMIT: f64 = 1.5;
+
+/// Every point of a curve finite, in its band and within ±[`MU_LIMIT`]: a non-finite
+/// or out-of-range μ is an error naming the point, never a row of the report.
+fn check_curve(c: &TireCurve, swept: Variable) -> Result<(), PredictError> {
+    for p in &c.points {
+        let x = swept.from_si(p.conditions.get(swept));
+        let at = || {
+            format!(
+                "tire {}: at {} = {} {}",
+                c.tire,
+                swept.name(),
+                crate::format::written(x),
+                swept.flag_unit()
+            )
+        };
+        let numbers = [p.mu, p.sd, p.lo, p.hi];
+        if numbers.iter().any(|v| !v.is_finite()) || p.truth.is_some_and(|t| !t.is_finite()) {
+            return Err(PredictError::Input(format!(
+                "{}: the model gives no finite μ (μ = {}, band {}…{}): the conditions are outside what it computes; sweep a narrower range",
+                at(),
+                p.mu,
+                p.lo,
+                p.hi
+            )));
+        }
+        if p.mu.abs() > MU_LIMIT {
+            return Err(PredictError::Input(format!(
+                "{}: μ = {} is outside ±{MU_LIMIT} (no tire on ice): the conditions are far outside those tested (the curve extrapolates: {}); sweep a narrower range",
+                at(),
+                crate::format::stat(p.mu),
+                c.extrapolates.join("; ")
+            )));
+        }
+        if !(p.lo <= p.mu && p.mu <= p.hi) {
+            return Err(PredictError::Input(format!(
+                "{}: μ = {} lies outside its own band {}…{}",
+                at(),
+                crate::format::stat(p.mu),
+                crate::format::stat(p.lo),
+                crate::format::stat(p.hi)
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// One tire's curve (see the module docs).
@@ -724,4 +775,72 @@ fn extrapolation(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn curve(points: &[(f64, f64, f64)]) -> TireCurve {
+        let c = Conditions {
+            slip: -0.05,
+            speed: 1.0,
+            load: 4000.0,
+            ice_temp_k: 272.15,
+            inflation: 2e5,
+            tire_temp_k: 272.15,
+        };
+        TireCurve {
+            tire: "B".into(),
+            held: c,
+            typical_test: "t".into(),
+            given: Vec::new(),
+            points: points
+                .iter()
+                .enumerate()
+                .map(|(k, &(mu, lo, hi))| CurvePoint {
+                    conditions: Conditions {
+                        speed: 1.0 + k as f64,
+                        ..c
+                    },
+                    mode: Mode::Braking,
+                    map: MapSource::Synthetic,
+                    mu,
+                    sd: 0.01,
+                    lo,
+                    hi,
+                    truth: None,
+                })
+                .collect(),
+            measured: Vec::new(),
+            left_out: Vec::new(),
+            draws: None,
+            draws_source: None,
+            extrapolates: vec!["far".into()],
+        }
+    }
+
+    #[test]
+    fn a_non_finite_or_impossible_mu_is_an_error_naming_its_point_never_a_row() {
+        let v = Variable::Speed;
+        assert!(check_curve(&curve(&[(-0.3, -0.32, -0.28), (0.2, 0.1, 0.3)]), v).is_ok());
+        // NaN at the second point (speed 2 m/s): named
+        let e = check_curve(&curve(&[(-0.3, -0.32, -0.28), (f64::NAN, 0.0, 0.1)]), v)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("speed = 2 m/s") && e.contains("no finite μ"),
+            "{e}"
+        );
+        // |μ| past the import's plausibility bound (1.5): no tire on ice
+        let e = check_curve(&curve(&[(-1.6, -1.7, -1.5)]), v)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("outside ±1.5") && e.contains("far"), "{e}");
+        // a band that does not hold its own estimate
+        let e = check_curve(&curve(&[(0.2, 0.25, 0.3)]), v)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("outside its own band"), "{e}");
+    }
 }

@@ -76,12 +76,19 @@ impl Variable {
 
     /// Why an SI value is outside what the model takes (None: inside).
     pub fn out_of_domain(self, v: f64) -> Option<&'static str> {
+        use crate::io::checks::plausibility::{ICE_TEMP_DOMAIN_C, MAX_SPEED_MPS};
         match self {
             Variable::Slip if !(v > -1.0 && v < 1.0) => Some("a slip ratio lies in (−1, 1)"),
-            Variable::Speed if v <= 0.0 => Some("a speed is > 0 m/s"),
-            Variable::Load if v <= 0.0 => Some("a load is > 0 N"),
-            Variable::IceTemp if v <= 0.0 || v >= crate::units::ZERO_CELSIUS_K => {
-                Some("ice is below 0 °C (and above absolute zero)")
+            // the domains tests.csv and `atiim simulate` take (io::checks::plausibility)
+            Variable::Speed if !(v > 0.0 && v <= MAX_SPEED_MPS) => {
+                Some("a speed is > 0 and at most 100 m/s (360 km/h), as tests.csv takes it")
+            }
+            Variable::Load if !(v > 0.0 && v.is_finite()) => Some("a load is > 0 N"),
+            Variable::IceTemp
+                if !(v > ICE_TEMP_DOMAIN_C.0 + crate::units::ZERO_CELSIUS_K
+                    && v < ICE_TEMP_DOMAIN_C.1 + crate::units::ZERO_CELSIUS_K) =>
+            {
+                Some("the model takes ice below 0 °C and above −41 °C (Eq. 18), as tests.csv does")
             }
             _ => None,
         }
