@@ -474,7 +474,9 @@ fn stated_repeatability_combines_in_quadrature() {
     let (code, _, stderr) = import(&dir, &r);
     assert_eq!(code, 0, "{stderr}");
     let within = num(&rows(&dir.join("campaign/tests.csv"))[0], "fx_sigma_N");
-    // with: σ² = σ_mean² + (rel·F_z)² + abs² (GUM), on the same record
+    // with: σ² = σ_mean² + (rel·max(|F_x|, 0.01·F_z))² + abs² (GUM; the scatter
+    // between runs relative to the force, floored at 1 % of the load near free
+    // rolling), on the same record
     let r = recipe(
         &dir,
         "braking",
@@ -487,15 +489,18 @@ fn stated_repeatability_combines_in_quadrature() {
     assert_eq!(code, 0, "{stderr}");
     assert!(!stderr.contains("within-run noise only"), "{stderr}");
     let row = &rows(&dir.join("campaign/tests.csv"))[0];
-    let (fz, sigma) = (num(row, "load_N"), num(row, "fx_sigma_N"));
-    let expected = (within * within + (0.02 * fz).powi(2) + 25.0).sqrt();
+    let (fz, fx, sigma) = (num(row, "load_N"), num(row, "fx_N"), num(row, "fx_sigma_N"));
+    let expected = (within * within + (0.02 * fx.abs().max(0.01 * fz)).powi(2) + 25.0).sqrt();
     // the shortest round-trip numbers carry 1e-15; 1e-9 is the brief's tolerance
     assert!(
         ((sigma - expected) / expected).abs() < 1e-9,
         "{sigma} vs {expected}"
     );
-    // the repeatability term dominates here (112 N against a within-run σ of ≈ 1 N)
-    assert!(within < 5.0 && sigma > 100.0, "{within} {sigma}");
+    // the repeatability term dominates here (34 N against a within-run σ of ≈ 1 N)
+    assert!(
+        within < 5.0 && sigma > 6.0 * within.max(5.0),
+        "{within} {sigma}"
+    );
     // the summary states the method and the numbers, on stdout and in campaign.toml
     assert!(stdout.contains("in quadrature (GUM)"), "{stdout}");
     let toml = std::fs::read_to_string(dir.join("campaign/campaign.toml")).unwrap();
@@ -504,7 +509,10 @@ fn stated_repeatability_combines_in_quadrature() {
         "{toml}"
     );
     assert!(
-        toml.contains(&format!("median {:.4} N", (0.02 * fz).hypot(5.0))),
+        toml.contains(&format!(
+            "median {:.4} N",
+            (0.02 * fx.abs().max(0.01 * fz)).hypot(5.0)
+        )),
         "{toml}"
     );
 }
