@@ -167,6 +167,7 @@ pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
     }
     let area_col = index("contact_area_m2")?;
     let mut rows = Vec::new();
+    let mut seen: Vec<(String, usize)> = Vec::new();
     for (i, line) in lines {
         let fields = split_line(line).map_err(|e| IoError::at_line(path, i + 1, e))?;
         let get = |k: usize, col: &str| {
@@ -197,8 +198,26 @@ pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
                 "`contact_area_m2` must be > 0",
             ));
         }
+        let tire = fields.first().cloned().unwrap_or_default();
+        if tire.trim().is_empty() {
+            return Err(IoError::at_line(
+                path,
+                i + 1,
+                "no tire name in the first column",
+            ));
+        }
+        // One row per tire: two rows of one tire (contradicting or not) would be
+        // fitted as two tires' data under one name.
+        if let Some(first) = seen.iter().find(|(t, _)| *t == tire).map(|(_, l)| *l) {
+            return Err(IoError::at_line(
+                path,
+                i + 1,
+                format!("tire {tire} has a row already (line {first}): one row per tire"),
+            ));
+        }
+        seen.push((tire.clone(), i + 1));
         rows.push(PaperRow {
-            tire: fields.first().cloned().unwrap_or_default(),
+            tire,
             values,
             contact_area_m2,
         });
@@ -389,6 +408,10 @@ pub struct Table2Fit {
     /// The fitted braking slip (negative) and its profile interval
     pub slip: f64,
     pub slip_interval: (f64, f64),
+    /// The fitted slip is the search grid's first or last point: the optimum may
+    /// lie beyond the range searched (flagged as a bound is for f and d)
+    #[serde(default)]
+    pub slip_at_bound: bool,
     pub f: Estimate,
     pub d_m: Estimate,
     pub chi2: f64,
@@ -709,6 +732,11 @@ pub fn fit(
         settings: s.clone(),
         slip,
         slip_interval: (lo.max(-s.slip_max), hi.min(-s.slip_min)),
+        slip_at_bound: {
+            let grid = slip_grid(s);
+            let near = |g: Option<&f64>| g.is_some_and(|g| (g - slip).abs() < 0.5 * s.slip_step);
+            near(grid.first()) || near(grid.last())
+        },
         f: si(0),
         d_m: si(1),
         chi2,

@@ -183,8 +183,32 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     for want in ["two fit up to date", "two predict up to date"] {
         assert!(lines.contains(&want.to_string()), "{want}: {lines:?}");
     }
-    // the experiment changed: the page is made again
+    // a predict run by hand rewrites the page (another speed): `report` no longer
+    // calls it up to date (issue 31) and makes it again
     let exp = dir.join("experiments/two.toml");
+    let page_md = std::fs::read_to_string(page.join("predict.md")).unwrap();
+    let hand = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["predict", &exp.display().to_string(), "--speed", "2"])
+        .output()
+        .unwrap();
+    assert_eq!(hand.status.code(), Some(0), "{hand:?}");
+    assert_ne!(
+        std::fs::read_to_string(page.join("predict.md")).unwrap(),
+        page_md,
+        "the hand-run predict wrote the page"
+    );
+    let (code, lines) = report(&dir);
+    assert_eq!(code, 0);
+    assert!(
+        lines.contains(&"two predict rebuilt".to_string()),
+        "{lines:?}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(page.join("predict.md")).unwrap(),
+        page_md,
+        "the report's page again"
+    );
+    // the experiment changed: the page is made again
     let text = std::fs::read_to_string(&exp).unwrap();
     std::fs::write(&exp, text.replace("multistart = 1", "multistart = 2")).unwrap();
     let (code, lines) = report(&dir);

@@ -9,6 +9,7 @@
 //! The shipped set is rewritten by
 //! `cargo test --release --test import -- --ignored write_shipped_raw_set`.
 
+mod common;
 use atiim::io::csv::split_line;
 use atiim::io::import::{campaign as import, recipe};
 use atiim::synth::records::{write_raw_set, RecordSettings, Source};
@@ -177,7 +178,7 @@ fn the_sigma_of_fx_matches_the_spread_over_noise_redraws() {
         };
         write_raw_set(src, &runs, &set, &s).unwrap();
         let r = recipe::read(&set.join("recipe.toml")).unwrap();
-        let done = import::import(&r, &set.join("campaign"), &|_, _| {}).unwrap();
+        let done = import::import(&r, &set.join("campaign"), false, &|_, _| {}).unwrap();
         for row in done.rows {
             means
                 .entry(row.test_id.clone())
@@ -417,25 +418,7 @@ fn bad_recipes_are_refused_with_their_line_and_key() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Every file under `dir`, relative, with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(
-                    p.strip_prefix(dir).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                );
-            }
-        }
-    }
-    out
-}
+use common::snapshot;
 
 #[test]
 fn a_failed_import_leaves_the_previous_campaign_byte_for_byte() {
@@ -451,7 +434,11 @@ fn a_failed_import_leaves_the_previous_campaign_byte_for_byte() {
     ]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let before = snapshot(&out);
-    assert_eq!(before.len(), 5, "campaign.toml, tests.csv and 3 maps");
+    assert_eq!(
+        before.len(),
+        6,
+        "campaign.toml, tests.csv, import-manifest.txt and 3 maps"
+    );
     // (a) the third run's record has no steady stretch: found after two runs were
     // read and their maps written to the hidden folder
     let broken = |t: String| {
@@ -486,14 +473,21 @@ fn a_failed_import_leaves_the_previous_campaign_byte_for_byte() {
         let case = dir.join(name.replace(' ', "-"));
         std::fs::create_dir_all(&case).unwrap();
         let bad = small_recipe(&case, 3, edit);
+        // (another recipe's file: --force, so that the import gets as far as the
+        // failure, past the check that the campaign is its recipe's)
         let (code, stdout, stderr) = atiim(&[
             "import",
             bad.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
+            "--force",
         ]);
         assert_eq!(code, 1, "{name}: {stdout}\n{stderr}");
         assert!(stderr.contains("is as it was"), "{name}: {stderr}");
+        assert!(
+            !stderr.contains("imported from another recipe"),
+            "{name}: {stderr}"
+        );
         assert!(snapshot(&out) == before, "{name}: the old campaign changed");
         let left: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
@@ -648,7 +642,7 @@ frame = 15
     std::fs::write(dir.join("recipe.toml"), recipe).unwrap();
     let r = recipe::read(&dir.join("recipe.toml")).unwrap();
     let out = dir.join("campaign");
-    let done = import::import(&r, &out, &|_, _| {}).unwrap();
+    let done = import::import(&r, &out, false, &|_, _| {}).unwrap();
     let got = rows(&out.join("tests.csv"));
     assert_eq!(got.len(), 2);
     for (row, frames) in got.iter().zip(["11-31", "15"]) {

@@ -284,3 +284,46 @@ fn wet_contact_reaches_the_film_regimes_and_averages_are_consistent() {
     assert!((o.wet_area_m2 / o.contact_area_m2 - a_r).abs() < 1e-15);
     assert_eq!(o.regime_counts.iter().sum::<usize>(), o.n_wet);
 }
+
+#[test]
+fn mu_total_is_the_same_to_the_last_bit_with_or_without_the_cell_fields() {
+    // The hostile pass of issue 31 asked that μ_total not depend on whether the cell
+    // fields are kept (a picture must show the number the fit used). Both paths run
+    // one friction stage; the sums must not be reordered: bitwise equality, over
+    // both readings, both film solvers, wet and dry, braking and traction.
+    use atiim::model::pipeline::evaluate_fields;
+    let mut checked = 0;
+    for &(load, slip) in &[(4000.0, -0.1), (6000.0, 0.05), (2500.0, -0.3)] {
+        let map = synthetic_map(&PatchSpec::clean(load, 144.8e3, slip));
+        let patch = ContactPatch::new(&map, 0.0).unwrap();
+        for params in [table1("B"), table1_point("G")] {
+            for solver in [FilmSolver::Approx, FilmSolver::Ode(Default::default())] {
+                for &(v, ice) in &[(0.06, -1.0), (5.0, -10.0), (20.0, -30.0)] {
+                    let op = Operation::from_celsius(v, slip, ice);
+                    let a = evaluate(&patch, &op, &params, &solver).unwrap();
+                    let (b, _) = evaluate_fields(&patch, &op, &params, &solver).unwrap();
+                    let nan = f64::NAN;
+                    for (name, x, y) in [
+                        ("mu_total", a.mu_total, b.mu_total),
+                        (
+                            "mu_visc",
+                            a.mu_visc.unwrap_or(nan),
+                            b.mu_visc.unwrap_or(nan),
+                        ),
+                        ("mu_dry", a.mu_dry.unwrap_or(nan), b.mu_dry.unwrap_or(nan)),
+                        ("wet_fraction", a.wet_fraction, b.wet_fraction),
+                        ("dt_mean", a.dt_mean, b.dt_mean),
+                    ] {
+                        assert_eq!(
+                            x.to_bits(),
+                            y.to_bits(),
+                            "{name}: {x:e} vs {y:e} (load {load}, slip {slip}, V {v}, ice {ice})"
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 36);
+}

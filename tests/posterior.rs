@@ -163,7 +163,7 @@ fn posterior_json_of_a_linear_gaussian_problem_has_the_analytic_moments() {
         groups: vec![group("T", free, sampled)],
     };
     let dir = scratch("gauss");
-    write_posterior_report(&post, &dir).unwrap();
+    write_posterior_report(&post, &Default::default(), &dir).unwrap();
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("posterior.json")).unwrap())
             .unwrap();

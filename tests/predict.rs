@@ -4,6 +4,7 @@
 //! where the posterior is near-Gaussian; predict.json reads back into its type; bad
 //! flags are refused with exit 1 and the flag named.
 
+mod common;
 use atiim::calibrate::fit::{fit_experiment, load_campaigns};
 use atiim::calibrate::uncertainty::{ParamUncertainty, Uncertainty, Z95};
 use atiim::model::inputs::{Param, Transform};
@@ -326,7 +327,36 @@ fn delta_and_posterior_bands_agree_where_the_posterior_is_near_gaussian() {
         .unwrap()
         .starts_with("sampled now"));
     // Once `atiim posterior` has written the experiment's posterior folder, the band
-    // is made of its draws (sampled from the same fit), and agrees as well.
+    // is made of its draws (sampled from the same fit), and agrees as well. (The
+    // campaign a copy here, so that its σ can change below.)
+    let camp = dir.join("campaign");
+    common::copy_dir(&root().join("datasets/campaigns/rig-table3"), &camp);
+    let meta = std::fs::read_to_string(camp.join("campaign.toml")).unwrap();
+    let rel = "compounds = \"../../materials/compounds.toml\"";
+    assert!(meta.contains(rel));
+    let abs = root().join("datasets/materials/compounds.toml");
+    std::fs::write(
+        camp.join("campaign.toml"),
+        meta.replace(rel, &format!("compounds = {:?}", abs.display().to_string())),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&exp).unwrap();
+    let shipped = format!(
+        "campaign = {:?}",
+        root()
+            .join("datasets/campaigns/rig-table3")
+            .display()
+            .to_string()
+    );
+    assert!(text.contains(&shipped));
+    std::fs::write(
+        &exp,
+        text.replace(
+            &shipped,
+            &format!("campaign = {:?}", camp.display().to_string()),
+        ),
+    )
+    .unwrap();
     let o = atiim(&["posterior", e]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stored = dir.join("stored");
@@ -349,6 +379,41 @@ fn delta_and_posterior_bands_agree_where_the_posterior_is_near_gaussian() {
         .fold(0.0, f64::max);
     eprintln!("stored draws: largest |width ratio − 1| {worst:.3}");
     assert!(worst <= 0.1, "{worst}");
+    // The stored draws are keyed by everything the posterior was sampled from, not
+    // its estimate alone (issue 31: after every fx_sigma_N × 10 — the same optimum —
+    // they were reused, the band 13× narrower than a fresh posterior's): with the
+    // campaign's σ scaled, the band is sampled anew, saying why.
+    let tests = camp.join("tests.csv");
+    let csv = std::fs::read_to_string(&tests).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let k = header.split(',').position(|c| c == "fx_sigma_N").unwrap();
+    let mut scaled = vec![header.to_string()];
+    for l in lines {
+        let mut cells: Vec<String> = l.split(',').map(String::from).collect();
+        let v: f64 = cells[k].parse().unwrap();
+        cells[k] = format!("{}", 10.0 * v);
+        scaled.push(cells.join(","));
+    }
+    std::fs::write(&tests, scaled.join("\n") + "\n").unwrap();
+    let fresh = dir.join("fresh");
+    let o = atiim(&[
+        "predict",
+        e,
+        "--band",
+        "posterior",
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (rf, _) = widths(&fresh);
+    let from = rf.tires["B"].posterior_draws_from.clone().unwrap();
+    assert!(
+        from.starts_with("sampled now")
+            && from.contains("sampled from other inputs")
+            && from.contains("tests.csv"),
+        "{from}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -407,10 +472,18 @@ fn a_fit_report_folder_predicts_as_its_experiment() {
         "speed=0.02:0.2:10",
         "--tire",
         "B",
+        "--seed",
+        "7",
         "--out",
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // a seed with the delta band changes nothing, and says so (issue 31)
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("warning: --seed 7 is ignored: the delta band"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let r: PredictRecord =
         serde_json::from_str(&std::fs::read_to_string(out.join("predict.json")).unwrap()).unwrap();
     assert!(

@@ -3,6 +3,7 @@
 //! both alone when nothing changed. A small project in a temporary folder: the
 //! first 8 tire-B runs of the shipped synthetic raw set, their records copied in.
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -99,6 +100,26 @@ fn a_changed_recipe_or_a_lost_campaign_file_is_imported_again_and_its_fit_rebuil
     assert!(has(&lines, "small-raw import up to date"), "{lines:?}");
     assert!(has(&lines, "small fit up to date"), "{lines:?}");
 
+    // A hand edit to the imported tests.csv (issue 31: `report` called it up to date):
+    // the campaign is imported again and the edit undone; the fit, made from the
+    // campaign as imported, is then up to date again.
+    let tests_csv = dir.join("datasets/campaigns/small/tests.csv");
+    let imported = std::fs::read_to_string(&tests_csv).unwrap();
+    let row = imported.lines().nth(1).unwrap().to_string();
+    let fields: Vec<&str> = row.split(',').collect();
+    let fx: f64 = fields[9].parse().unwrap();
+    let edited_row = row.replacen(fields[9], &format!("{}", fx * 1.1), 1);
+    assert_ne!(row, edited_row);
+    std::fs::write(&tests_csv, imported.replacen(&row, &edited_row, 1)).unwrap();
+    let (code, lines) = report(&dir);
+    assert_eq!(code, 0, "{lines:?}");
+    assert!(
+        has(&lines, "small-raw import imported (8 runs)"),
+        "{lines:?}"
+    );
+    assert!(has(&lines, "small fit up to date"), "{lines:?}");
+    assert_eq!(std::fs::read_to_string(&tests_csv).unwrap(), imported);
+
     // A raw record changes (a new run of the same test replaces it): the campaign is
     // imported again and the fit on it rebuilt.
     let small = dir.join("datasets/raw/small");
@@ -155,5 +176,36 @@ fn a_broken_recipe_fails_its_import_and_the_fit_on_its_campaign() {
     // no campaign was written, so the fit on it has nothing to read
     assert!(has(&lines, "small fit failed"), "{lines:?}");
     assert!(!dir.join("datasets/campaigns/small").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_recipe_whose_out_is_another_campaign_is_refused_and_the_campaign_kept() {
+    // A recipe's `out` naming a campaign `atiim synth` wrote (issue 31: the
+    // synthesized outdoor campaign was replaced by rig maps, exit 0, and every report
+    // on it rebuilt on rig data): the import fails, naming the campaign's writer, and
+    // the campaign stays as it was.
+    let dir = project("foreign");
+    let campaign = dir.join("datasets/campaigns/small");
+    common::copy_dir(&root().join("datasets/campaigns/brush"), &campaign);
+    let before = common::snapshot(&campaign);
+    let (code, lines) = report(&dir);
+    assert_eq!(code, 1, "{lines:?}");
+    assert!(has(&lines, "small-raw import failed"), "{lines:?}");
+    assert!(
+        common::snapshot(&campaign) == before,
+        "the synthesized campaign was changed"
+    );
+    // the reason, in the report's log: whose campaign it is and the way out
+    let out = Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["report", "--root"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("a campaign `atiim synth` wrote") && err.contains("--force"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

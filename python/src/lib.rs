@@ -33,7 +33,7 @@ use pyo3::types::PyDict;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
-use std::time::{Duration, SystemTime};
+use std::time::Duration;
 
 create_exception!(
     _atiim,
@@ -46,19 +46,30 @@ create_exception!(
 /// The error as the CLI prints it (without `atiim: error:`), with its place.
 struct Failure {
     message: String,
+    /// The file and line the typed error names (a missing file too, which the
+    /// message alone cannot tell from text); None: read from the message
+    place: Option<(String, Option<usize>)>,
 }
 
 impl From<CliError> for Failure {
     fn from(e: CliError) -> Self {
+        let place = match &e {
+            CliError::Io(io) => Some((io.file().display().to_string(), io.line())),
+            _ => None,
+        };
         Failure {
             message: e.to_string(),
+            place,
         }
     }
 }
 
 impl From<String> for Failure {
     fn from(message: String) -> Self {
-        Failure { message }
+        Failure {
+            message,
+            place: None,
+        }
     }
 }
 
@@ -98,7 +109,10 @@ fn key(message: &str) -> Option<String> {
 
 impl Failure {
     fn into_py(self, py: Python<'_>) -> PyErr {
-        let (file, line) = place(&self.message);
+        let (file, line) = match self.place.clone() {
+            Some((f, l)) => (Some(f), l),
+            None => place(&self.message),
+        };
         let err = AtiimError::new_err(self.message.clone());
         let v = err.value(py);
         // Setting attributes on a fresh exception instance cannot fail.
@@ -125,11 +139,9 @@ where
 {
     let pool = match threads {
         None => None,
-        Some(0) => {
-            return Err(fail(
-                py,
-                "threads = 0: give at least 1 (or None for one per core)".to_string(),
-            ))
+        Some(n) if atiim::cli::threads_refused("threads", n).is_some() => {
+            let why = atiim::cli::threads_refused("threads", n).unwrap_or_default();
+            return Err(fail(py, why.replace("leave it unset", "None")));
         }
         Some(n) => Some(
             rayon::ThreadPoolBuilder::new()
@@ -182,9 +194,11 @@ where
     outcome?.map_err(|f| f.into_py(py))
 }
 
-/// A file read once per change: parsed again only when its modification time moves.
+/// A file parsed once per content: parsed again when its bytes change (their
+/// SHA-256, not the modification time: `cp -p`, `tar x`, `rsync -t` and coarse
+/// clocks write new content under the old time).
 struct Cached<T> {
-    stamp: Option<SystemTime>,
+    stamp: Option<String>,
     value: Arc<T>,
 }
 
@@ -195,7 +209,7 @@ fn cached<T>(
     path: &Path,
     read: impl FnOnce(&Path) -> Result<T, atiim::io::IoError>,
 ) -> Result<Arc<T>, Failure> {
-    let stamp = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    let stamp = atiim::report::provenance::hash_file(path).ok();
     let map = cache.get_or_init(|| Mutex::new(HashMap::new()));
     let mut map = map.lock().unwrap_or_else(|p| p.into_inner());
     if let Some(c) = map.get(path) {
@@ -357,6 +371,16 @@ fn simulate<'py>(
     let film = named(py, "film", film, FilmSolver::parse, &FilmSolver::NAMES)?;
     let shape = pressure.shape();
     let (rows, cols) = (shape[0], shape[1]);
+    // the grids the CLI reads (a Tekscan header's ROWS × COLS), no larger
+    if rows.saturating_mul(cols) > atiim::io::tekscan::MAX_SENSELS {
+        return Err(fail(
+            py,
+            format!(
+                "pressure is {rows} × {cols} cells: at most {} (the largest map the command line reads)",
+                atiim::io::tekscan::MAX_SENSELS
+            ),
+        ));
+    }
     let map = PressureMap {
         rows,
         cols,
@@ -501,9 +525,12 @@ fn fit<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let fit = run_interruptible(py, threads, move || {
         let exp = atiim::cli::read_experiment(&experiment).map_err(CliError::Io)?;
-        if let Some(out) = &out {
-            atiim::cli::fit::refuse_out_holding_inputs(&exp, out)?;
-        }
+        // the folder's lock and the CLI's checks (its inputs, another report's folder),
+        // held until the report is written
+        let _lock = match &out {
+            Some(out) => Some(atiim::cli::fit::claim_fit_out(&exp, out)?),
+            None => None,
+        };
         let fit = fit_experiment(&exp, &|_, _| {}).map_err(CliError::from)?;
         if let Some(out) = &out {
             atiim::report::fit::write_fit_report_of(&exp, &fit, out).map_err(CliError::Io)?;

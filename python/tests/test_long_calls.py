@@ -65,3 +65,48 @@ def test_ctrl_c_interrupts_a_fit_and_the_next_fit_runs(root):
     assert lines[0].startswith("interrupted"), lines
     assert lines[-1] == "after True", lines
     assert p.returncode == 0
+
+
+def test_a_thread_count_out_of_bounds_is_refused_at_once(root, atiim_bin):
+    # threads = 10**6 started threads one by one and hung (issue 31): refused
+    # before any work, as the CLI refuses RAYON_NUM_THREADS above 1024
+    exp = os.path.join(root, "experiments", "outdoor.toml")
+    for n in (0, 10**6):
+        start = time.monotonic()
+        try:
+            atiim.fit(exp, threads=n)
+        except atiim.AtiimError as e:
+            assert f"threads = {n}: give 1 to 1024 threads" in str(e), str(e)
+        else:
+            raise AssertionError(f"threads = {n} was accepted")
+        assert time.monotonic() - start < 1.0
+    cli = subprocess.run(
+        [atiim_bin, "validate", exp],
+        env={**os.environ, "RAYON_NUM_THREADS": "1000000"},
+        capture_output=True,
+        text=True,
+    )
+    assert cli.returncode == 1, cli.stderr
+    assert "RAYON_NUM_THREADS = 1000000: give 1 to 1024 threads" in cli.stderr
+
+
+def test_a_fit_may_not_write_another_reports_folder(root, tmp_path):
+    # atiim.fit(exp, out="reports/rig-table3-plane") overwrote that report's
+    # fit.json, and out="reports/" was accepted (issue 31): the module refuses both,
+    # as the CLI does, before any work, and the folder keeps its files
+    exp = os.path.join(root, "experiments", "outdoor.toml")
+    other = os.path.join(root, "reports", "rig-table3-plane")
+    before = open(os.path.join(other, "fit.json"), "rb").read()
+    for out, want in (
+        (other, "is also the folder of rig-table3-plane (fit,"),
+        (os.path.join(root, "reports"), "is the project's reports folder"),
+    ):
+        start = time.monotonic()
+        try:
+            atiim.fit(exp, out=out)
+        except atiim.AtiimError as e:
+            assert want in str(e), str(e)
+        else:
+            raise AssertionError(f"out = {out} was accepted")
+        assert time.monotonic() - start < 2.0
+    assert open(os.path.join(other, "fit.json"), "rb").read() == before

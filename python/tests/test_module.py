@@ -164,10 +164,37 @@ def test_simulate_refusals_are_the_cli_messages(root, atiim_bin):
                        slip=0.1, ice_temp=-1, f=0.1, d=1e-3)
 
 
+def test_a_grid_larger_than_the_cli_reads_is_refused(root):
+    # the CLI refuses a map over 10⁶ sensels; the module took any grid (issue 31)
+    big = np.zeros((1001, 1000))
+    big[500, 500] = 1e5
+    with pytest.raises(atiim.AtiimError, match="1001 × 1000 cells: at most 1000000"):
+        atiim.simulate(big, 1e-3, 1e-3, compounds=os.path.join(root, COMPOUNDS), tire="B",
+                       speed=1, slip=0.1, ice_temp=-1, f=0.1, d=1e-3)
+
+
 def test_a_missing_map_names_the_file(root):
+    missing = os.path.join(root, "no-such-map.csv")
     with pytest.raises(atiim.AtiimError) as e:
-        atiim.read_map(os.path.join(root, "no-such-map.csv"))
+        atiim.read_map(missing)
     assert "no-such-map.csv" in str(e.value)
+    # the file the typed error names, though it does not exist (issue 31: None)
+    assert e.value.file == missing, e.value.file
+    assert e.value.line is None
+
+
+def test_a_failed_import_raises_with_every_error(root, tmp_path):
+    # atiim.run(["import", bad]) returned False with its errors on stderr only
+    # (issue 31): it raises AtiimError holding each error and the summary
+    recipe = tmp_path / "recipe.toml"
+    recipe.write_text('name = "r"\ncompounds = "nowhere.toml"\nbogus = 1\n')
+    with pytest.raises(atiim.AtiimError) as e:
+        atiim.run(["import", str(recipe), "--out", str(tmp_path / "c")])
+    text = str(e.value)
+    assert "unknown key `bogus`" in text, text
+    assert "in the recipe; nothing imported" in text.splitlines()[-1], text
+    assert e.value.file == str(recipe), e.value.file
+    assert not (tmp_path / "c").exists()
 
 
 def test_scipy_least_squares_over_simulate_reproduces_the_fit(root):
@@ -198,3 +225,29 @@ def test_frames_fall_back_to_dicts_of_arrays():
         atiim.set_frames(None)
     with pytest.raises(atiim.AtiimError):
         atiim.set_frames("excel")
+
+
+def test_a_changed_compounds_file_is_read_again_whatever_its_time(root, tmp_path):
+    # The module cached compounds.toml by modification time: content written under
+    # the old time (`cp -p`, `tar x`, `rsync -t`, coarse clocks) returned the old
+    # compound's μ (issue 31). Keyed by content, a new E gives the new μ — the same
+    # as a fresh read of a file of another name.
+    src = open(os.path.join(root, COMPOUNDS)).read()
+    path = tmp_path / "compounds.toml"
+    path.write_text(src)
+    stamp = os.stat(path).st_mtime_ns
+    m = atiim.read_map(os.path.join(root, MAP))
+    args = dict(tire="B", speed=0.06, slip=-0.1, ice_temp=-1.0, f=2.6e-3, d=7.5e-3)
+    old = atiim.simulate(m, compounds=str(path), **args).record["mu_total"]
+    stiffer = src.replace("youngs_modulus_Pa = 3.3783e6", "youngs_modulus_Pa = 6.7566e6", 1)
+    assert stiffer != src
+    path.write_text(stiffer)
+    os.utime(path, ns=(stamp, stamp))
+    assert os.stat(path).st_mtime_ns == stamp
+    new = atiim.simulate(m, compounds=str(path), **args).record["mu_total"]
+    fresh_path = tmp_path / "fresh.toml"
+    fresh_path.write_text(stiffer)
+    fresh = atiim.simulate(m, compounds=str(fresh_path), **args).record["mu_total"]
+    assert new == fresh, (old, new, fresh)
+    # E doubled changes μ_total by far more than rounding (the E sensitivity is ~1:3)
+    assert abs(new - old) > 1e-3 * abs(old), (old, new)

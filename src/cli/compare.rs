@@ -74,7 +74,7 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
     let out = a.out.clone().unwrap_or_else(|| default_out(&exps));
     refuse_out_holding_inputs(&exps, &out)?;
     let files: Vec<std::path::PathBuf> = exps.iter().map(|e| e.file.clone()).collect();
-    super::owners::refuse_foreign_out(&files[0], "compare", &out, Some(&files))?;
+    let _lock = super::owners::claim_out(&files[0], "compare", &out, Some(&files))?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new("compare", n_refits(&exps));
     let stage = |m: &str| bar.stage(m);
@@ -220,6 +220,12 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
         campaigns_of, hash_inputs, input_files, invalidate, program, project_root, record,
         recorded, snapshot, stale_because, Provenance,
     };
+    // one writer of the folder from its staleness check to its record
+    // (crate::io::lock; `run` below takes it again, on this thread)
+    let _lock = crate::io::lock::FolderLock::acquire(
+        &spec.out,
+        &format!("atiim report (comparison {})", spec.file.display()),
+    )?;
     // comparisons/NAME.toml: the project is the folder holding comparisons/
     let root = project_root(&spec.file);
     let mut files = vec![spec.file.clone()];
@@ -240,6 +246,7 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
         inputs: hash_inputs(&files, &root)?,
         ok: None,
         outputs: Vec::new(),
+        output_sha256: Default::default(),
     };
     let dir = &spec.out;
     let why = if force {

@@ -33,8 +33,7 @@ impl From<CalibrationError> for CliError {
 pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     let exp = super::read_experiment(&a.experiment)?;
     let out = a.out.clone().unwrap_or_else(|| exp.out.clone());
-    refuse_out_holding_inputs(&exp, &out)?;
-    super::owners::refuse_foreign_out(&exp.file, "fit", &out, None)?;
+    let _lock = claim_fit_out(&exp, &out)?;
     let started = std::time::Instant::now();
     let n_tires = exp.tires.as_ref().map_or(0, Vec::len) as u64;
     let bar = super::progress::Progress::new(format!("fit {}", exp.name), n_tires);
@@ -105,6 +104,19 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
         ok &= t.status.name() != "failed";
     }
     Ok(ok)
+}
+
+/// Takes the fit report folder `out` for `exp` (the CLI and the Python module alike):
+/// its lock ([`crate::io::lock`]), then the checks that it holds none of the fit's
+/// inputs and that no other report of the project owns it. Hold the lock until the
+/// report is written.
+pub fn claim_fit_out(
+    exp: &experiment::Experiment,
+    out: &std::path::Path,
+) -> Result<crate::io::lock::FolderLock, CliError> {
+    let lock = super::owners::claim_out(&exp.file, "fit", out, None)?;
+    refuse_out_holding_inputs(exp, out)?;
+    Ok(lock)
 }
 
 /// A report folder is the fit's to overwrite: it may not hold one of the fit's own

@@ -1,4 +1,4 @@
-//! `atiim import RECIPE.toml [--out DIR]`: raw rig records (TYDEX or delimited time
+//! `atiim import RECIPE.toml [--out DIR] [--force]`: raw rig records (TYDEX or delimited time
 //! series) to a campaign folder, one `tests.csv` row per run (docs/formats.md "An
 //! import recipe").
 //!
@@ -22,23 +22,27 @@ pub struct ImportArgs {
     /// The campaign folder to write (replaced whole; default: the recipe's `out`)
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace a campaign this recipe's import did not write (a synthesized or
+    /// measured campaign, another recipe's import): its files are lost
+    #[arg(long)]
+    pub force: bool,
 }
 
-/// Runs the import; Ok(false) when it failed with errors it printed.
+/// Runs the import; [`CliError::Failed`] with every error when it failed (nothing
+/// written).
 pub fn run(a: &ImportArgs) -> Result<bool, CliError> {
     let recipe = match recipe::read(&a.recipe) {
         Ok(r) => r,
         Err(errors) => {
-            for e in &errors {
-                eprintln!("atiim: error: {e}");
-            }
-            eprintln!(
-                "atiim: {}: {} error{} in the recipe; nothing imported",
-                a.recipe.display(),
-                errors.len(),
-                if errors.len() == 1 { "" } else { "s" }
-            );
-            return Ok(false);
+            return Err(CliError::Failed {
+                summary: format!(
+                    "{}: {} error{} in the recipe; nothing imported",
+                    a.recipe.display(),
+                    errors.len(),
+                    if errors.len() == 1 { "" } else { "s" }
+                ),
+                errors: errors.iter().map(ToString::to_string).collect(),
+            });
         }
     };
     let out = a
@@ -51,8 +55,10 @@ pub fn run(a: &ImportArgs) -> Result<bool, CliError> {
                 a.recipe.display()
             ))
         })?;
+    // the folder's lock, and no report's folder nor another campaign's
+    let _lock = super::owners::claim_out(&recipe.file, "import", &out, None)?;
     let progress = Progress::new("import", recipe.runs.len() as u64);
-    let result = import(&recipe, &out, &|k, _| progress.set(k as u64));
+    let result = import(&recipe, &out, a.force, &|k, _| progress.set(k as u64));
     progress.finish();
     match result {
         Ok(done) => {
@@ -79,15 +85,19 @@ pub fn run(a: &ImportArgs) -> Result<bool, CliError> {
             for w in &failed.warnings {
                 eprintln!("{w}");
             }
-            for e in &failed.errors {
-                eprintln!("atiim: error: {}", e.strip_prefix("error: ").unwrap_or(e));
-            }
-            if out.exists() {
-                eprintln!("atiim: nothing imported; {} is as it was", out.display());
+            let summary = if out.exists() {
+                format!("nothing imported; {} is as it was", out.display())
             } else {
-                eprintln!("atiim: nothing imported; {} not written", out.display());
-            }
-            Ok(false)
+                format!("nothing imported; {} not written", out.display())
+            };
+            Err(CliError::Failed {
+                errors: failed
+                    .errors
+                    .iter()
+                    .map(|e| e.strip_prefix("error: ").unwrap_or(e).to_string())
+                    .collect(),
+                summary,
+            })
         }
     }
 }

@@ -32,6 +32,20 @@ pub enum CliError {
     /// A required input was given nowhere.
     #[error("{0}")]
     Input(String),
+    /// A command that found several errors, every one listed, and wrote nothing
+    /// (`atiim import`): each error, then the summary (the binary prints each error
+    /// as `atiim: error: …` and the summary after them).
+    #[error("{}", failed_text(errors, summary))]
+    Failed {
+        errors: Vec<String>,
+        summary: String,
+    },
+}
+
+fn failed_text(errors: &[String], summary: &str) -> String {
+    let mut lines: Vec<&str> = errors.iter().map(String::as_str).collect();
+    lines.push(summary);
+    lines.join("\n")
 }
 
 #[derive(Debug, Parser)]
@@ -87,12 +101,55 @@ pub fn read_experiment(path: &std::path::Path) -> Result<crate::calibrate::Exper
     }
 }
 
+/// Most threads a run takes (`RAYON_NUM_THREADS`, the Python module's `threads`):
+/// far above any machine's cores, and far below a count whose start-up alone takes
+/// seconds (a million threads start one by one and hang the call).
+pub const MAX_THREADS: usize = 1024;
+
+/// Why a thread count is refused (None: 1 ≤ n ≤ [`MAX_THREADS`]); `what` names where
+/// it was given.
+pub fn threads_refused(what: &str, n: usize) -> Option<String> {
+    (n == 0 || n > MAX_THREADS).then(|| {
+        format!(
+            "{what} = {n}: give 1 to {MAX_THREADS} threads (or leave it unset for one per core)"
+        )
+    })
+}
+
+/// `RAYON_NUM_THREADS` checked before rayon reads it: a number of 1 to
+/// [`MAX_THREADS`], or unset (rayon's 0, one per core, is taken as unset).
+fn check_thread_env() -> Result<(), CliError> {
+    let Ok(v) = std::env::var("RAYON_NUM_THREADS") else {
+        return Ok(());
+    };
+    match v.trim().parse::<usize>() {
+        Ok(0) => Ok(()),
+        Ok(n) => {
+            threads_refused("RAYON_NUM_THREADS", n).map_or(Ok(()), |m| Err(CliError::Input(m)))
+        }
+        Err(_) => Err(CliError::Input(format!(
+            "RAYON_NUM_THREADS = {v:?}: not a whole number of threads (1 to {MAX_THREADS})"
+        ))),
+    }
+}
+
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    if let Err(e) = check_thread_env() {
+        eprintln!("atiim: error: {e}");
+        return 1;
+    }
     match dispatch(cli.command) {
         Ok(true) => 0,
         Ok(false) => 1,
+        Err(CliError::Failed { errors, summary }) => {
+            for e in &errors {
+                eprintln!("atiim: error: {e}");
+            }
+            eprintln!("atiim: {summary}");
+            1
+        }
         Err(e) => {
             eprintln!("atiim: error: {e}");
             1

@@ -85,12 +85,28 @@ pub(crate) fn registry(root: &Path) -> Registry {
     let mut out = Vec::new();
     for f in list("experiments") {
         if let Ok(e) = experiment::read(&f) {
-            for (kind, dir) in reports_of(&e) {
+            // its reports, then its campaigns (a report writes none of them; an import
+            // writes only its own, which its marker tells)
+            let campaigns = e.campaigns.iter().map(|c| ("campaign", c.clone()));
+            for (kind, dir) in reports_of(&e).into_iter().chain(campaigns) {
                 out.push(Owner {
                     file: f.clone(),
                     name: e.name.clone(),
                     kind,
                     dir: crate::io::comparable_path(&dir),
+                });
+            }
+        }
+    }
+    // each import recipe's `out`, a campaign too
+    for f in super::report_import::recipes(root) {
+        if let Ok(r) = crate::io::import::recipe::read(&f) {
+            if let Some(o) = &r.out {
+                out.push(Owner {
+                    file: f.clone(),
+                    name: r.name.clone(),
+                    kind: "campaign",
+                    dir: crate::io::comparable_path(o),
                 });
             }
         }
@@ -138,11 +154,49 @@ pub(crate) fn owned_by_another(
         ));
     }
     let label = |o: &Owner| format!("{} ({}, {})", o.name, o.kind, o.file.display());
+    // A campaign: a report writes none, nor a folder inside or holding one; an import
+    // writes its own folder (its marker tells whose it is, `check_out`), and no
+    // folder inside or holding another.
+    let importer = kind == "import";
+    let campaign: Vec<String> = reg
+        .owners
+        .iter()
+        .filter(|o| o.kind == "campaign")
+        .filter_map(|o| {
+            let whose = format!(
+                "the campaign {} of {} ({})",
+                o.dir.display(),
+                o.name,
+                o.file.display()
+            );
+            if o.dir == dir_c {
+                (!importer).then(|| format!("is {whose}"))
+            } else if dir_c.starts_with(&o.dir) {
+                Some(format!("lies inside {whose}"))
+            } else if o.dir.starts_with(&dir_c) {
+                Some(format!("holds {whose}"))
+            } else {
+                None
+            }
+        })
+        .collect();
+    if let Some(first) = campaign.first() {
+        let more = match campaign.len() {
+            1 => String::new(),
+            n => format!(" (and {} more)", n - 1),
+        };
+        return Some(format!(
+            "out {} {first}{more}: {} writes only a folder of its own, apart from the campaigns (replacing it would lose their maps and tests)",
+            dir.display(),
+            if importer { "an import" } else { "a report" }
+        ));
+    }
     // (a report whose out is the reports folder, or holds it, is refused above: it
     // owns no folder that another's could lie inside)
     let others = || {
         reg.owners
             .iter()
+            .filter(|o| o.kind != "campaign")
             .filter(|o| !(crate::io::comparable_path(&o.file) == me && o.kind == kind))
             .filter(|o| !reg.reports.as_ref().is_some_and(|r| r.starts_with(&o.dir)))
     };
@@ -196,6 +250,38 @@ pub(crate) fn owned_by_another(
     })
 }
 
+/// Takes `out`'s lock ([`crate::io::lock`]: one writer per folder, a second refused
+/// naming the first) and then makes [`refuse_foreign_out`]'s check: every command
+/// that writes a report folder calls this before its first look at the folder and
+/// holds the lock it returns until its last file is written.
+pub fn claim_out(
+    file: &Path,
+    kind: &str,
+    out: &Path,
+    same_comparison: Option<&[PathBuf]>,
+) -> Result<crate::io::lock::FolderLock, super::CliError> {
+    let lock =
+        crate::io::lock::FolderLock::acquire(out, &format!("atiim {kind} {}", file.display()))?;
+    refuse_foreign_out(file, kind, out, same_comparison)?;
+    Ok(lock)
+}
+
+/// The project a file of any kind lies in: an experiment's or comparison's as
+/// [`crate::report::provenance::project_root`] tells, else the nearest folder above
+/// the file holding `experiments/` or `comparisons/` (an import recipe in
+/// `datasets/raw/NAME/`, a paper table in `datasets/paper/`), else the file's own
+/// folder.
+fn enclosing_project(file: &Path) -> PathBuf {
+    let root = crate::report::provenance::project_root(file);
+    let is_project = |d: &Path| d.join("experiments").is_dir() || d.join("comparisons").is_dir();
+    if is_project(&root) {
+        return root;
+    }
+    root.ancestors()
+        .find(|d| is_project(d))
+        .map_or(root.clone(), Path::to_path_buf)
+}
+
 /// A command run by hand (`fit`, `posterior`, `sensitivity`, `plan`, `compare`,
 /// `predict` with or without `--out`) writes only a folder no other report of the
 /// project owns: the check `report` and `validate` make, against the registry of
@@ -208,7 +294,7 @@ pub(crate) fn refuse_foreign_out(
     out: &Path,
     same_comparison: Option<&[PathBuf]>,
 ) -> Result<(), super::CliError> {
-    let mut reg = registry(&crate::report::provenance::project_root(file));
+    let mut reg = registry(&enclosing_project(file));
     if let Some(exps) = same_comparison {
         // a registered comparison of these experiments is this run's own
         let paths = |v: &[PathBuf]| -> Vec<PathBuf> {

@@ -63,6 +63,9 @@ pub fn run(a: &PaperTable2Args) -> Result<(), CliError> {
         ..Table2Settings::default()
     };
     crate::table2::check(&settings).map_err(cli)?;
+    // one writer of the report folder, from here to its last file (crate::io::lock),
+    // and a folder no report or campaign of the table's project owns
+    let _lock = super::owners::claim_out(&a.table, "paper-table2", &a.out, None)?;
     let paper = read_table(&a.table)?;
     let comp = compounds::read(&a.compounds)?;
     let main = ThermalReading::parse(&a.thermal).unwrap_or_default();
@@ -81,9 +84,14 @@ pub fn run(a: &PaperTable2Args) -> Result<(), CliError> {
             Some(why) => format!("not identifiable ({why})"),
         };
         println!(
-            "{}: slip {:.1} %, f = {}, d = {}, χ²_red = {:.3} ({})",
+            "{}: slip {:.1} %{}, f = {}, d = {}, χ²_red = {:.3} ({})",
             f.reading,
             100.0 * f.slip,
+            if f.slip_at_bound {
+                " (at the end of the range searched: widen --slip-min/--slip-max)"
+            } else {
+                ""
+            },
             shown(&f.f, ""),
             shown(&f.d_m, " m"),
             f.reduced_chi2,

@@ -89,7 +89,7 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
         .clone()
         .or_else(|| spec.as_ref().map(|s| s.out.clone()))
         .unwrap_or_else(|| exp.beside_out(None, "plan"));
-    super::owners::refuse_foreign_out(&exp.file, "plan", &out, None)?;
+    let _lock = super::owners::claim_out(&exp.file, "plan", &out, None)?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("plan {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("fit, tire {tire}: {stage}"));

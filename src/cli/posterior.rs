@@ -47,7 +47,7 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
         settings.seed = s;
     }
     let out = a.out.clone().unwrap_or_else(|| settings.out.clone());
-    super::owners::refuse_foreign_out(&exp.file, "posterior", &out, None)?;
+    let _lock = super::owners::claim_out(&exp.file, "posterior", &out, None)?;
     let held: Vec<String> = [exp.fixed.as_ref(), Some(&exp.campaign), Some(&exp.file)]
         .into_iter()
         .flatten()
@@ -62,6 +62,11 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
             held.join(", ")
         )));
     }
+    // what the draws are keyed by, hashed before sampling (an input edited during the
+    // run leaves a key that no longer matches it)
+    let camps = crate::calibrate::fit::load_campaigns(&exp)?;
+    let inputs = crate::report::provenance::input_hashes(&exp, &camps, "posterior")?;
+    drop(camps);
     let started = std::time::Instant::now();
     let sets = if exp
         .parameters
@@ -89,7 +94,7 @@ pub fn run(a: &PosteriorArgs) -> Result<bool, CliError> {
     let post = posterior_experiment(&exp, &settings, &progress, &steps);
     bar.finish();
     let post = post?;
-    let written = write_posterior_report(&post, &out)?;
+    let written = write_posterior_report(&post, &inputs, &out)?;
     // The fit's verdict first: a posterior of a fit that does not describe its data
     // is never printed without it.
     for t in &post.fit.tires {

@@ -237,11 +237,18 @@ fn spread(kept: usize, n_max: usize) -> Vec<usize> {
 }
 
 /// The draws an experiment's posterior folder `dir` holds for this fit, per tire in
-/// its fitted coordinates: posterior.json must be of the same experiment and record
-/// the same estimate of every free input (relative 1e-6: the posterior was sampled
-/// from this fit), and chains_TIRE.parquet (chains_shared.parquet for a joint run)
-/// its draws in SI; burn-in rows are dropped. Err: why they cannot be used.
-fn stored_draws(fit: &ExperimentFit, dir: &Path) -> Result<BTreeMap<String, Draws>, String> {
+/// its fitted coordinates: posterior.json must be of the same experiment, keyed by
+/// the same inputs (`key`: the SHA-256 of every file a posterior of the experiment
+/// reads now — its data and σ, priors, noise mode and settings; an estimate alone
+/// does not tell a posterior of σ × 10 from this one) and record the same estimate
+/// of every free input (relative 1e-6: the posterior was sampled from this fit), and
+/// chains_TIRE.parquet (chains_shared.parquet for a joint run) its draws in SI;
+/// burn-in rows are dropped. Err: why they cannot be used.
+fn stored_draws(
+    fit: &ExperimentFit,
+    key: &BTreeMap<String, String>,
+    dir: &Path,
+) -> Result<BTreeMap<String, Draws>, String> {
     use polars::prelude::SerReader as _;
     let json = dir.join("posterior.json");
     let text = std::fs::read_to_string(&json).map_err(|_| format!("no {}", json.display()))?;
@@ -252,6 +259,33 @@ fn stored_draws(fit: &ExperimentFit, dir: &Path) -> Result<BTreeMap<String, Draw
             "{} is of experiment {}",
             json.display(),
             rec.header.experiment
+        ));
+    }
+    if rec.inputs_sha256.is_empty() {
+        return Err(format!(
+            "{} records no checksums of the inputs it was sampled from",
+            json.display()
+        ));
+    }
+    let changed: Vec<&str> = key
+        .iter()
+        .filter(|(f, h)| rec.inputs_sha256.get(*f) != Some(*h))
+        .map(|(f, _)| f.as_str())
+        .chain(
+            rec.inputs_sha256
+                .keys()
+                .filter(|f| !key.contains_key(*f))
+                .map(String::as_str),
+        )
+        .collect();
+    if let Some(first) = changed.first() {
+        let more = match changed.len() {
+            1 => String::new(),
+            n => format!(" and {} more", n - 1),
+        };
+        return Err(format!(
+            "{} was sampled from other inputs ({first}{more} changed since)",
+            json.display()
         ));
     }
     let mut out = BTreeMap::new();
@@ -408,7 +442,7 @@ fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
         .out
         .clone()
         .unwrap_or_else(|| exp.beside_out(None, "predict"));
-    super::owners::refuse_foreign_out(&exp.file, "predict", &out, None)?;
+    let _lock = super::owners::claim_out(&exp.file, "predict", &out, None)?;
     let started = std::time::Instant::now();
     let bar = super::progress::Progress::new(format!("predict {}", exp.name), 0);
     let progress = |tire: &str, stage: &str| bar.stage(&format!("{tire}: {stage}"));
@@ -421,14 +455,25 @@ fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
         }
     };
     let (fit, draws) = match settings.band {
-        BandMethod::Delta => (fit, BTreeMap::new()),
+        BandMethod::Delta => {
+            if let Some(seed) = a.seed {
+                // the delta band draws nothing: a seed given with it changes nothing
+                eprintln!(
+                    "warning: --seed {seed} is ignored: the delta band (the default --band) draws nothing; a seed sets the posterior's draws with --band posterior"
+                );
+            }
+            (fit, BTreeMap::new())
+        }
         BandMethod::Posterior => {
             let mut ps = posterior_settings(&exp)?;
             // Draws the experiment's posterior folder holds for this very fit, unless
             // a seed asks for a run of its own.
             let stored = match a.seed {
                 Some(_) => Err("--seed given".to_string()),
-                None => stored_draws(&fit, &ps.out),
+                None => {
+                    let key = crate::report::provenance::input_hashes(&exp, &camps, "posterior")?;
+                    stored_draws(&fit, &key, &ps.out)
+                }
             };
             match stored {
                 Ok(d) => (fit, d),

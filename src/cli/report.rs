@@ -91,6 +91,13 @@ fn experiments(root: &Path) -> Result<Vec<Read>, CliError> {
 }
 
 pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
+    // one `atiim report` of a project at a time: the index and every report folder
+    // (each build takes its folder's lock too, so a hand-run command into one of
+    // them is refused while the report writes it, and the other way round)
+    let _lock = crate::io::lock::FolderLock::acquire(
+        &a.root.join("reports"),
+        &format!("atiim report {}", a.root.display()),
+    )?;
     let mut entries = Vec::new();
     let mut ok = true;
     // Campaigns made from raw records first: a changed record makes its campaign,
@@ -355,6 +362,12 @@ fn build(
     if let Some(why) = shared {
         return Err(CliError::Input(why));
     }
+    // one writer of the folder from its staleness check to its record
+    // (crate::io::lock; the command run below takes it again, on this thread)
+    let _lock = crate::io::lock::FolderLock::acquire(
+        dir,
+        &format!("atiim report ({kind} of {})", e.file.display()),
+    )?;
     let Some(camps) = campaigns_of(e) else {
         return Err(CliError::Input(format!(
             "a campaign of it has errors (atiim validate {})",

@@ -90,6 +90,21 @@ pub fn import_pass(root: &Path, force: bool) -> Vec<ImportEntry> {
         let Some(out) = r.out.clone() else {
             continue;
         };
+        // one writer of the campaign from this check to its record; and the campaign
+        // must be this recipe's (no report's folder, no other campaign: `import --force`
+        // by hand replaces one)
+        let claim = super::owners::claim_out(&file, "import", &out, None).and_then(|lock| {
+            crate::io::import::campaign::check_out(&r, &out, false)?;
+            Ok(lock)
+        });
+        let _lock = match claim {
+            Ok(lock) => lock,
+            Err(e) => {
+                eprintln!("report {}: import: {e}", r.name);
+                entries.push(failed(r.name.clone(), out, e.to_string()));
+                continue;
+            }
+        };
         let inputs = match hash_inputs(&inputs(&r), root) {
             Ok(i) => i,
             Err(e) => {
@@ -104,6 +119,7 @@ pub fn import_pass(root: &Path, force: bool) -> Vec<ImportEntry> {
             inputs,
             ok: None,
             outputs: Vec::new(),
+            output_sha256: Default::default(),
         };
         let before = recorded(&out, KIND);
         let why = if force {
@@ -127,7 +143,8 @@ pub fn import_pass(root: &Path, force: bool) -> Vec<ImportEntry> {
             entries.push(failed(r.name.clone(), out, e.to_string()));
             continue;
         }
-        match import(&r, &out, &|_, _| {}) {
+        // (its ownership checked above, before the record went)
+        match import(&r, &out, true, &|_, _| {}) {
             Ok(done) => {
                 for w in &done.warnings {
                     eprintln!("{w}");

@@ -97,7 +97,7 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
             })
         };
     let out = a.out.clone().unwrap_or_else(|| spec.out.clone());
-    super::owners::refuse_foreign_out(&exp.file, "sensitivity", &out, None)?;
+    let _lock = super::owners::claim_out(&exp.file, "sensitivity", &out, None)?;
     let shards = out.join("shards");
     let mut all_rows = Vec::new();
     for s in &studies {

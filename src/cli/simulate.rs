@@ -121,6 +121,14 @@ pub struct SimulateArgs {
 /// `atiim simulate`: the forward model on one map, its averages printed (and its
 /// cell fields written with `--out`).
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
+    // one writer of the fields folder, from here to its last file (crate::io::lock)
+    let _lock = match &a.out {
+        Some(dir) => Some(crate::io::lock::FolderLock::acquire(
+            dir,
+            &format!("atiim simulate {}", a.map.display()),
+        )?),
+        None => None,
+    };
     let mut warnings: Vec<String> = Vec::new();
     let map = read_map(a, &mut warnings)?;
     let compounds = compounds::read(&a.compounds)?;

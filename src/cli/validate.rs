@@ -224,7 +224,7 @@ fn recipe_problems(file: &Path) -> Problems {
         }
     };
     if let Some(out) = &r.out {
-        if let Err(e) = crate::io::import::campaign::check_out(&r, out) {
+        if let Err(e) = crate::io::import::campaign::check_out(&r, out, false) {
             p.0.push(e.into());
         }
     }

@@ -12,6 +12,7 @@ pub mod conditions;
 pub mod csv;
 pub mod experiment;
 pub mod import;
+pub mod lock;
 pub mod params;
 pub mod tekscan;
 
@@ -55,6 +56,15 @@ impl IoError {
         }
     }
 
+    /// The file the error names.
+    pub fn file(&self) -> &Path {
+        match self {
+            IoError::AtLine { file, .. }
+            | IoError::InFile { file, .. }
+            | IoError::Os { file, .. } => file,
+        }
+    }
+
     /// The line the error names, if any (tests assert it).
     pub fn line(&self) -> Option<usize> {
         match self {
@@ -63,6 +73,11 @@ impl IoError {
         }
     }
 }
+
+/// The manifest `atiim synth` writes in every campaign folder it writes (the files
+/// it wrote there, [`crate::synth::output`]); here so that `atiim import` can name a
+/// synthesized campaign it refuses to replace.
+pub const SYNTH_MANIFEST: &str = "synth-manifest.txt";
 
 /// The most bytes one input file may hold unless `ATIIM_MAX_INPUT_BYTES` says
 /// otherwise: 256 MiB, far above any campaign table, map or TOML file the workbench

@@ -130,7 +130,7 @@ pub fn split_rhat(chains: &[Vec<f64>]) -> f64 {
 pub fn split_rhat_ensembles(chains: &[Vec<f64>], ensembles: usize) -> f64 {
     let e = ensembles.max(1);
     let n = chains.iter().map(Vec::len).min().unwrap_or(0) / 2;
-    if n < 2 || chains.len() < e || chains.len() % e != 0 {
+    if n < 2 || chains.len() < e || !chains.len().is_multiple_of(e) {
         return f64::NAN;
     }
     let m = chains.len() / e;

@@ -96,7 +96,7 @@ impl EnsembleSettings {
             })
         };
         let e = self.ensembles.max(1);
-        if self.walkers % (2 * e) != 0 || self.walkers / e < 2 * dim.max(1) {
+        if !self.walkers.is_multiple_of(2 * e) || self.walkers / e < 2 * dim.max(1) {
             return err(
                 "walkers",
                 self.walkers.to_string(),

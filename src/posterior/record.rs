@@ -83,6 +83,13 @@ pub struct PosteriorRecord {
     pub tires: BTreeMap<String, PosteriorTireRecord>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shared: Option<PosteriorSharedRecord>,
+    /// The SHA-256 of every file the posterior was sampled from (the experiment —
+    /// its priors, noise mode and settings —, each campaign's tests with their σ,
+    /// maps and compounds, the fixed-parameter file), by project path, hashed before
+    /// sampling: `atiim predict --band posterior` reuses the draws only when every
+    /// one still matches. Empty in a record made without them (the module's value).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub inputs_sha256: BTreeMap<String, String>,
 }
 
 /// The sampler's settings as the run used them.
@@ -352,6 +359,7 @@ impl PosteriorRecord {
             },
             tires,
             shared,
+            inputs_sha256: BTreeMap::new(),
         }
     }
 

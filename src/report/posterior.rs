@@ -576,9 +576,12 @@ fn fit_verdict(p: &ExperimentPosterior) -> Vec<String> {
         .collect()
 }
 
-/// Writes the report folder; returns the paths written.
+/// Writes the report folder; returns the paths written. `inputs`: the SHA-256 of
+/// each file the posterior was sampled from, hashed before sampling
+/// ([`crate::report::provenance::input_hashes`]), recorded in posterior.json.
 pub fn write_posterior_report(
     p: &ExperimentPosterior,
+    inputs: &std::collections::BTreeMap<String, String>,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, IoError> {
     let mut written = Vec::new();
@@ -586,8 +589,11 @@ pub fn write_posterior_report(
         r.map_err(|e| IoError::in_file(path, format!("cannot draw: {e}")))
     };
     let json_path = dir.join("posterior.json");
-    let text = serde_json::to_string_pretty(&PosteriorRecord::new(p))
-        .expect("a PosteriorRecord serialises");
+    let record = PosteriorRecord {
+        inputs_sha256: inputs.clone(),
+        ..PosteriorRecord::new(p)
+    };
+    let text = serde_json::to_string_pretty(&record).expect("a PosteriorRecord serialises");
     write_atomic(&json_path, format!("{text}\n").as_bytes())?;
     written.push(json_path);
     for g in &p.groups {

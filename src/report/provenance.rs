@@ -47,6 +47,11 @@ pub struct Provenance {
     pub ok: Option<bool>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outputs: Vec<String>,
+    /// Each of `outputs` to its SHA-256 as the rebuild wrote it: a file changed after
+    /// (edited by hand, or rewritten by a command run by hand into the folder) makes
+    /// the report stale, so `atiim report` never calls changed files up to date.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub output_sha256: BTreeMap<String, String>,
 }
 
 /// The project an experiment (or comparison) file belongs to: the folder holding
@@ -110,6 +115,16 @@ pub fn hash_inputs(files: &[PathBuf], root: &Path) -> Result<BTreeMap<String, St
     Ok(inputs)
 }
 
+/// The SHA-256 of every file a `kind` report of `exp` on `camps` reads
+/// ([`input_files`]), by project path: what a result made from them is keyed by.
+pub fn input_hashes(
+    exp: &Experiment,
+    camps: &[Campaign],
+    kind: &str,
+) -> Result<BTreeMap<String, String>, IoError> {
+    hash_inputs(&input_files(exp, camps, kind), &project_root(&exp.file))
+}
+
 /// The provenance record of a `kind` report of `exp` (before it is built).
 pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Provenance, IoError> {
     let root = project_root(&exp.file);
@@ -119,6 +134,7 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Pr
         inputs: hash_inputs(&input_files(exp, camps, kind), &root)?,
         ok: None,
         outputs: Vec::new(),
+        output_sha256: Default::default(),
     })
 }
 
@@ -180,6 +196,29 @@ pub fn stale_because(dir: &Path, before: Option<&Provenance>, now: &Provenance) 
     if !missing.is_empty() {
         return Some(format!("its file {} is gone", missing.join(", ")));
     }
+    if !before.outputs.is_empty() && before.output_sha256.is_empty() {
+        return Some("its record holds no checksums of the files it wrote".into());
+    }
+    let edited: Vec<&str> = before
+        .output_sha256
+        .iter()
+        .filter(|(f, h)| hash_file(&dir.join(f)).ok().as_ref() != Some(*h))
+        .map(|(f, _)| f.as_str())
+        .collect();
+    if !edited.is_empty() {
+        let shown: Vec<&str> = edited.iter().take(5).copied().collect();
+        let more = edited.len().saturating_sub(5);
+        return Some(format!(
+            "its file{} {}{} changed after it was built (edited, or written by a command run by hand)",
+            if edited.len() == 1 { "" } else { "s" },
+            shown.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        ));
+    }
     None
 }
 
@@ -240,10 +279,15 @@ pub fn record(
         .map(|f| f.0)
         .filter(|f| !f.starts_with("inputs-") && !f.starts_with('.'))
         .collect();
+    let mut output_sha256 = BTreeMap::new();
+    for f in &outputs {
+        output_sha256.insert(f.clone(), hash_file(&dir.join(f))?);
+    }
     let v = Built {
         provenance: Provenance {
             ok: Some(ok),
             outputs,
+            output_sha256,
             ..now.clone()
         },
         built: Some(utc_now()),
@@ -274,40 +318,7 @@ pub fn built(dir: &Path, kind: &str) -> Option<String> {
     serde_json::from_str::<Built>(&text).ok()?.built
 }
 
-/// Now (or `SOURCE_DATE_EPOCH`), UTC, to the second: `2026-12-22T06:30:12Z`.
-pub fn utc_now() -> String {
-    let secs = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|v| v.trim().parse::<i64>().ok())
-        .unwrap_or_else(|| {
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs() as i64)
-        });
-    utc_text(secs)
-}
-
-/// Seconds since 1970-01-01 UTC as `YYYY-MM-DDTHH:MM:SSZ` (the proleptic Gregorian
-/// calendar; H. Hinnant's days-to-civil algorithm).
-pub fn utc_text(secs: i64) -> String {
-    let days = secs.div_euclid(86_400);
-    let rem = secs.rem_euclid(86_400);
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
+pub use crate::format::{utc_now, utc_text};
 
 /// Loads every campaign of the experiment quietly (None when one has errors: the
 /// caller reports them through the run itself).

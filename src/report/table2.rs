@@ -97,11 +97,16 @@ fn fit_section(md: &mut String, fit: &Table2Fit, heading: &str) {
     estimate_row(md, "d", "m", &fit.d_m);
     let _ = writeln!(
         md,
-        "| braking slip | {:.1} % | profile | [{:.1} %, {:.1} %] | profiled on a {} % grid |",
+        "| braking slip | {:.1} % | profile | [{:.1} %, {:.1} %] | profiled on a {} % grid{} |",
         100.0 * fit.slip,
         100.0 * fit.slip_interval.0,
         100.0 * fit.slip_interval.1,
-        100.0 * fit.settings.slip_step
+        100.0 * fit.settings.slip_step,
+        if fit.slip_at_bound {
+            "; **at the end of the range searched**: the optimum may lie beyond it (widen --slip-min/--slip-max)"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         md,

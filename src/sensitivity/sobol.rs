@@ -175,7 +175,7 @@ pub fn t_quantile_975(nu: usize) -> f64 {
         let th = (t / (nu as f64).sqrt()).atan();
         let (s, c2) = (th.sin(), th.cos().powi(2));
         let (mut term, mut sum) = (1.0, 0.0);
-        if nu % 2 == 0 {
+        if nu.is_multiple_of(2) {
             for i in 0..nu / 2 {
                 if i > 0 {
                     term *= c2 * (2 * i - 1) as f64 / (2 * i) as f64;

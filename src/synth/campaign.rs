@@ -267,6 +267,11 @@ pub fn synthesize(
     let compounds_path = base.join(&d.compounds);
     let compounds = compounds::read(&compounds_path)?;
     let out_dir = base.join(&d.out);
+    // one writer of the campaign folder, from here to the swap (crate::io::lock)
+    let _lock = crate::io::lock::FolderLock::acquire(
+        &out_dir,
+        &format!("atiim synth {}", design_path.display()),
+    )?;
     let truth = read_truth(&d, &compounds, &compounds_path, &bad)?;
     let mu_s = d
         .model

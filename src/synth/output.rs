@@ -19,7 +19,7 @@ use crate::io::IoError;
 use std::path::{Path, PathBuf};
 
 /// The manifest file in every folder `synth` writes.
-pub const MANIFEST: &str = "synth-manifest.txt";
+pub use crate::io::SYNTH_MANIFEST as MANIFEST;
 
 /// A campaign being written beside the folder it will replace.
 pub struct Staging {

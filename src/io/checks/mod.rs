@@ -198,8 +198,20 @@ pub fn name(s: &str) -> Result<(), String> {
             "the name `{s}` starts with `.`, which cannot start a report file name"
         ));
     }
+    if s.len() > MAX_NAME_BYTES {
+        return Err(format!(
+            "the name `{}…` is {} bytes long: at most {MAX_NAME_BYTES} (it names files, such as maps/NAME.csv, and a file name holds at most 255 bytes)",
+            s.chars().take(24).collect::<String>(),
+            s.len()
+        ));
+    }
     Ok(())
 }
+
+/// The longest name (a test id, an experiment's name, …) in bytes: files are named
+/// after it with a prefix or suffix (`maps/NAME.csv`, `chains_NAME.parquet`, report
+/// folders), and a file name holds at most 255 bytes on the usual file systems.
+pub const MAX_NAME_BYTES: usize = 200;
 
 #[cfg(test)]
 mod tests {

@@ -27,6 +27,13 @@
 //! a crash — leaves the previous campaign as it was, and the next run removes the
 //! hidden folder a crash left. An existing target must be a campaign (it holds
 //! `campaign.toml`) or empty, and must not hold any of the recipe's inputs.
+//!
+//! Ownership: every campaign an import writes holds [`MARKER`], naming the recipe
+//! it was imported from. An import replaces an existing campaign only when that
+//! marker names this recipe (or the campaign holds `atiim report`'s record of an
+//! import, `inputs-import.json`, from before the marker); a campaign `atiim synth`
+//! wrote, a measured one, or another recipe's is refused unless `force` — the
+//! import replaces the folder whole, so its maps and notes would be lost.
 
 use super::plausible;
 use super::recipe::{
@@ -54,6 +61,9 @@ pub const OMEGA: &str = "omega";
 pub const SLIP: &str = "slip";
 pub const R_E: &str = "R_e";
 pub const T_BASE: &str = "T_base";
+
+/// The file naming the recipe in every campaign an import writes (module docs).
+pub const MARKER: &str = "import-manifest.txt";
 
 /// The header of the `tests.csv` an import writes.
 pub const TESTS_HEADER: &str = "test_id,tire,mode,load_N,inflation_kPa,tire_temp_C,ice_temp_C,speed_mps,slip,fx_N,fx_sigma_N,map,dT_meas_C,dT_sigma_C,source_file,window_start_s,window_end_s,frames";
@@ -887,9 +897,15 @@ pub fn campaign_toml(recipe: &Recipe, out: &Path, notes: &[String]) -> Result<St
 pub fn import(
     recipe: &Recipe,
     out: &Path,
+    force: bool,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Imported, Failed> {
-    check_out(recipe, out)?;
+    // one writer of the campaign folder, from this check to the swap (crate::io::lock)
+    let _lock = crate::io::lock::FolderLock::acquire(
+        out,
+        &format!("atiim import {}", recipe.file.display()),
+    )?;
+    check_out(recipe, out, force)?;
     let n = recipe.runs.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<Result<Imported1, Vec<IoError>>> = recipe
@@ -950,6 +966,7 @@ pub fn import(
         &stage.dir.join("campaign.toml"),
         campaign_toml(recipe, out, &summary)?.as_bytes(),
     )?;
+    write_atomic(&stage.dir.join(MARKER), marker_text(recipe, out).as_bytes())?;
     // As a fit loads it (and `atiim validate` checks it), before it replaces anything.
     let (_, problems) = loader::load_for(&stage.dir, Purpose::Fit);
     let shown = |p: &loader::Problem| in_recipe_terms(p, &stage.dir, recipe, &rows);
@@ -1043,7 +1060,7 @@ fn in_recipe_terms(p: &loader::Problem, stage: &Path, recipe: &Recipe, rows: &[T
 /// The checks of `out` an import makes before reading any record: it must not
 /// hold one of the recipe's inputs, and must be a campaign folder, an empty folder
 /// or nothing yet.
-pub fn check_out(recipe: &Recipe, out: &Path) -> Result<(), IoError> {
+pub fn check_out(recipe: &Recipe, out: &Path, force: bool) -> Result<(), IoError> {
     check_inputs_outside(recipe, out)?;
     if out.file_name().is_none() {
         return Err(IoError::in_file(out, "the output must name a folder"));
@@ -1061,8 +1078,70 @@ pub fn check_out(recipe: &Recipe, out: &Path) -> Result<(), IoError> {
                 "exists and is not a campaign (no campaign.toml) nor empty: import replaces only a campaign folder",
             ));
         }
+        if !empty && !force {
+            if let Some(why) = not_this_imports(recipe, out) {
+                return Err(IoError::in_file(
+                    out,
+                    format!(
+                        "{why}; an import replaces the folder whole, which would delete its files: choose another --out, or pass --force to replace it"
+                    ),
+                ));
+            }
+        }
     }
     Ok(())
+}
+
+/// The text of [`MARKER`]: the recipe, relative to the campaign folder.
+fn marker_text(recipe: &Recipe, out: &Path) -> String {
+    let rel = crate::io::relative_path(&recipe.file, out);
+    format!(
+        "# Written by `atiim import`, which replaces this folder whole on the next import of\n\
+         # the recipe below (another recipe's import, or `atiim synth`, is refused here\n\
+         # unless --force).\n\
+         recipe = {}\n",
+        quote_toml(&rel.to_string_lossy().replace('\\', "/"))
+    )
+}
+
+/// A TOML basic string.
+fn quote_toml(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+/// Why the existing campaign `out` is not this recipe's import (None: it is): its
+/// [`MARKER`] names another recipe, or it has none (and no record of an import by
+/// `atiim report`, `inputs-import.json`, which campaigns imported before the marker
+/// hold).
+fn not_this_imports(recipe: &Recipe, out: &Path) -> Option<String> {
+    let marker = out.join(MARKER);
+    let Ok(text) = std::fs::read_to_string(&marker) else {
+        if out.join("inputs-import.json").is_file() {
+            return None;
+        }
+        let what = if out.join(crate::io::SYNTH_MANIFEST).is_file() {
+            "a campaign `atiim synth` wrote"
+        } else {
+            "a campaign `atiim import` did not write (measured, or written by hand)"
+        };
+        return Some(format!("holds {what} (no {MARKER})"));
+    };
+    let named = toml::from_str::<toml::Table>(&text)
+        .ok()
+        .and_then(|t| t.get("recipe").and_then(|v| v.as_str()).map(String::from));
+    let Some(named) = named else {
+        return Some(format!(
+            "{} does not name the recipe it was imported from",
+            marker.display()
+        ));
+    };
+    let theirs = crate::io::comparable_path(&out.join(&named));
+    (theirs != crate::io::comparable_path(&recipe.file)).then(|| {
+        format!(
+            "holds the campaign imported from another recipe, {} ({MARKER})",
+            out.join(&named).display()
+        )
+    })
 }
 
 /// Refuses an `out` that holds one of the recipe's inputs (replacing it would

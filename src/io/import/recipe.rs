@@ -949,9 +949,21 @@ impl RunCheck<'_> {
         let tire = self
             .need(cx, "tire_temp_C", pick(&r.tire_temp_C, &d.tire_temp_C))
             .map(|s| cx.number(&what, "tire_temp_C", s, true, "a finite °C"));
+        // the ice the model takes, as tests.csv takes it (refused here at the recipe's
+        // line, not at the campaign's row)
+        let (lo, hi) = crate::io::checks::plausibility::ICE_TEMP_DOMAIN_C;
         let ice = self
             .need(cx, "ice_temp_C", pick(&r.ice_temp_C, &d.ice_temp_C))
-            .map(|s| cx.number(&what, "ice_temp_C", s, true, "a finite °C"));
+            .map(|s| {
+                let v = *s.get_ref();
+                cx.number(
+                    &what,
+                    "ice_temp_C",
+                    s,
+                    v > lo && v < hi,
+                    "below 0 °C and above −41 °C (ice the model takes, Eq. 18)",
+                )
+            });
         Some((crate::units::from_kpa(inflation?), tire?, ice?))
     }
 
@@ -1519,6 +1531,7 @@ fn unknown_keys(text: &str) -> Vec<(usize, String)> {
     };
     check(&top, TOP_KEYS, "the recipe");
     let mut runs: Vec<(String, &Entries)> = Vec::new();
+    let mut default_id = None;
     for (k, n) in &top {
         match (k.get_ref().as_str(), n) {
             ("defaults", Node::Table(t)) => runs.push(("[defaults]".into(), t)),
@@ -1535,6 +1548,12 @@ fn unknown_keys(text: &str) -> Vec<(usize, String)> {
     }
     for (at, t) in runs {
         check(t, RUN_KEYS, &at);
+        if at == "[defaults]" {
+            // a default every run would share: two runs of one id
+            if let Some((k, _)) = t.iter().find(|(k, _)| k.get_ref() == "test_id") {
+                default_id = Some(index.line(k.span().start));
+            }
+        }
         for (k, n) in t {
             let known = match k.get_ref().as_str() {
                 "window" => WINDOW_KEYS,
@@ -1547,6 +1566,13 @@ fn unknown_keys(text: &str) -> Vec<(usize, String)> {
                 check(inner, known, &format!("{at}'s `{}`", k.get_ref()));
             }
         }
+    }
+    if let Some(line) = default_id {
+        out.push((
+            line,
+            "`test_id` in [defaults]: each [[run]] names its own test_id (no two runs share one)"
+                .to_string(),
+        ));
     }
     out.sort_by_key(|(l, _)| *l);
     out

@@ -1,0 +1,543 @@
+//! One writer per output folder (issue 31, class 1): every command that writes a
+//! folder takes its lock (`atiim::io::lock`) before its first look at the folder, and
+//! a second writer is refused at once, naming the first, with exit 1 and nothing
+//! written.
+//!
+//! The first writer here is this test process holding the folder's lock (an
+//! advisory flock, which a child process's own open of the lock file conflicts
+//! with): deterministic, where two racing commands would need luck to overlap. The
+//! release binary is the second writer, run as a user runs it.
+
+mod common;
+use atiim::io::lock::FolderLock;
+use std::path::{Path, PathBuf};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    common::scratch("writers", name)
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// `args` (with `{out}` standing for the folder) refused while the test holds the
+/// lock of `out`: exit 1, the holder named, `out` not created; and the same command
+/// is not refused for the lock once the holder lets go (it may fail later for its
+/// own reasons: only the lock's refusal is checked for).
+fn refused_while_held(out: &Path, args: &[String], findings: &mut Vec<String>) {
+    let holder = format!("the test writer {}", out.display());
+    let lock = FolderLock::acquire(out, &holder).unwrap();
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = common::atiim_cli(&argv);
+    let what = args.join(" ");
+    if code != 1 {
+        findings.push(format!(
+            "{what}: exit {code} while another writer held {}",
+            out.display()
+        ));
+    }
+    if !err.contains("another writer is writing this folder now") || !err.contains(&holder) {
+        findings.push(format!(
+            "{what}: the refusal does not name the holder:\n{err}"
+        ));
+    }
+    if err.contains("panicked") {
+        findings.push(format!("{what}: panicked:\n{err}"));
+    }
+    if out.exists() {
+        findings.push(format!("{what}: wrote {} while it was held", out.display()));
+    }
+    drop(lock);
+}
+
+#[test]
+fn every_command_that_writes_a_folder_refuses_a_second_writer() {
+    let dir = scratch("second");
+    let r = |p: &str| s(&root().join(p));
+    let out = |name: &str| dir.join(name);
+    let small = r("python/tests/data/outdoor-b-small.toml");
+    // a synthesis design writing into the scratch folder
+    let design = std::fs::read_to_string(root().join("datasets/designs/outdoor.toml"))
+        .unwrap()
+        .replace("out = \"../campaigns/outdoor\"", "out = \"synth\"")
+        .replace(
+            "compounds = \"../materials/compounds.toml\"",
+            &format!("compounds = {:?}", r("datasets/materials/compounds.toml")),
+        );
+    assert!(design.contains("out = \"synth\""), "the design's out moved");
+    std::fs::write(dir.join("design.toml"), design).unwrap();
+    let project = dir.join("project");
+    std::fs::create_dir_all(project.join("experiments")).unwrap();
+    let cases: Vec<(PathBuf, Vec<String>)> = vec![
+        (
+            out("fit"),
+            vec!["fit".into(), small.clone(), "--out".into(), s(&out("fit"))],
+        ),
+        (
+            out("posterior"),
+            vec![
+                "posterior".into(),
+                small.clone(),
+                "--out".into(),
+                s(&out("posterior")),
+            ],
+        ),
+        (
+            out("sensitivity"),
+            vec![
+                "sensitivity".into(),
+                small.clone(),
+                "--out".into(),
+                s(&out("sensitivity")),
+            ],
+        ),
+        (
+            out("plan"),
+            vec![
+                "plan".into(),
+                r("experiments/rig-table3.toml"),
+                "--out".into(),
+                s(&out("plan")),
+            ],
+        ),
+        (
+            out("predict"),
+            vec![
+                "predict".into(),
+                small.clone(),
+                "--out".into(),
+                s(&out("predict")),
+            ],
+        ),
+        (
+            out("compare"),
+            vec![
+                "compare".into(),
+                small.clone(),
+                r("experiments/outdoor.toml"),
+                "--out".into(),
+                s(&out("compare")),
+            ],
+        ),
+        (
+            out("campaign"),
+            vec![
+                "import".into(),
+                r("datasets/raw/rig-table3/recipe.toml"),
+                "--out".into(),
+                s(&out("campaign")),
+            ],
+        ),
+        (
+            dir.join("synth"),
+            vec!["synth".into(), s(&dir.join("design.toml"))],
+        ),
+        (
+            out("table2"),
+            vec![
+                "paper-table2".into(),
+                "--table".into(),
+                r("datasets/paper/table2_braking.csv"),
+                "--compounds".into(),
+                r("datasets/materials/compounds.toml"),
+                "--out".into(),
+                s(&out("table2")),
+            ],
+        ),
+        (
+            out("fields"),
+            vec![
+                "simulate".into(),
+                "--map".into(),
+                r("datasets/campaigns/outdoor/maps/B-road-cold-v10-br050.csv"),
+                "--compounds".into(),
+                r("datasets/materials/compounds.toml"),
+                "--tire".into(),
+                "B".into(),
+                "--speed".into(),
+                "1".into(),
+                "--slip".into(),
+                "-0.05".into(),
+                "--ice-temp".into(),
+                "-5".into(),
+                "--out".into(),
+                s(&out("fields")),
+            ],
+        ),
+        (
+            project.join("reports"),
+            vec!["report".into(), "--root".into(), s(&project)],
+        ),
+    ];
+    let mut findings = Vec::new();
+    for (folder, args) in &cases {
+        refused_while_held(folder, args, &mut findings);
+    }
+    assert!(findings.is_empty(), "{}", findings.join("\n\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn two_imports_into_one_folder_at_once_leave_one_whole_campaign() {
+    // The race the hostile pass found (7 of 8 tries ended with both writing one
+    // staging folder): two imports into one folder, started together. Now one is
+    // refused (or runs after the other has finished), and the campaign is one
+    // recipe's whole: its tests.csv lists exactly the maps its folder holds.
+    let dir = scratch("race");
+    // the shipped recipe, read in place (its maps and records are relative to it)
+    let recipe = root().join("datasets/raw/rig-table3/recipe.toml");
+    let out = dir.join("campaign");
+    let spawn = |recipe: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+            .args(["import", &s(recipe), "--out", &s(&out)])
+            .env("ATIIM_PROGRESS", "plain")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let mut findings = Vec::new();
+    for round in 0..2 {
+        let _ = std::fs::remove_dir_all(&out);
+        let a = spawn(&recipe);
+        let b = spawn(&recipe);
+        let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+        let codes = (a.status.code(), b.status.code());
+        let errs = [
+            String::from_utf8_lossy(&a.stderr).into_owned(),
+            String::from_utf8_lossy(&b.stderr).into_owned(),
+        ];
+        // each either imported or was refused for the other writer
+        for (code, err) in [(codes.0, &errs[0]), (codes.1, &errs[1])] {
+            let refused = err.contains("another writer is writing this folder now");
+            if !(code == Some(0) || (code == Some(1) && refused)) {
+                findings.push(format!("round {round}: exit {code:?}:\n{err}"));
+            }
+        }
+        if codes.0 != Some(0) && codes.1 != Some(0) {
+            findings.push(format!("round {round}: neither import finished: {errs:?}"));
+        }
+        // the campaign is whole: every map tests.csv names is there, and no other
+        let tests = std::fs::read_to_string(out.join("tests.csv")).unwrap_or_default();
+        let named = tests.lines().skip(1).count();
+        let maps = std::fs::read_dir(out.join("maps")).map_or(0, |d| d.count());
+        if named == 0 || named != maps {
+            findings.push(format!(
+                "round {round}: tests.csv names {named} runs, maps/ holds {maps} files"
+            ));
+        }
+        // no staging folder left behind
+        let left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains("import-new"))
+            .collect();
+        if !left.is_empty() {
+            findings.push(format!("round {round}: left {left:?}"));
+        }
+    }
+    assert!(findings.is_empty(), "{}", findings.join("\n\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn paper_table2_refuses_a_second_row_of_one_tire_and_flags_a_slip_at_the_grid_end() {
+    // two contradicting rows for B were fitted as data (n_data 20) and ordered
+    // "B < C < G > B" (issue 31): one row per tire, the second named by its line
+    let dir = scratch("table2");
+    let table = std::fs::read_to_string(root().join("datasets/paper/table2_braking.csv")).unwrap();
+    let b_row = table
+        .lines()
+        .find(|l| l.starts_with("B,"))
+        .unwrap()
+        .to_string();
+    let twice = format!(
+        "{}\n{}\n",
+        table.trim_end(),
+        b_row.replacen(",0.21,", ",0.31,", 1)
+    );
+    let bad = dir.join("table2.csv");
+    std::fs::write(&bad, &twice).unwrap();
+    let n_lines = twice.lines().count();
+    let compounds = s(&root().join("datasets/materials/compounds.toml"));
+    let (code, _, err) = common::atiim_cli(&[
+        "paper-table2",
+        "--table",
+        &s(&bad),
+        "--compounds",
+        &compounds,
+        "--out",
+        &s(&dir.join("out")),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "table2.csv:{n_lines}: tire B has a row already (line 2)"
+        )),
+        "{err}"
+    );
+    // a search range whose end is the best slip: said, in the report and on stdout
+    // (the fit's slip lies near −5 % or beyond; the range here ends at −3 %)
+    let out = dir.join("edge");
+    let (code, stdout, err) = common::atiim_cli(&[
+        "paper-table2",
+        "--table",
+        &s(&root().join("datasets/paper/table2_braking.csv")),
+        "--compounds",
+        &compounds,
+        "--slip-min",
+        "0.02",
+        "--slip-max",
+        "0.03",
+        "--slip-step",
+        "0.005",
+        "--out",
+        &s(&out),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table2_fit.json")).unwrap())
+            .unwrap();
+    let fits = json
+        .as_array()
+        .cloned()
+        .expect("table2_fit.json: one fit per reading");
+    for f in &fits {
+        let slip = f["slip"].as_f64().unwrap();
+        let at_end = (slip + 0.03).abs() < 1e-9 || (slip + 0.02).abs() < 1e-9;
+        assert_eq!(f["slip_at_bound"].as_bool(), Some(at_end), "slip {slip}");
+    }
+    assert!(
+        fits.iter().any(|f| f["slip_at_bound"] == true),
+        "no reading's slip at the end of a 2–3 % range"
+    );
+    assert!(
+        stdout.contains("at the end of the range searched"),
+        "{stdout}"
+    );
+    let md = std::fs::read_to_string(out.join("table2.md")).unwrap();
+    assert!(md.contains("at the end of the range searched"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_import_replaces_only_a_campaign_its_own_recipe_wrote() {
+    // issue 31, class 2: `import --out MEASURED_CAMPAIGN` deleted its maps and
+    // notes.txt with exit 0. Now an import replaces a campaign only when its marker
+    // (import-manifest.txt) names this recipe; anything else needs --force.
+    let dir = scratch("own");
+    let recipe = s(&root().join("datasets/raw/rig-table3/recipe.toml"));
+    let import = |out: &Path, force: bool| {
+        let mut args = vec!["import", recipe.as_str(), "--out"];
+        let out = s(out);
+        args.push(&out);
+        if force {
+            args.push("--force");
+        }
+        common::atiim_cli(&args)
+    };
+    // a campaign `atiim synth` wrote
+    let synth = dir.join("synth");
+    common::copy_dir(&root().join("datasets/campaigns/brush"), &synth);
+    let before = common::snapshot(&synth);
+    let (code, _, err) = import(&synth, false);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("holds a campaign `atiim synth` wrote (no import-manifest.txt)")
+            && err.contains("pass --force to replace it"),
+        "{err}"
+    );
+    assert!(
+        common::snapshot(&synth) == before,
+        "the synthesized campaign changed"
+    );
+    // a measured one (no manifest of either writer), with the lab's notes
+    let measured = dir.join("measured");
+    common::copy_dir(&root().join("datasets/campaigns/brush"), &measured);
+    std::fs::remove_file(measured.join("synth-manifest.txt")).unwrap();
+    std::fs::write(measured.join("notes.txt"), "ice prepared 06:30, 2 passes\n").unwrap();
+    let before = common::snapshot(&measured);
+    let (code, _, err) = import(&measured, false);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("a campaign `atiim import` did not write (measured, or written by hand)"),
+        "{err}"
+    );
+    assert!(
+        common::snapshot(&measured) == before,
+        "the measured campaign changed"
+    );
+    // --force replaces it, marked as this recipe's import
+    let (code, _, err) = import(&synth, true);
+    assert_eq!(code, 0, "{err}");
+    let marker = std::fs::read_to_string(synth.join("import-manifest.txt")).unwrap();
+    assert!(marker.contains("recipe = \""), "{marker}");
+    assert!(!synth.join("synth-manifest.txt").exists());
+    // its own import again: no --force needed
+    let (code, _, err) = import(&synth, false);
+    assert_eq!(code, 0, "{err}");
+    // another recipe's import is not this one's
+    let other = marker
+        .lines()
+        .map(|l| {
+            if l.starts_with("recipe = ") {
+                "recipe = \"../elsewhere/recipe.toml\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(synth.join("import-manifest.txt"), other).unwrap();
+    let before = common::snapshot(&synth);
+    let (code, _, err) = import(&synth, false);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("holds the campaign imported from another recipe"),
+        "{err}"
+    );
+    assert!(common::snapshot(&synth) == before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn import_and_paper_table2_write_no_report_folder_and_no_campaign() {
+    // The registry knows every report folder and every campaign of the project
+    // (issue 31: paper-table2 wrote into a fit's folder or a campaign; an import's
+    // out could lie in a report's folder). Each case is refused before any write.
+    let recipe = s(&root().join("datasets/raw/rig-table3/recipe.toml"));
+    let into_report = root().join("reports/rig-table3/import-here");
+    let (code, _, err) = common::atiim_cli(&["import", &recipe, "--out", &s(&into_report)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("lies inside") && err.contains("rig-table3 (fit,"),
+        "{err}"
+    );
+    assert!(!into_report.exists());
+    // an import's out inside a campaign
+    let into_campaign = root().join("datasets/campaigns/rig-table3/sub");
+    let (code, _, err) = common::atiim_cli(&["import", &recipe, "--out", &s(&into_campaign)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("lies inside the campaign"), "{err}");
+    assert!(!into_campaign.exists());
+    // paper-table2 into a campaign, into a fit's folder
+    let table = s(&root().join("datasets/paper/table2_braking.csv"));
+    let compounds = s(&root().join("datasets/materials/compounds.toml"));
+    for (out, want) in [
+        (
+            root().join("datasets/campaigns/rig-table3"),
+            "is the campaign",
+        ),
+        (
+            root().join("reports/rig-table3"),
+            "is also the folder of rig-table3 (fit,",
+        ),
+    ] {
+        let before = common::snapshot(&out);
+        let (code, _, err) = common::atiim_cli(&[
+            "paper-table2",
+            "--table",
+            &table,
+            "--compounds",
+            &compounds,
+            "--out",
+            &s(&out),
+        ]);
+        assert_eq!(code, 1, "{}: {err}", out.display());
+        assert!(err.contains(want), "{}: {err}", out.display());
+        assert!(
+            common::snapshot(&out) == before,
+            "{} changed",
+            out.display()
+        );
+    }
+}
+
+/// The first two runs of the shipped raw recipe, with absolute paths, written to
+/// `dir/recipe.toml` after `edit` (the recipe's text); the recipe file.
+fn small_recipe(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let raw = root().join("datasets/raw/rig-table3");
+    let text = std::fs::read_to_string(raw.join("recipe.toml")).unwrap();
+    let (head, runs) = text.split_once("[[run]]").unwrap();
+    let runs: Vec<&str> = runs.split("[[run]]").take(2).collect();
+    let mut recipe = head
+        .replace("out = \"../../campaigns/rig-table3-imported\"\n", "")
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            &format!(
+                "compounds = {:?}",
+                s(&root().join("datasets/materials/compounds.toml"))
+            ),
+        );
+    for r in runs {
+        recipe.push_str("[[run]]");
+        recipe.push_str(
+            &r.replace(
+                "record = \"records/",
+                &format!("record = \"{}/records/", s(&raw)),
+            )
+            .replace(
+                "map = \"../../campaigns/",
+                &format!("map = \"{}/", s(&root().join("datasets/campaigns"))),
+            ),
+        );
+    }
+    let p = dir.join("recipe.toml");
+    std::fs::write(&p, edit(recipe)).unwrap();
+    p
+}
+
+/// The recipe's line holding `needle` (1-based).
+fn line_of(file: &Path, needle: &str) -> usize {
+    std::fs::read_to_string(file)
+        .unwrap()
+        .lines()
+        .position(|l| l.contains(needle))
+        .unwrap_or_else(|| panic!("{needle} not in {}", file.display()))
+        + 1
+}
+
+#[test]
+fn a_recipe_refuses_ice_above_zero_an_overlong_id_and_a_default_test_id() {
+    // issue 31, class 6: `ice_temp_C = 3` passed the recipe (refused only at the
+    // campaign's row), an over-long test_id failed as a file name deep in the
+    // import, and `[defaults] test_id` was taken silently. Each is now refused at
+    // its recipe line, all in one run.
+    let dir = scratch("recipe-keys");
+    let long = "B".repeat(240);
+    let recipe = small_recipe(&dir, |t| {
+        t.replacen("ice_temp_C = -10.047342574294905", "ice_temp_C = 3.0", 1)
+            .replacen(
+                "test_id = \"B-c1-v0.06-br020\"",
+                &format!("test_id = \"{long}\""),
+                1,
+            )
+            .replacen("[defaults]\n", "[defaults]\ntest_id = \"x\"\n", 1)
+    });
+    let (code, _, err) = common::atiim_cli(&["import", &s(&recipe), "--out", &s(&dir.join("c"))]);
+    assert_eq!(code, 1, "{err}");
+    let at = |needle: &str| format!("recipe.toml:{}:", line_of(&recipe, needle));
+    for (line, want) in [
+        (
+            at("ice_temp_C = 3.0"),
+            "ice_temp_C = 3: must be below 0 °C and above −41 °C",
+        ),
+        (at(&long), "is 240 bytes long: at most 200"),
+        (
+            at("test_id = \"x\""),
+            "`test_id` in [defaults]: each [[run]] names its own test_id",
+        ),
+    ] {
+        assert!(
+            err.lines().any(|l| l.contains(&line) && l.contains(want)),
+            "{line} {want}:\n{err}"
+        );
+    }
+    assert!(!dir.join("c").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
