@@ -503,11 +503,12 @@ fn line_of(file: &Path, needle: &str) -> usize {
 }
 
 #[test]
-fn a_recipe_refuses_ice_above_zero_an_overlong_id_and_a_default_test_id() {
+fn a_recipe_refuses_ice_above_zero_long_ids_a_default_test_id_and_shared_channels() {
     // issue 31, class 6: `ice_temp_C = 3` passed the recipe (refused only at the
     // campaign's row), an over-long test_id failed as a file name deep in the
     // import, and `[defaults] test_id` was taken silently. Each is now refused at
-    // its recipe line, all in one run.
+    // its recipe line, all in one run; so are two quantities read from one
+    // channel and a thermocouple listed twice, in the file's channel names.
     let dir = scratch("recipe-keys");
     let long = "B".repeat(240);
     let recipe = small_recipe(&dir, |t| {
@@ -518,6 +519,9 @@ fn a_recipe_refuses_ice_above_zero_an_overlong_id_and_a_default_test_id() {
                 1,
             )
             .replacen("[defaults]\n", "[defaults]\ntest_id = \"x\"\n", 1)
+            // one column read as F_x and F_z, one thermocouple twice
+            .replacen("fx = \"FX\", fz = \"FZW\"", "fx = \"FZW\", fz = \"FZW\"", 1)
+            .replacen("[\"T1\", \"T2\"]", "[\"T1\", \"T1\"]", 1)
     });
     let (code, _, err) = common::atiim_cli(&["import", &s(&recipe), "--out", &s(&dir.join("c"))]);
     assert_eq!(code, 1, "{err}");
@@ -531,6 +535,14 @@ fn a_recipe_refuses_ice_above_zero_an_overlong_id_and_a_default_test_id() {
         (
             at("test_id = \"x\""),
             "`test_id` in [defaults]: each [[run]] names its own test_id",
+        ),
+        (
+            at("fx = \"FZW\""),
+            "channels.fz = \"FZW\" is channels.fx too: each quantity needs a channel of its own",
+        ),
+        (
+            at("fx = \"FZW\""),
+            "channels.thermocouples lists \"T1\" twice",
         ),
     ] {
         assert!(

@@ -187,12 +187,15 @@ def test_a_failed_import_raises_with_every_error(root, tmp_path):
     # atiim.run(["import", bad]) returned False with its errors on stderr only
     # (issue 31): it raises AtiimError holding each error and the summary
     recipe = tmp_path / "recipe.toml"
-    recipe.write_text('name = "r"\ncompounds = "nowhere.toml"\nbogus = 1\n')
+    recipe.write_text(
+        'name = "r"\ndescription = "x"\nsynthetic = false\ncompounds = "nowhere.toml"\nbogus = 1\n'
+    )
     with pytest.raises(atiim.AtiimError) as e:
         atiim.run(["import", str(recipe), "--out", str(tmp_path / "c")])
     text = str(e.value)
-    assert "unknown key `bogus`" in text, text
-    assert "in the recipe; nothing imported" in text.splitlines()[-1], text
+    for want in ("unknown key `bogus`", 'compounds = "nowhere.toml": no such file', "no [[run]] table"):
+        assert want in text, text
+    assert text.splitlines()[-1].endswith("3 errors in the recipe; nothing imported"), text
     assert e.value.file == str(recipe), e.value.file
     assert not (tmp_path / "c").exists()
 

@@ -1070,6 +1070,67 @@ impl RunCheck<'_> {
             }
         };
         let thermocouples = self.thermocouples(cx, rc, dc);
+        // one channel per quantity: `fx = "FZ"` (or a thermocouple listed twice)
+        // would read one column as two quantities
+        let mut taken: Vec<(&str, String, &Spanned<String>)> = Vec::new();
+        let singles = [
+            ("fx", pick(&rc.fx, &dc.fx)),
+            ("fz", pick(&rc.fz, &dc.fz)),
+            ("v", pick(&rc.v, &dc.v)),
+            ("time", pick(&rc.time, &dc.time)),
+            ("omega", omega_ch),
+            ("slip", slip_ch),
+            ("r_e", r_e_ch),
+            (
+                "thermocouple_base",
+                pick(&rc.thermocouple_base, &dc.thermocouple_base),
+            ),
+        ];
+        let mut clash = false;
+        for (key, ch) in singles {
+            let Some(ch) = ch else { continue };
+            if let Some((first, _, _)) = taken.iter().find(|(_, n, _)| n == ch.get_ref()) {
+                let l = cx.line(ch);
+                cx.error(
+                    l,
+                    format!(
+                        "{what}channels.{key} = \"{}\" is channels.{first} too: each quantity needs a channel of its own",
+                        ch.get_ref()
+                    ),
+                );
+                clash = true;
+            } else {
+                taken.push((key, ch.get_ref().clone(), ch));
+            }
+        }
+        if let Some(list) = pick(&rc.thermocouples, &dc.thermocouples) {
+            let names = list.get_ref();
+            for (k, n) in names.iter().enumerate() {
+                let twice = names[..k].contains(n);
+                let other = taken
+                    .iter()
+                    .find(|(_, t, _)| t == n)
+                    .map(|(key, _, _)| *key);
+                if twice || other.is_some() {
+                    let l = cx.line(list);
+                    let why = match other {
+                        Some(key) => format!("is channels.{key} too"),
+                        None => "twice".to_string(),
+                    };
+                    cx.error(
+                        l,
+                        format!(
+                            "{what}channels.thermocouples lists \"{n}\" {why}: each thermocouple needs a channel of its own"
+                        ),
+                    );
+                    clash = true;
+                    break;
+                }
+            }
+        }
+        if clash {
+            return None;
+        }
         Some((
             ChannelNames {
                 time,
