@@ -1070,9 +1070,6 @@ impl RunCheck<'_> {
             }
         };
         let thermocouples = self.thermocouples(cx, rc, dc);
-        // one channel per quantity: `fx = "FZ"` (or a thermocouple listed twice)
-        // would read one column as two quantities
-        let mut taken: Vec<(&str, String, &Spanned<String>)> = Vec::new();
         let singles = [
             ("fx", pick(&rc.fx, &dc.fx)),
             ("fz", pick(&rc.fz, &dc.fz)),
@@ -1086,49 +1083,8 @@ impl RunCheck<'_> {
                 pick(&rc.thermocouple_base, &dc.thermocouple_base),
             ),
         ];
-        let mut clash = false;
-        for (key, ch) in singles {
-            let Some(ch) = ch else { continue };
-            if let Some((first, _, _)) = taken.iter().find(|(_, n, _)| n == ch.get_ref()) {
-                let l = cx.line(ch);
-                cx.error(
-                    l,
-                    format!(
-                        "{what}channels.{key} = \"{}\" is channels.{first} too: each quantity needs a channel of its own",
-                        ch.get_ref()
-                    ),
-                );
-                clash = true;
-            } else {
-                taken.push((key, ch.get_ref().clone(), ch));
-            }
-        }
-        if let Some(list) = pick(&rc.thermocouples, &dc.thermocouples) {
-            let names = list.get_ref();
-            for (k, n) in names.iter().enumerate() {
-                let twice = names[..k].contains(n);
-                let other = taken
-                    .iter()
-                    .find(|(_, t, _)| t == n)
-                    .map(|(key, _, _)| *key);
-                if twice || other.is_some() {
-                    let l = cx.line(list);
-                    let why = match other {
-                        Some(key) => format!("is channels.{key} too"),
-                        None => "twice".to_string(),
-                    };
-                    cx.error(
-                        l,
-                        format!(
-                            "{what}channels.thermocouples lists \"{n}\" {why}: each thermocouple needs a channel of its own"
-                        ),
-                    );
-                    clash = true;
-                    break;
-                }
-            }
-        }
-        if clash {
+        let list = pick(&rc.thermocouples, &dc.thermocouples);
+        if self.channels_clash(cx, &singles, list) {
             return None;
         }
         Some((
@@ -1141,6 +1097,54 @@ impl RunCheck<'_> {
             slip?,
             thermocouples?,
         ))
+    }
+
+    /// Whether two quantities read one channel, or a thermocouple is listed twice
+    /// (each an error at its recipe line): one column read as two quantities.
+    fn channels_clash(
+        &self,
+        cx: &mut Ctx,
+        singles: &[(&str, Option<&Spanned<String>>)],
+        list: Option<&Spanned<Vec<String>>>,
+    ) -> bool {
+        let what = self.what();
+        let mut taken: Vec<(&str, &String)> = Vec::new();
+        let mut clash = false;
+        for &(key, ch) in singles {
+            let Some(ch) = ch else { continue };
+            if let Some((first, _)) = taken.iter().find(|(_, n)| *n == ch.get_ref()) {
+                let l = cx.line(ch);
+                cx.error(
+                    l,
+                    format!(
+                        "{what}channels.{key} = \"{}\" is channels.{first} too: each quantity needs a channel of its own",
+                        ch.get_ref()
+                    ),
+                );
+                clash = true;
+            } else {
+                taken.push((key, ch.get_ref()));
+            }
+        }
+        let Some(list) = list else { return clash };
+        let names = list.get_ref();
+        for (k, n) in names.iter().enumerate() {
+            let other = taken.iter().find(|(_, t)| *t == n).map(|(key, _)| *key);
+            let why = match other {
+                Some(key) => format!("is channels.{key} too"),
+                None if names[..k].contains(n) => "twice".to_string(),
+                None => continue,
+            };
+            let l = cx.line(list);
+            cx.error(
+                l,
+                format!(
+                    "{what}channels.thermocouples lists \"{n}\" {why}: each thermocouple needs a channel of its own"
+                ),
+            );
+            return true;
+        }
+        clash
     }
 
     /// The thermocouples, if the run has any: Some(None) when it has none, None on
