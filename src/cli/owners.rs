@@ -42,6 +42,21 @@ fn tire_count(e: &Experiment) -> usize {
         .map_or(0, |c| crate::calibrate::fit::campaign_tires(&c).len())
 }
 
+/// The recipes of the project: `datasets/raw/*/recipe.toml`, sorted.
+pub fn recipes(root: &Path) -> Vec<PathBuf> {
+    let raw = root.join("datasets").join("raw");
+    let Ok(entries) = std::fs::read_dir(&raw) else {
+        return Vec::new();
+    };
+    let mut out: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path().join("recipe.toml"))
+        .filter(|p| p.is_file())
+        .collect();
+    out.sort();
+    out
+}
+
 /// One report folder of a project and the report that writes it.
 #[derive(Debug, Clone)]
 pub(crate) struct Owner {
@@ -99,7 +114,7 @@ pub(crate) fn registry(root: &Path) -> Registry {
         }
     }
     // each import recipe's `out`, a campaign too
-    for f in super::report_import::recipes(root) {
+    for f in recipes(root) {
         if let Ok(r) = crate::io::import::recipe::read(&f) {
             if let Some(o) = &r.out {
                 out.push(Owner {

@@ -34,21 +34,6 @@ pub struct ImportEntry {
     pub ok: bool,
 }
 
-/// The recipes of the project: `datasets/raw/*/recipe.toml`, sorted.
-pub fn recipes(root: &Path) -> Vec<PathBuf> {
-    let raw = root.join("datasets").join("raw");
-    let Ok(entries) = std::fs::read_dir(&raw) else {
-        return Vec::new();
-    };
-    let mut out: Vec<PathBuf> = entries
-        .flatten()
-        .map(|e| e.path().join("recipe.toml"))
-        .filter(|p| p.is_file())
-        .collect();
-    out.sort();
-    out
-}
-
 /// Every file the import of `r` reads.
 fn inputs(r: &Recipe) -> Vec<PathBuf> {
     let mut files = vec![r.file.clone(), r.compounds.clone()];
@@ -63,7 +48,7 @@ fn inputs(r: &Recipe) -> Vec<PathBuf> {
 /// that names its `out` (and one per recipe that cannot be read).
 pub fn import_pass(root: &Path, force: bool) -> Vec<ImportEntry> {
     let mut entries = Vec::new();
-    for file in recipes(root) {
+    for file in super::owners::recipes(root) {
         let stem = file
             .parent()
             .and_then(Path::file_name)
