@@ -12,6 +12,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod compare;
+pub mod export;
 pub mod format;
 pub mod io;
 pub mod model;

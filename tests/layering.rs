@@ -1,6 +1,6 @@
 //! The crate's layers point one way (issue 23, DEVELOPERS.md): model → parameters → io
 //! → resolve → {synth, calibrate, simulate} → {sensitivity, posterior, plan, compare, predict, table2} →
-//! report → cli, with `format` a leaf that any layer may use. This test reads every
+//! export (which hands predict's curves on as Magic Formula files) → report → cli, with `format` a leaf that any layer may use. This test reads every
 //! source file's code (comments left out) for `crate::X` and `super::…::X` paths and
 //! fails on any reference from a module to one of the same or a higher layer, naming
 //! the file and line; and on any cycle between the files of one module.
@@ -18,8 +18,9 @@ fn layer(module: &str) -> Option<u32> {
         "resolve" => 4,
         "synth" | "calibrate" | "simulate" => 5,
         "sensitivity" | "posterior" | "plan" | "compare" | "predict" | "table2" => 6,
-        "report" => 7,
-        "cli" => 8,
+        "export" => 7,
+        "report" => 8,
+        "cli" => 9,
         _ => return None,
     })
 }

@@ -2,6 +2,7 @@
 //! (0 done, 1 a failure it explains, 2 bad usage — docs/formats.md).
 
 pub mod compare;
+pub mod export;
 pub mod fit;
 pub mod import;
 pub mod owners;
@@ -63,6 +64,8 @@ pub struct Cli {
 pub enum Command {
     /// Fit experiments on one campaign and score them per tire (AIC, AICc, BIC, cross-validation).
     Compare(compare::CompareArgs),
+    /// Hand the calibrated model on: Magic Formula 6.1 `.tir` files (`atiim export tir`).
+    Export(export::ExportArgs),
     /// Calibrate f, d, ∇z, l (or any inputs) per tire and write the report folder.
     Fit(fit::FitArgs),
     /// Turn raw rig records (TYDEX, CSV time series) into a campaign, by a recipe.
@@ -175,6 +178,7 @@ where
 fn dispatch(command: Command) -> Result<bool, CliError> {
     match command {
         Command::Compare(args) => compare::run(&args),
+        Command::Export(args) => export::run(&args),
         Command::Fit(args) => fit::run(&args),
         Command::Import(args) => import::run(&args),
         Command::PaperTable2(args) => paper_table2::run(&args).map(|()| true),

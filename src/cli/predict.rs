@@ -132,7 +132,7 @@ fn settings_of(a: &PredictArgs) -> Result<PredictSettings, CliError> {
 /// (written by `atiim report`), then the `.toml` files in the folder's parents and
 /// their `experiments/` folders. The one that reads as an experiment of that name
 /// whose `out` is this folder is taken, else the only one of that name.
-fn experiment_of_fit_dir(dir: &Path) -> Result<PathBuf, CliError> {
+pub(crate) fn experiment_of_fit_dir(dir: &Path) -> Result<PathBuf, CliError> {
     let fit_json = dir.join("fit.json");
     let text = crate::io::read_text(&fit_json)?;
     let record: crate::calibrate::record::FitRecord = serde_json::from_str(&text)

@@ -15,3 +15,4 @@ pub mod sensitivity;
 pub mod table;
 pub mod table2;
 pub mod text;
+pub mod tir;

@@ -1,0 +1,204 @@
+//! `atiim export tir`: the Magic Formula 6.1 file of a brush-observation fit,
+//! evaluated by an MF 6.1 implementation written here from Pacejka's equations
+//! (Tire and Vehicle Dynamics, 3rd ed., §4.3.2, (4.E9)–(4.E18); not the export's
+//! own code), follows `atiim predict` at the file's FNOMIN and ice condition within
+//! 3 % of the peak |F_x| (RMS over slip −0.3…0.3, the tolerance: a tire
+//! model's usual fitting target); export.json reads back into its type; the direct
+//! observation, whose F_x jumps at s = 0, is refused with the reason.
+
+mod common;
+use atiim::export::TirExport;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// A `.tir` file's `NAME = value` entries (sections and `$` comments dropped,
+/// quotes removed).
+fn read_tir(path: &Path) -> BTreeMap<String, String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut out = BTreeMap::new();
+    for line in text.lines() {
+        let line = line.split('$').next().unwrap().trim();
+        if line.is_empty() || line.starts_with('[') {
+            continue;
+        }
+        let (k, v) = line.split_once('=').unwrap_or_else(|| panic!("{line}"));
+        out.insert(
+            k.trim().to_string(),
+            v.trim().trim_matches('\'').to_string(),
+        );
+    }
+    out
+}
+
+/// Pure-longitudinal MF 6.1, every λ = 1, from the book (see the module docs).
+fn mf61_fx(t: &BTreeMap<String, String>, kappa: f64, fz: f64, p: f64) -> f64 {
+    let c = |k: &str| -> f64 {
+        t.get(k)
+            .unwrap_or_else(|| panic!("{k} missing"))
+            .parse()
+            .unwrap()
+    };
+    let fz0 = c("FNOMIN");
+    let dfz = (fz - fz0) / fz0;
+    let dpi = (p - c("NOMPRES")) / c("NOMPRES");
+    let shx = c("PHX1") + c("PHX2") * dfz;
+    let kx = kappa + shx;
+    let cx = c("PCX1");
+    let mux = (c("PDX1") + c("PDX2") * dfz) * (1.0 + c("PPX3") * dpi + c("PPX4") * dpi * dpi);
+    let dx = mux * fz;
+    let ex =
+        (c("PEX1") + c("PEX2") * dfz + c("PEX3") * dfz * dfz) * (1.0 - c("PEX4") * kx.signum());
+    let kxk = fz
+        * (c("PKX1") + c("PKX2") * dfz)
+        * (c("PKX3") * dfz).exp()
+        * (1.0 + c("PPX1") * dpi + c("PPX2") * dpi * dpi);
+    let bx = kxk / (cx * dx + 1e-9);
+    let svx = fz * (c("PVX1") + c("PVX2") * dfz);
+    dx * (cx * (bx * kx - ex * (bx * kx - (bx * kx).atan())).atan()).sin() + svx
+}
+
+#[test]
+fn a_tir_of_a_brush_fit_follows_predict_within_3_percent_of_the_peak() {
+    let dir = common::scratch("export", "tir");
+    let out = dir.join("tir");
+    let exp = s(&root().join("experiments/rig-table3.toml"));
+    let (code, stdout, err) = common::atiim_cli(&["export", "tir", &exp, "--out", &s(&out)]);
+    assert_eq!(code, 0, "{err}");
+    let e: TirExport =
+        serde_json::from_str(&std::fs::read_to_string(out.join("export.json")).unwrap()).unwrap();
+    // three tires × two ice conditions of the campaign (−10 °C at 5.6 kN, −1 °C at 4 kN)
+    assert_eq!(e.files.len(), 6, "{stdout}");
+    let mut checked = 0;
+    for f in &e.files {
+        let tir = read_tir(&out.join(&f.file));
+        assert_eq!(tir["FITTYP"], "61");
+        for section in [
+            "[MDI_HEADER]",
+            "[UNITS]",
+            "[MODEL]",
+            "[DIMENSION]",
+            "[OPERATING_CONDITIONS]",
+            "[VERTICAL]",
+            "[LONGITUDINAL_COEFFICIENTS]",
+        ] {
+            assert!(
+                std::fs::read_to_string(out.join(&f.file))
+                    .unwrap()
+                    .contains(section),
+                "{}: {section}",
+                f.file
+            );
+        }
+        let fnomin: f64 = tir["FNOMIN"].parse().unwrap();
+        let nompres: f64 = tir["NOMPRES"].parse().unwrap();
+        let speed: f64 = tir["LONGVL"].parse().unwrap();
+        // the model as `atiim predict` gives it at the file's load, ice and speed
+        let p = dir.join(format!("predict-{}", f.file));
+        let (code, _, err) = common::atiim_cli(&[
+            "predict",
+            &exp,
+            "--tire",
+            &f.tire,
+            "--load",
+            &format!("{fnomin}"),
+            "--speed",
+            &format!("{speed}"),
+            "--ice-temp",
+            &format!("{}", f.ice_temp_c),
+            "--sweep",
+            "slip=-0.3:0.3:61",
+            "--out",
+            &s(&p),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let csv = std::fs::read_to_string(p.join("curves.csv")).unwrap();
+        let mut lines = csv.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        let (ks, kf, kl, kp) = (
+            col("slip"),
+            col("fx_N"),
+            col("load_N"),
+            col("inflation_kPa"),
+        );
+        let (mut ss, mut n, mut peak) = (0.0, 0, 0.0f64);
+        for l in lines {
+            // (the map column holds no comma: "measured maps/… (test …)")
+            let c: Vec<&str> = l.split(',').collect();
+            let (kappa, fx): (f64, f64) = (c[ks].parse().unwrap(), c[kf].parse().unwrap());
+            let load: f64 = c[kl].parse().unwrap();
+            assert!((load - fnomin).abs() < 1e-6 * fnomin);
+            let pressure = 1e3 * c[kp].parse::<f64>().unwrap();
+            ss += (mf61_fx(&tir, kappa, load, pressure) - fx).powi(2);
+            n += 1;
+            peak = peak.max(fx.abs());
+        }
+        assert_eq!(n, 61);
+        let rms = (ss / n as f64).sqrt() / peak;
+        // the export's own figure, from its own formula: the same to rounding
+        let own = f
+            .curves
+            .iter()
+            .find(|c| c.load_n == fnomin)
+            .unwrap()
+            .rms_rel;
+        assert!(
+            (rms - own).abs() < 1e-6,
+            "{}: {rms} vs the export's {own}",
+            f.file
+        );
+        let _ = nompres;
+        eprintln!("{}: RMS {:.2} % of the peak |F_x|", f.file, 100.0 * rms);
+        if f.ice_temp_c < -5.0 {
+            // well below melting the model's curve is MF-shaped
+            assert!(rms <= 0.03, "{}: RMS {:.2} %", f.file, 100.0 * rms);
+            checked += 1;
+        } else if rms > 0.03 {
+            // near 0 °C the melting drop is beyond the formula: said in the file
+            let text = std::fs::read_to_string(out.join(&f.file)).unwrap();
+            assert!(
+                text.contains("a shape a Magic Formula cannot take"),
+                "{}",
+                f.file
+            );
+        }
+    }
+    assert_eq!(checked, 3, "one file per tire at −10 °C");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_direct_observation_is_refused_with_the_reason() {
+    let dir = common::scratch("export", "direct");
+    let exp = s(&root().join("experiments/rig-table3-direct.toml"));
+    let (code, _, err) = common::atiim_cli(&["export", "tir", &exp, "--out", &s(&dir.join("t"))]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("jumps from −μ_total F_z to +μ_total F_z at s = 0")
+            && err.contains("observation = \"brush\""),
+        "{err}"
+    );
+    assert!(!dir.join("t").join("export.json").exists());
+    // bad flags: named, before any work
+    for (args, want) in [
+        (vec!["--slip-max", "1.5"], "--slip-max 1.5"),
+        (vec!["--points", "3"], "--points 3"),
+        (vec!["--radius", "-1"], "--radius -1"),
+    ] {
+        let rig = s(&root().join("experiments/rig-table3.toml"));
+        let mut all = vec!["export", "tir", rig.as_str()];
+        all.extend(args);
+        let (code, _, err) = common::atiim_cli(&all);
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains(want), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
