@@ -202,3 +202,61 @@ fn the_direct_observation_is_refused_with_the_reason() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn params_csv_holds_the_numbers_of_fit_json_and_params_toml_the_stderr() {
+    // issue 32: a flat table of the identified inputs (value, stderr, Wald and
+    // profile bounds, identifiability) — the same f64 as fit.json, to the bit
+    // (both the shortest round-trip text of one number)
+    use atiim::calibrate::record::FitRecord;
+    let dir = common::scratch("export", "params");
+    let exp = s(&root().join("python/tests/data/outdoor-b-small.toml"));
+    let out = dir.join("fit");
+    let (code, _, err) = common::atiim_cli(&["fit", &exp, "--out", &s(&out)]);
+    assert_eq!(code, 0, "{err}");
+    let rec: FitRecord =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(out.join("params.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "tire,input,unit,value,stderr,wald_lo95,wald_hi95,profile_lo95,profile_hi95,identifiable,identifiability,reason,vary"
+    );
+    let num = |c: &str| -> Option<f64> { (!c.is_empty()).then(|| c.parse().unwrap()) };
+    let mut n = 0;
+    for l in lines {
+        // (no reason holds a comma in this fit; a quoted one would)
+        let c: Vec<&str> = l.split(',').collect();
+        let p = &rec.tires[c[0]].params[c[1]];
+        assert_eq!(c[2], p.unit);
+        assert_eq!(num(c[3]).unwrap().to_bits(), p.value.to_bits(), "{l}");
+        assert_eq!(
+            num(c[4]).map(f64::to_bits),
+            p.stderr.map(f64::to_bits),
+            "{l}"
+        );
+        assert_eq!(num(c[5]), p.ci95.map(|w| w[0]), "{l}");
+        assert_eq!(num(c[6]), p.ci95.map(|w| w[1]), "{l}");
+        assert_eq!(num(c[7]), p.profile_ci95.and_then(|w| w[0]), "{l}");
+        assert_eq!(num(c[8]), p.profile_ci95.and_then(|w| w[1]), "{l}");
+        assert_eq!(c[10], p.identifiability);
+        n += 1;
+    }
+    let want: usize = rec.tires.values().map(|t| t.params.len()).sum();
+    assert_eq!(n, want);
+    // params.toml: each identified value with its stderr in the comment
+    let toml = std::fs::read_to_string(out.join("params.toml")).unwrap();
+    for (tire, t) in &rec.tires {
+        for (name, p) in &t.params {
+            if let (Some(se), true) = (p.stderr, p.identifiability == "identified") {
+                let want = format!("± {se:.3e} (stderr)");
+                let line = toml
+                    .lines()
+                    .find(|l| l.starts_with(&format!("{name} = ")))
+                    .unwrap_or_else(|| panic!("{tire} {name}: {toml}"));
+                assert!(line.contains(&want), "{line} (want {want})");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -143,15 +143,23 @@ pub fn read_marked(path: &Path) -> Result<(ParamSets, Unidentified), IoError> {
 
 /// The text of a params file for `sets` (values with 17 significant digits).
 pub fn to_text(sets: &ParamSets, header: &str) -> String {
-    to_text_marked(sets, &BTreeMap::new(), header)
+    to_text_marked(sets, &BTreeMap::new(), &BTreeMap::new(), header)
 }
+
+/// Per tire, a standard error of each input to show in its comment.
+pub type Stderrs = BTreeMap<String, BTreeMap<Param, f64>>;
 
 /// Inputs left out of a tire's set: (input, the value the fit ended at, why).
 pub type LeftOut = BTreeMap<String, Vec<(Param, f64, String)>>;
 
 /// As [`to_text`], with each tire's inputs that were not identified written as
 /// comments with their reason and listed under `not_identified`.
-pub fn to_text_marked(sets: &ParamSets, left_out: &LeftOut, header: &str) -> String {
+pub fn to_text_marked(
+    sets: &ParamSets,
+    left_out: &LeftOut,
+    stderr: &Stderrs,
+    header: &str,
+) -> String {
     let mut s = String::new();
     for line in header.lines() {
         s.push_str(&format!("# {line}\n"));
@@ -159,7 +167,13 @@ pub fn to_text_marked(sets: &ParamSets, left_out: &LeftOut, header: &str) -> Str
     for (tire, set) in sets {
         s.push_str(&format!("\n[tire.{}]\n", super::toml_key(tire)));
         for (p, v) in set {
-            s.push_str(&format!("{} = {:e}  # {}\n", p.name(), v, p.unit()));
+            // the standard error in the comment, in the value's unit (a reader of
+            // the file sees how well each value is known; the value is what is read)
+            let se = stderr
+                .get(tire)
+                .and_then(|m| m.get(p))
+                .map_or(String::new(), |e| format!(", ± {e:.3e} (stderr)"));
+            s.push_str(&format!("{} = {:e}  # {}{se}\n", p.name(), v, p.unit()));
         }
         if let Some(out) = left_out.get(tire).filter(|o| !o.is_empty()) {
             for (p, v, why) in out {

@@ -101,6 +101,21 @@ pub fn param_sets(f: &ExperimentFit) -> (ParamSets, params::LeftOut) {
     (sets, left_out)
 }
 
+/// Each tire's standard errors, for params.toml's comments.
+fn stderrs(f: &ExperimentFit) -> params::Stderrs {
+    f.tires
+        .iter()
+        .map(|tf| {
+            let m = tf
+                .rows
+                .iter()
+                .filter_map(|r| r.stderr.map(|e| (r.param, e)))
+                .collect();
+            (tf.tire.clone(), m)
+        })
+        .collect()
+}
+
 /// report.md's "Largest residuals" section.
 fn largest_md(md: &mut String, f: &ExperimentFit) {
     let (head, rows) = super::html::largest_residual_cells(f);
@@ -607,6 +622,54 @@ pub fn condition_groups(exp: &crate::calibrate::Experiment, f: &ExperimentFit) -
     }
 }
 
+/// The header of `params.csv`.
+pub const PARAMS_CSV_HEADER: &str = "tire,input,unit,value,stderr,wald_lo95,wald_hi95,profile_lo95,profile_hi95,identifiable,identifiability,reason,vary";
+
+/// `params.csv`: one row per tire and input of the fit record (the same numbers
+/// as fit.json, shortest round-trip text; empty where fit.json has null), the
+/// joint fit's inputs under tire `shared`. A flat table to paste into a paper or a
+/// spreadsheet.
+pub fn params_csv(rec: &FitRecord) -> String {
+    use crate::io::csv::quote;
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+    let mut s = String::from(PARAMS_CSV_HEADER);
+    s.push('\n');
+    let mut rows = |tire: &str,
+                    params: &std::collections::BTreeMap<
+        String,
+        crate::calibrate::record::ParamRecord,
+    >| {
+        for (name, p) in params {
+            let wald = p.ci95.map_or([None, None], |[a, b]| [Some(a), Some(b)]);
+            let prof = p.profile_ci95.unwrap_or([None, None]);
+            let cells = [
+                quote(tire),
+                quote(name),
+                quote(&p.unit),
+                format!("{}", p.value),
+                opt(p.stderr),
+                opt(wald[0]),
+                opt(wald[1]),
+                opt(prof[0]),
+                opt(prof[1]),
+                p.identifiable.map_or(String::new(), |b| b.to_string()),
+                quote(&p.identifiability),
+                quote(p.not_identifiable_reason.as_deref().unwrap_or("")),
+                p.vary.to_string(),
+            ];
+            s.push_str(&cells.join(","));
+            s.push('\n');
+        }
+    };
+    for (tire, t) in &rec.tires {
+        rows(tire, &t.params);
+    }
+    if let Some(sh) = &rec.shared {
+        rows("shared", &sh.params);
+    }
+    s
+}
+
 /// Writes the whole folder of the fit of `exp`, its tests grouped as
 /// [`condition_groups`] groups them; returns the paths written.
 pub fn write_fit_report_of(
@@ -648,8 +711,11 @@ pub fn write_fit_report_grouped(
     );
     write_atomic(
         &p,
-        params::to_text_marked(&sets, &left_out, &header).as_bytes(),
+        params::to_text_marked(&sets, &left_out, &stderrs(f), &header).as_bytes(),
     )?;
+    out.push(p);
+    let p = dir.join("params.csv");
+    write_atomic(&p, params_csv(&FitRecord::new(f)).as_bytes())?;
     out.push(p);
     let mut df = residual_table(f).map_err(|e| {
         IoError::in_file(
