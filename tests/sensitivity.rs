@@ -143,6 +143,20 @@ fn dry_friction_has_elasticity_minus_one_in_d() {
     let want = (1.0 / 1.3 - 1.0 / 0.7) / 0.6;
     let re = l.range_elasticity.unwrap();
     assert!((re - want).abs() < 1e-5, "{re} vs {want}");
+    // The bottom line's finite change: +10 % d gives μ_dry × 1/1.1, in every test
+    // alike (−9.0909 %); −10 % 1/0.9; twice +5 % 2 (1/1.05 − 1); smooth.
+    let c = r.plus10[o][j].expect("a change for d");
+    let pc = |m: f64| 100.0 * (1.0 / m - 1.0);
+    assert!((c.plus - pc(1.1)).abs() < 1e-9, "{}", c.plus);
+    assert!((c.minus - pc(0.9)).abs() < 1e-9, "{}", c.minus);
+    assert!(
+        (c.twice_half - 2.0 * pc(1.05)).abs() < 1e-9,
+        "{}",
+        c.twice_half
+    );
+    let (lo, hi) = c.tests.unwrap();
+    assert!((lo - pc(1.1)).abs() < 1e-9 && (hi - pc(1.1)).abs() < 1e-9);
+    assert!(c.smooth());
 }
 
 fn small_experiment(dir: &Path) -> PathBuf {
@@ -188,6 +202,45 @@ fn atiim(args: &[&str]) -> std::process::Output {
         .args(args)
         .output()
         .unwrap()
+}
+
+#[test]
+fn the_summary_and_the_terminal_open_with_the_percent_changes() {
+    // issue 32: the answer to "how much does E or c_p change friction" first, in
+    // percent per compound, with a sentence naming the most sensitive one
+    let dir = scratch("bottom");
+    let p = small_experiment(&dir);
+    let out = dir.join("out");
+    let o = atiim(&[
+        "sensitivity",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let first = stdout.lines().next().unwrap();
+    assert_eq!(
+        first, "| tire | +10 % of | mu_total | mu_visc | wet_fraction |",
+        "{stdout}"
+    );
+    for input in ["E", "c_p"] {
+        assert!(
+            stdout
+                .lines()
+                .any(|l| l.starts_with(&format!("| B | {input} | "))),
+            "{stdout}"
+        );
+        assert!(
+            stdout.contains(&format!("+10 % {input} moves mu_total of B by ")),
+            "{stdout}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    let at = |s: &str| md.find(s).unwrap_or_else(|| panic!("{s}: {md}"));
+    assert!(at("## The bottom line") < at("| tire | +10 % of |"));
+    assert!(at("| tire | +10 % of |") < at("## Tire B"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

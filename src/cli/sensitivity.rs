@@ -176,6 +176,10 @@ pub fn run(a: &SensitivityArgs) -> Result<(), CliError> {
         out.display(),
         rayon::current_num_threads()
     );
+    // the bottom line first: the answer in percent (summary.md opens with it too)
+    for l in crate::report::sensitivity::bottom_line(&studies, &results) {
+        println!("{l}");
+    }
     println!(
         "Sobol indices ± 95 % half-width ({})",
         crate::report::sensitivity::interval_label(&spec)

@@ -180,6 +180,9 @@ fn index_tables(
     );
     let (mut ms, mut msd, mut mmu) = (vec![], vec![], vec![]);
     let (mut el, mut el2, mut sm, mut dy, mut rel) = (vec![], vec![], vec![], vec![], vec![]);
+    // the bottom line's ±10 % changes (percent), per row
+    let mut pcs: [Vec<Option<f64>>; 5] = Default::default();
+    let mut pc_smooth: Vec<Option<bool>> = vec![];
     for (s, r) in studies.iter().zip(results) {
         for (oi, out_kind) in s.outputs.iter().enumerate() {
             for (j, inp) in s.inputs.iter().enumerate() {
@@ -204,6 +207,13 @@ fn index_tables(
                 sm.push(l.smooth);
                 dy.push(l.range_change);
                 rel.push(l.range_elasticity);
+                let c = r.plus10.get(oi).and_then(|v| v.get(j)).copied().flatten();
+                pcs[0].push(c.map(|c| c.plus));
+                pcs[1].push(c.map(|c| c.minus));
+                pcs[2].push(c.map(|c| c.twice_half));
+                pcs[3].push(c.and_then(|c| c.tests).map(|t| t.0));
+                pcs[4].push(c.and_then(|c| c.tests).map(|t| t.1));
+                pc_smooth.push(c.map(|c| c.smooth()));
             }
         }
     }
@@ -246,6 +256,21 @@ fn index_tables(
         &mut df(dir, "elasticities.csv", c)?,
         dir,
         "elasticities",
+    )?);
+    let mut c = key();
+    let [p, m, h, lo, hi] = pcs;
+    c.extend([
+        Column::new("plus10_pct".into(), p),
+        Column::new("minus10_pct".into(), m),
+        Column::new("twice_plus5_pct".into(), h),
+        Column::new("tests_lo_pct".into(), lo),
+        Column::new("tests_hi_pct".into(), hi),
+        Column::new("smooth".into(), pc_smooth),
+    ]);
+    out.extend(write_table(
+        &mut df(dir, "percent_changes.csv", c)?,
+        dir,
+        "percent_changes",
     )?);
     Ok(out)
 }
@@ -385,6 +410,121 @@ fn pictures(
     Ok(pictures)
 }
 
+/// The outputs the bottom line shows, in its column order.
+const BOTTOM_OUTPUTS: [crate::sensitivity::settings::Output; 3] = [
+    crate::sensitivity::settings::Output::MuTotal,
+    crate::sensitivity::settings::Output::MuVisc,
+    crate::sensitivity::settings::Output::WetFraction,
+];
+
+/// One change as the bottom line writes it: "−2.7 % (tests −3.1 … −2.4)", and
+/// where +10 % is not twice +5 % (a step inside the step), those too.
+fn change_cell(c: &crate::sensitivity::PercentChange) -> String {
+    let mut t = format!("{:+.1} %", c.plus).replace('-', "−");
+    if let Some((lo, hi)) = c.tests {
+        let (lo, hi) = (format!("{lo:+.1}"), format!("{hi:+.1}"));
+        if lo != hi {
+            t.push_str(&format!(" (tests {lo} … {hi})").replace('-', "−"));
+        }
+    }
+    if !c.smooth() {
+        t.push_str(
+            &format!(
+                "; not smooth: 2 × (+5 %) gives {:+.1} %, −10 % {:+.1} %",
+                c.twice_half, c.minus
+            )
+            .replace('-', "−"),
+        );
+    }
+    t
+}
+
+/// The bottom line, in Markdown: per compound, the change in percent of μ_total,
+/// μ_visc and the wet fraction for +10 % of each input with a relative range (each
+/// test's own value × 1.1, the others at base; the spread over the study's tests in
+/// brackets), then a sentence per input naming the compound whose μ_total moves
+/// most. The terminal prints the same lines.
+pub fn bottom_line(studies: &[Study], results: &[StudyResult]) -> Vec<String> {
+    use crate::sensitivity::PercentChange;
+    let Some(first) = studies.first() else {
+        return Vec::new();
+    };
+    let cols: Vec<(usize, crate::sensitivity::settings::Output)> = BOTTOM_OUTPUTS
+        .iter()
+        .filter_map(|o| first.outputs.iter().position(|x| x == o).map(|k| (k, *o)))
+        .collect();
+    let inputs: Vec<(usize, &str)> = first
+        .inputs
+        .iter()
+        .enumerate()
+        .filter(|(_, i)| i.relative)
+        .map(|(j, i)| (j, i.param.name()))
+        .collect();
+    if cols.is_empty() || inputs.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![
+        format!(
+            "| tire | +{:.0} % of | {} |",
+            100.0 * crate::sensitivity::BOTTOM_LINE_STEP,
+            cols.iter()
+                .map(|(_, o)| o.name())
+                .collect::<Vec<_>>()
+                .join(" | ")
+        ),
+        format!("|---|---|{}", "---|".repeat(cols.len())),
+    ];
+    let cell = |r: &StudyResult, o: usize, j: usize| -> Option<PercentChange> {
+        r.plus10.get(o).and_then(|v| v.get(j)).copied().flatten()
+    };
+    for (s, r) in studies.iter().zip(results) {
+        for &(j, name) in &inputs {
+            let cells: Vec<String> = cols
+                .iter()
+                .map(|&(o, _)| cell(r, o, j).map_or("—".to_string(), |c| change_cell(&c)))
+                .collect();
+            out.push(format!("| {} | {name} | {} |", s.tire, cells.join(" | ")));
+        }
+    }
+    out.push(String::new());
+    if let Some(&(o, ref_out)) = cols.first() {
+        for &(j, name) in &inputs {
+            let mut by: Vec<(&str, f64)> = studies
+                .iter()
+                .zip(results)
+                .filter_map(|(s, r)| cell(r, o, j).map(|c| (s.tire.as_str(), c.plus)))
+                .collect();
+            if by.is_empty() {
+                continue;
+            }
+            by.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+            let pc = |v: f64| format!("{v:+.1} %").replace('-', "−");
+            let line = if by.len() == 1 {
+                format!(
+                    "+10 % {name} moves {} of {} by {}.",
+                    ref_out.name(),
+                    by[0].0,
+                    pc(by[0].1)
+                )
+            } else {
+                let last = by[by.len() - 1];
+                format!(
+                    "+10 % {name} moves {} most in {} ({}) and least in {} ({}): {} is the compound most sensitive to {name}.",
+                    ref_out.name(),
+                    by[0].0,
+                    pc(by[0].1),
+                    last.0,
+                    pc(last.1),
+                    by[0].0
+                )
+            };
+            out.push(line);
+            out.push(String::new());
+        }
+    }
+    out
+}
+
 /// summary.md's heading, design and method paragraphs, and the paper's conclusions.
 fn summary_head(
     md: &mut String,
@@ -394,6 +534,16 @@ fn summary_head(
     held: &HeldFrom,
 ) {
     let _ = writeln!(md, "# Sensitivity analysis\n");
+    let bottom = bottom_line(studies, results);
+    if !bottom.is_empty() {
+        let _ = writeln!(
+            md,
+            "## The bottom line\n\nThe change of each output, in percent, for +10 % of each input: every chosen test's own value × 1.1, the other inputs at base — a finite change, not a derivative, so no step size enters it; in brackets the spread of the tests' own changes; where the output is not smooth over the step (+10 % is not twice +5 %: cells turning wet inside it), twice +5 % and −10 % are given too.\n"
+        );
+        for l in &bottom {
+            let _ = writeln!(md, "{l}");
+        }
+    }
     if let Some((file, warnings)) = held.as_ref().filter(|(_, w)| !w.is_empty()) {
         let _ = writeln!(
             md,

@@ -119,23 +119,54 @@ impl Study {
             })
     }
 
+    /// Each test's own outputs at the given settings (None where an output is
+    /// undefined for the test: μ_visc or μ_dry without such cells); None for a model
+    /// error.
+    pub fn eval_tests(&self, at: &[Setting]) -> Option<Vec<Vec<Option<f64>>>> {
+        let mut out = Vec::with_capacity(self.problems.len());
+        for (problem, own) in self.problems.iter().zip(&self.own) {
+            let z = self.z_of(problem, own, at);
+            let mut o = problem.outcomes(&z).ok().filter(|o| o.len() == 1)?;
+            let (o, t) = (o.remove(0), &problem.tests[0]);
+            let fx = problem.force_pair(t, &o, &z).0.abs() / t.load;
+            out.push(
+                self.outputs
+                    .iter()
+                    .map(|k| match k {
+                        Output::MuTotal => Some(o.mu_total),
+                        Output::MuVisc => o.mu_visc,
+                        Output::MuDry => o.mu_dry,
+                        Output::WetFraction => Some(o.wet_fraction),
+                        Output::Force => Some(fx),
+                    })
+                    .collect(),
+            );
+        }
+        Some(out)
+    }
+
+    /// The fitted coordinates of one test's problem at the settings.
+    fn z_of(&self, problem: &TireProblem, own: &[f64], at: &[Setting]) -> Vec<f64> {
+        problem
+            .free
+            .iter()
+            .zip(at.iter().zip(own))
+            .map(|(f, (s, &o))| {
+                f.transform.to_internal(match *s {
+                    Setting::Scale(m) => m * o,
+                    Setting::Value(v) => v,
+                })
+            })
+            .collect()
+    }
+
     /// The outputs at the given settings (NaN for a model error).
     pub fn eval(&self, at: &[Setting]) -> Vec<f64> {
         let mut os = Vec::with_capacity(self.problems.len());
         // |F_x|/F_z per test as the observation predicts it
         let mut fx = Vec::with_capacity(self.problems.len());
         for (problem, own) in self.problems.iter().zip(&self.own) {
-            let z: Vec<f64> = problem
-                .free
-                .iter()
-                .zip(at.iter().zip(own))
-                .map(|(f, (s, &o))| {
-                    f.transform.to_internal(match *s {
-                        Setting::Scale(m) => m * o,
-                        Setting::Value(v) => v,
-                    })
-                })
-                .collect();
+            let z = self.z_of(problem, own, at);
             match problem.outcomes(&z) {
                 Ok(mut o) if o.len() == 1 => {
                     let (o, t) = (o.remove(0), &problem.tests[0]);
@@ -344,6 +375,38 @@ pub struct LocalEffect {
     pub range_elasticity: Option<f64>,
 }
 
+/// The step of the bottom line: +10 % of an input, the question a tire engineer
+/// asks ("+10 % E → −3 % μ_total").
+pub const BOTTOM_LINE_STEP: f64 = 0.10;
+
+/// The change of one output for +10 % of one input (every test's own value × 1.1,
+/// the others at base), in percent of the output at base — a finite change, so no
+/// derivative's step size enters it — with its spread over the study's tests and
+/// the check of its linearity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PercentChange {
+    /// 100 (y(+10 %)/y₀ − 1), y the mean over the tests
+    pub plus: f64,
+    /// The same for −10 %
+    pub minus: f64,
+    /// The smallest and largest of the tests' own changes for +10 % (where the
+    /// output is defined and non-zero in the test)
+    pub tests: Option<(f64, f64)>,
+    /// Twice the change for +5 %: near `plus` where the output is linear in the
+    /// input over the step
+    pub twice_half: f64,
+}
+
+impl PercentChange {
+    /// Whether the output is smooth over the step: +10 % gives twice +5 % within
+    /// 0.2 point and 15 % (a smooth output's curvature leaves them a few percent
+    /// apart, 1/θ's 9.1 against 9.5; a wet/dry step inside the step does not).
+    pub fn smooth(&self) -> bool {
+        (self.plus - self.twice_half).abs()
+            <= 0.2 + 0.15 * self.plus.abs().max(self.twice_half.abs())
+    }
+}
+
 /// Everything computed for one tire.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyResult {
@@ -357,7 +420,82 @@ pub struct StudyResult {
     /// Per input: (coordinates, outputs at each)
     pub curves: Vec<(Vec<f64>, Vec<Vec<f64>>)>,
     pub base_outputs: Vec<f64>,
+    /// Per output, per input: the change for +10 % ([`PercentChange`]); None where
+    /// the output is 0 at base or the input's range is absolute
+    pub plus10: Vec<Vec<Option<PercentChange>>>,
     pub runs: usize,
+}
+
+/// One input's evaluations for the bottom line: the mean outputs at +10 %, −10 %
+/// and +5 %, and each test's outputs at +10 %.
+type Stepped = (Vec<f64>, Vec<f64>, Vec<f64>, Option<Vec<Vec<Option<f64>>>>);
+
+/// The bottom line's changes of every output for ±10 % of each relative input.
+fn percent_changes(study: &Study, y0: &[f64]) -> (Vec<Vec<Option<PercentChange>>>, usize) {
+    let k = study.inputs.len();
+    let n_out = study.outputs.len();
+    let base = study.base();
+    let t0 = study.eval_tests(&base);
+    let per_input: Vec<Option<Stepped>> = (0..k)
+        .into_par_iter()
+        .map(|j| {
+            if !study.inputs[j].relative {
+                return None;
+            }
+            let at = |m: f64| {
+                let mut a = base.clone();
+                a[j] = Setting::Scale(m);
+                a
+            };
+            let up = at(1.0 + BOTTOM_LINE_STEP);
+            Some((
+                study.eval(&up),
+                study.eval(&at(1.0 - BOTTOM_LINE_STEP)),
+                study.eval(&at(1.0 + 0.5 * BOTTOM_LINE_STEP)),
+                study.eval_tests(&up),
+            ))
+        })
+        .collect();
+    let runs = per_input.iter().flatten().count() * 4 + 1;
+    let pc = |y: f64, y0: f64| 100.0 * (y / y0 - 1.0);
+    let table = (0..n_out)
+        .map(|o| {
+            (0..k)
+                .map(|j| {
+                    let (up, dn, half, tests_up) = per_input[j].as_ref()?;
+                    if y0[o] == 0.0 || !y0[o].is_finite() {
+                        return None;
+                    }
+                    let spread = match (t0.as_ref(), tests_up.as_ref()) {
+                        (Some(a), Some(b)) => {
+                            let v: Vec<f64> = a
+                                .iter()
+                                .zip(b)
+                                .filter_map(|(x, y)| match (x[o], y[o]) {
+                                    (Some(x), Some(y)) if x != 0.0 => Some(pc(y, x)),
+                                    _ => None,
+                                })
+                                .collect();
+                            (!v.is_empty()).then(|| {
+                                v.iter()
+                                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                                        (a.min(x), b.max(x))
+                                    })
+                            })
+                        }
+                        _ => None,
+                    };
+                    Some(PercentChange {
+                        plus: pc(up[o], y0[o]),
+                        minus: pc(dn[o], y0[o]),
+                        tests: spread,
+                        twice_half: 2.0 * pc(half[o], y0[o]),
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    (table, runs)
 }
 
 /// The analysis from the Sobol outputs `y_rows` (all rows, in order) plus Morris,
@@ -471,6 +609,7 @@ pub fn analyse(study: &Study, spec: &SensitivitySettings, y_rows: &[Vec<f64>]) -
         })
         .collect();
     let curve_runs: usize = curves.iter().map(|c| c.0.len()).sum();
+    let (plus10, pc_runs) = percent_changes(study, &y0);
     StudyResult {
         tire: study.tire.clone(),
         sobol: sob,
@@ -478,7 +617,8 @@ pub fn analyse(study: &Study, spec: &SensitivitySettings, y_rows: &[Vec<f64>]) -
         local,
         curves,
         base_outputs: y0,
-        runs: y_rows.len() + ym.len() + 4 * k + 1 + curve_runs,
+        plus10,
+        runs: y_rows.len() + ym.len() + 4 * k + 1 + curve_runs + pc_runs,
     }
 }
 
