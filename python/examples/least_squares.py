@@ -10,6 +10,8 @@ them. Run from the repository's root:
     python python/examples/least_squares.py            # tire B of experiments/outdoor.toml
 
 and compare with `atiim fit experiments/outdoor.toml` (reports/outdoor/fit.json).
+
+It needs SciPy besides the module (`pip install scipy`); `import atiim` alone does not.
 """
 
 from __future__ import annotations

@@ -744,9 +744,23 @@ fn extrapolation(
             })
     };
     let r = |v: Variable, x: f64| (v.from_si(x) * 1e6).round() / 1e6;
+    // Tested values are a rig's inexact set-points: a sweep to 0.3 over tests at
+    // 0.299998 does not extrapolate. Within the grouping tolerances of a set-point
+    // (5 % in speed and load, 0.5 K; for slip the replicates', max(0.002, 10 % of
+    // |s|)) a value counts as tested.
+    let g = GroupSettings::DEFAULT;
+    let tolerance = |v: Variable, lo: f64, hi: f64| {
+        let m = lo.abs().max(hi.abs());
+        match v {
+            Variable::Slip => (0.1 * m).max(0.002),
+            Variable::Speed => g.speed_rel * m,
+            Variable::Load => g.load_rel * m,
+            Variable::IceTemp => g.temp_k,
+        }
+    };
     let mut out = Vec::new();
     let (lo, hi) = range(sweep.variable);
-    let tol = 1e-9 * lo.abs().max(hi.abs()).max(1.0);
+    let tol = tolerance(sweep.variable, lo, hi);
     if sweep.lo < lo - tol || sweep.hi > hi + tol {
         let v = sweep.variable;
         out.push(format!(
@@ -762,7 +776,7 @@ fn extrapolation(
     for &v in given {
         let (lo, hi) = range(v);
         let x = held.get(v);
-        let tol = 1e-9 * lo.abs().max(hi.abs()).max(1.0);
+        let tol = tolerance(v, lo, hi);
         if x < lo - tol || x > hi + tol {
             out.push(format!(
                 "tire {tire}: the held {v} = {} {} is outside the tested {}…{} {}: the curve extrapolates",
@@ -780,6 +794,56 @@ fn extrapolation(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn test_at(slip: f64, speed: f64) -> TestPoint {
+        TestPoint {
+            id: format!("t{slip}"),
+            tire: "B".into(),
+            mode: Mode::Braking,
+            load: 4000.0,
+            inflation: 1.448e5,
+            tire_temp_c: -1.0,
+            ice_temp_c: -1.0,
+            speed,
+            slip,
+            fx: -400.0,
+            fx_sigma: 4.0,
+            map: PathBuf::from("m.csv"),
+            dt_meas: None,
+            line: 2,
+            condition: None,
+            nominal: Default::default(),
+        }
+    }
+
+    #[test]
+    fn a_sweep_to_the_tested_set_points_does_not_extrapolate() {
+        // issue 32: tests at −0.299998 and 0.299995 (a rig's inexact set-points) and
+        // the default sweep ±0.3 warned of extrapolation; within the set-point
+        // tolerance (max(0.002, 10 % of |s|)) they count as tested, beyond it not.
+        let tests = [test_at(-0.299998, 0.06), test_at(0.299995, 0.0601)];
+        let refs: Vec<&TestPoint> = tests.iter().collect();
+        let held = Conditions::of(&tests[0]);
+        let sweep = |lo: f64, hi: f64| Sweep {
+            variable: Variable::Slip,
+            lo,
+            hi,
+            n: 11,
+        };
+        assert!(extrapolation("B", &refs, &held, &sweep(-0.3, 0.3), &[]).is_empty());
+        let far = extrapolation("B", &refs, &held, &sweep(-0.5, 0.3), &[]);
+        assert_eq!(far.len(), 1, "{far:?}");
+        assert!(far[0].contains("reaches beyond the tested"), "{far:?}");
+        // a held speed 1 % off the tested ones is tested; 10 % off is not
+        let mut h = held;
+        h.speed = 0.0606;
+        assert!(extrapolation("B", &refs, &h, &sweep(-0.3, 0.3), &[Variable::Speed]).is_empty());
+        h.speed = 0.066;
+        assert_eq!(
+            extrapolation("B", &refs, &h, &sweep(-0.3, 0.3), &[Variable::Speed]).len(),
+            1
+        );
+    }
 
     fn curve(points: &[(f64, f64, f64)]) -> TireCurve {
         let c = Conditions {
