@@ -162,6 +162,29 @@ fn split(line: &str, d: char) -> Result<Vec<String>, String> {
 }
 
 /// Parses a delimited time series' text; `file` names it in errors.
+/// A units row in a file whose units the recipe gives (`cells`, the first line
+/// after the header, of `n` columns, holding no number): said as such, not as the
+/// first data line failing to read.
+fn refuse_units_row(file: &Path, no: usize, cells: &[String], n: usize) -> Result<(), IoError> {
+    let numbers = cells
+        .iter()
+        .filter(|c| c.trim().parse::<f64>().is_ok())
+        .count();
+    if cells.len() != n || numbers > 0 {
+        return Ok(());
+    }
+    let shown: Vec<&str> = cells.iter().take(4).map(String::as_str).collect();
+    Err(IoError::at_line(
+        file,
+        no,
+        format!(
+            "this line holds no number ({}{}) and reads as a units row, but the recipe gives the units (`units`): remove the recipe's `units` to read the file's own row, or remove the row from the file",
+            shown.join(", "),
+            if cells.len() > 4 { ", …" } else { "" }
+        ),
+    ))
+}
+
 pub fn parse(text: &str, file: &Path, map: &ChannelMap, units: Units) -> Result<Series, IoError> {
     let mut lines = text
         .lines()
@@ -239,6 +262,9 @@ pub fn parse(text: &str, file: &Path, map: &ChannelMap, units: Units) -> Result<
             )
         }
         Units::Given(given) => {
+            if let Some((no, line)) = lines.clone().next() {
+                refuse_units_row(file, no, &split_at(no, line)?, n)?;
+            }
             for name in given.keys() {
                 if !names.contains(name) {
                     notes.push(format!(
@@ -549,6 +575,24 @@ mod tests {
         assert_eq!(s.record.names(), ["time", "Fx", "note"]);
         assert_eq!(s.record.channel("Fx").unwrap().values, [1500.0, 1250.0]);
         assert_eq!(s.record.row_lines, [4, 6]);
+    }
+
+    #[test]
+    fn a_units_row_beside_given_units_is_named_as_such() {
+        // issue 31: the row was read as data ("not a number" at a units cell)
+        let text = "t,v\ns,km/h\n0,36\n1,36\n";
+        let units: BTreeMap<String, String> = [("t", "s"), ("v", "km/h")]
+            .map(|(a, b)| (a.into(), b.into()))
+            .into();
+        let mut map = ChannelMap::new();
+        map.insert("v".into(), ("speed".into(), Quantity::Speed));
+        let e = parse(text, Path::new("g.csv"), &map, Units::Given(&units)).unwrap_err();
+        assert_eq!(e.line(), Some(2));
+        assert!(
+            e.to_string()
+                .contains("reads as a units row, but the recipe gives the units"),
+            "{e}"
+        );
     }
 
     #[test]
