@@ -134,6 +134,13 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
         for (tire, cell) in tires.iter().zip(cells) {
             let r = &fit.tires[tire].params[param.name()];
             let v = |x: f64| shown(param, x);
+            if r.identifiable == Some(false) {
+                // no ± or interval for an input the data do not determine: the reason
+                let want = format!("**{}** — not identified: ", v(r.value));
+                assert!(cell.starts_with(&want), "{tire} {label}: {cell}");
+                assert!(!cell.contains("Wald"), "{tire} {label}: {cell}");
+                continue;
+            }
             let want = format!("**{}** ± {}", v(r.value), v(r.stderr.unwrap()));
             assert!(
                 cell.starts_with(&want),

@@ -243,6 +243,26 @@ fn compound_cell(param: Param, r: &ParamRecord) -> String {
                 .unwrap_or_default()
         );
     }
+    if r.identifiable == Some(false) {
+        // the data do not determine it: no ± or interval (a stderr of 293 µm on
+        // 4.9 µm, or a Wald interval over 100 decades, says nothing), the reason
+        // instead
+        let mut lines = vec![format!(
+            "**{}**{} — not identified: {}",
+            v(r.value),
+            if r.shared { " (shared)" } else { "" },
+            r.not_identifiable_reason
+                .as_deref()
+                .unwrap_or(r.identifiability.as_str())
+        )];
+        if let Some(side) = &r.bound_side {
+            lines.push(format!("at the {side} bound"));
+        }
+        if let Some(t) = r.truth {
+            lines.push(format!("truth {}", v(t)));
+        }
+        return lines.join("<br>");
+    }
     let mut lines = vec![format!(
         "**{}** ± {}{}",
         v(r.value),
@@ -449,4 +469,28 @@ pub fn write_predict_report(
     write_atomic(&path, html.as_bytes())?;
     written.push(path);
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_identified_input_shows_its_reason_not_a_meaningless_interval() {
+        // issue 32: l printed "4.9258 ± 293.27 µm, Wald [1.0321e-50, 2.3508e51]"
+        let r: ParamRecord = serde_json::from_value(serde_json::json!({
+            "value": 4.9258e-6, "stderr": 2.9327e-4, "vary": true, "unit": "m",
+            "identifiability": "not identifiable", "identifiable": false,
+            "not_identifiable_reason": "l enters the film only in regime 3",
+            "ci95": [1.0321e-56, 2.3508e45], "truth": 6.5e-6
+        }))
+        .unwrap();
+        let cell = compound_cell(Param::L, &r);
+        assert!(
+            cell.starts_with("**4.9258** — not identified: l enters the film only in regime 3"),
+            "{cell}"
+        );
+        assert!(!cell.contains('±') && !cell.contains("Wald"), "{cell}");
+        assert!(cell.ends_with("truth 6.5000"), "{cell}");
+    }
 }
