@@ -164,6 +164,10 @@ fn posterior_json_of_a_linear_gaussian_problem_has_the_analytic_moments() {
     };
     let dir = scratch("gauss");
     write_posterior_report(&post, &Default::default(), &dir).unwrap();
+    // the page renders the Markdown's `code` as <code> (issue 32: 16 raw backticks)
+    let html = std::fs::read_to_string(dir.join("posterior.html")).unwrap();
+    assert!(!html.contains('`'), "a raw backtick in posterior.html");
+    assert!(html.contains("<code>"), "no <code> in posterior.html");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("posterior.json")).unwrap())
             .unwrap();

@@ -672,8 +672,8 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
         html,
         "<h1>Posterior: {}</h1>\n<p>{}</p>\n<p>{}</p>\n<p>The same as tables: <a href=\"posterior.md\">posterior.md</a>, <a href=\"posterior.json\">posterior.json</a>; the chains: {}.</p>",
         esc(&f.name),
-        esc(&intro),
-        esc(&variant),
+        super::page::inline(&intro),
+        super::page::inline(&variant),
         p.groups
             .iter()
             .map(|g| format!("<a href=\"chains_{0}.parquet\">chains_{0}.parquet</a>", esc(&g.name)))
@@ -713,7 +713,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
     html.push_str("<h2>How it was sampled</h2>\n<ul>\n");
     for h in &how {
         let _ = writeln!(md, "- {h}");
-        let _ = writeln!(html, "<li>{}</li>", esc(h));
+        let _ = writeln!(html, "<li>{}</li>", super::page::inline(h));
     }
     md.push('\n');
     html.push_str("</ul>\n");
@@ -724,7 +724,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             let _ = writeln!(
                 html,
                 "<h2>Joint sampling (shared inputs)</h2>\n<p>{}</p>",
-                esc(&line)
+                super::page::inline(&line)
             );
             warnings(&mut md, &mut html, &g.sampled.warnings);
         }
@@ -734,7 +734,7 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
             if g.name != "shared" {
                 let line = run_line(g);
                 let _ = writeln!(md, "{line}\n");
-                let _ = writeln!(html, "<p>{}</p>", esc(&line));
+                let _ = writeln!(html, "<p>{}</p>", super::page::inline(&line));
             }
             let tf = f.tires.iter().find(|t| &t.tire == tire);
             if let Some(u) = tf.and_then(|t| t.uncertainty.as_ref()) {
@@ -756,14 +756,14 @@ fn pages(p: &ExperimentPosterior, pictures: &[(String, Vec<String>)]) -> (String
                     }
                 );
                 let _ = writeln!(md, "{note}\n");
-                let _ = writeln!(html, "<p>{}</p>", esc(&note));
+                let _ = writeln!(html, "<p>{}</p>", super::page::inline(&note));
             }
             let rows = table_rows(p, g, tire);
             let _ = writeln!(md, "| {} |", HEADER.join(" | "));
             let _ = writeln!(md, "|{}", "---|".repeat(HEADER.len()));
             html.push_str("<table><tr>");
             for h in HEADER {
-                let _ = write!(html, "<th>{}</th>", esc(h));
+                let _ = write!(html, "<th>{}</th>", super::page::inline(h));
             }
             html.push_str("</tr>\n");
             for r in &rows {
