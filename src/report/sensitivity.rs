@@ -534,16 +534,6 @@ fn summary_head(
     held: &HeldFrom,
 ) {
     let _ = writeln!(md, "# Sensitivity analysis\n");
-    let bottom = bottom_line(studies, results);
-    if !bottom.is_empty() {
-        let _ = writeln!(
-            md,
-            "## The bottom line\n\nThe change of each output, in percent, for +10 % of each input: every chosen test's own value × 1.1, the other inputs at base — a finite change, not a derivative, so no step size enters it; in brackets the spread of the tests' own changes; where the output is not smooth over the step (+10 % is not twice +5 %: cells turning wet inside it), twice +5 % and −10 % are given too.\n"
-        );
-        for l in &bottom {
-            let _ = writeln!(md, "{l}");
-        }
-    }
     if let Some((file, warnings)) = held.as_ref().filter(|(_, w)| !w.is_empty()) {
         let _ = writeln!(
             md,
@@ -553,6 +543,17 @@ fn summary_head(
             let _ = writeln!(md, "- {w}");
         }
         let _ = writeln!(md);
+    }
+    // the bottom line after the verdict on the inputs it is computed at
+    let bottom = bottom_line(studies, results);
+    if !bottom.is_empty() {
+        let _ = writeln!(
+            md,
+            "## The bottom line\n\nThe change of each output, in percent, for +10 % of each input: every chosen test's own value × 1.1, the other inputs at base — a finite change, not a derivative, so no step size enters it; in brackets the spread of the tests' own changes; where the output is not smooth over the step (+10 % is not twice +5 %: cells turning wet inside it), twice +5 % and −10 % are given too.\n"
+        );
+        for l in &bottom {
+            let _ = writeln!(md, "{l}");
+        }
     }
     let design = match spec.interval {
         SobolInterval::Replicates => format!(
