@@ -23,7 +23,9 @@ use crate::calibrate::Experiment;
 use crate::io::campaign::Campaign;
 use crate::io::conditions::{ConditionGroups, GroupSettings};
 use crate::model::variant::Observation;
-use crate::predict::{predict, BandMethod, HeldOverrides, PredictError, PredictSettings, Sweep};
+use crate::predict::{
+    median, predict, BandMethod, HeldOverrides, PredictError, PredictSettings, Sweep,
+};
 use mf61::{Mf61, Point};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -149,19 +151,6 @@ fn distinct(mut v: Vec<f64>, close: impl Fn(f64, f64) -> bool) -> Vec<f64> {
     out.iter()
         .map(|g| g.iter().sum::<f64>() / g.len() as f64)
         .collect()
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 /// A file name's temperature: `m10C` for −10 °C, `2.5C` for 2.5 °C.

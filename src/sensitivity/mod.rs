@@ -160,38 +160,29 @@ impl Study {
             .collect()
     }
 
-    /// The outputs at the given settings (NaN for a model error).
+    /// The outputs at the given settings (NaN for a model error): the means over
+    /// the tests of [`Study::eval_tests`] (μ_visc and μ_dry over the tests that have
+    /// them, 0 where none has).
     pub fn eval(&self, at: &[Setting]) -> Vec<f64> {
-        let mut os = Vec::with_capacity(self.problems.len());
-        // |F_x|/F_z per test as the observation predicts it
-        let mut fx = Vec::with_capacity(self.problems.len());
-        for (problem, own) in self.problems.iter().zip(&self.own) {
-            let z = self.z_of(problem, own, at);
-            match problem.outcomes(&z) {
-                Ok(mut o) if o.len() == 1 => {
-                    let (o, t) = (o.remove(0), &problem.tests[0]);
-                    fx.push(problem.force_pair(t, &o, &z).0.abs() / t.load);
-                    os.push(o);
-                }
-                _ => return vec![f64::NAN; self.outputs.len()],
-            }
+        match self.eval_tests(at) {
+            Some(tests) => self.means(&tests),
+            None => vec![f64::NAN; self.outputs.len()],
         }
-        let n = os.len() as f64;
-        let mean_of = |v: Vec<f64>| {
-            if v.is_empty() {
-                0.0
-            } else {
-                v.iter().sum::<f64>() / v.len() as f64
-            }
-        };
+    }
+
+    /// The means over the tests of each test's outputs ([`Study::eval`]).
+    fn means(&self, tests: &[Vec<Option<f64>>]) -> Vec<f64> {
+        let n = tests.len() as f64;
         self.outputs
             .iter()
-            .map(|o| match o {
-                Output::MuTotal => os.iter().map(|x| x.mu_total).sum::<f64>() / n,
-                Output::MuVisc => mean_of(os.iter().filter_map(|x| x.mu_visc).collect()),
-                Output::MuDry => mean_of(os.iter().filter_map(|x| x.mu_dry).collect()),
-                Output::WetFraction => os.iter().map(|x| x.wet_fraction).sum::<f64>() / n,
-                Output::Force => fx.iter().sum::<f64>() / n,
+            .enumerate()
+            .map(|(k, o)| {
+                let v: Vec<f64> = tests.iter().filter_map(|t| t[k]).collect();
+                match o {
+                    Output::MuVisc | Output::MuDry if v.is_empty() => 0.0,
+                    Output::MuVisc | Output::MuDry => v.iter().sum::<f64>() / v.len() as f64,
+                    _ => v.iter().sum::<f64>() / n,
+                }
             })
             .collect()
     }
@@ -447,16 +438,20 @@ fn percent_changes(study: &Study, y0: &[f64]) -> (Vec<Vec<Option<PercentChange>>
                 a[j] = Setting::Scale(m);
                 a
             };
-            let up = at(1.0 + BOTTOM_LINE_STEP);
+            // the +10 % point once: its means from its tests' outputs
+            let tests_up = study.eval_tests(&at(1.0 + BOTTOM_LINE_STEP));
+            let up = tests_up
+                .as_ref()
+                .map_or_else(|| vec![f64::NAN; n_out], |t| study.means(t));
             Some((
-                study.eval(&up),
+                up,
                 study.eval(&at(1.0 - BOTTOM_LINE_STEP)),
                 study.eval(&at(1.0 + 0.5 * BOTTOM_LINE_STEP)),
-                study.eval_tests(&up),
+                tests_up,
             ))
         })
         .collect();
-    let runs = per_input.iter().flatten().count() * 4 + 1;
+    let runs = per_input.iter().flatten().count() * 3 + 1;
     let pc = |y: f64, y0: f64| 100.0 * (y / y0 - 1.0);
     let table = (0..n_out)
         .map(|o| {
