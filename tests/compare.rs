@@ -668,3 +668,56 @@ fn a_refit_with_fewer_training_rows_than_free_inputs_scores_nothing() {
     assert!(firsts["joint"]["cv_rms"].is_null(), "{firsts}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 30: under `repeatability = "auto"` each fit widens its own σ by the scatter its
+/// residuals show, so the direct observation (|F_x| ≈ 0.3 F_z predicted at free rolling,
+/// ≈ 0.01 F_z measured) earned σ 30 times the brush fit's there and won tire G's
+/// cross-validation on the shipped brush-generated campaign (3.789 vs 4.017). Scored
+/// with one σ per row (the tightest fit's), the generating observation ranks first
+/// by every criterion on every tire, its own χ² unchanged and the other's rescored up.
+#[test]
+fn the_shipped_observation_comparison_scores_both_with_one_sigma_and_ranks_brush_first() {
+    let dir = scratch("yardstick");
+    let brush = root().join("experiments/rig-table3.toml");
+    let direct = root().join("experiments/rig-table3-direct.toml");
+    let c = run_ok(
+        &["compare"],
+        &[&brush, &direct],
+        &dir.join("cmp"),
+        "compare",
+    );
+    let fit = |exp: &Path, name: &str| run_ok(&["fit"], &[exp], &dir.join(name), "fit");
+    let (fb, fd) = (fit(&brush, "fit-brush"), fit(&direct, "fit-direct"));
+    for t in ["B", "C", "G"] {
+        assert_eq!(
+            c["sigma_from"][t], "rig-table3",
+            "{t}: the brush fit's σ are tightest"
+        );
+        for crit in ["reduced_chi2", "aic", "aicc", "bic", "cv_rms"] {
+            assert_eq!(
+                c["ranked_first"]["tires"][t][crit], "rig-table3",
+                "{t}: {crit}"
+            );
+        }
+        let chi2 = |v: &Value| v["chi2"].as_f64().unwrap();
+        // the yardstick's own fit: the same χ² (the same deterministic fit)
+        assert!(
+            rel_close(
+                chi2(&c["tires"][t]["rig-table3"]),
+                chi2(&fb["tires"][t]),
+                1e-12
+            ),
+            "{t}"
+        );
+        // the direct fit's σ are wider than the brush fit's at free rolling: rescored up
+        assert!(
+            chi2(&c["tires"][t]["rig-table3-direct"]) > 2.0 * chi2(&fd["tires"][t]),
+            "{t}: {} vs its own {}",
+            chi2(&c["tires"][t]["rig-table3-direct"]),
+            chi2(&fd["tires"][t])
+        );
+    }
+    let md = std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap();
+    assert!(md.contains("scored with the σ of **rig-table3**"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

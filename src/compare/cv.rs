@@ -25,10 +25,12 @@
 //! training cost has several minima the warm start may pick the one nearest the full
 //! fit's; the experiment's starts still compete, and the lowest cost wins.
 //!
-//! The σ of each row is the fit's: under `[fit] repeatability = "auto"` it holds the
-//! between-run scatter estimated from the replicates of every group, the held-out
+//! Each refit trains with the fit's σ: under `[fit] repeatability = "auto"` they hold
+//! the between-run scatter estimated from the replicates of every group, the held-out
 //! one included (one group of many; re-estimating it per refit would double the
-//! refits' cost).
+//! refits' cost). The held-out errors e are weighted by the comparison's yardstick σ
+//! (one σ per row for every compared experiment: [`super::Yardstick`]), so that no
+//! experiment earns smaller errors by widening its own σ.
 
 use crate::calibrate::lm::LmSettings;
 use crate::calibrate::problem::{JointProblem, Residuals, TireProblem};
@@ -276,11 +278,13 @@ fn named(
 }
 
 /// One tire fitted on its own: every group held out in turn, each refit also
-/// started from `warm` (the full fit's internal vector, module docs). `tick` is
-/// called after each refit.
+/// started from `warm` (the full fit's internal vector, module docs), its held-out
+/// tests scored on `scored` (the problem with the yardstick σ). `tick` is called
+/// after each refit.
 pub fn tire(
     exp: &Experiment,
     problem: &TireProblem,
+    scored: &TireProblem,
     warm: &[Vec<f64>],
     settings: &LmSettings,
     tick: &(dyn Fn() + Sync),
@@ -307,7 +311,7 @@ pub fn tire(
                     ));
                 }
                 let z = refit(exp, &train, &train.free, warm, settings)?;
-                let e = held_error(&subset(problem, |t| g.holds(t))?, &z)?;
+                let e = held_error(&subset(scored, |t| g.holds(t))?, &z)?;
                 Ok((e, named(&problem.free, &names, &z)))
             };
             let out = one();
@@ -350,11 +354,13 @@ fn held_from(group: Group, problem: &TireProblem, out: Result<(usize, f64), Stri
 
 /// Tires fitted together (shared inputs): each group, over all tires at once, held
 /// out of the joint fit in turn, each refit also started from `warm` (the joint
-/// fit's internal vector). Returns the joint cross-validation and each tire's share
+/// fit's internal vector), the held-out tests scored on `scored` (each tire's problem
+/// with the yardstick σ). Returns the joint cross-validation and each tire's share
 /// of it (its own held-out rows).
 pub fn joint(
     exp: &Experiment,
     problems: &[TireProblem],
+    scored: &[TireProblem],
     names: &[String],
     warm: &[Vec<f64>],
     settings: &LmSettings,
@@ -378,7 +384,7 @@ pub fn joint(
                 let joint = JointProblem::new(train);
                 let z = refit(exp, &joint, &joint.free, warm, settings)?;
                 values = named(&joint.free, names, &z);
-                problems
+                scored
                     .iter()
                     .enumerate()
                     .map(|(k, p)| {

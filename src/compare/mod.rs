@@ -10,7 +10,9 @@ pub mod cv;
 pub mod record;
 pub mod spec;
 
-use crate::calibrate::fit::{campaign_tires, fit_experiment, load_campaigns, ExperimentFit};
+use crate::calibrate::fit::{
+    campaign_tires, fit_experiment, load_campaigns, ExperimentFit, Observed, ResidualRow,
+};
 use crate::calibrate::problem::{JointProblem, TireProblem};
 use crate::calibrate::settings::lm_settings;
 use crate::calibrate::CalibrationError;
@@ -18,6 +20,7 @@ use crate::calibrate::Experiment;
 use crate::parameters::Scope;
 use criteria::{lowest, Criteria, RANKED};
 use cv::CrossValidation;
+use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// What stops a comparison.
@@ -33,7 +36,7 @@ pub enum CompareError {
 }
 
 /// How each criterion is computed, as compare.json and compare.md state it.
-pub const FORMULAS: &str = "Gaussian likelihood with the measurement σ known, constants dropped: -2 ln L = χ² = Σ ((predicted − measured)/σ)² over the n data rows (forces and thermocouples; prior rows excluded); k free inputs; AIC = χ² + 2k; AICc = AIC + 2k(k+1)/(n−k−1) (n > k+1); BIC = χ² + k ln n; reduced χ² = χ²/(n−k); cv_rms = sqrt(Σ e²/N) over every row of every held-out condition group (one set-point: load, speed, inflation and temperatures within the grouping tolerances, or one `condition` label), e the weighted prediction error of the refit without that group. Lower is better for every criterion; values within 1e-9 (relative) of the lowest tie, and a tie goes to fewer free inputs.";
+pub const FORMULAS: &str = "Gaussian likelihood with the measurement σ known, constants dropped: -2 ln L = χ² = Σ ((predicted − measured)/σ)² over the n data rows (forces and thermocouples; prior rows excluded); k free inputs; AIC = χ² + 2k; AICc = AIC + 2k(k+1)/(n−k−1) (n > k+1); BIC = χ² + k ln n; reduced χ² = χ²/(n−k); cv_rms = sqrt(Σ e²/N) over every row of every held-out condition group (one set-point: load, speed, inflation and temperatures within the grouping tolerances, or one `condition` label), e the weighted prediction error of the refit without that group. Every experiment is scored with one σ per row: where the fits' σ differ (`[fit] repeatability = \"auto\"` widens each by the between-run scatter its own residuals show), those of the fit whose σ are tightest (lowest Σ ln σ_i). Lower is better for every criterion; values within 1e-9 (relative) of the lowest tie, and a tie goes to fewer free inputs.";
 
 /// One experiment's score on one tire (or on the joint fit).
 #[derive(Debug, Clone, PartialEq)]
@@ -76,6 +79,9 @@ pub struct Comparison {
     pub campaign: String,
     pub tires: Vec<String>,
     pub experiments: Vec<Compared>,
+    /// Per tire, the experiment whose σ scored every experiment ([`Yardstick`]);
+    /// None where every fit kept the same σ
+    pub sigma_from: Vec<Option<usize>>,
     pub warnings: Vec<String>,
 }
 
@@ -300,15 +306,21 @@ fn shares(e: &Experiment) -> bool {
 pub fn compare(exps: &[Experiment], progress: &Progress) -> Result<Comparison, CompareError> {
     let (tires, mut warnings) = check(exps)?;
     let any_joint = exps.iter().any(shares);
-    let mut out = Vec::new();
+    let mut fits = Vec::new();
     for e in exps {
         (progress.stage)(&format!("fit {}", e.name));
         let fit = fit_experiment(e, &|tire, stage| {
             (progress.stage)(&format!("fit {}: tire {tire}: {stage}", e.name))
         })?;
         warnings.extend(fit.campaign_warnings.iter().cloned());
+        fits.push(fit);
+    }
+    // One σ per data row for every experiment (module `Yardstick`).
+    let yard = yardsticks(&fits, &tires);
+    let mut out = Vec::new();
+    for (e, fit) in exps.iter().zip(fits) {
         (progress.stage)(&format!("cross-validation of {}", e.name));
-        out.push(score(e, fit, &tires, any_joint, progress)?);
+        out.push(score(e, fit, &tires, &yard, any_joint, progress)?);
     }
     // Criteria compare fits of the same data only.
     for (k, t) in tires.iter().enumerate() {
@@ -355,8 +367,104 @@ pub fn compare(exps: &[Experiment], progress: &Progress) -> Result<Comparison, C
         campaign: out[0].fit.campaign.clone(),
         tires,
         experiments: out,
+        sigma_from: yard.iter().map(|y| y.differs.then_some(y.from)).collect(),
         warnings,
     })
+}
+
+/// The σ every compared experiment is scored with on one tire.
+///
+/// Under `[fit] repeatability = "auto"` each fit widens its force σ by the
+/// between-run scatter its own residuals show at replicates (calibrate::repeatability),
+/// relative to its own predicted force. A model that misfits the data earns wider σ
+/// that way (the direct observation predicts |F_x| ≈ 0.3 F_z at free rolling where a
+/// rig measures ≈ 0.01 F_z, and its σ there are 30 times the brush fit's), and its
+/// weighted errors shrink: scored each by its own σ, the worse model can win the
+/// cross-validation. So every experiment is scored with one σ per data row: those of
+/// the compared fit whose force σ are tightest (lowest Σ ln σ_i over the tire's tests:
+/// the fit whose model leaves the least scatter to explain, which is also the one of
+/// highest Gaussian likelihood normalisation). Where every fit kept the same σ
+/// (repeatability stated, off, or not significant) nothing changes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Yardstick {
+    /// The experiment (index) whose σ these are
+    pub from: usize,
+    /// Whether some compared fit's σ differ from them
+    pub differs: bool,
+    /// Test id → force σ, N
+    pub fx_sigma: HashMap<String, f64>,
+}
+
+impl Yardstick {
+    /// `p` with each test's force σ the yardstick's (a test it does not hold keeps its own).
+    pub fn apply(&self, p: &TireProblem) -> TireProblem {
+        let mut out = p.clone();
+        for t in &mut out.tests {
+            if let Some(&s) = self.fx_sigma.get(&t.id) {
+                t.fx_sigma = s;
+            }
+        }
+        out
+    }
+
+    /// χ² of a fit's residual rows rescored with these σ: the force rows' weighted
+    /// residuals (predicted − measured)/σ_own become (predicted − measured)/σ_yard;
+    /// `chi2` (the fit's own, over the same rows) changes by the difference, so it is
+    /// returned bit for bit where the σ agree.
+    pub fn chi2(&self, chi2: f64, rows: &[ResidualRow]) -> f64 {
+        let delta: f64 = rows
+            .iter()
+            .filter(|r| r.quantity == Observed::Force)
+            .filter_map(|r| {
+                let s = *self.fx_sigma.get(&r.test_id)?;
+                (s != r.sigma).then(|| (r.residual * r.sigma / s).powi(2) - r.residual.powi(2))
+            })
+            .sum();
+        chi2 + delta
+    }
+}
+
+/// Per compared tire, the yardstick of these fits ([`Yardstick`]).
+pub fn yardsticks(fits: &[ExperimentFit], tires: &[String]) -> Vec<Yardstick> {
+    tires
+        .iter()
+        .map(|tire| {
+            let sigmas: Vec<Option<HashMap<String, f64>>> = fits
+                .iter()
+                .map(|f| {
+                    let tf = f.tires.iter().find(|t| &t.tire == tire)?;
+                    let p = tf.problem.as_deref()?;
+                    Some(p.tests.iter().map(|t| (t.id.clone(), t.fx_sigma)).collect())
+                })
+                .collect();
+            let log_sum = |m: &HashMap<String, f64>| m.values().map(|s| s.ln()).sum::<f64>();
+            let Some(from) = (0..fits.len())
+                .filter(|&i| sigmas[i].as_ref().is_some_and(|m| log_sum(m).is_finite()))
+                .min_by(|&a, &b| {
+                    let (la, lb) = (
+                        log_sum(sigmas[a].as_ref().expect("filtered")),
+                        log_sum(sigmas[b].as_ref().expect("filtered")),
+                    );
+                    la.total_cmp(&lb).then(a.cmp(&b))
+                })
+            else {
+                return Yardstick::default();
+            };
+            let fx_sigma = sigmas[from].clone().expect("filtered");
+            let differs = sigmas.iter().flatten().any(|m| {
+                m.iter().any(|(id, s)| {
+                    fx_sigma
+                        .get(id)
+                        .is_some_and(|y| (y - s).abs() > 1e-12 * y.abs())
+                })
+            });
+            Yardstick {
+                from,
+                differs,
+                fx_sigma,
+            }
+        })
+        .collect()
 }
 
 /// The tire problems the fit of an experiment ran on (each with its priors).
@@ -378,17 +486,42 @@ fn score(
     exp: &Experiment,
     fit: ExperimentFit,
     tires: &[String],
+    yard: &[Yardstick],
     any_joint: bool,
     progress: &Progress,
 ) -> Result<Compared, CompareError> {
     // Every tire the experiment fits (a joint fit needs them all), then the compared ones.
     let own: Vec<String> = fit.tires.iter().map(|t| t.tire.clone()).collect();
     let problems = problems(&fit)?;
-    let criteria_of = |k: usize| {
-        fit.tires[k]
-            .uncertainty
+    // each own tire's yardstick (a tire not compared keeps its own σ)
+    let own_yard: Vec<Yardstick> = own
+        .iter()
+        .map(|t| {
+            tires
+                .iter()
+                .position(|c| c == t)
+                .map_or_else(Yardstick::default, |k| yard[k].clone())
+        })
+        .collect();
+    let scored: Vec<TireProblem> = problems
+        .iter()
+        .zip(&own_yard)
+        .map(|(p, y)| y.apply(p))
+        .collect();
+    let chi2_delta = |k: usize| {
+        let tf = &fit.tires[k];
+        tf.uncertainty
             .as_ref()
-            .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2))
+            .map_or(0.0, |u| own_yard[k].chi2(u.chi2, &tf.residuals) - u.chi2)
+    };
+    let criteria_of = |k: usize| {
+        fit.tires[k].uncertainty.as_ref().map(|u| {
+            Criteria::new(
+                u.n_data,
+                u.n_free,
+                own_yard[k].chi2(u.chi2, &fit.tires[k].residuals),
+            )
+        })
     };
     let status_of = |k: usize| fit.tires[k].status.name().to_string();
     let (own_cv, joint) = if shares(exp) {
@@ -398,12 +531,20 @@ fn score(
         let names = sh.map_or(Vec::new(), |s| s.names.clone());
         // the joint fit's optimum as a warm start of every refit (cv module docs)
         let warm: Vec<Vec<f64>> = sh.map(|s| s.runs[s.best].z.clone()).into_iter().collect();
-        let (joint_cv, per_tire) =
-            cv::joint(exp, &problems, &names, &warm, &settings, progress.tick);
+        let (joint_cv, per_tire) = cv::joint(
+            exp,
+            &problems,
+            &scored,
+            &names,
+            &warm,
+            &settings,
+            progress.tick,
+        );
+        let delta: f64 = (0..fit.tires.len()).map(chi2_delta).sum();
         let joint = Score {
             criteria: sh
                 .and_then(|s| s.uncertainty.as_ref())
-                .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2)),
+                .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2 + delta)),
             cv: joint_cv,
             status: sh.map_or("failed".into(), |s| s.status.name().to_string()),
         };
@@ -422,9 +563,10 @@ fn score(
             .collect();
         let cvs: Vec<CrossValidation> = problems
             .par_iter()
+            .zip(&scored)
             .zip(&settings)
             .zip(&warm)
-            .map(|((p, s), w)| cv::tire(exp, p, w, s, progress.tick))
+            .map(|(((p, y), s), w)| cv::tire(exp, p, y, w, s, progress.tick))
             .collect();
         (cvs, None)
     };
@@ -504,5 +646,62 @@ mod rank_tests {
         assert_eq!(rank("cv_rms", &[Some(1.2), Some(0.9)], &[2, 2]), Some(1));
         assert_eq!(rank("cv_rms", &[Some(1.2), Some(f64::NAN)], &[2, 2]), None);
         assert_eq!(rank("aic", &[Some(10.0), None], &[2, 2]), Some(0));
+    }
+}
+
+#[cfg(test)]
+mod yardstick_tests {
+    use super::*;
+    use crate::calibrate::fit::{Observed, ResidualRow};
+
+    fn row(id: &str, quantity: Observed, residual: f64, sigma: f64) -> ResidualRow {
+        ResidualRow {
+            test_id: id.into(),
+            mode: crate::io::campaign::Mode::Braking,
+            speed: 0.06,
+            slip: -0.05,
+            ice_temp_c: -10.0,
+            load: 5600.0,
+            quantity,
+            measured: 100.0,
+            fx_signed: None,
+            predicted: 100.0 + residual * sigma,
+            sigma,
+            residual,
+            wet_fraction: 0.0,
+            film_regime: "dry".into(),
+            regime_counts: [0; 3],
+        }
+    }
+
+    /// Rescoring is the closed form Σ ((pred − meas)/σ_yard)²: a force row's weighted
+    /// residual scales by σ_own/σ_yard, a thermocouple row and a row the yardstick
+    /// does not hold keep theirs, and equal σ give the fit's χ² bit for bit.
+    #[test]
+    fn rescored_chi2_is_the_closed_form() {
+        let rows = [
+            row("a", Observed::Force, 2.0, 30.0),
+            row("b", Observed::Force, -1.0, 10.0),
+            row("a", Observed::Temperature, 0.5, 0.2),
+            row("c", Observed::Force, 3.0, 5.0),
+        ];
+        let own: f64 = rows.iter().map(|r| r.residual * r.residual).sum();
+        let y = Yardstick {
+            from: 0,
+            differs: true,
+            fx_sigma: [("a".to_string(), 10.0), ("b".to_string(), 10.0)].into(),
+        };
+        // a: (2·30/10)² = 36; b: 1; ΔT row 0.25; c (not held): 9
+        let want = 36.0 + 1.0 + 0.25 + 9.0;
+        assert!(
+            (y.chi2(own, &rows) - want).abs() < 1e-12,
+            "{}",
+            y.chi2(own, &rows)
+        );
+        let same = Yardstick {
+            fx_sigma: [("a".to_string(), 30.0), ("b".to_string(), 10.0)].into(),
+            ..y
+        };
+        assert_eq!(same.chi2(own, &rows), own);
     }
 }

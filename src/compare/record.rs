@@ -21,6 +21,10 @@ pub struct CompareRecord {
     /// Per tire, per experiment: its scores and fitted inputs.
     pub tires: BTreeMap<String, BTreeMap<String, ScoreRecord>>,
     pub ranked_first: Ranked,
+    /// Per tire, the experiment whose σ scored every experiment, where the fits' σ
+    /// differ (`[fit] repeatability = "auto"` estimates each fit's own)
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sigma_from: BTreeMap<String, String>,
     /// Per experiment, the joint fit's scores (experiments that share inputs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint: Option<BTreeMap<String, ScoreRecord>>,
@@ -190,6 +194,12 @@ impl CompareRecord {
                 })
                 .collect(),
             tires,
+            sigma_from: c
+                .tires
+                .iter()
+                .zip(&c.sigma_from)
+                .filter_map(|(t, i)| Some((t.clone(), c.experiments[(*i)?].name.clone())))
+                .collect(),
             ranked_first: Ranked {
                 tires: ranked,
                 joint: any_joint.then(|| firsts(c, &c.best_joint())),

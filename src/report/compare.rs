@@ -289,6 +289,13 @@ fn compare_md(c: &Comparison, pictures: &[String]) -> String {
     for (k, t) in c.tires.iter().enumerate() {
         let _ = writeln!(md, "## Tire {t}\n");
         criteria_table(&mut md, c, &|e| Some(&e.scores[k]), Some(t));
+        if let Some(Some(i)) = c.sigma_from.get(k) {
+            let _ = writeln!(
+                md,
+                "Every experiment is scored with the σ of **{}**, the tightest of the compared fits' σ: each fit widened its own by the between-run scatter its residuals show at replicates, and scored by its own σ a misfitting model would earn wide σ and small weighted errors.\n",
+                c.experiments[*i].name
+            );
+        }
         md.push_str(&ranked_line(c, &c.best_on_tire(k)));
         let _ = writeln!(md, "\n### Estimates side by side\n");
         estimates_table(&mut md, c, t);
