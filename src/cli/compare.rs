@@ -242,7 +242,7 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
     }
     let now = Provenance {
         kind: "compare".into(),
-        program: program(),
+        program: program("compare"),
         inputs: hash_inputs(&files, &root)?,
         ok: None,
         outputs: Vec::new(),

@@ -100,7 +100,7 @@ pub fn import_pass(root: &Path, force: bool) -> Vec<ImportEntry> {
         };
         let now = Provenance {
             kind: KIND.to_string(),
-            program: program(),
+            program: program(KIND),
             inputs,
             ok: None,
             outputs: Vec::new(),

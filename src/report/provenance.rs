@@ -130,7 +130,7 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Pr
     let root = project_root(&exp.file);
     Ok(Provenance {
         kind: kind.to_string(),
-        program: program(),
+        program: program(kind),
         inputs: hash_inputs(&input_files(exp, camps, kind), &root)?,
         ok: None,
         outputs: Vec::new(),
@@ -138,9 +138,23 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Pr
     })
 }
 
-/// `atiim VERSION`, as records name the program.
-pub fn program() -> String {
-    format!("atiim {}", env!("CARGO_PKG_VERSION"))
+/// The revision of each kind's method, where a change of the program changed what
+/// that kind of report says for the same inputs. A report records it beside the
+/// version (`atiim 0.1.0, compare method 2`), so that `atiim report` rebuilds
+/// the reports the change concerns, and only those, instead of calling a report
+/// made by the earlier method up to date. Bump a kind's entry with such a change.
+const METHOD_REVISIONS: &[(&str, u32)] = &[
+    // 2: every compared experiment scored with one σ per row (compare::Yardstick)
+    ("compare", 2),
+];
+
+/// The program a `kind` report is made by: `atiim VERSION`, and its method's
+/// revision where it has one ([`METHOD_REVISIONS`]).
+pub fn program(kind: &str) -> String {
+    match METHOD_REVISIONS.iter().find(|(k, _)| *k == kind) {
+        Some((k, r)) => format!("atiim {}, {k} method {r}", env!("CARGO_PKG_VERSION")),
+        None => format!("atiim {}", env!("CARGO_PKG_VERSION")),
+    }
 }
 
 /// The record of the `kind` report in `dir`, if any (an unreadable record is none:
@@ -337,5 +351,34 @@ mod tests {
         assert_eq!(super::utc_text(0), "1970-01-01T00:00:00Z");
         assert_eq!(super::utc_text(951_825_600), "2000-02-29T12:00:00Z");
         assert_eq!(super::utc_text(1_797_921_012), "2026-12-22T06:30:12Z");
+    }
+
+    /// A report made before its kind's method changed is stale, naming both programs;
+    /// a kind without a revision keeps the bare version (its reports stay current).
+    #[test]
+    fn a_method_revision_makes_that_kinds_reports_stale() {
+        let v = env!("CARGO_PKG_VERSION");
+        assert_eq!(super::program("fit"), format!("atiim {v}"));
+        assert_eq!(
+            super::program("compare"),
+            format!("atiim {v}, compare method 2")
+        );
+        let now = super::Provenance {
+            kind: "compare".into(),
+            program: super::program("compare"),
+            inputs: Default::default(),
+            ok: None,
+            outputs: Vec::new(),
+            output_sha256: Default::default(),
+        };
+        let before = super::Provenance {
+            program: format!("atiim {v}"),
+            ..now.clone()
+        };
+        let why = super::stale_because(std::path::Path::new("."), Some(&before), &now);
+        assert_eq!(
+            why.as_deref(),
+            Some(format!("made by atiim {v}, now atiim {v}, compare method 2").as_str())
+        );
     }
 }
