@@ -553,3 +553,72 @@ fn a_recipe_refuses_ice_above_zero_long_ids_a_default_test_id_and_shared_channel
     assert!(!dir.join("c").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31 (minor list): a campaign that records braking F_x positive fits under the
+/// direct observation (it compares |F_x|, and the friction picture draws |F_x|/F_z),
+/// so nothing showed the sign slip. The fit now says it — in its summary and in the
+/// report beside the pictures — counting the tests against their mode.
+#[test]
+fn braking_forces_recorded_positive_are_said_where_the_direct_fit_plots_them() {
+    let dir = scratch("sign");
+    let camp = dir.join("camp");
+    std::fs::create_dir_all(&camp).unwrap();
+    let src = root().join("datasets/campaigns/rig-table3");
+    let toml = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml = toml.replace(
+        "compounds = \"../../materials/compounds.toml\"",
+        &format!("compounds = \"{}\"", s(&compounds)),
+    );
+    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
+    std::os::unix::fs::symlink(src.join("maps"), camp.join("maps")).unwrap();
+    // every braking row of tire B with the sign flipped (and C, G dropped)
+    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head = lines.next().unwrap();
+    let cols: Vec<&str> = head.split(',').collect();
+    let (tire, mode, fx) = (
+        cols.iter().position(|c| *c == "tire").unwrap(),
+        cols.iter().position(|c| *c == "mode").unwrap(),
+        cols.iter().position(|c| *c == "fx_N").unwrap(),
+    );
+    let mut out = vec![head.to_string()];
+    let mut flipped = 0;
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        if f[tire] != "B" {
+            continue;
+        }
+        if f[mode] == "braking" {
+            let v: f64 = f[fx].parse().unwrap();
+            assert!(v < 0.0, "the shipped campaign signs braking negative");
+            f[fx] = (-v).to_string();
+            flipped += 1;
+        }
+        out.push(f.join(","));
+    }
+    assert_eq!(flipped, 28, "rig-table3 has 28 braking tests of tire B");
+    std::fs::write(camp.join("tests.csv"), out.join("\n") + "\n").unwrap();
+    let exp = std::fs::read_to_string(root().join("experiments/rig-table3-direct.toml"))
+        .unwrap()
+        .replace(
+            "campaign = \"../datasets/campaigns/rig-table3\"",
+            "campaign = \"camp\"",
+        )
+        .replace("out = \"../reports/rig-table3-direct\"", "out = \"out\"")
+        .replace("[fit]\n", "[fit]\nprofiles = false\n");
+    assert!(exp.contains("campaign = \"camp\"") && exp.contains("out = \"out\""));
+    assert!(exp.contains("profiles = false"));
+    let exp_file = dir.join("exp.toml");
+    std::fs::write(&exp_file, exp).unwrap();
+    let (code, stdout, err) = common::atiim_cli(&["fit", &s(&exp_file)]);
+    assert_eq!(code, 0, "{err}");
+    let want = "28 of 28 braking tests record F_x with the sign opposite their mode";
+    assert!(stdout.contains(want), "{stdout}");
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    assert!(
+        md.contains(want) && md.contains("flip the sign of fx_N"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

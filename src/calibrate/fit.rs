@@ -413,11 +413,7 @@ pub fn prepare(
     // The brush observation compares signed forces: a traction test pulling back or
     // a braking one pushing forward by more than 3σ is a sign convention, not data.
     if exp.variant.observation == crate::model::variant::Observation::Brush {
-        let against = tests.iter().find(|t| match t.mode {
-            Mode::Traction => t.fx < -3.0 * t.fx_sigma,
-            Mode::Braking => t.fx > 3.0 * t.fx_sigma,
-            Mode::FreeRolling => false,
-        });
+        let against = tests.iter().find(|t| against_mode(t));
         if let Some(t) = against {
             return Err(design(format!(
                 "model.observation = \"brush\" compares signed forces, but test {} ({}) has fx_N = {} N, \
@@ -652,6 +648,9 @@ fn tire_outcome(
 ) {
     let z = fit.best_run().z.clone();
     fit.residuals = residual_rows(problem, &z, outcomes, r);
+    if let Some(w) = sign_warning(exp, &problem.tests) {
+        fit.warnings.push(w);
+    }
     // docs/model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
@@ -674,6 +673,40 @@ fn tire_outcome(
             ));
         }
     }
+}
+
+/// Whether a test's F_x has the sign opposite its mode by more than 3σ (a traction
+/// test pulling back, a braking one pushing forward: Eq. 30 signs traction > 0 >
+/// braking).
+fn against_mode(t: &PreparedTest) -> bool {
+    match t.mode {
+        Mode::Traction => t.fx < -3.0 * t.fx_sigma,
+        Mode::Braking => t.fx > 3.0 * t.fx_sigma,
+        Mode::FreeRolling => false,
+    }
+}
+
+/// Under the direct observation a campaign's F_x sign does not enter the fit (it
+/// compares |F_x|) and the pictures draw |F_x|/F_z, so a campaign that records
+/// braking forces positive fits as well as one signed by Eq. 30 — and would be
+/// refused by the brush observation. Say so where the forces are fitted and plotted.
+fn sign_warning(exp: &Experiment, tests: &[PreparedTest]) -> Option<String> {
+    if exp.variant.observation != crate::model::variant::Observation::Direct {
+        return None;
+    }
+    let against: Vec<&PreparedTest> = tests.iter().filter(|t| against_mode(t)).collect();
+    let first = against.first()?;
+    let of_mode = tests.iter().filter(|t| t.mode == first.mode).count();
+    Some(format!(
+        "{} of {} {} tests record F_x with the sign opposite their mode (first: test {}, fx_N = {} N): the campaign does not sign F_x as traction > 0 > braking. The direct \
+         observation compares |F_x|, so this fit and its pictures (|F_x|/F_z) do not see the sign; \
+         the brush observation would refuse these tests: flip the sign of fx_N (at import: the F_x channel's sign)",
+        against.len(),
+        of_mode,
+        first.mode.name(),
+        first.id,
+        crate::format::sig(first.fx)
+    ))
 }
 
 fn starts_warning(fit: &mut TireFit, first: usize, most: usize) {
