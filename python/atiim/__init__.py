@@ -25,7 +25,8 @@ Every refusal raises :class:`AtiimError` (a ``ValueError``) with the message the
 command line prints and, where the message names them, ``file``, ``line`` and
 ``key``. Long calls (``fit``, ``posterior``, ``compare``, ``sensitivity``,
 ``predict``) release the GIL, take ``threads=`` (default: one per core) and stop
-between solver iterations on Ctrl-C with ``KeyboardInterrupt``.
+between solver iterations on Ctrl-C with ``KeyboardInterrupt`` — in whichever
+thread they run (a Ctrl-C stops every running calibration of the process).
 """
 
 from __future__ import annotations
@@ -41,6 +42,35 @@ import numpy as np
 
 from . import _atiim
 from ._atiim import AtiimError, __version__
+
+
+def _install_sigint_handler() -> None:
+    """Make Ctrl-C stop every running calibration, in any thread.
+
+    Python runs signal handlers in its main thread only: a fit in a background
+    thread never sees the signal, and a Ctrl-C in the main thread left it running.
+    At import (in the main thread) the default handler is wrapped: it asks the
+    crate to stop every calibration between iterations (each raises
+    ``KeyboardInterrupt`` in its own thread), then raises ``KeyboardInterrupt`` as
+    before. A handler of the user's own (anything but Python's default) is left
+    alone.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return
+
+    def handler(signum, frame):
+        _atiim._interrupt()
+        signal.default_int_handler(signum, frame)
+
+    signal.signal(signal.SIGINT, handler)
+
+
+_install_sigint_handler()
 
 __all__ = [
     "AtiimError",

@@ -17,6 +17,10 @@ class AtiimError(ValueError):
     line: Optional[int]
     key: Optional[str]
 
+def _interrupt() -> None:
+    """Ask every running calibration of the process to stop (the SIGINT handler calls it)."""
+    ...
+
 def read_map(path: str, frame: Optional[int] = None, leading_edge: str = "first_row") -> Dict[str, Any]:
     """{"pressure": (rows, cols) array in Pa, "dx": m, "dy": m, "load_N": N, "warnings": [str]}"""
 

@@ -150,7 +150,7 @@ where
                 .map_err(|e| fail(py, format!("threads = {n}: {e}")))?,
         ),
     };
-    interrupt::clear();
+    let running = interrupt::begin();
     let outcome: Result<Result<T, Failure>, PyErr> = std::thread::scope(|s| {
         let (tx, rx) = std::sync::mpsc::channel();
         s.spawn(move || {
@@ -174,12 +174,19 @@ where
         });
         py.detach(move || loop {
             match rx.recv_timeout(Duration::from_millis(50)) {
+                // Stopped by a Ctrl-C that reached another thread (a call outside
+                // Python's main thread never sees the signal: the module's SIGINT
+                // handler asked every calibration to stop): raised as one here too.
+                Ok(Err(_)) if interrupt::requested() => {
+                    return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+                        "the calibration was interrupted (Ctrl-C)",
+                    ))
+                }
                 Ok(r) => return Ok(r),
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(e) = Python::attach(|py| py.check_signals()) {
                         interrupt::request();
                         let _ = rx.recv();
-                        interrupt::clear();
                         return Err(e);
                     }
                 }
@@ -191,7 +198,16 @@ where
             }
         })
     });
+    drop(running);
     outcome?.map_err(|f| f.into_py(py))
+}
+
+/// Asks every running calibration of the process to stop after its current
+/// iteration (the module's SIGINT handler calls it: Python runs signal handlers in
+/// its main thread only, and fits in other threads would run on).
+#[pyfunction]
+fn _interrupt() {
+    interrupt::request();
 }
 
 /// A file parsed once per content: parsed again when its bytes change (their
@@ -665,6 +681,7 @@ fn run(py: Python<'_>, args: Vec<String>, threads: Option<usize>) -> PyResult<bo
 #[pymodule]
 fn _atiim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("AtiimError", m.py().get_type::<AtiimError>())?;
+    m.add_function(wrap_pyfunction!(_interrupt, m)?)?;
     m.add_function(wrap_pyfunction!(read_map, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;

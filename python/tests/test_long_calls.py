@@ -39,6 +39,18 @@ def test_fit_releases_the_gil_and_threads_change_no_number(root):
             assert one.value(tire, name) == many.value(tire, name), (tire, name)
 
 
+def _interrupted_at_half_a_second(script):
+    """Runs `script` in a fresh Python, sends SIGINT 0.5 s after it prints "ready",
+    and returns the lines it printed after (it must exit 0)."""
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=120)
+    assert p.returncode == 0, out
+    return out.strip().splitlines()
+
+
 def test_ctrl_c_interrupts_a_fit_and_the_next_fit_runs(root):
     script = textwrap.dedent(
         f"""
@@ -55,16 +67,10 @@ def test_ctrl_c_interrupts_a_fit_and_the_next_fit_runs(root):
         print("after", r.converged, flush=True)
         """
     )
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "ready"
-    time.sleep(0.5)
-    p.send_signal(signal.SIGINT)
-    out, _ = p.communicate(timeout=120)
-    lines = out.strip().splitlines()
+    lines = _interrupted_at_half_a_second(script)
     # the fit on one thread takes several seconds: SIGINT at 0.5 s stops it
     assert lines[0].startswith("interrupted"), lines
     assert lines[-1] == "after True", lines
-    assert p.returncode == 0
 
 
 def test_a_thread_count_out_of_bounds_is_refused_at_once(root, atiim_bin):
@@ -110,3 +116,43 @@ def test_a_fit_may_not_write_another_reports_folder(root, tmp_path):
             raise AssertionError(f"out = {out} was accepted")
         assert time.monotonic() - start < 2.0
     assert open(os.path.join(other, "fit.json"), "rb").read() == before
+
+
+def test_ctrl_c_in_the_main_thread_stops_a_fit_in_another_thread(root):
+    # Python delivers SIGINT to its main thread only: a fit in a worker thread never
+    # saw it and ran on while the main thread raised KeyboardInterrupt (issue 31).
+    script = textwrap.dedent(
+        f"""
+        import sys, threading, time, atiim
+        exp = {os.path.join(root, "experiments", "outdoor.toml")!r}
+        out = {{}}
+        def work():
+            t = time.time()
+            try:
+                atiim.fit(exp, threads=1)
+                out["worker"] = "finished"
+            except KeyboardInterrupt:
+                out["worker"] = "interrupted"
+            out["seconds"] = time.time() - t
+        w = threading.Thread(target=work)
+        w.start()
+        print("ready", flush=True)
+        try:
+            while w.is_alive():
+                time.sleep(0.01)
+        except KeyboardInterrupt:
+            print("main interrupted", flush=True)
+        w.join()
+        print("worker", out["worker"], "%.2f" % out["seconds"], flush=True)
+        r = atiim.fit(exp)
+        print("after", r.converged, flush=True)
+        """
+    )
+    lines = _interrupted_at_half_a_second(script)
+    assert lines[0] == "main interrupted", lines
+    # the fit on one thread takes several seconds: stopped within one iteration
+    worker = lines[1].split()
+    assert worker[:2] == ["worker", "interrupted"], lines
+    assert float(worker[2]) < 3.0, lines
+    # the request does not outlive the fits it stopped
+    assert lines[-1] == "after True", lines
