@@ -42,6 +42,12 @@ pub fn esc(s: &str) -> String {
 /// A percentage with two significant digits and no padding zeros: 20, 86, 9701,
 /// 1.5, 0.15 (a whole number from 10 up), so that a small excess never reads "0 %".
 pub fn percent(v: f64) -> String {
+    short(v)
+}
+
+/// Two significant digits, as [`percent`] writes them: for z-scores and shares,
+/// where more digits would claim a precision the statistic does not have.
+pub fn short(v: f64) -> String {
     if !v.is_finite() || v == 0.0 || v.abs() >= 10.0 {
         return format!("{v:.0}");
     }

@@ -721,3 +721,130 @@ fn the_shipped_observation_comparison_scores_both_with_one_sigma_and_ranks_brush
     assert!(md.contains("scored with the σ of **rig-table3**"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A copy of rig-table3 with tire B's tests only, F_x scaled by `fx_scale` (maps
+/// linked, the compounds file by its absolute path).
+fn rig_b_copy(dir: &Path, name: &str, fx_scale: f64) -> PathBuf {
+    let src = root().join("datasets/campaigns/rig-table3");
+    let dst = dir.join(name);
+    std::fs::create_dir_all(&dst).unwrap();
+    let toml = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml = toml.replace(
+        "compounds = \"../../materials/compounds.toml\"",
+        &format!("compounds = \"{}\"", compounds.display()),
+    );
+    assert!(toml.contains(&compounds.display().to_string()));
+    std::fs::write(dst.join("campaign.toml"), toml).unwrap();
+    std::os::unix::fs::symlink(src.join("maps"), dst.join("maps")).unwrap();
+    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head = lines.next().unwrap();
+    let cols: Vec<&str> = head.split(',').collect();
+    let at = |c: &str| cols.iter().position(|x| *x == c).unwrap();
+    let (tire, fx) = (at("tire"), at("fx_N"));
+    let mut out = vec![head.to_string()];
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        if f[tire] == "B" {
+            if fx_scale != 1.0 {
+                f[fx] = (fx_scale * f[fx].parse::<f64>().unwrap()).to_string();
+            }
+            out.push(f.join(","));
+        }
+    }
+    std::fs::write(dst.join("tests.csv"), out.join("\n") + "\n").unwrap();
+    dst
+}
+
+/// Issue 32: "did the new campaign change anything?" One experiment on two
+/// campaigns: identical data give a shift of exactly 0 (the fit is deterministic),
+/// so z = 0 and "consistent"; forces 20 % higher move the brush stiffness and the
+/// friction inputs far beyond their standard errors ("shifted", |z| ≥ 3); the
+/// record holds Δ = second − first and s_Δ = √(s₁² + s₂²) (the stated closed form).
+#[test]
+fn one_experiment_on_two_campaigns_reports_each_inputs_shift_and_verdict() {
+    let dir = scratch("campaigns");
+    let exp = root().join("experiments/rig-table3.toml");
+    let a = rig_b_copy(&dir, "a", 1.0);
+    let same = rig_b_copy(&dir, "same", 1.0);
+    let more = rig_b_copy(&dir, "more", 1.2);
+    let run = |b: &Path, out: &str| {
+        let out = dir.join(out);
+        let r = atiim(&[
+            "compare",
+            exp.to_str().unwrap(),
+            "--campaign",
+            a.to_str().unwrap(),
+            "--campaign",
+            b.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        for f in ["campaigns.md", "campaigns.html", "shift_B.svg"] {
+            assert!(out.join(f).is_file(), "{f}");
+        }
+        let text = std::fs::read_to_string(out.join("campaigns.json")).unwrap();
+        atiim::compare::record::CampaignsRecord::from_json(&text).unwrap()
+    };
+    let r = run(&same, "cmp-same");
+    let b = &r.tires["B"];
+    assert_eq!(b.n_tests, [60, 60]);
+    for name in ["f", "d", "gradz", "k_t", "f_rr"] {
+        let s = &b.inputs[name];
+        assert_eq!(s.shift, 0.0, "{name}: identical data, a deterministic fit");
+        assert_eq!(s.z, Some(0.0), "{name}");
+        assert_eq!(s.verdict, "consistent", "{name}");
+    }
+    assert_eq!(
+        b.inputs["l"].verdict, "not compared",
+        "l is not identified on rig-table3"
+    );
+    let r = run(&more, "cmp-more");
+    let b = &r.tires["B"];
+    for (name, s) in &b.inputs {
+        let (Some(sa), Some(sb), Some(sd)) = (s.stderr[0], s.stderr[1], s.shift_stderr) else {
+            continue;
+        };
+        assert!(rel_close(s.shift, s.value[1] - s.value[0], 1e-12), "{name}");
+        assert!(rel_close(sd, (sa * sa + sb * sb).sqrt(), 1e-12), "{name}");
+        assert!(rel_close(s.z.unwrap(), s.shift / sd, 1e-12), "{name}");
+    }
+    let shifted: Vec<&String> = b
+        .inputs
+        .iter()
+        .filter(|(_, s)| s.verdict == "shifted")
+        .map(|(n, _)| n)
+        .collect();
+    assert!(!shifted.is_empty(), "20 % more force: {:?}", b.inputs);
+    for n in &shifted {
+        assert!(b.inputs[*n].z.unwrap().abs() >= 3.0, "{n}");
+    }
+    let md = std::fs::read_to_string(dir.join("cmp-more/campaigns.md")).unwrap();
+    assert!(
+        md.contains("**Bottom line**") && md.contains("shifted (z = "),
+        "{md}"
+    );
+    // refusals: one campaign, the same one twice, two experiments
+    let refused = |args: &[&str], want: &str| {
+        let r = atiim(args);
+        assert_eq!(r.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains(want), "{args:?}: {err}");
+    };
+    let (e, ca) = (exp.to_str().unwrap(), a.to_str().unwrap());
+    refused(
+        &["compare", e, "--campaign", ca],
+        "--campaign given 1 time(s)",
+    );
+    refused(
+        &["compare", e, "--campaign", ca, "--campaign", ca],
+        "is given twice",
+    );
+    refused(
+        &["compare", e, e, "--campaign", ca, "--campaign", ca],
+        "compares one experiment on two campaigns; 2 experiments were given",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

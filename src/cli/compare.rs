@@ -17,9 +17,15 @@ pub struct CompareArgs {
     #[arg(required = true)]
     pub experiments: Vec<PathBuf>,
     /// Report folder (default: `compare-<name>-vs-<name>…` beside the first
-    /// experiment's `out`)
+    /// experiment's `out`; with `--campaign`, `compare-<name>-on-<A>-vs-<B>`)
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Compare campaigns instead: one experiment fitted on each of two campaign
+    /// folders (`--campaign A --campaign B`, the experiment's own `campaign`
+    /// replaced), and per tire and input the shift, its standard error, z and a
+    /// verdict
+    #[arg(long = "campaign", value_name = "CAMPAIGN")]
+    pub campaigns: Vec<PathBuf>,
 }
 
 impl From<CompareError> for CliError {
@@ -66,6 +72,9 @@ pub(crate) fn refuse_out_holding_inputs(exps: &[Experiment], out: &Path) -> Resu
 }
 
 pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
+    if !a.campaigns.is_empty() {
+        return run_campaigns(a);
+    }
     let exps: Vec<Experiment> = a
         .experiments
         .iter()
@@ -138,6 +147,94 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
     }
     if cmp.experiments.iter().any(|e| e.joint.is_some()) {
         println!("joint: first by {}", show(cmp.best_joint()));
+    }
+    Ok(true)
+}
+
+/// The campaigns of a campaign comparison, checked: one experiment, two campaigns.
+fn campaign_pair(a: &CompareArgs) -> Result<[PathBuf; 2], CliError> {
+    if a.experiments.len() != 1 {
+        return Err(CliError::Input(format!(
+            "--campaign compares one experiment on two campaigns; {} experiments were given ({})",
+            a.experiments.len(),
+            a.experiments
+                .iter()
+                .map(|e| e.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    match a.campaigns.as_slice() {
+        [x, y] => Ok([x.clone(), y.clone()]),
+        other => Err(CliError::Input(format!(
+            "--campaign given {} time(s): give it twice, the first campaign and the second",
+            other.len()
+        ))),
+    }
+}
+
+/// `atiim compare EXP --campaign A --campaign B`: the experiment on each campaign,
+/// per tire and input the shift and its verdict (compare::campaigns).
+fn run_campaigns(a: &CompareArgs) -> Result<bool, CliError> {
+    let pair = campaign_pair(a)?;
+    let exp = super::read_experiment(&a.experiments[0])?;
+    let stem = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "campaign".into())
+    };
+    let out = a.out.clone().unwrap_or_else(|| {
+        exp.out.parent().unwrap_or(Path::new(".")).join(format!(
+            "compare-{}-on-{}-vs-{}",
+            exp.name,
+            stem(&pair[0]),
+            stem(&pair[1])
+        ))
+    });
+    let on: Vec<Experiment> = pair
+        .iter()
+        .map(|c| crate::compare::campaigns::on_campaign(&exp, c))
+        .collect();
+    refuse_out_holding_inputs(&on, &out)?;
+    let files = vec![exp.file.clone()];
+    let _lock = super::owners::claim_out(&exp.file, "compare", &out, Some(&files))?;
+    let started = std::time::Instant::now();
+    let bar = super::progress::Progress::new("compare", 0);
+    let stage = |m: &str| bar.stage(m);
+    let result = crate::compare::campaigns::compare_campaigns(&exp, &pair, &stage);
+    bar.finish();
+    let cmp = result?;
+    for w in &cmp.warnings {
+        eprintln!("warning: {}", w.strip_prefix("warning: ").unwrap_or(w));
+    }
+    let written = crate::report::campaigns::write_campaigns_report(&cmp, &out)?;
+    eprintln!(
+        "compare: {} on {} and {} in {:.1} s; wrote {} files to {}",
+        cmp.experiment,
+        cmp.names[0],
+        cmp.names[1],
+        started.elapsed().as_secs_f64(),
+        written.len(),
+        out.display()
+    );
+    let record = crate::compare::record::CampaignsRecord::new(&cmp);
+    for l in record.bottom_lines() {
+        println!("{l}");
+    }
+    for (t, tr) in &record.tires {
+        for (name, s) in &tr.inputs {
+            println!(
+                "  {t} {name:<6} {} → {}  shift {} ± {}  z = {}  {}",
+                crate::format::sig(s.value[0]),
+                crate::format::sig(s.value[1]),
+                crate::format::sig(s.shift),
+                s.shift_stderr.map_or("—".into(), crate::format::sig),
+                s.z.map_or("—".into(), crate::format::short),
+                s.reason
+                    .as_ref()
+                    .map_or(s.verdict.clone(), |r| format!("not compared: {r}"))
+            );
+        }
     }
     Ok(true)
 }
@@ -231,14 +328,16 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
     let mut files = vec![spec.file.clone()];
     for f in &spec.experiments {
         let e = super::read_experiment(f)?;
-        let camps = campaigns_of(&e).ok_or_else(|| {
-            CliError::Input(format!(
-                "a campaign of {} has errors (atiim validate {})",
-                f.display(),
-                f.display()
-            ))
-        })?;
-        files.extend(input_files(&e, &camps, "compare"));
+        for e in spec.fitted(e) {
+            let camps = campaigns_of(&e).ok_or_else(|| {
+                CliError::Input(format!(
+                    "a campaign of {} has errors (atiim validate {})",
+                    f.display(),
+                    f.display()
+                ))
+            })?;
+            files.extend(input_files(&e, &camps, "compare"));
+        }
     }
     let now = Provenance {
         kind: "compare".into(),
@@ -268,6 +367,7 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
     run(&CompareArgs {
         experiments: spec.experiments.clone(),
         out: Some(dir.clone()),
+        campaigns: spec.campaigns.clone(),
     })?;
     record(dir, &now, true, &before)?;
     Ok(true)
@@ -276,6 +376,13 @@ fn rebuild(spec: &crate::compare::spec::ComparisonSpec, force: bool) -> Result<b
 /// The index's summary of a comparison: per tire (and joint), what AICc and the
 /// cross-validation rank first.
 pub(crate) fn index_summary(dir: &Path) -> Vec<String> {
+    // a comparison of campaigns: per tire, what shifted
+    if let Some(r) = std::fs::read_to_string(dir.join("campaigns.json"))
+        .ok()
+        .and_then(|t| crate::compare::record::CampaignsRecord::from_json(&t).ok())
+    {
+        return r.bottom_lines();
+    }
     let Some(record) = std::fs::read_to_string(dir.join("compare.json"))
         .ok()
         .and_then(|t| CompareRecord::from_json(&t).ok())

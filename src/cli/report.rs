@@ -567,6 +567,7 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
     for e in entries {
         let main = match e.kind {
             "fit" => "report.md",
+            "compare" if e.dir.join("campaigns.md").is_file() => "campaigns.md",
             "compare" => "compare.md",
             "plan" => "plan.md",
             "posterior" => "posterior.md",
@@ -588,6 +589,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             ""
         } else if e.kind == "fit" && e.dir.join("report.html").is_file() {
             "report.html"
+        } else if e.kind == "compare" && e.dir.join("campaigns.html").is_file() {
+            "campaigns.html"
         } else if e.kind == "compare" && e.dir.join("compare.html").is_file() {
             "compare.html"
         } else if e.kind == "plan" && e.dir.join("plan.html").is_file() {

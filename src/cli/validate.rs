@@ -377,18 +377,23 @@ fn comparison_problems(file: &Path) -> Problems {
                 );
             }
             Ok(exp) => {
-                let (q, _) = experiment_problems(&exp);
-                // experiments on one campaign report its problems once
-                for x in q.0 {
-                    if !p.0.iter().any(|y| y.to_string() == x.to_string()) {
-                        p.0.push(x);
+                for exp in spec.fitted(exp) {
+                    let (q, _) = experiment_problems(&exp);
+                    // experiments on one campaign report its problems once
+                    for x in q.0 {
+                        if !p.0.iter().any(|y| y.to_string() == x.to_string()) {
+                            p.0.push(x);
+                        }
                     }
+                    exps.push(exp);
                 }
-                exps.push(exp);
             }
         }
     }
-    if exps.len() == spec.experiments.len() && p.errors().next().is_none() {
+    if spec.campaigns.is_empty()
+        && exps.len() == spec.experiments.len()
+        && p.errors().next().is_none()
+    {
         match crate::compare::check(&exps) {
             Err(crate::compare::CompareError::Io(e)) => p.0.push(e.into()),
             Err(e) => error_in(&mut p, &spec.file, e.to_string()),

@@ -5,6 +5,7 @@
 //! joint fit is scored as a whole too. The outcome is a value ([`Comparison`]) the
 //! report layer writes out.
 
+pub mod campaigns;
 pub mod criteria;
 pub mod cv;
 pub mod record;

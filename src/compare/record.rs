@@ -220,3 +220,142 @@ impl CompareRecord {
         serde_json::from_str(text)
     }
 }
+
+/// The whole of `campaigns.json`: one experiment on two campaigns
+/// ([`super::campaigns`]); docs/formats.md "campaigns.json".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CampaignsRecord {
+    pub experiment: String,
+    pub file: String,
+    /// The campaign folders as given, first and second
+    pub campaigns: [String; 2],
+    /// Their names (campaign.toml `name`)
+    pub names: [String; 2],
+    /// How shift, stderr, z and the verdict are computed
+    pub method: String,
+    pub tires: BTreeMap<String, TireShiftRecord>,
+    pub warnings: Vec<String>,
+}
+
+/// One tire on both campaigns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TireShiftRecord {
+    pub status: [String; 2],
+    pub n_tests: [usize; 2],
+    pub reduced_chi2: [Option<f64>; 2],
+    /// Per free input
+    pub inputs: BTreeMap<String, ShiftRecord>,
+}
+
+/// One free input on both campaigns, in SI.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShiftRecord {
+    pub unit: String,
+    pub value: [f64; 2],
+    pub stderr: [Option<f64>; 2],
+    /// second − first
+    pub shift: f64,
+    /// √(stderr₁² + stderr₂²)
+    pub shift_stderr: Option<f64>,
+    pub z: Option<f64>,
+    /// "consistent", "possible shift", "shifted" or "not compared"
+    pub verdict: String,
+    /// Why not compared
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<f64>,
+}
+
+impl CampaignsRecord {
+    pub fn new(c: &super::campaigns::CampaignComparison) -> Self {
+        let shown = |p: &std::path::Path| p.display().to_string();
+        CampaignsRecord {
+            experiment: c.experiment.clone(),
+            file: shown(&c.file),
+            campaigns: [shown(&c.campaigns[0]), shown(&c.campaigns[1])],
+            names: c.names.clone(),
+            method: super::campaigns::METHOD.to_string(),
+            tires: c
+                .tires
+                .iter()
+                .map(|t| {
+                    let inputs = t
+                        .inputs
+                        .iter()
+                        .map(|s| {
+                            (
+                                s.param.name().to_string(),
+                                ShiftRecord {
+                                    unit: s.param.unit().to_string(),
+                                    value: [s.a.0, s.b.0],
+                                    stderr: [finite(s.a.1), finite(s.b.1)],
+                                    shift: s.shift,
+                                    shift_stderr: finite(s.stderr),
+                                    z: finite(s.z),
+                                    verdict: s.verdict.name().to_string(),
+                                    reason: s.verdict.reason().map(String::from),
+                                    truth: s.truth,
+                                },
+                            )
+                        })
+                        .collect();
+                    (
+                        t.tire.clone(),
+                        TireShiftRecord {
+                            status: t.status.clone(),
+                            n_tests: t.n_tests,
+                            reduced_chi2: [finite(t.reduced_chi2[0]), finite(t.reduced_chi2[1])],
+                            inputs,
+                        },
+                    )
+                })
+                .collect(),
+            warnings: c.warnings.clone(),
+        }
+    }
+
+    pub fn from_json(text: &str) -> Result<Self, serde_json::Error> {
+        serde_json::from_str(text)
+    }
+
+    /// Per tire, one line: the inputs that shifted (or possibly did), else that
+    /// every compared input agrees, with the largest |z|.
+    pub fn bottom_lines(&self) -> Vec<String> {
+        self.tires
+            .iter()
+            .map(|(t, tr)| {
+                let moved: Vec<String> = tr
+                    .inputs
+                    .iter()
+                    .filter(|(_, s)| s.verdict == "shifted" || s.verdict == "possible shift")
+                    .map(|(n, s)| {
+                        format!(
+                            "{n} {} (z = {})",
+                            s.verdict,
+                            crate::format::short(s.z.unwrap_or(f64::NAN))
+                        )
+                    })
+                    .collect();
+                let compared: Vec<(&String, f64)> = tr
+                    .inputs
+                    .iter()
+                    .filter_map(|(n, s)| Some((n, s.z?.abs())))
+                    .collect();
+                if !moved.is_empty() {
+                    format!("tire {t}: {}", moved.join(", "))
+                } else if let Some((n, z)) =
+                    compared.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1))
+                {
+                    format!(
+                        "tire {t}: the {} compared inputs agree (each within ±{} standard errors; the largest shift {n})",
+                        compared.len(),
+                        crate::format::short(z)
+                    )
+                } else {
+                    format!("tire {t}: no input compared")
+                }
+            })
+            .collect()
+    }
+}

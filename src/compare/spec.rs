@@ -7,6 +7,13 @@
 //! out = "../reports/brush-vs-direct"
 //! ```
 //!
+//! or one experiment on two campaigns (`atiim compare EXP --campaign A --campaign B`):
+//!
+//! ```toml
+//! experiments = ["../experiments/rig-table3.toml"]
+//! campaigns = ["../datasets/campaigns/rig-table3", "../datasets/campaigns/rig-table3-imported"]
+//! ```
+//!
 //! Paths are relative to the file. `name` defaults to the file's stem; `out` to
 //! `../reports/<name>`.
 
@@ -19,6 +26,8 @@ pub struct ComparisonSpec {
     pub file: PathBuf,
     pub name: String,
     pub experiments: Vec<PathBuf>,
+    /// Two campaigns to fit the one experiment on (empty: experiments compared)
+    pub campaigns: Vec<PathBuf>,
     pub out: PathBuf,
 }
 
@@ -27,6 +36,8 @@ pub struct ComparisonSpec {
 struct SpecToml {
     name: Option<String>,
     experiments: Vec<String>,
+    #[serde(default)]
+    campaigns: Vec<String>,
     out: Option<String>,
 }
 
@@ -36,15 +47,24 @@ pub fn read(path: &Path) -> Result<ComparisonSpec, IoError> {
     let text = read_text(path)?;
     let s: SpecToml = parse_toml(path, &text)?;
     let base = path.parent().unwrap_or(Path::new("."));
-    if s.experiments.len() < 2 {
-        let line = text
-            .find("experiments")
-            .map_or(1, |offset| line_of(&text, offset));
+    let at = |key: &str| text.find(key).map_or(1, |offset| line_of(&text, offset));
+    if s.campaigns.is_empty() && s.experiments.len() < 2 {
         return Err(IoError::at_line(
             path,
-            line,
+            at("experiments"),
             format!(
-                "experiments: {} given; a comparison needs two or more",
+                "experiments: {} given; a comparison needs two or more (or one, with `campaigns` naming two)",
+                s.experiments.len()
+            ),
+        ));
+    }
+    if !s.campaigns.is_empty() && (s.campaigns.len() != 2 || s.experiments.len() != 1) {
+        return Err(IoError::at_line(
+            path,
+            at("campaigns"),
+            format!(
+                "campaigns: {} given with {} experiment(s); a comparison of campaigns fits one experiment on two campaigns",
+                s.campaigns.len(),
                 s.experiments.len()
             ),
         ));
@@ -61,6 +81,7 @@ pub fn read(path: &Path) -> Result<ComparisonSpec, IoError> {
         file: path.to_path_buf(),
         name,
         experiments: s.experiments.iter().map(|e| clean(&base.join(e))).collect(),
+        campaigns: s.campaigns.iter().map(|c| clean(&base.join(c))).collect(),
         out: clean(&out),
     })
 }
@@ -73,5 +94,20 @@ fn clean(p: &Path) -> PathBuf {
     match t.strip_prefix(".") {
         Ok(rest) if !rest.as_os_str().is_empty() => rest.to_path_buf(),
         _ => t,
+    }
+}
+
+impl ComparisonSpec {
+    /// What the comparison fits of one named experiment: the experiment itself, or in
+    /// a comparison of campaigns the experiment on each of them.
+    pub fn fitted(&self, exp: crate::calibrate::Experiment) -> Vec<crate::calibrate::Experiment> {
+        if self.campaigns.is_empty() {
+            vec![exp]
+        } else {
+            self.campaigns
+                .iter()
+                .map(|c| super::campaigns::on_campaign(&exp, c))
+                .collect()
+        }
     }
 }

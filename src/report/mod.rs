@@ -1,5 +1,6 @@
 //! Results out: per-cell fields as CSV and pictures.
 
+pub mod campaigns;
 pub mod changes;
 pub mod compare;
 pub mod fields;
