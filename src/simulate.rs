@@ -389,11 +389,12 @@ fn check_domains(req: &Request) -> Result<(), SimulateError> {
             why: why.to_string(),
         })
     };
-    if !(req.speed_mps.is_finite() && req.speed_mps > 0.0) {
+    // the domain tests.csv and predict take (io::checks::plausibility)
+    if !(req.speed_mps > 0.0 && req.speed_mps <= crate::io::checks::plausibility::MAX_SPEED_MPS) {
         return bad(
             "speed",
             req.speed_mps,
-            "the speed must be finite and > 0 (m/s)",
+            "the speed must be > 0 and at most 100 m/s (360 km/h), as tests.csv and predict take it (m/s: km/h ÷ 3.6)",
         );
     }
     if !(req.slip.is_finite() && req.slip > -1.0 && req.slip <= 1.0) {

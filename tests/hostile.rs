@@ -219,7 +219,14 @@ fn extreme_inputs_with_out_fail_with_a_message_and_no_half_folder() {
         match r.code {
             Some(0) => no_undocumented_null(&r.out, &extra),
             _ => {
-                fails_naming(&r, &["finite"]);
+                // a speed beyond the domain tests.csv and predict take is refused as
+                // such (issue 31: --speed 1e6 --film ode gave μ 20.7 with exit 0)
+                let want = if extra.first() == Some(&"--speed") {
+                    "at most 100 m/s"
+                } else {
+                    "finite"
+                };
+                fails_naming(&r, &[want]);
                 assert!(
                     !out.exists(),
                     "{extra:?}: a failed run wrote {}",

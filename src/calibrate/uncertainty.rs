@@ -443,6 +443,10 @@ pub fn analyse_with_priors(
                 ),
                 (Some(s), Transform::Linear) => (Some(s), Some((value - Z95 * s, value + Z95 * s))),
             };
+            // An interval end that overflows (a log-space input with a huge stderr:
+            // e^{1.96 s} = ∞) is no interval: none, rather than a record that JSON
+            // writes as null and no reader takes back.
+            let ci95 = ci95.filter(|(a, b)| a.is_finite() && b.is_finite());
             let (lo, hi) = (f.min, f.max);
             let vague = match (stderr, ci95) {
                 _ if why[k].is_some() => None,

@@ -169,7 +169,7 @@ pub fn write_campaigns_report(c: &CampaignComparison, dir: &Path) -> Result<Vec<
     }
     let record = CampaignsRecord::new(c);
     let p = dir.join("campaigns.json");
-    let json = serde_json::to_string_pretty(&record).expect("a CampaignsRecord serialises");
+    let json = super::record_json(&record, &p)?;
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
     let text = md(c, &record, &pictures);

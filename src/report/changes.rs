@@ -127,8 +127,15 @@ pub fn changes(
     old: Option<&FitRecord>,
     dir: &Path,
 ) -> Result<ChangesRecord, IoError> {
-    let new = previous(dir)
-        .ok_or_else(|| IoError::in_file(&dir.join("fit.json"), "no fit record after the build"))?;
+    // the build's own record: why it does not read, where it does not
+    let path = dir.join("fit.json");
+    let text = crate::io::read_text(&path)?;
+    let new = FitRecord::from_json(&text).map_err(|e| {
+        IoError::in_file(
+            &path,
+            format!("the fit record written by the build does not read back: {e}"),
+        )
+    })?;
     let rows = residual_rows(dir)?;
     let mut tires = BTreeMap::new();
     for (tire, t) in &new.tires {
@@ -283,8 +290,8 @@ fn markdown(c: &ChangesRecord) -> String {
 
 /// Writes changes.json and changes.md into `dir`; returns their paths.
 pub fn write(c: &ChangesRecord, dir: &Path) -> Result<Vec<PathBuf>, IoError> {
-    let json = serde_json::to_string_pretty(c).expect("a ChangesRecord serialises");
     let pj = dir.join(JSON);
+    let json = super::record_json(c, &pj)?;
     write_atomic(&pj, json.as_bytes())?;
     let pm = dir.join(MD);
     write_atomic(&pm, markdown(c).as_bytes())?;

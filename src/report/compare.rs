@@ -458,8 +458,7 @@ pub fn write_compare_report(c: &Comparison, dir: &Path) -> Result<Vec<PathBuf>, 
         }
     }
     let p = dir.join("compare.json");
-    let json =
-        serde_json::to_string_pretty(&CompareRecord::new(c)).expect("a CompareRecord serialises");
+    let json = super::record_json(&CompareRecord::new(c), &p)?;
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
     let md = compare_md(c, &pictures);

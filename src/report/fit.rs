@@ -689,8 +689,8 @@ pub fn write_fit_report_grouped(
     dir: &Path,
 ) -> Result<Vec<PathBuf>, IoError> {
     let mut out = Vec::new();
-    let json = serde_json::to_string_pretty(&FitRecord::new(f)).expect("a FitRecord serialises");
     let p = dir.join("fit.json");
+    let json = super::record_json(&FitRecord::new(f), &p)?;
     write_atomic(&p, json.as_bytes())?;
     out.push(p);
     let (sets, left_out) = param_sets(f);

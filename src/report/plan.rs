@@ -335,8 +335,7 @@ pub fn write_plan_report(plan: &Plan, dir: &Path) -> Result<Vec<PathBuf>, IoErro
     })?;
     written.extend(write_table(&mut df, dir, "plan")?);
     let p = dir.join("plan.json");
-    let text = serde_json::to_string_pretty(&crate::plan::record::PlanRecord::new(plan))
-        .expect("a PlanRecord serialises");
+    let text = super::record_json(&crate::plan::record::PlanRecord::new(plan), &p)?;
     write_atomic(&p, format!("{text}\n").as_bytes())?;
     written.push(p);
     let mut design = plan.design.clone();

@@ -593,7 +593,7 @@ pub fn write_posterior_report(
         inputs_sha256: inputs.clone(),
         ..PosteriorRecord::new(p)
     };
-    let text = serde_json::to_string_pretty(&record).expect("a PosteriorRecord serialises");
+    let text = super::record_json(&record, &json_path)?;
     write_atomic(&json_path, format!("{text}\n").as_bytes())?;
     written.push(json_path);
     for g in &p.groups {

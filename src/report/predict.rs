@@ -448,8 +448,7 @@ pub fn write_predict_report(
     })?;
     written.extend(write_table(&mut df, dir, "curves")?);
     let path = dir.join("predict.json");
-    let text =
-        serde_json::to_string_pretty(&PredictRecord::new(p)).expect("a PredictRecord serialises");
+    let text = super::record_json(&PredictRecord::new(p), &path)?;
     write_atomic(&path, format!("{text}\n").as_bytes())?;
     written.push(path);
     let path = dir.join(PICTURE);

@@ -243,7 +243,7 @@ pub fn write_tir_export(
         written.push(path);
     }
     let path = dir.join("export.json");
-    let json = serde_json::to_string_pretty(e).expect("a TirExport serialises");
+    let json = super::record_json(e, &path)?;
     write_atomic(&path, format!("{json}\n").as_bytes())?;
     written.push(path);
     let md = markdown(e, source);
