@@ -622,3 +622,45 @@ fn braking_forces_recorded_positive_are_said_where_the_direct_fit_plots_them() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31's hostile pass: an experiment outside a project, its `out` pointing at a
+/// report of the project, overwrote it (exit 0) — ownership was checked against the
+/// project holding the experiment only. The project holding `out` is asked too.
+#[test]
+fn an_experiment_outside_a_project_cannot_write_into_its_reports() {
+    let dir = scratch("outside");
+    let camp = root().join("datasets/campaigns/rig-table3");
+    let project = dir.join("project");
+    std::fs::create_dir_all(project.join("experiments")).unwrap();
+    let exp = |name: &str, out: &str| {
+        format!(
+            "name = \"{name}\"\ncampaign = \"{}\"\nout = \"{out}\"\ntires = [\"B\"]\n[fit]\nmultistart = 1\nmultistart_max = 1\nprofiles = false\n",
+            s(&camp)
+        )
+    };
+    std::fs::write(project.join("experiments/a.toml"), exp("a", "../reports/a")).unwrap();
+    let owned = project.join("reports/a");
+    std::fs::create_dir_all(&owned).unwrap();
+    std::fs::write(owned.join("fit.json"), "{}").unwrap();
+    let outside = dir.join("elsewhere");
+    std::fs::create_dir_all(&outside).unwrap();
+    let f = outside.join("b.toml");
+    std::fs::write(&f, exp("b", &s(&owned))).unwrap();
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&f)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!("in the project {}", s(&project)))
+            && err.contains("is also the folder of a (fit"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(owned.join("fit.json")).unwrap(),
+        "{}"
+    );
+    // the project's reports folder itself, likewise
+    std::fs::write(&f, exp("b", &s(&project.join("reports")))).unwrap();
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&f)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("is the project's reports folder"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

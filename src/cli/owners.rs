@@ -327,11 +327,33 @@ pub(crate) fn refuse_foreign_out(
     } else {
         file
     };
-    match owned_by_another(&reg, me, kind, out) {
-        None => Ok(()),
-        Some(why) => Err(super::CliError::Input(format!(
+    let refused = |why: String| {
+        Err(super::CliError::Input(format!(
             "{}: {kind}: {why}",
             file.display()
-        ))),
+        )))
+    };
+    if let Some(why) = owned_by_another(&reg, me, kind, out) {
+        return refused(why);
     }
+    // An experiment outside a project writing into one (`out` pointing at another
+    // project's report): that project's registry is asked too, and this file is
+    // nobody in it.
+    let mine = crate::io::comparable_path(&enclosing_project(file));
+    if let Some(theirs) = project_holding(out).filter(|p| *p != mine) {
+        if let Some(why) = owned_by_another(&registry(&theirs), me, kind, out) {
+            return refused(format!("in the project {}: {why}", theirs.display()));
+        }
+    }
+    Ok(())
+}
+
+/// The project (a folder holding `experiments/` or `comparisons/`) that holds the
+/// folder `dir`, looked up from its absolute path; None outside every project.
+fn project_holding(dir: &Path) -> Option<PathBuf> {
+    let abs = crate::io::comparable_path(dir);
+    abs.ancestors()
+        .skip(1)
+        .find(|d| d.join("experiments").is_dir() || d.join("comparisons").is_dir())
+        .map(Path::to_path_buf)
 }
