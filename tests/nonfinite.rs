@@ -100,7 +100,7 @@ fn nan_and_inf_flags_are_named() {
     for (args, words) in [
         (
             vec!["--speed", "NaN", "--f", "0.1"],
-            "--speed NaN: the speed must be finite and > 0",
+            "--speed NaN: the speed must be > 0 and at most 100 m/s",
         ),
         (
             vec!["--speed", "5", "--f", "inf"],

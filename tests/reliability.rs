@@ -664,3 +664,54 @@ fn an_experiment_outside_a_project_cannot_write_into_its_reports() {
     assert!(err.contains("is the project's reports folder"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31's hostile pass: one F_x in kN under the N header (|F_x|/F_z = 2.7e-4 at
+/// 8 % slip) passed `validate`, and under `repeatability = "auto"` it widened every σ
+/// of the tire (a 14 % "scatter") and hid behind them. tests.csv is now held to the
+/// import's force-ratio bounds: an error at its line in a measured campaign, a
+/// warning naming it in a synthetic one.
+#[test]
+fn a_force_in_kn_in_tests_csv_is_named_at_its_line() {
+    let dir = scratch("kn");
+    let src = root().join("datasets/campaigns/rig-table3");
+    let camp = dir.join("c");
+    std::fs::create_dir_all(&camp).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml = std::fs::read_to_string(src.join("campaign.toml"))
+        .unwrap()
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            &format!("compounds = \"{}\"", s(&compounds)),
+        );
+    std::os::unix::fs::symlink(src.join("maps"), camp.join("maps")).unwrap();
+    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let fx = lines[0].split(',').position(|c| c == "fx_N").unwrap();
+    // line 5 of the file: B-c1-v0.06-br080, braking at 8 % slip
+    let mut f: Vec<String> = lines[4].split(',').map(String::from).collect();
+    assert!(f[0].ends_with("br080"), "{}", f[0]);
+    f[fx] = (f[fx].parse::<f64>().unwrap() / 1000.0).to_string();
+    lines[4] = f.join(",");
+    std::fs::write(camp.join("tests.csv"), lines.join("\n") + "\n").unwrap();
+    let want = "tests.csv:5: test B-c1-v0.06-br080: fx_N = ";
+    let why = "F_x in kN under an N header";
+    std::fs::write(camp.join("campaign.toml"), &toml).unwrap();
+    let (code, _, err) = common::atiim_cli(&["validate", &s(&camp)]);
+    assert_eq!(code, 0, "synthetic: a warning only\n{err}");
+    assert!(
+        err.contains(&format!("warning: {}/{want}", s(&camp))) && err.contains(why),
+        "{err}"
+    );
+    // measured: an error at its line, exit 1
+    assert!(toml.contains("synthetic = true"));
+    // ([truth] kept: in a measured campaign a warning of its own)
+    let measured = toml.replace("synthetic = true", "synthetic = false");
+    std::fs::write(camp.join("campaign.toml"), measured).unwrap();
+    let (code, _, err) = common::atiim_cli(&["validate", &s(&camp)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!("error: {}/{want}", s(&camp))) && err.contains(why),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

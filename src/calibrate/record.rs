@@ -110,9 +110,10 @@ impl Statistics {
 pub struct PriorRowsRecord {
     pub n_prior_rows: usize,
     pub chi2: f64,
-    pub reduced_chi2: f64,
-    pub aic: f64,
-    pub bic: f64,
+    /// `null` where the rows leave no degrees of freedom
+    pub reduced_chi2: Option<f64>,
+    pub aic: Option<f64>,
+    pub bic: Option<f64>,
 }
 
 /// One input's entry under a tire's `params`.
@@ -293,7 +294,9 @@ pub struct TireRecord {
     pub params: BTreeMap<String, ParamRecord>,
     pub correlation: NamedMatrix,
     pub covariance: NamedMatrix,
-    /// ½ Σ ρ(r²) at the best start.
+    /// ½ Σ ρ(r²) at the best start (`null` for a failed tire with no finite cost,
+    /// read back as NaN).
+    #[serde(deserialize_with = "nan_if_null")]
     pub cost: f64,
     /// First-order optimality at the solution (the projected gradient's norm).
     pub optimality: Option<f64>,
@@ -325,9 +328,10 @@ impl TireRecord {
                 .map(|w| PriorRowsRecord {
                     n_prior_rows: w.n_rows,
                     chi2: w.chi2,
-                    reduced_chi2: w.reduced_chi2,
-                    aic: w.aic,
-                    bic: w.bic,
+                    // (NaN without degrees of freedom: JSON's null, read back as none)
+                    reduced_chi2: Some(w.reduced_chi2).filter(|v| v.is_finite()),
+                    aic: Some(w.aic).filter(|v| v.is_finite()),
+                    bic: Some(w.bic).filter(|v| v.is_finite()),
                 }),
             iterations: best.iterations,
             evaluations: tf.runs.iter().map(|r| r.evaluations).sum(),
@@ -412,4 +416,10 @@ impl FitRecord {
     pub fn from_json(text: &str) -> Result<Self, serde_json::Error> {
         serde_json::from_str(text)
     }
+}
+
+/// A number that JSON holds as `null` where it was not finite (serde_json writes
+/// NaN and ±∞ so), read back as NaN: a failed tire's cost.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }

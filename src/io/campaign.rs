@@ -431,6 +431,7 @@ fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaig
         if let Some(c) = &compounds {
             check_compound_temperatures(tests, c, &meta.compounds, &tests_path, &mut problems);
         }
+        check_force_ratios(tests, meta.synthetic, &tests_path, &mut problems);
         for tire in meta.truth.keys() {
             if compounds
                 .as_ref()
@@ -474,6 +475,39 @@ fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaig
 /// table's range (its end values are used). One warning per tire, except that the
 /// tires whose one-row tables sit at one temperature share one warning (a campaign of
 /// three such compounds said the same 270 characters three times).
+/// |F_x|/F_z of each test against the bounds the import holds a rig's records to
+/// ([`checks::force_ratio`]: below 0.005 at |s| ≥ 2 %, a
+/// force in kN under an N header; above 1.5 anywhere). One such row in a fit would
+/// not only misfit: with `[fit] repeatability = "auto"` it widens every σ of the
+/// tire by the scatter it seems to show, and hides behind them. An error per row in
+/// a measured campaign; in a synthetic one (its forces the model's) a warning
+/// naming the first.
+fn check_force_ratios(tests: &[TestPoint], synthetic: bool, file: &Path, p: &mut Problems) {
+    use checks::{force_ratio, FX_FZ_MAX, FX_FZ_MIN, FX_FZ_MIN_SLIP};
+    let found: Vec<(usize, String)> = tests
+        .iter()
+        .filter_map(|t| {
+            force_ratio(t.fx, t.load, t.slip, FX_FZ_MIN, FX_FZ_MIN_SLIP, FX_FZ_MAX)
+                .map(|m| (t.line, format!("test {}: fx_N = {}: {m}", t.id, t.fx)))
+        })
+        .collect();
+    if !synthetic {
+        for (line, m) in found {
+            p.error(file, Some(line), m);
+        }
+    } else if let Some((line, m)) = found.first() {
+        let more = match found.len() {
+            1 => String::new(),
+            n => format!(" (and {} more tests)", n - 1),
+        };
+        p.warn(
+            file,
+            Some(*line),
+            format!("{m}{more}; a warning only: the campaign is synthetic"),
+        );
+    }
+}
+
 fn check_compound_temperatures(
     tests: &[TestPoint],
     compounds: &Compounds,

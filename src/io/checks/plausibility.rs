@@ -6,6 +6,12 @@
 
 use crate::io::tekscan::UNITS;
 
+/// |F_x|/F_z below this at |s| ≥ [`FX_FZ_MIN_SLIP`] is implausible.
+pub const FX_FZ_MIN: f64 = 0.005;
+/// The slip from which [`FX_FZ_MIN`] applies (2 %).
+pub const FX_FZ_MIN_SLIP: f64 = 0.02;
+/// |F_x|/F_z above this is implausible at any slip.
+pub const FX_FZ_MAX: f64 = 1.5;
 /// Largest |s| of a free-rolling test: a free-rolling wheel slips by its rolling
 /// resistance only (a few per mille); 5 % is a driven or braked wheel.
 pub const FREE_ROLLING_MAX_SLIP: f64 = 0.05;
@@ -122,6 +128,38 @@ pub fn slip_against_mode(
         )),
         _ => None,
     }
+}
+
+/// What is wrong with |F̄_x|/F̄_z at slip `s` (Eq. 30), if anything: the message
+/// without the file and channel, with the likely cause: above `max` anywhere, below
+/// `min` at |s| ≥ `min_slip` (the import's recipe may set them; tests.csv is held to
+/// [`FX_FZ_MIN`], [`FX_FZ_MIN_SLIP`] and [`FX_FZ_MAX`]).
+pub fn force_ratio(fx: f64, fz: f64, s: f64, min: f64, min_slip: f64, max: f64) -> Option<String> {
+    let r = fx.abs() / fz;
+    if !r.is_finite() {
+        return None;
+    }
+    if r > max {
+        return Some(format!(
+            "|F_x|/F_z = {r:.4} ({fx:.6} N / {fz:.6} N) is above {} (no tire on ice pulls \
+             that much of its load): F_z in kN under an N header, or F_x in N under a kN \
+             header?",
+            max
+        ));
+    }
+    if s.abs() >= min_slip && r < min {
+        let kn = if (min..=max).contains(&(r * 1000.0)) {
+            format!(" (×1000 it would be {:.3})", r * 1000.0)
+        } else {
+            String::new()
+        };
+        return Some(format!(
+            "|F_x|/F_z = {r:.3e} ({fx:.6} N / {fz:.6} N) at slip {s:.4} is below {} (a \
+             wheel driven or braked at |s| ≥ {} pulls more): F_x in kN under an N header{kn}?",
+            min, min_slip
+        ));
+    }
+    None
 }
 
 /// What is wrong with a free-rolling test's force `fx` (N) under load `fz` (N), if

@@ -26,12 +26,7 @@
 //! table; each check's message names the record, the file's channel, the recipe's
 //! line and the likely cause.
 
-/// |F_x|/F_z below this at |s| ≥ [`FX_FZ_MIN_SLIP`] is implausible.
-pub const FX_FZ_MIN: f64 = 0.005;
-/// The slip from which [`FX_FZ_MIN`] applies (2 %).
-pub const FX_FZ_MIN_SLIP: f64 = 0.02;
-/// |F_x|/F_z above this is implausible at any slip.
-pub const FX_FZ_MAX: f64 = 1.5;
+pub use crate::io::checks::plausibility::{FX_FZ_MAX, FX_FZ_MIN, FX_FZ_MIN_SLIP};
 /// Largest |mean(thermocouple) − base|, K.
 pub const THERMOCOUPLE_RISE_MAX_K: f64 = 50.0;
 /// Largest drift of a channel over its window relative to its mean.
@@ -70,33 +65,17 @@ impl Default for Bounds {
 }
 
 /// What is wrong with |F̄_x|/F̄_z at slip `s` (Eq. 30), if anything: the message
-/// without the file and channel, with the likely cause.
+/// without the file and channel, with the likely cause
+/// ([`crate::io::checks::plausibility::force_ratio`] with these bounds).
 pub fn force_ratio(fx: f64, fz: f64, s: f64, b: &Bounds) -> Option<String> {
-    let r = fx.abs() / fz;
-    if !r.is_finite() {
-        return None;
-    }
-    if r > b.fx_fz_max {
-        return Some(format!(
-            "|F_x|/F_z = {r:.4} ({fx:.6} N / {fz:.6} N) is above {} (no tire on ice pulls \
-             that much of its load): F_z in kN under an N header, or F_x in N under a kN \
-             header?",
-            b.fx_fz_max
-        ));
-    }
-    if s.abs() >= b.fx_fz_min_slip && r < b.fx_fz_min {
-        let kn = if (b.fx_fz_min..=b.fx_fz_max).contains(&(r * 1000.0)) {
-            format!(" (×1000 it would be {:.3})", r * 1000.0)
-        } else {
-            String::new()
-        };
-        return Some(format!(
-            "|F_x|/F_z = {r:.3e} ({fx:.6} N / {fz:.6} N) at slip {s:.4} is below {} (a \
-             wheel driven or braked at |s| ≥ {} pulls more): F_x in kN under an N header{kn}?",
-            b.fx_fz_min, b.fx_fz_min_slip
-        ));
-    }
-    None
+    crate::io::checks::plausibility::force_ratio(
+        fx,
+        fz,
+        s,
+        b.fx_fz_min,
+        b.fx_fz_min_slip,
+        b.fx_fz_max,
+    )
 }
 
 /// What is wrong with a thermocouple's mean rise `rise` (K above the base), if
