@@ -715,3 +715,76 @@ fn a_force_in_kn_in_tests_csv_is_named_at_its_line() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31's hostile pass: a fit killed while writing its report left the new
+/// fit.json beside the old report.md, params.toml and pictures (files renamed one
+/// by one). The set is now written into a staging folder and swapped in whole: a
+/// fit killed once its staging folder exists leaves the last report byte for byte,
+/// and the next fit removes the leftover and writes the new report whole.
+#[test]
+fn a_fit_killed_while_writing_its_report_leaves_the_last_report_whole() {
+    let dir = scratch("killed-fit");
+    let camp = dir.join("c");
+    let src = root().join("datasets/campaigns/rig-table3");
+    common::copy_dir(&src, &camp);
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml = std::fs::read_to_string(camp.join("campaign.toml"))
+        .unwrap()
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            &format!("compounds = \"{}\"", s(&compounds)),
+        );
+    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
+    let exp = dir.join("exp.toml");
+    std::fs::write(
+        &exp,
+        "name = \"k\"\ncampaign = \"c\"\nout = \"out\"\ntires = [\"B\"]\n[fit]\nmultistart = 2\n",
+    )
+    .unwrap();
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&exp)]);
+    assert_eq!(code, 0, "{err}");
+    let out = dir.join("out");
+    let before = common::snapshot(&out);
+    assert!(before.len() > 5, "a whole report: {:?}", before.keys());
+    // another σ: every number of the report changes
+    let csv = std::fs::read_to_string(camp.join("tests.csv")).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let k = lines[0].split(',').position(|c| c == "fx_sigma_N").unwrap();
+    for l in lines.iter_mut().skip(1) {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        f[k] = (1.5 * f[k].parse::<f64>().unwrap()).to_string();
+        *l = f.join(",");
+    }
+    std::fs::write(camp.join("tests.csv"), lines.join("\n") + "\n").unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_atiim"))
+        .args(["fit", &s(&exp)])
+        .env("ATIIM_PROGRESS", "plain")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let staging = dir.join(format!(".out.new-{}", child.id()));
+    let started = std::time::Instant::now();
+    while !staging.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the fit ended before it staged its report"
+        );
+        assert!(started.elapsed().as_secs() < 120, "no staging folder");
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(
+        common::snapshot(&out),
+        before,
+        "the last report, byte for byte"
+    );
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&exp)]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!staging.exists(), "the leftover staging folder is removed");
+    let after = common::snapshot(&out);
+    let changed = |f: &str| after[Path::new(f)] != before[Path::new(f)];
+    assert!(changed("fit.json") && changed("report.md") && changed("params.toml"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

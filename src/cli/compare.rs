@@ -100,7 +100,7 @@ pub fn run(a: &CompareArgs) -> Result<bool, CliError> {
     for w in &cmp.warnings {
         eprintln!("warning: {}", w.strip_prefix("warning: ").unwrap_or(w));
     }
-    let written = write_compare_report(&cmp, &out)?;
+    let written = crate::io::atomic::write_folder(&out, |d| write_compare_report(&cmp, d))?;
     eprintln!(
         "compare: {} experiments, {} tire(s) in {:.1} s on {} thread(s); wrote {} files to {}",
         cmp.experiments.len(),
@@ -207,7 +207,9 @@ fn run_campaigns(a: &CompareArgs) -> Result<bool, CliError> {
     for w in &cmp.warnings {
         eprintln!("warning: {}", w.strip_prefix("warning: ").unwrap_or(w));
     }
-    let written = crate::report::campaigns::write_campaigns_report(&cmp, &out)?;
+    let written = crate::io::atomic::write_folder(&out, |d| {
+        crate::report::campaigns::write_campaigns_report(&cmp, d)
+    })?;
     eprintln!(
         "compare: {} on {} and {} in {:.1} s; wrote {} files to {}",
         cmp.experiment,

@@ -91,7 +91,9 @@ fn tir(a: &TirArgs) -> Result<bool, CliError> {
     bar.finish();
     let e = e?;
     let source = format!("the fit of {}", exp.file.display());
-    let written = crate::report::tir::write_tir_export(&e, &source, a.radius, &out)?;
+    let written = crate::io::atomic::write_folder(&out, |d| {
+        crate::report::tir::write_tir_export(&e, &source, a.radius, d)
+    })?;
     for f in &e.files {
         println!(
             "{}: tire {} at {} °C, FNOMIN {:.0} N: RMS of MF − model {:.2} % of the peak |F_x| (worst of {} loads)",

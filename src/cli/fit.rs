@@ -49,7 +49,9 @@ pub fn run(a: &FitArgs) -> Result<bool, CliError> {
     for w in &fit.campaign_warnings {
         eprintln!("{w}");
     }
-    let written = write_fit_report_of(&exp, &fit, &out)?;
+    // the report's files as one set: a kill mid-write leaves the last report whole
+    let written =
+        crate::io::atomic::write_folder(&out, |dir| write_fit_report_of(&exp, &fit, dir))?;
     eprintln!(
         "fit {}: {} tire{} in {:.2} s on {} thread(s); wrote {} files to {}",
         exp.name,

@@ -96,7 +96,7 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
     let p = plan(&exp, &candidates, &settings, &progress);
     bar.finish();
     let p = p?;
-    let written = write_plan_report(&p, &out)?;
+    let written = crate::io::atomic::write_folder(&out, |d| write_plan_report(&p, d))?;
     eprintln!(
         "plan {}: {} of {} candidates chosen in {:.2} s; wrote {} files to {}",
         exp.name,

@@ -519,7 +519,7 @@ fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
     let p = predict(&exp, &camps, &fit, &settings, &draws)?;
     // The compounds table from the very fit the curves come from.
     let record = crate::calibrate::record::FitRecord::new(&fit);
-    let written = write_predict_report(&p, &record, &out)?;
+    let written = crate::io::atomic::write_folder(&out, |d| write_predict_report(&p, &record, d))?;
     eprintln!(
         "predict {}: {} tire{} × {} points ({}) in {:.2} s; band: {}; wrote {} files to {}",
         exp.name,

@@ -77,38 +77,113 @@ pub fn exchange_dirs(a: &Path, b: &Path, aside: &str) -> Result<(), IoError> {
     let mut name = b.as_os_str().to_os_string();
     name.push(aside);
     let aside = PathBuf::from(name);
-    let os = |file: &Path| {
-        let file = file.to_path_buf();
-        move |source| IoError::Os {
-            file,
-            action: "cannot swap in the new campaign",
-            source,
-        }
-    };
+    let os = |file: &Path| IoError::os(file, "cannot swap in the new folder");
     std::fs::rename(b, &aside).map_err(os(b))?;
     if let Err(e) = std::fs::rename(a, b) {
-        // The old campaign back under its name.
+        // The old folder back under its name.
         let _ = std::fs::rename(&aside, b);
         return Err(os(b)(e));
     }
     std::fs::rename(&aside, a).map_err(os(a))
 }
 
+/// Writes a report's set of files as one: `write` fills a staging folder beside
+/// `dir` (`.NAME.new-PID`, first made a copy of `dir` of hard links, so that files
+/// other reports keep in a shared folder stay), then the staging folder is swapped
+/// in for `dir` ([`exchange_dirs`]) and the old one removed. A process killed before
+/// the swap leaves `dir` as it was — the last good report whole, never the new
+/// fit.json beside the old pictures — and the staging folder, which the next write
+/// of `dir` removes. An error of `write` leaves `dir` untouched.
+pub fn write_folder<T>(
+    dir: &Path,
+    write: impl FnOnce(&Path) -> Result<T, IoError>,
+) -> Result<T, IoError> {
+    let parent = match dir.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "report".into());
+    std::fs::create_dir_all(&parent).map_err(IoError::os(&parent, "cannot create its folder"))?;
+    remove_stale_folders(&parent, &name);
+    let staging = parent.join(format!(".{name}.new-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    let existed = dir.is_dir();
+    let filled = (|| {
+        if existed {
+            link_tree(dir, &staging).map_err(IoError::os(dir, "cannot stage the report folder"))?;
+        } else {
+            std::fs::create_dir_all(&staging).map_err(IoError::os(&staging, "cannot create"))?;
+        }
+        write(&staging)
+    })();
+    let value = match filled {
+        Ok(v) => v,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    if existed {
+        exchange_dirs(&staging, dir, ".old")?;
+        // the staging name now holds the old folder
+        let _ = std::fs::remove_dir_all(&staging);
+    } else {
+        std::fs::rename(&staging, dir)
+            .map_err(IoError::os(dir, "cannot move the new report in"))?;
+    }
+    Ok(value)
+}
+
+/// `to` made a copy of the folder `from`: its folders made, its files hard-linked
+/// (copied where the filesystem has no hard links).
+fn link_tree(from: &Path, to: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(to)?;
+    for e in std::fs::read_dir(from)? {
+        let e = e?;
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        let kind = e.file_type()?;
+        if kind.is_dir() {
+            link_tree(&src, &dst)?;
+        } else if kind.is_file() && std::fs::hard_link(&src, &dst).is_err() {
+            std::fs::copy(&src, &dst)?;
+        }
+        // (a symlink or another kind in a report folder: not a report's file)
+    }
+    Ok(())
+}
+
+/// Removes staging folders of earlier, interrupted [`write_folder`]s of `name` in
+/// `parent` whose process is gone.
+fn remove_stale_folders(parent: &Path, name: &str) {
+    remove_leftovers(parent, &format!(".{name}.new-"), |p| {
+        let _ = std::fs::remove_dir_all(p);
+    });
+}
+
 /// Removes temporary files of earlier, interrupted writes of `name` in `dir`.
 fn remove_stale(dir: &Path, name: &str) {
-    let prefix = format!(".{name}.tmp-");
+    remove_leftovers(dir, &format!(".{name}.tmp-"), |p| {
+        let _ = std::fs::remove_file(p);
+    });
+}
+
+/// Calls `remove` on each entry of `dir` named `prefix` + a process id whose
+/// process is gone (another process's leftovers only, and only if it is gone).
+fn remove_leftovers(dir: &Path, prefix: &str, remove: impl Fn(&Path)) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
     for e in entries.flatten() {
         let file = e.file_name().to_string_lossy().into_owned();
-        if let Some(pid) = file.strip_prefix(&prefix) {
-            // Only another process's leftovers, and only if that process is gone.
+        if let Some(pid) = file.strip_prefix(prefix) {
             let alive = pid
                 .parse::<u32>()
                 .is_ok_and(|p| p == std::process::id() || process_alive(p));
             if !alive {
-                let _ = std::fs::remove_file(e.path());
+                remove(&e.path());
             }
         }
     }

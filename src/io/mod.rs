@@ -49,6 +49,17 @@ impl IoError {
         }
     }
 
+    /// The error of an operating-system call on `file`, for `map_err`:
+    /// `.map_err(IoError::os(path, "cannot create"))`.
+    pub fn os(file: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> IoError {
+        let file = file.to_path_buf();
+        move |source| IoError::Os {
+            file,
+            action,
+            source,
+        }
+    }
+
     pub fn in_file(file: &Path, message: impl Into<String>) -> Self {
         IoError::InFile {
             file: file.to_path_buf(),

@@ -155,16 +155,9 @@ impl Staging {
             manifest.push('\n');
         }
         write_atomic(&self.dir.join(MANIFEST), manifest.as_bytes())?;
-        let os = |file: &Path, action: &'static str| {
-            let file = file.to_path_buf();
-            move |source| IoError::Os {
-                file,
-                action,
-                source,
-            }
-        };
         if !self.out.exists() {
-            std::fs::rename(&self.dir, &self.out).map_err(os(&self.out, "cannot create"))?;
+            std::fs::rename(&self.dir, &self.out)
+                .map_err(IoError::os(&self.out, "cannot create"))?;
             self.committed = true;
             return Ok(());
         }
@@ -176,10 +169,10 @@ impl Staging {
             for f in &self.foreign {
                 let to = self.dir.join(f);
                 if let Some(p) = to.parent() {
-                    std::fs::create_dir_all(p).map_err(os(p, "cannot create"))?;
+                    std::fs::create_dir_all(p).map_err(IoError::os(p, "cannot create"))?;
                 }
                 std::fs::rename(self.out.join(f), &to)
-                    .map_err(os(&self.out.join(f), "cannot move"))?;
+                    .map_err(IoError::os(&self.out.join(f), "cannot move"))?;
                 moved.push(f);
             }
             crate::io::atomic::exchange_dirs(&self.dir, &self.out, ".synth-old")
