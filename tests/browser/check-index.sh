@@ -51,9 +51,9 @@ for fit in "$root"/reports/*/fit.json; do
     failed=$((failed + 1))
   fi
 done
-# Every comparison, test plan, posterior, compounds page and sensitivity report (their
+# Every comparison (of experiments or of campaigns), test plan, posterior, compounds page and sensitivity report (their
 # tables and pictures).
-for page in "$root"/reports/*/compare.html "$root"/reports/*/plan.html "$root"/reports/*/posterior.html "$root"/reports/*/summary.html; do
+for page in "$root"/reports/*/compare.html "$root"/reports/*/campaigns.html "$root"/reports/*/plan.html "$root"/reports/*/posterior.html "$root"/reports/*/summary.html; do
   [ -e "$page" ] || continue
   check_page "$page" 1
 done
