@@ -236,6 +236,26 @@ pub fn warnings(tf: &TireFit) -> Vec<String> {
     out
 }
 
+/// Below this share of the wet cells (percent), an input's regime holds too few of
+/// them to determine it ([`regime_note`]).
+pub const FEW_CELLS_PCT: f64 = 10.0;
+
+/// Why an input that enters the film in one regime (`what`: "l enters … in regime
+/// 3") was not identified, from that regime's share of the wet cells (percent). Where
+/// it enters few cells, that is why; where it enters many, the count is no reason (it
+/// said "l enters only in regime 3, which holds 65.3 % of the wet cells" as if that
+/// explained it): there the forces change too little with it.
+pub fn regime_reason(what: &str, share: f64) -> String {
+    if share < FEW_CELLS_PCT {
+        format!("{what}, which holds {share:.1} % of the wet cells: too few to determine it")
+    } else {
+        format!(
+            "{what}, which holds {share:.1} % of the wet cells, but there the forces change \
+             too little with it to determine it"
+        )
+    }
+}
+
 /// Why the film inputs a fit could not identify drop out, from the film regimes of
 /// the wet cells at the estimate (docs/model.md §8: in regime 1 only κ/f matters and l
 /// drops out; in regime 2 only κ_x; l enters through h_∞ in regime 3). None when every
@@ -268,17 +288,18 @@ pub fn regime_note(tf: &TireFit) -> Option<String> {
         return None;
     }
     let pct = |c: usize| 100.0 * c as f64 / wet as f64;
+    let because = regime_reason;
     let mut why = Vec::new();
     if open.contains(&"l") {
-        why.push(format!(
-            "l enters the film only through h_∞ in regime 3, which holds {:.1} % of the wet cells",
-            pct(counts[2])
+        why.push(because(
+            "l enters the film only through h_∞ in regime 3",
+            pct(counts[2]),
         ));
     }
     if open.contains(&"f") {
-        why.push(format!(
-            "f enters only regime 1 (the floor χ₀ = f h_QLL/h_∞), {:.1} % of them",
-            pct(counts[0])
+        why.push(because(
+            "f enters only regime 1 (the floor χ₀ = f h_QLL/h_∞)",
+            pct(counts[0]),
         ));
     }
     if open.contains(&"gradz") {
@@ -328,5 +349,24 @@ mod tests {
         assert!((chi2_z(29.588, 10.0) - Z_TAIL).abs() < 0.05);
         assert!((chi2_z(149.449, 100.0) - Z_TAIL).abs() < 0.05);
         assert!(chi2_z(99.334, 100.0).abs() < 0.05);
+    }
+}
+
+#[cfg(test)]
+mod regime_tests {
+    /// The reason follows the share: few cells are the reason, many are not.
+    #[test]
+    fn a_regime_holding_most_cells_is_not_given_as_the_reason() {
+        let few = super::regime_reason("l enters the film only through h_∞ in regime 3", 0.0);
+        assert!(
+            few.ends_with("0.0 % of the wet cells: too few to determine it"),
+            "{few}"
+        );
+        let many = super::regime_reason("l enters the film only through h_∞ in regime 3", 65.3);
+        assert!(
+            many.contains("65.3 % of the wet cells, but there the forces change too little"),
+            "{many}"
+        );
+        assert!(!many.contains("too few"), "{many}");
     }
 }

@@ -146,6 +146,8 @@ pub fn provenance(exp: &Experiment, camps: &[Campaign], kind: &str) -> Result<Pr
 const METHOD_REVISIONS: &[(&str, u32)] = &[
     // 2: every compared experiment scored with one σ per row (compare::Yardstick)
     ("compare", 2),
+    // 2: the film-regime note gives a regime's share as the reason only where it is small
+    ("fit", 2),
 ];
 
 /// The program a `kind` report is made by: `atiim VERSION`, and its method's
@@ -358,7 +360,8 @@ mod tests {
     #[test]
     fn a_method_revision_makes_that_kinds_reports_stale() {
         let v = env!("CARGO_PKG_VERSION");
-        assert_eq!(super::program("fit"), format!("atiim {v}"));
+        assert_eq!(super::program("plan"), format!("atiim {v}"));
+        assert_eq!(super::program("fit"), format!("atiim {v}, fit method 2"));
         assert_eq!(
             super::program("compare"),
             format!("atiim {v}, compare method 2")
