@@ -101,7 +101,7 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     let (code, lines) = report(&dir);
     assert_eq!(code, 0, "{lines:?}");
     assert!(
-        lines.contains(&"two predict rebuilt".to_string()),
+        lines.contains(&"two compounds rebuilt".to_string()),
         "{lines:?}"
     );
     // one tire: nothing to set side by side
@@ -187,7 +187,7 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     // nothing changed: up to date
     let (code, lines) = report(&dir);
     assert_eq!(code, 0);
-    for want in ["two fit up to date", "two predict up to date"] {
+    for want in ["two fit up to date", "two compounds up to date"] {
         assert!(lines.contains(&want.to_string()), "{want}: {lines:?}");
     }
     // a predict run by hand rewrites the page (another speed): `report` no longer
@@ -207,7 +207,7 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     let (code, lines) = report(&dir);
     assert_eq!(code, 0);
     assert!(
-        lines.contains(&"two predict rebuilt".to_string()),
+        lines.contains(&"two compounds rebuilt".to_string()),
         "{lines:?}"
     );
     assert_eq!(
@@ -221,7 +221,7 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
     let (code, lines) = report(&dir);
     assert_eq!(code, 0);
     assert!(
-        lines.contains(&"two predict rebuilt".to_string()),
+        lines.contains(&"two compounds rebuilt".to_string()),
         "{lines:?}"
     );
     assert!(!lines.iter().any(|l| l.starts_with("one predict")));

@@ -146,7 +146,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
     // plan's --truth-from) comes after it.
     let (order, cycles) = build_order(&good);
     for (e, kind, why) in cycles {
-        eprintln!("report {}: {kind}: {why}", e.name);
+        eprintln!("report {}: {}: {why}", e.name, index_kind(kind));
         ok = false;
         entries.push(Entry {
             experiment: e.name.clone(),
@@ -182,7 +182,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
                 (format!("up to date{note}"), format!("{done}{note}"))
             }
             Err(err) => {
-                eprintln!("report {}: {kind}: {err}", e.name);
+                eprintln!("report {}: {}: {err}", e.name, index_kind(kind));
                 ok = false;
                 failed_dirs.push(crate::io::comparable_path(&dir));
                 (format!("failed: {err}"), "failed".to_string())
@@ -224,7 +224,7 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
             "stale: inputs changed during this run: {}; run atiim report again",
             changed.join(", ")
         );
-        eprintln!("report {}: {}: {why}", en.experiment, en.kind);
+        eprintln!("report {}: {}: {why}", en.experiment, index_kind(en.kind));
         ok = false;
         en.status = why.clone();
         en.done = why;
@@ -234,7 +234,12 @@ pub fn run(a: &ReportArgs) -> Result<bool, CliError> {
         eprintln!("report: wrote {}", reports.join("index.html").display());
     }
     for en in &entries {
-        println!("{:<24} {:<12} {}", en.experiment, en.kind, en.done);
+        println!(
+            "{:<24} {:<12} {}",
+            en.experiment,
+            index_kind(en.kind),
+            en.done
+        );
     }
     Ok(ok)
 }
@@ -382,13 +387,14 @@ fn build(
         stale_because(dir, before.as_ref(), &now)
     };
     let Some(why) = why else {
-        eprintln!("report {}: {kind}: up to date", e.name);
+        eprintln!("report {}: {}: up to date", e.name, index_kind(kind));
         let good = before.as_ref().is_none_or(|b| b.ok != Some(false));
         return Ok((good, false));
     };
     eprintln!(
-        "report {}: {kind}: {why}; rebuilding {}",
+        "report {}: {}: {why}; rebuilding {}",
         e.name,
+        index_kind(kind),
         dir.display()
     );
     // The previous build's fit, read before the rebuild replaces it.
@@ -545,7 +551,8 @@ fn pictures(dir: &Path) -> Vec<String> {
     v
 }
 
-/// A kind as the index names it: the predict report is the compounds page.
+/// A kind as the index and the command line name it: the predict report is the
+/// compounds page (one name per kind, wherever it is printed).
 fn index_kind(kind: &str) -> &str {
     match kind {
         "predict" => "compounds",
