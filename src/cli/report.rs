@@ -490,20 +490,25 @@ fn fit_summary(dir: &Path) -> Vec<String> {
             if t.quality_warnings.is_empty() {
                 format!("{tire} ({}): {}", t.status, params.join(", "))
             } else {
-                let w: Vec<String> = t
-                    .quality_warnings
-                    .iter()
-                    .map(|w| format!("⚠ {w}"))
-                    .collect();
+                // a count and each warning's head; the text is in the report one click away
+                let n = t.quality_warnings.len();
+                let heads: Vec<&str> = t.quality_warnings.iter().map(|w| warning_head(w)).collect();
                 format!(
-                    "{tire} ({}) {} — {}",
+                    "{tire} ({}) ⚠ {n} warning{}: {} — {}",
                     t.status,
-                    w.join(" "),
+                    if n == 1 { "" } else { "s" },
+                    heads.join("; "),
                     params.join(", ")
                 )
             }
         })
         .collect()
+}
+
+/// A warning's head, as the index lists it: up to its first ": " (the finding,
+/// without the numbers and advice that follow).
+fn warning_head(w: &str) -> &str {
+    w.split(": ").next().unwrap_or(w).trim()
 }
 
 /// Per sampled set its status and each input's median and 95 % credible interval.
@@ -638,8 +643,9 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             "| {} | {} | {} | {built} | {} | {} |",
             e.experiment,
             index_kind(e.kind),
-            e.status,
-            ident.join("<br>"),
+            e.status.replace('|', "\\|"),
+            // a cell's `|` (|slip|, |z|) would end the Markdown cell
+            ident.join("<br>").replace('|', "\\|"),
             if main.is_empty() {
                 "—".to_string()
             } else {
@@ -702,4 +708,16 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
         }
     }
     Ok(wrote)
+}
+
+#[cfg(test)]
+mod index_tests {
+    /// The index lists a warning by its finding, up to the first ": " (issue 32: the
+    /// index was a wall of repeated warning texts).
+    #[test]
+    fn a_warning_is_listed_by_its_head() {
+        let w = "the fit does not describe the data: reduced χ² = 176.36 on 151 degrees of freedom";
+        assert_eq!(super::warning_head(w), "the fit does not describe the data");
+        assert_eq!(super::warning_head("no colon here"), "no colon here");
+    }
 }
