@@ -1,7 +1,8 @@
 //! Progress of a long command on standard error: on a terminal one updating line
 //! with a bar, the rate and an ETA (indicatif); in a log (stderr not a terminal)
-//! plain lines, one per tenth of the work or per stage, so a job-array log reads
-//! the same as before.
+//! plain lines, one per tenth of the work (with the time so far and, at the rate so
+//! far, the time left: a posterior of several minutes says when it will end) or per
+//! stage.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -16,6 +17,7 @@ pub struct Progress {
     decile: AtomicU64,
     /// Units counted by [`Progress::inc`]
     done: AtomicU64,
+    started: std::time::Instant,
 }
 
 impl Progress {
@@ -49,6 +51,7 @@ impl Progress {
             bar,
             decile: AtomicU64::new(0),
             done: AtomicU64::new(0),
+            started: std::time::Instant::now(),
         }
     }
 
@@ -59,7 +62,15 @@ impl Progress {
             None if self.total > 0 => {
                 let d = done * 10 / self.total;
                 if d > self.decile.fetch_max(d, Ordering::Relaxed) {
-                    eprintln!("{}: {done}/{}", self.label, self.total);
+                    let so_far = self.started.elapsed().as_secs_f64();
+                    eprintln!(
+                        "{}: {done}/{} after {}{}",
+                        self.label,
+                        self.total,
+                        duration(so_far),
+                        time_left(so_far, done, self.total)
+                            .map_or(String::new(), |t| format!(", about {} left", duration(t)))
+                    );
                 }
             }
             None => {}
@@ -85,5 +96,36 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
+    }
+}
+
+/// The time left at a steady rate: `so_far` seconds for `done` of `total` units
+/// (None before any unit or after the last).
+pub(crate) fn time_left(so_far: f64, done: u64, total: u64) -> Option<f64> {
+    (done > 0 && done < total).then(|| so_far * (total - done) as f64 / done as f64)
+}
+
+/// Seconds as a log line says them: "42 s", "3 min 5 s", "1 h 2 min".
+pub(crate) fn duration(secs: f64) -> String {
+    let s = secs.round() as u64;
+    match s {
+        0..=59 => format!("{s} s"),
+        60..=3599 => format!("{} min {} s", s / 60, s % 60),
+        _ => format!("{} h {} min", s / 3600, (s % 3600) / 60),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// A steady rate: 30 s for 3 of 10 units leaves 70 s; nothing to say before
+    /// the first unit or after the last.
+    #[test]
+    fn the_time_left_is_the_rate_so_far_over_what_remains() {
+        assert_eq!(super::time_left(30.0, 3, 10), Some(70.0));
+        assert_eq!(super::time_left(30.0, 0, 10), None);
+        assert_eq!(super::time_left(30.0, 10, 10), None);
+        assert_eq!(super::duration(42.4), "42 s");
+        assert_eq!(super::duration(185.0), "3 min 5 s");
+        assert_eq!(super::duration(3720.0), "1 h 2 min");
     }
 }
