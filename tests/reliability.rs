@@ -788,3 +788,38 @@ fn a_fit_killed_while_writing_its_report_leaves_the_last_report_whole() {
     assert!(changed("fit.json") && changed("report.md") && changed("params.toml"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31's hostile pass: `simulate --out` wrote its cell fields into any folder —
+/// the reports folder, another report's, a campaign's maps. It asks the project's
+/// registry as every other writer does.
+#[test]
+fn simulate_writes_no_folder_another_report_or_a_campaign_owns() {
+    let map = root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv");
+    let compounds = root().join("datasets/materials/compounds.toml");
+    for (out, want) in [
+        ("reports", "is the project's reports folder"),
+        (
+            "reports/rig-table3",
+            "is also the folder of rig-table3 (fit",
+        ),
+        (
+            "datasets/campaigns/rig-table3/maps",
+            "lies inside the campaign",
+        ),
+    ] {
+        let before = common::snapshot(&root().join(out));
+        let (m, c, o) = (s(&map), s(&compounds), s(&root().join(out)));
+        let mut args = vec!["simulate", "--map", &m, "--compounds", &c, "--out", &o];
+        args.extend(
+            "--tire B --speed 0.06 --slip -0.1 --ice-temp -1 --f 2.6e-3 --d 7.5e-3".split(' '),
+        );
+        let (code, _, err) = common::atiim_cli(&args);
+        assert_eq!(code, 1, "{out}: {err}");
+        assert!(err.contains(want), "{out}: {err}");
+        assert_eq!(
+            common::snapshot(&root().join(out)),
+            before,
+            "{out}: nothing written"
+        );
+    }
+}

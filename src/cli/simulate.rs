@@ -121,12 +121,10 @@ pub struct SimulateArgs {
 /// `atiim simulate`: the forward model on one map, its averages printed (and its
 /// cell fields written with `--out`).
 pub fn run(a: &SimulateArgs) -> Result<(), CliError> {
-    // one writer of the fields folder, from here to its last file (crate::io::lock)
+    // one writer of the fields folder, from here to its last file (crate::io::lock),
+    // and not a folder another report, a campaign or the reports folder owns
     let _lock = match &a.out {
-        Some(dir) => Some(crate::io::lock::FolderLock::acquire(
-            dir,
-            &format!("atiim simulate {}", a.map.display()),
-        )?),
+        Some(dir) => Some(super::owners::claim_out(&a.map, "simulate", dir, None)?),
         None => None,
     };
     let mut warnings: Vec<String> = Vec::new();
