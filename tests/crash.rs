@@ -1,8 +1,10 @@
 //! A real `atiim fit` killed with SIGKILL while it writes its report leaves the
-//! previous report's files intact and no partial file behind: after every kill,
-//! each file in the folder is, byte for byte, either the previous version or the
-//! complete new one (at most under its hidden temporary name, when the kill came
-//! between linking it and renaming it), and no other file exists.
+//! previous report whole: the report is written into a staging folder beside its
+//! folder and swapped in at once (`io::atomic::write_folder`), so after every kill
+//! the folder holds, byte for byte, either every file of the previous report or
+//! every file of the new one — never a mix (issue 31's hostile pass found the new
+//! fit.json beside the old report.md when files were renamed one by one) — and no
+//! partial file.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -93,10 +95,16 @@ fn sigkill_mid_write_leaves_old_or_new_files_only() {
         old["fit.json"] != new["fit.json"],
         "the two versions must differ to tell them apart"
     );
-    let (mut mixed, mut trials) = (0, 0);
-    // Kill at delays sweeping the whole run, until three kills landed mid-write
-    // (some files already new, some still old), 300 tries at most.
-    while mixed < 3 && trials < 300 {
+    let (mut mixed, mut staged, mut trials) = (0, 0, 0);
+    // Kill at delays sweeping the whole run, until three kills landed while the
+    // report was being written (its staging folder left beside it), 300 tries at most.
+    let staging_left = || {
+        std::fs::read_dir(&base)
+            .unwrap()
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with(".report.new-"))
+    };
+    while staged < 3 && trials < 300 {
         restore(&dir, &old);
         let delay = run_time.mul_f64((trials % 50) as f64 / 45.0);
         let mut child = fit(&exp_b, &dir);
@@ -104,18 +112,13 @@ fn sigkill_mid_write_leaves_old_or_new_files_only() {
         let _ = child.kill(); // SIGKILL on Unix
         let _ = child.wait();
         trials += 1;
+        if staging_left() {
+            staged += 1;
+        }
         let now = snapshot(&dir);
         for (name, bytes) in &now {
-            // A kill between linking a complete file under its hidden temporary name
-            // and renaming it over the old one leaves that complete file behind (the
-            // next write of the same file removes it): allowed, but only whole.
-            let stray_of = name
-                .strip_prefix('.')
-                .and_then(|n| n.rsplit_once(".tmp-"))
-                .map(|(f, _)| f);
             let known = old.get(name).is_some_and(|b| b == bytes)
-                || new.get(name).is_some_and(|b| b == bytes)
-                || stray_of.is_some_and(|f| new.get(f).is_some_and(|b| b == bytes));
+                || new.get(name).is_some_and(|b| b == bytes);
             assert!(known, "trial {trials}: `{name}` is neither the old nor the new version (a partial or stray file)");
         }
         for name in old.keys() {
@@ -132,11 +135,15 @@ fn sigkill_mid_write_leaves_old_or_new_files_only() {
         if changed > 0 && changed < differing {
             mixed += 1;
         }
+        assert_eq!(
+            mixed, 0,
+            "trial {trials}: the folder mixes old and new files"
+        );
     }
     assert!(
-        mixed >= 1,
+        staged >= 1,
         "no kill landed while the report was being written in {trials} tries (run {run_time:?})"
     );
-    eprintln!("{trials} kills, {mixed} of them mid-write; every file old or new, none partial");
+    eprintln!("{trials} kills, {staged} of them mid-write; every folder all old or all new");
     let _ = std::fs::remove_dir_all(&base);
 }
