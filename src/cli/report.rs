@@ -511,6 +511,70 @@ fn warning_head(w: &str) -> &str {
     w.split(": ").next().unwrap_or(w).trim()
 }
 
+/// A sensitivity study's bottom line, from its percent_changes.csv: per tire the
+/// change of μ_total for +10 % of each input, then the largest of them.
+fn sensitivity_summary(dir: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(dir.join("percent_changes.csv")) else {
+        return Vec::new();
+    };
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name);
+    let (Some(tire), Some(output), Some(input), Some(plus)) =
+        (col("tire"), col("output"), col("input"), col("plus10_pct"))
+    else {
+        return Vec::new();
+    };
+    let mut per_tire: BTreeMap<String, Vec<(String, f64)>> = BTreeMap::new();
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        if f.get(output) != Some(&"mu_total") {
+            continue;
+        }
+        if let (Some(t), Some(i), Some(Ok(v))) = (
+            f.get(tire),
+            f.get(input),
+            f.get(plus).map(|v| v.parse::<f64>()),
+        ) {
+            per_tire
+                .entry(t.to_string())
+                .or_default()
+                .push((i.to_string(), v));
+        }
+    }
+    let pct = |v: f64| match v {
+        v if v > 0.0 => format!("+{} %", crate::format::percent(v)),
+        v if v < 0.0 => format!("−{} %", crate::format::percent(-v)),
+        _ => "0 %".to_string(),
+    };
+    let mut out: Vec<String> = per_tire
+        .iter()
+        .map(|(t, v)| {
+            let parts: Vec<String> = v.iter().map(|(i, x)| format!("{i} {}", pct(*x))).collect();
+            format!("{t}: +10 % of each → μ_total {}", parts.join(", "))
+        })
+        .collect();
+    let largest = per_tire
+        .iter()
+        .flat_map(|(t, v)| v.iter().map(move |(i, x)| (t, i, *x)))
+        .filter(|(_, _, x)| x.is_finite())
+        // the first of equals (tires with one answer name the first)
+        .fold(
+            None,
+            |best: Option<(&String, &String, f64)>, c| match best {
+                Some(b) if b.2.abs() >= c.2.abs() => Some(b),
+                _ => Some(c),
+            },
+        );
+    if let Some((t, i, x)) = largest {
+        out.push(format!(
+            "most sensitive: μ_total of {t} to {i} ({})",
+            pct(x)
+        ));
+    }
+    out
+}
+
 /// Per sampled set its status and each input's median and 95 % credible interval.
 fn posterior_summary(dir: &Path) -> Vec<String> {
     let Some(record) = std::fs::read_to_string(dir.join("posterior.json"))
@@ -627,6 +691,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             super::compare::index_summary(&e.dir)
         } else if e.kind == "posterior" && !failed {
             posterior_summary(&e.dir)
+        } else if e.kind == "sensitivity" && !failed {
+            sensitivity_summary(&e.dir)
         } else {
             Vec::new()
         };
@@ -719,5 +785,28 @@ mod index_tests {
         let w = "the fit does not describe the data: reduced χ² = 176.36 on 151 degrees of freedom";
         assert_eq!(super::warning_head(w), "the fit does not describe the data");
         assert_eq!(super::warning_head("no colon here"), "no colon here");
+    }
+
+    /// A sensitivity row states the bottom line: μ_total's change for +10 % of each
+    /// input per tire (only μ_total's rows), then the largest (issue 32: the cell was
+    /// empty).
+    #[test]
+    fn a_sensitivity_row_states_its_bottom_line() {
+        let dir = std::env::temp_dir().join(format!("atiim-index-sens-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("percent_changes.csv"),
+            "tire,output,input,plus10_pct\nB,mu_total,E,-1.9\nB,mu_visc,E,-7.3\nB,mu_total,d,-6.7\nC,mu_total,E,2.5\n",
+        )
+        .unwrap();
+        assert_eq!(
+            super::sensitivity_summary(&dir),
+            vec![
+                "B: +10 % of each → μ_total E −1.9 %, d −6.7 %".to_string(),
+                "C: +10 % of each → μ_total E +2.5 %".to_string(),
+                "most sensitive: μ_total of B to d (−6.7 %)".to_string(),
+            ]
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
