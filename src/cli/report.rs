@@ -511,6 +511,52 @@ fn warning_head(w: &str) -> &str {
     w.split(": ").next().unwrap_or(w).trim()
 }
 
+/// A plan's conclusion: how many tests it chose by which criterion, how many inputs
+/// they bring under the relative-stderr goal, and the least determined after them.
+fn plan_summary(dir: &Path) -> Vec<String> {
+    let Some(p) = std::fs::read_to_string(dir.join("plan.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<crate::plan::record::PlanRecord>(&t).ok())
+    else {
+        return Vec::new();
+    };
+    let criterion = p
+        .settings
+        .target
+        .as_ref()
+        .map_or("D-optimal".to_string(), |t| {
+            format!("least variance of {t}")
+        });
+    let rel: Vec<(&String, f64)> = p
+        .inputs
+        .iter()
+        .filter_map(|(n, i)| Some((n, i.rel_stderr_after?)))
+        .filter(|(_, r)| r.is_finite())
+        .collect();
+    let under = rel.iter().filter(|(_, r)| *r <= p.rel_stderr_goal).count();
+    let mut out = vec![format!(
+        "{} tests chosen ({criterion}){}; after them {under} of {} inputs within {} % relative stderr",
+        p.chosen.len(),
+        if p.exhausted { ", all that add information" } else { "" },
+        rel.len(),
+        crate::format::percent(100.0 * p.rel_stderr_goal)
+    )];
+    if let Some((n, r)) = rel
+        .iter()
+        .copied()
+        .fold(None, |b: Option<(&String, f64)>, c| match b {
+            Some(b) if b.1 >= c.1 => Some(b),
+            _ => Some(c),
+        })
+    {
+        out.push(format!(
+            "least determined after them: {n} at {} %",
+            crate::format::percent(100.0 * r)
+        ));
+    }
+    out
+}
+
 /// A sensitivity study's bottom line, from its percent_changes.csv: per tire the
 /// change of μ_total for +10 % of each input, then the largest of them.
 fn sensitivity_summary(dir: &Path) -> Vec<String> {
@@ -693,6 +739,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             posterior_summary(&e.dir)
         } else if e.kind == "sensitivity" && !failed {
             sensitivity_summary(&e.dir)
+        } else if e.kind == "plan" && !failed {
+            plan_summary(&e.dir)
         } else {
             Vec::new()
         };
@@ -785,6 +833,36 @@ mod index_tests {
         let w = "the fit does not describe the data: reduced χ² = 176.36 on 151 degrees of freedom";
         assert_eq!(super::warning_head(w), "the fit does not describe the data");
         assert_eq!(super::warning_head("no colon here"), "no colon here");
+    }
+
+    /// A plan row states its conclusion, the numbers those of its plan.json (read
+    /// here on their own): the shipped rig-table3 plan.
+    #[test]
+    fn a_plan_row_states_the_tests_chosen_and_the_least_determined_input() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/rig-table3-plan");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+        let rel: Vec<(String, f64)> = v["inputs"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter_map(|(k, i)| Some((k.clone(), i["rel_stderr_after"].as_f64()?)))
+            .collect();
+        let goal = v["rel_stderr_goal"].as_f64().unwrap();
+        let under = rel.iter().filter(|(_, r)| *r <= goal).count();
+        let worst = rel.iter().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        let got = super::plan_summary(&dir);
+        assert!(
+            got[0].starts_with(&format!(
+                "{} tests chosen",
+                v["chosen"].as_array().unwrap().len()
+            )) && got[0].contains(&format!("after them {under} of {} inputs", rel.len())),
+            "{got:?}"
+        );
+        assert!(
+            got[1].starts_with(&format!("least determined after them: {} at", worst.0)),
+            "{got:?}"
+        );
     }
 
     /// A sensitivity row states the bottom line: μ_total's change for +10 % of each
