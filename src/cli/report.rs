@@ -511,6 +511,57 @@ fn warning_head(w: &str) -> &str {
     w.split(": ").next().unwrap_or(w).trim()
 }
 
+/// A compounds page's conclusion, from its predict.json: per tire at its held
+/// condition, the braking and traction peaks of a slip sweep with their 95 % band
+/// (the extremes of μ along any other sweep).
+fn compounds_summary(dir: &Path) -> Vec<String> {
+    use crate::predict::record::{PointRecord, PredictRecord};
+    let Some(p) = std::fs::read_to_string(dir.join("predict.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<PredictRecord>(&t).ok())
+    else {
+        return Vec::new();
+    };
+    // two significant digits (the band's width is the precision), minus signs typeset
+    let m = |v: f64| crate::format::short(v).replace('-', "−");
+    let shown = |q: &PointRecord| format!("{} ({} … {})", m(q.mu), m(q.mu_lo95), m(q.mu_hi95));
+    // the held set-point to 4 significant digits, as a title gives it (0.06, not
+    // 0.06000000000000004)
+    let w = |v: f64| {
+        let r = format!("{v:.3e}").parse::<f64>().unwrap_or(v);
+        crate::format::written(r).replace('-', "−")
+    };
+    let slip_sweep = p.sweep.column == "slip";
+    p.tires
+        .iter()
+        .filter_map(|(t, r)| {
+            let lowest = r.points.iter().min_by(|a, b| a.mu.total_cmp(&b.mu))?;
+            let highest = r.points.iter().max_by(|a, b| a.mu.total_cmp(&b.mu))?;
+            let h = &r.held;
+            let at = format!(
+                "{} kN, {} m/s, {} °C ice",
+                w(h.load_N / 1000.0),
+                w(h.speed_mps),
+                w(h.ice_temp_C)
+            );
+            Some(if slip_sweep {
+                format!(
+                    "{t} at {at}: braking peak μ {}, traction peak {}",
+                    shown(lowest),
+                    shown(highest)
+                )
+            } else {
+                format!(
+                    "{t} at {at}: μ from {} to {} over {}",
+                    shown(lowest),
+                    shown(highest),
+                    p.sweep.column
+                )
+            })
+        })
+        .collect()
+}
+
 /// A plan's conclusion: how many tests it chose by which criterion, how many inputs
 /// they bring under the relative-stderr goal, and the least determined after them.
 fn plan_summary(dir: &Path) -> Vec<String> {
@@ -741,6 +792,8 @@ fn write_index(reports: &Path, entries: &[Entry]) -> Result<bool, CliError> {
             sensitivity_summary(&e.dir)
         } else if e.kind == "plan" && !failed {
             plan_summary(&e.dir)
+        } else if e.kind == "predict" && !failed {
+            compounds_summary(&e.dir)
         } else {
             Vec::new()
         };
@@ -863,6 +916,41 @@ mod index_tests {
             got[1].starts_with(&format!("least determined after them: {} at", worst.0)),
             "{got:?}"
         );
+    }
+
+    /// A compounds row states each tire's braking and traction peaks along its slip
+    /// sweep, the numbers those of its predict.json (read here on their own).
+    #[test]
+    fn a_compounds_row_states_each_tires_peaks() {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reports/rig-table3-predict");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("predict.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["sweep"]["column"], "slip");
+        let got = super::compounds_summary(&dir);
+        let tires = v["tires"].as_object().unwrap();
+        assert_eq!(got.len(), tires.len());
+        for (line, (t, r)) in got.iter().zip(tires) {
+            let mus: Vec<f64> = r["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["mu"].as_f64().unwrap())
+                .collect();
+            let lo = mus.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = mus.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let m = |x: f64| crate::format::short(x).replace('-', "−");
+            assert!(line.starts_with(&format!("{t} at ")), "{line}");
+            assert!(
+                line.contains(&format!("braking peak μ {} (", m(lo))),
+                "{line}"
+            );
+            assert!(
+                line.contains(&format!("traction peak {} (", m(hi))),
+                "{line}"
+            );
+        }
     }
 
     /// A sensitivity row states the bottom line: μ_total's change for +10 % of each
