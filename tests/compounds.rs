@@ -177,8 +177,13 @@ fn report_makes_the_compounds_page_with_the_fits_numbers_and_keeps_it_up_to_date
         .lines()
         .find(|l| l.starts_with("| two | compounds | up to date | "))
         .unwrap_or_else(|| panic!("{index}"));
+    // its conclusion: each tire's braking and traction peaks (issue 32: the cell was empty)
     assert!(
-        row.ends_with(" |  | [predict.md](two-predict/predict.md) |"),
+        row.ends_with(" | [predict.md](two-predict/predict.md) |")
+            && row.contains("B at ")
+            && row.contains("C at ")
+            && row.contains("braking peak μ −")
+            && row.contains("traction peak "),
         "{index}"
     );
     let index = std::fs::read_to_string(dir.join("reports/index.html")).unwrap();

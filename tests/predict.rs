@@ -548,3 +548,38 @@ fn the_picture_breaks_at_the_jump_and_draws_the_truth() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 32: a compounds page built by hand (`atiim predict EXP --out DIR`) lacked the
+/// profile intervals of the page `atiim report` builds (the hand run fitted without
+/// profiles). It now fits as the experiment asks: the compounds table's rows are the
+/// shipped report-built page's, profile intervals included.
+#[test]
+fn a_compounds_page_built_by_hand_holds_the_profile_intervals() {
+    let dir = scratch("hand-page");
+    let out = dir.join("page");
+    let r = atiim(&[
+        "predict",
+        root().join("experiments/rig-table3.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let rows = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .filter(|l| l.contains("profile ["))
+            .map(String::from)
+            .collect()
+    };
+    let hand = rows(&out.join("predict.md"));
+    assert!(
+        !hand.is_empty(),
+        "no profile interval on the hand-built page"
+    );
+    assert_eq!(
+        hand,
+        rows(&root().join("reports/rig-table3-predict/predict.md"))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

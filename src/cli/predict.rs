@@ -3,9 +3,10 @@
 //! fitted model on a grid of one condition with a 95 % band (src/predict), written
 //! as curves.csv/.parquet, predict.json, predict.svg and predict.md/.html.
 //!
-//! The experiment is fitted as `atiim fit` fits it (without profiles, which do not
-//! enter a prediction; `atiim report`'s predict report keeps them, [`report_run`],
-//! so that its compounds table shows the fit report's profile intervals). A FIT_DIR (a fit report folder) names its experiment in
+//! The experiment is fitted as `atiim fit` fits it, profiles included where the
+//! experiment asks for them: they do not enter a prediction, but the compounds table
+//! shows the fit report's profile intervals, so a page built by hand is the page
+//! `atiim report` builds ([`report_run`]). A FIT_DIR (a fit report folder) names its experiment in
 //! fit.json; the experiment file of that name is found beside it
 //! ([`experiment_of_fit_dir`]), read and fitted again: the fit is the report's
 //! when its inputs are unchanged (the fit is deterministic). With `--band posterior` the posterior
@@ -374,7 +375,8 @@ fn stored_draws(
 }
 
 pub fn run(a: &PredictArgs) -> Result<(), CliError> {
-    run_with(a, false).map(|_| ())
+    // (profiles as the experiment asks: the hand-built page holds the report's intervals)
+    run_with(a, true).map(|_| ())
 }
 
 /// `atiim report`'s predict report of `experiment` into `out`: the default sweep,
