@@ -554,6 +554,30 @@ fn a_recipe_refuses_ice_above_zero_long_ids_a_default_test_id_and_shared_channel
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The shipped rig-table3 campaign's folder `camp` to edit: its maps linked, its
+/// campaign.toml (the compounds file named by its absolute path) and tests.csv
+/// returned as text for the test to change and write.
+fn rig_table3_beside(camp: &Path) -> (String, String) {
+    let src = root().join("datasets/campaigns/rig-table3");
+    std::fs::create_dir_all(camp).unwrap();
+    std::os::unix::fs::symlink(src.join("maps"), camp.join("maps")).unwrap();
+    let compounds = root().join("datasets/materials/compounds.toml");
+    let toml = std::fs::read_to_string(src.join("campaign.toml"))
+        .unwrap()
+        .replace(
+            "compounds = \"../../materials/compounds.toml\"",
+            &format!("compounds = \"{}\"", s(&compounds)),
+        );
+    assert!(
+        toml.contains(&s(&compounds)),
+        "campaign.toml's compounds key"
+    );
+    (
+        toml,
+        std::fs::read_to_string(src.join("tests.csv")).unwrap(),
+    )
+}
+
 /// Issue 31 (minor list): a campaign that records braking F_x positive fits under the
 /// direct observation (it compares |F_x|, and the friction picture draws |F_x|/F_z),
 /// so nothing showed the sign slip. The fit now says it — in its summary and in the
@@ -562,18 +586,9 @@ fn a_recipe_refuses_ice_above_zero_long_ids_a_default_test_id_and_shared_channel
 fn braking_forces_recorded_positive_are_said_where_the_direct_fit_plots_them() {
     let dir = scratch("sign");
     let camp = dir.join("camp");
-    std::fs::create_dir_all(&camp).unwrap();
-    let src = root().join("datasets/campaigns/rig-table3");
-    let toml = std::fs::read_to_string(src.join("campaign.toml")).unwrap();
-    let compounds = root().join("datasets/materials/compounds.toml");
-    let toml = toml.replace(
-        "compounds = \"../../materials/compounds.toml\"",
-        &format!("compounds = \"{}\"", s(&compounds)),
-    );
+    let (toml, csv) = rig_table3_beside(&camp);
     std::fs::write(camp.join("campaign.toml"), toml).unwrap();
-    std::os::unix::fs::symlink(src.join("maps"), camp.join("maps")).unwrap();
     // every braking row of tire B with the sign flipped (and C, G dropped)
-    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
     let mut lines = csv.lines();
     let head = lines.next().unwrap();
     let cols: Vec<&str> = head.split(',').collect();
@@ -673,18 +688,8 @@ fn an_experiment_outside_a_project_cannot_write_into_its_reports() {
 #[test]
 fn a_force_in_kn_in_tests_csv_is_named_at_its_line() {
     let dir = scratch("kn");
-    let src = root().join("datasets/campaigns/rig-table3");
     let camp = dir.join("c");
-    std::fs::create_dir_all(&camp).unwrap();
-    let compounds = root().join("datasets/materials/compounds.toml");
-    let toml = std::fs::read_to_string(src.join("campaign.toml"))
-        .unwrap()
-        .replace(
-            "compounds = \"../../materials/compounds.toml\"",
-            &format!("compounds = \"{}\"", s(&compounds)),
-        );
-    std::os::unix::fs::symlink(src.join("maps"), camp.join("maps")).unwrap();
-    let csv = std::fs::read_to_string(src.join("tests.csv")).unwrap();
+    let (toml, csv) = rig_table3_beside(&camp);
     let mut lines: Vec<String> = csv.lines().map(String::from).collect();
     let fx = lines[0].split(',').position(|c| c == "fx_N").unwrap();
     // line 5 of the file: B-c1-v0.06-br080, braking at 8 % slip

@@ -71,11 +71,6 @@ pub fn request() {
     STOPS.requested.store(true, Ordering::SeqCst);
 }
 
-/// Withdraw the request.
-pub fn clear() {
-    STOPS.requested.store(false, Ordering::SeqCst);
-}
-
 /// Whether a stop was asked for.
 pub fn requested() -> bool {
     STOPS.requested.load(Ordering::SeqCst)

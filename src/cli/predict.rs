@@ -375,8 +375,7 @@ fn stored_draws(
 }
 
 pub fn run(a: &PredictArgs) -> Result<(), CliError> {
-    // (profiles as the experiment asks: the hand-built page holds the report's intervals)
-    run_with(a, true).map(|_| ())
+    run_with(a).map(|_| ())
 }
 
 /// `atiim report`'s predict report of `experiment` into `out`: the default sweep,
@@ -384,26 +383,24 @@ pub fn run(a: &PredictArgs) -> Result<(), CliError> {
 /// fits it, profiles included (the compounds table then holds the fit report's
 /// intervals). True when every fitted tire has its curve.
 pub(crate) fn report_run(experiment: &Path, out: &Path) -> Result<bool, CliError> {
-    run_with(
-        &PredictArgs {
-            input: experiment.to_path_buf(),
-            sweep: DEFAULT_SWEEP.to_string(),
-            slip: None,
-            speed: None,
-            load: None,
-            ice_temp: None,
-            tire: Vec::new(),
-            band: "delta".to_string(),
-            seed: None,
-            out: Some(out.to_path_buf()),
-        },
-        true,
-    )
+    run_with(&PredictArgs {
+        input: experiment.to_path_buf(),
+        sweep: DEFAULT_SWEEP.to_string(),
+        slip: None,
+        speed: None,
+        load: None,
+        ice_temp: None,
+        tire: Vec::new(),
+        band: "delta".to_string(),
+        seed: None,
+        out: Some(out.to_path_buf()),
+    })
 }
 
-/// [`run`], the fit with its profiles when `profiles` (and the experiment asks for
-/// them); true when every fitted tire has its curve.
-fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
+/// [`run`], the fit with its profiles where the experiment asks for them (the
+/// hand-built page holds the report's intervals); true when every fitted tire has
+/// its curve.
+fn run_with(a: &PredictArgs) -> Result<bool, CliError> {
     let settings = settings_of(a)?;
     let file = if a.input.is_dir() {
         experiment_of_fit_dir(&a.input)?
@@ -411,7 +408,6 @@ fn run_with(a: &PredictArgs, profiles: bool) -> Result<bool, CliError> {
         a.input.clone()
     };
     let mut exp: Experiment = super::read_experiment(&file)?;
-    exp.fit.profiles &= profiles;
     let camps = load_campaigns(&exp)?;
     // Unknown tires are refused before any work.
     let tires = exp

@@ -511,6 +511,15 @@ fn warning_head(w: &str) -> &str {
     w.split(": ").next().unwrap_or(w).trim()
 }
 
+/// The item of the largest `key`, the first of equals (tires with one answer name the
+/// first, where `max_by` would name the last).
+fn first_largest<T>(items: impl Iterator<Item = T>, key: impl Fn(&T) -> f64) -> Option<T> {
+    items.fold(None, |best, c| match best {
+        Some(b) if key(&b) >= key(&c) => Some(b),
+        _ => Some(c),
+    })
+}
+
 /// A compounds page's conclusion, from its predict.json: per tire at its held
 /// condition, the braking and traction peaks of a slip sweep with their 95 % band
 /// (the extremes of μ along any other sweep).
@@ -592,14 +601,7 @@ fn plan_summary(dir: &Path) -> Vec<String> {
         rel.len(),
         crate::format::percent(100.0 * p.rel_stderr_goal)
     )];
-    if let Some((n, r)) = rel
-        .iter()
-        .copied()
-        .fold(None, |b: Option<(&String, f64)>, c| match b {
-            Some(b) if b.1 >= c.1 => Some(b),
-            _ => Some(c),
-        })
-    {
+    if let Some((n, r)) = first_largest(rel.iter().copied(), |c| c.1) {
         out.push(format!(
             "least determined after them: {n} at {} %",
             crate::format::percent(100.0 * r)
@@ -651,18 +653,13 @@ fn sensitivity_summary(dir: &Path) -> Vec<String> {
             format!("{t}: +10 % of each → μ_total {}", parts.join(", "))
         })
         .collect();
-    let largest = per_tire
-        .iter()
-        .flat_map(|(t, v)| v.iter().map(move |(i, x)| (t, i, *x)))
-        .filter(|(_, _, x)| x.is_finite())
-        // the first of equals (tires with one answer name the first)
-        .fold(
-            None,
-            |best: Option<(&String, &String, f64)>, c| match best {
-                Some(b) if b.2.abs() >= c.2.abs() => Some(b),
-                _ => Some(c),
-            },
-        );
+    let largest = first_largest(
+        per_tire
+            .iter()
+            .flat_map(|(t, v)| v.iter().map(move |(i, x)| (t, i, *x)))
+            .filter(|(_, _, x)| x.is_finite()),
+        |c| c.2.abs(),
+    );
     if let Some((t, i, x)) = largest {
         out.push(format!(
             "most sensitive: μ_total of {t} to {i} ({})",

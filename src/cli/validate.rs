@@ -192,23 +192,14 @@ fn free_rolling_problems(c: &campaign::Campaign, p: &mut Problems) {
                 .map(|m| (t.line, format!("test {}: {m}", t.id)))
         })
         .collect();
-    if !c.meta.synthetic {
-        for (line, m) in found {
-            p.error(&file, Some(line), m);
-        }
-    } else if let Some((line, m)) = found.first() {
-        let more = match found.len() {
-            1 => String::new(),
-            n => format!(" (and {} more free-rolling tests)", n - 1),
-        };
-        p.warn(
-            &file,
-            Some(*line),
-            format!(
-                "{m}{more}; a warning only: the campaign is synthetic, its forces are the model's"
-            ),
-        );
-    }
+    campaign::implausible_rows(
+        p,
+        &file,
+        c.meta.synthetic,
+        found,
+        "free-rolling tests",
+        "the campaign is synthetic, its forces are the model's",
+    );
 }
 
 /// An import recipe: every check `atiim import` makes before it reads a record

@@ -413,15 +413,19 @@ impl Yardstick {
     /// `chi2` (the fit's own, over the same rows) changes by the difference, so it is
     /// returned bit for bit where the σ agree.
     pub fn chi2(&self, chi2: f64, rows: &[ResidualRow]) -> f64 {
-        let delta: f64 = rows
-            .iter()
+        chi2 + self.chi2_delta(rows)
+    }
+
+    /// What rescoring adds to the χ² of these rows ([`Yardstick::chi2`]; 0 where the
+    /// σ agree).
+    pub fn chi2_delta(&self, rows: &[ResidualRow]) -> f64 {
+        rows.iter()
             .filter(|r| r.quantity == Observed::Force)
             .filter_map(|r| {
                 let s = *self.fx_sigma.get(&r.test_id)?;
                 (s != r.sigma).then(|| (r.residual * r.sigma / s).powi(2) - r.residual.powi(2))
             })
-            .sum();
-        chi2 + delta
+            .sum()
     }
 }
 
@@ -509,20 +513,12 @@ fn score(
         .zip(&own_yard)
         .map(|(p, y)| y.apply(p))
         .collect();
-    let chi2_delta = |k: usize| {
-        let tf = &fit.tires[k];
-        tf.uncertainty
-            .as_ref()
-            .map_or(0.0, |u| own_yard[k].chi2(u.chi2, &tf.residuals) - u.chi2)
-    };
+    let chi2_delta = |k: usize| own_yard[k].chi2_delta(&fit.tires[k].residuals);
     let criteria_of = |k: usize| {
-        fit.tires[k].uncertainty.as_ref().map(|u| {
-            Criteria::new(
-                u.n_data,
-                u.n_free,
-                own_yard[k].chi2(u.chi2, &fit.tires[k].residuals),
-            )
-        })
+        fit.tires[k]
+            .uncertainty
+            .as_ref()
+            .map(|u| Criteria::new(u.n_data, u.n_free, u.chi2 + chi2_delta(k)))
     };
     let status_of = |k: usize| fit.tires[k].status.name().to_string();
     let (own_cv, joint) = if shares(exp) {

@@ -491,6 +491,27 @@ fn check_force_ratios(tests: &[TestPoint], synthetic: bool, file: &Path, p: &mut
                 .map(|m| (t.line, format!("test {}: fx_N = {}: {m}", t.id, t.fx)))
         })
         .collect();
+    implausible_rows(
+        p,
+        file,
+        synthetic,
+        found,
+        "tests",
+        "the campaign is synthetic",
+    );
+}
+
+/// Rows of `file` a plausibility check found (line, message): an error each in a
+/// measured campaign; in a synthetic one, whose forces are the model's, one warning
+/// naming the first, "(and N more `what`); a warning only: `why`".
+pub fn implausible_rows(
+    p: &mut Problems,
+    file: &Path,
+    synthetic: bool,
+    found: Vec<(usize, String)>,
+    what: &str,
+    why: &str,
+) {
     if !synthetic {
         for (line, m) in found {
             p.error(file, Some(line), m);
@@ -498,12 +519,12 @@ fn check_force_ratios(tests: &[TestPoint], synthetic: bool, file: &Path, p: &mut
     } else if let Some((line, m)) = found.first() {
         let more = match found.len() {
             1 => String::new(),
-            n => format!(" (and {} more tests)", n - 1),
+            n => format!(" (and {} more {what})", n - 1),
         };
         p.warn(
             file,
             Some(*line),
-            format!("{m}{more}; a warning only: the campaign is synthetic"),
+            format!("{m}{more}; a warning only: {why}"),
         );
     }
 }
