@@ -108,7 +108,7 @@ fn nan_and_inf_flags_are_named() {
         ),
         (
             vec!["--speed", "5", "--f", "0.1", "--load", "inf"],
-            "--load inf: must be finite and > 0",
+            "--load inf: must be > 0 and at most 1e6 N",
         ),
         (
             vec!["--speed", "5", "--f", "0.1", "--beta", "NaN"],

@@ -578,6 +578,44 @@ fn rig_table3_beside(camp: &Path) -> (String, String) {
     )
 }
 
+/// Tire B's rows of rig-table3 in `camp` ([`rig_table3_beside`]), each passed to
+/// `edit` with the column lookup first.
+fn tire_b_beside(camp: &Path, edit: &mut dyn FnMut(&dyn Fn(&str) -> usize, &mut [String])) {
+    let (toml, csv) = rig_table3_beside(camp);
+    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
+    let mut lines = csv.lines();
+    let head = lines.next().unwrap();
+    let cols: Vec<&str> = head.split(',').collect();
+    let col = |name: &str| cols.iter().position(|c| *c == name).unwrap();
+    let mut out = vec![head.to_string()];
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        if f[col("tire")] == "B" {
+            edit(&col, &mut f);
+            out.push(f.join(","));
+        }
+    }
+    std::fs::write(camp.join("tests.csv"), out.join("\n") + "\n").unwrap();
+}
+
+/// The shipped experiment `stem` (on rig-table3) written as `dir/exp.toml`, on the
+/// campaign `dir/camp` ([`rig_table3_beside`]), out to `dir/out`, without profiles.
+fn rig_experiment_beside(dir: &Path, stem: &str) -> PathBuf {
+    let exp = std::fs::read_to_string(root().join(format!("experiments/{stem}.toml")))
+        .unwrap()
+        .replace(
+            "campaign = \"../datasets/campaigns/rig-table3\"",
+            "campaign = \"camp\"",
+        )
+        .replace(&format!("out = \"../reports/{stem}\""), "out = \"out\"")
+        .replace("[fit]\n", "[fit]\nprofiles = false\n");
+    assert!(exp.contains("campaign = \"camp\"") && exp.contains("out = \"out\""));
+    assert!(exp.contains("profiles = false"));
+    let file = dir.join("exp.toml");
+    std::fs::write(&file, exp).unwrap();
+    file
+}
+
 /// Issue 31 (minor list): a campaign that records braking F_x positive fits under the
 /// direct observation (it compares |F_x|, and the friction picture draws |F_x|/F_z),
 /// so nothing showed the sign slip. The fit now says it — in its summary and in the
@@ -586,46 +624,18 @@ fn rig_table3_beside(camp: &Path) -> (String, String) {
 fn braking_forces_recorded_positive_are_said_where_the_direct_fit_plots_them() {
     let dir = scratch("sign");
     let camp = dir.join("camp");
-    let (toml, csv) = rig_table3_beside(&camp);
-    std::fs::write(camp.join("campaign.toml"), toml).unwrap();
     // every braking row of tire B with the sign flipped (and C, G dropped)
-    let mut lines = csv.lines();
-    let head = lines.next().unwrap();
-    let cols: Vec<&str> = head.split(',').collect();
-    let (tire, mode, fx) = (
-        cols.iter().position(|c| *c == "tire").unwrap(),
-        cols.iter().position(|c| *c == "mode").unwrap(),
-        cols.iter().position(|c| *c == "fx_N").unwrap(),
-    );
-    let mut out = vec![head.to_string()];
     let mut flipped = 0;
-    for l in lines {
-        let mut f: Vec<String> = l.split(',').map(String::from).collect();
-        if f[tire] != "B" {
-            continue;
-        }
-        if f[mode] == "braking" {
-            let v: f64 = f[fx].parse().unwrap();
+    tire_b_beside(&camp, &mut |col, f| {
+        if f[col("mode")] == "braking" {
+            let v: f64 = f[col("fx_N")].parse().unwrap();
             assert!(v < 0.0, "the shipped campaign signs braking negative");
-            f[fx] = (-v).to_string();
+            f[col("fx_N")] = (-v).to_string();
             flipped += 1;
         }
-        out.push(f.join(","));
-    }
+    });
     assert_eq!(flipped, 28, "rig-table3 has 28 braking tests of tire B");
-    std::fs::write(camp.join("tests.csv"), out.join("\n") + "\n").unwrap();
-    let exp = std::fs::read_to_string(root().join("experiments/rig-table3-direct.toml"))
-        .unwrap()
-        .replace(
-            "campaign = \"../datasets/campaigns/rig-table3\"",
-            "campaign = \"camp\"",
-        )
-        .replace("out = \"../reports/rig-table3-direct\"", "out = \"out\"")
-        .replace("[fit]\n", "[fit]\nprofiles = false\n");
-    assert!(exp.contains("campaign = \"camp\"") && exp.contains("out = \"out\""));
-    assert!(exp.contains("profiles = false"));
-    let exp_file = dir.join("exp.toml");
-    std::fs::write(&exp_file, exp).unwrap();
+    let exp_file = rig_experiment_beside(&dir, "rig-table3-direct");
     let (code, stdout, err) = common::atiim_cli(&["fit", &s(&exp_file)]);
     assert_eq!(code, 0, "{err}");
     let want = "28 of 28 braking tests record F_x with the sign opposite their mode";
@@ -827,4 +837,206 @@ fn simulate_writes_no_folder_another_report_or_a_campaign_owns() {
             "{out}: nothing written"
         );
     }
+}
+
+/// Issue 31 (still open after session 12): the run-to-run scatter was pooled over every
+/// replicate pair, so one bad run set the σ of every test of its tire. One of tire B's
+/// runs of the rig-table3 campaign (2 % scatter, replicate pairs) is made 40 % too
+/// strong: the screen (docs/model.md §7) leaves its pair out, names both runs, and the
+/// estimate stays that of the clean campaign — the bad pair alone would add
+/// (0.4/√2)²/26 to s², raising the spread from ≈ 4 % to ≈ 7 % and widening every σ.
+#[test]
+fn one_bad_run_does_not_set_the_scatter_of_its_tire() {
+    let fit_b = |name: &str, bad: Option<&str>| -> serde_json::Value {
+        let dir = scratch(name);
+        let camp = dir.join("camp");
+        tire_b_beside(&camp, &mut |col, f| {
+            if Some(f[col("test_id")].as_str()) == bad {
+                let v: f64 = f[col("fx_N")].parse().unwrap();
+                f[col("fx_N")] = (1.4 * v).to_string();
+            }
+        });
+        let exp = rig_experiment_beside(&dir, "rig-table3");
+        let (code, _, err) = common::atiim_cli(&["fit", &s(&exp)]);
+        assert_eq!(code, 0, "{err}");
+        let fit: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("out/fit.json")).unwrap())
+                .unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        fit["tires"]["B"].clone()
+    };
+    let clean = fit_b("scatter-clean", None);
+    let rep = &clean["repeatability"];
+    assert!(
+        rep["outliers"].is_null(),
+        "no run of the clean campaign is an outlier: {rep}"
+    );
+    let bad = "B-c1-v0.06-br080";
+    let hit = fit_b("scatter-bad", Some(bad));
+    let r = &hit["repeatability"];
+    let outliers: Vec<&str> = r["outliers"]
+        .as_array()
+        .unwrap_or_else(|| panic!("the bad run is screened: {r}"))
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    // replicates come in pairs here: the bad run and its twin, nothing else
+    assert_eq!(outliers.len(), 2, "{outliers:?}");
+    assert!(outliers.contains(&bad), "{outliers:?}");
+    assert_eq!(r["dof"].as_u64().unwrap() + 1, rep["dof"].as_u64().unwrap());
+    // the spread is that of the 25 clean pairs: within 10 % of the clean estimate (one
+    // pair of 26 out of the pool), and the σ are kept as the clean fit keeps them
+    let (a, b) = (
+        r["spread_rel"].as_f64().unwrap(),
+        rep["spread_rel"].as_f64().unwrap(),
+    );
+    assert!(
+        (a / b - 1.0).abs() < 0.1,
+        "spread {a} against the clean {b}"
+    );
+    assert_eq!(r["applied"], rep["applied"], "{r} against {rep}");
+    let warned = hit["warnings"].as_array().unwrap().iter().any(|w| {
+        w.as_str().unwrap().contains(bad)
+            && w.as_str()
+                .unwrap()
+                .contains("left out of the run-to-run scatter estimate")
+    });
+    assert!(warned, "{}", hit["warnings"]);
+}
+
+/// Issue 31 (minor list, still open after session 12): errors in an experiment's
+/// `[model]`, `[fit]` and `tires` keys named the file but not the line; a predict
+/// load, a sensel pressure and a map's decimal commas were taken or refused without
+/// saying why. Each case exits 1 with the file, the line and the reason.
+#[test]
+fn bad_keys_loads_and_sensels_are_refused_at_their_line() {
+    let dir = scratch("located");
+    let exp = std::fs::read_to_string(root().join("experiments/rig-table3.toml"))
+        .unwrap()
+        .replace(
+            "campaign = \"../datasets",
+            &format!("campaign = \"{}/datasets", s(root())),
+        )
+        .replace("out = \"../reports/rig-table3\"", "out = \"out\"");
+    let line_of =
+        |text: &str, needle: &str| 1 + text.lines().position(|l| l.starts_with(needle)).unwrap();
+    let cases = [
+        (
+            "beta = 1.0",
+            "beta = 7",
+            "model.beta = 7 is outside its physical domain",
+        ),
+        (
+            "mu_s = 0.1",
+            "mu_s = -1",
+            "model.mu_s = -1 is outside its physical domain",
+        ),
+        (
+            "multistart = 4",
+            "multistart = 0",
+            "fit.multistart = 0: must be between 1 and 10000",
+        ),
+        (
+            "name = ",
+            "tires = [\"Q\"]\nname = ",
+            "`Q` has no test in campaign rig-table3",
+        ),
+    ];
+    for (from, to, want) in cases {
+        let text = exp.replacen(from, to, 1);
+        assert_ne!(text, exp, "{from}");
+        let file = dir.join("e.toml");
+        std::fs::write(&file, &text).unwrap();
+        let line = line_of(&text, to.lines().next().unwrap());
+        let (code, out, err) = common::atiim_cli(&["validate", &s(&file)]);
+        let said = format!("{}:{line}: ", s(&file));
+        assert_eq!(code, 1, "{to}: {out}{err}");
+        assert!(
+            err.contains(&format!("{said}{}", want.split(':').next().unwrap()))
+                || err.contains(&format!("{said}tires: {want}")),
+            "{to}: {err}"
+        );
+    }
+    // fit says the same of a tire the campaign lacks, at the `tires` line
+    let text = exp.replacen("name = ", "tires = [\"Q\"]\nname = ", 1);
+    std::fs::write(dir.join("e.toml"), &text).unwrap();
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&dir.join("e.toml"))]);
+    assert_eq!(code, 1);
+    let line = line_of(&text, "tires = ");
+    let want = format!("{}:{line}: tire Q: not in campaign", s(&dir.join("e.toml")));
+    assert!(err.contains(&want), "{err}");
+
+    // a load beyond any tire (1e12 N) is refused before any work, as tests.csv refuses it
+    std::fs::write(dir.join("e.toml"), &exp).unwrap();
+    let (code, _, err) = common::atiim_cli(&[
+        "predict",
+        &s(&dir.join("e.toml")),
+        "--load",
+        "1e12",
+        "--out",
+        &s(&dir.join("p")),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("at most 1e6 N"), "{err}");
+    assert!(!dir.join("p").exists(), "nothing written");
+
+    // sensels: 1e300 kPa, kPa values under `UNITS MPa`, decimal commas
+    let map = std::fs::read_to_string(root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv"))
+        .unwrap();
+    let (row, first) = map
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| {
+            l.split(',')
+                .position(|f| f.parse::<f64>().is_ok())
+                .filter(|_| l.contains(','))
+                .map(|c| (i, c))
+        })
+        .unwrap();
+    let with_row = |edit: &dyn Fn(&str) -> String| -> String {
+        map.lines()
+            .enumerate()
+            .map(|(i, l)| if i == row { edit(l) } else { l.to_string() })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    };
+    let huge = with_row(&|l| {
+        let mut f: Vec<String> = l.split(',').map(String::from).collect();
+        f[first] = "1e300".into();
+        f.join(",")
+    });
+    let cases = [
+        (
+            huge,
+            format!("column {}: 1e300 kPa (= ", first + 1),
+            "a unit slip or a broken export?",
+        ),
+        (
+            map.replace("UNITS kPa", "UNITS MPa"),
+            "MPa is beyond any tire's contact pressure".into(),
+            "are the values in kPa under `UNITS MPa`?",
+        ),
+        (
+            with_row(&|l| l.replace('.', ",")),
+            "values, COLS says 52".into(),
+            "decimal commas (109,12 for 109.12)",
+        ),
+    ];
+    for (text, head, hint) in cases {
+        let file = dir.join("m.csv");
+        std::fs::write(&file, text).unwrap();
+        let compounds = s(&root().join("datasets/materials/compounds.toml"));
+        let map = s(&file);
+        let mut args = vec!["simulate", "--map", &map, "--compounds", &compounds];
+        args.extend("--tire B --speed 0.06 --slip -0.1 --ice-temp -1".split(' '));
+        let (code, _, err) = common::atiim_cli(&args);
+        assert_eq!(code, 1, "{err}");
+        assert!(
+            err.contains(&format!("{}:{}: ", s(&file), row + 1)),
+            "{err}"
+        );
+        assert!(err.contains(&head) && err.contains(hint), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

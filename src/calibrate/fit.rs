@@ -242,7 +242,10 @@ pub fn fit_experiment(
         for t in want {
             if !tires.contains(t) {
                 return Err(CalibrationError::Design {
-                    file: file.clone(),
+                    file: match exp.tires_line {
+                        Some(line) => format!("{file}:{line}"),
+                        None => file.clone(),
+                    },
                     tire: t.clone(),
                     message: format!(
                         "not in campaign {} (tires: {})",
@@ -532,6 +535,9 @@ fn fit_tire_values(
     };
     let problem = Held::new(problem);
     let mut fit = TireFit::new(tire, free, fixed, runs, best, settings.clone());
+    if let Some(w) = repeatability.as_ref().and_then(|r| r.outlier_warning()) {
+        fit.warnings.push(w);
+    }
     fit.repeatability = repeatability;
     fit.problem = Some(problem.clone());
     if !fit.best_run().cost.is_finite() {

@@ -26,6 +26,23 @@
 //! (ν = Σ (n_g − 1), Wilson–Hilferty), so that a campaign whose σ already hold its
 //! repeatability is left as it is. Each force σ then becomes √(σ_i² + (rel·S_i)²)
 //! (GUM: independent contributions in quadrature) and the tire is fitted again.
+//!
+//! Outliers. One bad run (a slipped clutch, a wrong file, ice not yet at
+//! temperature) would otherwise set the σ of every test of the tire: s² is a sum of
+//! squares. Before pooling, each run is screened against its replicates, as a
+//! repeatability study screens its cells (ISO 5725-2 tests cell variances and single
+//! values before pooling them; the screen here is the single-value one, with a
+//! robust scale). The scale is robust: σ̂ = 1.4826 · median |e_i| over every run in a
+//! group, e_i = (ρ_i − ρ̄_g)·√(n_g/(n_g − 1)) (each e_i has the scatter's σ under
+//! the null, and one group's runs are a minority of the median), floored at w (a
+//! deviation the stated σ explain is never an outlier). A run's score is its
+//! leave-one-out deviation z_i = |ρ_i − ρ̄_{g∖i}| / (σ̂ √(n_g/(n_g − 1))); the
+//! largest is left out while it exceeds Φ⁻¹(1 − 0.005/N) over the N screened runs
+//! (1 % family-wise under normal scatter: 3.4 for 15 runs), one at a time, worst
+//! first. In a pair both runs score alike and which one is wrong cannot be told:
+//! both are left out. Screening stops where it would leave fewer than 2 degrees of
+//! freedom. The runs left out stay in the fit (their residuals show them); they are
+//! named in the fit's warnings.
 
 use crate::resolve::PreparedTest;
 
@@ -43,13 +60,16 @@ pub struct Repeatability {
     pub between_rel: f64,
     /// Whether it was significant and combined into the σ
     pub applied: bool,
+    /// Runs (test ids) left out of the estimate as outliers of their replicates
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outliers: Vec<String>,
 }
 
 impl Repeatability {
     /// One line for the report.
     pub fn sentence(&self) -> String {
         let pc = |v: f64| crate::format::percent(v);
-        if self.applied {
+        let head = if self.applied {
             format!(
                 "run-to-run scatter from {} replicate groups ({} degrees of freedom): the residuals of \
                  replicates spread by {} of the force where the tests' σ explain {}, so each force σ \
@@ -69,7 +89,28 @@ impl Repeatability {
                 pc(self.spread_rel),
                 pc(self.stated_rel)
             )
+        };
+        match self.outlier_warning() {
+            Some(w) => format!("{head}; {w}"),
+            None => head,
         }
+    }
+
+    /// The warning naming the runs left out of the estimate, if any.
+    pub fn outlier_warning(&self) -> Option<String> {
+        (!self.outliers.is_empty()).then(|| {
+            let one = self.outliers.len() == 1;
+            format!(
+                "{} {}: residual{} far off {} replicates' (beyond what the other replicate \
+                 groups scatter), left out of the run-to-run scatter estimate and still fitted — \
+                 a bad run, or a set-point difference between the replicates that the model \
+                 does not follow (docs/model.md §7)",
+                if one { "run" } else { "runs" },
+                self.outliers.join(", "),
+                if one { "" } else { "s" },
+                if one { "its" } else { "their" },
+            )
+        })
     }
 }
 
@@ -113,27 +154,31 @@ pub fn estimate(
     predicted: &[f64],
     measured: &[f64],
 ) -> Option<Repeatability> {
-    let groups = replicate_groups(tests);
-    let dof: usize = groups.iter().map(|g| g.len() - 1).sum();
-    if dof < 2 {
+    let scale = |i: usize| predicted[i].abs().max(0.01 * tests[i].load);
+    let rho = |i: usize| (predicted[i] - measured[i]) / scale(i);
+    let stated = |g: &[Vec<usize>]| {
+        let (ww, n) = g.iter().flatten().fold((0.0, 0usize), |(ww, n), &i| {
+            (ww + (tests[i].fx_sigma / scale(i)).powi(2), n + 1)
+        });
+        ww / n as f64
+    };
+    let mut groups = replicate_groups(tests);
+    if dof_of(&groups) < 2 {
         return None;
     }
-    let scale = |i: usize| predicted[i].abs().max(0.01 * tests[i].load);
-    let (mut ss, mut ww, mut n) = (0.0, 0.0, 0usize);
-    for g in &groups {
-        let rho: Vec<f64> = g
-            .iter()
-            .map(|&i| (predicted[i] - measured[i]) / scale(i))
-            .collect();
-        let mean = rho.iter().sum::<f64>() / rho.len() as f64;
-        ss += rho.iter().map(|r| (r - mean).powi(2)).sum::<f64>();
-        for &i in g {
-            ww += (tests[i].fx_sigma / scale(i)).powi(2);
-            n += 1;
-        }
-    }
+    let floor = stated(&groups).sqrt();
+    let outliers = screen(&mut groups, &rho, floor);
+    let dof = dof_of(&groups);
+    let ss: f64 = groups
+        .iter()
+        .map(|g| {
+            let r: Vec<f64> = g.iter().map(|&i| rho(i)).collect();
+            let mean = r.iter().sum::<f64>() / r.len() as f64;
+            r.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+        })
+        .sum();
     let s2 = ss / dof as f64;
-    let w2 = ww / n as f64;
+    let w2 = stated(&groups);
     if !(s2.is_finite() && w2.is_finite()) {
         return None;
     }
@@ -145,7 +190,64 @@ pub fn estimate(
         stated_rel: w2.sqrt(),
         between_rel: if applied { (s2 - w2).sqrt() } else { 0.0 },
         applied,
+        outliers: outliers.into_iter().map(|i| tests[i].id.clone()).collect(),
     })
+}
+
+/// Σ (n_g − 1) over the groups.
+fn dof_of(groups: &[Vec<usize>]) -> usize {
+    groups.iter().map(|g| g.len() - 1).sum()
+}
+
+/// The outlier screen of the module docs: removes the runs it leaves out from
+/// `groups` (and groups left with one run) and returns them in the order found.
+fn screen(groups: &mut Vec<Vec<usize>>, rho: &dyn Fn(usize) -> f64, floor: f64) -> Vec<usize> {
+    let mut e: Vec<f64> = Vec::new();
+    for g in groups.iter() {
+        let n = g.len() as f64;
+        let mean = g.iter().map(|&i| rho(i)).sum::<f64>() / n;
+        e.extend(
+            g.iter()
+                .map(|&i| ((rho(i) - mean) * (n / (n - 1.0)).sqrt()).abs()),
+        );
+    }
+    let n_runs = e.len();
+    e.sort_by(f64::total_cmp);
+    let median = if n_runs % 2 == 1 {
+        e[n_runs / 2]
+    } else {
+        0.5 * (e[n_runs / 2 - 1] + e[n_runs / 2])
+    };
+    let sigma = (1.4826 * median).max(floor);
+    let z_crit = super::quality::normal_quantile(1.0 - 0.005 / n_runs as f64);
+    let mut out = Vec::new();
+    loop {
+        // (group, member, score) of the worst run
+        let mut worst: Option<(usize, usize, f64)> = None;
+        for (k, g) in groups.iter().enumerate() {
+            let n = g.len() as f64;
+            let sum: f64 = g.iter().map(|&i| rho(i)).sum();
+            for (m, &i) in g.iter().enumerate() {
+                let others = (sum - rho(i)) / (n - 1.0);
+                let z = (rho(i) - others).abs() / (sigma * (n / (n - 1.0)).sqrt());
+                if z.is_finite() && z > z_crit && worst.is_none_or(|(_, _, w)| z > w) {
+                    worst = Some((k, m, z));
+                }
+            }
+        }
+        let Some((k, m, _)) = worst else { break };
+        // either removal costs one degree of freedom: a pair loses both runs (which
+        // one is wrong cannot be told), a larger group its worst run
+        if dof_of(groups) < 3 {
+            break;
+        }
+        if groups[k].len() == 2 {
+            out.extend(groups.remove(k));
+        } else {
+            out.push(groups[k].remove(m));
+        }
+    }
+    out
 }
 
 /// The tests' force σ with the between-run scatter combined (module docs).

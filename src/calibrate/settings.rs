@@ -47,8 +47,8 @@ struct WithFit {
 #[serde(deny_unknown_fields)]
 struct FitToml {
     per_tire: Option<bool>,
-    multistart: Option<usize>,
-    multistart_max: Option<usize>,
+    multistart: Option<Spanned<usize>>,
+    multistart_max: Option<Spanned<usize>>,
     seed: Option<u64>,
     loss: Option<Spanned<String>>,
     max_iterations: Option<Spanned<i64>>,
@@ -147,17 +147,23 @@ impl FitSettings {
                 }
             },
         };
-        let multistart = src.count(MULTISTART, fit.and_then(|f| f.multistart), 8)?;
-        let multistart_max = src.count(
+        let none = None;
+        let multistart = src.count_at(MULTISTART, fit.map_or(&none, |f| &f.multistart), 8)?;
+        let multistart_max = src.count_at(
             MULTISTART_MAX,
-            fit.and_then(|f| f.multistart_max),
+            fit.map_or(&none, |f| &f.multistart_max),
             multistart.max(64),
         )?;
         if multistart_max < multistart {
-            return Err(src.whole(format!(
+            let at = fit.and_then(|f| f.multistart_max.as_ref().or(f.multistart.as_ref()));
+            let why = format!(
                 "fit.multistart_max = {multistart_max} is below fit.multistart = {multistart}: \
                  the most starts cannot be fewer than the first round"
-            )));
+            );
+            return Err(match at {
+                Some(v) => src.at_key(v, why),
+                None => src.whole(why),
+            });
         }
         Ok(FitSettings {
             per_tire: fit.and_then(|f| f.per_tire).unwrap_or(true),

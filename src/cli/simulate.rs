@@ -193,10 +193,11 @@ fn read_map(a: &SimulateArgs, warnings: &mut Vec<String>) -> Result<PressureMap,
     }
     let load_raw = map.load();
     if let Some(fz) = a.load {
-        if !(fz.is_finite() && fz > 0.0) {
+        if !crate::io::checks::plausibility::load_in_domain(fz) {
             return Err(CliError::Input(format!(
-                "--load {}: must be finite and > 0",
-                crate::format::written(fz)
+                "--load {}: {}",
+                crate::format::written(fz),
+                crate::io::checks::plausibility::LOAD_DOMAIN
             )));
         }
         let mismatch = (load_raw - fz).abs() / fz;

@@ -305,7 +305,7 @@ fn experiment_problems(exp: &experiment::Experiment) -> (Problems, bool) {
             let names: Vec<&str> = camps.iter().map(|c| c.meta.name.as_str()).collect();
             p.error(
                 file,
-                None,
+                exp.tires_line,
                 format!("tires: `{t}` has no test in campaign {}", names.join(" + ")),
             );
         }

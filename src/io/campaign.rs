@@ -1031,7 +1031,7 @@ impl<'a> RowReader<'a, '_> {
     /// The row's numbers, each checked, then the temperatures and the slip checked
     /// against their ranges.
     fn numbers(&mut self, convention: SlipConvention) -> RowNumbers {
-        let load = self.number("load_N", |v| v > 0.0, "must be > 0");
+        let load = self.number("load_N", checks::load_in_domain, checks::LOAD_DOMAIN);
         let inflation = self.number("inflation_kPa", |v| v > 0.0, "must be > 0");
         let tire_temp = self.number("tire_temp_C", |_| true, "");
         let ice_temp = self.number("ice_temp_C", |_| true, "");
@@ -1048,7 +1048,11 @@ impl<'a> RowReader<'a, '_> {
         let dt_meas = self.number("dT_meas_C", |_| true, "");
         let dt_sigma = self.number("dT_sigma_C", |v| v > 0.0, "must be > 0");
         let nominal = Nominal {
-            load: self.number("nominal_load_N", |v| v > 0.0, "must be > 0"),
+            load: self.number(
+                "nominal_load_N",
+                checks::load_in_domain,
+                checks::LOAD_DOMAIN,
+            ),
             speed: self.number(
                 "nominal_speed_mps",
                 |v| v > 0.0 && v <= checks::MAX_SPEED_MPS,

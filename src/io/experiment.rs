@@ -52,7 +52,7 @@ use toml::Spanned;
 struct ExperimentToml {
     name: String,
     campaign: CampaignToml,
-    tires: Option<Vec<String>>,
+    tires: Option<Spanned<Vec<String>>>,
     out: Option<String>,
     fixed: Option<String>,
     fixed_allow_unidentified: Option<bool>,
@@ -88,7 +88,7 @@ struct ModelToml {
     film: Option<Spanned<String>>,
     /// The reading of Eq. 1: "point-source" (§3b, default) or "plane-source" (§3)
     thermal: Option<Spanned<String>>,
-    mu_s: Option<f64>,
+    mu_s: Option<Spanned<f64>>,
     beta: Option<Spanned<BetaToml>>,
     observation: Option<Spanned<String>>,
     weighting: Option<Spanned<String>>,
@@ -126,6 +126,8 @@ pub struct Setup {
     /// must be unique across them
     pub campaigns: Vec<PathBuf>,
     pub tires: Option<Vec<String>>,
+    /// The line of the `tires` key, for messages about a tire it names
+    pub tires_line: Option<usize>,
     pub out: PathBuf,
     pub fixed: Option<PathBuf>,
     /// Accept a `fixed` file that marks inputs as not identified (default false:
@@ -277,9 +279,16 @@ pub fn read(path: &Path) -> Result<Setup, IoError> {
     let (mu_s, beta, variant) = read_model_table(e.model.as_ref(), &e.parameters, src)?;
     let specs = read_parameters(&e.parameters, variant, src)?;
     let campaigns = read_campaigns(&e.campaign, src)?;
-    if e.tires.as_ref().is_some_and(Vec::is_empty) {
-        return Err(src.whole("tires = []: name at least one tire, or leave the key out for all"));
+    if let Some(t) = e.tires.as_ref().filter(|t| t.get_ref().is_empty()) {
+        return Err(src.at_key(
+            t,
+            "tires = []: name at least one tire, or leave the key out for all".into(),
+        ));
     }
+    let tires_line = e
+        .tires
+        .as_ref()
+        .map(|t| super::line_of(&src.text, t.span().start));
     let wants_fit = e.fit.is_some() || !e.parameters.is_empty() || e.sensitivity.is_none();
     let tables = [
         ("fit", e.fit.is_some()),
@@ -295,7 +304,8 @@ pub fn read(path: &Path) -> Result<Setup, IoError> {
         name: e.name,
         campaign: campaigns[0].clone(),
         campaigns,
-        tires: e.tires,
+        tires: e.tires.map(Spanned::into_inner),
+        tires_line,
         out: src.resolve(
             e.out
                 .unwrap_or_else(|| format!("../reports/{}", src.stem())),
@@ -577,8 +587,8 @@ fn read_model_table(
     src: &Source,
 ) -> Result<(f64, f64, Variant), IoError> {
     let mu_s = model
-        .and_then(|m| m.mu_s)
-        .unwrap_or(crate::model::inputs::defaults::MU_S);
+        .and_then(|m| m.mu_s.as_ref())
+        .map_or(crate::model::inputs::defaults::MU_S, |v| *v.get_ref());
     let (beta, variant) = model_variant(
         model.and_then(|m| m.thermal.as_ref()),
         model.and_then(|m| m.beta.as_ref()),
@@ -598,8 +608,18 @@ fn read_model_table(
             ));
         }
     }
-    for (p, v) in [(Param::MuS, mu_s), (Param::Beta, beta)] {
-        checks::value(p, v).map_err(|why| src.whole(format!("model.{why}")))?;
+    let spans = [
+        model.and_then(|m| m.mu_s.as_ref()).map(|v| v.span().start),
+        model.and_then(|m| m.beta.as_ref()).map(|v| v.span().start),
+    ];
+    for ((p, v), at) in [(Param::MuS, mu_s), (Param::Beta, beta)]
+        .into_iter()
+        .zip(spans)
+    {
+        checks::value(p, v).map_err(|why| match at {
+            Some(offset) => src.at(offset, format!("model.{why}")),
+            None => src.whole(format!("model.{why}")),
+        })?;
     }
     Ok((mu_s, beta, variant))
 }

@@ -374,7 +374,7 @@ fn read_frames<'t>(
                 format!("frame {} has more than {rows} rows (ROWS)", frame.number),
             ));
         }
-        read_frame_row(t, no, cols, frame, file)?;
+        read_frame_row(t, no, cols, dims.unit, frame, file)?;
         row_count += 1;
     }
     match current {
@@ -398,12 +398,18 @@ fn read_frames<'t>(
     Ok(frames)
 }
 
+/// The largest sensel pressure a map may hold, Pa: 50 MPa, above any tire's contact
+/// pressure (a truck tire's peak is about 1.5 MPa) and above the compressive strength
+/// of ice (about 5–25 MPa), so a larger value is a unit slip or a broken export.
+pub const MAX_SENSEL_PA: f64 = 50.0e6;
+
 /// One data row `t` (at line `no`) of COLS values, `B` for a blank sensel, appended
-/// to `frame`: each a finite pressure ≥ 0.
+/// to `frame`: each a finite pressure ≥ 0 and at most [`MAX_SENSEL_PA`] in `unit`.
 fn read_frame_row(
     t: &str,
     no: usize,
     cols: usize,
+    unit: PressureUnit,
     frame: &mut Frame,
     file: &Path,
 ) -> Result<(), IoError> {
@@ -413,9 +419,17 @@ fn read_frame_row(
         fields.pop();
     }
     if fields.len() != cols {
+        // a European export writes 109,12 for 109.12: each value splits in two
+        let hint = if fields.len() > cols && fields.len() <= 2 * cols && !t.contains('.') {
+            ": decimal commas (109,12 for 109.12) split values in two — export with a decimal point"
+        } else if fields.len() == 1 && t.contains(';') {
+            ": the values are separated by `;` — export comma-separated"
+        } else {
+            ""
+        };
         return Err(err(
             no,
-            format!("row has {} values, COLS says {cols}", fields.len()),
+            format!("row has {} values, COLS says {cols}{hint}", fields.len()),
         ));
     }
     for (c, field) in fields.iter().enumerate() {
@@ -439,6 +453,29 @@ fn read_frame_row(
             return Err(err(
                 no,
                 format!("column {}: negative pressure {field}", c + 1),
+            ));
+        }
+        if p * unit.pascal > MAX_SENSEL_PA {
+            let as_kpa = p * unit.pascal / crate::units::PA_PER_KPA;
+            return Err(err(
+                no,
+                format!(
+                    "column {}: {field} {}{} is beyond any tire's contact pressure (at most {} MPa, \
+                     above the compressive strength of ice): {}",
+                    c + 1,
+                    unit.name,
+                    if unit.name == "MPa" {
+                        String::new()
+                    } else {
+                        format!(" (= {} MPa)", crate::format::sig(as_kpa / 1e3))
+                    },
+                    MAX_SENSEL_PA / 1e6,
+                    if unit.name != "kPa" && p <= MAX_SENSEL_PA / crate::units::PA_PER_KPA {
+                        format!("are the values in kPa under `UNITS {}`?", unit.name)
+                    } else {
+                        "a unit slip or a broken export?".to_string()
+                    }
+                ),
             ));
         }
         frame.values.push(Some(p));

@@ -208,10 +208,15 @@ fn check_block(c: &ConditionToml) -> Result<(), String> {
     for t in &c.tires {
         crate::io::checks::name(t).map_err(|why| format!("tires: {why}"))?;
     }
-    for (k, v) in [("load_N", c.load_N), ("inflation_kPa", c.inflation_kPa)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(format!("{k} = {v}: must be > 0"));
-        }
+    if !crate::io::checks::plausibility::load_in_domain(c.load_N) {
+        return Err(format!(
+            "load_N = {}: {}",
+            c.load_N,
+            crate::io::checks::plausibility::LOAD_DOMAIN
+        ));
+    }
+    if !(c.inflation_kPa.is_finite() && c.inflation_kPa > 0.0) {
+        return Err(format!("inflation_kPa = {}: must be > 0", c.inflation_kPa));
     }
     let (lo, hi) = TIRE_TEMP_LIMITS_C;
     if !(c.tire_temp_C >= lo && c.tire_temp_C <= hi) {

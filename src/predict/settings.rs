@@ -83,7 +83,9 @@ impl Variable {
             Variable::Speed if !(v > 0.0 && v <= MAX_SPEED_MPS) => {
                 Some("a speed is > 0 and at most 100 m/s (360 km/h), as tests.csv takes it")
             }
-            Variable::Load if !(v > 0.0 && v.is_finite()) => Some("a load is > 0 N"),
+            Variable::Load if !crate::io::checks::plausibility::load_in_domain(v) => Some(
+                "a load is > 0 and at most 1e6 N (1000 kN, beyond any tire), as tests.csv takes it",
+            ),
             Variable::IceTemp
                 if !(v > ICE_TEMP_DOMAIN_C.0 + crate::units::ZERO_CELSIUS_K
                     && v < ICE_TEMP_DOMAIN_C.1 + crate::units::ZERO_CELSIUS_K) =>

@@ -571,6 +571,9 @@ fn tire_md(md: &mut String, tf: &crate::calibrate::fit::TireFit, pictures: &[Str
     }
     if let Some(u) = &tf.uncertainty {
         statistics_md(md, tf, u);
+        if let Some(rep) = &tf.repeatability {
+            let _ = writeln!(md, "Replicates: {}.\n", rep.sentence());
+        }
         inputs_md(md, tf);
         correlations_md(md, tf, u);
     }

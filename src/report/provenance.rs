@@ -147,16 +147,27 @@ const METHOD_REVISIONS: &[(&str, u32)] = &[
     // 2: every compared experiment scored with one σ per row (compare::Yardstick)
     ("compare", 2),
     // 2: the film-regime note gives a regime's share as the reason only where it is small
-    ("fit", 2),
+    // 3: replicates screened for outliers before pooling; the report states the estimate
+    ("fit", 3),
 ];
 
-/// The program a `kind` report is made by: `atiim VERSION`, and its method's
-/// revision where it has one ([`METHOD_REVISIONS`]).
+/// The kinds whose reports run the fit (the estimate they start from, predict from
+/// or compare): a change of the fit's method changes them too, so their program
+/// names the fit's revision beside their own.
+const RUN_THE_FIT: &[&str] = &["fit", "predict", "plan", "posterior", "compare"];
+
+/// The program a `kind` report is made by: `atiim VERSION`, its method's revision
+/// where it has one and the fit's where it runs the fit ([`METHOD_REVISIONS`],
+/// [`RUN_THE_FIT`]).
 pub fn program(kind: &str) -> String {
-    match METHOD_REVISIONS.iter().find(|(k, _)| *k == kind) {
-        Some((k, r)) => format!("atiim {}, {k} method {r}", env!("CARGO_PKG_VERSION")),
-        None => format!("atiim {}", env!("CARGO_PKG_VERSION")),
+    let mut text = format!("atiim {}", env!("CARGO_PKG_VERSION"));
+    let uses_fit = RUN_THE_FIT.contains(&kind);
+    for (k, r) in METHOD_REVISIONS {
+        if *k == kind || (*k == "fit" && uses_fit) {
+            text.push_str(&format!(", {k} method {r}"));
+        }
     }
+    text
 }
 
 /// The record of the `kind` report in `dir`, if any (an unreadable record is none:
@@ -360,11 +371,13 @@ mod tests {
     #[test]
     fn a_method_revision_makes_that_kinds_reports_stale() {
         let v = env!("CARGO_PKG_VERSION");
-        assert_eq!(super::program("plan"), format!("atiim {v}"));
-        assert_eq!(super::program("fit"), format!("atiim {v}, fit method 2"));
+        assert_eq!(super::program("sensitivity"), format!("atiim {v}"));
+        assert_eq!(super::program("fit"), format!("atiim {v}, fit method 3"));
+        // a kind that runs the fit names its revision too
+        assert_eq!(super::program("plan"), format!("atiim {v}, fit method 3"));
         assert_eq!(
             super::program("compare"),
-            format!("atiim {v}, compare method 2")
+            format!("atiim {v}, compare method 2, fit method 3")
         );
         let now = super::Provenance {
             kind: "compare".into(),
@@ -381,7 +394,10 @@ mod tests {
         let why = super::stale_because(std::path::Path::new("."), Some(&before), &now);
         assert_eq!(
             why.as_deref(),
-            Some(format!("made by atiim {v}, now atiim {v}, compare method 2").as_str())
+            Some(
+                format!("made by atiim {v}, now atiim {v}, compare method 2, fit method 3")
+                    .as_str()
+            )
         );
     }
 }

@@ -60,9 +60,9 @@ struct SensitivityToml {
     interval: Option<Spanned<String>>,
     seed: Option<u64>,
     bootstrap: Option<Spanned<usize>>,
-    morris_trajectories: Option<usize>,
-    morris_levels: Option<usize>,
-    curve_points: Option<usize>,
+    morris_trajectories: Option<Spanned<usize>>,
+    morris_levels: Option<Spanned<usize>>,
+    curve_points: Option<Spanned<usize>>,
     out: Option<String>,
     inputs: BTreeMap<String, Spanned<RangeToml>>,
 }
@@ -255,9 +255,9 @@ fn read_table(
         interval,
         seed: t.seed.unwrap_or(1),
         bootstrap: src.count_at(BOOTSTRAP, &t.bootstrap, 200)?,
-        morris_trajectories: src.count(MORRIS_TRAJECTORIES, t.morris_trajectories, 20)?,
-        morris_levels: src.count(MORRIS_LEVELS, t.morris_levels, 4)?,
-        curve_points: src.count(CURVE_POINTS, t.curve_points, 21)?,
+        morris_trajectories: src.count_at(MORRIS_TRAJECTORIES, &t.morris_trajectories, 20)?,
+        morris_levels: src.count_at(MORRIS_LEVELS, &t.morris_levels, 4)?,
+        curve_points: src.count_at(CURVE_POINTS, &t.curve_points, 21)?,
         out: src.resolve(
             t.out
                 .unwrap_or_else(|| format!("../reports/{}-sensitivity", src.stem())),

@@ -34,6 +34,19 @@ pub const ICE_TEMP_DOMAIN_C: (f64, f64) = (-41.0, 0.0);
 pub const TIRE_TEMP_USUAL_C: (f64, f64) = (-50.0, 50.0);
 /// Largest carriage speed accepted, m/s (360 km/h).
 pub const MAX_SPEED_MPS: f64 = 100.0;
+/// Largest normal load accepted, N: above any pneumatic tire's (the largest aircraft
+/// and mining tires carry a few hundred kN); a larger number is a unit slip (load in
+/// mN, a pressure in Pa typed as a load) or a typo, and the map scaled to it would
+/// press GPa into rubber and ice.
+pub const MAX_LOAD_N: f64 = 1.0e6;
+/// The load's domain in words, for every message that refuses one.
+pub const LOAD_DOMAIN: &str =
+    "must be > 0 and at most 1e6 N (1000 kN, beyond any tire): the value is in N (kN × 1000)";
+
+/// Whether `v` is a load the workbench takes (N).
+pub fn load_in_domain(v: f64) -> bool {
+    v > 0.0 && v <= MAX_LOAD_N
+}
 /// How close Σp·A / load_N must be to a unit factor (relative) for it to be named.
 const UNIT_MATCH: f64 = 0.2;
 
