@@ -578,9 +578,12 @@ fn rig_table3_beside(camp: &Path) -> (String, String) {
     )
 }
 
+/// An edit of one row's fields, given the column lookup.
+type RowEdit<'a> = dyn FnMut(&dyn Fn(&str) -> usize, &mut [String]) + 'a;
+
 /// Tire B's rows of rig-table3 in `camp` ([`rig_table3_beside`]), each passed to
 /// `edit` with the column lookup first.
-fn tire_b_beside(camp: &Path, edit: &mut dyn FnMut(&dyn Fn(&str) -> usize, &mut [String])) {
+fn tire_b_beside(camp: &Path, edit: &mut RowEdit) {
     let (toml, csv) = rig_table3_beside(camp);
     std::fs::write(camp.join("campaign.toml"), toml).unwrap();
     let mut lines = csv.lines();
