@@ -1043,3 +1043,88 @@ fn bad_keys_loads_and_sensels_are_refused_at_their_line() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31 (minor list): a compounds.toml written in the units a datasheet gives (E in
+/// MPa under `youngs_modulus_Pa`, ρ in g/cm³, c_p in kJ/(kg·K), a temperature in K, l in
+/// µm) ran as a compound of 3.4 Pa or 1.1 kg/m³; a compounds file that is not there was
+/// named without the campaign key that points to it. Each is refused at its line, the
+/// unit slip named.
+#[test]
+fn compound_unit_slips_and_a_missing_compounds_file_are_named() {
+    let dir = scratch("compound-units");
+    let text = std::fs::read_to_string(root().join("datasets/materials/compounds.toml")).unwrap();
+    let line_of =
+        |t: &str, needle: &str| 1 + t.lines().position(|l| l.starts_with(needle)).unwrap();
+    for (from, to, hint) in [
+        (
+            "youngs_modulus_Pa = 3.3783e6",
+            "youngs_modulus_Pa = 3.3783",
+            "in MPa? (3.3783e6 in SI)",
+        ),
+        (
+            "temp_C = -1.0",
+            "temp_C = 272.15",
+            "in K? 272.15 K is -1.0000 °C",
+        ),
+        (
+            "density_kg_m3 = 1103.0",
+            "density_kg_m3 = 1.103",
+            "in g/cm³? (1103.0 in SI)",
+        ),
+        (
+            "specific_heat_J_kgK = 1871.0",
+            "specific_heat_J_kgK = 1.871",
+            "in kJ/(kg·K)? (1871.0 in SI)",
+        ),
+        ("l_m = 6.5e-6", "l_m = 6.5", "in µm? (6.5000e-6 in SI)"),
+    ] {
+        let t = text.replacen(from, to, 1);
+        assert_ne!(t, text, "{from}");
+        let file = dir.join("c.toml");
+        std::fs::write(&file, &t).unwrap();
+        let compounds = s(&file);
+        let map = s(&root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv"));
+        let mut args = vec!["simulate", "--map", &map, "--compounds", &compounds];
+        args.extend("--tire B --speed 0.06 --slip -0.1 --ice-temp -1".split(' '));
+        let (code, _, err) = common::atiim_cli(&args);
+        assert_eq!(code, 1, "{to}: {err}");
+        let at = format!("{compounds}:{}: tire.B.", line_of(&t, to));
+        assert!(
+            err.contains(&at) && err.contains("outside any tread compound's"),
+            "{err}"
+        );
+        assert!(err.contains(hint), "{to}: {err}");
+    }
+    // the shipped file passes as it is (the spans hold Table 1)
+    let (code, _, err) =
+        common::atiim_cli(&["validate", &s(&root().join("experiments/rig-table3.toml"))]);
+    assert_eq!(code, 0, "{err}");
+
+    // a compounds key pointing nowhere: named at campaign.toml's line
+    let camp = dir.join("camp");
+    let (toml, csv) = rig_table3_beside(&camp);
+    let toml = toml
+        .lines()
+        .map(|l| {
+            if l.starts_with("compounds = ") {
+                "compounds = \"nope.toml\"".into()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(camp.join("campaign.toml"), &toml).unwrap();
+    std::fs::write(camp.join("tests.csv"), csv).unwrap();
+    let exp = rig_experiment_beside(&dir, "rig-table3");
+    let (code, out, err) = common::atiim_cli(&["validate", &s(&exp)]);
+    assert_eq!(code, 1, "{out}{err}");
+    let want = format!(
+        "{}:{}: compounds: {} does not exist",
+        s(&camp.join("campaign.toml")),
+        line_of(&toml, "compounds = "),
+        s(&camp.join("nope.toml"))
+    );
+    assert!(out.contains(&want) || err.contains(&want), "{out}{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

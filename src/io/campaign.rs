@@ -195,6 +195,8 @@ pub struct CampaignMeta {
     pub leading_edge: LeadingEdge,
     /// Resolved path of the compounds file
     pub compounds: PathBuf,
+    /// The line of campaign.toml's `compounds` key, for a file that is not there
+    pub compounds_line: Option<usize>,
     /// `[truth.TIRE]` parameter sets of a synthetic campaign
     pub truth: BTreeMap<String, BTreeMap<Param, f64>>,
     /// How tests.csv records slip (`slip_convention`, default Eq. 30's sign)
@@ -383,6 +385,7 @@ fn read_meta(dir: &Path, problems: &mut Problems) -> Option<CampaignMeta> {
         synthetic: m.synthetic,
         leading_edge,
         compounds: super::experiment::tidy(&dir.join(m.compounds.get_ref())),
+        compounds_line: line(m.compounds.span()),
         truth,
         slip_convention,
         load_tolerance,
@@ -405,15 +408,27 @@ pub fn load_for(dir: &Path, purpose: Purpose) -> (Option<Campaign>, Problems) {
 fn load_inner(dir: &Path, check_maps: bool, purpose: Purpose) -> (Option<Campaign>, Problems) {
     let mut problems = Problems::default();
     let meta = read_meta(dir, &mut problems);
-    let compounds = meta
-        .as_ref()
-        .and_then(|m| match compounds::read(&m.compounds) {
+    let compounds = meta.as_ref().and_then(|m| {
+        if !m.compounds.exists() {
+            // named where the user wrote it: the campaign's `compounds` key
+            problems.error(
+                &dir.join("campaign.toml"),
+                m.compounds_line,
+                format!(
+                    "compounds: {} does not exist (the path is relative to the campaign folder)",
+                    m.compounds.display()
+                ),
+            );
+            return None;
+        }
+        match compounds::read(&m.compounds) {
             Ok(c) => Some(c),
             Err(e) => {
                 problems.0.push(e.into());
                 None
             }
-        });
+        }
+    });
     let tests_path = dir.join("tests.csv");
     let convention = meta.as_ref().map(|m| m.slip_convention).unwrap_or_default();
     let tests = read_tests(

@@ -16,7 +16,10 @@
 //! ```
 //!
 //! Unknown keys are errors naming the key and line; rows must have distinct
-//! temperatures (they are sorted here).
+//! temperatures (they are sorted here). Each property must lie in the span of
+//! [`PLAUSIBLE`]: wider than any tread compound's (the user's own data must pass),
+//! narrower than the unit slips a table invites (E in MPa under a `_Pa` key, ρ in
+//! g/cm³, c_p in kJ/(kg·K), a temperature in K), which the message names.
 
 use super::{parse_toml, read_text, IoError};
 use crate::model::materials::{Compound, PropertyRow, ZERO_CELSIUS_K};
@@ -57,6 +60,67 @@ struct RoughnessToml {
     l_m: Option<Spanned<f64>>,
     f: Option<Spanned<f64>>,
     d_m: Option<Spanned<f64>>,
+}
+
+/// A property's plausible span for a tread compound (SI) and the unit slips that
+/// land outside it: (key suffix, low, high, [(unit written, factor to SI)]).
+type Plausible = (&'static str, f64, f64, &'static [(&'static str, f64)]);
+
+/// The spans: ρ of filled rubbers 900–1600 kg/m³, k 0.1–0.5 W/(m·K), c_p
+/// 1000–2500 J/(kg·K), E of treads 1–100 MPa (up to GPa near the glass transition),
+/// tread temperatures of `io::checks` (−60…100 °C); each span a factor of a few
+/// wider than these, and far from the slips (×10³, ×10⁶, +273.15).
+pub const PLAUSIBLE: &[Plausible] = &[
+    ("temp_C", -60.0, 100.0, &[("K", 1.0)]),
+    ("density_kg_m3", 300.0, 5000.0, &[("g/cm³", 1000.0)]),
+    ("conductivity_W_mK", 0.02, 10.0, &[("mW/(m·K)", 1e-3)]),
+    (
+        "specific_heat_J_kgK",
+        200.0,
+        10000.0,
+        &[("kJ/(kg·K)", 1000.0)],
+    ),
+    (
+        "youngs_modulus_Pa",
+        5e4,
+        2e10,
+        &[("MPa", 1e6), ("kPa", 1e3), ("GPa", 1e9)],
+    ),
+    ("l_m", 1e-8, 1e-2, &[("µm", 1e-6), ("mm", 1e-3)]),
+    ("d_m", 1e-7, 1.0, &[("mm", 1e-3)]),
+];
+
+/// Why `x` under `key` is no tread compound's, naming the unit slip that explains it
+/// (None: plausible).
+fn implausible(key: &str, x: f64) -> Option<String> {
+    let (suffix, lo, hi, slips) = PLAUSIBLE.iter().find(|p| key.ends_with(p.0))?;
+    if (*lo..=*hi).contains(&x) {
+        return None;
+    }
+    let fits = |v: f64| (*lo..=*hi).contains(&v);
+    let guess = slips.iter().find_map(|(unit, factor)| {
+        if *suffix == "temp_C" {
+            let c = x - ZERO_CELSIUS_K;
+            fits(c).then(|| format!(": in {unit}? {x} K is {} °C", crate::format::sig(c)))
+        } else {
+            fits(x * factor)
+                .then(|| format!(": in {unit}? ({} in SI)", crate::format::sig(x * factor)))
+        }
+    });
+    // bounds as a user writes them: 100 and 5000, but 5e4 and 1e-8
+    let bound = |v: f64| {
+        if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
+            format!("{v}")
+        } else {
+            format!("{v:e}")
+        }
+    };
+    Some(format!(
+        "outside any tread compound's [{}, {}]{}",
+        bound(*lo),
+        bound(*hi),
+        guess.unwrap_or_default()
+    ))
 }
 
 /// Defaults a compound carries for `simulate` and for fit starts (SI).
@@ -107,14 +171,19 @@ pub fn parse(text: &str, path: &Path) -> Result<Compounds, IoError> {
     let lines = super::LineIndex::new(text);
     let at = |v: &Spanned<f64>, key: &str, cond: bool, what: &str| -> Result<f64, IoError> {
         let x = *v.get_ref();
-        if x.is_finite() && cond {
-            Ok(x)
-        } else {
-            Err(IoError::at_line(
+        let fail = |what: &str| {
+            IoError::at_line(
                 path,
                 lines.line(v.span().start),
                 format!("{key} = {x}: {what}"),
-            ))
+            )
+        };
+        if !(x.is_finite() && cond) {
+            return Err(fail(what));
+        }
+        match implausible(key, x) {
+            Some(why) => Err(fail(&why)),
+            None => Ok(x),
         }
     };
     let pos =
