@@ -192,6 +192,14 @@ fn the_direct_observation_is_refused_with_the_reason() {
         (vec!["--slip-max", "1.5"], "--slip-max 1.5"),
         (vec!["--points", "3"], "--points 3"),
         (vec!["--radius", "-1"], "--radius -1"),
+        // extremes a hostile pass tried (issue 31): a grid inside the peak, a radius
+        // that printed 320 digits into the file, a diameter in mm
+        (vec!["--slip-max", "1e-9"], "give a slip ratio in [0.02, 1)"),
+        (
+            vec!["--radius", "1e-320"],
+            "--radius 1e-320: give the unloaded radius in m",
+        ),
+        (vec!["--radius", "632"], "a diameter in mm is a slip"),
     ] {
         let rig = s(&root().join("experiments/rig-table3.toml"));
         let mut all = vec!["export", "tir", rig.as_str()];

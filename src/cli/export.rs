@@ -57,10 +57,11 @@ fn tir(a: &TirArgs) -> Result<bool, CliError> {
     if let Some(why) = settings.check() {
         return Err(CliError::Input(why));
     }
-    if !(a.radius.is_finite() && a.radius > 0.0 && a.radius < 10.0) {
+    // a bicycle wheel's 0.3 m to a mining tire's 2 m, with room either side
+    if !(a.radius.is_finite() && a.radius >= 0.05 && a.radius <= 5.0) {
         return Err(CliError::Input(format!(
-            "--radius {}: give the unloaded radius in m (0 < R < 10)",
-            a.radius
+            "--radius {}: give the unloaded radius in m (0.05 ≤ R ≤ 5; a diameter in mm is a slip)",
+            crate::format::written(a.radius)
         )));
     }
     let file = if a.input.is_dir() {

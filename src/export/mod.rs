@@ -52,13 +52,17 @@ impl Default for ExportSettings {
     }
 }
 
+/// The smallest `--slip-max`: 2 % slip, below the peak of any tire's F_x(κ) on ice
+/// (the rig campaigns peak at 5–30 %), where a grid holds only the slope B·C·D.
+pub const MIN_SLIP_MAX: f64 = 0.02;
+
 impl ExportSettings {
     /// Why the settings are refused (None: they are fine).
     pub fn check(&self) -> Option<String> {
-        if !(self.slip_max > 0.0 && self.slip_max < 1.0) {
+        if !(self.slip_max >= MIN_SLIP_MAX && self.slip_max < 1.0) {
             return Some(format!(
-                "--slip-max {}: give a slip ratio in (0, 1)",
-                self.slip_max
+                "--slip-max {}: give a slip ratio in [{MIN_SLIP_MAX}, 1): the formula's peak D, shape C and curvature E are set by the force's peak and what follows it, which a grid inside ±{MIN_SLIP_MAX} does not reach",
+                crate::format::written(self.slip_max)
             ));
         }
         if !(11..=2001).contains(&self.points) {
@@ -329,7 +333,7 @@ pub fn export_tir(
                 let f = fitted.mf.factors(c.load_n, inflation);
                 if f.e.iter().any(|&e| e > 1.0) {
                     warnings.push(format!(
-                        "at {:.0} N the curvature factor E_x = {:.3}/{:.3} exceeds 1, outside the Magic Formula's valid range",
+                        "at {:.0} N the curvature factor E_x exceeds 1 (E_x = {:.3} driving, κ > 0; {:.3} braking, κ < 0): beyond E = 1 the formula's F_x(κ) turns back past its peak, outside the Magic Formula's valid range (Pacejka: E ≤ 1), and a vehicle model may refuse the file or extrapolate it wrongly; the load terms PEX2, PEX3 carry E_x past 1 at this load",
                         c.load_n, f.e[0], f.e[1]
                     ));
                 }
