@@ -143,6 +143,45 @@ pub struct PaperRow {
     pub contact_area_m2: f64,
 }
 
+/// Why a row of Table 2 cannot be a tire's averages (None: it can): a friction
+/// coefficient above 2 (rubber on ice stays far below; 21 is 0.21 in percent), a
+/// ΔT above 100 K, a contact above 1 m² (257 is 0.0257 m² in cm²) or a wet region
+/// larger than the contact it lies in.
+fn implausible_row(values: &[Printed; 5], contact_area_m2: f64) -> Option<String> {
+    for (q, v) in Quantity::ALL.iter().zip(values) {
+        let x = v.value;
+        let why = match q {
+            Quantity::MuVisc | Quantity::MuDry | Quantity::MuTotal if x > 2.0 => format!(
+                "`{}` = {x}: a friction coefficient above 2{}",
+                q.column(),
+                if x <= 200.0 {
+                    format!(" — in percent? ({} as a ratio)", x / 100.0)
+                } else {
+                    String::new()
+                }
+            ),
+            Quantity::DtWet if x > 100.0 => {
+                format!(
+                    "`{}` = {x}: a flash temperature rise above 100 K",
+                    q.column()
+                )
+            }
+            _ => continue,
+        };
+        return Some(why);
+    }
+    if contact_area_m2 > 1.0 {
+        return Some(format!(
+            "`contact_area_m2` = {contact_area_m2}: above 1 m², no tire's contact — in cm²? ({} m²)",
+            contact_area_m2 / 1e4
+        ));
+    }
+    let wet = values[4].value;
+    (wet > contact_area_m2).then(|| {
+        format!("`wet_area_m2` = {wet} exceeds `contact_area_m2` = {contact_area_m2}: the wet region lies inside the contact")
+    })
+}
+
 /// Reads `table2_braking.csv` (tire, the five quantities, contact_area_m2); errors
 /// name the file and line.
 pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
@@ -166,10 +205,35 @@ pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
         cols.push(index(q.column())?);
     }
     let area_col = index("contact_area_m2")?;
+    let known: Vec<&str> = std::iter::once("tire")
+        .chain(Quantity::ALL.iter().map(|q| q.column()))
+        .chain(std::iter::once("contact_area_m2"))
+        .collect();
+    if let Some(extra) = names.iter().find(|n| !known.contains(&n.as_str())) {
+        return Err(IoError::at_line(
+            path,
+            1,
+            format!(
+                "unknown column `{extra}` (the table has {})",
+                known.join(", ")
+            ),
+        ));
+    }
     let mut rows = Vec::new();
     let mut seen: Vec<(String, usize)> = Vec::new();
     for (i, line) in lines {
         let fields = split_line(line).map_err(|e| IoError::at_line(path, i + 1, e))?;
+        if fields.len() != names.len() {
+            return Err(IoError::at_line(
+                path,
+                i + 1,
+                format!(
+                    "the row has {} fields, the header {}",
+                    fields.len(),
+                    names.len()
+                ),
+            ));
+        }
         let get = |k: usize, col: &str| {
             fields
                 .get(k)
@@ -197,6 +261,9 @@ pub fn read_table(path: &Path) -> Result<Vec<PaperRow>, IoError> {
                 i + 1,
                 "`contact_area_m2` must be > 0",
             ));
+        }
+        if let Some(why) = implausible_row(&values, contact_area_m2) {
+            return Err(IoError::at_line(path, i + 1, why));
         }
         let tire = fields.first().cloned().unwrap_or_default();
         if tire.trim().is_empty() {

@@ -1128,3 +1128,73 @@ fn compound_unit_slips_and_a_missing_compounds_file_are_named() {
     assert!(out.contains(&want) || err.contains(&want), "{out}{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31 (minor list): a Table 2 typed in percent, with a wet area larger than
+/// the contact, a contact in cm² or an extra column was fitted as it stood. Each is
+/// refused at its line, saying what the number would be.
+#[test]
+fn paper_table2_refuses_rows_no_tire_could_have() {
+    let dir = scratch("table2-plausible");
+    let table = std::fs::read_to_string(root().join("datasets/paper/table2_braking.csv")).unwrap();
+    let b = "B,0.21,0.28,0.28,1.1,0.00388,0.0257";
+    assert!(table.contains(b), "the shipped Table 2 row of B");
+    let compounds = s(&root().join("datasets/materials/compounds.toml"));
+    for (edit, line, want) in [
+        (
+            "B,21,28,28,1.1,0.00388,0.0257",
+            2,
+            "`mu_visc` = 21: a friction coefficient above 2 — in percent? (0.21 as a ratio)",
+        ),
+        (
+            "B,0.21,0.28,0.28,1.1,0.0388,0.0257",
+            2,
+            "`wet_area_m2` = 0.0388 exceeds `contact_area_m2` = 0.0257",
+        ),
+        (
+            "B,0.21,0.28,0.28,1.1,0.00388,257",
+            2,
+            "`contact_area_m2` = 257: above 1 m², no tire's contact — in cm²? (0.0257 m²)",
+        ),
+        (
+            "B,0.21,0.28,0.28,1.1,0.00388,0.0257,9",
+            2,
+            "the row has 8 fields, the header 7",
+        ),
+    ] {
+        let file = dir.join("t.csv");
+        std::fs::write(&file, table.replacen(b, edit, 1)).unwrap();
+        let (code, _, err) = common::atiim_cli(&[
+            "paper-table2",
+            "--table",
+            &s(&file),
+            "--compounds",
+            &compounds,
+            "--out",
+            &s(&dir.join("o")),
+        ]);
+        assert_eq!(code, 1, "{edit}: {err}");
+        assert!(
+            err.contains(&format!("t.csv:{line}: {want}")),
+            "{edit}: {err}"
+        );
+        assert!(!dir.join("o").exists(), "nothing written");
+    }
+    let file = dir.join("t.csv");
+    std::fs::write(
+        &file,
+        table.replacen("contact_area_m2", "contact_area_m2,notes", 1),
+    )
+    .unwrap();
+    let (code, _, err) = common::atiim_cli(&[
+        "paper-table2",
+        "--table",
+        &s(&file),
+        "--compounds",
+        &compounds,
+        "--out",
+        &s(&dir.join("o")),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("t.csv:1: unknown column `notes`"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
