@@ -1139,6 +1139,23 @@ fn paper_table2_refuses_rows_no_tire_could_have() {
     let b = "B,0.21,0.28,0.28,1.1,0.00388,0.0257";
     assert!(table.contains(b), "the shipped Table 2 row of B");
     let compounds = s(&root().join("datasets/materials/compounds.toml"));
+    // the table written as `text`, refused with `want` at `line`, nothing written
+    let refused = |text: String, line: usize, want: &str| {
+        let file = dir.join("t.csv");
+        std::fs::write(&file, text).unwrap();
+        let (code, _, err) = common::atiim_cli(&[
+            "paper-table2",
+            "--table",
+            &s(&file),
+            "--compounds",
+            &compounds,
+            "--out",
+            &s(&dir.join("o")),
+        ]);
+        assert_eq!(code, 1, "{want}: {err}");
+        assert!(err.contains(&format!("t.csv:{line}: {want}")), "{err}");
+        assert!(!dir.join("o").exists(), "nothing written");
+    };
     for (edit, line, want) in [
         (
             "B,21,28,28,1.1,0.00388,0.0257",
@@ -1161,40 +1178,12 @@ fn paper_table2_refuses_rows_no_tire_could_have() {
             "the row has 8 fields, the header 7",
         ),
     ] {
-        let file = dir.join("t.csv");
-        std::fs::write(&file, table.replacen(b, edit, 1)).unwrap();
-        let (code, _, err) = common::atiim_cli(&[
-            "paper-table2",
-            "--table",
-            &s(&file),
-            "--compounds",
-            &compounds,
-            "--out",
-            &s(&dir.join("o")),
-        ]);
-        assert_eq!(code, 1, "{edit}: {err}");
-        assert!(
-            err.contains(&format!("t.csv:{line}: {want}")),
-            "{edit}: {err}"
-        );
-        assert!(!dir.join("o").exists(), "nothing written");
+        refused(table.replacen(b, edit, 1), line, want);
     }
-    let file = dir.join("t.csv");
-    std::fs::write(
-        &file,
+    refused(
         table.replacen("contact_area_m2", "contact_area_m2,notes", 1),
-    )
-    .unwrap();
-    let (code, _, err) = common::atiim_cli(&[
-        "paper-table2",
-        "--table",
-        &s(&file),
-        "--compounds",
-        &compounds,
-        "--out",
-        &s(&dir.join("o")),
-    ]);
-    assert_eq!(code, 1, "{err}");
-    assert!(err.contains("t.csv:1: unknown column `notes`"), "{err}");
+        1,
+        "unknown column `notes`",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
