@@ -1187,3 +1187,51 @@ fn paper_table2_refuses_rows_no_tire_could_have() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31 (still open after session 12): a folder no experiment names (a scratch
+/// folder under reports/) took any command's files: a predict into a simulate's
+/// folder overwrote nothing by name but left a folder of two reports, and a fit into
+/// a predict's replaced its curves. Each kind's folder now refuses another kind,
+/// naming the file that tells; the same kind runs again into its own folder.
+#[test]
+fn a_folder_no_experiment_names_is_still_its_commands() {
+    let dir = scratch("signatures");
+    let out = dir.join("scratch");
+    let map = s(&root().join("datasets/maps/synthetic-4kN-144kPa-s010.csv"));
+    let compounds = s(&root().join("datasets/materials/compounds.toml"));
+    let o = s(&out);
+    let mut sim = vec![
+        "simulate",
+        "--map",
+        &map,
+        "--compounds",
+        &compounds,
+        "--out",
+        &o,
+    ];
+    sim.extend("--tire B --speed 0.06 --slip -0.1 --ice-temp -1 --f 2.6e-3 --d 7.5e-3".split(' '));
+    let (code, _, err) = common::atiim_cli(&sim);
+    assert_eq!(code, 0, "{err}");
+    let before = common::snapshot(&out);
+    let exp = s(&root().join("experiments/rig-table3.toml"));
+    for args in [
+        vec!["predict", exp.as_str(), "--out", &o],
+        vec!["fit", exp.as_str(), "--out", &o],
+    ] {
+        let (code, _, err) = common::atiim_cli(&args);
+        assert_eq!(code, 1, "{args:?}: {err}");
+        assert!(
+            err.contains("holds the report of `atiim simulate` (summary.json is its)"),
+            "{err}"
+        );
+    }
+    assert_eq!(
+        common::snapshot(&out),
+        before,
+        "the simulate folder untouched"
+    );
+    // the same command again: its own folder
+    let (code, _, err) = common::atiim_cli(&sim);
+    assert_eq!(code, 0, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

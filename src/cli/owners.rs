@@ -278,7 +278,43 @@ pub fn claim_out(
     let lock =
         crate::io::lock::FolderLock::acquire(out, &format!("atiim {kind} {}", file.display()))?;
     refuse_foreign_out(file, kind, out, same_comparison)?;
+    if let Some((other, mark)) = written_by_another_kind(kind, out) {
+        return Err(super::CliError::Input(format!(
+            "{}: {kind}: out {} holds the report of `atiim {other}` ({mark} is its): give this \
+             report a folder of its own (the two would overwrite each other's files), or delete \
+             that folder first",
+            file.display(),
+            out.display()
+        )));
+    }
     Ok(lock)
+}
+
+/// The file each kind of report writes and no other kind does: a folder holding one
+/// is that kind's, registered or not (a folder under reports/ that no experiment
+/// names is still some command's output).
+const SIGNATURES: &[(&str, &str)] = &[
+    ("fit", "fit.json"),
+    ("plan", "plan.json"),
+    ("posterior", "posterior.json"),
+    ("predict", "predict.json"),
+    ("compare", "compare.json"),
+    ("sensitivity", "inputs-sensitivity.json"),
+    ("paper-table2", "table2_fit.json"),
+    ("simulate", "summary.json"),
+    ("export", "export.json"),
+    ("import", "inputs-import.json"),
+];
+
+/// The other kind whose report `out` holds, with the file that tells, if any. A fit
+/// and a sensitivity analysis of one experiment may share a folder (their files
+/// differ, and the registry checks whose experiment it is).
+fn written_by_another_kind(kind: &str, out: &Path) -> Option<(&'static str, &'static str)> {
+    SIGNATURES.iter().copied().find(|&(k, mark)| {
+        k != kind
+            && !matches!((kind, k), ("fit", "sensitivity") | ("sensitivity", "fit"))
+            && out.join(mark).is_file()
+    })
 }
 
 /// The project a file of any kind lies in: an experiment's or comparison's as
