@@ -581,5 +581,69 @@ fn a_compounds_page_built_by_hand_holds_the_profile_intervals() {
         hand,
         rows(&root().join("reports/rig-table3-predict/predict.md"))
     );
+    // Issue 32: the page compares the compounds where they differ. rig-table3 tests
+    // every tire at −10 and −1 °C; the page holds the one whose mean spread of F_x/F_z
+    // between the tires is larger, computed here from curves.csv of both.
+    let spread = |dir: &Path| -> f64 {
+        let text = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|c| *c == n).unwrap();
+        let mut by_slip: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for l in lines {
+            let f: Vec<&str> = l.split(',').collect();
+            by_slip
+                .entry(f[col("slip")].to_string())
+                .or_default()
+                .push(f[col("mu")].parse().unwrap());
+        }
+        let s: Vec<f64> = by_slip
+            .values()
+            .map(|v| {
+                v.iter().cloned().fold(f64::MIN, f64::max)
+                    - v.iter().cloned().fold(f64::MAX, f64::min)
+            })
+            .collect();
+        s.iter().sum::<f64>() / s.len() as f64
+    };
+    let rec: PredictRecord =
+        serde_json::from_str(&std::fs::read_to_string(out.join("predict.json")).unwrap()).unwrap();
+    let why = rec
+        .held_choice
+        .expect("the held ice temperature is explained");
+    assert!(why.starts_with("the ice is held at -1 °C"), "{why}");
+    assert!(rec.tires.values().all(|t| t.held.ice_temp_C == -1.0));
+    let other = dir.join("cold");
+    let r = atiim(&[
+        "predict",
+        root().join("experiments/rig-table3.toml").to_str().unwrap(),
+        "--ice-temp",
+        "-10",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let cold: PredictRecord =
+        serde_json::from_str(&std::fs::read_to_string(other.join("predict.json")).unwrap())
+            .unwrap();
+    assert!(
+        cold.held_choice.is_none(),
+        "an ice temperature given is held as given"
+    );
+    let (warm_spread, cold_spread) = (spread(&out), spread(&other));
+    assert!(
+        warm_spread > cold_spread,
+        "{warm_spread} against {cold_spread}"
+    );
+    // the sentence's numbers are these, to its two digits
+    let two = |v: f64| atiim::format::short(v);
+    assert!(
+        why.contains(&format!(
+            "of {} over the grid, against {} at -10 °C",
+            two(warm_spread),
+            two(cold_spread)
+        )),
+        "{why}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

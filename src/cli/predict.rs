@@ -25,7 +25,8 @@ use crate::calibrate::Experiment;
 use crate::posterior::experiment::{posterior_of_fit, GroupPosterior};
 use crate::posterior::settings::posterior_settings;
 use crate::predict::{
-    predict, BandMethod, Draws, HeldOverrides, PredictError, PredictSettings, Sweep,
+    predict_where_compounds_differ, BandMethod, Draws, HeldOverrides, PredictError,
+    PredictSettings, Sweep,
 };
 use crate::report::predict::write_predict_report;
 use clap::Args;
@@ -514,7 +515,7 @@ fn run_with(a: &PredictArgs) -> Result<bool, CliError> {
         }
     };
     bar.finish();
-    let p = predict(&exp, &camps, &fit, &settings, &draws)?;
+    let p = predict_where_compounds_differ(&exp, &camps, &fit, &settings, &draws)?;
     // The compounds table from the very fit the curves come from.
     let record = crate::calibrate::record::FitRecord::new(&fit);
     let written = crate::io::atomic::write_folder(&out, |d| write_predict_report(&p, &record, d))?;
@@ -532,6 +533,9 @@ fn run_with(a: &PredictArgs) -> Result<bool, CliError> {
     );
     for w in &p.warnings {
         println!("warning: {w}");
+    }
+    if let Some(why) = &p.held_choice {
+        println!("held: {why}");
     }
     for c in &p.curves {
         let w: Vec<f64> = c.points.iter().map(|q| q.hi - q.lo).collect();

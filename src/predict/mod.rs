@@ -194,6 +194,9 @@ pub struct Prediction {
     pub band: BandMethod,
     pub curves: Vec<TireCurve>,
     pub warnings: Vec<String>,
+    /// Why the ice temperature is held where it is, when [`predict_where_compounds_differ`]
+    /// chose it among the tested ones
+    pub held_choice: Option<String>,
 }
 
 /// The median (NaN for no values).
@@ -562,7 +565,112 @@ pub fn predict(
         band: settings.band,
         curves,
         warnings,
+        held_choice: None,
     })
+}
+
+/// The nominal ice temperatures (K, to 0.1 K) every one of `tires` was tested at.
+fn shared_ice_temps(camps: &[Campaign], tires: &[&str]) -> Vec<f64> {
+    let of = |tire: &str| -> std::collections::BTreeSet<i64> {
+        camps
+            .iter()
+            .flat_map(|c| &c.tests)
+            .filter(|t| t.tire == tire)
+            .map(|t| (10.0 * t.nominal.ice_temp_c.unwrap_or(t.ice_temp_c)).round() as i64)
+            .collect()
+    };
+    let mut shared = match tires.first() {
+        Some(t) => of(t),
+        None => return Vec::new(),
+    };
+    for t in &tires[1..] {
+        let theirs = of(t);
+        shared.retain(|k| theirs.contains(k));
+    }
+    shared
+        .into_iter()
+        .map(|k| k as f64 / 10.0 + crate::units::ZERO_CELSIUS_K)
+        .collect()
+}
+
+/// The mean over the grid of the spread between the tires' curves (max − min of
+/// F_x/F_z at each grid value).
+fn compounds_spread(p: &Prediction) -> f64 {
+    let n = p.curves.iter().map(|c| c.points.len()).min().unwrap_or(0);
+    if n == 0 || p.curves.len() < 2 {
+        return 0.0;
+    }
+    let spread = |i: usize| {
+        let mu = p.curves.iter().map(|c| c.points[i].mu);
+        mu.clone().fold(f64::NEG_INFINITY, f64::max) - mu.fold(f64::INFINITY, f64::min)
+    };
+    (0..n).map(spread).sum::<f64>() / n as f64
+}
+
+/// [`predict`] for a page that compares compounds: where the ice temperature is
+/// neither swept nor given and two tires or more share several tested ice
+/// temperatures, it is held at the one where their curves differ most (the largest
+/// mean spread of F_x/F_z over the grid), and the prediction says so. On ice, the
+/// compounds differ where part of the contact melts: at −10 °C a dry contact gives
+/// every compound nearly one curve, at −1 °C their viscous friction parts them. A
+/// tire-by-tire typical test ([`held_conditions`]) would hold the campaign's most
+/// common temperature instead, which is often the dry one.
+pub fn predict_where_compounds_differ(
+    exp: &crate::calibrate::Experiment,
+    camps: &[Campaign],
+    fit: &ExperimentFit,
+    settings: &PredictSettings,
+    draws: &BTreeMap<String, Draws>,
+) -> Result<Prediction, PredictError> {
+    let tires: Vec<&str> = fit
+        .tires
+        .iter()
+        .map(|t| t.tire.as_str())
+        .filter(|t| settings.tires.is_empty() || settings.tires.iter().any(|s| s == t))
+        .collect();
+    let temps = shared_ice_temps(camps, &tires);
+    if settings.held.ice_temp_k.is_some()
+        || settings.sweep.variable == Variable::IceTemp
+        || tires.len() < 2
+        || temps.len() < 2
+    {
+        return predict(exp, camps, fit, settings, draws);
+    }
+    let mut tried: Vec<(f64, f64, Prediction)> = Vec::new();
+    for &t in &temps {
+        let mut s = settings.clone();
+        s.held.ice_temp_k = Some(t);
+        let p = predict(exp, camps, fit, &s, draws)?;
+        tried.push((t, compounds_spread(&p), p));
+    }
+    // the largest spread; a tie goes to the first (coldest) temperature
+    let best = (0..tried.len())
+        .reduce(|a, b| if tried[b].1 > tried[a].1 { b } else { a })
+        .unwrap_or(0);
+    let c = |k: f64| {
+        let celsius = (10.0 * (k - crate::units::ZERO_CELSIUS_K)).round() / 10.0;
+        crate::format::written(celsius)
+    };
+    let others: Vec<String> = tried
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != best)
+        .map(|(_, (t, spread, _))| format!("{} at {} °C", crate::format::short(*spread), c(*t)))
+        .collect();
+    let (t, spread, mut p) = tried.swap_remove(best);
+    for curve in &mut p.curves {
+        curve.given.retain(|v| *v != Variable::IceTemp);
+    }
+    p.held_choice = Some(format!(
+        "the ice is held at {} °C, of the temperatures every tire was tested at ({} °C) the one where \
+         the compounds' curves differ most: a mean spread of F_x/F_z of {} over the grid, against {} \
+         (give --ice-temp to hold another)",
+        c(t),
+        temps.iter().map(|&k| c(k)).collect::<Vec<_>>().join(", "),
+        crate::format::short(spread),
+        others.join(", ")
+    ));
+    Ok(p)
 }
 
 /// Largest |F_x|/F_z a prediction may give: the import's plausibility bound

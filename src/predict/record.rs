@@ -25,6 +25,10 @@ pub struct PredictRecord {
     pub band: BandRecord,
     pub tires: BTreeMap<String, TireRecord>,
     pub warnings: Vec<String>,
+    /// Why the ice temperature is held where it is, where it was chosen among the
+    /// tested ones (the temperature where the compounds differ most)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_choice: Option<String>,
 }
 
 /// The swept variable and its grid, in its column's unit.
@@ -194,6 +198,7 @@ impl PredictRecord {
                 .map(|c| (c.tire.clone(), tire(c, v)))
                 .collect(),
             warnings: p.warnings.clone(),
+            held_choice: p.held_choice.clone(),
         }
     }
 }

@@ -618,7 +618,15 @@ pub fn xy_band_svg(
                     .collect();
                 if outline.len() >= 3 {
                     chart
-                        .draw_series(std::iter::once(Polygon::new(outline, c.mix(0.2).filled())))?;
+                        .draw_series(std::iter::once(Polygon::new(outline, c.mix(0.3).filled())))?;
+                    // the edges drawn too: a band a few pixels wide stays visible
+                    // beside its curve's 2-pixel line
+                    for edge in [
+                        pts.iter().map(|&(x, lo, _)| (x, lo)).collect::<Vec<_>>(),
+                        pts.iter().map(|&(x, _, hi)| (x, hi)).collect(),
+                    ] {
+                        chart.draw_series(LineSeries::new(edge, c.mix(0.7).stroke_width(1)))?;
+                    }
                 }
             }
         }

@@ -204,6 +204,15 @@ fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
         .collect();
     let title = if held.len() == 1 {
         format!("{}: F_x/F_z, {}", p.experiment, held[0])
+    } else if let (Some(_), Some(c)) = (&p.held_choice, p.curves.first()) {
+        format!(
+            "{}: predicted F_x/F_z against {}, ice {} °C (where the compounds differ most)",
+            p.experiment,
+            v.name(),
+            crate::format::written(
+                (10.0 * (c.held.ice_temp_k - crate::units::ZERO_CELSIUS_K)).round() / 10.0
+            )
+        )
     } else {
         format!("{}: predicted F_x/F_z against {}", p.experiment, v.name())
     };
@@ -369,6 +378,9 @@ fn markdown(p: &Prediction, fit: &FitRecord) -> String {
         p.sweep.n,
         p.variant
     );
+    if let Some(why) = &p.held_choice {
+        let _ = writeln!(md, "**Held ice temperature** — {why}.\n");
+    }
     let _ = writeln!(md, "**Band: {}** — {}.\n", p.band.name(), p.band.sentence());
     let _ = writeln!(
         md,

@@ -149,6 +149,8 @@ const METHOD_REVISIONS: &[(&str, u32)] = &[
     // 2: the film-regime note gives a regime's share as the reason only where it is small
     // 3: replicates screened for outliers before pooling; the report states the estimate
     ("fit", 3),
+    // 2: the ice held where the compounds differ most; bands drawn with their edges
+    ("predict", 2),
 ];
 
 /// The kinds whose reports run the fit (the estimate they start from, predict from
