@@ -689,10 +689,20 @@ fn the_shipped_observation_comparison_scores_both_with_one_sigma_and_ranks_brush
     let fit = |exp: &Path, name: &str| run_ok(&["fit"], &[exp], &dir.join(name), "fit");
     let (fb, fd) = (fit(&brush, "fit-brush"), fit(&direct, "fit-direct"));
     for t in ["B", "C", "G"] {
-        assert_eq!(
-            c["sigma_from"][t], "rig-table3",
-            "{t}: the brush fit's σ are tightest"
-        );
+        // where either fit widened its σ by the replicates' scatter they differ and the
+        // brush fit's are the yardstick; where neither did (C: the direct fit's screen
+        // leaves out the replicate pair its misfit scatters, docs/model.md §7) they are
+        // one σ already and no yardstick is named
+        let widened = |f: &Value| f["tires"][t]["repeatability"]["applied"] == true;
+        let differs = widened(&fb) || widened(&fd);
+        if !differs {
+            assert!(c["sigma_from"][t].is_null(), "{t}: {}", c["sigma_from"]);
+        } else {
+            assert_eq!(
+                c["sigma_from"][t], "rig-table3",
+                "{t}: the brush fit's σ are tightest"
+            );
+        }
         for crit in ["reduced_chi2", "aic", "aicc", "bic", "cv_rms"] {
             assert_eq!(
                 c["ranked_first"]["tires"][t][crit], "rig-table3",
@@ -710,12 +720,19 @@ fn the_shipped_observation_comparison_scores_both_with_one_sigma_and_ranks_brush
             "{t}"
         );
         // the direct fit's σ are wider than the brush fit's at free rolling: rescored up
-        assert!(
-            chi2(&c["tires"][t]["rig-table3-direct"]) > 2.0 * chi2(&fd["tires"][t]),
-            "{t}: {} vs its own {}",
+        // (with one σ already, its own χ²)
+        let (scored, own) = (
             chi2(&c["tires"][t]["rig-table3-direct"]),
-            chi2(&fd["tires"][t])
+            chi2(&fd["tires"][t]),
         );
+        if differs {
+            assert!(scored > 2.0 * own, "{t}: {scored} vs its own {own}");
+        } else {
+            assert!(
+                rel_close(scored, own, 1e-12),
+                "{t}: {scored} vs its own {own}"
+            );
+        }
     }
     let md = std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap();
     assert!(md.contains("scored with the σ of **rig-table3**"), "{md}");

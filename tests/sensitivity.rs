@@ -812,3 +812,54 @@ fn the_papers_conclusions_are_checked_under_each_reading() {
         Verdict::Agrees
     );
 }
+
+/// Issue 32: the curves of every tire on one axis in the input's own unit. B and C
+/// (E 3.38 and 4.19 MPa, each swept over its own × 0.7 … 1.3): curves_E.svg holds both
+/// tires' lines on an axis in MPa — ticks from 2–2.5 to 5–6 (2.36 … 5.45 MPa), none
+/// Pa-sized — and summary.md shows it under "Every tire on one axis".
+#[test]
+fn every_tires_curves_overlay_in_the_inputs_own_unit() {
+    let dir = scratch("overlay");
+    let p = small_experiment(&dir);
+    let text = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("tires = [\"B\"]", "tires = [\"B\", \"C\"]");
+    std::fs::write(&p, text).unwrap();
+    let out = dir.join("out");
+    run_into(&p, &out);
+    // the picture's texts (plotters writes each inside <text …>…</text>)
+    let texts = |name: &str| -> Vec<String> {
+        let svg = std::fs::read_to_string(out.join(name)).unwrap();
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| t.split_once('>'))
+            .map(|(_, rest)| rest.split("</text>").next().unwrap().trim().to_string())
+            .collect()
+    };
+    let e = texts("curves_E.svg");
+    for want in ["E (MPa)", "tire B", "tire C"] {
+        assert!(
+            e.iter().any(|t| t == want),
+            "{want} not in curves_E.svg: {e:?}"
+        );
+    }
+    // the E ticks (the outputs' are below 1): from B's 2.36 to C's 5.45 MPa
+    let ticks: Vec<f64> = e
+        .iter()
+        .filter_map(|t| t.parse::<f64>().ok())
+        .filter(|v| *v >= 1.0)
+        .collect();
+    let lo = ticks.iter().cloned().fold(f64::MAX, f64::min);
+    let hi = ticks.iter().cloned().fold(f64::MIN, f64::max);
+    assert!(
+        (2.0..=2.5).contains(&lo) && (5.0..=6.0).contains(&hi),
+        "{ticks:?}"
+    );
+    let cp = texts("curves_c_p.svg");
+    assert!(cp.iter().any(|t| t == "tire B") && cp.iter().any(|t| t == "tire C"));
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    let at = |s: &str| md.find(s).unwrap_or_else(|| panic!("{s}: {md}"));
+    assert!(at("## Every tire on one axis") < at("![curves_E.svg](curves_E.svg)"));
+    assert!(at("![curves_E.svg](curves_E.svg)") < at("## Tire B"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -114,6 +114,8 @@ pub fn display_unit(p: Param) -> (f64, &'static str) {
     match p {
         Param::D => (crate::units::MM_PER_M, "mm"),
         Param::L => (crate::units::UM_PER_M, "µm"),
+        // a tread's E is a few MPa: 3.4 MPa reads, 3378300 Pa does not
+        Param::YoungsModulus => (1e-6, "MPa"),
         other => (1.0, other.unit()),
     }
 }

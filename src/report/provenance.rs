@@ -151,6 +151,8 @@ const METHOD_REVISIONS: &[(&str, u32)] = &[
     ("fit", 3),
     // 2: the ice held where the compounds differ most; bands drawn with their edges
     ("predict", 2),
+    // 2: every tire's curves overlaid in the input's own unit (curves_INPUT.svg)
+    ("sensitivity", 2),
 ];
 
 /// The kinds whose reports run the fit (the estimate they start from, predict from
@@ -373,7 +375,7 @@ mod tests {
     #[test]
     fn a_method_revision_makes_that_kinds_reports_stale() {
         let v = env!("CARGO_PKG_VERSION");
-        assert_eq!(super::program("sensitivity"), format!("atiim {v}"));
+        assert_eq!(super::program("import"), format!("atiim {v}"));
         assert_eq!(super::program("fit"), format!("atiim {v}, fit method 3"));
         // a kind that runs the fit names its revision too
         assert_eq!(super::program("plan"), format!("atiim {v}, fit method 3"));

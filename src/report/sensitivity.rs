@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 fn curves_svg(
     title: &str,
     x_label: &str,
-    panels: &[(&str, Vec<(f64, f64)>)],
+    panels: &[Panel],
 ) -> Result<String, Box<dyn std::error::Error>> {
     use plotters::prelude::*;
     let n = panels.len().max(1);
@@ -28,15 +28,22 @@ fn curves_svg(
             SVGBackend::with_string(&mut svg, (640, 60 + 200 * n as u32)).into_drawing_area();
         root.fill(&WHITE)?;
         let root = root.titled(title, ("sans-serif", 16))?;
-        for (k, (area, (name, pts))) in root.split_evenly((n, 1)).iter().zip(panels).enumerate() {
-            let pts: Vec<(f64, f64)> = pts
+        for (k, (area, (name, lines))) in root.split_evenly((n, 1)).iter().zip(panels).enumerate() {
+            let lines: Vec<(&str, Vec<(f64, f64)>)> = lines
                 .iter()
-                .copied()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(label, pts)| {
+                    let pts = pts
+                        .iter()
+                        .copied()
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .collect();
+                    (label.as_str(), pts)
+                })
                 .collect();
             let fold = |f: fn(&(f64, f64)) -> f64| {
-                pts.iter()
-                    .map(f)
+                lines
+                    .iter()
+                    .flat_map(|(_, pts)| pts.iter().map(f))
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
                         (a.min(v), b.max(v))
                     })
@@ -69,15 +76,40 @@ fn curves_svg(
                 .x_label_formatter(&xf)
                 .y_label_formatter(&yf)
                 .draw()?;
-            chart.draw_series(LineSeries::new(
-                pts.iter().copied(),
-                Palette99::pick(k).stroke_width(2),
-            ))?;
+            let one = lines.len() == 1;
+            for (i, (label, pts)) in lines.iter().enumerate() {
+                // one line: the panel's colour (as before); several: the tires' colours
+                // of the other pages
+                let c: plotters::style::RGBColor = if one {
+                    let (r, g, b) = Palette99::pick(k).to_rgba().rgb();
+                    RGBColor(r, g, b)
+                } else {
+                    super::plot::PALETTE[i % super::plot::PALETTE.len()]
+                };
+                let drawn =
+                    chart.draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))?;
+                if !one {
+                    drawn.label(*label).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
+                    });
+                }
+            }
+            if !one {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK.mix(0.3))
+                    .label_font(("sans-serif", 11))
+                    .draw()?;
+            }
         }
         root.present()?;
     }
     Ok(svg)
 }
+
+/// One panel of [`curves_svg`]: the output's name and its lines (label, points).
+type Panel<'a> = (&'a str, Vec<(String, Vec<(f64, f64)>)>);
 
 fn df(dir: &Path, name: &str, cols: Vec<Column>) -> Result<DataFrame, IoError> {
     let h = cols.first().map_or(0, |c| c.len());
@@ -371,15 +403,13 @@ fn pictures(
             pictures.push(name);
         }
         for (j, (xs, ys)) in r.curves.iter().enumerate() {
-            let panels: Vec<(&str, Vec<(f64, f64)>)> = s
+            let panels: Vec<Panel> = s
                 .outputs
                 .iter()
                 .enumerate()
                 .map(|(k, o)| {
-                    (
-                        o.name(),
-                        xs.iter().zip(ys).map(|(x, y)| (*x, y[k])).collect(),
-                    )
+                    let pts = xs.iter().zip(ys).map(|(x, y)| (*x, y[k])).collect();
+                    (o.name(), vec![(s.tire.clone(), pts)])
                 })
                 .collect();
             let inp = &s.inputs[j];
@@ -407,7 +437,80 @@ fn pictures(
             pictures.push(name);
         }
     }
+    pictures.extend(overlays(dir, studies, results)?);
     Ok(pictures)
+}
+
+/// Per input that every tire's study varies, its curves of all tires on one axis in
+/// the input's own unit (E in MPa, c_p in J/(kg·K)): which compound sits where, and
+/// which one moves most, read off one picture. A relative input's curve is at each
+/// tire's own value × the factor (the first test's, as curves.csv's `value`).
+fn overlays(
+    dir: &Path,
+    studies: &[Study],
+    results: &[StudyResult],
+) -> Result<Vec<String>, IoError> {
+    let mut out = Vec::new();
+    let Some(first) = studies.first() else {
+        return Ok(out);
+    };
+    if studies.len() < 2 {
+        return Ok(out);
+    }
+    for (j, inp) in first.inputs.iter().enumerate() {
+        let param = inp.param;
+        let found: Vec<(&Study, usize, &StudyResult)> = studies
+            .iter()
+            .zip(results)
+            .filter_map(|(s, r)| {
+                let jj = s.inputs.iter().position(|i| i.param == param)?;
+                Some((s, jj, r))
+            })
+            .collect();
+        if found.len() != studies.len() || j >= first.inputs.len() {
+            continue;
+        }
+        let (scale, _) = super::plot::display_unit(param);
+        let panels: Vec<Panel> = first
+            .outputs
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let lines = found
+                    .iter()
+                    .map(|(s, jj, r)| {
+                        let (xs, ys) = &r.curves[*jj];
+                        let own = if s.inputs[*jj].relative {
+                            s.own.first().map_or(f64::NAN, |v| v[*jj])
+                        } else {
+                            1.0
+                        };
+                        let pts = xs
+                            .iter()
+                            .zip(ys)
+                            .map(|(x, y)| (x * own * scale, y[k]))
+                            .collect();
+                        (format!("tire {}", s.tire), pts)
+                    })
+                    .collect();
+                (o.name(), lines)
+            })
+            .collect();
+        let name = format!("curves_{}.svg", param.name());
+        let p = dir.join(&name);
+        let svg = curves_svg(
+            &format!(
+                "Every tire: outputs against {} (others at each tire's base)",
+                param.name()
+            ),
+            &super::plot::display_label(param),
+            &panels,
+        )
+        .map_err(|e| IoError::in_file(&p, format!("cannot draw: {e}")))?;
+        write_atomic(&p, svg.as_bytes())?;
+        out.push(name);
+    }
+    Ok(out)
 }
 
 /// The outputs the bottom line shows, in its column order.
@@ -691,6 +794,23 @@ pub fn write_sensitivity(
     let pictures = pictures(dir, &label, studies, results)?;
     let mut md = String::new();
     summary_head(&mut md, spec, studies, results, held);
+    let overlaid: Vec<&String> = pictures
+        .iter()
+        .filter(|p| p.starts_with("curves_"))
+        .collect();
+    if !overlaid.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Every tire on one axis
+
+Each input's one-at-a-time curves of all tires, in the input's own unit (E in MPa, c_p in J/(kg·K)): where each compound sits and how steeply it moves.
+"
+        );
+        for p in overlaid {
+            let _ = writeln!(md, "![{p}]({p})");
+        }
+        let _ = writeln!(md);
+    }
     summary_tires(&mut md, spec, studies, results, &pictures);
     let p = dir.join("summary.md");
     write_atomic(&p, md.as_bytes())?;
