@@ -268,14 +268,14 @@ fn the_top_ten_tests_make_f_gradz_and_l_identifiable() {
             param.name(),
             100.0 * rel
         );
-        // 30 % for ∇z, l and d. f: 60 %. The campaign's σ now holds its 2 % run-to-run
-        // scatter (0.0073 of F_z against 0.005 before), and the D-optimal criterion
-        // weighs f no more than the other inputs: the refit leaves it near 50 %
-        // (measured 50.5 %; 34.9 % without the scatter). A plan aimed at the weakest
-        // input is issue 32's (`--target f` serves it today).
-        // ∇z likewise (measured 45.7 %).
+        // 30 % for l and d; f and ∇z 50 %. The campaign's σ holds its 2 % run-to-run
+        // scatter (0.0073 of F_z) and the refit's covariance is scaled by its reduced
+        // χ², so the realised stderrs exceed the plan's predicted ones (f: predicted
+        // 33.2 %, refit 44.0 %; under the D-optimal plan 36.2 % and 50.5 %). That the
+        // default criterion serves the weakest input is checked on the predictions in
+        // `the_default_plan_serves_the_weakest_input`.
         let bound = if matches!(param, Param::F | Param::Gradz) {
-            0.60
+            0.50
         } else {
             0.30
         };
@@ -314,6 +314,55 @@ fn the_top_ten_tests_make_f_gradz_and_l_identifiable() {
     }
 }
 
+/// Issue 32: a plan without a target served D-optimality, which a well-determined
+/// input can dominate: on the dry rig twin with 10 tests its predicted relative
+/// stderrs end at f 36.2 %, ∇z 35.0 %, l 27.9 %, and `--target f` leaves l at 42.1 %.
+/// The default criterion (Σ relative variance⁴ over the inputs the candidates inform)
+/// ends with the smallest worst input of the three (measured 33.2 %), and says so.
+#[test]
+fn the_default_plan_serves_the_weakest_input() {
+    let t = Temp::new("weakest");
+    let cands = root().join("datasets/candidates/rig-table3.toml");
+    let worst = |criterion, target| {
+        let s = PlanSettings {
+            n: 10,
+            truth_from: Some(truth_file(&t.0)),
+            target,
+            criterion,
+            ..PlanSettings::default()
+        };
+        let p = plan(&rig_b(), &cands, &s, &quiet).unwrap();
+        let last = &p.chosen.last().unwrap().stderr;
+        // the inputs the plan is for: those it moved (d, k_t, f_rr are already
+        // determined by the campaign and no candidate changes them much)
+        let w = p
+            .coordinates
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| p.base_stderr[*k] / p.coordinates[*k].value > 1.0)
+            .map(|(k, c)| last[k] / c.value)
+            .fold(0.0, f64::max);
+        (w, p)
+    };
+    use atiim::plan::settings::PlanCriterion::{DOptimal, Weakest};
+    let (weakest, p) = worst(Weakest, None);
+    let (d_opt, _) = worst(DOptimal, None);
+    let (target_f, _) = worst(Weakest, Some(Param::F));
+    assert_eq!(PlanSettings::default().criterion, Weakest, "the default");
+    assert!(
+        weakest <= d_opt * (1.0 + 1e-9),
+        "{weakest} against D-optimal {d_opt}"
+    );
+    assert!(
+        weakest <= target_f * (1.0 + 1e-9),
+        "{weakest} against --target f {target_f}"
+    );
+    // the report says which criterion chose the tests
+    write_plan_report(&p, &t.0).unwrap();
+    let md = std::fs::read_to_string(t.0.join("plan.md")).unwrap();
+    assert!(md.contains("the weakest input (the default"), "{md}");
+}
+
 #[test]
 fn a_target_plan_lowers_its_input_at_least_as_much_as_the_d_optimal_one() {
     // Step one of --target gradz picks the candidate with the least predicted
@@ -323,6 +372,7 @@ fn a_target_plan_lowers_its_input_at_least_as_much_as_the_d_optimal_one() {
         let s = PlanSettings {
             n: 1,
             target,
+            criterion: atiim::plan::settings::PlanCriterion::DOptimal,
             ..PlanSettings::default()
         };
         plan(&rig_b(), &cands, &s, &quiet).unwrap()

@@ -22,9 +22,13 @@ pub struct PlanArgs {
     /// tires (joint) (default: [plan] n, else 10)
     #[arg(long)]
     pub n: Option<usize>,
-    /// Minimise this input's variance (e.g. gradz) instead of D-optimality
+    /// Minimise this input's variance (e.g. gradz) instead of the criterion
     #[arg(long)]
     pub target: Option<String>,
+    /// Without a target: `weakest` (the least-determined input first, the default)
+    /// or `d-optimal` (default: [plan] criterion)
+    #[arg(long)]
+    pub criterion: Option<String>,
     /// Report folder (default: [plan] out, else reports/NAME-plan)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -78,9 +82,16 @@ pub fn run(a: &PlanArgs) -> Result<(), CliError> {
         .as_ref()
         .map(|s| s.settings.clone())
         .unwrap_or_default();
+    let criterion = match a.criterion.as_deref() {
+        None => table.criterion,
+        Some(c) => crate::plan::settings::PlanCriterion::parse(c).ok_or_else(|| {
+            CliError::Input(format!("--criterion {c}: expected weakest or d-optimal"))
+        })?,
+    };
     let settings = PlanSettings {
         n,
         target,
+        criterion,
         truth_from: a.truth_from.clone().or(table.truth_from.clone()),
         ..table
     };

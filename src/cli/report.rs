@@ -429,6 +429,7 @@ fn build(
                 candidates: None,
                 n: None,
                 target: None,
+                criterion: None,
                 out: Some(dir.to_path_buf()),
                 truth_from: None,
             })?;

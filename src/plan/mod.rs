@@ -11,8 +11,10 @@
 //! campaign's `load_tolerance` in load and inflation), or on the synthetic patch
 //! model ([`crate::synth::patch`]) where none is that near — with the campaign's
 //! noise (σ_F/F_z and σ_T of the tire's tests), and its Jacobian row(s) at ẑ are its
-//! information. [`optimal::greedy`] then chooses N tests by D-optimality, or by the
-//! variance of one input (`--target`): N for each tire among its own candidates
+//! information. [`optimal::greedy`] then chooses N tests for the weakest input (the
+//! default: Σ relative variance⁴ over the inputs the candidates inform), by
+//! D-optimality (`criterion = "d-optimal"`), or by the variance of one input
+//! (`--target`): N for each tire among its own candidates
 //! (`allocation = "per-tire"`, the default when no input is shared), or N over all
 //! tires on the joint information (`"joint"`, the default with shared inputs). Where F is singular
 //! (an input no data depends on), a ridge is added: a prior of standard deviation
@@ -260,7 +262,14 @@ pub fn plan(
     }
     let sd = ridge_sd(&joint);
     let ridge: Vec<f64> = sd.iter().map(|s| 1.0 / (s * s)).collect();
-    let criterion = criterion_of(settings.target, &coordinates, &joint, &file)?;
+    let criterion = criterion_of(
+        settings.target,
+        settings.criterion,
+        &coordinates,
+        &rows,
+        &joint,
+        &file,
+    )?;
     // A target no candidate informs (its columns zero in every candidate's rows):
     // any n tests would leave its variance as it is, so there is nothing to plan.
     if let (Criterion::Target(ks), Some(t)) = (&criterion, settings.target) {
@@ -660,28 +669,52 @@ fn target_is_free(exp: &Experiment, target: Option<Param>, file: &str) -> Result
     )))
 }
 
-/// D-optimality, or the variance of the `target` input's coordinates (weighted to
-/// relative variance where fitted linearly), which must be free.
+/// The weight that turns coordinate `c`'s variance into a relative variance: 1 for
+/// ln θ, 1/θ² for a linear coordinate.
+fn relative_weight(c: &Coordinate) -> f64 {
+    match c.transform {
+        Transform::Log => 1.0,
+        Transform::Linear => 1.0 / (c.value * c.value).max(f64::MIN_POSITIVE),
+    }
+}
+
+/// The variance of the `target` input's coordinates (weighted to relative variance
+/// where fitted linearly), which must be free; without a target, the settings'
+/// criterion: D-optimality, or the weakest input's relative variance among the
+/// coordinates some candidate's `rows` inform (one no candidate moves cannot be
+/// served, and would make every step's gain nil).
 fn criterion_of(
     target: Option<Param>,
+    criterion: settings::PlanCriterion,
     coordinates: &[Coordinate],
+    rows: &[DMatrix<f64>],
     joint: &JointProblem,
     file: &str,
 ) -> Result<Criterion, PlanError> {
     Ok(match target {
-        None => Criterion::DOptimal,
+        None => match criterion {
+            settings::PlanCriterion::DOptimal => Criterion::DOptimal,
+            settings::PlanCriterion::Weakest => {
+                let informed = |k: usize| {
+                    rows.iter()
+                        .any(|m| (0..m.nrows()).any(|i| m[(i, k)] != 0.0 && m[(i, k)].is_finite()))
+                };
+                Criterion::Weakest(
+                    coordinates
+                        .iter()
+                        .enumerate()
+                        .filter(|(k, _)| informed(*k))
+                        .map(|(k, c)| (k, relative_weight(c)))
+                        .collect(),
+                )
+            }
+        },
         Some(t) => {
             let ks: Vec<(usize, f64)> = coordinates
                 .iter()
                 .enumerate()
                 .filter(|(_, c)| c.param == t)
-                .map(|(k, c)| {
-                    let w = match c.transform {
-                        Transform::Log => 1.0,
-                        Transform::Linear => 1.0 / (c.value * c.value).max(f64::MIN_POSITIVE),
-                    };
-                    (k, w)
-                })
+                .map(|(k, c)| (k, relative_weight(c)))
                 .collect();
             if ks.is_empty() {
                 // each input once, though every tire frees it
@@ -1039,7 +1072,10 @@ fn design_of(
         saturation_kPa: get("saturation_kPa", 1241.0),
     };
     let criterion = match settings.target {
-        None => "D-optimal".to_string(),
+        None => match settings.criterion {
+            settings::PlanCriterion::Weakest => "the weakest input".to_string(),
+            settings::PlanCriterion::DOptimal => "D-optimal".to_string(),
+        },
         Some(t) => format!("least variance of {}", t.name()),
     };
     let design = Design {

@@ -27,6 +27,9 @@ pub enum Criterion {
     DOptimal,
     /// −Σ w_k [F⁻¹]_kk over (coordinate, weight)
     Target(Vec<(usize, f64)>),
+    /// −Σ (w_k [F⁻¹]_kk)⁴ over (coordinate, weight): the largest relative variance
+    /// dominates (settings::PlanCriterion::Weakest)
+    Weakest(Vec<(usize, f64)>),
 }
 
 /// The chosen tests in order, with the information after each.
@@ -98,6 +101,19 @@ fn gain(criterion: &Criterion, c: &DMatrix<f64>, new: &DMatrix<f64>, logdet: f64
             .iter()
             .map(|&(k, wk)| wk * (c[(k, k)] - new[(k, k)]))
             .sum(),
+        Criterion::Weakest(w) => {
+            // as a ratio to the worst relative variance before the step, so that the
+            // gain is of order one whatever the scale (MIN_GAIN compares it)
+            let worst = w
+                .iter()
+                .map(|&(k, wk)| wk * c[(k, k)])
+                .fold(f64::MIN_POSITIVE, f64::max);
+            w.iter()
+                .map(|&(k, wk)| {
+                    (wk * c[(k, k)] / worst).powi(4) - (wk * new[(k, k)] / worst).powi(4)
+                })
+                .sum()
+        }
     }
 }
 

@@ -36,9 +36,17 @@ pub struct PlanSettingsRecord {
     pub n: usize,
     /// `per-tire` or `joint`
     pub allocation: String,
-    /// The input whose variance the plan minimises (None: D-optimal)
+    /// The input whose variance the plan minimises (None: `criterion`)
     pub target: Option<String>,
+    /// Without a target: `weakest` (the least-determined input first) or `d-optimal`
+    #[serde(default = "d_optimal")]
+    pub criterion: String,
     pub seed: u64,
+}
+
+/// A record written before plans had a criterion was D-optimal.
+fn d_optimal() -> String {
+    "d-optimal".into()
 }
 
 /// One input of the fitted vector: its estimate and predicted standard errors.
@@ -145,6 +153,7 @@ impl PlanRecord {
                     .name()
                     .to_string(),
                 target: p.settings.target.map(|t| t.name().to_string()),
+                criterion: p.settings.criterion.name().into(),
                 seed: p.settings.seed,
             },
             n_candidates: p.n_candidates,

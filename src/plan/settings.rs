@@ -7,6 +7,7 @@
 //! candidates = "../datasets/candidates/rig-table3.toml"
 //! n = 10                             # tests per tire (per-tire) or over all (joint)
 //! allocation = "per-tire"            # or "joint"; default per-tire unless an input is shared
+//! criterion = "weakest"             # or "d-optimal"; default: serve the weakest input
 //! target = "d"                       # optional: minimise this input's variance
 //! truth_from = "params.toml"         # optional: the design's truth
 //! seed = 1                           # seed of the plan's synthetic design
@@ -44,10 +45,42 @@ struct PlanToml {
     candidates: String,
     n: Option<Spanned<i64>>,
     target: Option<Spanned<String>>,
+    criterion: Option<Spanned<String>>,
     allocation: Option<Spanned<String>>,
     truth_from: Option<String>,
     seed: Option<u64>,
     out: Option<String>,
+}
+
+/// What a plan without a `target` chooses its tests for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlanCriterion {
+    /// The least-determined input first: the tests that most lower
+    /// Σ_k (relative variance of input k)⁴ over the free inputs some candidate
+    /// informs — the fourth power lets the largest relative stderr dominate (a smooth
+    /// minimax), while a step that helps only the others still counts (the default:
+    /// a plan is for the input the data leave most open)
+    #[default]
+    Weakest,
+    /// log det of the information (D-optimality): the volume of the joint
+    /// confidence region, which a well-determined input can dominate
+    DOptimal,
+}
+
+impl PlanCriterion {
+    pub fn parse(s: &str) -> Option<PlanCriterion> {
+        match s {
+            "weakest" => Some(PlanCriterion::Weakest),
+            "d-optimal" => Some(PlanCriterion::DOptimal),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanCriterion::Weakest => "weakest",
+            PlanCriterion::DOptimal => "d-optimal",
+        }
+    }
 }
 
 /// How a plan's tests are shared among an experiment's tires.
@@ -87,8 +120,10 @@ pub struct PlanSettings {
     /// How the tests are shared among the tires [None: per-tire unless an input is
     /// shared, then joint]
     pub allocation: Option<Allocation>,
-    /// Minimise this input's variance instead of D-optimality
+    /// Minimise this input's variance instead of `criterion`
     pub target: Option<Param>,
+    /// What the tests serve without a target [weakest]
+    pub criterion: PlanCriterion,
     /// A params.toml whose sets go into plan-design.toml's `[truth]` (default: the
     /// estimate)
     pub truth_from: Option<PathBuf>,
@@ -102,6 +137,7 @@ impl Default for PlanSettings {
             n: PLAN_N_DEFAULT,
             allocation: None,
             target: None,
+            criterion: PlanCriterion::Weakest,
             truth_from: None,
             seed: 1,
         }
@@ -155,6 +191,18 @@ impl PlanTable {
                 Some(p)
             }
         };
+        let criterion = match &t.criterion {
+            None => d.criterion,
+            Some(c) => PlanCriterion::parse(c.get_ref()).ok_or_else(|| {
+                src.at_key(
+                    c,
+                    format!(
+                        "plan.criterion = \"{}\": expected \"weakest\" or \"d-optimal\"",
+                        c.get_ref()
+                    ),
+                )
+            })?,
+        };
         let allocation = match &t.allocation {
             None => None,
             Some(a) => Some(Allocation::parse(a.get_ref()).ok_or_else(|| {
@@ -178,6 +226,7 @@ impl PlanTable {
                 n,
                 allocation,
                 target,
+                criterion,
                 truth_from,
                 seed: t.seed.unwrap_or(d.seed),
             },

@@ -135,7 +135,12 @@ fn picture(plan: &Plan) -> Result<String, String> {
 
 fn criterion(plan: &Plan) -> String {
     let by = match plan.settings.target {
-        None => "D-optimal (greatest log det of the information at each step)".into(),
+        None => match plan.settings.criterion {
+            crate::plan::settings::PlanCriterion::DOptimal => {
+                "D-optimal (greatest log det of the information at each step)".into()
+            }
+            crate::plan::settings::PlanCriterion::Weakest => "the weakest input (the default; `criterion = \"d-optimal\"` for the volume of the joint region): at each step the test that most lowers Σ (relative variance)⁴ over the free inputs some candidate informs, so the input with the largest relative stderr is served first".into(),
+        },
         Some(t) => format!(
             "target `{}` (least relative variance of {} at each step)",
             t.name(),

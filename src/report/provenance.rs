@@ -153,6 +153,8 @@ const METHOD_REVISIONS: &[(&str, u32)] = &[
     ("predict", 2),
     // 2: every tire's curves overlaid in the input's own unit (curves_INPUT.svg)
     ("sensitivity", 2),
+    // 2: the default criterion serves the weakest input (Σ relative variance⁴)
+    ("plan", 2),
 ];
 
 /// The kinds whose reports run the fit (the estimate they start from, predict from
@@ -378,7 +380,10 @@ mod tests {
         assert_eq!(super::program("import"), format!("atiim {v}"));
         assert_eq!(super::program("fit"), format!("atiim {v}, fit method 3"));
         // a kind that runs the fit names its revision too
-        assert_eq!(super::program("plan"), format!("atiim {v}, fit method 3"));
+        assert_eq!(
+            super::program("posterior"),
+            format!("atiim {v}, fit method 3")
+        );
         assert_eq!(
             super::program("compare"),
             format!("atiim {v}, compare method 2, fit method 3")
