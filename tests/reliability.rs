@@ -1235,3 +1235,36 @@ fn a_folder_no_experiment_names_is_still_its_commands() {
     assert_eq!(code, 0, "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 31 (minor list): a rig that reports rolling resistance as a positive
+/// magnitude passed `validate` under the brush observation, and the fit read the
+/// free-rolling rows as misfit without a word. validate and the fit now say it,
+/// counting the rows (tire B of rig-table3: 4 free-rolling tests).
+#[test]
+fn rolling_resistance_recorded_positive_is_said_by_validate_and_fit() {
+    let dir = scratch("rolling-sign");
+    let camp = dir.join("camp");
+    tire_b_beside(&camp, &mut |col, f| {
+        if f[col("mode")] == "free_rolling" {
+            let v: f64 = f[col("fx_N")].parse().unwrap();
+            assert!(
+                v < 0.0,
+                "the shipped campaign signs rolling resistance negative"
+            );
+            f[col("fx_N")] = (-v).to_string();
+        }
+    });
+    let exp = rig_experiment_beside(&dir, "rig-table3");
+    let want = "4 of 4 free-rolling tests record F_x > 0 beyond 3σ";
+    let (code, out, err) = common::atiim_cli(&["validate", &s(&exp)]);
+    assert_eq!(code, 0, "a warning, not an error: {out}{err}");
+    assert!(format!("{out}{err}").contains(want), "{out}{err}");
+    let (code, _, err) = common::atiim_cli(&["fit", &s(&exp)]);
+    assert_eq!(code, 0, "{err}");
+    let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
+    assert!(
+        md.contains(want) && md.contains("needs fx_N negated"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -657,6 +657,9 @@ fn tire_outcome(
     if let Some(w) = sign_warning(exp, &problem.tests) {
         fit.warnings.push(w);
     }
+    if let Some(w) = rolling_sign_warning(exp, &problem.tests) {
+        fit.warnings.push(w);
+    }
     // docs/model.md §5: the closed form is trusted up to I_m = 0.1; say where tests go past.
     if exp.film == FilmSolver::Approx {
         let limit = crate::model::film::APPROX_I_M_LIMIT;
@@ -710,6 +713,34 @@ fn sign_warning(exp: &Experiment, tests: &[PreparedTest]) -> Option<String> {
         against.len(),
         of_mode,
         first.mode.name(),
+        first.id,
+        crate::format::sig(first.fx)
+    ))
+}
+
+/// Under the brush observation a free-rolling test's F_x is the rolling resistance,
+/// which opposes the rolling: −f_rr F_z, negative by Eq. 30. A rig that reports it
+/// as a positive magnitude (many do) passes every other check and reads to the fit
+/// as misfit; free-rolling tests above +3σ are said, counted, where the fit and
+/// `validate` report.
+pub fn rolling_sign_warning(exp: &Experiment, tests: &[PreparedTest]) -> Option<String> {
+    if exp.variant.observation != crate::model::variant::Observation::Brush {
+        return None;
+    }
+    let rolling: Vec<&PreparedTest> = tests
+        .iter()
+        .filter(|t| t.mode == Mode::FreeRolling)
+        .collect();
+    let positive: Vec<&&PreparedTest> =
+        rolling.iter().filter(|t| t.fx > 3.0 * t.fx_sigma).collect();
+    let first = positive.first()?;
+    Some(format!(
+        "{} of {} free-rolling tests record F_x > 0 beyond 3σ (first: test {}, fx_N = {} N): \
+         rolling resistance opposes the rolling, so the brush observation predicts −f_rr F_z < 0 \
+         (Eq. 30: traction > 0 > braking) and reads these as misfit; a rig that reports rolling \
+         resistance as a positive magnitude needs fx_N negated for its free-rolling rows",
+        positive.len(),
+        rolling.len(),
         first.id,
         crate::format::sig(first.fx)
     ))

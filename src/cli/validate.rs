@@ -332,7 +332,12 @@ fn prepare_problems(
 ) {
     for t in tires {
         match crate::calibrate::fit::prepare(exp, camps, t, sets.get(t)) {
-            Ok(_) => {}
+            Ok(prepared) => {
+                // what the fit will warn of, said before it runs
+                if let Some(w) = crate::calibrate::fit::rolling_sign_warning(exp, &prepared.tests) {
+                    p.warn(&exp.file, None, format!("tire {t}: {w}"));
+                }
+            }
             Err(crate::calibrate::CalibrationError::Io(e)) => p.0.push(e.into()),
             Err(e) => error_in(p, &exp.file, e.to_string()),
         }
