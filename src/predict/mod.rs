@@ -640,8 +640,14 @@ pub fn predict_where_compounds_differ(
     for &t in &temps {
         let mut s = settings.clone();
         s.held.ice_temp_k = Some(t);
-        let p = predict(exp, camps, fit, &s, draws)?;
-        tried.push((t, compounds_spread(&p), p));
+        // a temperature whose curves cannot be made (a non-finite μ there) is not a
+        // candidate; the typical tests' prediction decides when none can
+        if let Ok(p) = predict(exp, camps, fit, &s, draws) {
+            tried.push((t, compounds_spread(&p), p));
+        }
+    }
+    if tried.len() < 2 {
+        return predict(exp, camps, fit, settings, draws);
     }
     // the largest spread; a tie goes to the first (coldest) temperature
     let best = (0..tried.len())
@@ -657,6 +663,7 @@ pub fn predict_where_compounds_differ(
         .filter(|(i, _)| *i != best)
         .map(|(_, (t, spread, _))| format!("{} at {} °C", crate::format::short(*spread), c(*t)))
         .collect();
+    let tested: Vec<String> = tried.iter().map(|(k, _, _)| c(*k)).collect();
     let (t, spread, mut p) = tried.swap_remove(best);
     for curve in &mut p.curves {
         curve.given.retain(|v| *v != Variable::IceTemp);
@@ -666,7 +673,7 @@ pub fn predict_where_compounds_differ(
          the compounds' curves differ most: a mean spread of F_x/F_z of {} over the grid, against {} \
          (give --ice-temp to hold another)",
         c(t),
-        temps.iter().map(|&k| c(k)).collect::<Vec<_>>().join(", "),
+        tested.join(", "),
         crate::format::short(spread),
         others.join(", ")
     ));
