@@ -221,8 +221,11 @@ fn extreme_inputs_with_out_fail_with_a_message_and_no_half_folder() {
             _ => {
                 // a speed beyond the domain tests.csv and predict take is refused as
                 // such (issue 31: --speed 1e6 --film ode gave μ 20.7 with exit 0)
+                // and a sensel beyond any tire's contact pressure at its line
                 let want = if extra.first() == Some(&"--speed") {
                     "at most 100 m/s"
+                } else if extra.is_empty() {
+                    "beyond any tire's contact pressure"
                 } else {
                     "finite"
                 };
