@@ -77,14 +77,15 @@ fn mirror_flags_are_recorded_with_a_warning() {
 fn lowercase_blanks_units_and_a_trailing_comma_are_accepted() {
     let text = std::fs::read_to_string(sample())
         .unwrap()
-        .replace("UNITS kPa", "UNITS MPa")
+        // (psi, not MPa: the sample's 140 read as MPa is beyond any contact pressure)
+        .replace("UNITS kPa", "UNITS psi")
         .replacen("B,B,B,B,12.3944", "b,b,b,b,12.3944", 1)
         .replacen("12.2271,B,B,B,B\n", "12.2271,B,B,B,B,\n", 1);
     let e = tekscan::parse(&text, Path::new("x.csv")).unwrap();
     let m = e
         .pressure_map(FrameChoice::Number(1), Path::new("x.csv"))
         .unwrap();
-    assert!((m.at(1, 4) - 12.3944e6).abs() < 1e-6);
+    assert!((m.at(1, 4) - 12.3944 * atiim::units::PA_PER_PSI).abs() < 1e-6);
 }
 
 /// Each malformed variant of the sample: (name, edit, line the error must name,

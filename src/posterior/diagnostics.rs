@@ -63,7 +63,7 @@ pub fn effective_sample_size(chains: &[Vec<f64>]) -> f64 {
     (chains.len() * n) as f64 / tau
 }
 
-pub use crate::calibrate::quality::normal_quantile;
+pub use crate::calibrate::repeatability::normal_quantile;
 
 /// Rank-normalised split-R̂.
 pub fn split_rhat(chains: &[Vec<f64>]) -> f64 {
