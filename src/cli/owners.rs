@@ -219,11 +219,7 @@ pub(crate) fn owned_by_another(
         .filter(|o| o.dir == dir_c)
         .filter(|o| {
             let same_exp = crate::io::comparable_path(&o.file) == me;
-            let pair = matches!(
-                (kind, o.kind),
-                ("fit", "sensitivity") | ("sensitivity", "fit")
-            );
-            !(same_exp && pair)
+            !(same_exp && may_share(kind, o.kind))
         })
         .map(label)
         .collect();
@@ -310,11 +306,16 @@ const SIGNATURES: &[(&str, &str)] = &[
 /// and a sensitivity analysis of one experiment may share a folder (their files
 /// differ, and the registry checks whose experiment it is).
 fn written_by_another_kind(kind: &str, out: &Path) -> Option<(&'static str, &'static str)> {
-    SIGNATURES.iter().copied().find(|&(k, mark)| {
-        k != kind
-            && !matches!((kind, k), ("fit", "sensitivity") | ("sensitivity", "fit"))
-            && out.join(mark).is_file()
-    })
+    SIGNATURES
+        .iter()
+        .copied()
+        .find(|&(k, mark)| k != kind && !may_share(kind, k) && out.join(mark).is_file())
+}
+
+/// The kinds whose reports of one experiment may share a folder: a fit and a
+/// sensitivity analysis (their files differ).
+fn may_share(a: &str, b: &str) -> bool {
+    matches!((a, b), ("fit", "sensitivity") | ("sensitivity", "fit"))
 }
 
 /// The project a file of any kind lies in: an experiment's or comparison's as

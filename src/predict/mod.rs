@@ -607,6 +607,12 @@ fn compounds_spread(p: &Prediction) -> f64 {
     (0..n).map(spread).sum::<f64>() / n as f64
 }
 
+/// An ice temperature (K) as the held-choice sentence and the picture write it: °C to
+/// 0.1 K, as a user writes it ("-1", "-10").
+pub fn ice_celsius_text(k: f64) -> String {
+    crate::format::written((10.0 * (k - crate::units::ZERO_CELSIUS_K)).round() / 10.0)
+}
+
 /// [`predict`] for a page that compares compounds: where the ice temperature is
 /// neither swept nor given and two tires or more share several tested ice
 /// temperatures, it is held at the one where their curves differ most (the largest
@@ -653,10 +659,7 @@ pub fn predict_where_compounds_differ(
     let best = (0..tried.len())
         .reduce(|a, b| if tried[b].1 > tried[a].1 { b } else { a })
         .unwrap_or(0);
-    let c = |k: f64| {
-        let celsius = (10.0 * (k - crate::units::ZERO_CELSIUS_K)).round() / 10.0;
-        crate::format::written(celsius)
-    };
+    let c = ice_celsius_text;
     let others: Vec<String> = tried
         .iter()
         .enumerate()

@@ -209,9 +209,7 @@ fn picture(p: &Prediction) -> Result<String, Box<dyn std::error::Error>> {
             "{}: predicted F_x/F_z against {}, ice {} °C (where the compounds differ most)",
             p.experiment,
             v.name(),
-            crate::format::written(
-                (10.0 * (c.held.ice_temp_k - crate::units::ZERO_CELSIUS_K)).round() / 10.0
-            )
+            crate::predict::ice_celsius_text(c.held.ice_temp_k)
         )
     } else {
         format!("{}: predicted F_x/F_z against {}", p.experiment, v.name())

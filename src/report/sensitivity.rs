@@ -324,13 +324,8 @@ fn curves_table(
             for (x, y) in xs.iter().zip(ys) {
                 ct.push(s.tire.clone());
                 ci.push(inp.param.name().to_string());
-                if inp.relative {
-                    cv.push(x * s.own.first().map_or(f64::NAN, |o| o[j]));
-                    cf.push(Some(*x));
-                } else {
-                    cv.push(*x);
-                    cf.push(None);
-                }
+                cv.push(absolute(s, j, *x));
+                cf.push(inp.relative.then_some(*x));
                 for (k, v) in y.iter().enumerate() {
                     cy[k].push(*v);
                 }
@@ -350,6 +345,16 @@ fn curves_table(
     }
     out.extend(write_table(&mut df(dir, "curves.csv", c)?, dir, "curves")?);
     Ok(out)
+}
+
+/// The input's value at curve coordinate `x` of study `s`'s input `j`: `x` itself, or
+/// for a relative input the first test's own value × the factor `x`.
+fn absolute(s: &Study, j: usize, x: f64) -> f64 {
+    if s.inputs[j].relative {
+        x * s.own.first().map_or(f64::NAN, |o| o[j])
+    } else {
+        x
+    }
 }
 
 /// The Sobol bar charts and the curves' pictures; returns their file names.
@@ -457,7 +462,7 @@ fn overlays(
     if studies.len() < 2 {
         return Ok(out);
     }
-    for (j, inp) in first.inputs.iter().enumerate() {
+    for inp in &first.inputs {
         let param = inp.param;
         let found: Vec<(&Study, usize, &StudyResult)> = studies
             .iter()
@@ -467,7 +472,7 @@ fn overlays(
                 Some((s, jj, r))
             })
             .collect();
-        if found.len() != studies.len() || j >= first.inputs.len() {
+        if found.len() != studies.len() {
             continue;
         }
         let (scale, _) = super::plot::display_unit(param);
@@ -480,15 +485,10 @@ fn overlays(
                     .iter()
                     .map(|(s, jj, r)| {
                         let (xs, ys) = &r.curves[*jj];
-                        let own = if s.inputs[*jj].relative {
-                            s.own.first().map_or(f64::NAN, |v| v[*jj])
-                        } else {
-                            1.0
-                        };
                         let pts = xs
                             .iter()
                             .zip(ys)
-                            .map(|(x, y)| (x * own * scale, y[k]))
+                            .map(|(x, y)| (absolute(s, *jj, *x) * scale, y[k]))
                             .collect();
                         (format!("tire {}", s.tire), pts)
                     })
